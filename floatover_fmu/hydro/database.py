@@ -1,0 +1,231 @@
+"""Heave hydrodynamic databases: capytaine NetCDF datasets read and validated.
+
+The data model is :class:`HydroDatabase`: the heave entries of a capytaine
+dataset (``added_mass``, ``radiation_damping``, ``excitation_force`` over
+``omega``), the infinite-frequency added mass and the hydrostatics, with the
+file it came from. Shipped databases are reached by name (:data:`SHIPPED`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from floatover_fmu.errors import DatabaseError
+
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+SHIPPED = {"hemisphere": DATA_DIR / "hemisphere.nc", "barge": DATA_DIR / "barge.nc"}
+DOF = "Heave"
+
+
+@dataclass(frozen=True)
+class HydroDatabase:
+    """Heave frequency-domain coefficients of one floating body.
+
+    Attributes
+    ----------
+    omega : ndarray
+        Finite angular frequencies, strictly increasing [rad/s].
+    added_mass : ndarray
+        A(omega) [kg].
+    radiation_damping : ndarray
+        B(omega) [N s/m].
+    excitation_force : ndarray or None
+        Complex heave excitation force per unit wave amplitude [N/m], or None
+        when the source holds no excitation.
+    added_mass_inf : float or None
+        A(inf) [kg]; None when the source does not give it (see
+        :func:`floatover_fmu.hydro.irf.estimate_added_mass_inf`).
+    hydrostatic_stiffness : float or None
+        K33 [N/m].
+    rho, g : float
+        Water density [kg/m^3] and gravity [m/s^2].
+    name : str
+        Body name.
+    source : str
+        Where the data came from (a path), for messages and provenance.
+    recommended_cutoff : float or None
+        Frequency above which the data should be replaced by an asymptotic tail
+        [rad/s], when the source recommends one.
+    """
+
+    omega: np.ndarray
+    added_mass: np.ndarray
+    radiation_damping: np.ndarray
+    excitation_force: np.ndarray | None = None
+    added_mass_inf: float | None = None
+    hydrostatic_stiffness: float | None = None
+    rho: float = 1025.0
+    g: float = 9.81
+    name: str = "body"
+    source: str = "<memory>"
+    recommended_cutoff: float | None = None
+    attrs: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        validate_arrays(self.omega, self.added_mass, self.radiation_damping,
+                        self.excitation_force, self.source)
+
+    @property
+    def default_cutoff(self) -> float:
+        """Cut-off frequency for eq. (5) [rad/s]: the recommended one, else the last."""
+        if self.recommended_cutoff is not None:
+            return min(float(self.recommended_cutoff), float(self.omega[-1]))
+        return float(self.omega[-1])
+
+    def with_added_mass_inf(self, value: float) -> HydroDatabase:
+        """A copy with A(inf) replaced by ``value`` [kg]."""
+        from dataclasses import replace
+
+        if not np.isfinite(value) or value < 0:
+            raise DatabaseError(f"added_mass_inf={value!r} must be a finite value >= 0 kg")
+        return replace(self, added_mass_inf=float(value))
+
+
+def validate_arrays(omega, added_mass, damping, excitation, source):
+    """Check shapes, finiteness and monotone frequencies; raise DatabaseError."""
+    omega = np.asarray(omega)
+    if omega.ndim != 1 or omega.size < 4:
+        raise DatabaseError(f"{source}: variable 'omega' must be 1-D with at least 4 finite "
+                            f"frequencies, got shape {omega.shape}")
+    if not np.all(np.isfinite(omega)) or omega[0] < 0:
+        raise DatabaseError(f"{source}: variable 'omega' must be finite and >= 0 rad/s")
+    steps = np.diff(omega)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0))
+        raise DatabaseError(f"{source}: variable 'omega' must be strictly increasing, but "
+                            f"omega[{i + 1}]={omega[i + 1]:g} follows omega[{i}]={omega[i]:g}")
+    for label, arr in (("added_mass", added_mass), ("radiation_damping", damping),
+                       ("excitation_force", excitation)):
+        if arr is None:
+            continue
+        arr = np.asarray(arr)
+        if arr.shape != omega.shape:
+            raise DatabaseError(f"{source}: variable '{label}' has shape {arr.shape}, "
+                                f"expected {omega.shape} (one value per omega)")
+        if not np.all(np.isfinite(arr)):
+            i = int(np.argmax(~np.isfinite(arr)))
+            raise DatabaseError(f"{source}: variable '{label}' is not finite at "
+                                f"omega={omega[i]:g} rad/s")
+    if np.any(np.asarray(damping) < -1e-9 * np.max(np.abs(damping))):
+        i = int(np.argmin(damping))
+        raise DatabaseError(f"{source}: variable 'radiation_damping' must be >= 0, got "
+                            f"{damping[i]:g} N s/m at omega={omega[i]:g} rad/s")
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """Path of a shipped database name or of a file; DatabaseError if it does not exist."""
+    key = str(name_or_path)
+    path = SHIPPED.get(key, Path(key))
+    if not path.exists():
+        raise DatabaseError(f"{path}: no such hydrodynamic database (expected a file, or one of "
+                            f"the shipped names {sorted(SHIPPED)})")
+    return path
+
+
+def load_database(name_or_path: str | Path) -> HydroDatabase:
+    """Load a heave database by shipped name, capytaine NetCDF path or WAMIT ``.1`` path.
+
+    A WAMIT ``.1`` file is read with its ``.3`` sibling when one exists (see
+    :func:`floatover_fmu.hydro.wamit.read_wamit`).
+    """
+    path = resolve(name_or_path)
+    if path.suffix.lower() == ".1":
+        from floatover_fmu.hydro.wamit import read_wamit
+
+        return read_wamit(path)
+    return read_capytaine(path)
+
+
+def _heave(da, source, name):
+    """Select the heave entry of a capytaine DataArray, keeping the omega dimension."""
+    for dim in ("radiating_dof", "influenced_dof"):
+        if dim in da.dims:
+            if DOF not in da[dim].values:
+                raise DatabaseError(f"{source}: variable '{name}' has no '{DOF}' entry along "
+                                    f"'{dim}' (found {list(map(str, da[dim].values))})")
+            da = da.sel({dim: DOF})
+    if "wave_direction" in da.dims:
+        da = da.isel(wave_direction=0)
+    extra = [d for d in da.dims if d != "omega" and da.sizes[d] > 1]
+    if extra:
+        raise DatabaseError(f"{source}: variable '{name}' has unexpected dimensions {extra}; "
+                            "expected a single body, depth, rho and g")
+    return da.squeeze(drop=True)
+
+
+def read_capytaine(path: str | Path) -> HydroDatabase:
+    """Read the heave data of a capytaine dataset written to NetCDF.
+
+    Complex values split along a ``complex`` dimension (capytaine's
+    ``export_dataset``) are joined again. An ``omega = inf`` entry of
+    ``added_mass`` becomes A(inf); ``omega = 0`` entries are dropped.
+    """
+    import xarray as xr
+
+    path = Path(path)
+    try:
+        ds = xr.open_dataset(path)
+        ds.load()
+        ds.close()
+    except (OSError, ValueError) as exc:
+        raise DatabaseError(f"{path}: cannot be read as NetCDF ({exc})") from None
+    if "complex" in ds.dims:
+        for var in list(ds.data_vars):
+            if "complex" in ds[var].dims:
+                ds[var] = ds[var].sel(complex="re") + 1j * ds[var].sel(complex="im")
+        ds = ds.drop_dims("complex", errors="ignore") if "complex" in ds.dims else ds
+    for var in ("omega",):
+        if var not in ds.coords and var not in ds.variables:
+            raise DatabaseError(f"{path}: has no coordinate 'omega' (angular frequency [rad/s]);"
+                                " expected a capytaine dataset")
+    for var in ("added_mass", "radiation_damping"):
+        if var not in ds.data_vars:
+            raise DatabaseError(f"{path}: has no variable '{var}'; expected a capytaine dataset "
+                                "with 'added_mass' and 'radiation_damping' over 'omega'")
+    omega_all = np.asarray(ds["omega"].values, dtype=float)
+    if np.any(np.diff(omega_all) <= 0):
+        i = int(np.argmax(np.diff(omega_all) <= 0))
+        raise DatabaseError(f"{path}: variable 'omega' must be strictly increasing, but "
+                            f"omega[{i + 1}]={omega_all[i + 1]:g} follows "
+                            f"omega[{i}]={omega_all[i]:g}")
+    added = np.asarray(_heave(ds["added_mass"], path, "added_mass").values, dtype=float)
+    damping = np.asarray(_heave(ds["radiation_damping"], path, "radiation_damping").values,
+                         dtype=float)
+    excitation = None
+    if "excitation_force" in ds.data_vars:
+        excitation = np.asarray(_heave(ds["excitation_force"], path, "excitation_force").values)
+    a_inf = None
+    inf = np.isinf(omega_all)
+    if inf.any() and np.isfinite(added[inf][0]):
+        a_inf = float(added[inf][0])
+    keep = np.isfinite(omega_all) & (omega_all > 0)
+    units = ds["omega"].attrs.get("units")
+    if units not in (None, "rad/s"):
+        raise DatabaseError(f"{path}: variable 'omega' has units {units!r}, expected 'rad/s'")
+    stiffness = None
+    if "hydrostatic_stiffness" in ds.data_vars:
+        k = np.asarray(ds["hydrostatic_stiffness"].values, dtype=float).ravel()
+        if k.size == 1:
+            stiffness = float(k[0])
+        else:  # a dof x dof matrix
+            stiffness = float(_heave(ds["hydrostatic_stiffness"], path,
+                                     "hydrostatic_stiffness").values)
+
+    def scalar(key, default):
+        if key in ds.coords or key in ds.data_vars:
+            return float(np.asarray(ds[key].values).ravel()[0])
+        return float(ds.attrs.get(key, default))
+
+    return HydroDatabase(
+        omega=omega_all[keep], added_mass=added[keep], radiation_damping=damping[keep],
+        excitation_force=None if excitation is None else excitation[keep],
+        added_mass_inf=a_inf, hydrostatic_stiffness=stiffness,
+        rho=scalar("rho", 1025.0), g=scalar("g", 9.81),
+        name=str(ds.attrs.get("body_name", path.stem)), source=str(path),
+        recommended_cutoff=(float(ds.attrs["recommended_cutoff"])
+                            if "recommended_cutoff" in ds.attrs else None),
+        attrs={k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
+    )

@@ -1,0 +1,315 @@
+"""Radiation state-space model: Kung's realization, then balanced truncation.
+
+The convolution ``mu(t) = int_0^t h(t - tau) v(tau) dtau`` of the Cummins
+equation (eq. 1) is replaced by eq. (6),
+
+    z' = A z + B v,    mu = C z + D v,
+
+whose transfer function ``K(jw) = C (jw - A)^-1 B + D`` approximates
+``B(w) + j w (A(w) - A(inf))``.
+
+The route is the one of the paper (MATLAB ``imp2ss`` then ``balmr``):
+
+1. Kung's SVD of the Hankel matrix of the samples ``h(k dt)`` gives a
+   discrete realization ``h(k dt) = C_d A_d^k B_d`` (:func:`kung`).
+2. The discrete model is taken to continuous time by impulse invariance,
+   ``A = logm(A_d) / dt``, ``B = B_d``, ``C = C_d``, so that the continuous
+   impulse response passes through the samples exactly. ``imp2ss`` uses the
+   bilinear transform instead, which warps frequencies by ``tan(w dt/2)``; the
+   matrix logarithm has no such error.
+3. Square-root balanced truncation to order r (:func:`balanced_truncation`).
+
+Every fit is reported with its accuracy (:class:`FitReport`); a non-passive
+fit is made passive by the smallest feedthrough ``D`` that makes
+``Re K(jw) >= 0``, and the report says so.
+
+References
+----------
+Kung, S.Y. (1978). A new identification and model reduction algorithm via
+singular value decompositions. 12th Asilomar Conference on Circuits, Systems
+and Computers, 705-714.
+Kristiansen, E., Egeland, O. (2003). Frequency-dependent added mass in models
+for controller design for wave motion damping. IFAC MCMC 2003.
+Perez, T., Fossen, T.I. (2008). Time- vs. frequency-domain identification of
+parametric radiation force models for marine structures at zero speed.
+Modeling, Identification and Control 29(1), 1-19.
+Moore, B.C. (1981). Principal component analysis in linear systems. IEEE
+Trans. Automatic Control 26(1), 17-32.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy import linalg
+
+from floatover_fmu.errors import IdentificationError
+from floatover_fmu.hydro.database import HydroDatabase
+from floatover_fmu.hydro.irf import (ImpulseResponse, default_time_grid, estimate_added_mass_inf,
+                                     impulse_response)
+
+#: an automatic fit takes the lowest order whose B and A errors are both below this
+AUTO_ORDER_TOLERANCE = 0.02
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Continuous-time radiation model ``z' = A z + B v``, ``mu = C z + D v``.
+
+    ``v`` is the heave velocity [m/s] and ``mu`` the convolution force [N]; the
+    radiation force on the body is ``-mu``.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: float = 0.0
+
+    @property
+    def order(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def poles(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A)
+
+    def frequency_response(self, omega) -> np.ndarray:
+        """K(j omega) [N s/m] at the frequencies ``omega`` [rad/s]."""
+        omega = np.atleast_1d(np.asarray(omega, float))
+        pencil = 1j * omega[:, None, None] * np.eye(self.order) - self.A
+        x = np.linalg.solve(pencil, np.broadcast_to(self.B, (omega.size, *self.B.shape)))
+        return (self.C @ x)[:, 0, 0] + self.D
+
+    def impulse(self, t) -> np.ndarray:
+        """Impulse response ``C exp(A t) B`` [N/m/s] at times ``t`` (the D part excluded)."""
+        t = np.asarray(t, float)
+        lam, vec = np.linalg.eig(self.A)
+        left = (self.C @ vec).ravel()
+        right = np.linalg.solve(vec, self.B).ravel()
+        return np.real(np.exp(np.outer(t, lam)) @ (left * right))
+
+
+def kung(h, dt, order):
+    """Kung's realization of order ``order`` from impulse-response samples.
+
+    Parameters
+    ----------
+    h : ndarray
+        ``h(k dt)`` for k = 0, 1, ... [N/m/s].
+    dt : float
+        Sampling interval [s].
+    order : int
+        Realization order (at most half the number of samples).
+
+    Returns
+    -------
+    A_d, B_d, C_d : ndarray
+        With ``h(k dt) ~= C_d A_d^k B_d``.
+    singular_values : ndarray
+        Hankel singular values of the samples.
+    """
+    h = np.asarray(h, float)
+    m = len(h) // 2
+    if not 1 <= order <= m:
+        raise IdentificationError(f"order={order} must be between 1 and {m} for {len(h)} samples")
+    hankel = linalg.hankel(h[:m], h[m - 1:2 * m - 1])
+    u, s, vt = linalg.svd(hankel)
+    root = np.sqrt(s[:order])
+    obs = u[:, :order] * root
+    ctrb = root[:, None] * vt[:order]
+    a_d = linalg.lstsq(obs[:-1], obs[1:])[0]
+    return a_d, ctrb[:, :1], obs[:1, :], s
+
+
+def to_continuous(a_d, b_d, c_d, dt):
+    """Impulse-invariant continuous model: ``A = logm(A_d)/dt``; IdentificationError if none."""
+    lam = np.linalg.eigvals(a_d)
+    if np.any(np.abs(lam) >= 1.0):
+        raise IdentificationError(f"discrete realization has {int(np.sum(np.abs(lam) >= 1))} "
+                                  "unstable poles")
+    if np.any((np.abs(lam.imag) < 1e-12) & (lam.real <= 0)):
+        raise IdentificationError("discrete realization has a pole on the negative real axis "
+                                  "(no real matrix logarithm)")
+    a = linalg.logm(a_d)
+    return np.real(a) / dt, np.asarray(b_d, float), np.asarray(c_d, float)
+
+
+def balanced_truncation(a, b, c, order):
+    """Square-root balanced truncation of a stable system to ``order`` states.
+
+    Returns the reduced ``(A, B, C)`` and the Hankel singular values of the full
+    system.
+    """
+    wc = linalg.solve_continuous_lyapunov(a, -b @ b.T)
+    wo = linalg.solve_continuous_lyapunov(a.T, -c.T @ c)
+
+    def sqrt_factor(w):
+        lam, vec = linalg.eigh(0.5 * (w + w.T))
+        return vec * np.sqrt(np.clip(lam, 0.0, None))
+
+    zc, zo = sqrt_factor(wc), sqrt_factor(wo)
+    u, hsv, vt = linalg.svd(zo.T @ zc)
+    if order > np.sum(hsv > hsv[0] * 1e-14):
+        raise IdentificationError(f"order={order} exceeds the numerical rank of the system")
+    scale = 1.0 / np.sqrt(hsv[:order])
+    t_right = zc @ vt[:order].T * scale
+    t_left = (u[:, :order] * scale).T @ zo.T
+    return t_left @ a @ t_right, t_left @ b, c @ t_right, hsv
+
+
+@dataclass
+class FitReport:
+    """Accuracy of one radiation model against its database.
+
+    ``B_max_rel_err`` is ``max |B_model - B_data|`` over the data frequencies up to
+    the cut-off, divided by ``max B_data`` there; ``A_max_rel_err`` is
+    ``max |A_model - A_data|`` divided by ``max |A_data - A(inf)|`` (the part
+    of the added mass that the model represents). ``irf_r2`` is the coefficient
+    of determination of the model's impulse response on the IRF samples.
+    """
+
+    order: int
+    irf_r2: float
+    B_max_rel_err: float
+    A_max_rel_err: float
+    stable: bool
+    passive: bool
+    passivity_enforced: bool
+    feedthrough_added: float
+    poles: list
+    A_inf: float
+    A_inf_source: str
+    hydrostatic_stiffness: float | None
+    cutoff: float
+    tail_exponent: float
+    dt: float
+    n_samples: int
+    kung_order: int
+    notes: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["poles"] = [[float(p.real), float(p.imag)] for p in self.poles]
+        return d
+
+
+@dataclass(frozen=True)
+class RadiationFit:
+    """A fitted radiation model, its IRF and its report; ``table`` has one report per order tried."""
+
+    model: StateSpace
+    irf: ImpulseResponse
+    report: FitReport
+    table: list
+    database: HydroDatabase
+
+
+def _passivity_grid(cutoff):
+    return np.unique(np.r_[np.linspace(0, 3 * cutoff, 3000)[1:],
+                           np.geomspace(1e-3 * cutoff, 1e3 * cutoff, 2000)])
+
+
+def _evaluate(model, irf, db, a_inf, cutoff, kung_order, a_inf_source):
+    keep = db.omega <= cutoff * (1 + 1e-12)
+    w, b_data, a_data = db.omega[keep], db.radiation_damping[keep], db.added_mass[keep]
+    k = model.frequency_response(w)
+    b_err = np.max(np.abs(k.real - b_data)) / np.max(np.abs(b_data))
+    a_err = np.max(np.abs(a_inf + k.imag / w - a_data)) / np.max(np.abs(a_data - a_inf))
+    h_model = model.impulse(irf.t)
+    r2 = 1.0 - np.sum((irf.h - h_model) ** 2) / np.sum((irf.h - irf.h.mean()) ** 2)
+    poles = model.poles
+    re_min = float(np.min(model.frequency_response(_passivity_grid(cutoff)).real))
+    return FitReport(
+        order=model.order, irf_r2=float(r2), B_max_rel_err=float(b_err),
+        A_max_rel_err=float(a_err), stable=bool(np.all(poles.real < 0)),
+        passive=re_min >= 0, passivity_enforced=False, feedthrough_added=0.0,
+        poles=sorted(poles, key=lambda p: (p.real, p.imag)), A_inf=float(a_inf),
+        A_inf_source=a_inf_source, hydrostatic_stiffness=db.hydrostatic_stiffness,
+        cutoff=float(cutoff), tail_exponent=irf.tail.p, dt=irf.dt, n_samples=len(irf.t),
+        kung_order=kung_order), re_min
+
+
+def _enforce_passivity(model, report, re_min, irf, db, cutoff):
+    """Add the feedthrough ``D = -min Re K`` and re-evaluate; say what changed."""
+    d = -re_min * (1 + 1e-6)
+    passive = StateSpace(model.A, model.B, model.C, model.D + d)
+    new, _ = _evaluate(passive, irf, db, report.A_inf, cutoff, report.kung_order,
+                       report.A_inf_source)
+    new.passivity_enforced, new.feedthrough_added = True, float(d)
+    new.passive = True
+    peak = float(np.max(db.radiation_damping))
+    new.notes.append(f"min Re K(jw) was {re_min:.4g} N s/m ({re_min / peak:.2%} of peak B); "
+                     f"feedthrough D = {d:.4g} N s/m added, B error {report.B_max_rel_err:.4f} "
+                     f"-> {new.B_max_rel_err:.4f}")
+    return passive, new
+
+
+def fit_radiation(db: HydroDatabase, order: int | None = None, cutoff: float | None = None, *,
+                  max_order: int = 10, tolerance: float = AUTO_ORDER_TOLERANCE,
+                  added_mass_inf: float | None = None, nyquist_factor: float = 6.0,
+                  max_samples: int = 400) -> RadiationFit:
+    """Identify the radiation state-space model of a heave database.
+
+    Parameters
+    ----------
+    db : HydroDatabase
+        Frequency-domain data.
+    order : int, optional
+        Model order; by default the lowest order up to ``max_order`` whose
+        ``B_max_rel_err`` and ``A_max_rel_err`` are below ``tolerance`` (else the
+        order with the smallest of the larger of the two).
+    cutoff : float, optional
+        s of eq. (5) [rad/s]; default ``db.default_cutoff``.
+    max_order : int
+        Highest order the automatic choice tries.
+    tolerance : float
+        Frequency-domain error the automatic choice accepts.
+    added_mass_inf : float, optional
+        A(inf) [kg] overriding the database's (see eq. 3a); when neither is
+        given it is estimated from eq. (3a).
+    """
+    cutoff = db.default_cutoff if cutoff is None else float(cutoff)
+    t = default_time_grid(db.omega, db.radiation_damping, cutoff,
+                          nyquist_factor=nyquist_factor, max_samples=max_samples)
+    irf = impulse_response(db.omega, db.radiation_damping, t, cutoff)
+    if added_mass_inf is not None:
+        a_inf, source = float(added_mass_inf), "override"
+    elif db.added_mass_inf is not None:
+        a_inf, source = db.added_mass_inf, "database"
+    else:
+        a_inf, source = estimate_added_mass_inf(db.omega, db.added_mass, irf, cutoff), "eq. (3a)"
+    orders = [order] if order is not None else list(range(1, max_order + 1))
+    top = max(orders)
+    # Kung at a high order, continuous by logm, then balanced truncation to each order
+    kung_order = min(len(t) // 2, max(40, 3 * top))
+    while True:
+        try:
+            a_d, b_d, c_d, _ = kung(irf.h, irf.dt, kung_order)
+            a, b, c = to_continuous(a_d, b_d, c_d, irf.dt)
+            break
+        except IdentificationError as exc:
+            kung_order -= 1
+            if kung_order < top:
+                raise IdentificationError(f"{db.source}: no stable realization of order >= {top}"
+                                          f" from the impulse response ({exc})") from None
+    table, fits = [], []
+    for r in orders:
+        ar, br, cr, _ = balanced_truncation(a, b, c, r)
+        model = StateSpace(ar, br, cr, 0.0)
+        report, re_min = _evaluate(model, irf, db, a_inf, cutoff, kung_order, source)
+        if not report.passive and report.stable:
+            model, report = _enforce_passivity(model, report, re_min, irf, db, cutoff)
+        table.append(report)
+        fits.append(model)
+    if order is not None:
+        pick = 0
+    else:
+        ok = [i for i, rep in enumerate(table) if rep.stable
+              and max(rep.B_max_rel_err, rep.A_max_rel_err) < tolerance]
+        stable = [i for i, rep in enumerate(table) if rep.stable] or [0]
+        pick = ok[0] if ok else min(stable, key=lambda i: max(table[i].B_max_rel_err,
+                                                               table[i].A_max_rel_err))
+    if not table[pick].stable:
+        raise IdentificationError(f"{db.source}: the order-{table[pick].order} model is unstable")
+    return RadiationFit(fits[pick], irf, table[pick], table, db)
