@@ -18,8 +18,13 @@ def _hydro_fit(args) -> int:
     from floatover_fmu.hydro.report import fit_summary, plot_fit
 
     db = load_database(args.database)
-    fit = fit_radiation(db, order=args.order, cutoff=args.cutoff, max_order=args.max_order,
-                        added_mass_inf=args.added_mass_inf)
+    fit = fit_radiation(
+        db,
+        order=args.order,
+        cutoff=args.cutoff,
+        max_order=args.max_order,
+        added_mass_inf=args.added_mass_inf,
+    )
     summary = fit_summary(fit)
     if args.plot:
         summary["plot"] = str(plot_fit(fit, args.plot))
@@ -27,13 +32,17 @@ def _hydro_fit(args) -> int:
         print(json.dumps(summary, indent=2))
     else:
         rep = fit.report
-        print(f"{db.name} ({db.source}): order {rep.order}, cut-off {rep.cutoff:g} rad/s, "
-              f"tail w^-{rep.tail_exponent:.2f}, A(inf) = {rep.A_inf:.5g} kg ({rep.A_inf_source})")
+        print(
+            f"{db.name} ({db.source}): order {rep.order}, cut-off {rep.cutoff:g} rad/s, "
+            f"tail w^-{rep.tail_exponent:.2f}, A(inf) = {rep.A_inf:.5g} kg ({rep.A_inf_source})"
+        )
         print(f"{'order':>5} {'IRF R2':>9} {'B err':>8} {'A err':>8} {'stable':>6} {'passive':>7}")
         for r in fit.table:
             mark = " *" if r.order == rep.order else ""
-            print(f"{r.order:5d} {r.irf_r2:9.6f} {r.B_max_rel_err:8.4f} {r.A_max_rel_err:8.4f} "
-                  f"{str(r.stable):>6} {str(r.passive):>7}{' (enforced)' if r.passivity_enforced else ''}{mark}")
+            print(
+                f"{r.order:5d} {r.irf_r2:9.6f} {r.B_max_rel_err:8.4f} {r.A_max_rel_err:8.4f} "
+                f"{str(r.stable):>6} {str(r.passive):>7}{' (enforced)' if r.passivity_enforced else ''}{mark}"
+            )
         for note in rep.notes:
             print(f"note: {note}")
         if args.plot:
@@ -62,15 +71,26 @@ def build_parser() -> argparse.ArgumentParser:
     hydro = commands.add_parser("hydro", help="hydrodynamic databases")
     hydro_commands = hydro.add_subparsers(dest="hydro_command", required=True)
     fit = hydro_commands.add_parser(
-        "fit", help="identify the radiation state-space model of a database")
+        "fit", help="identify the radiation state-space model of a database"
+    )
     fit.add_argument("database", help="shipped name (hemisphere, barge), capytaine .nc or WAMIT .1")
     fit.add_argument("--order", type=_positive_int, help="model order (default: automatic)")
-    fit.add_argument("--max-order", type=_positive_int, default=10,
-                     help="highest order of the automatic choice (default 10)")
-    fit.add_argument("--cutoff", type=_positive_float,
-                     help="cut-off frequency of eq. (5) [rad/s] (default: the database's)")
-    fit.add_argument("--added-mass-inf", type=_positive_float,
-                     help="A(inf) override [kg] (default: the database's)")
+    fit.add_argument(
+        "--max-order",
+        type=_positive_int,
+        default=10,
+        help="highest order of the automatic choice (default 10)",
+    )
+    fit.add_argument(
+        "--cutoff",
+        type=_positive_float,
+        help="cut-off frequency of eq. (5) [rad/s] (default: the database's)",
+    )
+    fit.add_argument(
+        "--added-mass-inf",
+        type=_positive_float,
+        help="A(inf) override [kg] (default: the database's)",
+    )
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.add_argument("--plot", metavar="FILE.png", help="write the comparison figure")
     fit.set_defaults(run=_hydro_fit)

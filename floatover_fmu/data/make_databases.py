@@ -59,22 +59,31 @@ def _half_prism_mesh(length, width_stern, width_bow, draft, nx, ny, nz):
         n_i, n_j = len(points), len(points[0])
         for row in points:
             vertices.extend(row)
-        return [(base + i * n_j + j, base + (i + 1) * n_j + j,
-                 base + (i + 1) * n_j + j + 1, base + i * n_j + j + 1)
-                for i in range(n_i - 1) for j in range(n_j - 1)]
+        return [
+            (
+                base + i * n_j + j,
+                base + (i + 1) * n_j + j,
+                base + (i + 1) * n_j + j + 1,
+                base + i * n_j + j + 1,
+            )
+            for i in range(n_i - 1)
+            for j in range(n_j - 1)
+        ]
 
-    faces += grid([[(x, h * e, -draft) for e in eta] for x, h in zip(xs, half)])  # bottom
-    faces += grid([[(x, h, z) for z in zs] for x, h in zip(xs, half)])  # side y = +half
+    faces += grid([[(x, h * e, -draft) for e in eta] for x, h in zip(xs, half, strict=False)])  # bottom
+    faces += grid([[(x, h, z) for z in zs] for x, h in zip(xs, half, strict=False)])  # side y = +half
     faces += grid([[(xs[0], half[0] * e, z) for e in eta] for z in zs])  # stern
     faces += grid([[(xs[-1], half[-1] * e, z) for e in eta] for z in zs])  # bow
     vertices, faces = np.array(vertices), np.array(faces)
     mesh = cpt.Mesh(vertices=vertices, faces=faces)
     # orient every normal out of the hull (the grids above are wound by hand)
-    inward = np.einsum("ij,ij->i", mesh.faces_centers - [0.0, 0.0, -draft / 2],
-                       mesh.faces_normals) < 0
+    inward = (
+        np.einsum("ij,ij->i", mesh.faces_centers - [0.0, 0.0, -draft / 2], mesh.faces_normals) < 0
+    )
     faces[inward] = faces[inward][:, ::-1]
-    return cpt.ReflectionSymmetricMesh(half=cpt.Mesh(vertices=vertices, faces=faces),
-                                       plane="xOz", name="barge")
+    return cpt.ReflectionSymmetricMesh(
+        half=cpt.Mesh(vertices=vertices, faces=faces), plane="xOz", name="barge"
+    )
 
 
 def hemisphere_body():
@@ -83,8 +92,13 @@ def hemisphere_body():
     sphere = cpt.mesh_sphere(radius=2.0, resolution=(80, 80), axial_symmetry=True)
     hull = sphere.immersed_part()  # 40 x 80 = 3200 panels
     lid = cpt.mesh_disk(radius=2.0, resolution=(20, 80), normal=(0, 0, 1), axial_symmetry=True)
-    body = cpt.FloatingBody(mesh=hull, lid_mesh=lid, dofs=cpt.rigid_body_dofs(only=["Heave"]),
-                            center_of_mass=(0, 0, 0), name="hemisphere")
+    body = cpt.FloatingBody(
+        mesh=hull,
+        lid_mesh=lid,
+        dofs=cpt.rigid_body_dofs(only=["Heave"]),
+        center_of_mass=(0, 0, 0),
+        name="hemisphere",
+    )
     omega = np.arange(0.02, 5.02 + 1e-9, 0.1)
     return body, omega, 5.02
 
@@ -94,8 +108,13 @@ def barge_body():
 
     hull = _half_prism_mesh(198.0, 51.2, 42.06, 7.2, nx=80, ny=10, nz=5)  # 2600 panels
     lid = hull.generate_lid(z=-0.5)
-    body = cpt.FloatingBody(mesh=hull, lid_mesh=lid, dofs=cpt.rigid_body_dofs(only=["Heave"]),
-                            center_of_mass=(0, 0, -3.6), name="barge")
+    body = cpt.FloatingBody(
+        mesh=hull,
+        lid_mesh=lid,
+        dofs=cpt.rigid_body_dofs(only=["Heave"]),
+        center_of_mass=(0, 0, -3.6),
+        name="barge",
+    )
     omega = np.arange(0.02, 2.47 + 1e-9, 0.05)
     return body, omega, 1.3
 
@@ -111,12 +130,26 @@ def compute(name: str, out_dir: Path = HERE) -> Path:
     body, omega, cutoff = BODIES[name]()
     solver = cpt.BEMSolver(method="direct")
     t0 = time.perf_counter()
-    test_matrix = xr.Dataset(coords={
-        "omega": omega, "radiating_dof": ["Heave"], "wave_direction": [np.pi],
-        "water_depth": [np.inf], "rho": [RHO], "g": [G]})
+    test_matrix = xr.Dataset(
+        coords={
+            "omega": omega,
+            "radiating_dof": ["Heave"],
+            "wave_direction": [np.pi],
+            "water_depth": [np.inf],
+            "rho": [RHO],
+            "g": [G],
+        }
+    )
     ds = solver.fill_dataset(test_matrix, body, hydrostatics=False, progress_bar=True)
-    inf_matrix = xr.Dataset(coords={"omega": [np.inf], "radiating_dof": ["Heave"],
-                                    "water_depth": [np.inf], "rho": [RHO], "g": [G]})
+    inf_matrix = xr.Dataset(
+        coords={
+            "omega": [np.inf],
+            "radiating_dof": ["Heave"],
+            "water_depth": [np.inf],
+            "rho": [RHO],
+            "g": [G],
+        }
+    )
     # at omega = inf the free surface is phi = 0, where a lid's Green function vanishes; the
     # irregular frequencies are a finite-frequency effect, so the lid is not needed there
     no_lid = cpt.FloatingBody(mesh=body.mesh, dofs=body.dofs, center_of_mass=body.center_of_mass)
@@ -126,12 +159,18 @@ def compute(name: str, out_dir: Path = HERE) -> Path:
     stiffness = float(np.asarray(hull_body.compute_hydrostatic_stiffness(rho=RHO, g=G)).ravel()[0])
     ds["hydrostatic_stiffness"] = xr.DataArray(stiffness, attrs={"units": "N/m"})
     ds["disp_volume"] = xr.DataArray(float(hull_body.disp_volume), attrs={"units": "m^3"})
-    ds.attrs.update({
-        "body_name": name, "generator": "floatover_fmu.data.make_databases",
-        "capytaine_version": cpt.__version__, "method": "direct, irregular-frequency lid",
-        "hull_panels": int(body.mesh.nb_faces), "lid_panels": int(body.lid_mesh.nb_faces),
-        "recommended_cutoff": cutoff,
-        "wall_time_s": round(time.perf_counter() - t0, 1)})
+    ds.attrs.update(
+        {
+            "body_name": name,
+            "generator": "floatover_fmu.data.make_databases",
+            "capytaine_version": cpt.__version__,
+            "method": "direct, irregular-frequency lid",
+            "hull_panels": int(body.mesh.nb_faces),
+            "lid_panels": int(body.lid_mesh.nb_faces),
+            "recommended_cutoff": cutoff,
+            "wall_time_s": round(time.perf_counter() - t0, 1),
+        }
+    )
     path = Path(out_dir) / f"{name}.nc"
     cpt.export_dataset(str(path), ds, format="netcdf")
     return path

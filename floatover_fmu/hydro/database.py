@@ -65,8 +65,20 @@ class HydroDatabase:
     attrs: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        validate_arrays(self.omega, self.added_mass, self.radiation_damping,
-                        self.excitation_force, self.source)
+        validate_arrays(
+            self.omega, self.added_mass, self.radiation_damping, self.excitation_force, self.source
+        )
+
+    def check_damping(self, cutoff: float) -> None:
+        """DatabaseError if B < 0 anywhere up to ``cutoff`` [rad/s]."""
+        bad = negative_damping(self.omega, self.radiation_damping, cutoff)
+        if bad.size:
+            i = int(np.flatnonzero(self.omega == bad[0])[0])
+            raise DatabaseError(
+                f"{self.source}: variable 'radiation_damping' must be >= 0 up to the cut-off "
+                f"{cutoff:g} rad/s, got {self.radiation_damping[i]:g} N s/m at "
+                f"omega={bad[0]:g} rad/s (lower the cut-off or refine the BEM mesh)"
+            )
 
     @property
     def default_cutoff(self) -> float:
@@ -88,31 +100,49 @@ def validate_arrays(omega, added_mass, damping, excitation, source):
     """Check shapes, finiteness and monotone frequencies; raise DatabaseError."""
     omega = np.asarray(omega)
     if omega.ndim != 1 or omega.size < 4:
-        raise DatabaseError(f"{source}: variable 'omega' must be 1-D with at least 4 finite "
-                            f"frequencies, got shape {omega.shape}")
+        raise DatabaseError(
+            f"{source}: variable 'omega' must be 1-D with at least 4 finite "
+            f"frequencies, got shape {omega.shape}"
+        )
     if not np.all(np.isfinite(omega)) or omega[0] < 0:
         raise DatabaseError(f"{source}: variable 'omega' must be finite and >= 0 rad/s")
     steps = np.diff(omega)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
-        raise DatabaseError(f"{source}: variable 'omega' must be strictly increasing, but "
-                            f"omega[{i + 1}]={omega[i + 1]:g} follows omega[{i}]={omega[i]:g}")
-    for label, arr in (("added_mass", added_mass), ("radiation_damping", damping),
-                       ("excitation_force", excitation)):
+        raise DatabaseError(
+            f"{source}: variable 'omega' must be strictly increasing, but "
+            f"omega[{i + 1}]={omega[i + 1]:g} follows omega[{i}]={omega[i]:g}"
+        )
+    for label, arr in (
+        ("added_mass", added_mass),
+        ("radiation_damping", damping),
+        ("excitation_force", excitation),
+    ):
         if arr is None:
             continue
         arr = np.asarray(arr)
         if arr.shape != omega.shape:
-            raise DatabaseError(f"{source}: variable '{label}' has shape {arr.shape}, "
-                                f"expected {omega.shape} (one value per omega)")
+            raise DatabaseError(
+                f"{source}: variable '{label}' has shape {arr.shape}, "
+                f"expected {omega.shape} (one value per omega)"
+            )
         if not np.all(np.isfinite(arr)):
             i = int(np.argmax(~np.isfinite(arr)))
-            raise DatabaseError(f"{source}: variable '{label}' is not finite at "
-                                f"omega={omega[i]:g} rad/s")
-    if np.any(np.asarray(damping) < -1e-9 * np.max(np.abs(damping))):
-        i = int(np.argmin(damping))
-        raise DatabaseError(f"{source}: variable 'radiation_damping' must be >= 0, got "
-                            f"{damping[i]:g} N s/m at omega={omega[i]:g} rad/s")
+            raise DatabaseError(
+                f"{source}: variable '{label}' is not finite at omega={omega[i]:g} rad/s"
+            )
+
+
+def negative_damping(omega, damping, below=np.inf):
+    """Frequencies [rad/s] up to ``below`` where B < 0 (beyond round-off of the peak).
+
+    Unconverged BEM results often go negative at high frequency; that is allowed in a
+    database as long as it lies above the cut-off of eq. (5), where the fitted tail
+    replaces the data.
+    """
+    omega, damping = np.asarray(omega), np.asarray(damping)
+    bad = (damping < -1e-9 * np.max(np.abs(damping))) & (omega <= below)
+    return omega[bad]
 
 
 def resolve(name_or_path: str | Path) -> Path:
@@ -120,8 +150,10 @@ def resolve(name_or_path: str | Path) -> Path:
     key = str(name_or_path)
     path = SHIPPED.get(key, Path(key))
     if not path.exists():
-        raise DatabaseError(f"{path}: no such hydrodynamic database (expected a file, or one of "
-                            f"the shipped names {sorted(SHIPPED)})")
+        raise DatabaseError(
+            f"{path}: no such hydrodynamic database (expected a file, or one of "
+            f"the shipped names {sorted(SHIPPED)})"
+        )
     return path
 
 
@@ -144,15 +176,19 @@ def _heave(da, source, name):
     for dim in ("radiating_dof", "influenced_dof"):
         if dim in da.dims:
             if DOF not in da[dim].values:
-                raise DatabaseError(f"{source}: variable '{name}' has no '{DOF}' entry along "
-                                    f"'{dim}' (found {list(map(str, da[dim].values))})")
+                raise DatabaseError(
+                    f"{source}: variable '{name}' has no '{DOF}' entry along "
+                    f"'{dim}' (found {list(map(str, da[dim].values))})"
+                )
             da = da.sel({dim: DOF})
     if "wave_direction" in da.dims:
         da = da.isel(wave_direction=0)
     extra = [d for d in da.dims if d != "omega" and da.sizes[d] > 1]
     if extra:
-        raise DatabaseError(f"{source}: variable '{name}' has unexpected dimensions {extra}; "
-                            "expected a single body, depth, rho and g")
+        raise DatabaseError(
+            f"{source}: variable '{name}' has unexpected dimensions {extra}; "
+            "expected a single body, depth, rho and g"
+        )
     return da.squeeze(drop=True)
 
 
@@ -179,21 +215,28 @@ def read_capytaine(path: str | Path) -> HydroDatabase:
         ds = ds.drop_dims("complex", errors="ignore") if "complex" in ds.dims else ds
     for var in ("omega",):
         if var not in ds.coords and var not in ds.variables:
-            raise DatabaseError(f"{path}: has no coordinate 'omega' (angular frequency [rad/s]);"
-                                " expected a capytaine dataset")
+            raise DatabaseError(
+                f"{path}: has no coordinate 'omega' (angular frequency [rad/s]);"
+                " expected a capytaine dataset"
+            )
     for var in ("added_mass", "radiation_damping"):
         if var not in ds.data_vars:
-            raise DatabaseError(f"{path}: has no variable '{var}'; expected a capytaine dataset "
-                                "with 'added_mass' and 'radiation_damping' over 'omega'")
+            raise DatabaseError(
+                f"{path}: has no variable '{var}'; expected a capytaine dataset "
+                "with 'added_mass' and 'radiation_damping' over 'omega'"
+            )
     omega_all = np.asarray(ds["omega"].values, dtype=float)
     if np.any(np.diff(omega_all) <= 0):
         i = int(np.argmax(np.diff(omega_all) <= 0))
-        raise DatabaseError(f"{path}: variable 'omega' must be strictly increasing, but "
-                            f"omega[{i + 1}]={omega_all[i + 1]:g} follows "
-                            f"omega[{i}]={omega_all[i]:g}")
+        raise DatabaseError(
+            f"{path}: variable 'omega' must be strictly increasing, but "
+            f"omega[{i + 1}]={omega_all[i + 1]:g} follows "
+            f"omega[{i}]={omega_all[i]:g}"
+        )
     added = np.asarray(_heave(ds["added_mass"], path, "added_mass").values, dtype=float)
-    damping = np.asarray(_heave(ds["radiation_damping"], path, "radiation_damping").values,
-                         dtype=float)
+    damping = np.asarray(
+        _heave(ds["radiation_damping"], path, "radiation_damping").values, dtype=float
+    )
     excitation = None
     if "excitation_force" in ds.data_vars:
         excitation = np.asarray(_heave(ds["excitation_force"], path, "excitation_force").values)
@@ -211,8 +254,9 @@ def read_capytaine(path: str | Path) -> HydroDatabase:
         if k.size == 1:
             stiffness = float(k[0])
         else:  # a dof x dof matrix
-            stiffness = float(_heave(ds["hydrostatic_stiffness"], path,
-                                     "hydrostatic_stiffness").values)
+            stiffness = float(
+                _heave(ds["hydrostatic_stiffness"], path, "hydrostatic_stiffness").values
+            )
 
     def scalar(key, default):
         if key in ds.coords or key in ds.data_vars:
@@ -220,12 +264,18 @@ def read_capytaine(path: str | Path) -> HydroDatabase:
         return float(ds.attrs.get(key, default))
 
     return HydroDatabase(
-        omega=omega_all[keep], added_mass=added[keep], radiation_damping=damping[keep],
+        omega=omega_all[keep],
+        added_mass=added[keep],
+        radiation_damping=damping[keep],
         excitation_force=None if excitation is None else excitation[keep],
-        added_mass_inf=a_inf, hydrostatic_stiffness=stiffness,
-        rho=scalar("rho", 1025.0), g=scalar("g", 9.81),
-        name=str(ds.attrs.get("body_name", path.stem)), source=str(path),
-        recommended_cutoff=(float(ds.attrs["recommended_cutoff"])
-                            if "recommended_cutoff" in ds.attrs else None),
+        added_mass_inf=a_inf,
+        hydrostatic_stiffness=stiffness,
+        rho=scalar("rho", 1025.0),
+        g=scalar("g", 9.81),
+        name=str(ds.attrs.get("body_name", path.stem)),
+        source=str(path),
+        recommended_cutoff=(
+            float(ds.attrs["recommended_cutoff"]) if "recommended_cutoff" in ds.attrs else None
+        ),
         attrs={k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
     )

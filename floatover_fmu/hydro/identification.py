@@ -46,8 +46,12 @@ from scipy import linalg
 
 from floatover_fmu.errors import IdentificationError
 from floatover_fmu.hydro.database import HydroDatabase
-from floatover_fmu.hydro.irf import (ImpulseResponse, default_time_grid, estimate_added_mass_inf,
-                                     impulse_response)
+from floatover_fmu.hydro.irf import (
+    ImpulseResponse,
+    default_time_grid,
+    estimate_added_mass_inf,
+    impulse_response,
+)
 
 #: an automatic fit takes the lowest order whose B and A errors are both below this
 AUTO_ORDER_TOLERANCE = 0.02
@@ -113,7 +117,7 @@ def kung(h, dt, order):
     m = len(h) // 2
     if not 1 <= order <= m:
         raise IdentificationError(f"order={order} must be between 1 and {m} for {len(h)} samples")
-    hankel = linalg.hankel(h[:m], h[m - 1:2 * m - 1])
+    hankel = linalg.hankel(h[:m], h[m - 1 : 2 * m - 1])
     u, s, vt = linalg.svd(hankel)
     root = np.sqrt(s[:order])
     obs = u[:, :order] * root
@@ -126,11 +130,13 @@ def to_continuous(a_d, b_d, c_d, dt):
     """Impulse-invariant continuous model: ``A = logm(A_d)/dt``; IdentificationError if none."""
     lam = np.linalg.eigvals(a_d)
     if np.any(np.abs(lam) >= 1.0):
-        raise IdentificationError(f"discrete realization has {int(np.sum(np.abs(lam) >= 1))} "
-                                  "unstable poles")
+        raise IdentificationError(
+            f"discrete realization has {int(np.sum(np.abs(lam) >= 1))} unstable poles"
+        )
     if np.any((np.abs(lam.imag) < 1e-12) & (lam.real <= 0)):
-        raise IdentificationError("discrete realization has a pole on the negative real axis "
-                                  "(no real matrix logarithm)")
+        raise IdentificationError(
+            "discrete realization has a pole on the negative real axis (no real matrix logarithm)"
+        )
     a = linalg.logm(a_d)
     return np.real(a) / dt, np.asarray(b_d, float), np.asarray(c_d, float)
 
@@ -205,9 +211,23 @@ class RadiationFit:
     database: HydroDatabase
 
 
-def _passivity_grid(cutoff):
-    return np.unique(np.r_[np.linspace(0, 3 * cutoff, 3000)[1:],
-                           np.geomspace(1e-3 * cutoff, 1e3 * cutoff, 2000)])
+def _passivity_grid(cutoff, poles):
+    """Where Re K(jw) is checked: w = 0, a log grid over eight decades, a fine linear grid
+    over the data, and a dense grid across each resonance |Im p| +- 5 |Re p|."""
+    around = [
+        np.linspace(max(0.0, abs(p.imag) - 5 * abs(p.real)), abs(p.imag) + 5 * abs(p.real), 200)
+        for p in poles
+    ]
+    return np.unique(
+        np.concatenate(
+            [
+                [0.0],
+                np.geomspace(1e-5 * cutoff, 1e3 * cutoff, 3000),
+                np.linspace(0, 3 * cutoff, 3000),
+                *around,
+            ]
+        )
+    )
 
 
 def _evaluate(model, irf, db, a_inf, cutoff, kung_order, a_inf_source):
@@ -219,36 +239,57 @@ def _evaluate(model, irf, db, a_inf, cutoff, kung_order, a_inf_source):
     h_model = model.impulse(irf.t)
     r2 = 1.0 - np.sum((irf.h - h_model) ** 2) / np.sum((irf.h - irf.h.mean()) ** 2)
     poles = model.poles
-    re_min = float(np.min(model.frequency_response(_passivity_grid(cutoff)).real))
+    re_min = float(np.min(model.frequency_response(_passivity_grid(cutoff, poles)).real))
     return FitReport(
-        order=model.order, irf_r2=float(r2), B_max_rel_err=float(b_err),
-        A_max_rel_err=float(a_err), stable=bool(np.all(poles.real < 0)),
-        passive=re_min >= 0, passivity_enforced=False, feedthrough_added=0.0,
-        poles=sorted(poles, key=lambda p: (p.real, p.imag)), A_inf=float(a_inf),
-        A_inf_source=a_inf_source, hydrostatic_stiffness=db.hydrostatic_stiffness,
-        cutoff=float(cutoff), tail_exponent=irf.tail.p, dt=irf.dt, n_samples=len(irf.t),
-        kung_order=kung_order), re_min
+        order=model.order,
+        irf_r2=float(r2),
+        B_max_rel_err=float(b_err),
+        A_max_rel_err=float(a_err),
+        stable=bool(np.all(poles.real < 0)),
+        passive=re_min >= 0,
+        passivity_enforced=False,
+        feedthrough_added=0.0,
+        poles=sorted(poles, key=lambda p: (p.real, p.imag)),
+        A_inf=float(a_inf),
+        A_inf_source=a_inf_source,
+        hydrostatic_stiffness=db.hydrostatic_stiffness,
+        cutoff=float(cutoff),
+        tail_exponent=irf.tail.p,
+        dt=irf.dt,
+        n_samples=len(irf.t),
+        kung_order=kung_order,
+    ), re_min
 
 
 def _enforce_passivity(model, report, re_min, irf, db, cutoff):
     """Add the feedthrough ``D = -min Re K`` and re-evaluate; say what changed."""
     d = -re_min * (1 + 1e-6)
     passive = StateSpace(model.A, model.B, model.C, model.D + d)
-    new, _ = _evaluate(passive, irf, db, report.A_inf, cutoff, report.kung_order,
-                       report.A_inf_source)
+    new, _ = _evaluate(
+        passive, irf, db, report.A_inf, cutoff, report.kung_order, report.A_inf_source
+    )
     new.passivity_enforced, new.feedthrough_added = True, float(d)
     new.passive = True
     peak = float(np.max(db.radiation_damping))
-    new.notes.append(f"min Re K(jw) was {re_min:.4g} N s/m ({re_min / peak:.2%} of peak B); "
-                     f"feedthrough D = {d:.4g} N s/m added, B error {report.B_max_rel_err:.4f} "
-                     f"-> {new.B_max_rel_err:.4f}")
+    new.notes.append(
+        f"min Re K(jw) was {re_min:.4g} N s/m ({re_min / peak:.2%} of peak B); "
+        f"feedthrough D = {d:.4g} N s/m added, B error {report.B_max_rel_err:.4f} "
+        f"-> {new.B_max_rel_err:.4f}"
+    )
     return passive, new
 
 
-def fit_radiation(db: HydroDatabase, order: int | None = None, cutoff: float | None = None, *,
-                  max_order: int = 10, tolerance: float = AUTO_ORDER_TOLERANCE,
-                  added_mass_inf: float | None = None, nyquist_factor: float = 6.0,
-                  max_samples: int = 400) -> RadiationFit:
+def fit_radiation(
+    db: HydroDatabase,
+    order: int | None = None,
+    cutoff: float | None = None,
+    *,
+    max_order: int = 10,
+    tolerance: float = AUTO_ORDER_TOLERANCE,
+    added_mass_inf: float | None = None,
+    nyquist_factor: float = 6.0,
+    max_samples: int = 400,
+) -> RadiationFit:
     """Identify the radiation state-space model of a heave database.
 
     Parameters
@@ -270,8 +311,14 @@ def fit_radiation(db: HydroDatabase, order: int | None = None, cutoff: float | N
         given it is estimated from eq. (3a).
     """
     cutoff = db.default_cutoff if cutoff is None else float(cutoff)
-    t = default_time_grid(db.omega, db.radiation_damping, cutoff,
-                          nyquist_factor=nyquist_factor, max_samples=max_samples)
+    db.check_damping(cutoff)
+    t = default_time_grid(
+        db.omega,
+        db.radiation_damping,
+        cutoff,
+        nyquist_factor=nyquist_factor,
+        max_samples=max_samples,
+    )
     irf = impulse_response(db.omega, db.radiation_damping, t, cutoff)
     if added_mass_inf is not None:
         a_inf, source = float(added_mass_inf), "override"
@@ -291,8 +338,10 @@ def fit_radiation(db: HydroDatabase, order: int | None = None, cutoff: float | N
         except IdentificationError as exc:
             kung_order -= 1
             if kung_order < top:
-                raise IdentificationError(f"{db.source}: no stable realization of order >= {top}"
-                                          f" from the impulse response ({exc})") from None
+                raise IdentificationError(
+                    f"{db.source}: no stable realization of order >= {top}"
+                    f" from the impulse response ({exc})"
+                ) from None
     table, fits = [], []
     for r in orders:
         ar, br, cr, _ = balanced_truncation(a, b, c, r)
@@ -305,11 +354,17 @@ def fit_radiation(db: HydroDatabase, order: int | None = None, cutoff: float | N
     if order is not None:
         pick = 0
     else:
-        ok = [i for i, rep in enumerate(table) if rep.stable
-              and max(rep.B_max_rel_err, rep.A_max_rel_err) < tolerance]
+        ok = [
+            i
+            for i, rep in enumerate(table)
+            if rep.stable and max(rep.B_max_rel_err, rep.A_max_rel_err) < tolerance
+        ]
         stable = [i for i, rep in enumerate(table) if rep.stable] or [0]
-        pick = ok[0] if ok else min(stable, key=lambda i: max(table[i].B_max_rel_err,
-                                                               table[i].A_max_rel_err))
+        pick = (
+            ok[0]
+            if ok
+            else min(stable, key=lambda i: max(table[i].B_max_rel_err, table[i].A_max_rel_err))
+        )
     if not table[pick].stable:
         raise IdentificationError(f"{db.source}: the order-{table[pick].order} model is unstable")
     return RadiationFit(fits[pick], irf, table[pick], table, db)

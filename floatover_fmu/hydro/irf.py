@@ -78,12 +78,16 @@ def fit_tail(omega, damping, cutoff, band_fraction=0.3):
         band[np.flatnonzero(inside)[-3:]] = True
     w, b = omega[band], damping[band]
     if np.any(b <= 0):
-        raise IdentificationError(f"radiation_damping must be > 0 near the cut-off s={cutoff:g} "
-                                  "rad/s to fit the tail of eq. (5); lower the cut-off")
+        raise IdentificationError(
+            f"radiation_damping must be > 0 near the cut-off s={cutoff:g} "
+            "rad/s to fit the tail of eq. (5); lower the cut-off"
+        )
     slope = np.polyfit(np.log(w), np.log(b), 1)[0]
     p = float(np.clip(-slope, *TAIL_EXPONENT_BOUNDS))
     b_s = float(PchipInterpolator(omega, damping)(cutoff))
-    return Tail(cutoff=float(cutoff), beta=b_s * cutoff**p, p=p, fit_band=(float(w[0]), float(w[-1])))
+    return Tail(
+        cutoff=float(cutoff), beta=b_s * cutoff**p, p=p, fit_band=(float(w[0]), float(w[-1]))
+    )
 
 
 def _filon_cos(w, f, t):
@@ -97,7 +101,8 @@ def _filon_cos(w, f, t):
     ts = np.where(small, 1.0, t)
     # int (f0 + slope (w - w0)) cos(w t) dw = [f sin(wt)/t + slope cos(wt)/t^2]
     exact = (f1 * np.sin(w1 * ts) - f0 * np.sin(w0 * ts)) / ts + slope * (
-        np.cos(w1 * ts) - np.cos(w0 * ts)) / ts**2
+        np.cos(w1 * ts) - np.cos(w0 * ts)
+    ) / ts**2
     # small t dw: midpoint expansion to 2nd order keeps full precision
     wm, fm = 0.5 * (w0 + w1), 0.5 * (f0 + f1)
     c, s = np.cos(wm * t), np.sin(wm * t)
@@ -118,8 +123,9 @@ class ImpulseResponse:
         return float(self.t[1] - self.t[0])
 
 
-def impulse_response(omega, damping, t, cutoff=None, *, tail: Tail | None = None,
-                     points_per_interval=16):
+def impulse_response(
+    omega, damping, t, cutoff=None, *, tail: Tail | None = None, points_per_interval=16
+):
     """h(t) by eq. (5).
 
     Parameters
@@ -144,31 +150,43 @@ def impulse_response(omega, damping, t, cutoff=None, *, tail: Tail | None = None
     omega, damping = np.asarray(omega, float), np.asarray(damping, float)
     cutoff = float(omega[-1] if cutoff is None else cutoff)
     if not omega[0] < cutoff <= omega[-1] * (1 + 1e-12):
-        raise IdentificationError(f"cutoff={cutoff:g} rad/s must lie in the data's range "
-                                  f"({omega[0]:g}, {omega[-1]:g}] rad/s")
+        raise IdentificationError(
+            f"cutoff={cutoff:g} rad/s must lie in the data's range "
+            f"({omega[0]:g}, {omega[-1]:g}] rad/s"
+        )
     tail = tail or fit_tail(omega, damping, cutoff)
     if omega[0] > 0:
         omega, damping = np.r_[0.0, omega], np.r_[0.0, damping]
     spline = PchipInterpolator(omega, damping)
     inside = omega[omega < cutoff]
-    grid = np.unique(np.r_[np.linspace(inside[:-1], inside[1:], points_per_interval,
-                                       endpoint=False, axis=1).ravel() if inside.size > 1
-                           else [], inside, cutoff])
+    grid = np.unique(
+        np.r_[
+            np.linspace(
+                inside[:-1], inside[1:], points_per_interval, endpoint=False, axis=1
+            ).ravel()
+            if inside.size > 1
+            else [],
+            inside,
+            cutoff,
+        ]
+    )
     h = _filon_cos(grid, spline(grid), t)
     # tail on a geometric grid (Filon is exact for linear pieces whatever t is, so the grid
     # need only follow the power law's curvature) up to where the remainder
     # beta W^(1-p)/(p-1) is below 1e-9 of the whole integral of B
     total = np.trapezoid(spline(grid), grid) + tail.beta * cutoff ** (1 - tail.p) / (tail.p - 1)
-    w_end = cutoff
+    w_end = 2 * cutoff
     while tail.beta * w_end ** (1 - tail.p) / (tail.p - 1) > 1e-9 * total and w_end < 1e6 * cutoff:
         w_end *= 2
-    wt = cutoff * (w_end / cutoff) ** np.linspace(0.0, 1.0, 1000)
-    h += _filon_cos(wt, tail(wt), t)
+    if tail.beta > 0:
+        wt = cutoff * (w_end / cutoff) ** np.linspace(0.0, 1.0, 1000)
+        h += _filon_cos(wt, tail(wt), t)
     return ImpulseResponse(t=np.asarray(t, float), h=2.0 / np.pi * h, tail=tail)
 
 
-def default_time_grid(omega, damping, cutoff, *, rel_level=2e-3, max_samples=400,
-                      nyquist_factor=6.0):
+def default_time_grid(
+    omega, damping, cutoff, *, rel_level=2e-3, max_samples=400, nyquist_factor=6.0
+):
     """Sampling for h(t): dt resolves the cut-off (pi/dt = 6 s), length covers the decay.
 
     The length is 1.5 times the last time |h| exceeds ``rel_level`` of its peak,

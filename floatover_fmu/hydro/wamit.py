@@ -40,16 +40,26 @@ def _rows(path: Path, n_fields: int, optional_fields: int, names: str):
         try:
             values = [float(p.replace("D", "E").replace("d", "e")) for p in parts]
         except ValueError:
-            raise DatabaseError(f"{path}: line {number}: expected numbers ({names}), "
-                                f"got {line.strip()!r}") from None
+            raise DatabaseError(
+                f"{path}: line {number}: expected numbers ({names}), got {line.strip()!r}"
+            ) from None
         if len(values) not in (n_fields, n_fields - optional_fields):
-            raise DatabaseError(f"{path}: line {number}: expected {n_fields} fields ({names}), "
-                                f"got {len(values)}: {line.strip()!r} (truncated line?)")
+            raise DatabaseError(
+                f"{path}: line {number}: expected {n_fields} fields ({names}), "
+                f"got {len(values)}: {line.strip()!r} (truncated line?)"
+            )
         yield number, values
 
 
-def read_wamit(path_1: str | Path, path_3: str | Path | None = None, *, rho: float = 1025.0,
-               g: float = 9.81, ulen: float = 1.0, name: str | None = None) -> HydroDatabase:
+def read_wamit(
+    path_1: str | Path,
+    path_3: str | Path | None = None,
+    *,
+    rho: float = 1025.0,
+    g: float = 9.81,
+    ulen: float = 1.0,
+    name: str | None = None,
+) -> HydroDatabase:
     """Read heave added mass, damping and excitation from WAMIT output files.
 
     Parameters
@@ -79,22 +89,33 @@ def read_wamit(path_1: str | Path, path_3: str | Path | None = None, *, rho: flo
             a_inf = rho * ulen**3 * coef[0]
         elif per > 0:
             if len(coef) != 2:
-                raise DatabaseError(f"{path_1}: line {number}: expected 5 fields "
-                                    "(PER I J Abar Bbar) at a finite period, got 4")
+                raise DatabaseError(
+                    f"{path_1}: line {number}: expected 5 fields "
+                    "(PER I J Abar Bbar) at a finite period, got 4"
+                )
             omega = 2 * np.pi / per
             radiation[omega] = (rho * ulen**3 * coef[0], rho * ulen**3 * omega * coef[1])
     if len(radiation) < 4:
-        raise DatabaseError(f"{path_1}: has {len(radiation)} finite-period heave (3, 3) rows, "
-                            "expected at least 4")
+        raise DatabaseError(
+            f"{path_1}: has {len(radiation)} finite-period heave (3, 3) rows, expected at least 4"
+        )
     omega = np.array(sorted(radiation))
     added = np.array([radiation[w][0] for w in omega])
     damping = np.array([radiation[w][1] for w in omega])
     excitation = None
     if path_3 is not None:
         excitation = _read_3(Path(path_3), omega, rho, g, ulen)
-    return HydroDatabase(omega=omega, added_mass=added, radiation_damping=damping,
-                         excitation_force=excitation, added_mass_inf=a_inf, rho=rho, g=g,
-                         name=name or path_1.stem, source=str(path_1))
+    return HydroDatabase(
+        omega=omega,
+        added_mass=added,
+        radiation_damping=damping,
+        excitation_force=excitation,
+        added_mass_inf=a_inf,
+        rho=rho,
+        g=g,
+        name=name or path_1.stem,
+        source=str(path_1),
+    )
 
 
 def _read_3(path, omega, rho, g, ulen):
@@ -107,8 +128,10 @@ def _read_3(path, omega, rho, g, ulen):
             force[2 * np.pi / per] = rho * g * ulen**2 * (re - 1j * im)
     missing = [w for w in omega if not any(np.isclose(w, k, rtol=1e-9) for k in force)]
     if missing:
-        raise DatabaseError(f"{path}: has no heave excitation at period "
-                            f"{2 * np.pi / missing[0]:.6g} s, which the .1 file has")
+        raise DatabaseError(
+            f"{path}: has no heave excitation at period "
+            f"{2 * np.pi / missing[0]:.6g} s, which the .1 file has"
+        )
     keys = np.array(sorted(force))
     return np.array([force[keys[np.argmin(abs(keys - w))]] for w in omega])
 
@@ -122,17 +145,23 @@ def write_wamit(db: HydroDatabase, stem: str | Path, *, ulen: float = 1.0) -> tu
     p1, p3 = stem.with_suffix(".1"), stem.with_suffix(".3")
     lines = []
     if db.added_mass_inf is not None:
-        lines.append(f"{0.0:14.6E} {HEAVE:5d} {HEAVE:5d} {db.added_mass_inf / (db.rho * ulen**3):14.6E}")
-    for w, a, b in sorted(zip(db.omega, db.added_mass, db.radiation_damping), reverse=True):
+        lines.append(
+            f"{0.0:14.6E} {HEAVE:5d} {HEAVE:5d} {db.added_mass_inf / (db.rho * ulen**3):14.6E}"
+        )
+    for w, a, b in sorted(zip(db.omega, db.added_mass, db.radiation_damping, strict=False), reverse=True):
         per = 2 * np.pi / w
-        lines.append(f"{per:14.6E} {HEAVE:5d} {HEAVE:5d} {a / (db.rho * ulen**3):14.6E} "
-                     f"{b / (db.rho * ulen**3 * w):14.6E}")
+        lines.append(
+            f"{per:14.6E} {HEAVE:5d} {HEAVE:5d} {a / (db.rho * ulen**3):14.6E} "
+            f"{b / (db.rho * ulen**3 * w):14.6E}"
+        )
     p1.write_text("\n".join(lines) + "\n")
     lines = []
     if db.excitation_force is not None:
-        for w, x in sorted(zip(db.omega, db.excitation_force), reverse=True):
+        for w, x in sorted(zip(db.omega, db.excitation_force, strict=False), reverse=True):
             xbar = np.conj(x) / (db.rho * db.g * ulen**2)
-            lines.append(f"{2 * np.pi / w:14.6E} {0.0:14.6E} {HEAVE:5d} {abs(xbar):14.6E} "
-                         f"{np.degrees(np.angle(xbar)):14.6E} {xbar.real:14.6E} {xbar.imag:14.6E}")
+            lines.append(
+                f"{2 * np.pi / w:14.6E} {0.0:14.6E} {HEAVE:5d} {abs(xbar):14.6E} "
+                f"{np.degrees(np.angle(xbar)):14.6E} {xbar.real:14.6E} {xbar.imag:14.6E}"
+            )
     p3.write_text("\n".join(lines) + "\n")
     return p1, p3

@@ -1,0 +1,257 @@
+"""Exact solver for piecewise-linear systems under harmonic forcing.
+
+Between contact events every system of the paper is linear and time-invariant
+with a harmonic force. With the state augmented by ``c = cos(w t + theta)``,
+``s = sin(w t + theta)`` and a constant 1, each contact mode ``k`` is
+``X' = M_k X`` and the transition over a time ``tau`` is ``expm(M_k tau)``:
+exact, whatever the step. Contact starts and ends where a linear gap function
+``g(X) = L . X`` changes sign (contact while ``g < 0``). Crossings are found on
+that exact solution:
+
+* every step of length h is checked at h/4, h/2, 3h/4 and h (one 4 x n
+  product with precomputed ``L expm(M_k tau_i)``), which also catches a short
+  contact that starts and ends inside one step when it spans a quarter step;
+* the crossing is bracketed there and refined by the Illinois method on the
+  modal form ``g(tau) = Re sum_j a_j exp(lambda_j tau)`` to a time tolerance
+  (1e-9 s by default); the state at the crossing is ``expm(M_k tau*) X``.
+
+The time grid is ``t_n = t0 + n h`` with integer n.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+from floatover_fmu.errors import FloatoverError
+
+FREE, CONTACT = 0, 1
+
+
+class SolverError(FloatoverError, RuntimeError):
+    """The exact solver cannot proceed (for example, too many events in one step)."""
+
+
+@dataclass(frozen=True)
+class Event:
+    """A contact entry (``direction = +1``) or exit (``-1``) at time ``t`` [s]."""
+
+    t: float
+    direction: int
+    state: np.ndarray
+
+
+@dataclass
+class Trajectory:
+    """States on the grid and the events between them.
+
+    ``t`` [s] has one entry per recorded step, ``x`` the physical states
+    (without the forcing and constant states), ``mode`` the contact mode at
+    each recorded time.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    mode: np.ndarray
+    events: list = field(default_factory=list)
+
+
+def augment(a, b_const, e_force, force_amplitude, omega):
+    """The augmented generator ``[[A, f e (on s), b], [harmonic block], [0]]``.
+
+    Parameters
+    ----------
+    a : (n, n) ndarray
+        State matrix of the mode.
+    b_const : (n,) ndarray
+        Constant term of the mode (for example ``-k_lmu * gap / m``).
+    e_force : (n,) ndarray
+        Where the unit harmonic force enters (``1/m`` at the velocity row).
+    force_amplitude : float
+        f [N]; the force is ``f sin(w t + theta)``.
+    omega : float
+        w [rad/s].
+    """
+    n = a.shape[0]
+    m = np.zeros((n + 3, n + 3))
+    m[:n, :n] = a
+    m[:n, n + 1] = force_amplitude * np.asarray(e_force)
+    m[:n, n + 2] = b_const
+    m[n, n + 1] = -omega  # c' = -w s
+    m[n + 1, n] = omega  # s' = w c
+    return m
+
+
+class _Mode:
+    """Precomputed transitions and modal form of one contact mode."""
+
+    def __init__(self, m, gap_row, h):
+        self.m = m
+        self.gap_row = gap_row
+        self.phi_h = expm(m * h)
+        taus = h * np.array([0.25, 0.5, 0.75, 1.0])
+        self.taus = taus
+        self.probe = np.array([gap_row @ expm(m * tau) for tau in taus])
+        lam, vec = np.linalg.eig(m)
+        self.modal = np.linalg.cond(vec) < 1e8
+        if self.modal:
+            self.lam, self.left, self.vinv = lam, gap_row @ vec, np.linalg.inv(vec)
+
+    def gap_at(self, x0, tau):
+        if self.modal:
+            return float(np.real(np.sum(self.left * (self.vinv @ x0) * np.exp(self.lam * tau))))
+        return float(self.gap_row @ expm(self.m * tau) @ x0)
+
+
+class PiecewiseLinearSystem:
+    """A two-mode (free / contact) linear system with harmonic forcing, solved exactly.
+
+    Parameters
+    ----------
+    free, contact : (n+3, n+3) ndarray
+        Augmented generators (see :func:`augment`) without and with contact.
+    gap_row : (n+3,) ndarray
+        ``g(X) = gap_row . X``; contact while ``g < 0``.
+    omega, phase : float
+        Forcing frequency [rad/s] and phase theta [rad].
+    names : list of str
+        Names of the n physical states.
+    """
+
+    def __init__(self, free, contact, gap_row, omega, phase=0.0, names=None):
+        self.generators = (np.asarray(free, float), np.asarray(contact, float))
+        self.gap_row = np.asarray(gap_row, float)
+        self.omega, self.phase = float(omega), float(phase)
+        self.n = self.generators[0].shape[0] - 3
+        self.names = list(names) if names is not None else [f"x{i}" for i in range(self.n)]
+        self._modes, self._h = None, None
+
+    def augmented(self, x, t):
+        wt = self.omega * t + self.phase
+        return np.r_[np.asarray(x, float), np.cos(wt), np.sin(wt), 1.0]
+
+    def mode_of(self, state, direction_hint=None):
+        g = float(self.gap_row @ state)
+        if g < 0:
+            return CONTACT
+        if g > 0:
+            return FREE
+        rate = float(self.gap_row @ self.generators[FREE] @ state)
+        return CONTACT if rate < 0 else FREE
+
+    def simulate(
+        self, x0, t_end, h, *, t0=0.0, record_from=None, time_tol=1e-9, max_events_per_step=50
+    ):
+        """Integrate from ``x0`` at ``t0`` to ``t_end`` on the grid ``t0 + n h``.
+
+        Parameters
+        ----------
+        x0 : (n,) ndarray
+            Initial physical state.
+        t_end : float
+            End time [s]; rounded to a whole number of steps.
+        h : float
+            Grid step [s]; accuracy does not depend on it, event detection does
+            (a contact shorter than about h/4 may be missed).
+        record_from : float, optional
+            Record states and events from this time on (default ``t0``).
+        time_tol : float
+            Event time tolerance [s].
+        """
+        if self._h != h:
+            self._modes = [_Mode(m, self.gap_row, h) for m in self.generators]
+            self._h = h
+        n_steps = int(round((t_end - t0) / h))
+        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
+        n_rec = n_steps + 1 - first
+        xs = np.empty((max(n_rec, 0), self.n))
+        modes = np.empty(max(n_rec, 0), dtype=np.int8)
+        events = []
+        state = self.augmented(x0, t0)
+        mode = self.mode_of(state)
+        if first == 0:
+            xs[0], modes[0] = state[: self.n], mode
+        sign = (1.0, -1.0)  # g * sign >= 0 inside the mode
+        for step in range(n_steps):
+            t_start = t0 + step * h
+            m = self._modes[mode]
+            probes = m.probe @ state * sign[mode]
+            if probes.min() >= 0.0:
+                state = m.phi_h @ state
+            else:
+                state, mode = self._step_with_events(
+                    state,
+                    mode,
+                    t_start,
+                    h,
+                    time_tol,
+                    events if step + 1 > first else None,
+                    max_events_per_step,
+                )
+            k = step + 1 - first
+            if k >= 0:
+                xs[k], modes[k] = state[: self.n], mode
+        t = t0 + h * np.arange(first, n_steps + 1)
+        return Trajectory(t=t, x=xs, mode=modes, events=events)
+
+    def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events):
+        sign = (1.0, -1.0)
+        elapsed = 0.0
+        for _ in range(max_events):
+            remaining = h - elapsed
+            m = self._modes[mode]
+            if remaining <= time_tol:
+                return expm(m.m * remaining) @ state, mode
+            taus = remaining * np.array([0.25, 0.5, 0.75, 1.0])
+            values = np.array([m.gap_at(state, tau) for tau in taus]) * sign[mode]
+            outside = np.flatnonzero(values < 0)
+            if outside.size == 0:
+                return expm(m.m * remaining) @ state, mode
+            hi = taus[outside[0]]
+            lo = taus[outside[0] - 1] if outside[0] > 0 else 0.0
+            tau = self._illinois(m, state, lo, hi, mode, time_tol)
+            state = expm(m.m * tau) @ state
+            elapsed += tau
+            mode = 1 - mode
+            if events is not None:
+                events.append(
+                    Event(
+                        t=t_start + elapsed,
+                        direction=+1 if mode == CONTACT else -1,
+                        state=state[: self.n].copy(),
+                    )
+                )
+        raise SolverError(
+            f"more than {max_events} contact events in one step at "
+            f"t = {t_start:.6g} s; reduce the step"
+        )
+
+    @staticmethod
+    def _illinois(m, state, lo, hi, mode, tol):
+        """Root of g on [lo, hi] where g is inside the mode at lo (or ~0) and outside at hi."""
+        s = 1.0 if mode == FREE else -1.0
+        f_lo = abs(m.gap_at(state, lo)) if lo == 0.0 else m.gap_at(state, lo) * s
+        f_hi = m.gap_at(state, hi) * s
+        side = 0
+        for _ in range(200):
+            if hi - lo <= tol:
+                break
+            x = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+            if not lo < x < hi:
+                x = 0.5 * (lo + hi)
+            f_x = m.gap_at(state, x) * s
+            if f_x < 0:
+                hi, f_hi = x, f_x
+                if side == -1:
+                    f_lo *= 0.5
+                side = -1
+            else:
+                lo, f_lo = x, f_x
+                if side == +1:
+                    f_hi *= 0.5
+                side = +1
+            if f_x == 0.0:
+                return x
+        return hi

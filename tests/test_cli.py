@@ -1,0 +1,75 @@
+"""The command line: JSON keys, exit codes and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+import xarray as xr
+
+from floatover_fmu.hydro.database import SHIPPED
+from orchestrator.cli import main
+
+REQUIRED = {
+    "order",
+    "irf_r2",
+    "B_max_rel_err",
+    "A_max_rel_err",
+    "stable",
+    "passive",
+    "A_inf",
+    "hydrostatic_stiffness",
+    "poles",
+}
+
+
+def test_fit_json(capsys, tmp_path):
+    png = tmp_path / "fit.png"
+    assert main(["hydro", "fit", "hemisphere", "--order", "5", "--json", "--plot", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert REQUIRED <= set(out)
+    assert out["order"] == 5 and len(out["poles"]) == 5
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True
+    )
+
+
+@pytest.fixture
+def bad_files(tmp_path):
+    ds = xr.open_dataset(SHIPPED["hemisphere"]).load()
+    no_damping = tmp_path / "no_damping.nc"
+    ds.drop_vars("radiation_damping").to_netcdf(no_damping)
+    shuffled = tmp_path / "shuffled.nc"
+    omega = ds.omega.values.copy()
+    omega[[1, 2]] = omega[[2, 1]]
+    ds.assign_coords(omega=omega).to_netcdf(shuffled)
+    truncated = tmp_path / "cut.1"
+    truncated.write_text("0.0 3 3 2.0\n6.28 3 3 1.0 0.1\n3.14 3 3 1.0\n")
+    return {
+        "missing": (tmp_path / "absent.nc", "no such hydrodynamic database"),
+        "no_damping": (no_damping, "has no variable 'radiation_damping'"),
+        "shuffled": (shuffled, "'omega' must be strictly increasing"),
+        "truncated": (truncated, "line 3: expected 5 fields"),
+    }
+
+
+@pytest.mark.parametrize("case", ["missing", "no_damping", "shuffled", "truncated"])
+def test_bad_input_is_one_line(bad_files, case):
+    """Exit 1, one line on stderr that names the file and the problem, no traceback."""
+    path, message = bad_files[case]
+    proc = run("hydro", "fit", str(path))
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("floatover: error: ") and str(path) in lines[0]
+    assert message in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_debug_shows_traceback(bad_files):
+    proc = run("--debug", "hydro", "fit", str(bad_files["missing"][0]))
+    assert proc.returncode == 1 and "Traceback" in proc.stderr and "DatabaseError" in proc.stderr
