@@ -70,8 +70,12 @@ def _half_prism_mesh(length, width_stern, width_bow, draft, nx, ny, nz):
             for j in range(n_j - 1)
         ]
 
-    faces += grid([[(x, h * e, -draft) for e in eta] for x, h in zip(xs, half, strict=False)])  # bottom
-    faces += grid([[(x, h, z) for z in zs] for x, h in zip(xs, half, strict=False)])  # side y = +half
+    faces += grid(
+        [[(x, h * e, -draft) for e in eta] for x, h in zip(xs, half, strict=False)]
+    )  # bottom
+    faces += grid(
+        [[(x, h, z) for z in zs] for x, h in zip(xs, half, strict=False)]
+    )  # side y = +half
     faces += grid([[(xs[0], half[0] * e, z) for e in eta] for z in zs])  # stern
     faces += grid([[(xs[-1], half[-1] * e, z) for e in eta] for z in zs])  # bow
     vertices, faces = np.array(vertices), np.array(faces)

@@ -148,7 +148,9 @@ def write_wamit(db: HydroDatabase, stem: str | Path, *, ulen: float = 1.0) -> tu
         lines.append(
             f"{0.0:14.6E} {HEAVE:5d} {HEAVE:5d} {db.added_mass_inf / (db.rho * ulen**3):14.6E}"
         )
-    for w, a, b in sorted(zip(db.omega, db.added_mass, db.radiation_damping, strict=False), reverse=True):
+    for w, a, b in sorted(
+        zip(db.omega, db.added_mass, db.radiation_damping, strict=False), reverse=True
+    ):
         per = 2 * np.pi / w
         lines.append(
             f"{per:14.6E} {HEAVE:5d} {HEAVE:5d} {a / (db.rho * ulen**3):14.6E} "

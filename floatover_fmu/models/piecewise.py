@@ -11,9 +11,11 @@ that exact solution:
 * every step of length h is checked at h/4, h/2, 3h/4 and h (one 4 x n
   product with precomputed ``L expm(M_k tau_i)``), which also catches a short
   contact that starts and ends inside one step when it spans a quarter step;
-* the crossing is bracketed there and refined by the Illinois method on the
-  modal form ``g(tau) = Re sum_j a_j exp(lambda_j tau)`` to a time tolerance
-  (1e-9 s by default); the state at the crossing is ``expm(M_k tau*) X``.
+* the crossing is bracketed there and refined by safeguarded Newton steps on
+  the modal form ``g(tau) = Re sum_j a_j exp(lambda_j tau)`` to a time
+  tolerance (1e-9 s by default); the state at the crossing is propagated in
+  the same modal form (the generator's eigenvector matrix is required to be
+  well conditioned, cond < 1e6, so this costs ~1e-10 relative at most).
 
 The time grid is ``t_n = t0 + n h`` with integer n.
 """
@@ -21,6 +23,7 @@ The time grid is ``t_n = t0 + n h`` with integer n.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import expm
@@ -28,14 +31,14 @@ from scipy.linalg import expm
 from floatover_fmu.errors import FloatoverError
 
 FREE, CONTACT = 0, 1
+_QUARTERS = np.array([0.25, 0.5, 0.75, 1.0])
 
 
 class SolverError(FloatoverError, RuntimeError):
     """The exact solver cannot proceed (for example, too many events in one step)."""
 
 
-@dataclass(frozen=True)
-class Event:
+class Event(NamedTuple):
     """A contact entry (``direction = +1``) or exit (``-1``) at time ``t`` [s]."""
 
     t: float
@@ -87,22 +90,30 @@ def augment(a, b_const, e_force, force_amplitude, omega):
 class _Mode:
     """Precomputed transitions and modal form of one contact mode."""
 
-    def __init__(self, m, gap_row, h):
+    def __init__(self, m, gap_row, h, sign):
         self.m = m
-        self.gap_row = gap_row
-        self.phi_h = expm(m * h)
+        n = m.shape[0]
         taus = h * np.array([0.25, 0.5, 0.75, 1.0])
-        self.taus = taus
-        self.probe = np.array([gap_row @ expm(m * tau) for tau in taus])
+        self.phi_h = expm(m * h)
+        # one product gives the next state and the signed gap at the four probe times
+        # (>= 0 while the state stays in this mode)
+        self.step = np.vstack([self.phi_h, [sign * gap_row @ expm(m * tau) for tau in taus]])
+        self.n = n
         lam, vec = np.linalg.eig(m)
-        self.modal = np.linalg.cond(vec) < 1e8
+        self.modal = np.linalg.cond(vec) < 1e6
         if self.modal:
-            self.lam, self.left, self.vinv = lam, gap_row @ vec, np.linalg.inv(vec)
+            self.lam, self.vec, self.vinv = lam, vec, np.linalg.inv(vec)
+            self.left = gap_row @ vec
+        self.gap_row = gap_row
 
-    def gap_at(self, x0, tau):
+    def gap_and_rate(self, coef, tau):
+        e = coef * np.exp(self.lam * tau)
+        return e.sum().real, (e @ self.lam).real
+
+    def propagate(self, x0, tau):
         if self.modal:
-            return float(np.real(np.sum(self.left * (self.vinv @ x0) * np.exp(self.lam * tau))))
-        return float(self.gap_row @ expm(self.m * tau) @ x0)
+            return (self.vec @ (np.exp(self.lam * tau) * (self.vinv @ x0))).real
+        return expm(self.m * tau) @ x0
 
 
 class PiecewiseLinearSystem:
@@ -161,7 +172,10 @@ class PiecewiseLinearSystem:
             Event time tolerance [s].
         """
         if self._h != h:
-            self._modes = [_Mode(m, self.gap_row, h) for m in self.generators]
+            self._modes = [
+                _Mode(m, self.gap_row, h, s)
+                for m, s in zip(self.generators, (1.0, -1.0), strict=True)
+            ]
             self._h = h
         n_steps = int(round((t_end - t0) / h))
         first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
@@ -173,18 +187,18 @@ class PiecewiseLinearSystem:
         mode = self.mode_of(state)
         if first == 0:
             xs[0], modes[0] = state[: self.n], mode
-        sign = (1.0, -1.0)  # g * sign >= 0 inside the mode
+        n = self.n
+        modes_ = self._modes
         for step in range(n_steps):
-            t_start = t0 + step * h
-            m = self._modes[mode]
-            probes = m.probe @ state * sign[mode]
-            if probes.min() >= 0.0:
-                state = m.phi_h @ state
+            m = modes_[mode]
+            y = m.step @ state
+            if min(y[m.n :].tolist()) >= 0.0:
+                state = y[: m.n]
             else:
                 state, mode = self._step_with_events(
                     state,
                     mode,
-                    t_start,
+                    t0 + step * h,
                     h,
                     time_tol,
                     events if step + 1 > first else None,
@@ -192,7 +206,8 @@ class PiecewiseLinearSystem:
                 )
             k = step + 1 - first
             if k >= 0:
-                xs[k], modes[k] = state[: self.n], mode
+                xs[k] = state[:n]
+                modes[k] = mode
         t = t0 + h * np.arange(first, n_steps + 1)
         return Trajectory(t=t, x=xs, mode=modes, events=events)
 
@@ -203,16 +218,23 @@ class PiecewiseLinearSystem:
             remaining = h - elapsed
             m = self._modes[mode]
             if remaining <= time_tol:
-                return expm(m.m * remaining) @ state, mode
-            taus = remaining * np.array([0.25, 0.5, 0.75, 1.0])
-            values = np.array([m.gap_at(state, tau) for tau in taus]) * sign[mode]
-            outside = np.flatnonzero(values < 0)
-            if outside.size == 0:
-                return expm(m.m * remaining) @ state, mode
-            hi = taus[outside[0]]
-            lo = taus[outside[0] - 1] if outside[0] > 0 else 0.0
-            tau = self._illinois(m, state, lo, hi, mode, time_tol)
-            state = expm(m.m * tau) @ state
+                return m.propagate(state, remaining), mode
+            if not m.modal:
+                raise SolverError("the exact solver needs a diagonalizable generator")
+            w = m.vinv @ state
+            coef = m.left * w
+            values = (np.exp(np.multiply.outer(remaining * _QUARTERS, m.lam)) @ coef).real
+            values = (values * sign[mode]).tolist()
+            first_out = next((i for i, v in enumerate(values) if v < 0), None)
+            if first_out is None:
+                return (m.vec @ (np.exp(m.lam * remaining) * w)).real, mode
+            hi, f_hi = remaining * _QUARTERS[first_out], values[first_out]
+            if first_out > 0:
+                lo, f_lo = remaining * _QUARTERS[first_out - 1], values[first_out - 1]
+            else:
+                lo, f_lo = 0.0, abs(coef.sum().real)
+            tau = self._find_root(m, coef, lo, f_lo, hi, f_hi, sign[mode], time_tol)
+            state = (m.vec @ (np.exp(m.lam * tau) * w)).real
             elapsed += tau
             mode = 1 - mode
             if events is not None:
@@ -229,29 +251,29 @@ class PiecewiseLinearSystem:
         )
 
     @staticmethod
-    def _illinois(m, state, lo, hi, mode, tol):
-        """Root of g on [lo, hi] where g is inside the mode at lo (or ~0) and outside at hi."""
-        s = 1.0 if mode == FREE else -1.0
-        f_lo = abs(m.gap_at(state, lo)) if lo == 0.0 else m.gap_at(state, lo) * s
-        f_hi = m.gap_at(state, hi) * s
-        side = 0
-        for _ in range(200):
-            if hi - lo <= tol:
-                break
-            x = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
-            if not lo < x < hi:
-                x = 0.5 * (lo + hi)
-            f_x = m.gap_at(state, x) * s
+    def _find_root(m, coef, lo, f_lo, hi, f_hi, s, tol):
+        """Crossing of g on [lo, hi]: g is inside the mode (s g >= 0) at lo, outside at hi.
+
+        ``f_lo``, ``f_hi`` are ``s g`` there. Newton steps from a secant guess, kept
+        inside the bracket (which shrinks with every evaluation); bisection when
+        Newton leaves it.
+        """
+        x = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+        for _ in range(100):
+            f_x, rate = m.gap_and_rate(coef, x)
+            f_x, rate = f_x * s, rate * s
             if f_x < 0:
-                hi, f_hi = x, f_x
-                if side == -1:
-                    f_lo *= 0.5
-                side = -1
+                hi = x
             else:
-                lo, f_lo = x, f_x
-                if side == +1:
-                    f_hi *= 0.5
-                side = +1
-            if f_x == 0.0:
-                return x
+                lo = x
+            if f_x == 0.0 or hi - lo <= tol:
+                return x if f_x == 0.0 else hi
+            step = f_x / rate if rate != 0 else np.inf
+            x_new = x - step
+            if not lo < x_new < hi:
+                x_new = 0.5 * (lo + hi)
+            elif abs(step) < 0.5 * tol:
+                # converged: land just outside the mode so the next mode starts consistent
+                return min(hi, x_new + 0.5 * tol) if f_x >= 0 else x_new
+            x = x_new
         return hi

@@ -83,7 +83,11 @@ def andreaus(p: Andreaus, forcing: Forcing) -> PiecewiseLinearSystem:
     return PiecewiseLinearSystem(
         augment(free, np.zeros(2), e, forcing.amplitude, forcing.omega),
         augment(contact, np.array([0.0, p.k2 * p.delta / m]), e, forcing.amplitude, forcing.omega),
-        gap_row, forcing.omega, forcing.phase, names=["x", "v"])
+        gap_row,
+        forcing.omega,
+        forcing.phase,
+        names=["x", "v"],
+    )
 
 
 @dataclass(frozen=True)
@@ -171,7 +175,11 @@ def one_body(body: Floating, contact: Contact, forcing: Forcing) -> PiecewiseLin
     return PiecewiseLinearSystem(
         augment(a, np.zeros(n), e, forcing.amplitude, forcing.omega),
         augment(a_c, b_c, e, forcing.amplitude, forcing.omega),
-        gap_row, forcing.omega, forcing.phase, names=names)
+        gap_row,
+        forcing.omega,
+        forcing.phase,
+        names=names,
+    )
 
 
 @dataclass(frozen=True)
@@ -193,8 +201,9 @@ class Deck:
         return 2.0 * self.damping_ratio * self.mass * np.sqrt(self.k_dsu / self.mass)
 
 
-def two_body(barge: Floating, deck: Deck, contact: Contact,
-             forcing: Forcing) -> PiecewiseLinearSystem:
+def two_body(
+    barge: Floating, deck: Deck, contact: Contact, forcing: Forcing
+) -> PiecewiseLinearSystem:
     """Eqs. (12)-(16): state ``[z, v, xi, z_D, v_D]``; contact while ``z_D <= -gap``."""
     a_b, inertia = _body_block(barge)
     nb = a_b.shape[0]
@@ -227,4 +236,8 @@ def two_body(barge: Floating, deck: Deck, contact: Contact,
     return PiecewiseLinearSystem(
         augment(a, np.zeros(n), e, forcing.amplitude, forcing.omega),
         augment(a_c, b_c, e, forcing.amplitude, forcing.omega),
-        gap_row, forcing.omega, forcing.phase, names=names)
+        gap_row,
+        forcing.omega,
+        forcing.phase,
+        names=names,
+    )
