@@ -10,6 +10,8 @@ import argparse
 import json
 import sys
 
+import numpy as np
+
 from floatover_fmu.errors import FloatoverError
 
 
@@ -47,6 +49,73 @@ def _hydro_fit(args) -> int:
             print(f"note: {note}")
         if args.plot:
             print(f"wrote {summary['plot']}")
+    return 0
+
+
+def _run_row(row, lyapunov=False, steps_per_period=64):
+    from floatover_fmu.models.reference import run_reference
+    from orchestrator.results import summarize
+
+    rec = run_reference(row, steps_per_period=steps_per_period)
+    lam = None
+    if lyapunov:
+        from floatover_fmu.models.lyapunov import largest_lyapunov
+        from floatover_fmu.models.reference import build_system
+
+        system, period, _ = build_system(row)
+        x0 = np.zeros(system.n)
+        x0[0], x0[1] = row.get("z0") or 0.0, row.get("v0") or 0.0
+        lam = largest_lyapunov(
+            system, x0, period, rec.meta["step"], transient=int(row.get("transient_periods") or 0)
+        )
+    return rec, summarize(rec, row["scenario_id"], lyapunov=lam)
+
+
+def _simulate(args) -> int:
+    from orchestrator.plotting import plot_run
+    from orchestrator.scenarios import find, read_scenarios
+
+    if args.mode != "monolithic":
+        raise FloatoverError(f"--mode {args.mode}: only 'monolithic' is available so far")
+    row = find(read_scenarios(args.csv), args.id, args.csv)
+    rec, summary = _run_row(
+        row,
+        lyapunov=args.lyapunov,
+        steps_per_period=max(args.steps_per_period, 256 if args.plot else 0),
+    )
+    if args.plot:
+        summary["plot"] = str(plot_run(rec, summary, args.plot))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(
+            f"{summary['scenario_id']}: {summary['motion']}, max LMU force "
+            f"{summary['max_lmu_force']:.4g} N, max penetration "
+            f"{summary['max_penetration']:.4g} m, {summary['wall_time_s']:.2f} s"
+        )
+        if args.plot:
+            print(f"wrote {summary['plot']}")
+    return 0
+
+
+def _bifurcation(args) -> int:
+    from tqdm import tqdm
+
+    from orchestrator.plotting import plot_bifurcation
+    from orchestrator.scenarios import ScenarioError, read_scenarios
+
+    rows = read_scenarios(args.csv)
+    if any(row.get(args.sweep) is None for row in rows):
+        raise ScenarioError(
+            args.csv, [f"column {args.sweep!r}: --sweep needs a value in every row"]
+        )
+    results = []
+    for row in tqdm(rows, desc="scenarios", unit="run"):
+        rec, summary = _run_row(row)
+        results.append((row, rec, summary))
+        tqdm.write(f"{row['scenario_id']}: {args.sweep}={row[args.sweep]:g} {summary['motion']}")
+    path = plot_bifurcation(results, args.sweep, args.plot)
+    print(f"wrote {path}")
     return 0
 
 
@@ -94,6 +163,31 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.add_argument("--plot", metavar="FILE.png", help="write the comparison figure")
     fit.set_defaults(run=_hydro_fit)
+
+    sim = commands.add_parser("simulate", help="run one scenario of a CSV file")
+    sim.add_argument("csv", help="scenario CSV (see scenarios/README.md)")
+    sim.add_argument("--id", required=True, help="scenario_id of the row to run")
+    sim.add_argument("--mode", choices=["monolithic", "coupled"], default="monolithic")
+    sim.add_argument(
+        "--lyapunov",
+        action="store_true",
+        help="also estimate the largest Lyapunov exponent (monolithic)",
+    )
+    sim.add_argument(
+        "--steps-per-period",
+        type=_positive_int,
+        default=64,
+        help="recording grid per wave period (default 64; 256 with --plot)",
+    )
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.add_argument("--plot", metavar="DIR", help="write the Fig. 11 panels as DIR/ID.png")
+    sim.set_defaults(run=_simulate)
+
+    bif = commands.add_parser("bifurcation", help="bifurcation diagram over a swept column")
+    bif.add_argument("csv", help="scenario CSV, one row per value of the swept column")
+    bif.add_argument("--sweep", required=True, help="the swept column, e.g. wave_period")
+    bif.add_argument("--plot", required=True, metavar="FILE.png")
+    bif.set_defaults(run=_bifurcation)
     return parser
 
 

@@ -161,7 +161,7 @@ def run_reference(row, *, steps_per_period: int = 64, max_step: float | None = N
     series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
     series["z_impact"] = traj.x[:, z_index]
     series["v_impact"] = traj.x[:, z_index + 1]
-    series["lmu_force"] = _lmu_force(row, series, traj.mode)
+    series["lmu_force"], series["penetration"] = _lmu_force(row, series, traj.mode)
     if row["system"] == "two_body":
         k, c = float(_get(row, "k_dsu", TABLE1["k_dsu"])), derived["b_dsu"]
         series["dsu_force"] = -k * (series["z"] - series["z_deck"]) - c * (
@@ -185,13 +185,16 @@ def run_reference(row, *, steps_per_period: int = 64, max_step: float | None = N
 
 
 def _lmu_force(row, series, mode):
-    """Eq. (11) (or eq. 9's contact part for Andreaus), zero out of contact [N]."""
+    """Eq. (11) (or eq. 9's contact part for Andreaus) [N] and the penetration [m], both
+    zero out of contact."""
     z, v = series["z_impact"].to_numpy(), series["v_impact"].to_numpy()
+    contact = mode.astype(bool)
     if row["system"] == "andreaus":
         k2, b2 = float(_get(row, "k2", 1e3)), float(_get(row, "b2", 6.2))
-        delta = float(_get(row, "delta", 1.0))
-        force = -k2 * (z - delta) - b2 * v
+        depth = z - float(_get(row, "delta", 1.0))
+        force = -k2 * depth - b2 * v
     else:
         k, b = float(_get(row, "k_lmu", TABLE1["k_lmu"])), float(_get(row, "b_lmu", 0.0))
-        force = -k * (z + float(_get(row, "gap", 0.0))) - b * v
-    return np.where(mode.astype(bool), force, 0.0)
+        depth = -(z + float(_get(row, "gap", 0.0)))
+        force = k * depth - b * v
+    return np.where(contact, force, 0.0), np.where(contact, depth, 0.0)

@@ -30,8 +30,14 @@ def _sample(series: pd.DataFrame, times: np.ndarray, z_col: str, v_col: str) -> 
     return np.column_stack([zi, vi])
 
 
-def poincare(series: pd.DataFrame, period: float, phase: float = 0.75, *,
-             z_col: str = "z_impact", v_col: str = "v_impact") -> np.ndarray:
+def poincare(
+    series: pd.DataFrame,
+    period: float,
+    phase: float = 0.75,
+    *,
+    z_col: str = "z_impact",
+    v_col: str = "v_impact",
+) -> np.ndarray:
     """Poincare section at phase ``phi = phase * T``: (z [m], v [m/s]) once per period.
 
     Sections are taken at ``t = (k + phase) T`` for every whole k inside the record.
@@ -45,8 +51,14 @@ def poincare(series: pd.DataFrame, period: float, phase: float = 0.75, *,
 
 def impact_map(events: pd.DataFrame, period: float) -> pd.DataFrame:
     """Phase of each penetration and separation, ``mod(t, T) / T`` [-], and its velocity."""
-    return pd.DataFrame({"t": events["t"], "phase": np.mod(events["t"], period) / period,
-                         "v": events["v"], "kind": events["kind"]})
+    return pd.DataFrame(
+        {
+            "t": events["t"],
+            "phase": np.mod(events["t"], period) / period,
+            "v": events["v"],
+            "kind": events["kind"],
+        }
+    )
 
 
 @dataclass(frozen=True)
@@ -64,9 +76,18 @@ class Motion:
     lyapunov: float | None = None
 
 
-def classify(series: pd.DataFrame, events: pd.DataFrame, period: float, *, max_period: int = 8,
-             rtol: float = PERIOD_RTOL, phase: float = 0.75, lyapunov: float | None = None,
-             z_col: str = "z_impact", v_col: str = "v_impact") -> Motion:
+def classify(
+    series: pd.DataFrame,
+    events: pd.DataFrame,
+    period: float,
+    *,
+    max_period: int = 8,
+    rtol: float = PERIOD_RTOL,
+    phase: float = 0.75,
+    lyapunov: float | None = None,
+    z_col: str = "z_impact",
+    v_col: str = "v_impact",
+) -> Motion:
     """Period-m impact-n label of a recorded steady motion.
 
     The motion is period-m when every Poincare point equals the one m periods later to

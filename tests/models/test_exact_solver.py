@@ -18,7 +18,9 @@ def test_undamped_andreaus_conserves_energy():
     traj = system.simulate([2.0, 0.0], 1700.0, 0.05)
     assert len(traj.events) >= 1000
     x, v = traj.x[:, 0], traj.x[:, 1]
-    energy = 0.5 * p.mass * v**2 + 0.5 * p.k1 * x**2 + 0.5 * p.k2 * np.clip(x - p.delta, 0, None) ** 2
+    energy = (
+        0.5 * p.mass * v**2 + 0.5 * p.k1 * x**2 + 0.5 * p.k2 * np.clip(x - p.delta, 0, None) ** 2
+    )
     assert np.max(np.abs(energy / energy[0] - 1)) < 1e-9
     # every event lies on the obstacle to within the time tolerance times the velocity
     assert max(abs(e.state[0] - p.delta) / abs(e.state[1]) for e in traj.events) < 1e-9
@@ -38,7 +40,9 @@ def test_free_oscillation_closed_form():
     xp0, vp0 = -amp * np.sin(phi), amp * w * np.cos(phi)
     a0, b0 = 0.3 - xp0, (-0.2 - vp0 + zeta * wn * (0.3 - xp0)) / wd
     t = traj.t
-    x = amp * np.sin(w * t - phi) + np.exp(-zeta * wn * t) * (a0 * np.cos(wd * t) + b0 * np.sin(wd * t))
+    x = amp * np.sin(w * t - phi) + np.exp(-zeta * wn * t) * (
+        a0 * np.cos(wd * t) + b0 * np.sin(wd * t)
+    )
     np.testing.assert_allclose(traj.x[:, 0], x, atol=1e-12)
 
 
@@ -66,16 +70,18 @@ def solve_ivp_reference(system, x0, t_end):
     gap.terminal = True
     t, x, contact, events = 0.0, np.asarray(x0, float), gap(0.0, x0) < 0, []
     while t < t_end:
-        sol = solve_ivp(rhs, (t, t_end), x, method="DOP853", rtol=1e-12, atol=1e-14,
-                        events=gap, args=(contact,))
+        sol = solve_ivp(
+            rhs, (t, t_end), x, method="DOP853", rtol=1e-12, atol=1e-14, events=gap, args=(contact,)
+        )
         t, x = sol.t[-1], sol.y[:, -1]
         if sol.status == 1:
             t, x = sol.t_events[0][0], sol.y_events[0][0]
             events.append((t, x.copy()))
             contact = not contact
             # step off the switching surface in the new mode
-            sol2 = solve_ivp(rhs, (t, t + 1e-7), x, method="DOP853", rtol=1e-12, atol=1e-14,
-                             args=(contact,))
+            sol2 = solve_ivp(
+                rhs, (t, t + 1e-7), x, method="DOP853", rtol=1e-12, atol=1e-14, args=(contact,)
+            )
             t, x = sol2.t[-1], sol2.y[:, -1]
     return events
 
@@ -84,8 +90,9 @@ def test_one_body_against_solve_ivp():
     """One-body barge, T = 13 s, h = 1.5 m (Table 1): the exact solver and DOP853 at rtol 1e-12
     agree on every impact instant to 1e-6 s and on the peak LMU force of each contact to 1e-6
     relative over ten periods (the issue's acceptance)."""
-    system, period, _ = build_system({"system": "one_body", "wave_period": 13.0,
-                                      "wave_height": 1.5})
+    system, period, _ = build_system(
+        {"system": "one_body", "wave_period": 13.0, "wave_height": 1.5}
+    )
     x0 = np.zeros(system.n)
     x0[0] = 0.05  # start clear of the LMU (at z = 0 = -gap both would start on the surface)
     t_end = 10 * period
@@ -101,11 +108,11 @@ def test_one_body_against_solve_ivp():
     rhs, _ = _rhs_factory(system)
     for (ta, xa), (tb, _) in zip(ref[0::2], ref[1::2], strict=False):
         fine = np.linspace(ta, tb, 400)
-        sol = solve_ivp(rhs, (ta, tb), xa, method="DOP853", rtol=1e-12, atol=1e-14,
-                        t_eval=fine, args=(True,))
+        sol = solve_ivp(
+            rhs, (ta, tb), xa, method="DOP853", rtol=1e-12, atol=1e-14, t_eval=fine, args=(True,)
+        )
         peaks_ref.append(k_lmu * np.max(-sol.y[0]))
-        sub = system.simulate(traj.events[len(peaks_exact) * 2].state, tb, (tb - ta) / 399,
-                              t0=ta)
+        sub = system.simulate(traj.events[len(peaks_exact) * 2].state, tb, (tb - ta) / 399, t0=ta)
         peaks_exact.append(k_lmu * np.max(-sub.x[:, 0]))
     np.testing.assert_allclose(peaks_exact, peaks_ref, rtol=1e-6)
 
@@ -115,13 +122,24 @@ def test_homogeneity_in_wave_height(kind):
     """gap = 0 and linear contact laws: the system is positively homogeneous, so doubling the
     wave height from rest doubles every displacement and force and leaves every impact
     instant unchanged (Fig. 12). Exact to round-off: 1e-9 relative."""
-    runs = [run_reference({"system": kind, "wave_period": 22.0, "wave_height": hw,
-                           "n_periods": 5, "transient_periods": 0}) for hw in (1.0, 2.5)]
+    runs = [
+        run_reference(
+            {
+                "system": kind,
+                "wave_period": 22.0,
+                "wave_height": hw,
+                "n_periods": 5,
+                "transient_periods": 0,
+            }
+        )
+        for hw in (1.0, 2.5)
+    ]
     a, b = runs
     assert len(a.events) == len(b.events) > 0
     np.testing.assert_allclose(b.events["t"], a.events["t"], rtol=0, atol=1e-9 * 22)
-    np.testing.assert_allclose(b.events["v"], 2.5 * a.events["v"], rtol=1e-9,
-                               atol=1e-9 * abs(b.events["v"]).max())
+    np.testing.assert_allclose(
+        b.events["v"], 2.5 * a.events["v"], rtol=1e-9, atol=1e-9 * abs(b.events["v"]).max()
+    )
     for col in ("z_impact", "lmu_force"):
         scale = np.abs(b.series[col]).max()
         np.testing.assert_allclose(b.series[col], 2.5 * a.series[col], rtol=0, atol=1e-9 * scale)

@@ -16,8 +16,16 @@ def test_steady_amplitude_matches_rao(period):
     peaks of A and B) and the cubic interpolation of the data between its 0.05 rad/s steps.
     The amplitude is sqrt(2 mean z^2) over whole periods, exact for a sampled sinusoid."""
     db = load_database("barge")
-    rec = run_reference({"system": "one_body", "wave_period": period, "wave_height": 1.0,
-                         "k_lmu": 0.0, "n_periods": 10, "transient_periods": 150})
+    rec = run_reference(
+        {
+            "system": "one_body",
+            "wave_period": period,
+            "wave_height": 1.0,
+            "k_lmu": 0.0,
+            "n_periods": 10,
+            "transient_periods": 150,
+        }
+    )
     z = rec.series["z"].to_numpy()[:-1]
     amplitude = np.sqrt(2 * np.mean(z**2))
     w = 2 * np.pi / period
