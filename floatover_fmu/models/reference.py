@@ -125,7 +125,10 @@ def build_system(row):
         )
         derived["b_dsu"] = deck.b_dsu
         return systems.two_body(barge, deck, contact, forcing), period, derived
-    body = systems.Floating(m_barge + m_deck, a_inf, k33, fit.model)
+    total = _get(row, "mass")  # a single body's mass (the hemisphere) instead of MB + MD
+    body = systems.Floating(
+        float(total) if total is not None else m_barge + m_deck, a_inf, k33, fit.model
+    )
     if kind == "free_decay":
         return systems.free_body(body), period, derived
     if kind == "one_body":
