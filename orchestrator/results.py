@@ -28,6 +28,15 @@ def _impacts_one_cycle(events, period, m, t_end):
     return out
 
 
+def _peak(series, events, column, event_column):
+    """Largest magnitude of a recorded column, or of the exact per-contact peaks when the
+    event table carries them (the monolithic solver does; a sampled recording may not)."""
+    sampled = float(np.abs(series[column]).max())
+    if event_column in events and events[event_column].notna().any():
+        return max(sampled, float(np.abs(events[event_column]).max()))
+    return sampled
+
+
 def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict:
     """The keys of ``floatover simulate --json`` (see the README)."""
     series, events, period = recording.series, recording.events, recording.period
@@ -41,11 +50,11 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         "impacts_n": motion.impacts_n,
         "poincare_mismatch": motion.mismatch,
         "lyapunov": None if lyapunov is None else float(lyapunov),
-        "max_lmu_force": float(np.abs(series["lmu_force"]).max()),
+        "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
         "max_dsu_force": (
             float(np.abs(series["dsu_force"]).max()) if "dsu_force" in series else None
         ),
-        "max_penetration": float(series["penetration"].max()),
+        "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
         "max_impact_velocity": (
             float(np.abs(events["v"][events["kind"] == "penetration"]).max())
             if len(events)

@@ -211,6 +211,38 @@ class PiecewiseLinearSystem:
         t = t0 + h * np.arange(first, n_steps + 1)
         return Trajectory(t=t, x=xs, mode=modes, events=events)
 
+    def maximum(self, x_start, t_start, duration, mode, row, *, samples=64):
+        """Exact maximum of ``row . x(t)`` over ``[t_start, t_start + duration]`` in one mode.
+
+        ``row`` acts on the physical state. The mode's modal form gives
+        ``f(tau) = Re sum c_j exp(lambda_j tau)``; the best of ``samples`` points
+        is refined by Newton's method on ``f'``. Returns ``(value, time)``.
+        """
+        if self._modes is None:
+            raise SolverError("maximum() needs a simulate() call first")
+        m = self._modes[mode]
+        x0 = self.augmented(x_start, t_start)
+        c = (np.r_[np.asarray(row, float), 0.0, 0.0, 0.0] @ m.vec) * (m.vinv @ x0)
+        taus = np.linspace(0.0, duration, samples)
+        values = (np.exp(np.multiply.outer(taus, m.lam)) @ c).real
+        i = int(np.argmax(values))
+        best, best_tau = values[i], taus[i]
+        if 0 < i < samples - 1:
+            tau = taus[i]
+            for _ in range(20):
+                e = c * np.exp(m.lam * tau)
+                d1, d2 = (e @ m.lam).real, (e @ m.lam**2).real
+                if d2 >= 0:
+                    break
+                step = d1 / d2
+                tau = min(max(tau - step, taus[i - 1]), taus[i + 1])
+                if abs(step) < 1e-12 * max(duration, 1.0):
+                    break
+            value = (c @ np.exp(m.lam * tau)).real
+            if value > best:
+                best, best_tau = value, tau
+        return float(best), float(t_start + best_tau)
+
     def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events):
         sign = (1.0, -1.0)
         elapsed = 0.0

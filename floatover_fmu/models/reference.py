@@ -178,6 +178,9 @@ def run_reference(row, *, steps_per_period: int = 64, max_step: float | None = N
             "v": [e.state[z_index + 1] for e in traj.events],
         }
     )
+    events["peak_force"], events["peak_penetration"] = _contact_peaks(
+        row, system, traj, z_index, float(series.index[-1])
+    )
     meta = {
         "scenario": dict(row),
         **derived,
@@ -185,6 +188,45 @@ def run_reference(row, *, steps_per_period: int = 64, max_step: float | None = N
         "wall_time_s": time.perf_counter() - t_wall,
     }
     return Recording(series=series, events=events, period=period, meta=meta)
+
+
+def _contact_rows(row, n, z_index):
+    """Rows of the mating force and of the penetration as linear functions of the state."""
+    force, depth = np.zeros(n), np.zeros(n)
+    if row["system"] == "andreaus":
+        depth[z_index] = 1.0
+        force[z_index] = -float(_get(row, "k2", 1e3))
+        force[z_index + 1] = -float(_get(row, "b2", 6.2))
+        offsets = (
+            float(_get(row, "k2", 1e3)) * float(_get(row, "delta", 1.0)),
+            -float(_get(row, "delta", 1.0)),
+        )
+    else:
+        k, b = float(_get(row, "k_lmu", TABLE1["k_lmu"])), float(_get(row, "b_lmu", 0.0))
+        gap = float(_get(row, "gap", 0.0))
+        depth[z_index] = -1.0
+        force[z_index], force[z_index + 1] = -k, -b
+        offsets = (-k * gap, -gap)
+    return force, depth, offsets
+
+
+def _contact_peaks(row, system, traj, z_index, t_end):
+    """Exact peak mating force [N] and penetration [m] of each contact, on its penetration
+    row (NaN on separations): the maxima of linear functions of the state over the contact,
+    from the contact mode's exact solution (not the recording grid)."""
+    force_row, depth_row, (f_off, d_off) = _contact_rows(row, system.n, z_index)
+    peaks_f = np.full(len(traj.events), np.nan)
+    peaks_d = np.full(len(traj.events), np.nan)
+    for i, e in enumerate(traj.events):
+        if e.direction < 0:
+            continue
+        t_out = traj.events[i + 1].t if i + 1 < len(traj.events) else t_end
+        duration = t_out - e.t
+        if duration <= 0:
+            continue
+        peaks_f[i] = system.maximum(e.state, e.t, duration, 1, force_row)[0] + f_off
+        peaks_d[i] = system.maximum(e.state, e.t, duration, 1, depth_row)[0] + d_off
+    return peaks_f, peaks_d
 
 
 def _lmu_force(row, series, mode):

@@ -143,3 +143,27 @@ def test_homogeneity_in_wave_height(kind):
     for col in ("z_impact", "lmu_force"):
         scale = np.abs(b.series[col]).max()
         np.testing.assert_allclose(b.series[col], 2.5 * a.series[col], rtol=0, atol=1e-9 * scale)
+
+
+def test_contact_peaks_do_not_depend_on_the_grid():
+    """Peak mating force and penetration come from each contact's exact solution, so a
+    recording grid of T/64 and of T/1024 give the same values to round-off (1e-9), while the
+    largest grid sample of T/64 falls short of the peak."""
+    row = {
+        "system": "one_body",
+        "wave_period": 22.0,
+        "wave_height": 1.5,
+        "n_periods": 3,
+        "transient_periods": 50,
+    }
+    coarse, fine = (run_reference(row, steps_per_period=n) for n in (64, 1024))
+    for col in ("peak_force", "peak_penetration"):
+        a, b = coarse.events[col].dropna(), fine.events[col].dropna()
+        np.testing.assert_allclose(a.to_numpy(), b.to_numpy(), rtol=1e-9)
+    assert coarse.series["lmu_force"].max() < coarse.events["peak_force"].max() * (1 - 1e-4)
+    # and the peak force is K_LMU times the peak penetration (b_lmu = 0)
+    np.testing.assert_allclose(
+        coarse.events["peak_force"].dropna(),
+        6.5e8 * coarse.events["peak_penetration"].dropna(),
+        rtol=1e-12,
+    )
