@@ -119,6 +119,19 @@ def _bifurcation(args) -> int:
     return 0
 
 
+def _build_fmus(args) -> int:
+    from floatover_fmu.build import build_fmus
+
+    manifest = build_fmus(args.out)
+    for name, entry in manifest["fmus"].items():
+        print(
+            f"{name}: {args.out}/{entry['file']} ({len(entry['variables'])} variables, "
+            f"sha256 {entry['sha256'][:12]})"
+        )
+    print(f"wrote {args.out}/manifest.json")
+    return 0
+
+
 def _positive_int(text):
     value = int(text)
     if value < 1:
@@ -182,6 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="DIR", help="write the Fig. 11 panels as DIR/ID.png")
     sim.set_defaults(run=_simulate)
+
+    build = commands.add_parser("build-fmus", help="build every FMU and its manifest")
+    build.add_argument("--out", default="fmus", help="output folder (default fmus/)")
+    build.set_defaults(run=_build_fmus)
 
     bif = commands.add_parser("bifurcation", help="bifurcation diagram over a swept column")
     bif.add_argument("csv", help="scenario CSV, one row per value of the swept column")

@@ -1,0 +1,140 @@
+"""What every floatover slave shares: variable registration, state, errors.
+
+A slave keeps its physics in a unit from :mod:`floatover_fmu.models.units`, built at
+initialization (not in ``__init__``: the FMU builder instantiates the class). Its
+whole mutable state is the unit's ``snapshot()`` plus the values of its registered
+variables, which is what ``fmi2GetFMUstate`` saves and ``fmi2SetFMUstate``
+restores (pythonfmu's default would miss numpy arrays and unregistered
+attributes). Serialization is pickle.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+
+class SlaveParameterError(ValueError):
+    """A parameter value is out of its range; the message names it."""
+
+
+class Stateless:
+    """The unit of a slave with nothing to integrate (an algebraic force law)."""
+
+    def snapshot(self):
+        return None
+
+    def restore(self, snap):
+        pass
+
+
+class UnitSlave(Fmi2Slave):
+    """Base of the floatover slaves."""
+
+    author = "floatover"
+    license = "MIT"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.unit = None
+        self._checks = []
+
+    # -- registration -------------------------------------------------------------------
+    def parameter(self, name, start, description, *, positive=False, nonnegative=False):
+        setattr(self, name, start)
+        self.register_variable(
+            Real(
+                name,
+                causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.tunable,
+                description=description,
+                start=start,
+            )
+        )
+        self._checks.append((name, positive, nonnegative))
+
+    def string_parameter(self, name, start, description):
+        setattr(self, name, start)
+        self.register_variable(
+            String(
+                name,
+                causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed,
+                description=description,
+                start=start,
+            )
+        )
+
+    def input(self, name, start, description):
+        setattr(self, name, start)
+        self.register_variable(
+            Real(
+                name,
+                causality=Fmi2Causality.input,
+                variability=Fmi2Variability.continuous,
+                description=description,
+                start=start,
+            )
+        )
+
+    def output(self, name, description, getter):
+        """An output computed on every read from the unit and the current inputs, so
+        outputs with direct feedthrough follow inputs set after the last step."""
+        self.register_variable(
+            Real(
+                name,
+                causality=Fmi2Causality.output,
+                variability=Fmi2Variability.continuous,
+                initial=Fmi2Initial.exact,
+                description=description,
+                getter=lambda: 0.0 if self.unit is None else getter(),
+            )
+        )
+
+    # -- life cycle ---------------------------------------------------------------------
+    def check_parameters(self):
+        for name, positive, nonnegative in self._checks:
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise SlaveParameterError(f"parameter {name}={value!r} must be finite")
+            if positive and not value > 0:
+                raise SlaveParameterError(f"parameter {name}={value!r} must be > 0")
+            if nonnegative and value < 0:
+                raise SlaveParameterError(f"parameter {name}={value!r} must be >= 0")
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.start_time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            self.check_parameters()
+            self.unit = self.build_unit(getattr(self, "start_time", 0.0))
+        except Exception as exc:  # reported through the FMI log, then re-raised as Error
+            self.log(f"{self.instance_name}: initialization failed: {exc}", Fmi2Status.error)
+            raise
+
+    def build_unit(self, t0):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # -- state ----------------------------------------------------------------------------
+    def _get_fmu_state(self):
+        values = {v.name: v.getter() for v in self.vars.values() if v.setter is not None}
+        return {"unit": None if self.unit is None else self.unit.snapshot(), "vars": values}
+
+    def _set_fmu_state(self, state):
+        for v in self.vars.values():
+            if v.setter is not None and v.name in state["vars"]:
+                v.setter(state["vars"][v.name])
+        if state["unit"] is not None:
+            self.unit.restore(state["unit"])
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        return pickle.loads(state)

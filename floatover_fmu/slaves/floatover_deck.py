@@ -1,0 +1,54 @@
+"""Deck: deck mass on the DSU spring-damper with the LMU contact below it."""
+
+import math
+
+from floatover_fmu.slaves.base import UnitSlave
+
+
+class Deck(UnitSlave):
+    """Eqs. (12)-(14); inputs are the barge's heave and velocity."""
+
+    description = "floatover Deck: deck on DSUs with LMU contact (gap indicator for events)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("m_deck", 2.02e7, "deck mass M_D [kg]", positive=True)
+        self.parameter("k_dsu", 3.97e9, "DSU stiffness K_DSU [N/m]", positive=True)
+        self.parameter("dsu_damping_ratio", 0.05, "mu of eq. (14) [-]", nonnegative=True)
+        self.parameter("k_lmu", 6.5e8, "LMU stiffness K_LMU [N/m]", nonnegative=True)
+        self.parameter("b_lmu", 0.0, "LMU damping B_LMU [N s/m]", nonnegative=True)
+        self.parameter("gap", 0.0, "initial gap g between cone and receptor [m]", nonnegative=True)
+        self.parameter("z0", 0.0, "initial deck heave [m]")
+        self.parameter("v0", 0.0, "initial deck velocity [m/s]")
+        self.input("z_barge", 0.0, "barge heave [m]")
+        self.input("v_barge", 0.0, "barge heave velocity [m/s]")
+        self.input("dz_barge", 0.0, "rate of z_barge over the coming step [m/s]; 0 holds it")
+        self.input("dv_barge", 0.0, "rate of v_barge over the coming step [m/s^2]")
+        self.output(
+            "F_dsu",
+            "force of the DSUs on the barge, eq. (16) [N]",
+            lambda: self.unit.dsu_force(self.z_barge, self.v_barge),
+        )
+        self.output("z_deck", "deck heave [m]", lambda: float(self.unit.state[0]))
+        self.output("v_deck", "deck heave velocity [m/s]", lambda: float(self.unit.state[1]))
+        self.output("F_lmu", "LMU mating force on the deck [N]", lambda: self.unit.lmu_force)
+        self.output(
+            "gap_indicator",
+            "z_deck + gap [m]; contact while < 0",
+            lambda: float(self.unit.state[0] + self.gap),
+        )
+        self.output(
+            "gap_rate", "time derivative of gap_indicator [m/s]", lambda: float(self.unit.state[1])
+        )
+
+    def build_unit(self, t0):
+        from floatover_fmu.models.units import DeckUnit
+
+        b_dsu = 2 * self.dsu_damping_ratio * self.m_deck * math.sqrt(self.k_dsu / self.m_deck)
+        return DeckUnit(
+            self.m_deck, self.k_dsu, b_dsu, self.k_lmu, self.b_lmu, self.gap, self.z0, self.v0, t0
+        )
+
+    def do_step(self, current_time, step_size):
+        self.unit.step(step_size, (self.z_barge, self.v_barge), (self.dz_barge, self.dv_barge))
+        return True

@@ -1,0 +1,35 @@
+"""LMUContact: the one-body system's mating force (deck rigid on the barge), eq. (11)."""
+
+from floatover_fmu.slaves.base import Stateless, UnitSlave
+
+
+class LMUContact(UnitSlave):
+    """Mating force on a carrier from its heave and velocity; no state."""
+
+    description = "floatover LMUContact: piecewise-linear LMU force (gap indicator for events)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("k_lmu", 6.5e8, "LMU stiffness K_LMU [N/m]", nonnegative=True)
+        self.parameter("b_lmu", 0.0, "LMU damping B_LMU [N s/m]", nonnegative=True)
+        self.parameter("gap", 0.0, "initial gap g [m]", nonnegative=True)
+        self.input("z_carrier", 0.0, "carrier heave [m]")
+        self.input("v_carrier", 0.0, "carrier heave velocity [m/s]")
+        self.output("F_lmu", "mating force on the carrier, eq. (11) [N]", self._force)
+        self.output(
+            "gap_indicator",
+            "z_carrier + gap [m]; contact while < 0",
+            lambda: self.z_carrier + self.gap,
+        )
+        self.output("gap_rate", "time derivative of gap_indicator [m/s]", lambda: self.v_carrier)
+
+    def _force(self):
+        from floatover_fmu.models.units import lmu_force
+
+        return lmu_force(self.z_carrier, self.v_carrier, self.k_lmu, self.b_lmu, self.gap)
+
+    def build_unit(self, t0):
+        return Stateless()
+
+    def do_step(self, current_time, step_size):
+        return True

@@ -1,0 +1,31 @@
+"""Mooring: a heave spring-damper, linear or slack/taut, feeding the barge's mooring input."""
+
+from floatover_fmu.slaves.base import Stateless, UnitSlave
+
+
+class Mooring(UnitSlave):
+    """Heave mooring force from the barge's heave and velocity; no state."""
+
+    description = "floatover Mooring: heave spring-damper, optional slack band"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("k_mooring", 1e6, "mooring heave stiffness [N/m]", nonnegative=True)
+        self.parameter("c_mooring", 0.0, "mooring heave damping [N s/m]", nonnegative=True)
+        self.parameter(
+            "slack", 0.0, "half-width of the slack band [m]; 0: linear", nonnegative=True
+        )
+        self.input("z", 0.0, "barge heave [m]")
+        self.input("v", 0.0, "barge heave velocity [m/s]")
+        self.output("F_mooring", "mooring force on the barge [N]", self._force)
+
+    def _force(self):
+        from floatover_fmu.models.units import mooring_force
+
+        return mooring_force(self.z, self.v, self.k_mooring, self.c_mooring, self.slack)
+
+    def build_unit(self, t0):
+        return Stateless()
+
+    def do_step(self, current_time, step_size):
+        return True

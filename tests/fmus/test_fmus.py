@@ -1,0 +1,198 @@
+"""The FMUs as other tools see them: validation, simulation, rollback, instances, errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+from orchestrator.slave import Slave, UnitError
+
+UNITS = ["Barge", "Deck", "LMUContact", "Mooring"]
+ONE_BODY_MASS = 4.59e7 + 2.02e7
+
+
+@pytest.mark.parametrize("name", UNITS)
+def test_fmpy_validate(fmu_dir, name):
+    assert validate_fmu(str(fmu_dir / f"{name}.fmu")) == []
+
+
+def test_manifest(fmu_dir):
+    manifest = json.loads((fmu_dir / "manifest.json").read_text())
+    assert set(manifest["fmus"]) == set(UNITS)
+    barge = {v["name"]: v for v in manifest["fmus"]["Barge"]["variables"]}
+    assert barge["z"]["causality"] == "output" and barge["F_deck"]["causality"] == "input"
+    assert len(manifest["fmus"]["Barge"]["sha256"]) == 64
+
+
+def _amplitude(result, period, periods=5):
+    t, z = result["time"], result["z"]
+    keep = t > t[-1] - periods * period - 1e-9
+    return np.sqrt(2 * np.mean(z[keep][:-1] ** 2))
+
+
+@pytest.mark.parametrize("period", [10.0, 20.0])
+def test_barge_rao_in_fmpy(fmu_dir, period):
+    """The Barge alone in regular waves (no deck force) run by fmpy.simulate_fmu reaches the
+    monolithic model's steady amplitude, which is within 1 % of the RAO (Fig. 9 test);
+    here it is compared to the RAO directly at the same 1 %."""
+    from scipy.interpolate import CubicSpline
+
+    from floatover_fmu.hydro import load_database
+
+    res = simulate_fmu(
+        str(fmu_dir / "Barge.fmu"),
+        stop_time=150 * period,
+        step_size=period / 50,
+        output_interval=period / 50,
+        output=["z"],
+        start_values={"wave_period": period, "wave_height": 1.0, "mass": ONE_BODY_MASS},
+    )
+    db = load_database("barge")
+    w = 2 * np.pi / period
+    a_w, b_w = (
+        CubicSpline(db.omega, db.added_mass)(w),
+        CubicSpline(db.omega, db.radiation_damping)(w),
+    )
+    force = np.interp(w, db.omega, np.abs(db.excitation_force)) * 0.5
+    rao = force / abs(db.hydrostatic_stiffness - w**2 * (ONE_BODY_MASS + a_w) + 1j * w * b_w)
+    assert _amplitude(res, period) == pytest.approx(rao, rel=0.01)
+
+
+def test_barge_independent_of_step(fmu_dir):
+    """Each step is an exact matrix exponential, so communication steps of 0.01 s and 0.1 s
+    give the same heave at common times up to round-off; the issue's bound is 1e-6."""
+    runs = [
+        simulate_fmu(
+            str(fmu_dir / "Barge.fmu"),
+            stop_time=200.0,
+            step_size=h,
+            output_interval=1.0,
+            output=["z"],
+            start_values={"wave_period": 10.0, "wave_height": 1.0},
+        )
+        for h in (0.01, 0.1)
+    ]
+    a, b = runs
+    assert np.array_equal(a["time"], b["time"])
+    assert np.max(np.abs(a["z"] - b["z"])) <= 1e-6 * np.max(np.abs(a["z"]))
+
+
+def _drive(slave, inputs, outputs, t0, n, h):
+    """n steps with inputs that vary in time, returning the outputs after each step."""
+    rows = []
+    for k in range(n):
+        t = t0 + k * h
+        slave.set({name: f(t) for name, f in inputs.items()})
+        slave.do_step(t, h)
+        rows.append(slave.get_real([slave.vr(o) for o in outputs]))
+    return np.array(rows)
+
+
+CASES = {
+    "Barge": ({"F_deck": lambda t: 1e6 * np.sin(0.3 * t)}, ["z", "v", "F_radiation"]),
+    "Deck": (
+        {"z_barge": lambda t: 0.2 * np.sin(0.4 * t), "v_barge": lambda t: 0.08 * np.cos(0.4 * t)},
+        ["z_deck", "v_deck", "F_dsu", "F_lmu", "gap_indicator"],
+    ),
+    "LMUContact": (
+        {"z_carrier": lambda t: 0.1 * np.sin(t), "v_carrier": lambda t: 0.1 * np.cos(t)},
+        ["F_lmu", "gap_indicator"],
+    ),
+    "Mooring": ({"z": lambda t: 0.3 * np.sin(t), "v": lambda t: 0.3 * np.cos(t)}, ["F_mooring"]),
+}
+
+
+@pytest.mark.parametrize("name", UNITS)
+@pytest.mark.parametrize("serialize", [False, True])
+def test_rollback_is_bit_identical(fmu_dir, name, serialize):
+    """step -> get state -> N steps -> set state -> the same N steps: bit-identical outputs,
+    directly and through serialize/deserialize."""
+    inputs, outputs = CASES[name]
+    with Slave(fmu_dir / f"{name}.fmu", f"{name.lower()}_rb") as s:
+        s.initialize()
+        _drive(s, inputs, outputs, 0.0, 7, 0.25)
+        state = s.get_state()
+        if serialize:
+            data = s.serialize_state(state)
+            s.free_state(state)
+        first = _drive(s, inputs, outputs, 1.75, 40, 0.25)
+        if serialize:
+            state = s.deserialize_state(data)
+        s.set_state(state)
+        second = _drive(s, inputs, outputs, 1.75, 40, 0.25)
+        s.free_state(state)
+    assert np.array_equal(first, second)
+    assert np.ptp(first[:, 0]) > 0  # the outputs did move
+
+
+def test_many_instances_in_one_process(fmu_dir):
+    """Three instances of every unit, all alive together, stepping independently: instances
+    with equal parameters give equal results, different parameters differ."""
+    slaves = []
+    try:
+        for name in UNITS:
+            for i in range(3):
+                params = {"wave_period": 10.0 + i} if name == "Barge" else {}
+                slaves.append(Slave(fmu_dir / f"{name}.fmu", f"{name}{i}", params))
+        for s in slaves:
+            s.initialize()
+        for k in range(20):
+            for s in slaves:
+                s.do_step(k * 0.5, 0.5)
+        barges = [s for s in slaves if s.name.startswith("Barge")]
+        z = [s.get(["z"])["z"] for s in barges]
+        assert len(set(z)) == 3
+        twin = Slave(fmu_dir / "Barge.fmu", "twin", {"wave_period": 10.0})
+        slaves.append(twin)
+        twin.initialize()
+        for k in range(20):
+            twin.do_step(k * 0.5, 0.5)
+        assert twin.get(["z"])["z"] == z[0]
+    finally:
+        for s in slaves:
+            s.close()
+
+
+BAD = [
+    ({"mass": -1.0}, "parameter mass=-1.0 must be > 0"),
+    ({"k_hydrostatic": float("nan")}, "parameter k_hydrostatic=nan must be finite"),
+    ({"hydro": "/nonexistent/db.nc"}, "parameter hydro='/nonexistent/db.nc'"),
+]
+
+
+@pytest.mark.parametrize("params, message", BAD)
+def test_bad_parameter_fails_initialization(fmu_dir, params, message):
+    """A bad parameter makes fmi2ExitInitializationMode fail; the error names the parameter
+    and its value, and the host process survives. (pythonfmu reports any Python exception
+    as fmi2Fatal; after a Fatal no other call may be made, so each case runs in a fresh
+    process.)"""
+    code = (
+        "import sys\nfrom math import nan\nfrom orchestrator.slave import Slave, UnitError\n"
+        f"s = Slave({str(fmu_dir / 'Barge.fmu')!r}, 'bad', {params!r})\n"
+        "try:\n    s.initialize()\nexcept UnitError as e:\n    print(e)\n    sys.exit(3)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 3, proc.stderr
+    assert "unit 'bad': fmi2ExitInitializationMode failed" in proc.stdout
+    assert message in proc.stdout
+
+
+def test_unit_error_type():
+    assert issubclass(UnitError, RuntimeError)
+
+
+def test_readme_documents_every_variable(fmu_dir):
+    """fmus/README.md is the contract other tools connect to: it must list every variable of
+    every FMU, with its causality."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "fmus" / "README.md").read_text()
+    manifest = json.loads((fmu_dir / "manifest.json").read_text())
+    for name, entry in manifest["fmus"].items():
+        section = text.split(f"## {name}\n", 1)[1].split("\n## ", 1)[0]
+        for v in entry["variables"]:
+            assert f"| `{v['name']}` | {v['causality']} |" in section, (name, v["name"])
