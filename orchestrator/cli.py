@@ -52,9 +52,15 @@ def _hydro_fit(args) -> int:
     return 0
 
 
-def _run_row(row, lyapunov=False, steps_per_period=64):
-    from floatover_fmu.models.reference import run_reference
+def _run_row(row, lyapunov=False, steps_per_period=64, mode="monolithic", tolerance=1e-4):
     from orchestrator.results import summarize
+
+    if mode == "coupled":
+        from orchestrator.coupled import run_coupled
+
+        rec = run_coupled(row, tolerance=tolerance)
+        return rec, summarize(rec, row["scenario_id"])
+    from floatover_fmu.models.reference import run_reference
 
     rec = run_reference(row, steps_per_period=steps_per_period)
     lam = None
@@ -75,14 +81,15 @@ def _simulate(args) -> int:
     from orchestrator.plotting import plot_run
     from orchestrator.scenarios import find, read_scenarios
 
-    if args.mode != "monolithic":
-        raise FloatoverError(f"--mode {args.mode}: only 'monolithic' is available so far")
     row = find(read_scenarios(args.csv), args.id, args.csv)
     rec, summary = _run_row(
         row,
         lyapunov=args.lyapunov,
         steps_per_period=max(args.steps_per_period, 256 if args.plot else 0),
+        mode=args.mode,
+        tolerance=args.tolerance,
     )
+    summary["mode"] = args.mode
     if args.plot:
         summary["plot"] = str(plot_run(rec, summary, args.plot))
     if args.json:
@@ -116,6 +123,46 @@ def _bifurcation(args) -> int:
         tqdm.write(f"{row['scenario_id']}: {args.sweep}={row[args.sweep]:g} {summary['motion']}")
     path = plot_bifurcation(results, args.sweep, args.plot)
     print(f"wrote {path}")
+    return 0
+
+
+def _cosim(args) -> int:
+    from tqdm import tqdm
+
+    from orchestrator.algorithm import EventLocatingAlgorithm, FixedStepAlgorithm
+    from orchestrator.execution import Execution
+    from orchestrator.observers import EventRecorder, TimeSeriesRecorder
+    from orchestrator.system import read_ssd
+
+    system = read_ssd(args.system)
+    if args.algorithm == "fixed":
+        algorithm = FixedStepAlgorithm(args.step)
+    else:
+        algorithm = EventLocatingAlgorithm(
+            args.tolerance, max_step=args.step, time_tol=args.time_tol
+        )
+    series, events = TimeSeriesRecorder(), EventRecorder()
+    interval = args.interval or args.step
+    with (
+        Execution(system, algorithm, [series, events]) as ex,
+        tqdm(total=args.stop_time, unit="s", desc=system.name, disable=args.quiet) as bar,
+    ):
+        ex.simulate_until(args.stop_time, interval, progress=lambda t: bar.update(t - bar.n))
+    frame, table = series.frame(), events.frame()
+    if args.out:
+        from pathlib import Path
+
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        frame.to_csv(out)
+        table.to_csv(out.with_name(out.stem + "_events.csv"), index=False)
+        print(f"wrote {out} ({len(frame)} rows) and {out.stem}_events.csv ({len(table)} events)")
+    st = algorithm.stats
+    print(
+        f"{system.name}: t = {args.stop_time:g} s, {st.accepted} steps accepted, "
+        f"{st.rejected_error} rejected for error, {st.rejected_event} for events, "
+        f"{len(table)} events"
+    )
     return 0
 
 
@@ -182,6 +229,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--id", required=True, help="scenario_id of the row to run")
     sim.add_argument("--mode", choices=["monolithic", "coupled"], default="monolithic")
     sim.add_argument(
+        "--tolerance",
+        type=_positive_float,
+        default=1e-4,
+        help="coupling error per step, relative (coupled mode; default 1e-4)",
+    )
+    sim.add_argument(
         "--lyapunov",
         action="store_true",
         help="also estimate the largest Lyapunov exponent (monolithic)",
@@ -195,6 +248,35 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="DIR", help="write the Fig. 11 panels as DIR/ID.png")
     sim.set_defaults(run=_simulate)
+
+    cosim = commands.add_parser("cosim", help="run an SSP system of FMUs")
+    cosim.add_argument("system", help="system structure file (.ssd)")
+    cosim.add_argument("--stop-time", type=_positive_float, required=True, help="[s]")
+    cosim.add_argument(
+        "--algorithm",
+        choices=["event", "fixed"],
+        default="event",
+        help="event-locating with rollback (default) or plain fixed-step Jacobi",
+    )
+    cosim.add_argument(
+        "--step",
+        type=_positive_float,
+        default=0.1,
+        help="fixed step, or the largest step of the event algorithm [s]",
+    )
+    cosim.add_argument(
+        "--tolerance",
+        type=_positive_float,
+        default=1e-4,
+        help="coupling error per step (event algorithm)",
+    )
+    cosim.add_argument(
+        "--time-tol", type=_positive_float, default=1e-6, help="event location tolerance [s]"
+    )
+    cosim.add_argument("--interval", type=_positive_float, help="recording interval [s]")
+    cosim.add_argument("--out", help="CSV of every output (events beside it)")
+    cosim.add_argument("--quiet", action="store_true", help="no progress bar")
+    cosim.set_defaults(run=_cosim)
 
     build = commands.add_parser("build-fmus", help="build every FMU and its manifest")
     build.add_argument("--out", default="fmus", help="output folder (default fmus/)")

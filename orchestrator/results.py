@@ -28,13 +28,31 @@ def _impacts_one_cycle(events, period, m, t_end):
     return out
 
 
+def _refined_max(t, y):
+    """Largest value of a sampled smooth signal: the parabola through the largest sample
+    and its two neighbours, where that sample is interior (error ~ (w dt)^4 instead of
+    the ~ (w dt)^2 of the bare sample)."""
+    i = int(np.argmax(y))
+    if 0 < i < len(y) - 1 and y[i - 1] > 0 and y[i + 1] > 0:
+        t0, t1, t2 = t[i - 1 : i + 2]
+        y0, y1, y2 = y[i - 1 : i + 2]
+        denom = (t0 - t1) * (t0 - t2) * (t1 - t2)
+        a = (t2 * (y1 - y0) + t1 * (y0 - y2) + t0 * (y2 - y1)) / denom
+        b = (t2**2 * (y0 - y1) + t1**2 * (y2 - y0) + t0**2 * (y1 - y2)) / denom
+        if a < 0:
+            tv = -b / (2 * a)
+            if t0 <= tv <= t2:
+                return float(y1 + a * (tv - t1) ** 2 + b * (tv - t1) + 2 * a * t1 * (tv - t1))
+    return float(y[i])
+
+
 def _peak(series, events, column, event_column):
-    """Largest magnitude of a recorded column, or of the exact per-contact peaks when the
-    event table carries them (the monolithic solver does; a sampled recording may not)."""
-    sampled = float(np.abs(series[column]).max())
+    """Largest magnitude of a column: the exact per-contact peaks when the event table
+    carries them (the monolithic solver's), else the sampled maximum refined by a parabola."""
     if event_column in events and events[event_column].notna().any():
-        return max(sampled, float(np.abs(events[event_column]).max()))
-    return sampled
+        return max(float(np.abs(series[column]).max()), float(np.abs(events[event_column]).max()))
+    y = np.abs(series[column].to_numpy())
+    return _refined_max(series.index.to_numpy(), y) if y.size else 0.0
 
 
 def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict:

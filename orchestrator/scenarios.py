@@ -56,6 +56,8 @@ COLUMNS = {
     "gap": NUM(minimum=0.0, unit="m"),
     "k_dsu": NUM(minimum=0.0, strict=True, unit="N/m"),
     "dsu_damping_ratio": NUM(minimum=0.0, unit="-"),
+    "k_mooring": NUM(minimum=0.0, unit="N/m"),
+    "c_mooring": NUM(minimum=0.0, unit="N s/m"),
     "z0": NUM(unit="m"),
     "v0": NUM(unit="m/s"),
     "n_periods": Column("int", minimum=1, unit="-"),

@@ -27,6 +27,33 @@ class UnitError(FloatoverError, RuntimeError):
         super().__init__(f"{where}: {detail}")
 
 
+class RealPort:
+    """A fixed list of Real variables of one instance, read or written in one raw
+    ``fmi2GetReal``/``fmi2SetReal`` call (fmpy's checked wrappers cost several
+    microseconds a call; the co-simulation's hot loop makes hundreds of thousands)."""
+
+    def __init__(self, slave, vrs):
+        from ctypes import c_double, c_uint
+
+        self.slave, self.n = slave, len(vrs)
+        self.vrs = (c_uint * self.n)(*vrs)
+        self.buffer = (c_double * self.n)()
+        self._array = c_double * self.n
+        self._get = slave.fmu._functions["fmi2GetReal"]
+        self._set = slave.fmu._functions["fmi2SetReal"]
+
+    def get(self):
+        status = self._get(self.slave.fmu.component, self.vrs, self.n, self.buffer)
+        if status > 1:
+            self.slave.fail("fmi2GetReal", status)
+        return self.buffer[:]
+
+    def set(self, values):
+        status = self._set(self.slave.fmu.component, self.vrs, self.n, self._array(*values))
+        if status > 1:
+            self.slave.fail("fmi2SetReal", status)
+
+
 class StepResult(enum.Enum):
     OK = 0
     DISCARDED = 2
@@ -83,7 +110,19 @@ class Slave:
             "fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         )
         self._parameters = dict(parameters or {})
+        self._do_step = self.fmu._functions["fmi2DoStep"]
         self._alive = True
+
+    def port(self, vrs) -> RealPort:
+        return RealPort(self, list(vrs))
+
+    def _detail(self, fallback):
+        """The unit's Error/Fatal log messages on one line."""
+        text = "; ".join(m for s, m in self.messages if s >= 3) or fallback
+        return " ".join(text.split())
+
+    def fail(self, function, status, step=None):
+        raise UnitError(self.name, function, self.time, step, self._detail(f"status {status}"))
 
     def _log(self, env, instance, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
@@ -96,8 +135,7 @@ class Slave:
         try:
             return call()
         except FMICallException as exc:
-            detail = "; ".join(m for s, m in self.messages if s >= 3) or str(exc)
-            raise UnitError(self.name, function, self.time, step, detail) from None
+            raise UnitError(self.name, function, self.time, step, self._detail(str(exc))) from None
         except Exception as exc:  # noqa: BLE001 - anything else from the binary side
             raise UnitError(self.name, function, self.time, step, str(exc)) from None
 
@@ -154,16 +192,12 @@ class Slave:
         self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
 
     def do_step(self, time, step) -> StepResult:
-        from fmpy.fmi1 import FMICallException
-
         self.time = time
-        try:
-            self.fmu.doStep(time, step)
-        except FMICallException as exc:
-            if getattr(exc, "status", None) == 2:
-                return StepResult.DISCARDED
-            detail = "; ".join(m for s, m in self.messages if s >= 3) or str(exc)
-            raise UnitError(self.name, "fmi2DoStep", time, step, detail) from None
+        status = self._do_step(self.fmu.component, time, step, 1)
+        if status == 2:
+            return StepResult.DISCARDED
+        if status > 1:
+            self.fail("fmi2DoStep", status, step)
         return StepResult.OK
 
     # -- state -----------------------------------------------------------------------------

@@ -124,7 +124,8 @@ def build_system(row):
             float(_get(row, "dsu_damping_ratio", TABLE1["dsu_damping_ratio"])),
         )
         derived["b_dsu"] = deck.b_dsu
-        return systems.two_body(barge, deck, contact, forcing), period, derived
+        mooring = (float(_get(row, "k_mooring", 0.0)), float(_get(row, "c_mooring", 0.0)))
+        return systems.two_body(barge, deck, contact, forcing, mooring=mooring), period, derived
     total = _get(row, "mass")  # a single body's mass (the hemisphere) instead of MB + MD
     body = systems.Floating(
         float(total) if total is not None else m_barge + m_deck, a_inf, k33, fit.model

@@ -202,9 +202,17 @@ class Deck:
 
 
 def two_body(
-    barge: Floating, deck: Deck, contact: Contact, forcing: Forcing
+    barge: Floating,
+    deck: Deck,
+    contact: Contact,
+    forcing: Forcing,
+    *,
+    mooring: tuple[float, float] = (0.0, 0.0),
 ) -> PiecewiseLinearSystem:
-    """Eqs. (12)-(16): state ``[z, v, xi, z_D, v_D]``; contact while ``z_D <= -gap``."""
+    """Eqs. (12)-(16): state ``[z, v, xi, z_D, v_D]``; contact while ``z_D <= -gap``.
+
+    ``mooring = (k, c)`` adds a linear heave mooring ``-k z - c v`` on the barge [N/m, N s/m].
+    """
     a_b, inertia = _body_block(barge)
     nb = a_b.shape[0]
     n = nb + 2
@@ -217,6 +225,8 @@ def two_body(
     a[1, 1] -= c / inertia
     a[1, iz] += k / inertia
     a[1, iv] += c / inertia
+    a[1, 0] -= mooring[0] / inertia
+    a[1, 1] -= mooring[1] / inertia
     # deck, eq. (12)
     a[iz, iv] = 1.0
     a[iv, iz] = -k / md

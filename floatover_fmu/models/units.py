@@ -53,6 +53,43 @@ class _LinearStepper:
         return phi @ x + g0 @ u0 + g1 @ du
 
 
+class _HermiteStepper:
+    """Transition over a step of ``X' = M X + E [z(t), v(t)]`` where the carrier's motion
+    is the cubic through (z0, v0) at the start and (z1, v1) at the end, and v = dz/dt.
+
+    The cubic is carried by a chain of four states (z and its first three derivatives,
+    each the derivative of the previous, the last constant), so one matrix exponential
+    of the augmented system is exact for it.
+    """
+
+    def __init__(self, m, e):
+        self.m, self.e = np.asarray(m, float), np.asarray(e, float).reshape(len(m), 2)
+        self.n_aug = self.m.shape[0]
+        self._cache = {}
+
+    def matrices(self, h):
+        found = self._cache.get(h)
+        if found is None:
+            n = self.n_aug
+            big = np.zeros((n + 4, n + 4))
+            big[:n, :n] = self.m
+            big[:n, n] = self.e[:, 0]
+            big[:n, n + 1] = self.e[:, 1]
+            big[n, n + 1] = big[n + 1, n + 2] = big[n + 2, n + 3] = 1.0
+            phi = expm(big * h)
+            found = (phi[:n, :n].copy(), phi[:n, n:].copy())
+            if len(self._cache) >= _CACHE_SIZE:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[h] = found
+        return found
+
+    def step(self, x, h, z0, v0, z1, v1):
+        phi, g = self.matrices(h)
+        a2 = (3.0 * (z1 - z0) / h - 2.0 * v0 - v1) / h
+        a3 = (2.0 * (z0 - z1) / h + v0 + v1) / h**2
+        return phi @ x + g @ np.array([z0, v0, 2.0 * a2, 6.0 * a3])
+
+
 class BargeUnit:
     """Cummins heave (eq. 15) with the radiation state-space model and a regular wave.
 
@@ -147,6 +184,11 @@ class DeckUnit:
     contact mode is chosen at the start of each step from the gap ``z_D + gap``
     (contact while < 0, or at 0 while closing) and held over the step: the master
     finds the crossings from the ``gap`` output and lands steps on them.
+
+    Over a step the barge's motion is held when both rates are zero; otherwise it is the
+    cubic Hermite through (z3, v3) at the start and (z3 + dz h, v3 + dv h) at the end,
+    with v3 its derivative. Through a 4e9 N/m spring a line would cost ``K z'' h^2 / 8``
+    of force error; the cubic costs ``O(h^4)``.
     """
 
     n_inputs = 2
@@ -162,6 +204,7 @@ class DeckUnit:
         a_c[1] -= [k_lmu / mass, b_lmu / mass]
         contact = augment(a_c, np.array([0.0, -k_lmu * gap / mass]), np.zeros(2), 0.0, 1.0)
         self.steppers = (_LinearStepper(free, e), _LinearStepper(contact, e))
+        self.hermite = (_HermiteStepper(free, e), _HermiteStepper(contact, e))
         self.time = float(t0)
         self.state = np.array([z0, v0, 1.0, 0.0, 1.0])
 
@@ -177,9 +220,12 @@ class DeckUnit:
         return bool(g < 0 or (g == 0 and self.state[1] < 0))
 
     def step(self, h, u0, du):
-        stepper = self.steppers[1 if self.in_contact else 0]
-        u0, du = np.asarray(u0, float), np.asarray(du, float)
-        self.state = stepper.step(self.state, h, u0, du)
+        mode = 1 if self.in_contact else 0
+        (z0, v0), (dz, dv) = u0, du
+        if dz == 0.0 and dv == 0.0:
+            self.state = self.steppers[mode].step(self.state, h, np.array([z0, v0]), np.zeros(2))
+        else:
+            self.state = self.hermite[mode].step(self.state, h, z0, v0, z0 + dz * h, v0 + dv * h)
         self.time += h
 
     def dsu_force(self, z3, v3) -> float:

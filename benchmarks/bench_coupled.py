@@ -1,0 +1,105 @@
+"""Co-simulation speed and convergence.
+
+    python benchmarks/bench_coupled.py [--periods 50] [--tolerance 1e-4]
+
+Prints one JSON object:
+* ``two_body_T22``: the two-body system (Table 1, h = 1.5 m, T = 22 s) over ``--periods``
+  wave periods co-simulated by the event-locating master: simulated seconds per
+  wall-clock second, steps and iterations, the monolithic solver's time on the same case
+  and the ratio, and the agreement of labels and peak forces;
+* ``convergence``: one-body and two-body heave error against the exact solution (relative
+  to the heave amplitude) for coupling tolerances 1e-3 .. 1e-6 over two wave periods.
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from floatover_fmu.models.reference import run_reference
+from orchestrator.coupled import run_coupled
+from orchestrator.results import summarize
+
+
+def speed(periods, tolerance):
+    row = {
+        "scenario_id": "bench",
+        "system": "two_body",
+        "wave_period": 22.0,
+        "wave_height": 1.5,
+        "n_periods": periods,
+        "transient_periods": 0,
+    }
+    t0 = time.perf_counter()
+    mono = run_reference(row, steps_per_period=128)
+    t_mono = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    co = run_coupled(row, tolerance=tolerance)
+    t_co = time.perf_counter() - t0
+    sm, sc = summarize(mono), summarize(co)
+    sim = periods * 22.0
+    return {
+        "simulated_s": sim,
+        "tolerance": tolerance,
+        "coupled_wall_s": round(t_co, 2),
+        "coupled_sim_s_per_wall_s": round(sim / t_co, 1),
+        "target_sim_s_per_wall_s": 100,
+        "monolithic_wall_s": round(t_mono, 3),
+        "ratio_coupled_to_monolithic": round(t_co / t_mono),
+        "accepted_steps": co.meta["accepted_steps"],
+        "iterations": co.meta["iterations"],
+        "rejected_error": co.meta["rejected_error"],
+        "rejected_event": co.meta["rejected_event"],
+        "motion": [sm["motion"], sc["motion"]],
+        "lmu_peak_rel_diff": sc["max_lmu_force"] / sm["max_lmu_force"] - 1,
+        "dsu_peak_rel_diff": sc["max_dsu_force"] / sm["max_dsu_force"] - 1,
+    }
+
+
+def convergence():
+    table = {}
+    for system in ("one_body", "two_body"):
+        row = {
+            "scenario_id": "conv",
+            "system": system,
+            "wave_period": 22.0,
+            "wave_height": 1.5,
+            "n_periods": 2,
+            "transient_periods": 0,
+        }
+        mono = run_reference(row, steps_per_period=128)
+        col = "z"
+        rows = []
+        for tol in (1e-3, 1e-4, 1e-5, 1e-6):
+            t0 = time.perf_counter()
+            co = run_coupled(row, tolerance=tol)
+            ref = mono.series[col].reindex(co.series.index)
+            err = float(np.max(np.abs(co.series[col] - ref)) / np.max(np.abs(ref)))
+            rows.append(
+                {
+                    "tolerance": tol,
+                    "heave_error": err,
+                    "steps": co.meta["accepted_steps"],
+                    "wall_s": round(time.perf_counter() - t0, 2),
+                }
+            )
+        table[system] = rows
+    return table
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--periods", type=int, default=50)
+    parser.add_argument("--tolerance", type=float, default=1e-4)
+    args = parser.parse_args()
+    print(
+        json.dumps(
+            {"two_body_T22": speed(args.periods, args.tolerance), "convergence": convergence()},
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

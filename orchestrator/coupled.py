@@ -1,0 +1,268 @@
+"""Scenarios run as co-simulations of the FMUs: the shipped SSP systems, and the runner.
+
+The shipped systems (``one_body.ssd``, ``two_body.ssd``, ``two_body_mooring.ssd``) are
+written next to the built FMUs by :func:`system_files`; the copies in the repository's
+``fmus/`` are the same files. :func:`run_coupled` maps a scenario row onto the units'
+parameters, runs the system with the event-locating algorithm and returns a
+:class:`~floatover_fmu.models.reference.Recording` with the monolithic run's columns, so
+the analysis treats both alike.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.algorithm import EventLocatingAlgorithm
+from orchestrator.execution import Execution
+from orchestrator.observers import EventRecorder, TimeSeriesRecorder
+from orchestrator.system import read_ssd, write_ssd
+
+BARGE_IO = [
+    ("F_deck", "input"),
+    ("F_mooring", "input"),
+    ("dF_deck", "input"),
+    ("dF_mooring", "input"),
+    ("z", "output"),
+    ("v", "output"),
+    ("F_radiation", "output"),
+    ("F_excitation", "output"),
+]
+DECK_IO = [
+    ("z_barge", "input"),
+    ("v_barge", "input"),
+    ("dz_barge", "input"),
+    ("dv_barge", "input"),
+    ("F_dsu", "output"),
+    ("z_deck", "output"),
+    ("v_deck", "output"),
+    ("F_lmu", "output"),
+    ("gap_indicator", "output"),
+    ("gap_rate", "output"),
+]
+LMU_IO = [
+    ("z_carrier", "input"),
+    ("v_carrier", "input"),
+    ("F_lmu", "output"),
+    ("gap_indicator", "output"),
+    ("gap_rate", "output"),
+]
+MOORING_IO = [("z", "input"), ("v", "input"), ("F_mooring", "output")]
+
+SYSTEMS = {
+    "one_body": (
+        [("Barge", "Barge.fmu", BARGE_IO, {"mass": 6.61e7}), ("LMU", "LMUContact.fmu", LMU_IO, {})],
+        [
+            ("Barge", "z", "LMU", "z_carrier"),
+            ("Barge", "v", "LMU", "v_carrier"),
+            ("LMU", "F_lmu", "Barge", "F_deck"),
+        ],
+    ),
+    "two_body": (
+        [("Barge", "Barge.fmu", BARGE_IO, {"mass": 4.59e7}), ("Deck", "Deck.fmu", DECK_IO, {})],
+        [
+            ("Barge", "z", "Deck", "z_barge"),
+            ("Barge", "v", "Deck", "v_barge"),
+            ("Deck", "F_dsu", "Barge", "F_deck"),
+        ],
+    ),
+    "two_body_mooring": (
+        [
+            ("Barge", "Barge.fmu", BARGE_IO, {"mass": 4.59e7}),
+            ("Deck", "Deck.fmu", DECK_IO, {}),
+            ("Mooring", "Mooring.fmu", MOORING_IO, {"k_mooring": 5e6}),
+        ],
+        [
+            ("Barge", "z", "Deck", "z_barge"),
+            ("Barge", "v", "Deck", "v_barge"),
+            ("Deck", "F_dsu", "Barge", "F_deck"),
+            ("Barge", "z", "Mooring", "z"),
+            ("Barge", "v", "Mooring", "v"),
+            ("Mooring", "F_mooring", "Barge", "F_mooring"),
+        ],
+    ),
+}
+
+
+def write_systems(out) -> dict:
+    """Write the shipped ``.ssd`` files into ``out``; return their paths by name."""
+    out = Path(out)
+    return {
+        name: write_ssd(out / f"{name}.ssd", name, comps, conns)
+        for name, (comps, conns) in SYSTEMS.items()
+    }
+
+
+def fmu_dir() -> Path:
+    """Where FMUs are built on demand: ``$FLOATOVER_FMU_DIR`` or a per-user cache."""
+    env = os.environ.get("FLOATOVER_FMU_DIR")
+    if env:
+        return Path(env)
+    from orchestrator import __version__
+
+    return (
+        Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+        / "floatover"
+        / (f"fmus-{__version__}")
+    )
+
+
+def system_files(directory=None) -> dict:
+    """Built FMUs and the shipped systems in one folder (built when missing or stale)."""
+    from floatover_fmu.build import ensure_fmus
+
+    directory = ensure_fmus(directory or fmu_dir())
+    return write_systems(directory)
+
+
+def _get(row, key, default=None):
+    value = row.get(key)
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return default
+    return value
+
+
+def scenario_parameters(row) -> tuple[str, dict]:
+    """The system name and ``{unit: {parameter: value}}`` of a scenario row."""
+    from floatover_fmu.models.reference import TABLE1
+
+    kind = row["system"]
+    if kind not in ("one_body", "two_body"):
+        raise ValueError(f"system={kind!r} has no co-simulation (one_body, two_body)")
+    m_barge = float(_get(row, "m_barge", TABLE1["m_barge"]))
+    m_deck = float(_get(row, "m_deck", TABLE1["m_deck"]))
+    barge = {
+        "mass": float(_get(row, "mass", m_barge + m_deck)) if kind == "one_body" else m_barge,
+        "hydro": str(_get(row, "hydro", "barge")),
+        "wave_height": float(_get(row, "wave_height", 0.0)),
+        "wave_period": float(row["wave_period"]),
+        "wave_phase": float(_get(row, "wave_phase", 0.0)),
+        "force_amplitude": float(_get(row, "force_amplitude", -1.0)),
+        "added_mass_inf": float(_get(row, "added_mass_inf", -1.0)),
+        "k_hydrostatic": float(_get(row, "k_hydrostatic", -1.0)),
+        "ssm_order": float(_get(row, "ssm_order", 0)),
+        "z0": float(_get(row, "z0", 0.0)),
+        "v0": float(_get(row, "v0", 0.0)),
+    }
+    contact = {
+        "k_lmu": float(_get(row, "k_lmu", TABLE1["k_lmu"])),
+        "b_lmu": float(_get(row, "b_lmu", TABLE1["b_lmu"])),
+        "gap": float(_get(row, "gap", TABLE1["gap"])),
+    }
+    if kind == "one_body":
+        return "one_body", {"Barge": barge, "LMU": contact}
+    deck = {
+        "m_deck": m_deck,
+        "k_dsu": float(_get(row, "k_dsu", TABLE1["k_dsu"])),
+        "dsu_damping_ratio": float(_get(row, "dsu_damping_ratio", TABLE1["dsu_damping_ratio"])),
+        **contact,
+    }
+    if _get(row, "k_mooring") is not None or _get(row, "c_mooring") is not None:
+        mooring = {
+            "k_mooring": float(_get(row, "k_mooring", 0.0)),
+            "c_mooring": float(_get(row, "c_mooring", 0.0)),
+            "slack": 0.0,
+        }
+        return "two_body_mooring", {"Barge": barge, "Deck": deck, "Mooring": mooring}
+    return "two_body", {"Barge": barge, "Deck": deck}
+
+
+def run_coupled(
+    row, *, tolerance=1e-6, time_tol=1e-6, records_per_period=128, directory=None, progress=None
+):
+    """Co-simulate one scenario; the Recording has the monolithic run's columns.
+
+    The coupling error per step is held below ``tolerance`` relative to each coupling
+    signal's nominal size (wave force, and the static heave it causes); events are
+    located to ``time_tol`` [s]; the record has ``records_per_period`` points per wave
+    period (steps land on them).
+    """
+    from floatover_fmu.models.reference import Recording
+
+    t_wall = time.perf_counter()
+    name, params = scenario_parameters(row)
+    system = read_ssd(system_files(directory)[name])
+    period = float(row["wave_period"])
+    transient = int(_get(row, "transient_periods", 0))
+    periods = int(_get(row, "n_periods", 50))
+    # nominal sizes of the coupling signals: a force of the wave's size and the displacement
+    # that changes the coupling force by as much (the stiffest spring in the connection)
+    force = _nominal_force(params["Barge"])
+    k33 = 9.3e7 if params["Barge"]["k_hydrostatic"] < 0 else params["Barge"]["k_hydrostatic"]
+    stiffness = k33
+    z_nom = force / stiffness
+    v_nom = z_nom * 2 * np.pi / period
+    nominal = {
+        ("Barge", "z"): z_nom,
+        ("Barge", "v"): v_nom,
+        ("LMU", "F_lmu"): force,
+        ("Deck", "F_dsu"): force,
+    }
+    impact_unit = "LMU" if name == "one_body" else "Deck"
+    nominal[("Mooring", "F_mooring")] = force
+    algorithm = EventLocatingAlgorithm(
+        tolerance,
+        max_step=period / 16,
+        min_step=1e-7,
+        initial_step=period / 1000,
+        time_tol=time_tol,
+    )
+    columns = [
+        ("Barge", "z"),
+        ("Barge", "v"),
+        (impact_unit, "F_lmu"),
+        (impact_unit, "gap_indicator"),
+        (impact_unit, "gap_rate"),
+    ]
+    if impact_unit == "Deck":
+        columns += [("Deck", "z_deck"), ("Deck", "v_deck"), ("Deck", "F_dsu")]
+    recorder, events = TimeSeriesRecorder(columns), EventRecorder()
+    with Execution(system, algorithm, [recorder, events], parameters=params, nominal=nominal) as ex:
+        ex.simulate_until(
+            (transient + periods) * period, period / records_per_period, progress=progress
+        )
+        stats = algorithm.stats
+    frame = recorder.frame()
+    frame = frame[frame.index >= transient * period - 1e-9]
+    series = pd.DataFrame(index=frame.index)
+    series["z"], series["v"] = frame["Barge.z"], frame["Barge.v"]
+    gap = params[impact_unit]["gap"]
+    series["z_impact"] = frame[f"{impact_unit}.gap_indicator"] - gap
+    series["v_impact"] = frame[f"{impact_unit}.gap_rate"]
+    if impact_unit == "Deck":
+        series["z_deck"], series["v_deck"] = frame["Deck.z_deck"], frame["Deck.v_deck"]
+        series["dsu_force"] = frame["Deck.F_dsu"]
+    series["lmu_force"] = frame[f"{impact_unit}.F_lmu"]
+    series["contact"] = series["lmu_force"] != 0
+    series["penetration"] = np.where(series["contact"], -(series["z_impact"] + gap), 0.0)
+    ev = events.frame()
+    ev = ev[ev["t"] >= transient * period - 1e-9].reset_index(drop=True)
+    ev = pd.DataFrame({"t": ev["t"], "kind": ev["kind"], "z": -gap, "v": ev["v"]})
+    meta = {
+        "scenario": dict(row),
+        "mode": "coupled",
+        "tolerance": tolerance,
+        "accepted_steps": stats.accepted,
+        "rejected_error": stats.rejected_error,
+        "rejected_event": stats.rejected_event,
+        "iterations": stats.iterations,
+        "wall_time_s": time.perf_counter() - t_wall,
+    }
+    return Recording(series=series, events=ev, period=period, meta=meta)
+
+
+def _nominal_force(barge):
+    if barge["force_amplitude"] >= 0:
+        return max(barge["force_amplitude"], 1.0)
+    from floatover_fmu.hydro import load_database
+
+    db = load_database(barge["hydro"])
+    w = 2 * np.pi / barge["wave_period"]
+    return max(
+        float(np.interp(w, db.omega, np.abs(db.excitation_force))) * barge["wave_height"] / 2, 1.0
+    )

@@ -1,0 +1,105 @@
+"""The co-simulation loop: the algorithm steps, then the observers look. No physics."""
+
+from __future__ import annotations
+
+import math
+
+from orchestrator.algorithm import NS, Coupling, EventLocatingAlgorithm
+from orchestrator.slave import Slave, UnitError
+from orchestrator.system import System
+
+
+class Execution:
+    """A running co-simulation of an SSP system.
+
+    Parameters
+    ----------
+    system : System
+        From :func:`orchestrator.system.read_ssd`.
+    algorithm : EventLocatingAlgorithm or FixedStepAlgorithm
+    observers : list
+        Objects with ``start(execution)``, ``record(t, execution)`` and ``events(list)``.
+    parameters : dict, optional
+        ``{unit: {name: value}}`` overriding the system file's parameter values.
+    nominal : dict, optional
+        ``{(unit, connector): magnitude}`` of coupling signals for the error control.
+    """
+
+    def __init__(
+        self,
+        system: System,
+        algorithm=None,
+        observers=(),
+        *,
+        parameters=None,
+        start_time=0.0,
+        nominal=None,
+    ):
+        self.system = system
+        self.algorithm = algorithm or EventLocatingAlgorithm()
+        self.observers = list(observers)
+        self.slaves = {}
+        try:
+            for name, comp in system.components.items():
+                params = {**comp.parameters, **(parameters or {}).get(name, {})}
+                self.slaves[name] = Slave(comp.source, name, params)
+            for s in self.slaves.values():
+                s.initialize(start_time)
+            self.coupling = Coupling(system, self.slaves)
+        except Exception:
+            self.close()
+            raise
+        nominal_vec = None
+        if nominal:
+            nominal_vec = [
+                nominal.get((a, b), nominal.get((c, d), 1.0)) for a, b, c, d in self.coupling.links
+            ]
+        self.t0_ns = int(round(start_time * NS))
+        self.algorithm.setup(self.coupling, self.t0_ns, nominal_vec)
+        for o in self.observers:
+            o.start(self)
+
+    @property
+    def time(self) -> float:
+        return self.algorithm.t_ns / NS
+
+    def step(self, limit_ns):
+        events = self.algorithm.step(limit_ns)
+        for o in self.observers:
+            o.events(events)
+        return events
+
+    def simulate_until(self, stop_time: float, record_interval: float, *, progress=None):
+        """Run to ``stop_time`` [s], recording at ``t0 + k * record_interval``."""
+        rec_ns = int(round(record_interval * NS))
+        stop_ns = int(round(stop_time * NS))
+        k = math.ceil((self.algorithm.t_ns - self.t0_ns) / rec_ns)
+        if self.t0_ns + k * rec_ns == self.algorithm.t_ns:
+            self._record()
+            k += 1
+        while self.algorithm.t_ns < stop_ns:
+            target = min(self.t0_ns + k * rec_ns, stop_ns)
+            while self.algorithm.t_ns < target:
+                self.step(target)
+            self._record()
+            k += 1
+            if progress is not None:
+                progress(self.algorithm.t_ns / NS)
+
+    def _record(self):
+        t = self.algorithm.t_ns / NS
+        for o in self.observers:
+            o.record(t, self)
+
+    def close(self):
+        for s in self.slaves.values():
+            s.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+__all__ = ["Execution", "UnitError"]

@@ -1,0 +1,34 @@
+"""A mooring unit that raises at t >= 3 s: the test of error reporting (not shipped)."""
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial
+
+
+class FaultyMooring(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.z = self.v = 0.0
+        self.k_mooring = 5e6
+        self.register_variable(
+            Real(
+                "k_mooring",
+                causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.tunable,
+                start=5e6,
+            )
+        )
+        self.register_variable(Real("z", causality=Fmi2Causality.input, start=0.0))
+        self.register_variable(Real("v", causality=Fmi2Causality.input, start=0.0))
+        self.register_variable(
+            Real(
+                "F_mooring",
+                causality=Fmi2Causality.output,
+                initial=Fmi2Initial.exact,
+                getter=lambda: -self.k_mooring * self.z,
+            )
+        )
+
+    def do_step(self, current_time, step_size):
+        if current_time + step_size >= 3.0:
+            raise RuntimeError("mooring line parted")
+        return True

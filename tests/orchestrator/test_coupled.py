@@ -1,0 +1,191 @@
+"""The orchestrator against the monolithic reference, and its transactional guarantees."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from floatover_fmu.models.reference import run_reference
+from orchestrator.algorithm import EventLocatingAlgorithm
+from orchestrator.coupled import run_coupled, scenario_parameters, system_files, write_systems
+from orchestrator.execution import Execution
+from orchestrator.observers import EventRecorder, TimeSeriesRecorder
+from orchestrator.results import summarize
+from orchestrator.scenarios import find, read_scenarios
+from orchestrator.system import read_ssd
+
+CHECKS = "scenarios/coupled_checks.csv"
+
+
+@pytest.fixture(scope="module")
+def systems(fmu_dir):
+    return system_files(fmu_dir)
+
+
+def _compare(sid, fmu_dir, tolerance=1e-4):
+    row = find(read_scenarios(CHECKS), sid)
+    mono = run_reference(row, steps_per_period=128)
+    co = run_coupled(row, tolerance=tolerance, directory=fmu_dir)
+    return row, mono, co, summarize(mono, sid), summarize(co, sid)
+
+
+def _check(row, mono, co, sm, sc):
+    assert sc["motion"] == sm["motion"]
+    assert sc["max_lmu_force"] == pytest.approx(sm["max_lmu_force"], rel=5e-3)
+    if sm["max_dsu_force"] is not None:
+        assert sc["max_dsu_force"] == pytest.approx(sm["max_dsu_force"], rel=5e-3)
+    t_mono = mono.events["t"][mono.events["kind"] == "penetration"].to_numpy()
+    t_co = co.events["t"][co.events["kind"] == "penetration"].to_numpy()
+    assert len(t_co) == len(t_mono) > 0
+    assert np.max(np.abs(t_co - t_mono)) < 1e-3 * row["wave_period"]
+
+
+@pytest.mark.parametrize("sid", ["one_T5", "one_T13", "one_T22", "two_T22", "two_T22_mooring"])
+def test_coupled_equals_monolithic(sid, fmu_dir):
+    """The issue's acceptance at coupling tolerance 1e-4: the same motion label, peak LMU
+    and DSU forces within 0.5 % (the coupled peaks are parabola-refined samples at T/128,
+    the monolithic ones exact), penetration instants within 1e-3 of the wave period. The
+    mooring case is the two-body system with a third unit, against the monolithic model
+    with the same linear mooring spring."""
+    _check(*_compare(sid, fmu_dir))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sid", ["two_T22_soft_dsu", "two_T22_stiff_lmu", "two_T22_no_dsu_damping"])
+def test_coupled_equals_monolithic_fig15(sid, fmu_dir):
+    """The three Fig. 15 variants (slow: the stiff LMU needs short steps)."""
+    _check(*_compare(sid, fmu_dir))
+
+
+def test_convergence_to_monolithic(fmu_dir):
+    """One body, T = 22 s: shrinking the coupling tolerance 100x shrinks the heave error
+    against the exact solution at least 10x (the scheme is second order, so about 100x is
+    expected), down to 1e-5 of the heave amplitude."""
+    row = {
+        "scenario_id": "conv",
+        "system": "one_body",
+        "wave_period": 22.0,
+        "wave_height": 1.5,
+        "n_periods": 2,
+        "transient_periods": 0,
+    }
+    mono = run_reference(row, steps_per_period=128)
+    errors = []
+    for tol in (1e-3, 1e-5):
+        co = run_coupled(row, tolerance=tol, directory=fmu_dir)
+        ref = mono.series["z"].reindex(co.series.index)
+        errors.append(np.max(np.abs(co.series["z"] - ref)) / np.max(np.abs(ref)))
+    assert errors[0] / errors[1] >= 10
+    assert errors[1] <= 1e-5
+
+
+def _run(system, params, algorithm, stop):
+    rec, ev = TimeSeriesRecorder(), EventRecorder()
+    with Execution(
+        system,
+        algorithm,
+        [rec, ev],
+        parameters=params,
+        nominal={("Barge", "z"): 0.011, ("Barge", "v"): 0.003, ("Deck", "F_dsu"): 4.3e7},
+    ) as ex:
+        ex.simulate_until(stop, 22.0 / 128)
+    return rec.frame(), ev.frame()
+
+
+class Replay(EventLocatingAlgorithm):
+    """Takes a given list of steps directly: no error control, no events, no rejection."""
+
+    def __init__(self, steps, **kw):
+        super().__init__(**kw)
+        self.plan = list(steps)
+
+    def step(self, limit_ns):
+        start, h_ns = self.plan.pop(0)
+        assert start == self.t_ns
+        states = self._save()
+        try:
+            u1, pred = self._try(states, h_ns)
+            self._accept(h_ns, u1, self.c.gap_values(), self._error(u1, pred))
+        finally:
+            self._free(states)
+        return []
+
+
+def test_rejected_steps_leave_no_trace(systems):
+    """Two bodies through the first impacts: the run with its rejected trial steps (error
+    and event rejections) and a replay that takes the accepted steps directly give
+    bit-identical recordings, and the recording holds one row per recording time."""
+    row = {"system": "two_body", "wave_period": 22.0, "wave_height": 1.5}
+    name, params = scenario_parameters(row)
+    system = read_ssd(systems[name])
+    kw = dict(tolerance=1e-4, max_step=22 / 16, min_step=1e-7, initial_step=0.022)
+    first = EventLocatingAlgorithm(**kw)
+    frame_a, events_a = _run(system, params, first, 16.0)
+    assert first.stats.rejected_event > 0 and first.stats.rejected_error > 0
+    assert len(events_a) >= 2
+    frame_b, _ = _run(system, params, Replay(first.stats.steps, **kw), 16.0)
+    pd.testing.assert_frame_equal(frame_a, frame_b, check_exact=True)
+    expected = np.r_[np.arange(94) * (22 / 128), 16.0]  # the grid k T/128, then the stop time
+    np.testing.assert_array_equal(frame_a.index.to_numpy(), expected)
+
+
+def test_unit_error_names_unit_time_and_step(tmp_path, fmu_dir):
+    """A unit raising at t = 3 s stops the run with an error naming the unit, the time and
+    the step; `floatover cosim` exits 1."""
+    from pythonfmu import FmuBuilder
+
+    from orchestrator.coupled import SYSTEMS
+    from orchestrator.system import write_ssd
+
+    FmuBuilder.build_FMU(
+        __file__.replace("test_coupled.py", "faulty_mooring.py"),
+        dest=tmp_path / "FaultyMooring.fmu",
+    )
+    for fmu in ("Barge.fmu", "Deck.fmu"):
+        (tmp_path / fmu).write_bytes((fmu_dir / fmu).read_bytes())
+    comps, conns = SYSTEMS["two_body_mooring"]
+    comps = [(n, "FaultyMooring.fmu" if n == "Mooring" else src, io, p) for n, src, io, p in comps]
+    ssd = write_ssd(tmp_path / "faulty.ssd", "faulty", comps, conns)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "cosim",
+            str(ssd),
+            "--stop-time",
+            "10",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 1, proc.stderr
+    line = proc.stderr.strip().splitlines()[-1]
+    assert "unit 'Mooring': fmi2DoStep failed at t = " in line and "(step " in line
+    t = float(line.split("t = ")[1].split(" s")[0])
+    assert 2.0 < t <= 3.0 and "Traceback" not in proc.stderr
+
+
+def test_shipped_system_files_are_current(tmp_path):
+    """fmus/*.ssd in the repository are what write_systems() produces."""
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2] / "fmus"
+    for name, path in write_systems(tmp_path).items():
+        assert (repo / f"{name}.ssd").read_text() == path.read_text(), name
+
+
+def test_events_are_recorded_with_direction(systems):
+    row = {"system": "one_body", "wave_period": 13.0, "wave_height": 1.5}
+    name, params = scenario_parameters(row)
+    alg = EventLocatingAlgorithm(1e-4, max_step=13 / 16, initial_step=0.013)
+    rec, ev = TimeSeriesRecorder(), EventRecorder()
+    with Execution(read_ssd(systems[name]), alg, [rec, ev], parameters=params) as ex:
+        ex.simulate_until(30.0, 13 / 64)
+    table = ev.frame()
+    assert list(table["kind"][:2]) == ["penetration", "separation"]
+    assert (table["v"][table["direction"] > 0] < 0).all()  # closing: moving down
+    assert (table["unit"] == "LMU").all()
