@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
@@ -166,6 +167,49 @@ def _cosim(args) -> int:
     return 0
 
 
+DEFAULT_CAMPAIGN = "fig10_one_body_period_sweep.csv"
+
+
+def _batch(args) -> int:
+    from pathlib import Path
+
+    from orchestrator.batch import plot_batch, run_batch
+
+    csv = args.csv
+    if csv is None:  # the embedded default: the paper's Fig. 10 barge campaign
+        csv = Path(__file__).resolve().parent / "campaigns" / DEFAULT_CAMPAIGN
+    out = Path(args.out or Path("results") / Path(csv).stem)
+    summary = run_batch(
+        csv,
+        out,
+        mode=args.mode,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        skip_invalid=args.skip_invalid,
+        tolerance=args.tolerance,
+        progress=not args.quiet,
+    )
+    ok = int((summary["status"] == "ok").sum())
+    print(f"{ok} of {len(summary)} scenarios ok; wrote {out / 'summary.csv'}")
+    for _, r in summary.iterrows():
+        detail = r["motion"] if r["status"] == "ok" else r["error"]
+        print(f"  {r['scenario_id']}: {r['status']} {detail}")
+    if not args.no_plot and ok:
+        figures = plot_batch(out, panels=not args.no_panels)
+        print(f"wrote {len(figures)} figures in {out}" + (f", {figures[0]}" if figures else ""))
+    return 0 if ok == len(summary) else 2
+
+
+def _plot(args) -> int:
+    from orchestrator.batch import plot_batch
+
+    figures = plot_batch(args.dir, sweep=args.sweep, panels=not args.no_panels)
+    for f in figures:
+        print(f"wrote {f}")
+    return 0
+
+
 def _build_fmus(args) -> int:
     from floatover_fmu.build import build_fmus
 
@@ -248,6 +292,43 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.add_argument("--plot", metavar="DIR", help="write the Fig. 11 panels as DIR/ID.png")
     sim.set_defaults(run=_simulate)
+
+    batch = commands.add_parser("batch", help="run every scenario of a CSV file")
+    batch.add_argument(
+        "csv",
+        nargs="?",
+        help="scenario CSV (default: the paper's Fig. 10 barge campaign, embedded)",
+    )
+    batch.add_argument("--out", help="output folder (default results/CSV_STEM)")
+    batch.add_argument("--mode", choices=["monolithic", "coupled"], default="monolithic")
+    batch.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: the number of cores)",
+    )
+    batch.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port)")
+    batch.add_argument("--resume", action="store_true", help="run only what is missing")
+    batch.add_argument(
+        "--skip-invalid",
+        action="store_true",
+        help="run the valid rows, record the invalid ones as failed",
+    )
+    batch.add_argument(
+        "--tolerance", type=_positive_float, default=1e-4, help="coupling tolerance (coupled mode)"
+    )
+    batch.add_argument("--no-plot", action="store_true", help="no figures")
+    batch.add_argument(
+        "--no-panels", action="store_true", help="bifurcation diagrams only, no per-scenario panels"
+    )
+    batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch.set_defaults(run=_batch)
+
+    plot = commands.add_parser("plot", help="figures of a batch folder")
+    plot.add_argument("dir", help="a folder written by floatover batch")
+    plot.add_argument("--sweep", help="the swept column (default: the one that varies)")
+    plot.add_argument("--no-panels", action="store_true", help="bifurcation diagrams only")
+    plot.set_defaults(run=_plot)
 
     cosim = commands.add_parser("cosim", help="run an SSP system of FMUs")
     cosim.add_argument("system", help="system structure file (.ssd)")

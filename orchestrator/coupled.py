@@ -173,29 +173,32 @@ def scenario_parameters(row) -> tuple[str, dict]:
 
 
 def run_coupled(
-    row, *, tolerance=1e-6, time_tol=1e-6, records_per_period=128, directory=None, progress=None
+    row, *, tolerance=1e-4, time_tol=1e-6, records_per_period=None, directory=None, progress=None
 ):
     """Co-simulate one scenario; the Recording has the monolithic run's columns.
 
     The coupling error per step is held below ``tolerance`` relative to each coupling
-    signal's nominal size (wave force, and the static heave it causes); events are
-    located to ``time_tol`` [s]; the record has ``records_per_period`` points per wave
-    period (steps land on them).
+    signal's nominal size (the wave force, and the heave it causes on the hydrostatic
+    spring); events are located to ``time_tol`` [s]; the record has
+    ``records_per_period`` points per wave period (steps land on them; default 512 with a
+    deck, whose DSU force rings at the DSU mode's ~14 rad/s, else 128).
     """
     from floatover_fmu.models.reference import Recording
 
     t_wall = time.perf_counter()
     name, params = scenario_parameters(row)
-    system = read_ssd(system_files(directory)[name])
+    custom = _get(row, "ssd")  # a user's system file with the same unit names
+    system = read_ssd(custom) if custom else read_ssd(system_files(directory)[name])
     period = float(row["wave_period"])
+    if records_per_period is None:
+        records_per_period = 512 if "Deck" in params else 128
     transient = int(_get(row, "transient_periods", 0))
     periods = int(_get(row, "n_periods", 50))
-    # nominal sizes of the coupling signals: a force of the wave's size and the displacement
-    # that changes the coupling force by as much (the stiffest spring in the connection)
+    # nominal sizes of the coupling signals: a force of the wave's size and the heave it
+    # causes on the hydrostatic spring
     force = _nominal_force(params["Barge"])
     k33 = 9.3e7 if params["Barge"]["k_hydrostatic"] < 0 else params["Barge"]["k_hydrostatic"]
-    stiffness = k33
-    z_nom = force / stiffness
+    z_nom = force / k33
     v_nom = z_nom * 2 * np.pi / period
     nominal = {
         ("Barge", "z"): z_nom,

@@ -49,7 +49,7 @@ def _refined_max(t, y):
 def _peak(series, events, column, event_column):
     """Largest magnitude of a column: the exact per-contact peaks when the event table
     carries them (the monolithic solver's), else the sampled maximum refined by a parabola."""
-    if event_column in events and events[event_column].notna().any():
+    if event_column is not None and event_column in events and events[event_column].notna().any():
         return max(float(np.abs(series[column]).max()), float(np.abs(events[event_column]).max()))
     y = np.abs(series[column].to_numpy())
     return _refined_max(series.index.to_numpy(), y) if y.size else 0.0
@@ -70,7 +70,7 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         "lyapunov": None if lyapunov is None else float(lyapunov),
         "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
         "max_dsu_force": (
-            float(np.abs(series["dsu_force"]).max()) if "dsu_force" in series else None
+            _peak(series, events, "dsu_force", None) if "dsu_force" in series else None
         ),
         "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
         "max_impact_velocity": (

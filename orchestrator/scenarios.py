@@ -63,6 +63,7 @@ COLUMNS = {
     "n_periods": Column("int", minimum=1, unit="-"),
     "transient_periods": Column("int", minimum=0, unit="-"),
     "ssm_order": Column("int", minimum=1, unit="-"),
+    "ssd": Column("str"),
     "cutoff": NUM(minimum=0.0, strict=True, unit="rad/s"),
     "mass": NUM(minimum=0.0, strict=True, unit="kg"),
     "k1": NUM(minimum=0.0, unit="N/m"),
@@ -101,17 +102,29 @@ def _check_value(name, spec, raw):
 
 
 def validate(frame: pd.DataFrame, path="<scenarios>"):
-    """Rows as dicts (empty cells None) and the list of every problem found."""
+    """Rows as dicts (empty cells None) and the list of every problem found.
+
+    Each problem is a string; :func:`validate_rows` also says which row it belongs to."""
+    rows, tagged = validate_rows(frame, path)
+    return rows, [msg for _, msg in tagged]
+
+
+def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
+    """Rows as dicts and ``(row index or None, message)`` for every problem found."""
     problems, rows = [], []
-    unknown = [c for c in frame.columns if c not in COLUMNS]
-    for c in unknown:
-        problems.append(
-            f"column {c!r}: unknown column (expected one of "
-            f"{', '.join(COLUMNS)}; see scenarios/README.md)"
+
+    def problem(i, message):
+        problems.append((i, message))
+
+    for c in (c for c in frame.columns if c not in COLUMNS):
+        problem(
+            None,
+            f"column {c!r}: unknown column (expected one of {', '.join(COLUMNS)}; "
+            "see scenarios/README.md)",
         )
     for col in ("scenario_id", "system"):
         if col not in frame.columns:
-            problems.append(f"column {col!r}: missing (every scenario needs it)")
+            problem(None, f"column {col!r}: missing (every scenario needs it)")
     seen = {}
     for i, record in enumerate(frame.to_dict("records")):
         line = i + 2  # the header is line 1
@@ -122,38 +135,34 @@ def validate(frame: pd.DataFrame, path="<scenarios>"):
             if name not in COLUMNS or _empty(raw):
                 row[name] = None
                 continue
-            value, problem = _check_value(name, COLUMNS[name], raw)
-            if problem:
-                problems.append(f"{where}, column {name!r}: {problem}")
+            value, issue = _check_value(name, COLUMNS[name], raw)
+            if issue:
+                problem(i, f"{where}, column {name!r}: {issue}")
             row[name] = value
         system = row.get("system")
         if system is not None and system not in SYSTEMS:
-            problems.append(
-                f"{where}, column 'system': {system!r} is not one of {', '.join(SYSTEMS)}"
-            )
+            problem(i, f"{where}, column 'system': {system!r} is not one of {', '.join(SYSTEMS)}")
         elif system is not None:
             for name, spec in COLUMNS.items():
                 if system in spec.required_for and _empty(record.get(name)):
-                    problems.append(
-                        f"{where}, column {name!r}: required for system={system}"
-                        + ("" if name in frame.columns else " (column missing)")
-                    )
+                    missing = "" if name in frame.columns else " (column missing)"
+                    problem(i, f"{where}, column {name!r}: required for system={system}{missing}")
             if (
                 system in ("one_body", "two_body")
                 and _empty(record.get("wave_height"))
                 and _empty(record.get("force_amplitude"))
             ):
-                problems.append(f"{where}: give wave_height or force_amplitude")
+                problem(i, f"{where}: give wave_height or force_amplitude")
         if sid is not None and not _empty(sid):
             if sid in seen:
-                problems.append(f"{where}, column 'scenario_id': duplicate of row {seen[sid]}")
+                problem(i, f"{where}, column 'scenario_id': duplicate of row {seen[sid]}")
             seen.setdefault(sid, line)
         rows.append(row)
     return rows, problems
 
 
-def read_scenarios(path) -> list[dict]:
-    """Read and validate a scenario CSV; ScenarioError lists every problem."""
+def read_frame(path) -> pd.DataFrame:
+    """The CSV as strings (empty cells None); ScenarioError if it cannot be read."""
     path = Path(path)
     try:
         frame = pd.read_csv(
@@ -163,8 +172,12 @@ def read_scenarios(path) -> list[dict]:
         raise ScenarioError(path, ["no such file"]) from None
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise ScenarioError(path, [f"cannot be read as CSV ({exc})"]) from None
-    frame = frame.replace("", None)
-    rows, problems = validate(frame, path)
+    return frame.replace("", None)
+
+
+def read_scenarios(path) -> list[dict]:
+    """Read and validate a scenario CSV; ScenarioError lists every problem."""
+    rows, problems = validate(read_frame(path), path)
     if problems:
         raise ScenarioError(path, problems)
     return rows

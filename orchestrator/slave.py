@@ -153,22 +153,16 @@ class Slave:
             ) from None
 
     def set(self, values: dict):
-        reals = {k: v for k, v in values.items() if self.variables[k].type == "Real"}
-        strings = {k: v for k, v in values.items() if self.variables[k].type == "String"}
+        """Set Real and String variables by name (a wrong name is a UnitError)."""
+        kinds = {k: self.variables[k].type if k in self.variables else self.vr(k) for k in values}
+        reals = {k: v for k, v in values.items() if kinds[k] == "Real"}
+        strings = {k: v for k, v in values.items() if kinds[k] == "String"}
         if reals:
-            self._call(
-                "fmi2SetReal",
-                lambda: self.fmu.setReal(
-                    [self.vr(k) for k in reals], [float(v) for v in reals.values()]
-                ),
-            )
+            vrs, vals = [self.vr(k) for k in reals], [float(v) for v in reals.values()]
+            self._call("fmi2SetReal", lambda: self.fmu.setReal(vrs, vals))
         if strings:
-            self._call(
-                "fmi2SetString",
-                lambda: self.fmu.setString(
-                    [self.vr(k) for k in strings], [str(v) for v in strings.values()]
-                ),
-            )
+            vrs, vals = [self.vr(k) for k in strings], [str(v) for v in strings.values()]
+            self._call("fmi2SetString", lambda: self.fmu.setString(vrs, vals))
 
     def set_real(self, vrs, values):
         self._call("fmi2SetReal", lambda: self.fmu.setReal(vrs, values))

@@ -8,15 +8,16 @@ class FaultyMooring(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.z = self.v = 0.0
-        self.k_mooring = 5e6
-        self.register_variable(
-            Real(
-                "k_mooring",
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.tunable,
-                start=5e6,
+        self.k_mooring, self.c_mooring, self.slack = 5e6, 0.0, 0.0
+        for name, start in (("k_mooring", 5e6), ("c_mooring", 0.0), ("slack", 0.0)):
+            self.register_variable(
+                Real(
+                    name,
+                    causality=Fmi2Causality.parameter,
+                    variability=Fmi2Variability.tunable,
+                    start=start,
+                )
             )
-        )
         self.register_variable(Real("z", causality=Fmi2Causality.input, start=0.0))
         self.register_variable(Real("v", causality=Fmi2Causality.input, start=0.0))
         self.register_variable(

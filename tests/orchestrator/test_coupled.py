@@ -26,7 +26,7 @@ def systems(fmu_dir):
 
 def _compare(sid, fmu_dir, tolerance=1e-4):
     row = find(read_scenarios(CHECKS), sid)
-    mono = run_reference(row, steps_per_period=128)
+    mono = run_reference(row, steps_per_period=512)
     co = run_coupled(row, tolerance=tolerance, directory=fmu_dir)
     return row, mono, co, summarize(mono, sid), summarize(co, sid)
 
@@ -45,8 +45,9 @@ def _check(row, mono, co, sm, sc):
 @pytest.mark.parametrize("sid", ["one_T5", "one_T13", "one_T22", "two_T22", "two_T22_mooring"])
 def test_coupled_equals_monolithic(sid, fmu_dir):
     """The issue's acceptance at coupling tolerance 1e-4: the same motion label, peak LMU
-    and DSU forces within 0.5 % (the coupled peaks are parabola-refined samples at T/128,
-    the monolithic ones exact), penetration instants within 1e-3 of the wave period. The
+    and DSU forces within 0.5 % (LMU: the monolithic peaks are exact, the coupled ones
+    parabola-refined samples; DSU: both parabola-refined samples, the coupled record at
+    T/512 with a deck), penetration instants within 1e-3 of the wave period. The
     mooring case is the two-body system with a third unit, against the monolithic model
     with the same linear mooring spring."""
     _check(*_compare(sid, fmu_dir))

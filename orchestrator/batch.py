@@ -1,0 +1,311 @@
+"""Scenario batches on local processes or a Dask cluster, safe against bad rows and interruption.
+
+Every scenario runs in a worker process (pythonfmu units share the host interpreter, so
+never threads): local processes by default, or the workers of a Dask distributed cluster
+when a scheduler address is given; both are driven through the same
+``concurrent.futures`` interface. Each finished scenario writes ``runs/ID.nc`` (time
+series and events, with provenance) and ``runs/ID.json`` (its summary row), each
+atomically (a temporary file renamed into place), and ``summary.csv`` is rewritten
+atomically from all of them after every completion. A rerun with ``resume`` runs only the
+scenarios without a ``.json``, so after an interruption the summary holds every scenario
+exactly once.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from concurrent.futures import as_completed
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from floatover_fmu.errors import FloatoverError
+from orchestrator.scenarios import ScenarioError, read_frame, validate_rows
+
+RESULT_COLUMNS = [
+    "status",
+    "motion",
+    "period_m",
+    "impacts_n",
+    "max_lmu_force",
+    "max_dsu_force",
+    "max_penetration",
+    "max_impact_velocity",
+    "wall_time_s",
+    "error",
+]
+
+
+class BatchError(FloatoverError, RuntimeError):
+    """The batch cannot start (its output folder, its scheduler)."""
+
+
+def _atomic_write(path: Path, write):
+    """``write(tmp_path)`` then rename onto ``path``: readers never see a partial file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _provenance(mode):
+    from orchestrator import __version__
+
+    out = {
+        "floatover_version": __version__,
+        "mode": mode,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    if mode == "coupled":
+        from orchestrator.coupled import fmu_dir
+
+        manifest = Path(fmu_dir()) / "manifest.json"
+        if manifest.exists():
+            data = json.loads(manifest.read_text())
+            out["fmu_sha256"] = json.dumps({k: v["sha256"] for k, v in data["fmus"].items()})
+    return out
+
+
+def write_recording(path: Path, recording, row, mode):
+    """Time series and events of one run as NetCDF, with the scenario and provenance."""
+    import xarray as xr
+
+    s = recording.series
+    data = {
+        c: ("t", s[c].to_numpy().astype(np.int8 if s[c].dtype == bool else float))
+        for c in s.columns
+    }
+    ev = recording.events
+    for c in ev.columns:
+        values = ev[c].to_numpy()
+        data[f"event_{c}"] = ("event", values.astype(str) if values.dtype == object else values)
+    ds = xr.Dataset(data, coords={"t": s.index.to_numpy()})
+    ds.attrs.update(_provenance(mode))
+    ds.attrs["scenario"] = json.dumps({k: v for k, v in row.items() if v is not None})
+    ds.attrs["period"] = recording.period
+    _atomic_write(path, lambda tmp: ds.to_netcdf(tmp))
+
+
+def read_recording(path: Path):
+    """A Recording back from ``write_recording``'s file."""
+    import xarray as xr
+
+    from floatover_fmu.models.reference import Recording
+
+    with xr.open_dataset(path) as ds:
+        ds.load()
+    series = pd.DataFrame(
+        {k: ds[k].to_numpy() for k in ds.data_vars if "t" in ds[k].dims},
+        index=pd.Index(ds["t"].to_numpy(), name="t"),
+    )
+    events = pd.DataFrame({k[6:]: ds[k].to_numpy() for k in ds.data_vars if k.startswith("event_")})
+    if "kind" in events:
+        events["kind"] = events["kind"].astype(str)
+    return Recording(
+        series=series,
+        events=events,
+        period=float(ds.attrs["period"]),
+        meta={**ds.attrs, "scenario": json.loads(ds.attrs["scenario"])},
+    )
+
+
+def run_one(row: dict, mode: str, out_dir: str, tolerance: float = 1e-4) -> dict:
+    """Run one scenario and write its files; never raises for a scenario's own failure."""
+    from orchestrator.results import summarize
+
+    out = Path(out_dir)
+    sid = str(row["scenario_id"])
+    t0 = time.perf_counter()
+    result = {"status": "ok", "error": ""}
+    try:
+        if mode == "coupled":
+            from orchestrator.coupled import run_coupled
+
+            rec = run_coupled(row, tolerance=tolerance)
+        else:
+            from floatover_fmu.models.reference import run_reference
+
+            rec = run_reference(row)
+        summary = summarize(rec, sid)
+        write_recording(out / "runs" / f"{sid}.nc", rec, row, mode)
+        result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
+    except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash
+        result.update(status="failed", error=" ".join(f"{type(exc).__name__}: {exc}".split()))
+    result["wall_time_s"] = round(time.perf_counter() - t0, 3)
+    record = {**row, **result}
+    _atomic_write(
+        out / "runs" / f"{sid}.json",
+        lambda tmp: Path(tmp).write_text(json.dumps(record, default=str)),
+    )
+    return record
+
+
+def write_summary(out: Path, rows: list[dict], keys: list[str]):
+    """summary.csv: every input column, then the result columns, one row per CSV row
+    (``keys`` name each row's result file)."""
+    records = []
+    for key in keys:
+        path = out / "runs" / f"{key}.json"
+        if path.exists():
+            records.append(json.loads(path.read_text()))
+    inputs = [c for c in (rows[0].keys() if rows else []) if c not in RESULT_COLUMNS]
+    frame = pd.DataFrame(records, columns=inputs + RESULT_COLUMNS)
+    _atomic_write(out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
+    return frame
+
+
+def _executor(jobs, scheduler, mode):
+    if scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise BatchError(
+                "--scheduler needs dask.distributed (pip install 'floatover[dask]')"
+            ) from None
+        try:
+            client = Client(scheduler, timeout=10)
+        except OSError as exc:
+            raise BatchError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        return client.get_executor(pure=False), client
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")  # one core per scenario; the pool gives parallelism
+    # a unit that fails with fmi2Fatal leaves its process unusable: one scenario per process
+    per_child = 1 if mode == "coupled" else None
+    return ProcessPoolExecutor(
+        max_workers=jobs, mp_context=get_context("spawn"), max_tasks_per_child=per_child
+    ), None
+
+
+def run_batch(
+    csv,
+    out,
+    *,
+    mode="monolithic",
+    jobs=1,
+    scheduler=None,
+    resume=False,
+    skip_invalid=False,
+    tolerance=1e-4,
+    progress=True,
+) -> pd.DataFrame:
+    """Run every scenario of ``csv`` into ``out``; return the summary table."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    frame = read_frame(csv)
+    rows, problems = validate_rows(frame, csv)
+    fatal = [m for i, m in problems if i is None]
+    bad = {}
+    for i, m in problems:
+        if i is not None:
+            bad.setdefault(i, []).append(m)
+    if fatal or (bad and not skip_invalid):
+        raise ScenarioError(csv, [m for _, m in problems])
+    runs = out / "runs"
+    if runs.exists() and any(runs.glob("*.json")) and not resume:
+        raise BatchError(
+            f"{out} already holds results; use --resume to complete them or choose another --out"
+        )
+    runs.mkdir(parents=True, exist_ok=True)
+    for stale in list(runs.glob(".*.tmp")) + list(out.glob(".*.tmp")):
+        stale.unlink()  # left by an interrupted write; the file it was for was never renamed
+    # an invalid row's result is filed under its line number: its id may be missing or taken
+    keys = [
+        f"invalid_row{i + 2}" if i in bad else str(r["scenario_id"]) for i, r in enumerate(rows)
+    ]
+    for i, messages in bad.items():
+        record = {**rows[i], "status": "failed", "error": "invalid: " + "; ".join(messages)}
+        _atomic_write(
+            runs / f"{keys[i]}.json",
+            lambda tmp, r=record: Path(tmp).write_text(json.dumps(r, default=str)),
+        )
+    todo = [
+        r
+        for i, r in enumerate(rows)
+        if i not in bad and not (runs / f"{r['scenario_id']}.json").exists()
+    ]
+    done = len(rows) - len(todo)
+    failed = len(bad)
+    executor, client = _executor(jobs, scheduler, mode)
+    bar = tqdm(total=len(rows), initial=done, unit="scenario", disable=not progress, desc="batch")
+    try:
+        futures = [executor.submit(run_one, row, mode, str(out), tolerance) for row in todo]
+        for fut in as_completed(futures):
+            record = fut.result()
+            failed += record["status"] != "ok"
+            bar.set_postfix(failed=failed)
+            bar.update(1)
+            write_summary(out, rows, keys)
+    finally:
+        bar.close()
+        if client is None:
+            executor.shutdown(wait=True, cancel_futures=True)
+        else:
+            executor.shutdown(wait=True)
+        if client is not None:
+            client.close()
+    return write_summary(out, rows, keys)
+
+
+def sweep_column(summary: pd.DataFrame) -> str | None:
+    """The input column that varies across the batch (preferring the paper's sweeps)."""
+    numeric = []
+    for c in summary.columns:
+        if c in RESULT_COLUMNS or c == "scenario_id":
+            continue
+        values = pd.to_numeric(summary[c], errors="coerce").dropna()
+        if values.nunique() > 1:
+            numeric.append(c)
+    for c in ("wave_period", "wave_height", "force_amplitude", "omega"):
+        if c in numeric:
+            return c
+    return numeric[0] if numeric else None
+
+
+def plot_batch(out, sweep=None, panels=True) -> list[Path]:
+    """Bifurcation diagrams over the swept column and the Fig. 11 panels per scenario."""
+    from orchestrator.plotting import plot_bifurcation, plot_run
+    from orchestrator.results import summarize
+
+    out = Path(out)
+    summary_path = out / "summary.csv"
+    if not summary_path.exists():
+        raise BatchError(f"{summary_path}: no batch summary here")
+    summary = pd.read_csv(summary_path)
+    ok = summary[summary["status"] == "ok"]
+    sweep = sweep or sweep_column(ok)
+    results, written = [], []
+    for _, srow in ok.iterrows():
+        path = out / "runs" / f"{srow['scenario_id']}.nc"
+        if not path.exists():
+            continue
+        rec = read_recording(path)
+        row = rec.meta["scenario"]
+        summ = summarize(rec, row["scenario_id"])
+        results.append((row, rec, summ))
+        if panels:
+            written.append(plot_run(rec, summ, out / "figures"))
+    if sweep and results:
+        results = [
+            r
+            for r in results
+            if r[0].get(sweep) is not None
+            and not (isinstance(r[0][sweep], float) and math.isnan(r[0][sweep]))
+        ]
+        results.sort(key=lambda r: float(r[0][sweep]))
+        written.insert(0, plot_bifurcation(results, sweep, out / f"bifurcation_{sweep}.png"))
+    return written
