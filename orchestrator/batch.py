@@ -165,6 +165,14 @@ def write_summary(out: Path, rows: list[dict], keys: list[str]):
     return frame
 
 
+def _one_thread():
+    """Worker initializer: one BLAS thread per worker; the pool is the parallelism (tiny
+    matrices gain nothing from threads, and 2 workers x 2 threads on 2 cores thrash)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+
+
 def _executor(jobs, scheduler, mode):
     if scheduler:
         try:
@@ -183,11 +191,28 @@ def _executor(jobs, scheduler, mode):
 
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # one core per scenario; the pool gives parallelism
-    # a unit that fails with fmi2Fatal leaves its process unusable: one scenario per process
+    # a unit that fails with fmi2Fatal leaves its process unusable: one scenario per fresh
+    # (spawned) process when FMUs are involved; the monolithic solver forks cheaply
     per_child = 1 if mode == "coupled" else None
+    context = "spawn" if mode == "coupled" else "fork"
     return ProcessPoolExecutor(
-        max_workers=jobs, mp_context=get_context("spawn"), max_tasks_per_child=per_child
+        max_workers=jobs,
+        mp_context=get_context(context),
+        max_tasks_per_child=per_child,
+        initializer=_one_thread,
     ), None
+
+
+def _warm(rows):
+    """Import the writers and fit each radiation model once in this process, so the forked
+    workers inherit them instead of each paying for them."""
+    import xarray  # noqa: F401
+
+    from floatover_fmu.models.reference import warm_radiation
+
+    for row in rows:
+        if row.get("system") != "andreaus":
+            warm_radiation(row)
 
 
 def run_batch(
@@ -240,6 +265,8 @@ def run_batch(
     ]
     done = len(rows) - len(todo)
     failed = len(bad)
+    if mode == "monolithic" and not scheduler:
+        _warm(todo)
     executor, client = _executor(jobs, scheduler, mode)
     bar = tqdm(total=len(rows), initial=done, unit="scenario", disable=not progress, desc="batch")
     try:

@@ -64,6 +64,16 @@ def _radiation(hydro: str, order, cutoff):
     return db, fit_radiation(db, order=order, cutoff=cutoff)
 
 
+def warm_radiation(row):
+    """Fit (and cache in this process) the radiation model a scenario row will use."""
+    order, cutoff = _get(row, "ssm_order"), _get(row, "cutoff")
+    _radiation(
+        str(_get(row, "hydro", "barge")),
+        None if order is None else int(order),
+        None if cutoff is None else float(cutoff),
+    )
+
+
 def _get(row, key, default=None):
     value = row.get(key, default)
     if value is None or (isinstance(value, float) and math.isnan(value)):
