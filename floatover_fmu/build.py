@@ -63,29 +63,42 @@ def sha256(path: Path) -> str:
 
 
 def build_fmus(out: str | Path = "fmus", names=None) -> dict:
-    """Build the FMUs into ``out`` and write ``out/manifest.json``; return the manifest."""
+    """Build the FMUs into ``out`` and write ``out/manifest.json``; return the manifest.
+
+    Each FMU is built in a private folder and renamed into ``out``, and the manifest is
+    written last the same way, so processes building or reading concurrently never see a
+    partial file.
+    """
+    import os
+
     from pythonfmu import FmuBuilder
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     manifest = {"fmus": {}}
-    with tempfile.TemporaryDirectory(prefix="floatover_build_") as tmp:
+    with (
+        tempfile.TemporaryDirectory(prefix="floatover_build_") as tmp,
+        tempfile.TemporaryDirectory(prefix=".build-", dir=out) as stage,
+    ):
         package = _package_copy(Path(tmp))
         for name, script in SLAVES.items():
             if names and name not in names:
                 continue
-            path = FmuBuilder.build_FMU(
-                script, dest=out / f"{name}.fmu", project_files=[package], **OPTIONS
+            built = FmuBuilder.build_FMU(
+                script, dest=Path(stage) / f"{name}.fmu", project_files=[package], **OPTIONS
             )
             manifest["fmus"][name] = {
-                "file": path.name,
-                "sha256": sha256(path),
-                "variables": variables(path),
+                "file": built.name,
+                "sha256": sha256(built),
+                "variables": variables(built),
             }
-    from orchestrator import __version__
+            os.replace(built, out / built.name)
+        from orchestrator import __version__
 
-    manifest["floatover_version"] = __version__
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+        manifest["floatover_version"] = __version__
+        staged = Path(stage) / "manifest.json"
+        staged.write_text(json.dumps(manifest, indent=2) + "\n")
+        os.replace(staged, out / "manifest.json")
     return manifest
 
 

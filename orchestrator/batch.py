@@ -267,6 +267,10 @@ def run_batch(
     failed = len(bad)
     if mode == "monolithic" and not scheduler:
         _warm(todo)
+    elif mode == "coupled" and not scheduler:
+        from orchestrator.coupled import system_files
+
+        system_files()  # build the FMUs once here rather than in every worker
     executor, client = _executor(jobs, scheduler, mode)
     bar = tqdm(total=len(rows), initial=done, unit="scenario", disable=not progress, desc="batch")
     try:
