@@ -32,7 +32,8 @@ class ParameterError(FloatoverError, ValueError):
     """A model parameter is out of its range."""
 
 
-def _check(name, value, *, positive=False, nonnegative=False):
+def check_value(name, value, *, positive=False, nonnegative=False):
+    """ParameterError naming the parameter unless ``value`` is finite (and > 0 / >= 0)."""
     if not np.isfinite(value):
         raise ParameterError(f"{name}={value!r} must be finite")
     if positive and not value > 0:
@@ -50,9 +51,9 @@ class Forcing:
     phase: float = 0.0
 
     def __post_init__(self):
-        _check("force_amplitude", self.amplitude, nonnegative=True)
-        _check("omega", self.omega, positive=True)
-        _check("phase", self.phase)
+        check_value("force_amplitude", self.amplitude, nonnegative=True)
+        check_value("omega", self.omega, positive=True)
+        check_value("phase", self.phase)
 
 
 @dataclass(frozen=True)
@@ -67,10 +68,10 @@ class Andreaus:
     delta: float = 1.0
 
     def __post_init__(self):
-        _check("mass", self.mass, positive=True)
+        check_value("mass", self.mass, positive=True)
         for name in ("k1", "k2", "b1", "b2"):
-            _check(name, getattr(self, name), nonnegative=True)
-        _check("delta", self.delta)
+            check_value(name, getattr(self, name), nonnegative=True)
+        check_value("delta", self.delta)
 
 
 def andreaus(p: Andreaus, forcing: Forcing) -> PiecewiseLinearSystem:
@@ -113,9 +114,9 @@ class Floating:
     radiation: StateSpace
 
     def __post_init__(self):
-        _check("mass", self.mass, positive=True)
-        _check("added_mass_inf", self.added_mass_inf, nonnegative=True)
-        _check("k_hydrostatic", self.stiffness, nonnegative=True)
+        check_value("mass", self.mass, positive=True)
+        check_value("added_mass_inf", self.added_mass_inf, nonnegative=True)
+        check_value("k_hydrostatic", self.stiffness, nonnegative=True)
 
 
 @dataclass(frozen=True)
@@ -127,9 +128,9 @@ class Contact:
     gap: float = 0.0
 
     def __post_init__(self):
-        _check("k_lmu", self.k_lmu, nonnegative=True)
-        _check("b_lmu", self.b_lmu, nonnegative=True)
-        _check("gap", self.gap, nonnegative=True)
+        check_value("k_lmu", self.k_lmu, nonnegative=True)
+        check_value("b_lmu", self.b_lmu, nonnegative=True)
+        check_value("gap", self.gap, nonnegative=True)
 
 
 def _body_block(body: Floating):
@@ -191,9 +192,9 @@ class Deck:
     damping_ratio: float = 0.05
 
     def __post_init__(self):
-        _check("m_deck", self.mass, positive=True)
-        _check("k_dsu", self.k_dsu, positive=True)
-        _check("dsu_damping_ratio", self.damping_ratio, nonnegative=True)
+        check_value("m_deck", self.mass, positive=True)
+        check_value("k_dsu", self.k_dsu, positive=True)
+        check_value("dsu_damping_ratio", self.damping_ratio, nonnegative=True)
 
     @property
     def b_dsu(self) -> float:

@@ -10,7 +10,6 @@ attributes). Serialization is pickle.
 
 from __future__ import annotations
 
-import math
 import pickle
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
@@ -96,14 +95,13 @@ class UnitSlave(Fmi2Slave):
 
     # -- life cycle ---------------------------------------------------------------------
     def check_parameters(self):
+        from floatover_fmu.models.systems import ParameterError, check_value
+
         for name, positive, nonnegative in self._checks:
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                raise SlaveParameterError(f"parameter {name}={value!r} must be finite")
-            if positive and not value > 0:
-                raise SlaveParameterError(f"parameter {name}={value!r} must be > 0")
-            if nonnegative and value < 0:
-                raise SlaveParameterError(f"parameter {name}={value!r} must be >= 0")
+            try:
+                check_value(name, getattr(self, name), positive=positive, nonnegative=nonnegative)
+            except ParameterError as exc:
+                raise SlaveParameterError(f"parameter {exc}") from None
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.start_time = float(start_time)
