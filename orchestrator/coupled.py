@@ -133,7 +133,9 @@ def scenario_parameters(row) -> tuple[str, dict]:
 
     kind = row["system"]
     if kind not in ("one_body", "two_body"):
-        raise ValueError(f"system={kind!r} has no co-simulation (one_body, two_body)")
+        from floatover_fmu.models.systems import ParameterError
+
+        raise ParameterError(f"system={kind!r} has no co-simulation (one_body, two_body)")
     m_barge = float(_get(row, "m_barge", TABLE1["m_barge"]))
     m_deck = float(_get(row, "m_deck", TABLE1["m_deck"]))
     barge = {
