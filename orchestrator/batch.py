@@ -264,32 +264,76 @@ def run_batch(
         if i not in bad and not (runs / f"{r['scenario_id']}.json").exists()
     ]
     done = len(rows) - len(todo)
-    failed = len(bad)
     if mode == "monolithic" and not scheduler:
         _warm(todo)
     elif mode == "coupled" and not scheduler:
         from orchestrator.coupled import system_files
 
         system_files()  # build the FMUs once here rather than in every worker
-    executor, client = _executor(jobs, scheduler, mode)
     bar = tqdm(total=len(rows), initial=done, unit="scenario", disable=not progress, desc="batch")
+    deaths = {None: len(bad)}  # per scenario id: worker deaths; None: the failed count shown
+    bar.set_postfix(failed=len(bad))
     try:
-        futures = [executor.submit(run_one, row, mode, str(out), tolerance) for row in todo]
-        for fut in as_completed(futures):
-            record = fut.result()
-            failed += record["status"] != "ok"
-            bar.set_postfix(failed=failed)
-            bar.update(1)
-            write_summary(out, rows, keys)
+        while todo:
+            todo = _run_pool(
+                todo,
+                mode,
+                out,
+                tolerance,
+                jobs,
+                scheduler,
+                deaths,
+                bar,
+                lambda: write_summary(out, rows, keys),
+            )
     finally:
         bar.close()
+    return write_summary(out, rows, keys)
+
+
+def _run_pool(todo, mode, out, tolerance, jobs, scheduler, deaths, bar, on_result):
+    """Run ``todo`` on one executor; return the rows to run again if a worker process died
+    (a unit's library can take its process down). A row in flight at two deaths is
+    recorded as failed, so a crashing scenario cannot stall the batch."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    executor, client = _executor(jobs, scheduler, mode)
+    runs = Path(out) / "runs"
+    try:
+        futures = {executor.submit(run_one, row, mode, str(out), tolerance): row for row in todo}
+        for fut in as_completed(futures):
+            try:
+                record = fut.result()
+            except BrokenProcessPool:
+                break
+            deaths[None] = deaths.get(None, 0) + (record["status"] != "ok")
+            bar.set_postfix(failed=deaths[None])
+            bar.update(1)
+            on_result()
+    finally:
         if client is None:
             executor.shutdown(wait=True, cancel_futures=True)
         else:
             executor.shutdown(wait=True)
-        if client is not None:
             client.close()
-    return write_summary(out, rows, keys)
+    left = [r for r in todo if not (runs / f"{r['scenario_id']}.json").exists()]
+    for row in left:
+        deaths[row["scenario_id"]] = deaths.get(row["scenario_id"], 0) + 1
+        if deaths[row["scenario_id"]] >= 2:
+            record = {
+                **row,
+                "status": "failed",
+                "error": "the worker process died while running this scenario",
+            }
+            _atomic_write(
+                runs / f"{row['scenario_id']}.json",
+                lambda tmp, r=record: Path(tmp).write_text(json.dumps(r, default=str)),
+            )
+            deaths[None] = deaths.get(None, 0) + 1
+            bar.set_postfix(failed=deaths[None])
+            bar.update(1)
+            on_result()
+    return [r for r in left if deaths[r["scenario_id"]] < 2]
 
 
 def sweep_column(summary: pd.DataFrame) -> str | None:

@@ -380,6 +380,12 @@ def main(argv=None) -> int:
         if args.debug:
             raise
         print(f"floatover: error: {exc}", file=sys.stderr)
+        from orchestrator.slave import Slave
+
+        if Slave.fatal:  # an FMU said Fatal: leave without running its libraries' teardown
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(1)
         return 1
 
 

@@ -62,6 +62,8 @@ class StepResult(enum.Enum):
 class Slave:
     """One FMI 2.0 co-simulation instance.
 
+    ``Slave.fatal`` turns true, for the whole process, once any instance returns fmi2Fatal.
+
     Parameters
     ----------
     path : path
@@ -71,6 +73,8 @@ class Slave:
     parameters : dict, optional
         Start values by variable name, set before initialization.
     """
+
+    fatal = False
 
     def __init__(self, path, name, parameters=None):
         from fmpy import calloc, extract, free, read_model_description
@@ -122,6 +126,8 @@ class Slave:
         return " ".join(text.split())
 
     def fail(self, function, status, step=None):
+        if status >= 4:
+            Slave.fatal = True
         raise UnitError(self.name, function, self.time, step, self._detail(f"status {status}"))
 
     def _log(self, env, instance, status, category, message):
@@ -135,6 +141,8 @@ class Slave:
         try:
             return call()
         except FMICallException as exc:
+            if getattr(exc, "status", 0) >= 4:
+                Slave.fatal = True
             raise UnitError(self.name, function, self.time, step, self._detail(str(exc))) from None
         except Exception as exc:  # noqa: BLE001 - anything else from the binary side
             raise UnitError(self.name, function, self.time, step, str(exc)) from None
@@ -213,8 +221,13 @@ class Slave:
         )
 
     def close(self):
+        """Terminate and free the instance; after an fmi2Fatal from any instance the FMI
+        standard allows no further call on any of them, so then only the files go."""
         if self._alive:
             self._alive = False
+            if Slave.fatal:
+                shutil.rmtree(self._tmp, ignore_errors=True)
+                return
             try:
                 self.fmu.terminate()
             except Exception:  # noqa: BLE001 - closing after an error must not raise again
