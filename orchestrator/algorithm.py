@@ -24,7 +24,6 @@ inputs held over the step, one pass (Jacobi) with no rollback and no events.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -157,7 +156,6 @@ class EventLocatingAlgorithm:
         iteration_tol=None,
         max_iterations=30,
         interpolate=True,
-        ladder=None,
     ):
         self.tolerance = tolerance
         self.max_ns, self.min_ns = int(max_step * NS), max(1, int(min_step * NS))
@@ -166,16 +164,7 @@ class EventLocatingAlgorithm:
         self.iteration_tol = iteration_tol if iteration_tol is not None else tolerance * 0.1
         self.max_iterations = max_iterations
         self.interpolate = interpolate
-        self.ladder_ns = None if ladder is None else int(round(ladder * NS))
         self.stats = Statistics()
-
-    def _quantize(self, h_ns):
-        """Round a step down to ``ladder * 2**k``: the units cache their transition
-        matrices by step length, so steps from a short list cost no matrix exponential."""
-        if self.ladder_ns is None or h_ns <= 0:
-            return h_ns
-        k = math.floor(math.log2(h_ns / self.ladder_ns))
-        return max(self.min_ns, int(self.ladder_ns * 2.0**k))
 
     def setup(self, coupling: Coupling, t0_ns: int, nominal=None):
         """``nominal``: a typical magnitude of each coupling signal (default 1 in SI units);
@@ -237,10 +226,8 @@ class EventLocatingAlgorithm:
         states = self._save()
         try:
             while True:
-                h_ns = max(
-                    self.min_ns,
-                    min(self._quantize(min(self.h_ns, self.max_ns)), limit_ns - self.t_ns),
-                )
+                # never past the limit (a recording time): a last sliver is taken as it is
+                h_ns = min(max(self.min_ns, min(self.h_ns, self.max_ns)), limit_ns - self.t_ns)
                 result = self._try(states, h_ns)
                 if result is None:
                     self._restore(states)

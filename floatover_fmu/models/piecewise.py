@@ -143,7 +143,7 @@ class PiecewiseLinearSystem:
         wt = self.omega * t + self.phase
         return np.r_[np.asarray(x, float), np.cos(wt), np.sin(wt), 1.0]
 
-    def mode_of(self, state, direction_hint=None):
+    def mode_of(self, state):
         g = float(self.gap_row @ state)
         if g < 0:
             return CONTACT
