@@ -104,7 +104,6 @@ class _Mode:
         if self.modal:
             self.lam, self.vec, self.vinv = lam, vec, np.linalg.inv(vec)
             self.left = gap_row @ vec
-        self.gap_row = gap_row
 
     def gap_and_rate(self, coef, tau):
         e = coef * np.exp(self.lam * tau)
