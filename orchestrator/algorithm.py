@@ -42,78 +42,230 @@ class Event:
 
 
 class Coupling:
-    """Resolved connections: where each coupling signal comes from and goes to."""
+    """Resolved connections: where each coupling signal comes from and goes to.
+
+    After every step each unit is read once, in one call, for everything the master
+    needs from it (coupling sources, gap indicators and their rates). Outputs that feed
+    inputs through (the ``dependencies`` of the model description's ``ModelStructure``;
+    an output without that attribute may depend on every input) are read only after
+    their unit's inputs were set to the values at the end of the step, units in the
+    order of their feedthrough. Where that order has a cycle (an algebraic loop), values
+    are passed around until they stop changing.
+    """
 
     def __init__(self, system, slaves):
         self.slaves = slaves
         self.names = list(slaves)
-        self.sources = []  # (slave, vr) per link
-        self.links = []
-        dst = {}
-        for c in system.connections:
-            src_slave, dst_slave = slaves[c.start_element], slaves[c.end_element]
-            rate_name = "d" + c.end_connector
-            rate_vr = dst_slave.vr(rate_name) if rate_name in dst_slave.variables else None
-            self.links.append((c.start_element, c.start_connector, c.end_element, c.end_connector))
-            self.sources.append((src_slave, src_slave.vr(c.start_connector)))
-            dst.setdefault(c.end_element, []).append(
-                (len(self.links) - 1, dst_slave.vr(c.end_connector), rate_vr)
-            )
-        # batched reads: per source slave, the links it feeds, in one raw call
-        by_src = {}
-        for i, (slave, vr) in enumerate(self.sources):
-            by_src.setdefault(slave.name, (slave, [], []))
-            by_src[slave.name][1].append(i)
-            by_src[slave.name][2].append(vr)
-        self._reads = [(np.array(idx), slave.port(vrs)) for slave, idx, vrs in by_src.values()]
-        # batched writes: per destination, values (and rates where it has them) in one call
-        self._writes = []
-        for name, items in dst.items():
-            idx = np.array([i for i, _, _ in items])
-            ridx = np.array([i for i, _, r in items if r is not None], dtype=int)
-            vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
-            self._writes.append((idx, ridx, slaves[name].port(vrs)))
+        self.links = [
+            (c.start_element, c.start_connector, c.end_element, c.end_connector)
+            for c in system.connections
+        ]
+        self.n = len(self.links)
+        # what is read from each unit after a step: one port per unit
+        reads = {name: [] for name in slaves}
+
+        def slot(name, var):
+            vr = slaves[name].vr(var)
+            if vr not in reads[name]:
+                reads[name].append(vr)
+            return name, reads[name].index(vr)
+
+        link_slots = [slot(a, b) for a, b, _, _ in self.links]
         self.gaps = [
-            (
-                name,
-                s,
-                s.vr("gap_indicator"),
-                s.vr("gap_rate") if "gap_rate" in s.variables else None,
-            )
+            (name, s, s.vr("gap_indicator"), s.vr("gap_rate") if "gap_rate" in s.variables else None)
             for name, s in slaves.items()
             if "gap_indicator" in s.variables
         ]
-        self._gap_ports = [s.port([vr]) for _, s, vr, _ in self.gaps]
-        self.n = len(self.links)
+        gap_slots = [slot(name, "gap_indicator") for name, *_ in self.gaps]
+        rate_slots = [
+            slot(name, "gap_rate") if r is not None else None for name, _, _, r in self.gaps
+        ]
+        offset, self._reads = {}, {}
+        total = 0
+        for name, vrs in reads.items():
+            offset[name] = total
+            total += len(vrs)
+            if vrs:
+                self._reads[name] = (offset[name], offset[name] + len(vrs), slaves[name].port(vrs))
+        self._y = [0.0] * total  # everything read after a step, unit by unit
+
+        def flat(slots):
+            return np.array([offset[n] + i for n, i in slots], dtype=int)
+
+        self._link_y = flat(link_slots)
+        self._gap_y = flat(gap_slots)
+        self._gap_list = self._gap_y.tolist()
+        self._link_list = self._link_y.tolist()
+        self._rate_y = [None if r is None else offset[r[0]] + r[1] for r in rate_slots]
+        # writes: per destination, values (and rates where it has them) in one call, and
+        # the values alone for the feedthrough pass after a step
+        dst = {}
+        for i, (_, _, b, var) in enumerate(self.links):
+            dest = slaves[b]
+            rate = "d" + var
+            rate_vr = dest.vr(rate) if rate in dest.variables else None
+            dst.setdefault(b, []).append((i, dest.vr(var), rate_vr))
+        self._writes, self._values = [], {}
+        for name, items in dst.items():
+            idx = np.array([i for i, _, _ in items], dtype=int)
+            ridx = np.array([i for i, _, r in items if r is not None], dtype=int)
+            vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
+            self._writes.append((idx, ridx, slaves[name].port(vrs)))
+            self._values[name] = (idx, slaves[name].port([vr for _, vr, _ in items]))
+        self._dst, self._written = dst, {
+            name: {vr for _, vr, _ in items} | {r for _, _, r in items if r is not None}
+            for name, items in dst.items()
+        }
+        self._through = self._feedthrough_units(reads)
+        self._plan = self._feedthrough_plan(self._through)
+        self.set_order(self.names)
+
+    def _feedthrough_units(self, reads):
+        through = set()
+        for name, vrs in reads.items():
+            deps = {
+                u.variable.valueReference: u.dependencies
+                for u in self.slaves[name].description.outputs
+            }
+            written = self._written.get(name, set())
+            for vr in vrs:
+                d = deps.get(vr, [])
+                if (written if d is None else {v.valueReference for v in d}) & written:
+                    through.add(name)
+        return through
+
+    def set_order(self, order):
+        """The order of a Gauss-Seidel sweep (:meth:`sweep`): every unit, once. A link
+        from a unit to one at or before it in the order carries a predicted value."""
+        order = list(order)
+        if sorted(order) != sorted(self.names):
+            raise ValueError(f"order {order} must name each unit once: {self.names}")
+        rank = {name: i for i, name in enumerate(order)}
+        self.order = order
+        self.predicted = np.array(
+            [i for i, (a, _, b, _) in enumerate(self.links) if rank[a] >= rank[b]], dtype=int
+        )
+        self._sweep = []
+        writes = dict(zip(self._dst, self._writes, strict=True))
+        for name in order:
+            write = writes.get(name)
+            if write is not None:
+                write = (write[0].tolist(), write[1].tolist(), write[2])
+            values = self._values.get(name) if name in self._through else None
+            if values is not None:
+                values = (values[0].tolist(), values[1])
+            read = self._reads.get(name)
+            if read is not None:
+                lo, hi, port = read
+                out = [(i, int(k) - lo) for i, k in enumerate(self._link_y) if lo <= k < hi]
+                read = (lo, hi, port, out)
+            self._sweep.append((self.slaves[name], write, values, read))
+
+    def _feedthrough_plan(self, through):
+        """``(free units, feedthrough units in order)``, or None for a cycle."""
+        free = [n for n in self._reads if n not in through]
+        order, done = [], set()
+        pending = [n for n in self._reads if n in through]
+        while pending:
+            ready = [
+                n
+                for n in pending
+                if not any(a in through and a not in done for a, _, b, _ in self.links if b == n)
+            ]
+            if not ready:
+                return None
+            for n in ready:
+                order.append(n)
+                done.add(n)
+                pending.remove(n)
+        return free, order
+
+    def _sources(self) -> np.ndarray:
+        y = self._y
+        return np.array([y[i] for i in self._link_list])
+
+    def _read(self, name):
+        lo, hi, port = self._reads[name]
+        self._y[lo:hi] = port.get()
 
     def read(self) -> np.ndarray:
-        out = np.empty(self.n)
-        for idx, port in self._reads:
-            out[idx] = port.get()
-        return out
+        """Every unit's outputs as they are (no inputs set): the coupling sources."""
+        for name in self._reads:
+            self._read(name)
+        return self._sources()
 
     def write(self, u, du=None):
         for idx, ridx, port in self._writes:
-            rates = np.zeros(len(ridx)) if du is None else du[ridx]
-            port.set(np.concatenate([u[idx], rates]).tolist())
+            if ridx.size:
+                rates = np.zeros(ridx.size) if du is None else du[ridx]
+                port.set(np.concatenate([u[idx], rates]).tolist())
+            else:
+                port.set(u[idx].tolist())
+
+    def _write_values(self, name, u):
+        if name in self._values:
+            idx, port = self._values[name]
+            port.set(u[idx].tolist())
 
     def settle(self, max_passes=None):
-        """Pass values along the connections until the sources stop changing (direct
-        feedthrough); returns the settled source values."""
+        """The coupling sources at the end of a step, with the inputs of units whose
+        outputs feed through set to the end values first; returns them."""
+        if self._plan is not None:
+            free, order = self._plan
+            for name in free:
+                self._read(name)
+            for name in order:
+                self._write_values(name, self._sources())
+                self._read(name)
+            return self._sources()
         u = self.read()
         for _ in range(max_passes or len(self.slaves) + 1):
-            self.write(u)
+            for name in self._values:
+                self._write_values(name, u)
             new = self.read()
             if np.array_equal(new, u):
                 return new
             u = new
         return u
 
-    def gap_values(self):
-        return np.array([p.get()[0] for p in self._gap_ports])
+    def sweep(self, t, h, u0, end, interpolate=True):
+        """One Gauss-Seidel pass over a step of ``h`` from ``t`` [s]: each unit in turn gets
+        its inputs as lines from ``u0`` to the end values (those of units already stepped
+        in this pass, the guesses in ``end`` for the others), steps, and is read. ``u0``
+        and ``end`` are lists (plain floats: quicker than numpy at this size); ``end`` is
+        updated in place. Returns False when a unit discards the step."""
+        y = self._y
+        for slave, write, values, read in self._sweep:
+            if write is not None:
+                vidx, ridx, port = write
+                if interpolate:
+                    port.set([u0[i] for i in vidx] + [(end[i] - u0[i]) / h for i in ridx])
+                else:
+                    port.set([u0[i] for i in vidx] + [0.0] * len(ridx))
+            if slave.do_step(t, h) is StepResult.DISCARDED:
+                return False
+            if values is not None:  # outputs that feed inputs through: inputs at the end
+                values[1].set([end[i] for i in values[0]])
+            if read is not None:
+                lo, hi, port, out = read
+                got = port.get()
+                y[lo:hi] = got
+                for i, j in out:
+                    end[i] = got[j]
+        return True
+
+    def gap_values(self) -> list:
+        """The gap indicators as read by the last :meth:`settle` or :meth:`sweep`."""
+        y = self._y
+        return [y[i] for i in self._gap_list]
 
     def gap_rates(self):
-        return [s.get_real([r])[0] if r is not None else np.nan for _, s, _, r in self.gaps]
+        return [np.nan if i is None else self._y[i] for i in self._rate_y]
+
+
+def _crossed(gap, before):
+    """Indices whose sign is strictly opposite to before (a zero crosses nothing)."""
+    return [i for i, (g, b) in enumerate(zip(gap, before)) if (g < 0 < b) or (b < 0 < g)]
 
 
 @dataclass
@@ -172,45 +324,57 @@ class EventLocatingAlgorithm:
         self.c = coupling
         self.t_ns = t0_ns
         self.h_ns = self.initial_ns
-        self.u = coupling.settle()
-        nominal = np.ones(coupling.n) if nominal is None else np.asarray(nominal, float)
-        self.scale = np.maximum(nominal, np.abs(self.u))
+        self._units = list(coupling.slaves.values())
+        # the coupling signals are short lists of floats: numpy's per-call overhead would
+        # cost more than the arithmetic at this size
+        self.u = coupling.settle().tolist()
+        nominal = [1.0] * coupling.n if nominal is None else [float(x) for x in nominal]
+        self.scale = [max(a, abs(b)) for a, b in zip(nominal, self.u, strict=True)]
         self.slope = None  # du/dt of the last accepted step
+        self.curvature = None  # and the divided difference of the last two slopes
+        self.last_h = None
+        self._after_event = False
         self.gap = coupling.gap_values()
+        self._checked = self.c.predicted.tolist()
 
     # -- transaction helpers ---------------------------------------------------------------
     def _save(self):
-        return [s.get_state() for s in self.c.slaves.values()]
+        return [s.get_state() for s in self._units]
 
     def _restore(self, states):
-        for s, st in zip(self.c.slaves.values(), states, strict=True):
+        for s, st in zip(self._units, states, strict=True):
             s.set_state(st)
 
     def _free(self, states):
-        for s, st in zip(self.c.slaves.values(), states, strict=True):
+        for s, st in zip(self._units, states, strict=True):
             s.free_state(st)
 
     def _try(self, states, h_ns):
         """An iterated step of h from the saved states; returns (u_end, prediction) or
         None when a unit discards it."""
         t, h = self.t_ns / NS, h_ns / NS
-        u0 = self.u
-        pred = u0 + self.slope * h if self.slope is not None else u0.copy()
-        u1 = pred
+        u0, scale, checked = self.u, self.scale, self._checked
+        if self.slope is None:
+            pred = list(u0)
+        else:
+            pred = [a + s * h for a, s in zip(u0, self.slope)]
+        if self.curvature is None:
+            guess = pred
+        else:  # the first guess: the parabola through the last three accepted points
+            w = h * (h + self.last_h)
+            guess = [p + c * w for p, c in zip(pred, self.curvature)]
         for it in range(self.max_iterations):
             if it:
                 self._restore(states)
-            du = (u1 - u0) / h if self.interpolate else None
-            self.c.write(u0, du)
-            for s in self.c.slaves.values():
-                if s.do_step(t, h) is StepResult.DISCARDED:
-                    self.stats.discarded += 1
-                    return None
-            new = self.c.settle()
+            end = list(guess)
+            if not self.c.sweep(t, h, u0, end, self.interpolate):
+                self.stats.discarded += 1
+                return None
             self.stats.iterations += 1
-            if np.max(np.abs(new - u1) / self.scale) <= self.iteration_tol:
-                return new, pred
-            u1 = new
+            change = max((abs(end[i] - guess[i]) / scale[i] for i in checked), default=0.0)
+            if change <= self.iteration_tol:
+                return end, pred
+            guess = end
         return None
 
     def _error(self, u1, pred):
@@ -218,7 +382,7 @@ class EventLocatingAlgorithm:
         The first step has no prediction and is taken as it is."""
         if self.slope is None or self.c.n == 0:
             return 0.0
-        return float(np.max(np.abs(u1 - pred) / self.scale)) / 8.0
+        return max(abs(a - b) / s for a, b, s in zip(u1, pred, self.scale)) / 8.0
 
     # -- the step --------------------------------------------------------------------------
     def step(self, limit_ns: int):
@@ -226,8 +390,7 @@ class EventLocatingAlgorithm:
         states = self._save()
         try:
             while True:
-                # never past the limit (a recording time): a last sliver is taken as it is
-                h_ns = min(max(self.min_ns, min(self.h_ns, self.max_ns)), limit_ns - self.t_ns)
+                h_ns = self._length(limit_ns)
                 result = self._try(states, h_ns)
                 if result is None:
                     self._restore(states)
@@ -251,17 +414,29 @@ class EventLocatingAlgorithm:
                     )
                     continue
                 gap = self.c.gap_values()
-                crossed = np.flatnonzero(np.sign(gap) * np.sign(self.gap) < 0)
-                if crossed.size:
+                crossed = _crossed(gap, self.gap)
+                if crossed:
                     self.stats.rejected_event += 1
                     h_ns, u1, gap = self._locate(states, h_ns, u1, gap, crossed)
                     events = self._events(crossed, gap, h_ns)
                 else:
                     events = []
-                self._accept(h_ns, u1, gap, err)
+                self._accept(h_ns, u1, gap, err, events)
                 return events
         finally:
             self._free(states)
+
+    def _length(self, limit_ns):
+        """The trial step: never past the limit (a recording time), and the rest of the way
+        to it split into equal steps no longer than the controller allows. The fewest
+        steps that fit, and step lengths that repeat (the rest is the same after each
+        recording time), so the units' transition matrices are reused."""
+        rest = limit_ns - self.t_ns
+        h = max(self.min_ns, min(self.h_ns, self.max_ns))
+        if h >= rest:
+            return rest
+        n = -(-rest // h)
+        return -(-rest // n)
 
     def _locate(self, states, h_ns, u_hi, gap_hi, crossed):
         """Illinois on the step length for the earliest crossing; the units end at the step
@@ -288,8 +463,8 @@ class EventLocatingAlgorithm:
                 )
             last = x
             gap = self.c.gap_values()
-            now = np.flatnonzero(np.sign(gap) * np.sign(self.gap) < 0)
-            if now.size:  # the earliest crossing is before x
+            now = _crossed(gap, self.gap)
+            if now:  # the earliest crossing is before x
                 if j not in now:
                     j = now[0]
                     f_lo = gap_lo[j]
@@ -311,14 +486,21 @@ class EventLocatingAlgorithm:
     def _events(self, crossed, gap, h_ns):
         t = (self.t_ns + h_ns) / NS
         rates = self.c.gap_rates()
-        now = np.flatnonzero(np.sign(gap) * np.sign(self.gap) < 0)
+        now = _crossed(gap, self.gap)
         return [Event(t, self.c.gaps[i][0], +1 if gap[i] < 0 else -1, rates[i]) for i in now]
 
-    def _accept(self, h_ns, u1, gap, err):
+    def _accept(self, h_ns, u1, gap, err, events=()):
         h = h_ns / NS
-        self.slope = (u1 - self.u) / h
-        self.u = u1
-        self.scale = np.maximum(self.scale, np.abs(u1))
+        slope = [(a - b) / h for a, b in zip(u1, self.u)]
+        if self.slope is not None and not events and not self._after_event:
+            w = h + self.last_h
+            self.curvature = [(a - b) / w for a, b in zip(slope, self.slope)]
+        else:  # a kink at an event: no curvature across it
+            self.curvature = None
+        self._after_event = bool(events)
+        self.slope, self.last_h = slope, h
+        self.u = list(u1)
+        self.scale = [max(s, abs(a)) for s, a in zip(self.scale, u1)]
         self.gap = gap
         self.stats.steps.append((self.t_ns, h_ns))
         self.t_ns += h_ns

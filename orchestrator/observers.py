@@ -28,11 +28,12 @@ class TimeSeriesRecorder:
         for unit, var in self.variables:
             s = execution.slaves[unit]
             self._reads.setdefault(unit, (s, []))[1].append(s.vr(var))
+        self._ports = [s.port(vrs) for s, vrs in self._reads.values()]
 
     def record(self, t, execution):
         row = []
-        for s, vrs in self._reads.values():
-            row.extend(s.get_real(vrs))
+        for port in self._ports:
+            row.extend(port.get())
         self.times.append(t)
         self.rows.append(row)
 

@@ -114,7 +114,11 @@ class Slave:
             "fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         )
         self._parameters = dict(parameters or {})
-        self._do_step = self.fmu._functions["fmi2DoStep"]
+        functions = self.fmu._functions
+        self._do_step = functions["fmi2DoStep"]
+        self._get_state = functions["fmi2GetFMUstate"]
+        self._set_state = functions["fmi2SetFMUstate"]
+        self._free_state = functions["fmi2FreeFMUstate"]
         self._alive = True
 
     def port(self, vrs) -> RealPort:
@@ -202,15 +206,25 @@ class Slave:
             self.fail("fmi2DoStep", status, step)
         return StepResult.OK
 
-    # -- state -----------------------------------------------------------------------------
+    # -- state (raw calls: the master saves and restores at every step) --------------------
     def get_state(self):
-        return self._call("fmi2GetFMUstate", self.fmu.getFMUState)
+        from fmpy.fmi2 import fmi2FMUstate
+
+        state = fmi2FMUstate()
+        status = self._get_state(self.fmu.component, byref(state))
+        if status > 1:
+            self.fail("fmi2GetFMUstate", status)
+        return state
 
     def set_state(self, state):
-        self._call("fmi2SetFMUstate", lambda: self.fmu.setFMUState(state))
+        status = self._set_state(self.fmu.component, state)
+        if status > 1:
+            self.fail("fmi2SetFMUstate", status)
 
     def free_state(self, state):
-        self._call("fmi2FreeFMUstate", lambda: self.fmu.freeFMUState(state))
+        status = self._free_state(self.fmu.component, byref(state))
+        if status > 1:
+            self.fail("fmi2FreeFMUstate", status)
 
     def serialize_state(self, state) -> bytes:
         return bytes(self._call("fmi2SerializeFMUstate", lambda: self.fmu.serializeFMUstate(state)))

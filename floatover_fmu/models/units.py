@@ -45,7 +45,9 @@ class _LinearStepper:
             found = (phi[:n, :n].copy(), phi[:n, n : n + k].copy(), phi[:n, n + k :].copy())
             if len(self._cache) >= _CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
-            self._cache[h] = found
+        else:  # least recently used first out
+            del self._cache[h]
+        self._cache[h] = found
         return found
 
     def step(self, x, h, u0, du):
@@ -80,7 +82,9 @@ class _HermiteStepper:
             found = (phi[:n, :n].copy(), phi[:n, n:].copy())
             if len(self._cache) >= _CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
-            self._cache[h] = found
+        else:  # least recently used first out
+            del self._cache[h]
+        self._cache[h] = found
         return found
 
     def step(self, x, h, z0, v0, z1, v1):

@@ -40,6 +40,9 @@ class UnitSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.unit = None
         self._checks = []
+        self._depends = {}
+        self._state_names = None
+        self._getters = self._setters = None
 
     # -- registration -------------------------------------------------------------------
     def parameter(self, name, start, description, *, positive=False, nonnegative=False):
@@ -79,9 +82,13 @@ class UnitSlave(Fmi2Slave):
             )
         )
 
-    def output(self, name, description, getter):
+    def output(self, name, description, getter, depends=None):
         """An output computed on every read from the unit and the current inputs, so
-        outputs with direct feedthrough follow inputs set after the last step."""
+        outputs with direct feedthrough follow inputs set after the last step.
+        ``depends`` names the inputs it feeds through, written as its ``dependencies``
+        in the model description's ``ModelStructure`` (``()``: none; ``None`` leaves
+        the attribute out, which says it may depend on every input)."""
+        self._depends[name] = None if depends is None else tuple(depends)
         self.register_variable(
             Real(
                 name,
@@ -117,15 +124,57 @@ class UnitSlave(Fmi2Slave):
     def build_unit(self, t0):  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def to_xml(self, model_options=None):
+        """pythonfmu's model description plus each output's ``dependencies``, so a master
+        knows which outputs feed inputs through (ours: the force laws) and which do not."""
+        root = super().to_xml(model_options or {})
+        index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
+        by_index = {i + 1: v for i, v in enumerate(self.vars.values())}
+        for unknown in root.iter("Unknown"):
+            var = by_index[int(unknown.get("index"))]
+            depends = self._depends.get(var.name)
+            if depends is not None:
+                unknown.set("dependencies", " ".join(str(index[d]) for d in depends))
+        return root
+
+    # -- variable access: pythonfmu's, with the lookups made once -------------------------
+    def _maps(self):
+        self._getters, self._setters = {}, {}
+        for vr, v in self.vars.items():
+            if isinstance(v, Real):
+                self._getters[vr] = v.getter
+                if v.setter is not None:
+                    self._setters[vr] = v.setter
+
+    def get_real(self, vrs):
+        if self._getters is None:
+            self._maps()
+        try:
+            return [float(self._getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"valueReference={exc.args[0]} is not a Real variable") from None
+
+    def set_real(self, vrs, values):
+        if self._setters is None:
+            self._maps()
+        try:
+            for vr, value in zip(vrs, values):
+                self._setters[vr](value)
+        except KeyError as exc:
+            raise TypeError(f"valueReference={exc.args[0]} is not a settable Real") from None
+
     # -- state ----------------------------------------------------------------------------
     def _get_fmu_state(self):
-        values = {v.name: v.getter() for v in self.vars.values() if v.setter is not None}
-        return {"unit": None if self.unit is None else self.unit.snapshot(), "vars": values}
+        if self._state_names is None:  # the attributes behind variables with a setter
+            self._state_names = [v.local_name for v in self.vars.values() if v.setter is not None]
+        attrs = self.__dict__
+        return {
+            "unit": None if self.unit is None else self.unit.snapshot(),
+            "vars": {name: attrs[name] for name in self._state_names},
+        }
 
     def _set_fmu_state(self, state):
-        for v in self.vars.values():
-            if v.setter is not None and v.name in state["vars"]:
-                v.setter(state["vars"][v.name])
+        self.__dict__.update(state["vars"])
         if state["unit"] is not None:
             self.unit.restore(state["unit"])
 

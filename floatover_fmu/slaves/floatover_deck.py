@@ -28,17 +28,22 @@ class Deck(UnitSlave):
             "F_dsu",
             "force of the DSUs on the barge, eq. (16) [N]",
             lambda: self.unit.dsu_force(self.z_barge, self.v_barge),
+            ("z_barge", "v_barge"),
         )
-        self.output("z_deck", "deck heave [m]", lambda: float(self.unit.state[0]))
-        self.output("v_deck", "deck heave velocity [m/s]", lambda: float(self.unit.state[1]))
-        self.output("F_lmu", "LMU mating force on the deck [N]", lambda: self.unit.lmu_force)
+        self.output("z_deck", "deck heave [m]", lambda: float(self.unit.state[0]), ())
+        self.output("v_deck", "deck heave velocity [m/s]", lambda: float(self.unit.state[1]), ())
+        self.output("F_lmu", "LMU mating force on the deck [N]", lambda: self.unit.lmu_force, ())
         self.output(
             "gap_indicator",
             "z_deck + gap [m]; contact while < 0",
             lambda: float(self.unit.state[0] + self.gap),
+            (),
         )
         self.output(
-            "gap_rate", "time derivative of gap_indicator [m/s]", lambda: float(self.unit.state[1])
+            "gap_rate",
+            "time derivative of gap_indicator [m/s]",
+            lambda: float(self.unit.state[1]),
+            (),
         )
 
     def build_unit(self, t0):

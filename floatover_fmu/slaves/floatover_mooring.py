@@ -17,7 +17,7 @@ class Mooring(UnitSlave):
         )
         self.input("z", 0.0, "barge heave [m]")
         self.input("v", 0.0, "barge heave velocity [m/s]")
-        self.output("F_mooring", "mooring force on the barge [N]", self._force)
+        self.output("F_mooring", "mooring force on the barge [N]", self._force, ("z", "v"))
 
     def _force(self):
         from floatover_fmu.models.units import mooring_force
