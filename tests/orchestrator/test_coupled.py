@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from floatover_fmu.models.reference import run_reference
-from orchestrator.algorithm import EventLocatingAlgorithm
+from orchestrator.algorithm import EventLocatingAlgorithm, _crossed
 from orchestrator.coupled import run_coupled, scenario_parameters, system_files, write_systems
 from orchestrator.execution import Execution
 from orchestrator.observers import EventRecorder, TimeSeriesRecorder
@@ -96,7 +96,8 @@ def _run(system, params, algorithm, stop):
 
 
 class Replay(EventLocatingAlgorithm):
-    """Takes a given list of steps directly: no error control, no events, no rejection."""
+    """Takes a given list of steps directly: no error control, no event location, no
+    rejection (a crossing at the end of a step is an event, as in the run replayed)."""
 
     def __init__(self, steps, **kw):
         super().__init__(**kw)
@@ -108,10 +109,13 @@ class Replay(EventLocatingAlgorithm):
         states = self._save()
         try:
             u1, pred = self._try(states, h_ns)
-            self._accept(h_ns, u1, self.c.gap_values(), self._error(u1, pred))
+            gap = self.c.gap_values()
+            crossed = _crossed(gap, self.gap)
+            events = self._events(crossed, gap, h_ns) if crossed else []
+            self._accept(h_ns, u1, gap, self._error(u1, pred), events)
         finally:
             self._free(states)
-        return []
+        return events
 
 
 def test_rejected_steps_leave_no_trace(systems):
@@ -126,8 +130,9 @@ def test_rejected_steps_leave_no_trace(systems):
     frame_a, events_a = _run(system, params, first, 16.0)
     assert first.stats.rejected_event > 0 and first.stats.rejected_error > 0
     assert len(events_a) >= 2
-    frame_b, _ = _run(system, params, Replay(first.stats.steps, **kw), 16.0)
+    frame_b, events_b = _run(system, params, Replay(first.stats.steps, **kw), 16.0)
     pd.testing.assert_frame_equal(frame_a, frame_b, check_exact=True)
+    pd.testing.assert_frame_equal(events_a, events_b, check_exact=True)
     expected = np.r_[np.arange(94) * (22 / 128), 16.0]  # the grid k T/128, then the stop time
     np.testing.assert_array_equal(frame_a.index.to_numpy(), expected)
 
