@@ -18,27 +18,30 @@ import time
 import numpy as np
 
 from floatover_fmu.models.reference import run_reference
-from orchestrator.coupled import run_coupled
+from orchestrator.coupled import DEFAULT_TOLERANCE, run_coupled
 from orchestrator.results import summarize
 
 
-def speed(periods, tolerance):
+def speed(periods, tolerance, analysed=10):
+    """The last ``analysed`` of ``periods`` wave periods are classified and compared."""
     row = {
         "scenario_id": "bench",
         "system": "two_body",
         "wave_period": 22.0,
         "wave_height": 1.5,
-        "n_periods": periods,
-        "transient_periods": 0,
+        "n_periods": analysed,
+        "transient_periods": periods - analysed,
     }
     t0 = time.perf_counter()
-    mono = run_reference(row, steps_per_period=128)
+    mono = run_reference(row, steps_per_period=512)
     t_mono = time.perf_counter() - t0
     t0 = time.perf_counter()
     co = run_coupled(row, tolerance=tolerance)
     t_co = time.perf_counter() - t0
     sm, sc = summarize(mono), summarize(co)
     sim = periods * 22.0
+    t_m = mono.events["t"][mono.events["kind"] == "penetration"].to_numpy()
+    t_c = co.events["t"][co.events["kind"] == "penetration"].to_numpy()
     return {
         "simulated_s": sim,
         "tolerance": tolerance,
@@ -46,7 +49,7 @@ def speed(periods, tolerance):
         "coupled_sim_s_per_wall_s": round(sim / t_co, 1),
         "target_sim_s_per_wall_s": 100,
         "monolithic_wall_s": round(t_mono, 3),
-        "ratio_coupled_to_monolithic": round(t_co / t_mono),
+        "ratio_coupled_to_monolithic": round(t_co / t_mono, 1),
         "accepted_steps": co.meta["accepted_steps"],
         "iterations": co.meta["iterations"],
         "rejected_error": co.meta["rejected_error"],
@@ -54,6 +57,10 @@ def speed(periods, tolerance):
         "motion": [sm["motion"], sc["motion"]],
         "lmu_peak_rel_diff": sc["max_lmu_force"] / sm["max_lmu_force"] - 1,
         "dsu_peak_rel_diff": sc["max_dsu_force"] / sm["max_dsu_force"] - 1,
+        "impact_instants_max_diff_over_T": (
+            float(np.max(np.abs(t_c - t_m))) / 22.0 if len(t_c) == len(t_m) else None
+        ),
+        "impacts": [len(t_m), len(t_c)],
     }
 
 
@@ -91,7 +98,7 @@ def convergence():
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--periods", type=int, default=50)
-    parser.add_argument("--tolerance", type=float, default=1e-4)
+    parser.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE)
     args = parser.parse_args()
     print(
         json.dumps(

@@ -12,6 +12,8 @@ and from the exact monolithic solver, as one JSON object.
 
 import argparse
 import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -41,7 +43,10 @@ def libcosim_run(ssd, step, stop):
 def compare(step=0.005, stop=30.0, tolerance=1e-5):
     """Heave at ``stop`` from libcosim, floatover's master and the monolithic solver."""
     ssd = system_files()["two_body"]
-    z_lc, zd_lc = libcosim_run(ssd, step, stop)
+    # libcosim runs in a process of its own: two masters loading the same pythonfmu
+    # binaries into one interpreter have crashed at exit ("corrupted double-linked list")
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        z_lc, zd_lc = pool.submit(libcosim_run, str(ssd), step, stop).result()
     row = {
         "scenario_id": "interop",
         "system": "two_body",

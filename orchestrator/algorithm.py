@@ -31,6 +31,7 @@ import numpy as np
 from orchestrator.slave import StepResult, UnitError
 
 NS = 1_000_000_000
+DEFAULT_TOLERANCE = 1e-3  # coupling error per step, relative to each signal's scale
 
 
 @dataclass
@@ -61,42 +62,16 @@ class Coupling:
             for c in system.connections
         ]
         self.n = len(self.links)
-        # what is read from each unit after a step: one port per unit
-        reads = {name: [] for name in slaves}
-
-        def slot(name, var):
-            vr = slaves[name].vr(var)
-            if vr not in reads[name]:
-                reads[name].append(vr)
-            return name, reads[name].index(vr)
-
-        link_slots = [slot(a, b) for a, b, _, _ in self.links]
         self.gaps = [
-            (name, s, s.vr("gap_indicator"), s.vr("gap_rate") if "gap_rate" in s.variables else None)
+            (
+                name,
+                s,
+                s.vr("gap_indicator"),
+                s.vr("gap_rate") if "gap_rate" in s.variables else None,
+            )
             for name, s in slaves.items()
             if "gap_indicator" in s.variables
         ]
-        gap_slots = [slot(name, "gap_indicator") for name, *_ in self.gaps]
-        rate_slots = [
-            slot(name, "gap_rate") if r is not None else None for name, _, _, r in self.gaps
-        ]
-        offset, self._reads = {}, {}
-        total = 0
-        for name, vrs in reads.items():
-            offset[name] = total
-            total += len(vrs)
-            if vrs:
-                self._reads[name] = (offset[name], offset[name] + len(vrs), slaves[name].port(vrs))
-        self._y = [0.0] * total  # everything read after a step, unit by unit
-
-        def flat(slots):
-            return np.array([offset[n] + i for n, i in slots], dtype=int)
-
-        self._link_y = flat(link_slots)
-        self._gap_y = flat(gap_slots)
-        self._gap_list = self._gap_y.tolist()
-        self._link_list = self._link_y.tolist()
-        self._rate_y = [None if r is None else offset[r[0]] + r[1] for r in rate_slots]
         # writes: per destination, values (and rates where it has them) in one call, and
         # the values alone for the feedthrough pass after a step
         dst = {}
@@ -112,13 +87,66 @@ class Coupling:
             vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
             self._writes.append((idx, ridx, slaves[name].port(vrs)))
             self._values[name] = (idx, slaves[name].port([vr for _, vr, _ in items]))
-        self._dst, self._written = dst, {
+        self._dst = dst
+        self._written = {
             name: {vr for _, vr, _ in items} | {r for _, _, r in items if r is not None}
             for name, items in dst.items()
         }
+        self._observed = []
+        self.order = self.names
+        self._build_reads()
+
+    def observe(self, variables) -> list:
+        """Read ``[(unit, variable)]`` too, in the same call as the rest, after every step;
+        returns their positions in :attr:`values` (observers read them from there)."""
+        self._observed.extend(variables)
+        self._build_reads()
+        return [self._observed_y[(u, v)] for u, v in variables]
+
+    @property
+    def values(self) -> list:
+        """Everything read after the last step (or settle), unit by unit."""
+        return self._y
+
+    def _build_reads(self):
+        slaves = self.slaves
+        reads = {name: [] for name in slaves}  # what is read from each unit: one port each
+
+        def slot(name, var):
+            vr = slaves[name].vr(var)
+            if vr not in reads[name]:
+                reads[name].append(vr)
+            return name, reads[name].index(vr)
+
+        link_slots = [slot(a, b) for a, b, _, _ in self.links]
+        gap_slots = [slot(name, "gap_indicator") for name, *_ in self.gaps]
+        rate_slots = [
+            slot(name, "gap_rate") if r is not None else None for name, _, _, r in self.gaps
+        ]
+        observed_slots = [slot(u, v) for u, v in self._observed]
+        offset, self._reads = {}, {}
+        total = 0
+        for name, vrs in reads.items():
+            offset[name] = total
+            total += len(vrs)
+            if vrs:
+                self._reads[name] = (offset[name], offset[name] + len(vrs), slaves[name].port(vrs))
+        self._y = [0.0] * total
+
+        def flat(slots):
+            return np.array([offset[n] + i for n, i in slots], dtype=int)
+
+        self._link_y = flat(link_slots)
+        self._gap_y = flat(gap_slots)
+        self._gap_list = self._gap_y.tolist()
+        self._link_list = self._link_y.tolist()
+        self._rate_y = [None if r is None else offset[r[0]] + r[1] for r in rate_slots]
+        self._observed_y = {
+            key: offset[n] + i for key, (n, i) in zip(self._observed, observed_slots, strict=True)
+        }
         self._through = self._feedthrough_units(reads)
         self._plan = self._feedthrough_plan(self._through)
-        self.set_order(self.names)
+        self.set_order(self.order)
 
     def _feedthrough_units(self, reads):
         through = set()
@@ -265,7 +293,9 @@ class Coupling:
 
 def _crossed(gap, before):
     """Indices whose sign is strictly opposite to before (a zero crosses nothing)."""
-    return [i for i, (g, b) in enumerate(zip(gap, before)) if (g < 0 < b) or (b < 0 < g)]
+    return [
+        i for i, (g, b) in enumerate(zip(gap, before, strict=True)) if (g < 0 < b) or (b < 0 < g)
+    ]
 
 
 @dataclass
@@ -297,9 +327,13 @@ class EventLocatingAlgorithm:
         Lines over the step (True) or held inputs (False).
     """
 
+    # step-size control: safety factor, largest growth per step, and the PI controller
+    # (Gustafsson) that damps the step-size oscillation a ringing signal would cause
+    SAFETY, GROW, PI = 0.9, 1.2, True
+
     def __init__(
         self,
-        tolerance=1e-4,
+        tolerance=DEFAULT_TOLERANCE,
         *,
         max_step=1.0,
         min_step=1e-6,
@@ -313,7 +347,7 @@ class EventLocatingAlgorithm:
         self.max_ns, self.min_ns = int(max_step * NS), max(1, int(min_step * NS))
         self.initial_ns = int((initial_step or max_step / 10) * NS)
         self.time_tol_ns = max(1, int(time_tol * NS))
-        self.iteration_tol = iteration_tol if iteration_tol is not None else tolerance * 0.1
+        self.iteration_tol = iteration_tol if iteration_tol is not None else tolerance * 0.3
         self.max_iterations = max_iterations
         self.interpolate = interpolate
         self.stats = Statistics()
@@ -334,6 +368,7 @@ class EventLocatingAlgorithm:
         self.curvature = None  # and the divided difference of the last two slopes
         self.last_h = None
         self._after_event = False
+        self._err_prev = 0.0
         self.gap = coupling.gap_values()
         self._checked = self.c.predicted.tolist()
 
@@ -357,12 +392,12 @@ class EventLocatingAlgorithm:
         if self.slope is None:
             pred = list(u0)
         else:
-            pred = [a + s * h for a, s in zip(u0, self.slope)]
+            pred = [a + s * h for a, s in zip(u0, self.slope, strict=True)]
         if self.curvature is None:
             guess = pred
         else:  # the first guess: the parabola through the last three accepted points
             w = h * (h + self.last_h)
-            guess = [p + c * w for p, c in zip(pred, self.curvature)]
+            guess = [p + c * w for p, c in zip(pred, self.curvature, strict=True)]
         for it in range(self.max_iterations):
             if it:
                 self._restore(states)
@@ -382,7 +417,7 @@ class EventLocatingAlgorithm:
         The first step has no prediction and is taken as it is."""
         if self.slope is None or self.c.n == 0:
             return 0.0
-        return max(abs(a - b) / s for a, b, s in zip(u1, pred, self.scale)) / 8.0
+        return max(abs(a - b) / s for a, b, s in zip(u1, pred, self.scale, strict=True)) / 8.0
 
     # -- the step --------------------------------------------------------------------------
     def step(self, limit_ns: int):
@@ -410,7 +445,8 @@ class EventLocatingAlgorithm:
                     self.stats.rejected_error += 1
                     self._restore(states)
                     self.h_ns = max(
-                        self.min_ns, int(h_ns * max(0.2, 0.8 * (self.tolerance / err) ** 0.5))
+                        self.min_ns,
+                        int(h_ns * max(0.2, self.SAFETY * (self.tolerance / err) ** 0.5)),
                     )
                     continue
                 gap = self.c.gap_values()
@@ -491,23 +527,32 @@ class EventLocatingAlgorithm:
 
     def _accept(self, h_ns, u1, gap, err, events=()):
         h = h_ns / NS
-        slope = [(a - b) / h for a, b in zip(u1, self.u)]
+        slope = [(a - b) / h for a, b in zip(u1, self.u, strict=True)]
         if self.slope is not None and not events and not self._after_event:
             w = h + self.last_h
-            self.curvature = [(a - b) / w for a, b in zip(slope, self.slope)]
+            self.curvature = [(a - b) / w for a, b in zip(slope, self.slope, strict=True)]
         else:  # a kink at an event: no curvature across it
             self.curvature = None
         self._after_event = bool(events)
         self.slope, self.last_h = slope, h
         self.u = list(u1)
-        self.scale = [max(s, abs(a)) for s, a in zip(self.scale, u1)]
+        self.scale = [max(s, abs(a)) for s, a in zip(self.scale, u1, strict=True)]
         self.gap = gap
         self.stats.steps.append((self.t_ns, h_ns))
         self.t_ns += h_ns
         self.stats.accepted += 1
         # the controller's proposal evolves from its own value: a step cut short by an event
         # or a recording point says nothing about the step the error allows
-        grow = min(1.5, 0.8 * (self.tolerance / err) ** 0.5) if err > 0 else 1.5
+        if self.PI and err > 0 and self._err_prev > 0:
+            grow = (
+                self.SAFETY
+                * (self.tolerance / err) ** 0.35
+                * (self._err_prev / self.tolerance) ** 0.2
+            )
+        else:
+            grow = self.SAFETY * (self.tolerance / err) ** 0.5 if err > 0 else self.GROW
+        grow = min(self.GROW, grow)
+        self._err_prev = err
         self.h_ns = max(self.min_ns, min(self.max_ns, int(self.h_ns * max(grow, 0.2))))
 
 

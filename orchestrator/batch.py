@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
+from orchestrator.algorithm import DEFAULT_TOLERANCE
 from orchestrator.scenarios import ScenarioError, read_frame, validate_rows
 
 RESULT_COLUMNS = [
@@ -120,7 +121,7 @@ def read_recording(path: Path):
     )
 
 
-def run_one(row: dict, mode: str, out_dir: str, tolerance: float = 1e-4) -> dict:
+def run_one(row: dict, mode: str, out_dir: str, tolerance: float = DEFAULT_TOLERANCE) -> dict:
     """Run one scenario and write its files; never raises for a scenario's own failure."""
     from orchestrator.results import summarize
 
@@ -224,7 +225,7 @@ def run_batch(
     scheduler=None,
     resume=False,
     skip_invalid=False,
-    tolerance=1e-4,
+    tolerance=DEFAULT_TOLERANCE,
     progress=True,
 ) -> pd.DataFrame:
     """Run every scenario of ``csv`` into ``out``; return the summary table."""

@@ -14,6 +14,7 @@ import sys
 import numpy as np
 
 from floatover_fmu.errors import FloatoverError
+from orchestrator.algorithm import DEFAULT_TOLERANCE
 
 
 def _hydro_fit(args) -> int:
@@ -53,7 +54,9 @@ def _hydro_fit(args) -> int:
     return 0
 
 
-def _run_row(row, lyapunov=False, steps_per_period=64, mode="monolithic", tolerance=1e-4):
+def _run_row(
+    row, lyapunov=False, steps_per_period=64, mode="monolithic", tolerance=DEFAULT_TOLERANCE
+):
     from orchestrator.results import summarize
 
     if mode == "coupled":
@@ -275,8 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--tolerance",
         type=_positive_float,
-        default=1e-4,
-        help="coupling error per step, relative (coupled mode; default 1e-4)",
+        default=DEFAULT_TOLERANCE,
+        help="coupling error per step, relative (coupled mode; default %(default)g)",
     )
     sim.add_argument(
         "--lyapunov",
@@ -315,7 +318,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the valid rows, record the invalid ones as failed",
     )
     batch.add_argument(
-        "--tolerance", type=_positive_float, default=1e-4, help="coupling tolerance (coupled mode)"
+        "--tolerance",
+        type=_positive_float,
+        default=DEFAULT_TOLERANCE,
+        help="coupling tolerance (coupled mode)",
     )
     batch.add_argument("--no-plot", action="store_true", help="no figures")
     batch.add_argument(
@@ -348,7 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
     cosim.add_argument(
         "--tolerance",
         type=_positive_float,
-        default=1e-4,
+        default=DEFAULT_TOLERANCE,
         help="coupling error per step (event algorithm)",
     )
     cosim.add_argument(

@@ -18,9 +18,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orchestrator.algorithm import EventLocatingAlgorithm
+from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm
 from orchestrator.execution import Execution
-from orchestrator.observers import EventRecorder, TimeSeriesRecorder
+from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
+from orchestrator.results import refined_max
 from orchestrator.system import read_ssd, write_ssd
 
 BARGE_IO = [
@@ -175,15 +176,22 @@ def scenario_parameters(row) -> tuple[str, dict]:
 
 
 def run_coupled(
-    row, *, tolerance=1e-4, time_tol=1e-6, records_per_period=None, directory=None, progress=None
+    row,
+    *,
+    tolerance=DEFAULT_TOLERANCE,
+    time_tol=1e-6,
+    records_per_period=None,
+    directory=None,
+    progress=None,
 ):
     """Co-simulate one scenario; the Recording has the monolithic run's columns.
 
     The coupling error per step is held below ``tolerance`` relative to each coupling
     signal's nominal size (the wave force, and the heave it causes on the hydrostatic
     spring); events are located to ``time_tol`` [s]; the record has
-    ``records_per_period`` points per wave period (steps land on them; default 512 with a
-    deck, whose DSU force rings at the DSU mode's ~14 rad/s, else 128).
+    ``records_per_period`` points per wave period (steps land on them; default 128).
+    Peak forces and penetrations are taken at every accepted step, not from the record
+    (the steps are short where the forces change fast: the DSU mode rings at ~14 rad/s).
     """
     from floatover_fmu.models.reference import Recording
 
@@ -193,7 +201,7 @@ def run_coupled(
     system = read_ssd(custom) if custom else read_ssd(system_files(directory)[name])
     period = float(row["wave_period"])
     if records_per_period is None:
-        records_per_period = 512 if "Deck" in params else 128
+        records_per_period = 128
     transient = int(_get(row, "transient_periods", 0))
     periods = int(_get(row, "n_periods", 50))
     # nominal sizes of the coupling signals: a force of the wave's size and the heave it
@@ -226,8 +234,12 @@ def run_coupled(
     ]
     if impact_unit == "Deck":
         columns += [("Deck", "z_deck"), ("Deck", "v_deck"), ("Deck", "F_dsu")]
-    recorder, events = TimeSeriesRecorder(columns), EventRecorder()
-    with Execution(system, algorithm, [recorder, events], parameters=params, nominal=nominal) as ex:
+    fine = [(impact_unit, "F_lmu"), (impact_unit, "gap_indicator")]
+    if impact_unit == "Deck":
+        fine.append(("Deck", "F_dsu"))
+    recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
+    observers = [recorder, events, steps]
+    with Execution(system, algorithm, observers, parameters=params, nominal=nominal) as ex:
         ex.simulate_until(
             (transient + periods) * period, period / records_per_period, progress=progress
         )
@@ -248,6 +260,11 @@ def run_coupled(
     ev = events.frame()
     ev = ev[ev["t"] >= transient * period - 1e-9].reset_index(drop=True)
     ev = pd.DataFrame({"t": ev["t"], "kind": ev["kind"], "z": -gap, "v": ev["v"]})
+    at_steps = steps.frame()
+    at_steps = at_steps[at_steps.index >= transient * period - 1e-9]
+    ev["peak_force"], ev["peak_penetration"] = _contact_peaks(
+        ev, at_steps[f"{impact_unit}.F_lmu"], -at_steps[f"{impact_unit}.gap_indicator"]
+    )
     meta = {
         "scenario": dict(row),
         "mode": "coupled",
@@ -256,9 +273,36 @@ def run_coupled(
         "rejected_error": stats.rejected_error,
         "rejected_event": stats.rejected_event,
         "iterations": stats.iterations,
+        "peaks": (
+            {
+                "dsu_force": refined_max(
+                    at_steps.index.to_numpy(), at_steps["Deck.F_dsu"].abs().to_numpy()
+                )
+            }
+            if impact_unit == "Deck"
+            else {}
+        ),
         "wall_time_s": time.perf_counter() - t_wall,
     }
     return Recording(series=series, events=ev, period=period, meta=meta)
+
+
+def _contact_peaks(events, force, depth):
+    """Peak mating force [N] and penetration [m] of each contact, on its penetration row
+    (NaN on separations): the largest value at the accepted steps between penetration
+    and separation, refined by a parabola (the steps are short where the contact is)."""
+    t = force.index.to_numpy()
+    f, d = force.to_numpy(), depth.to_numpy()
+    peaks_f, peaks_d = np.full(len(events), np.nan), np.full(len(events), np.nan)
+    times, kinds = events["t"].to_numpy(), events["kind"].to_numpy()
+    for i in np.flatnonzero(kinds == "penetration"):
+        later = np.flatnonzero((kinds == "separation") & (times > times[i]))
+        t_out = times[later[0]] if later.size else np.inf
+        inside = (t >= times[i] - 1e-12) & (t <= t_out + 1e-12)
+        if inside.sum() >= 1:
+            peaks_f[i] = refined_max(t[inside], f[inside])
+            peaks_d[i] = refined_max(t[inside], d[inside])
+    return peaks_f, peaks_d
 
 
 def _nominal_force(barge):

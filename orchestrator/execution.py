@@ -18,7 +18,8 @@ class Execution:
         From :func:`orchestrator.system.read_ssd`.
     algorithm : EventLocatingAlgorithm or FixedStepAlgorithm
     observers : list
-        Objects with ``start(execution)``, ``record(t, execution)`` and ``events(list)``.
+        Objects with ``start(execution)``, ``record(t, execution)`` and ``events(list)``,
+        and optionally ``step(t, execution)`` (called after every accepted step).
     parameters : dict, optional
         ``{unit: {name: value}}`` overriding the system file's parameter values.
     nominal : dict, optional
@@ -56,6 +57,7 @@ class Execution:
             ]
         self.t0_ns = int(round(start_time * NS))
         self.algorithm.setup(self.coupling, self.t0_ns, nominal_vec)
+        self._step_observers = [o for o in self.observers if hasattr(o, "step")]
         for o in self.observers:
             o.start(self)
 
@@ -67,6 +69,10 @@ class Execution:
         events = self.algorithm.step(limit_ns)
         for o in self.observers:
             o.events(events)
+        if self._step_observers:
+            t = self.time
+            for o in self._step_observers:
+                o.step(t, self)
         return events
 
     def simulate_until(self, stop_time: float, record_interval: float, *, progress=None):

@@ -1,4 +1,8 @@
-"""Observers: they read the units after accepted steps and never step anything."""
+"""Observers: they read the units after accepted steps and never step anything.
+
+An observer has ``start(execution)``, ``record(t, execution)`` (at every recording time)
+and ``events(list)``; one with a ``step(t, execution)`` method is also called after every
+accepted step."""
 
 from __future__ import annotations
 
@@ -24,28 +28,56 @@ class TimeSeriesRecorder:
                 for v in s.description.modelVariables
                 if v.causality == "output"
             ]
-        self._reads = {}
-        for unit, var in self.variables:
-            s = execution.slaves[unit]
-            self._reads.setdefault(unit, (s, []))[1].append(s.vr(var))
-        self._ports = [s.port(vrs) for s, vrs in self._reads.values()]
+        # read with the master's own reads after each step: no extra call into the units
+        self._coupling = execution.coupling
+        self._idx = self._coupling.observe(self.variables)
+        self._coupling.settle()
 
     def record(self, t, execution):
-        row = []
-        for port in self._ports:
-            row.extend(port.get())
+        y = self._coupling.values
         self.times.append(t)
-        self.rows.append(row)
+        self.rows.append([y[i] for i in self._idx])
 
     def events(self, events):
         pass
 
     def frame(self) -> pd.DataFrame:
-        columns = [
-            f"{u}.{v}"
-            for u, (s, vrs) in self._reads.items()
-            for v in [var for unit, var in self.variables if unit == u]
-        ]
+        columns = [f"{u}.{v}" for u, v in self.variables]
+        return pd.DataFrame(self.rows, columns=columns, index=pd.Index(self.times, name="t"))
+
+
+class StepRecorder:
+    """Values of chosen variables at the start and after every accepted step: the
+    co-simulation's own time grid, as fine as the coupling needs wherever the motion is
+    fast, whatever the recording interval. Peaks are taken from it. The values come
+    with the master's own reads after each step (no extra call into the units).
+
+    ``variables`` is a list of ``(unit, variable)``; columns are named ``unit.variable``.
+    """
+
+    def __init__(self, variables):
+        self.variables = list(variables)
+        self.times, self.rows = [], []
+
+    def start(self, execution):
+        self._coupling = execution.coupling
+        self._idx = self._coupling.observe(self.variables)
+        self._coupling.settle()
+        self.step(execution.time, execution)
+
+    def record(self, t, execution):
+        pass
+
+    def events(self, events):
+        pass
+
+    def step(self, t, execution):
+        y = self._coupling.values
+        self.times.append(t)
+        self.rows.append([y[i] for i in self._idx])
+
+    def frame(self) -> pd.DataFrame:
+        columns = [f"{u}.{v}" for u, v in self.variables]
         return pd.DataFrame(self.rows, columns=columns, index=pd.Index(self.times, name="t"))
 
 

@@ -28,7 +28,7 @@ def _impacts_one_cycle(events, period, m, t_end):
     return out
 
 
-def _refined_max(t, y):
+def refined_max(t, y):
     """Largest value of a sampled smooth signal: the parabola through the largest sample
     and its two neighbours, where that sample is interior (error ~ (w dt)^4 instead of
     the ~ (w dt)^2 of the bare sample)."""
@@ -46,13 +46,16 @@ def _refined_max(t, y):
     return float(y[i])
 
 
-def _peak(series, events, column, event_column):
-    """Largest magnitude of a column: the exact per-contact peaks when the event table
-    carries them (the monolithic solver's), else the sampled maximum refined by a parabola."""
+def _peak(series, events, column, event_column, extra=None):
+    """Largest magnitude of a column: the per-contact peaks when the event table carries
+    them (exact from the monolithic solver, from every accepted step in a co-simulation),
+    or ``extra`` (a peak taken at every accepted step), else the sampled maximum refined
+    by a parabola."""
     if event_column is not None and event_column in events and events[event_column].notna().any():
         return max(float(np.abs(series[column]).max()), float(np.abs(events[event_column]).max()))
     y = np.abs(series[column].to_numpy())
-    return _refined_max(series.index.to_numpy(), y) if y.size else 0.0
+    sampled = refined_max(series.index.to_numpy(), y) if y.size else 0.0
+    return sampled if extra is None else max(sampled, float(extra))
 
 
 def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict:
@@ -70,7 +73,11 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         "lyapunov": None if lyapunov is None else float(lyapunov),
         "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
         "max_dsu_force": (
-            _peak(series, events, "dsu_force", None) if "dsu_force" in series else None
+            _peak(
+                series, events, "dsu_force", None, recording.meta.get("peaks", {}).get("dsu_force")
+            )
+            if "dsu_force" in series
+            else None
         ),
         "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
         "max_impact_velocity": (

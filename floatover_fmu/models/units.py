@@ -26,7 +26,8 @@ _CACHE_SIZE = 64
 
 
 class _LinearStepper:
-    """Transition matrices of ``X' = M X + E u(t)`` over a step, cached by step length."""
+    """Transition of ``X' = M X + E u(t)`` over a step with ``u = u0 + du * tau``, cached by
+    step length: one matrix ``[Phi, G0, G1]`` that maps ``[X, u0, du]`` to ``X(h)``."""
 
     def __init__(self, m, e):
         self.m, self.e = np.asarray(m, float), np.asarray(e, float).reshape(len(m), -1)
@@ -41,8 +42,7 @@ class _LinearStepper:
             big[:n, :n] = self.m
             big[:n, n : n + k] = self.e
             big[n : n + k, n + k :] = np.eye(k)
-            phi = expm(big * h)
-            found = (phi[:n, :n].copy(), phi[:n, n : n + k].copy(), phi[:n, n + k :].copy())
+            found = expm(big * h)[:n].copy()
             if len(self._cache) >= _CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
         else:  # least recently used first out
@@ -51,8 +51,7 @@ class _LinearStepper:
         return found
 
     def step(self, x, h, u0, du):
-        phi, g0, g1 = self.matrices(h)
-        return phi @ x + g0 @ u0 + g1 @ du
+        return self.matrices(h) @ np.concatenate([x, u0, du])
 
 
 class _HermiteStepper:
@@ -61,7 +60,8 @@ class _HermiteStepper:
 
     The cubic is carried by a chain of four states (z and its first three derivatives,
     each the derivative of the previous, the last constant), so one matrix exponential
-    of the augmented system is exact for it.
+    of the augmented system is exact for it. Cached by step length: one matrix that maps
+    the state and the chain's start values to ``X(h)``.
     """
 
     def __init__(self, m, e):
@@ -78,20 +78,18 @@ class _HermiteStepper:
             big[:n, n] = self.e[:, 0]
             big[:n, n + 1] = self.e[:, 1]
             big[n, n + 1] = big[n + 1, n + 2] = big[n + 2, n + 3] = 1.0
-            phi = expm(big * h)
-            found = (phi[:n, :n].copy(), phi[:n, n:].copy())
+            found = expm(big * h)[:n].copy()
             if len(self._cache) >= _CACHE_SIZE:
                 self._cache.pop(next(iter(self._cache)))
-        else:  # least recently used first out
+        else:
             del self._cache[h]
         self._cache[h] = found
         return found
 
     def step(self, x, h, z0, v0, z1, v1):
-        phi, g = self.matrices(h)
         a2 = (3.0 * (z1 - z0) / h - 2.0 * v0 - v1) / h
         a3 = (2.0 * (z0 - z1) / h + v0 + v1) / h**2
-        return phi @ x + g @ np.array([z0, v0, 2.0 * a2, 6.0 * a3])
+        return self.matrices(h) @ np.concatenate([x, (z0, v0, 2.0 * a2, 6.0 * a3)])
 
 
 class BargeUnit:
@@ -158,7 +156,7 @@ class BargeUnit:
 
     def step(self, h, u0, du):
         """Advance by ``h`` [s] with inputs ``u0 + du * tau`` [N], [N/s]."""
-        self.state = self.stepper.step(self.state, h, np.asarray(u0, float), np.asarray(du, float))
+        self.state = self.stepper.step(self.state, h, u0, du)
         self.time += h
 
     @property

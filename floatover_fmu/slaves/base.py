@@ -158,7 +158,7 @@ class UnitSlave(Fmi2Slave):
         if self._setters is None:
             self._maps()
         try:
-            for vr, value in zip(vrs, values):
+            for vr, value in zip(vrs, values, strict=True):
                 self._setters[vr](value)
         except KeyError as exc:
             raise TypeError(f"valueReference={exc.args[0]} is not a settable Real") from None

@@ -30,9 +30,14 @@ class Barge(UnitSlave):
         self.output("z", "heave displacement, positive up [m]", lambda: self.unit.z, ())
         self.output("v", "heave velocity [m/s]", lambda: self.unit.v, ())
         self.output(
-            "F_radiation", "radiation force -(C xi + D v) [N]", lambda: self.unit.radiation_force, ()
+            "F_radiation",
+            "radiation force -(C xi + D v) [N]",
+            lambda: self.unit.radiation_force,
+            (),
         )
-        self.output("F_excitation", "wave excitation force [N]", lambda: self.unit.excitation_force, ())
+        self.output(
+            "F_excitation", "wave excitation force [N]", lambda: self.unit.excitation_force, ()
+        )
 
     def build_unit(self, t0):
         from floatover_fmu.hydro import fit_radiation, load_database

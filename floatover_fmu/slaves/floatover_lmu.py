@@ -15,14 +15,24 @@ class LMUContact(UnitSlave):
         self.parameter("gap", 0.0, "initial gap g [m]", nonnegative=True)
         self.input("z_carrier", 0.0, "carrier heave [m]")
         self.input("v_carrier", 0.0, "carrier heave velocity [m/s]")
-        self.output("F_lmu", "mating force on the carrier, eq. (11) [N]", self._force, ("z_carrier", "v_carrier"))
+        self.output(
+            "F_lmu",
+            "mating force on the carrier, eq. (11) [N]",
+            self._force,
+            ("z_carrier", "v_carrier"),
+        )
         self.output(
             "gap_indicator",
             "z_carrier + gap [m]; contact while < 0",
             lambda: self.z_carrier + self.gap,
             ("z_carrier",),
         )
-        self.output("gap_rate", "time derivative of gap_indicator [m/s]", lambda: self.v_carrier, ("v_carrier",))
+        self.output(
+            "gap_rate",
+            "time derivative of gap_indicator [m/s]",
+            lambda: self.v_carrier,
+            ("v_carrier",),
+        )
 
     def _force(self):
         from floatover_fmu.models.units import lmu_force
