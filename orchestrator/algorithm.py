@@ -4,19 +4,29 @@
 transaction over the whole co-simulation:
 
 1. save every unit's FMU state and the master's own (time, predictor history);
-2. Jacobi waveform iteration: coupling inputs are lines ``u0 + du tau`` over the step
-   (value inputs plus their ``d<name>`` rate inputs where a unit has them); all units
-   step, the end values are read, and the step is redone from the saved states until
-   the end values change by less than ``iteration_tol`` (relative to each signal's
-   scale);
+2. Gauss-Seidel waveform iteration: the units are stepped one after the other, in the
+   system file's order (:meth:`Coupling.set_order` changes it); a unit's coupling inputs
+   are lines over the step from their start values to their end values (value inputs
+   plus their ``d<name>`` rate inputs where a unit has them): the end values of units
+   already stepped in this pass, a prediction for the others (the parabola through the
+   last three accepted points). The step is redone from the saved states until the
+   predicted end values change by less than ``iteration_tol`` (relative to each
+   signal's scale). With the barge first, the deck sees the barge's own motion and only
+   the DSU force is predicted: two passes per step, mostly;
 3. the coupling error is estimated by how far the converged end values lie from the
-   linear prediction made from the previous step (``~ u'' h^2``); above ``tolerance``
-   the step is rejected and retried shorter, below it the next step grows;
+   line through the previous step (``~ u'' h^2 / 8``, the error of a line over the
+   step); above ``tolerance`` the step is rejected and retried shorter, below it a PI
+   controller sets the next one;
 4. a sign change of any unit's ``gap_indicator`` rejects the step; the crossing is
    located by the Illinois method on the step length to ``time_tol`` and the step
    lands just past it; the event (time, unit, direction, ``gap_rate``) is recorded.
 
-Time is kept in integer nanoseconds, so the grid never drifts.
+Steps never pass a recording time; the way to it is split into equal steps, so step
+lengths repeat and the units reuse their transition matrices. Each unit is read once
+after each step, in one call, for everything the master and its observers need; units
+whose outputs feed inputs through (declared in the model description) have their
+inputs set to the end values first. Time is kept in integer nanoseconds, so the grid
+never drifts.
 
 :class:`FixedStepAlgorithm` is the plain alternative for comparison: fixed step,
 inputs held over the step, one pass (Jacobi) with no rollback and no events.

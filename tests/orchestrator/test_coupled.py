@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from floatover_fmu.models.reference import run_reference
-from orchestrator.algorithm import EventLocatingAlgorithm, _crossed
+from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm, _crossed
 from orchestrator.coupled import run_coupled, scenario_parameters, system_files, write_systems
 from orchestrator.execution import Execution
 from orchestrator.observers import EventRecorder, TimeSeriesRecorder
@@ -24,7 +24,7 @@ def systems(fmu_dir):
     return system_files(fmu_dir)
 
 
-def _compare(sid, fmu_dir, tolerance=1e-4):
+def _compare(sid, fmu_dir, tolerance=DEFAULT_TOLERANCE):
     row = find(read_scenarios(CHECKS), sid)
     mono = run_reference(row, steps_per_period=512)
     co = run_coupled(row, tolerance=tolerance, directory=fmu_dir)
@@ -44,20 +44,30 @@ def _check(row, mono, co, sm, sc):
 
 @pytest.mark.parametrize("sid", ["one_T5", "one_T13", "one_T22", "two_T22", "two_T22_mooring"])
 def test_coupled_equals_monolithic(sid, fmu_dir):
-    """The issue's acceptance at coupling tolerance 1e-4: the same motion label, peak LMU
-    and DSU forces within 0.5 % (LMU: the monolithic peaks are exact, the coupled ones
-    parabola-refined samples; DSU: both parabola-refined samples, the coupled record at
-    T/512 with a deck), penetration instants within 1e-3 of the wave period. The
-    mooring case is the two-body system with a third unit, against the monolithic model
-    with the same linear mooring spring."""
+    """The issue's acceptance at the default coupling tolerance (1e-3): the same motion
+    label, peak LMU and DSU forces within 0.5 % (the monolithic LMU peaks are exact per
+    contact and its DSU peak a parabola-refined sample at T/512; the coupled peaks are
+    parabola-refined over every accepted step), penetration instants within 1e-3 of the
+    wave period. The mooring case is the two-body system with a third unit, against the
+    monolithic model with the same linear mooring spring."""
     _check(*_compare(sid, fmu_dir))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sid", ["two_T22_soft_dsu", "two_T22_stiff_lmu", "two_T22_no_dsu_damping"])
-def test_coupled_equals_monolithic_fig15(sid, fmu_dir):
-    """The three Fig. 15 variants (slow: the stiff LMU needs short steps)."""
-    _check(*_compare(sid, fmu_dir))
+@pytest.mark.parametrize(
+    ("sid", "tolerance"),
+    [
+        ("two_T22_soft_dsu", DEFAULT_TOLERANCE),
+        ("two_T22_stiff_lmu", DEFAULT_TOLERANCE),
+        ("two_T22_no_dsu_damping", 1e-4),
+    ],
+)
+def test_coupled_equals_monolithic_fig15(sid, tolerance, fmu_dir):
+    """The three Fig. 15 variants (slow: the stiff LMU needs short steps). With mu = 0
+    the DSU mode (~14.6 rad/s) is undamped: a coupling error in its phase is never damped
+    out but carried to every later impact, so the peaks need a tighter tolerance (at 1e-3
+    the LMU peak differs by 1.5 %, at 1e-4 by 0.09 % and the DSU peak by 0.4 %)."""
+    _check(*_compare(sid, fmu_dir, tolerance))
 
 
 def test_convergence_to_monolithic(fmu_dir):
