@@ -53,7 +53,6 @@ def test_coupled_equals_monolithic(sid, fmu_dir):
     _check(*_compare(sid, fmu_dir))
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     ("sid", "tolerance"),
     [
@@ -63,7 +62,7 @@ def test_coupled_equals_monolithic(sid, fmu_dir):
     ],
 )
 def test_coupled_equals_monolithic_fig15(sid, tolerance, fmu_dir):
-    """The three Fig. 15 variants (slow: the stiff LMU needs short steps). With mu = 0
+    """The three Fig. 15 variants (the stiff LMU needs short steps). With mu = 0
     the DSU mode (~14.6 rad/s) is undamped: a coupling error in its phase is never damped
     out but carried to every later impact, so the peaks need a tighter tolerance (at 1e-3
     the LMU peak differs by 1.5 %, at 1e-4 by 0.09 % and the DSU peak by 0.4 %)."""
