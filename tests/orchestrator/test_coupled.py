@@ -204,3 +204,48 @@ def test_events_are_recorded_with_direction(systems):
     assert list(table["kind"][:2]) == ["penetration", "separation"]
     assert (table["v"][table["direction"] > 0] < 0).all()  # closing: moving down
     assert (table["unit"] == "LMU").all()
+
+
+def _without_dependencies(src, dst):
+    """A copy of an FMU whose model description declares no output dependencies (as many
+    exporters write it): every output may then depend on every input."""
+    import re
+    import zipfile
+
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = re.sub(rb'\s+dependencies="[^"]*"', b"", data)
+            zout.writestr(item, data)
+
+
+def test_units_without_dependency_information(tmp_path, fmu_dir, systems):
+    """Units that do not declare which outputs feed inputs through (the FMI default: all
+    may) are handled as such: every unit's inputs are set to the end values before it is
+    read, and the setup resolves the resulting loop by passing values until they settle.
+    As our outputs do not in fact feed through where they say so, the run is the same to
+    the last bit as with the declared dependencies."""
+    from orchestrator.coupled import SYSTEMS
+    from orchestrator.system import write_ssd
+
+    for fmu in ("Barge.fmu", "Deck.fmu"):
+        _without_dependencies(fmu_dir / fmu, tmp_path / fmu)
+    comps, conns = SYSTEMS["two_body"]
+    plain = read_ssd(write_ssd(tmp_path / "plain.ssd", "plain", comps, conns))
+    row = {"system": "two_body", "wave_period": 22.0, "wave_height": 1.5}
+    _, params = scenario_parameters(row)
+    kw = dict(max_step=22 / 16, min_step=1e-7, initial_step=0.022)
+    frames = []
+    for system in (read_ssd(systems["two_body"]), plain):
+        alg = EventLocatingAlgorithm(**kw)
+        rec, ev = TimeSeriesRecorder(), EventRecorder()
+        with Execution(system, alg, [rec, ev], parameters=params) as ex:
+            ex.simulate_until(16.0, 22.0 / 128)
+            frames.append((rec.frame(), ev.frame(), ex.coupling._plan, ex.coupling._through))
+    (a, ev_a, plan_a, through_a), (b, ev_b, plan_b, through_b) = frames
+    assert through_a == {"Deck"} and plan_a == (["Barge"], ["Deck"])
+    assert through_b == {"Barge", "Deck"} and plan_b is None  # a loop: values are passed around
+    assert len(ev_a) >= 2
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    pd.testing.assert_frame_equal(ev_a, ev_b, check_exact=True)
