@@ -1,12 +1,14 @@
 """Co-simulation speed and convergence.
 
-    python benchmarks/bench_coupled.py [--periods 50] [--tolerance 1e-4]
+    python benchmarks/bench_coupled.py [--periods 50] [--tolerance 1e-3]
 
 Prints one JSON object:
 * ``two_body_T22``: the two-body system (Table 1, h = 1.5 m, T = 22 s) over ``--periods``
-  wave periods co-simulated by the event-locating master: simulated seconds per
-  wall-clock second, steps and iterations, the monolithic solver's time on the same case
-  and the ratio, and the agreement of labels and peak forces;
+  wave periods (the last 10 analysed) co-simulated by the event-locating master at the
+  default tolerance: simulated seconds per wall-clock second (the whole run: loading the
+  FMUs, fitting the radiation model, stepping, recording), steps and iterations, the
+  monolithic solver's time on the same case and the ratio, and the acceptance figures
+  against the monolithic solution (labels, peak LMU and DSU forces, penetration instants);
 * ``convergence``: one-body and two-body heave error against the exact solution (relative
   to the heave amplitude) for coupling tolerances 1e-3 .. 1e-6 over two wave periods.
 """
