@@ -72,13 +72,9 @@ class Coupling:
             for c in system.connections
         ]
         self.n = len(self.links)
+        # units with a gap indicator, and whether they have its rate too
         self.gaps = [
-            (
-                name,
-                s,
-                s.vr("gap_indicator"),
-                s.vr("gap_rate") if "gap_rate" in s.variables else None,
-            )
+            (name, "gap_rate" in s.variables)
             for name, s in slaves.items()
             if "gap_indicator" in s.variables
         ]
@@ -90,14 +86,13 @@ class Coupling:
             rate = "d" + var
             rate_vr = dest.vr(rate) if rate in dest.variables else None
             dst.setdefault(b, []).append((i, dest.vr(var), rate_vr))
-        self._writes, self._values = [], {}
+        self._writes, self._values = {}, {}
         for name, items in dst.items():
             idx = np.array([i for i, _, _ in items], dtype=int)
             ridx = np.array([i for i, _, r in items if r is not None], dtype=int)
             vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
-            self._writes.append((idx, ridx, slaves[name].port(vrs)))
+            self._writes[name] = (idx, ridx, slaves[name].port(vrs))
             self._values[name] = (idx, slaves[name].port([vr for _, vr, _ in items]))
-        self._dst = dst
         self._written = {
             name: {vr for _, vr, _ in items} | {r for _, _, r in items if r is not None}
             for name, items in dst.items()
@@ -111,6 +106,7 @@ class Coupling:
         returns their positions in :attr:`values` (observers read them from there)."""
         self._observed.extend(variables)
         self._build_reads()
+        self.settle()  # the new reads start with the values now
         return [self._observed_y[(u, v)] for u, v in variables]
 
     @property
@@ -130,9 +126,7 @@ class Coupling:
 
         link_slots = [slot(a, b) for a, b, _, _ in self.links]
         gap_slots = [slot(name, "gap_indicator") for name, *_ in self.gaps]
-        rate_slots = [
-            slot(name, "gap_rate") if r is not None else None for name, _, _, r in self.gaps
-        ]
+        rate_slots = [slot(name, "gap_rate") if has_rate else None for name, has_rate in self.gaps]
         observed_slots = [slot(u, v) for u, v in self._observed]
         offset, self._reads = {}, {}
         total = 0
@@ -184,9 +178,8 @@ class Coupling:
             [i for i, (a, _, b, _) in enumerate(self.links) if rank[a] >= rank[b]], dtype=int
         )
         self._sweep = []
-        writes = dict(zip(self._dst, self._writes, strict=True))
         for name in order:
-            write = writes.get(name)
+            write = self._writes.get(name)
             if write is not None:
                 write = (write[0].tolist(), write[1].tolist(), write[2])
             values = self._values.get(name) if name in self._through else None
@@ -233,7 +226,7 @@ class Coupling:
         return self._sources()
 
     def write(self, u, du=None):
-        for idx, ridx, port in self._writes:
+        for idx, ridx, port in self._writes.values():
             if ridx.size:
                 rates = np.zeros(ridx.size) if du is None else du[ridx]
                 port.set(np.concatenate([u[idx], rates]).tolist())

@@ -31,7 +31,6 @@ class TimeSeriesRecorder:
         # read with the master's own reads after each step: no extra call into the units
         self._coupling = execution.coupling
         self._idx = self._coupling.observe(self.variables)
-        self._coupling.settle()
 
     def record(self, t, execution):
         y = self._coupling.values
@@ -46,39 +45,26 @@ class TimeSeriesRecorder:
         return pd.DataFrame(self.rows, columns=columns, index=pd.Index(self.times, name="t"))
 
 
-class StepRecorder:
+class StepRecorder(TimeSeriesRecorder):
     """Values of chosen variables at the start and after every accepted step: the
     co-simulation's own time grid, as fine as the coupling needs wherever the motion is
-    fast, whatever the recording interval. Peaks are taken from it. The values come
-    with the master's own reads after each step (no extra call into the units).
+    fast, whatever the recording interval. Peaks are taken from it.
 
     ``variables`` is a list of ``(unit, variable)``; columns are named ``unit.variable``.
     """
 
     def __init__(self, variables):
-        self.variables = list(variables)
-        self.times, self.rows = [], []
+        super().__init__(list(variables))
 
     def start(self, execution):
-        self._coupling = execution.coupling
-        self._idx = self._coupling.observe(self.variables)
-        self._coupling.settle()
+        super().start(execution)
         self.step(execution.time, execution)
 
     def record(self, t, execution):
         pass
 
-    def events(self, events):
-        pass
-
     def step(self, t, execution):
-        y = self._coupling.values
-        self.times.append(t)
-        self.rows.append([y[i] for i in self._idx])
-
-    def frame(self) -> pd.DataFrame:
-        columns = [f"{u}.{v}" for u, v in self.variables]
-        return pd.DataFrame(self.rows, columns=columns, index=pd.Index(self.times, name="t"))
+        super().record(t, execution)
 
 
 class EventRecorder:

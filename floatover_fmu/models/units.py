@@ -25,6 +25,17 @@ from floatover_fmu.models.piecewise import augment
 _CACHE_SIZE = 64
 
 
+def _cached(cache, h, build):
+    """``build(h)``, kept in ``cache`` by step length; the least recently used goes first."""
+    found = cache.pop(h, None)
+    if found is None:
+        found = build(h)
+        if len(cache) >= _CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+    cache[h] = found
+    return found
+
+
 class _LinearStepper:
     """Transition of ``X' = M X + E u(t)`` over a step with ``u = u0 + du * tau``, cached by
     step length: one matrix ``[Phi, G0, G1]`` that maps ``[X, u0, du]`` to ``X(h)``."""
@@ -35,20 +46,15 @@ class _LinearStepper:
         self._cache = {}
 
     def matrices(self, h):
-        found = self._cache.get(h)
-        if found is None:
-            n, k = self.n_aug, self.n_in
-            big = np.zeros((n + 2 * k, n + 2 * k))
-            big[:n, :n] = self.m
-            big[:n, n : n + k] = self.e
-            big[n : n + k, n + k :] = np.eye(k)
-            found = expm(big * h)[:n].copy()
-            if len(self._cache) >= _CACHE_SIZE:
-                self._cache.pop(next(iter(self._cache)))
-        else:  # least recently used first out
-            del self._cache[h]
-        self._cache[h] = found
-        return found
+        return _cached(self._cache, h, self._transition)
+
+    def _transition(self, h):
+        n, k = self.n_aug, self.n_in
+        big = np.zeros((n + 2 * k, n + 2 * k))
+        big[:n, :n] = self.m
+        big[:n, n : n + k] = self.e
+        big[n : n + k, n + k :] = np.eye(k)
+        return expm(big * h)[:n].copy()
 
     def step(self, x, h, u0, du):
         return self.matrices(h) @ np.concatenate([x, u0, du])
@@ -70,21 +76,16 @@ class _HermiteStepper:
         self._cache = {}
 
     def matrices(self, h):
-        found = self._cache.get(h)
-        if found is None:
-            n = self.n_aug
-            big = np.zeros((n + 4, n + 4))
-            big[:n, :n] = self.m
-            big[:n, n] = self.e[:, 0]
-            big[:n, n + 1] = self.e[:, 1]
-            big[n, n + 1] = big[n + 1, n + 2] = big[n + 2, n + 3] = 1.0
-            found = expm(big * h)[:n].copy()
-            if len(self._cache) >= _CACHE_SIZE:
-                self._cache.pop(next(iter(self._cache)))
-        else:
-            del self._cache[h]
-        self._cache[h] = found
-        return found
+        return _cached(self._cache, h, self._transition)
+
+    def _transition(self, h):
+        n = self.n_aug
+        big = np.zeros((n + 4, n + 4))
+        big[:n, :n] = self.m
+        big[:n, n] = self.e[:, 0]
+        big[:n, n + 1] = self.e[:, 1]
+        big[n, n + 1] = big[n + 1, n + 2] = big[n + 2, n + 3] = 1.0
+        return expm(big * h)[:n].copy()
 
     def step(self, x, h, z0, v0, z1, v1):
         a2 = (3.0 * (z1 - z0) / h - 2.0 * v0 - v1) / h
