@@ -2,21 +2,48 @@
 
     floatover build-fmus [--out fmus/]
 
-Each FMU carries a copy of the pure-Python ``floatover_fmu`` package (physics, hydro
-databases) in its resources, so it runs in any FMI 2.0 host whose Python has numpy,
-scipy, xarray and netCDF4. ``manifest.json`` lists name, file, sha256 and variables
-(name, causality, variability, start, description) of each FMU.
+Each FMU carries its own copy of the pure-Python ``floatover_fmu`` package (physics,
+hydro databases) in its resources, under a name unique to that FMU and its source
+(``floatover_fmu_barge_<hash>``; the slave module is ``floatover_barge_<hash>``). So
+any number of FMUs, built from any sources, load into one interpreter side by side,
+each running its own embedded code, never the host's installed package or another
+FMU's copy.
+
+On Linux the FMU's binary is a small loader compiled here with the system C compiler
+(``floatover_fmu/loader/fmi2_loader.c``, against the FMI 2.0 headers fmpy ships): it
+starts a Python interpreter when the host has none, then forwards every call to
+pythonfmu's export library (shipped beside it as ``<model>_pythonfmu.so``). The
+interpreter is found at load time from ``$FLOATOVER_LIBPYTHON`` and ``$FLOATOVER_PYTHON``,
+else from the paths of the Python that built the FMU. Without a compiler the build
+warns and ships pythonfmu's binary alone, which loads in Python hosts only.
+
+Builds are reproducible: the embedded package name, the GUID (uuid5) and the version
+(package version + source hash) derive from the source hash, the generation date is
+fixed, and the archive's entries are sorted with fixed timestamps. Two builds of the
+same source with the same toolchain are identical to the byte.
+
+``manifest.json`` lists name, file, sha256 and variables (name, causality, variability,
+start, unit, description) of each FMU, and the source hash they were built from.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
+import re
 import shutil
+import subprocess
+import sys
+import sysconfig
 import tempfile
+import uuid
+import warnings
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
+
+from floatover_fmu import __version__
 
 PACKAGE = Path(__file__).resolve().parent
 SLAVES = {
@@ -25,16 +52,141 @@ SLAVES = {
     "LMUContact": PACKAGE / "slaves" / "floatover_lmu.py",
     "Mooring": PACKAGE / "slaves" / "floatover_mooring.py",
 }
+LOADER = PACKAGE / "loader" / "fmi2_loader.c"
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, "needsExecutionTool": True}
+#: not embedded: the builder itself, the loader's source and the database generator
+_NOT_EMBEDDED = ("__pycache__", "*.pyc", "build.py", "loader", "make_databases.py", "_build.py")
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+_NAME = re.compile(r"\bfloatover_fmu\b")
 
 
-def _package_copy(tmp: Path) -> Path:
-    """A clean copy of the package (no caches, no regeneration script) to embed."""
-    dest = tmp / "floatover_fmu"
-    shutil.copytree(
-        PACKAGE, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "make_databases.py")
+class BuildError(RuntimeError):
+    """An FMU cannot be built."""
+
+
+def _embedded_files() -> list[Path]:
+    ignore = shutil.ignore_patterns(*_NOT_EMBEDDED)
+    files = []
+    for folder, dirs, names in os.walk(PACKAGE):
+        skipped = ignore(folder, dirs + names)
+        dirs[:] = sorted(d for d in dirs if d not in skipped)
+        files += [Path(folder) / n for n in sorted(names) if n not in skipped]
+    return sorted(files, key=lambda p: p.relative_to(PACKAGE).as_posix())
+
+
+def source_hash() -> str:
+    """sha256 of everything an FMU is made of: the embedded files, the loader source,
+    the package and pythonfmu versions."""
+    import pythonfmu
+
+    h = hashlib.sha256(f"floatover {__version__}; pythonfmu {pythonfmu.__version__}\n".encode())
+    for path in [*_embedded_files(), LOADER]:
+        h.update(path.relative_to(PACKAGE).as_posix().encode() + b"\0")
+        h.update(path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def identity(name: str, digest: str) -> dict:
+    """Names, GUID and version of the FMU ``name`` built from the source ``digest``."""
+    short = digest[:12]
+    return {
+        "package": f"floatover_fmu_{name.lower()}_{short}",
+        "module": f"{SLAVES[name].stem}_{short}",
+        "guid": str(uuid.uuid5(uuid.NAMESPACE_URL, f"floatover/{name}/{digest}")),
+        "version": f"{__version__}+{short}",
+    }
+
+
+def _embed(src: Path, ident: dict, digest: str, name: str) -> Path:
+    """The package under its unique name and the slave script importing it, in ``src``."""
+    dest = src / ident["package"]
+    for path in _embedded_files():
+        target = dest / path.relative_to(PACKAGE)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix == ".py":
+            target.write_text(_NAME.sub(ident["package"], path.read_text()))
+        else:
+            shutil.copyfile(path, target)
+    (dest / "_build.py").write_text(
+        f'"""Identity of this embedded copy (written by the FMU builder)."""\n\n'
+        f"FMU = {name!r}\nSOURCE_HASH = {digest!r}\n"
+        f"GUID = {ident['guid']!r}\nVERSION = {ident['version']!r}\n"
     )
-    return dest
+    script = src / f"{ident['module']}.py"
+    script.write_text(_NAME.sub(ident["package"], SLAVES[name].read_text()))
+    return script
+
+
+def compile_loader(out: Path) -> Path | None:
+    """The loader library, or None (with a warning) when it cannot be compiled here."""
+    import fmpy
+
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if not cc:
+        warnings.warn(
+            "no C compiler (cc): the FMUs get pythonfmu's binary alone, which loads in "
+            "Python hosts only",
+            stacklevel=2,
+        )
+        return None
+    libpython = ""
+    if sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        candidate = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var(
+            "LDLIBRARY"
+        )
+        libpython = str(candidate) if candidate.exists() else ""
+    command = [
+        cc,
+        "-shared",
+        "-fPIC",
+        "-O2",
+        "-std=c99",
+        f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+        f"-DFLOATOVER_LIBPYTHON={json.dumps(libpython)}",
+        f"-DFLOATOVER_PYTHON={json.dumps(sys.executable)}",
+        "-o",
+        str(out),
+        str(LOADER),
+        "-ldl",
+        "-lpthread",
+    ]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        warnings.warn(
+            f"the FMU loader did not compile ({cc}: {done.stderr.strip()[:500]}); the FMUs "
+            "get pythonfmu's binary alone, which loads in Python hosts only",
+            stacklevel=2,
+        )
+        return None
+    return out
+
+
+def _repack(fmu: Path, name: str, loader: Path | None):
+    """Sorted entries with fixed dates; on Linux the loader as the FMU's binary."""
+    with zipfile.ZipFile(fmu) as z:
+        entries = {i.filename: z.read(i) for i in z.infolist() if not i.is_dir()}
+    binary = f"binaries/linux64/{name}.so"
+    if loader is not None and binary in entries:
+        entries[f"binaries/linux64/{name}_pythonfmu.so"] = entries[binary]
+        entries[binary] = loader.read_bytes()
+    tmp = fmu.with_suffix(".repack")
+    with zipfile.ZipFile(tmp, "w") as z:
+        for arcname in sorted(entries):
+            info = zipfile.ZipInfo(arcname, date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.create_system = 3  # unix permissions below
+            mode = 0o755 if arcname.startswith("binaries/") else 0o644
+            info.external_attr = (0o100000 | mode) << 16
+            z.writestr(info, entries[arcname])
+    os.replace(tmp, fmu)
+
+
+def _forget(src: Path, ident: dict):
+    """Drop the build's copy from this interpreter: the FMUs import their own."""
+    for key in [k for k in sys.modules if k == ident["module"] or k.split(".")[0] == ident["package"]]:
+        del sys.modules[key]
+    while str(src) in sys.path:
+        sys.path.remove(str(src))
 
 
 def variables(fmu: Path) -> list[dict]:
@@ -52,6 +204,7 @@ def variables(fmu: Path) -> list[dict]:
                 "variability": sv.get("variability"),
                 "type": typed.tag,
                 "start": typed.get("start"),
+                "unit": typed.get("unit"),
                 "description": sv.get("description"),
             }
         )
@@ -69,33 +222,43 @@ def build_fmus(out: str | Path = "fmus", names=None) -> dict:
     written last the same way, so processes building or reading concurrently never see a
     partial file.
     """
-    import os
-
     from pythonfmu import FmuBuilder
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    manifest = {"fmus": {}}
+    digest = source_hash()
+    manifest = {"floatover_version": __version__, "source_hash": digest, "fmus": {}}
     with (
         tempfile.TemporaryDirectory(prefix="floatover_build_") as tmp,
         tempfile.TemporaryDirectory(prefix=".build-", dir=out) as stage,
     ):
-        package = _package_copy(Path(tmp))
-        for name, script in SLAVES.items():
+        loader = compile_loader(Path(tmp) / "loader.so")
+        for name in SLAVES:
             if names and name not in names:
                 continue
-            built = FmuBuilder.build_FMU(
-                script, dest=Path(stage) / f"{name}.fmu", project_files=[package], **OPTIONS
-            )
+            ident = identity(name, digest)
+            src = Path(tmp) / name
+            src.mkdir()
+            script = _embed(src, ident, digest, name)
+            try:
+                built = FmuBuilder.build_FMU(
+                    script,
+                    dest=Path(stage) / f"{name}.fmu",
+                    project_files=[src / ident["package"]],
+                    **OPTIONS,
+                )
+            finally:
+                _forget(src, ident)
+            _repack(built, name, loader)
             manifest["fmus"][name] = {
                 "file": built.name,
                 "sha256": sha256(built),
+                "guid": ident["guid"],
+                "version": ident["version"],
+                "loader": loader is not None,
                 "variables": variables(built),
             }
             os.replace(built, out / built.name)
-        from orchestrator import __version__
-
-        manifest["floatover_version"] = __version__
         staged = Path(stage) / "manifest.json"
         staged.write_text(json.dumps(manifest, indent=2) + "\n")
         os.replace(staged, out / "manifest.json")
@@ -103,17 +266,19 @@ def build_fmus(out: str | Path = "fmus", names=None) -> dict:
 
 
 def ensure_fmus(out: str | Path = "fmus") -> Path:
-    """Build the FMUs into ``out`` unless a manifest there matches the files and the sources."""
+    """Build the FMUs into ``out`` unless its manifest is of this source and every file
+    it lists is there with its recorded hash."""
     out = Path(out)
     manifest = out / "manifest.json"
-    if manifest.exists():
+    try:
         data = json.loads(manifest.read_text())
-        if all(
-            (out / v["file"]).exists() and sha256(out / v["file"]) == v["sha256"]
-            for v in data["fmus"].values()
-        ) and len(data["fmus"]) == len(SLAVES):
-            newest_source = max(p.stat().st_mtime for p in PACKAGE.rglob("*.py"))
-            if manifest.stat().st_mtime >= newest_source:
-                return out
-    build_fmus(out)
+        current = (
+            data.get("source_hash") == source_hash()
+            and set(data["fmus"]) == set(SLAVES)
+            and all(sha256(out / v["file"]) == v["sha256"] for v in data["fmus"].values())
+        )
+    except (OSError, ValueError, KeyError, TypeError):
+        current = False
+    if not current:
+        build_fmus(out)
     return out

@@ -38,10 +38,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from floatover_fmu.errors import FloatoverError
 from orchestrator.slave import StepResult, UnitError
 
 NS = 1_000_000_000
 DEFAULT_TOLERANCE = 1e-3  # coupling error per step, relative to each signal's scale
+
+
+class CapabilityError(FloatoverError, ValueError):
+    """A unit lacks a capability the algorithm needs (a flag of its model description)."""
+
+
+def _require(coupling, flag, attribute, why):
+    for s in coupling.slaves.values():
+        if not getattr(s, attribute):
+            raise CapabilityError(
+                f"unit {s.name!r} declares {flag}=\"false\": {why}; "
+                "run it with --algorithm fixed"
+            )
 
 
 @dataclass
@@ -84,8 +98,8 @@ class Coupling:
         for i, (_, _, b, var) in enumerate(self.links):
             dest = slaves[b]
             rate = "d" + var
-            rate_vr = dest.vr(rate) if rate in dest.variables else None
-            dst.setdefault(b, []).append((i, dest.vr(var), rate_vr))
+            rate_vr = dest.key(rate) if rate in dest.variables else None
+            dst.setdefault(b, []).append((i, dest.key(var), rate_vr))
         self._writes, self._values = {}, {}
         for name, items in dst.items():
             idx = np.array([i for i, _, _ in items], dtype=int)
@@ -119,7 +133,7 @@ class Coupling:
         reads = {name: [] for name in slaves}  # what is read from each unit: one port each
 
         def slot(name, var):
-            vr = slaves[name].vr(var)
+            vr = slaves[name].key(var)
             if vr not in reads[name]:
                 reads[name].append(vr)
             return name, reads[name].index(vr)
@@ -156,13 +170,13 @@ class Coupling:
         through = set()
         for name, vrs in reads.items():
             deps = {
-                u.variable.valueReference: u.dependencies
+                (u.variable.type, u.variable.valueReference): u.dependencies
                 for u in self.slaves[name].description.outputs
             }
             written = self._written.get(name, set())
             for vr in vrs:
                 d = deps.get(vr, [])
-                if (written if d is None else {v.valueReference for v in d}) & written:
+                if (written if d is None else {(v.type, v.valueReference) for v in d}) & written:
                     through.add(name)
         return through
 
@@ -358,6 +372,18 @@ class EventLocatingAlgorithm:
     def setup(self, coupling: Coupling, t0_ns: int, nominal=None):
         """``nominal``: a typical magnitude of each coupling signal (default 1 in SI units);
         errors are measured against the larger of it and the signal's running maximum."""
+        _require(
+            coupling,
+            "canGetAndSetFMUstate",
+            "can_save_state",
+            "the event algorithm saves and restores every unit's state to reject steps",
+        )
+        _require(
+            coupling,
+            "canHandleVariableCommunicationStepSize",
+            "variable_step",
+            "the event algorithm varies the step",
+        )
         self.c = coupling
         self.t_ns = t0_ns
         self.h_ns = self.initial_ns
@@ -560,7 +586,12 @@ class EventLocatingAlgorithm:
 
 
 class FixedStepAlgorithm:
-    """Plain Jacobi at a fixed step with held inputs: no rollback, no events, first order."""
+    """Plain Jacobi at a fixed step with held inputs: no rollback, no events, first order.
+
+    Needs no state support. The step is shortened only to land on a recording time or the
+    stop time, and never when a unit declares
+    ``canHandleVariableCommunicationStepSize="false"``: then those times must fall on the
+    step grid."""
 
     def __init__(self, step: float):
         self.h_ns = int(round(step * NS))
@@ -568,10 +599,19 @@ class FixedStepAlgorithm:
 
     def setup(self, coupling: Coupling, t0_ns: int, nominal=None):
         self.c, self.t_ns = coupling, t0_ns
+        self._fixed_only = [s.name for s in coupling.slaves.values() if not s.variable_step]
         self.u = coupling.settle()
 
     def step(self, limit_ns: int):
         h_ns = min(self.h_ns, limit_ns - self.t_ns)
+        if h_ns != self.h_ns and self._fixed_only:
+            raise CapabilityError(
+                f"unit {self._fixed_only[0]!r} declares "
+                'canHandleVariableCommunicationStepSize="false" and the step is '
+                f"{self.h_ns / NS:g} s: the recording interval and the stop time must be "
+                f"multiples of it (a step of {h_ns / NS:g} s would be needed at "
+                f"t = {self.t_ns / NS:g} s)"
+            )
         self.c.write(self.u)
         for s in self.c.slaves.values():
             if s.do_step(self.t_ns / NS, h_ns / NS) is StepResult.DISCARDED:

@@ -47,16 +47,17 @@ class Execution:
             for s in self.slaves.values():
                 s.initialize(start_time)
             self.coupling = Coupling(system, self.slaves)
-        except Exception:
+            nominal_vec = None
+            if nominal:
+                nominal_vec = [
+                    nominal.get((a, b), nominal.get((c, d), 1.0))
+                    for a, b, c, d in self.coupling.links
+                ]
+            self.t0_ns = int(round(start_time * NS))
+            self.algorithm.setup(self.coupling, self.t0_ns, nominal_vec)
+        except BaseException:
             self.close()
             raise
-        nominal_vec = None
-        if nominal:
-            nominal_vec = [
-                nominal.get((a, b), nominal.get((c, d), 1.0)) for a, b, c, d in self.coupling.links
-            ]
-        self.t0_ns = int(round(start_time * NS))
-        self.algorithm.setup(self.coupling, self.t0_ns, nominal_vec)
         self._step_observers = [o for o in self.observers if hasattr(o, "step")]
         for o in self.observers:
             o.start(self)

@@ -27,31 +27,99 @@ class UnitError(FloatoverError, RuntimeError):
         super().__init__(f"{where}: {detail}")
 
 
-class RealPort:
-    """A fixed list of Real variables of one instance, read or written in one raw
-    ``fmi2GetReal``/``fmi2SetReal`` call (fmpy's checked wrappers cost several
-    microseconds a call; the co-simulation's hot loop makes hundreds of thousands)."""
+_CALLS = {  # FMI type -> (get, set, ctypes element type)
+    "Real": ("fmi2GetReal", "fmi2SetReal"),
+    "Integer": ("fmi2GetInteger", "fmi2SetInteger"),
+    "Enumeration": ("fmi2GetInteger", "fmi2SetInteger"),
+    "Boolean": ("fmi2GetBoolean", "fmi2SetBoolean"),
+    "String": ("fmi2GetString", "fmi2SetString"),
+}
 
-    def __init__(self, slave, vrs):
-        from ctypes import c_double, c_uint
 
-        self.slave, self.n = slave, len(vrs)
-        self.vrs = (c_uint * self.n)(*vrs)
-        self.buffer = (c_double * self.n)()
-        self._array = c_double * self.n
-        self._get = slave.fmu._functions["fmi2GetReal"]
-        self._set = slave.fmu._functions["fmi2SetReal"]
+def _ctype(kind):
+    from ctypes import c_char_p, c_double, c_int
+
+    return {"Real": c_double, "String": c_char_p}.get(kind, c_int)
+
+
+def _from_fmi(kind, value):
+    if kind == "Real":
+        return value
+    if kind == "String":
+        return (value or b"").decode("utf-8", "replace")
+    return float(value) if kind in ("Integer", "Enumeration") else float(bool(value))
+
+
+def _to_fmi(kind, value):
+    if kind == "Real":
+        return float(value)
+    if kind == "String":
+        return str(value).encode("utf-8")
+    if kind == "Boolean":
+        return 1 if value else 0
+    return int(round(float(value)))
+
+
+class Port:
+    """A fixed list of variables of one instance, read or written in one raw call per
+    type (``fmi2GetReal``/``fmi2SetReal``, and the Integer, Boolean and String calls
+    where the port has such variables). fmpy's checked wrappers cost several
+    microseconds a call; the co-simulation's hot loop makes hundreds of thousands.
+
+    ``keys`` are ``(type, valueReference)`` pairs (:meth:`Slave.key`): value references
+    are unique only within a type. Values are floats (Integer and Boolean converted,
+    ``True`` as 1.0) and ``str`` for String variables.
+    """
+
+    def __init__(self, slave, keys):
+        from ctypes import c_uint
+
+        self.slave, self.n = slave, len(keys)
+        functions = slave.fmu._functions
+        groups = {}
+        for i, (kind, vr) in enumerate(keys):
+            groups.setdefault(kind, ([], []))
+            groups[kind][0].append(i)
+            groups[kind][1].append(vr)
+        self._groups = []
+        for kind, (positions, vrs) in groups.items():
+            get, set_ = _CALLS[kind]
+            array = _ctype(kind) * len(vrs)
+            self._groups.append(
+                (kind, positions, (c_uint * len(vrs))(*vrs), len(vrs), array, array(),
+                 functions[get], functions[set_], get, set_)
+            )
+        self._real = len(self._groups) == 1 and self._groups[0][0] == "Real"
 
     def get(self):
-        status = self._get(self.slave.fmu.component, self.vrs, self.n, self.buffer)
-        if status > 1:
-            self.slave.fail("fmi2GetReal", status)
-        return self.buffer[:]
+        component = self.slave.fmu.component
+        if self._real:
+            _, _, vrs, n, _, buffer, call, _, name, _ = self._groups[0]
+            status = call(component, vrs, n, buffer)
+            if status > 1:
+                self.slave.fail(name, status)
+            return buffer[:]
+        out = [0.0] * self.n
+        for kind, positions, vrs, n, _, buffer, call, _, name, _ in self._groups:
+            status = call(component, vrs, n, buffer)
+            if status > 1:
+                self.slave.fail(name, status)
+            for i, value in zip(positions, buffer, strict=True):
+                out[i] = _from_fmi(kind, value)
+        return out
 
     def set(self, values):
-        status = self._set(self.slave.fmu.component, self.vrs, self.n, self._array(*values))
-        if status > 1:
-            self.slave.fail("fmi2SetReal", status)
+        component = self.slave.fmu.component
+        if self._real:
+            _, _, vrs, n, array, _, _, call, _, name = self._groups[0]
+            status = call(component, vrs, n, array(*values))
+            if status > 1:
+                self.slave.fail(name, status)
+            return
+        for kind, positions, vrs, n, array, _, _, call, _, name in self._groups:
+            status = call(component, vrs, n, array(*(_to_fmi(kind, values[i]) for i in positions)))
+            if status > 1:
+                self.slave.fail(name, status)
 
 
 class StepResult(enum.Enum):
@@ -62,7 +130,9 @@ class StepResult(enum.Enum):
 class Slave:
     """One FMI 2.0 co-simulation instance.
 
-    ``Slave.fatal`` turns true, for the whole process, once any instance returns fmi2Fatal.
+    ``Slave.fatal`` turns true, for the whole process, once any instance returns
+    fmi2Fatal; from then on no FMI function is called on any instance (FMI 2.0,
+    section 2.1.3), only the extracted files are removed.
 
     Parameters
     ----------
@@ -72,6 +142,13 @@ class Slave:
         Instance name (used in every error message).
     parameters : dict, optional
         Start values by variable name, set before initialization.
+
+    Attributes
+    ----------
+    can_save_state : bool
+        The FMU's ``canGetAndSetFMUstate``.
+    variable_step : bool
+        The FMU's ``canHandleVariableCommunicationStepSize``.
     """
 
     fatal = False
@@ -88,7 +165,19 @@ class Slave:
 
         self.name, self.path = name, str(path)
         self.messages = []
-        self.description = read_model_description(self.path)
+        self.time = 0.0
+        self._alive = False
+        self._tmp = None
+        try:
+            self.description = read_model_description(self.path)
+        except Exception as exc:  # noqa: BLE001 - missing file, not a zip, bad XML
+            detail = "no such file" if isinstance(exc, FileNotFoundError) else str(exc)
+            raise UnitError(name, "load", 0.0, None, f"{self.path}: {detail}") from None
+        cs = self.description.coSimulation
+        if cs is None:
+            raise UnitError(name, "load", 0.0, None, f"{self.path} is not a co-simulation FMU")
+        self.can_save_state = bool(cs.canGetAndSetFMUstate)
+        self.variable_step = bool(cs.canHandleVariableCommunicationStepSize)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self._tmp = tempfile.mkdtemp(prefix=f"floatover_{name}_")
         unzipped = extract(self.path, self._tmp)
@@ -106,23 +195,22 @@ class Slave:
         self.fmu = FMU2Slave(
             guid=self.description.guid,
             unzipDirectory=unzipped,
-            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            modelIdentifier=cs.modelIdentifier,
             instanceName=name,
         )
-        self.time = 0.0
         self._call(
             "fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         )
+        self._alive = True
         self._parameters = dict(parameters or {})
         functions = self.fmu._functions
         self._do_step = functions["fmi2DoStep"]
         self._get_state = functions["fmi2GetFMUstate"]
         self._set_state = functions["fmi2SetFMUstate"]
         self._free_state = functions["fmi2FreeFMUstate"]
-        self._alive = True
 
-    def port(self, vrs) -> RealPort:
-        return RealPort(self, list(vrs))
+    def port(self, keys) -> Port:
+        return Port(self, list(keys))
 
     def _detail(self, fallback):
         """The unit's Error/Fatal log messages on one line."""
@@ -139,9 +227,17 @@ class Slave:
         self.messages.append((int(status), text))
         del self.messages[:-20]
 
+    def _usable(self, function, step=None):
+        """A UnitError instead of a call that FMI forbids after an fmi2Fatal."""
+        if Slave.fatal:
+            raise UnitError(
+                self.name, function, self.time, step, "not called: a unit returned fmi2Fatal"
+            )
+
     def _call(self, function, call, step=None):
         from fmpy.fmi1 import FMICallException
 
+        self._usable(function, step)
         try:
             return call()
         except FMICallException as exc:
@@ -152,9 +248,9 @@ class Slave:
             raise UnitError(self.name, function, self.time, step, str(exc)) from None
 
     # -- variables -------------------------------------------------------------------------
-    def vr(self, name):
+    def _variable(self, name):
         try:
-            return self.variables[name].valueReference
+            return self.variables[name]
         except KeyError:
             raise UnitError(
                 self.name,
@@ -164,26 +260,44 @@ class Slave:
                 f"no variable {name!r} (has {', '.join(self.variables)})",
             ) from None
 
+    def vr(self, name) -> int:
+        """The value reference of a variable (unique only within its type: see :meth:`key`)."""
+        return self._variable(name).valueReference
+
+    def key(self, name) -> tuple:
+        """``(type, valueReference)`` of a variable: what identifies it in this FMU."""
+        v = self._variable(name)
+        return v.type, v.valueReference
+
     def set(self, values: dict):
-        """Set Real and String variables by name (a wrong name is a UnitError)."""
-        kinds = {k: self.variables[k].type if k in self.variables else self.vr(k) for k in values}
-        reals = {k: v for k, v in values.items() if kinds[k] == "Real"}
-        strings = {k: v for k, v in values.items() if kinds[k] == "String"}
-        if reals:
-            vrs, vals = [self.vr(k) for k in reals], [float(v) for v in reals.values()]
-            self._call("fmi2SetReal", lambda: self.fmu.setReal(vrs, vals))
-        if strings:
-            vrs, vals = [self.vr(k) for k in strings], [str(v) for v in strings.values()]
-            self._call("fmi2SetString", lambda: self.fmu.setString(vrs, vals))
+        """Set variables of any type by name (a wrong name is a UnitError; a value that
+        does not fit the type names the variable)."""
+        if not values:
+            return
+        keys = [self.key(k) for k in values]
+        checked = []
+        for (kind, _), (name, value) in zip(keys, values.items(), strict=True):
+            try:
+                checked.append(_to_fmi(kind, value) if kind != "String" else str(value))
+            except (TypeError, ValueError):
+                raise UnitError(
+                    self.name, "set", self.time, None, f"{name}={value!r} is not a {kind} value"
+                ) from None
+        port = self.port(keys)
+        self._usable("set")
+        port.set([c.decode() if isinstance(c, bytes) else c for c in checked])
+
+    def get(self, names) -> dict:
+        """Values of variables of any type by name (floats; str for String)."""
+        port = self.port([self.key(n) for n in names])
+        self._usable("get")
+        return dict(zip(names, port.get(), strict=True))
 
     def set_real(self, vrs, values):
         self._call("fmi2SetReal", lambda: self.fmu.setReal(vrs, values))
 
     def get_real(self, vrs):
         return self._call("fmi2GetReal", lambda: self.fmu.getReal(vrs))
-
-    def get(self, names):
-        return dict(zip(names, self.get_real([self.vr(n) for n in names]), strict=True))
 
     # -- life cycle ------------------------------------------------------------------------
     def initialize(self, start_time=0.0, stop_time=None):
@@ -199,6 +313,8 @@ class Slave:
 
     def do_step(self, time, step) -> StepResult:
         self.time = time
+        if Slave.fatal:
+            self._usable("fmi2DoStep", step)
         status = self._do_step(self.fmu.component, time, step, 1)
         if status == 2:
             return StepResult.DISCARDED
@@ -210,6 +326,7 @@ class Slave:
     def get_state(self):
         from fmpy.fmi2 import fmi2FMUstate
 
+        self._usable("fmi2GetFMUstate")
         state = fmi2FMUstate()
         status = self._get_state(self.fmu.component, byref(state))
         if status > 1:
@@ -217,11 +334,15 @@ class Slave:
         return state
 
     def set_state(self, state):
+        self._usable("fmi2SetFMUstate")
         status = self._set_state(self.fmu.component, state)
         if status > 1:
             self.fail("fmi2SetFMUstate", status)
 
     def free_state(self, state):
+        """Free a saved state; nothing after an fmi2Fatal (the memory goes with the process)."""
+        if Slave.fatal:
+            return
         status = self._free_state(self.fmu.component, byref(state))
         if status > 1:
             self.fail("fmi2FreeFMUstate", status)
@@ -237,11 +358,7 @@ class Slave:
     def close(self):
         """Terminate and free the instance; after an fmi2Fatal from any instance the FMI
         standard allows no further call on any of them, so then only the files go."""
-        if self._alive:
-            self._alive = False
-            if Slave.fatal:
-                shutil.rmtree(self._tmp, ignore_errors=True)
-                return
+        if self._alive and not Slave.fatal:
             try:
                 self.fmu.terminate()
             except Exception:  # noqa: BLE001 - closing after an error must not raise again
@@ -250,7 +367,10 @@ class Slave:
                 self.fmu.freeInstance()
             except Exception:  # noqa: BLE001
                 pass
+        self._alive = False
+        if self._tmp is not None:
             shutil.rmtree(self._tmp, ignore_errors=True)
+            self._tmp = None
 
     def __enter__(self):
         return self

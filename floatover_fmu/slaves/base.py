@@ -1,23 +1,56 @@
-"""What every floatover slave shares: variable registration, state, errors.
+"""What every floatover slave shares: variable registration, state, errors, the model
+description.
 
 A slave keeps its physics in a unit from :mod:`floatover_fmu.models.units`, built at
 initialization (not in ``__init__``: the FMU builder instantiates the class). Its
 whole mutable state is the unit's ``snapshot()`` plus the values of its registered
 variables, which is what ``fmi2GetFMUstate`` saves and ``fmi2SetFMUstate``
 restores (pythonfmu's default would miss numpy arrays and unregistered
-attributes). Serialization is pickle.
+attributes).
+
+Serialized states (``fmi2SerializeFMUstate``) are a typed, versioned format that runs
+no code when read: a magic line, a JSON header (format version, model name, GUID,
+variable values, unit time and size) and the unit's state as little-endian float64.
+A state from another FMU, another build or another format version is refused.
+
+Inside an FMU this package is embedded under a name unique to the FMU and its source
+(see :mod:`floatover_fmu.build`), and ``_build`` beside it records that source's hash,
+the GUID and the version written into the model description.
 """
 
 from __future__ import annotations
 
-import pickle
+import json
+import struct
+import uuid
+from pathlib import Path
 
+import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from floatover_fmu.models.systems import ParameterError, check_value
+from floatover_fmu.units import UNITS, unit_of
+
+try:  # written by the FMU builder into each embedded copy
+    from floatover_fmu import _build as BUILD
+except ImportError:  # the installed package: a development build
+    BUILD = None
+
+#: the embedded package's name inside an FMU (``floatover_fmu`` when installed)
+PACKAGE = __name__.split(".")[0]
+STATE_MAGIC = b"floatover-fmu-state\n"
+STATE_VERSION = 1
+#: generationDateAndTime of every build: fixed, so that builds are reproducible
+GENERATION_DATE = "1980-01-01T00:00:00Z"
 
 
 class SlaveParameterError(ValueError):
     """A parameter value is out of its range; the message names it."""
+
+
+class StateFormatError(ValueError):
+    """A serialized FMU state is not one this FMU wrote."""
 
 
 class Stateless:
@@ -38,48 +71,55 @@ class UnitSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.guid = uuid.UUID(_identity()[1])
+        self.version = "development" if BUILD is None else BUILD.VERSION
         self.unit = None
         self._checks = []
         self._depends = {}
+        self._units = {}
         self._state_names = None
         self._getters = self._setters = None
 
     # -- registration -------------------------------------------------------------------
+    def _register(self, kind, name, description, **kwargs):
+        unit = unit_of(description)
+        if unit is not None:
+            self._units[name] = unit
+        self.register_variable(kind(name, description=description, **kwargs))
+
     def parameter(self, name, start, description, *, positive=False, nonnegative=False):
+        """A Real parameter, applied at initialization (so ``fixed``)."""
         setattr(self, name, start)
-        self.register_variable(
-            Real(
-                name,
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.tunable,
-                description=description,
-                start=start,
-            )
+        self._register(
+            Real,
+            name,
+            description,
+            causality=Fmi2Causality.parameter,
+            variability=Fmi2Variability.fixed,
+            start=start,
         )
         self._checks.append((name, positive, nonnegative))
 
     def string_parameter(self, name, start, description):
         setattr(self, name, start)
-        self.register_variable(
-            String(
-                name,
-                causality=Fmi2Causality.parameter,
-                variability=Fmi2Variability.fixed,
-                description=description,
-                start=start,
-            )
+        self._register(
+            String,
+            name,
+            description,
+            causality=Fmi2Causality.parameter,
+            variability=Fmi2Variability.fixed,
+            start=start,
         )
 
     def input(self, name, start, description):
         setattr(self, name, start)
-        self.register_variable(
-            Real(
-                name,
-                causality=Fmi2Causality.input,
-                variability=Fmi2Variability.continuous,
-                description=description,
-                start=start,
-            )
+        self._register(
+            Real,
+            name,
+            description,
+            causality=Fmi2Causality.input,
+            variability=Fmi2Variability.continuous,
+            start=start,
         )
 
     def output(self, name, description, getter, depends=None):
@@ -87,23 +127,28 @@ class UnitSlave(Fmi2Slave):
         outputs with direct feedthrough follow inputs set after the last step.
         ``depends`` names the inputs it feeds through, written as its ``dependencies``
         in the model description's ``ModelStructure`` (``()``: none; ``None`` leaves
-        the attribute out, which says it may depend on every input)."""
+        the attribute out, which says it may depend on every input). Outputs are
+        ``calculated`` at initialization (they follow the parameters)."""
         self._depends[name] = None if depends is None else tuple(depends)
-        self.register_variable(
-            Real(
-                name,
-                causality=Fmi2Causality.output,
-                variability=Fmi2Variability.continuous,
-                initial=Fmi2Initial.exact,
-                description=description,
-                getter=lambda: 0.0 if self.unit is None else getter(),
-            )
+        self._register(
+            Real,
+            name,
+            description,
+            causality=Fmi2Causality.output,
+            variability=Fmi2Variability.continuous,
+            initial=Fmi2Initial.calculated,
+            getter=lambda: 0.0 if self.unit is None else getter(),
         )
+
+    def shipped_file(self, path) -> Path:
+        """A data file of the package, in this instance's own resources folder (a file
+        of another FMU's copy may be gone)."""
+        if self.resources is None:
+            return Path(path)
+        return Path(self.resources) / PACKAGE / "data" / Path(path).name
 
     # -- life cycle ---------------------------------------------------------------------
     def check_parameters(self):
-        from floatover_fmu.models.systems import ParameterError, check_value
-
         for name, positive, nonnegative in self._checks:
             try:
                 check_value(name, getattr(self, name), positive=positive, nonnegative=nonnegative)
@@ -125,16 +170,37 @@ class UnitSlave(Fmi2Slave):
         raise NotImplementedError
 
     def to_xml(self, model_options=None):
-        """pythonfmu's model description plus each output's ``dependencies``, so a master
-        knows which outputs feed inputs through (ours: the force laws) and which do not."""
+        """pythonfmu's model description, completed: the build's GUID, version and a fixed
+        date; SI units (``UnitDefinitions`` and ``unit`` attributes); each output's
+        ``dependencies``, so a master knows which outputs feed inputs through (ours: the
+        force laws); and ``InitialUnknowns`` for the calculated outputs."""
+        from xml.etree.ElementTree import Element, SubElement
+
         root = super().to_xml(model_options or {})
-        index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
-        by_index = {i + 1: v for i, v in enumerate(self.vars.values())}
-        for unknown in root.iter("Unknown"):
-            var = by_index[int(unknown.get("index"))]
-            depends = self._depends.get(var.name)
+        root.set("guid", str(self.guid))
+        root.set("version", self.version)
+        root.set("generationDateAndTime", GENERATION_DATE)
+        used = sorted(set(self._units.values()))
+        if used:
+            definitions = Element("UnitDefinitions")
+            for name in used:
+                unit = SubElement(definitions, "Unit", {"name": name})
+                SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNITS[name].items()})
+            root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
+        variables = list(self.vars.values())
+        for sv, var in zip(root.iter("ScalarVariable"), variables, strict=True):
+            if var.name in self._units:
+                sv.find("Real").set("unit", self._units[var.name])
+        index = {v.name: i + 1 for i, v in enumerate(variables)}
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        for unknown in outputs.iter("Unknown"):
+            depends = self._depends.get(variables[int(unknown.get("index")) - 1].name)
             if depends is not None:
                 unknown.set("dependencies", " ".join(str(index[d]) for d in depends))
+        initial = SubElement(structure, "InitialUnknowns")
+        for unknown in outputs.iter("Unknown"):
+            SubElement(initial, "Unknown", {"index": unknown.get("index")})
         return root
 
     # -- variable access: pythonfmu's, with the lookups made once -------------------------
@@ -174,14 +240,75 @@ class UnitSlave(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state):
-        self.__dict__.update(state["vars"])
-        if state["unit"] is not None:
-            self.unit.restore(state["unit"])
+        snap, variables = state["unit"], state["vars"]
+        if variables.keys() != set(self._state_names or ()) and self._state_names is not None:
+            raise StateFormatError("FMU state: its variables are not this FMU's")
+        if snap is not None and self.unit is not None and len(snap[0]) != len(self.unit.state):
+            raise StateFormatError(
+                f"FMU state has {len(snap[0])} unit values, this unit {len(self.unit.state)}"
+            )
+        self.__dict__.update(variables)
+        if snap is not None and self.unit is not None:
+            self.unit.restore(snap)
 
+    # pythonfmu calls these two on the class: the identity checked is the build's
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        snap = state["unit"]
+        values = np.zeros(0) if snap is None else np.asarray(snap[0], dtype="<f8")
+        model, guid = _identity()
+        header = {
+            "format": STATE_VERSION,
+            "model": model,
+            "guid": guid,
+            "vars": {k: v if isinstance(v, str) else float(v) for k, v in state["vars"].items()},
+            "unit": None if snap is None else {"time": float(snap[1]), "size": int(values.size)},
+        }
+        text = json.dumps(header, allow_nan=True).encode("utf-8")
+        return STATE_MAGIC + struct.pack("<Q", len(text)) + text + values.tobytes()
 
     @staticmethod
-    def _fmu_state_from_bytes(state: bytes):
-        return pickle.loads(state)
+    def _fmu_state_from_bytes(data: bytes):
+        data = bytes(data)
+        start = len(STATE_MAGIC) + 8
+        if not data.startswith(STATE_MAGIC) or len(data) < start:
+            raise StateFormatError("serialized state: not a floatover FMU state")
+        (length,) = struct.unpack("<Q", data[len(STATE_MAGIC) : start])
+        try:
+            header = json.loads(data[start : start + length].decode("utf-8"))
+            fmt, model, guid = header["format"], header["model"], header["guid"]
+            variables, unit = header["vars"], header["unit"]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise StateFormatError(f"serialized state: unreadable header ({exc})") from None
+        if fmt != STATE_VERSION:
+            raise StateFormatError(
+                f"serialized state: format {fmt!r}, expected {STATE_VERSION} (another version)"
+            )
+        if (model, guid) != _identity():
+            raise StateFormatError(
+                f"serialized state belongs to {model} {guid}, not to this FMU "
+                f"({' '.join(_identity())})"
+            )
+        if not isinstance(variables, dict) or not all(
+            isinstance(v, (str, float, int)) for v in variables.values()
+        ):
+            raise StateFormatError("serialized state: variable values must be numbers or text")
+        payload = data[start + length :]
+        if unit is None:
+            if payload:
+                raise StateFormatError("serialized state: trailing bytes")
+            return {"unit": None, "vars": variables}
+        size = unit.get("size") if isinstance(unit, dict) else None
+        if not isinstance(size, int) or len(payload) != 8 * size:
+            raise StateFormatError(
+                f"serialized state: {len(payload)} bytes of unit state, expected 8 x {size}"
+            )
+        values = np.frombuffer(payload, dtype="<f8").astype(float)
+        return {"unit": (values, float(unit["time"])), "vars": variables}
+
+
+def _identity() -> tuple[str, str]:
+    """(FMU name, GUID) of the build this copy belongs to."""
+    if BUILD is None:
+        return "development", str(uuid.uuid5(uuid.NAMESPACE_URL, "floatover/development"))
+    return BUILD.FMU, BUILD.GUID

@@ -1,7 +1,13 @@
 """Barge: Cummins heave with the radiation state-space model in regular waves."""
 
 import numpy as np
+from pythonfmu.default_experiment import DefaultExperiment
 
+# every module a unit needs is imported with the slave, while this FMU's folder exists
+import floatover_fmu.hydro.wamit  # noqa: F401 - read by load_database for WAMIT files
+from floatover_fmu.hydro import fit_radiation, load_database
+from floatover_fmu.hydro.database import SHIPPED
+from floatover_fmu.models.units import BargeUnit
 from floatover_fmu.slaves.base import UnitSlave
 
 
@@ -9,6 +15,7 @@ class Barge(UnitSlave):
     """Heave of a floating barge, eq. (15); inputs are external heave forces."""
 
     description = "floatover Barge: Cummins heave + radiation state-space model, regular waves"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=220.0, step_size=0.1)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -40,11 +47,11 @@ class Barge(UnitSlave):
         )
 
     def build_unit(self, t0):
-        from floatover_fmu.hydro import fit_radiation, load_database
-        from floatover_fmu.models.units import BargeUnit
-
+        hydro = self.hydro
+        if hydro in SHIPPED:
+            hydro = self.shipped_file(SHIPPED[hydro])
         try:
-            db = load_database(self.hydro)
+            db = load_database(hydro)
         except ValueError as exc:
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
         order = int(round(self.ssm_order)) or None

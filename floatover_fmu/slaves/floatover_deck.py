@@ -2,6 +2,9 @@
 
 import math
 
+from pythonfmu.default_experiment import DefaultExperiment
+
+from floatover_fmu.models.units import DeckUnit
 from floatover_fmu.slaves.base import UnitSlave
 
 
@@ -9,6 +12,7 @@ class Deck(UnitSlave):
     """Eqs. (12)-(14); inputs are the barge's heave and velocity."""
 
     description = "floatover Deck: deck on DSUs with LMU contact (gap indicator for events)"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.001)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -47,8 +51,6 @@ class Deck(UnitSlave):
         )
 
     def build_unit(self, t0):
-        from floatover_fmu.models.units import DeckUnit
-
         b_dsu = 2 * self.dsu_damping_ratio * self.m_deck * math.sqrt(self.k_dsu / self.m_deck)
         return DeckUnit(
             self.m_deck, self.k_dsu, b_dsu, self.k_lmu, self.b_lmu, self.gap, self.z0, self.v0, t0

@@ -1,5 +1,8 @@
 """LMUContact: the one-body system's mating force (deck rigid on the barge), eq. (11)."""
 
+from pythonfmu.default_experiment import DefaultExperiment
+
+from floatover_fmu.models.units import lmu_force
 from floatover_fmu.slaves.base import Stateless, UnitSlave
 
 
@@ -7,6 +10,7 @@ class LMUContact(UnitSlave):
     """Mating force on a carrier from its heave and velocity; no state."""
 
     description = "floatover LMUContact: piecewise-linear LMU force (gap indicator for events)"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -35,8 +39,6 @@ class LMUContact(UnitSlave):
         )
 
     def _force(self):
-        from floatover_fmu.models.units import lmu_force
-
         return lmu_force(self.z_carrier, self.v_carrier, self.k_lmu, self.b_lmu, self.gap)
 
     def build_unit(self, t0):

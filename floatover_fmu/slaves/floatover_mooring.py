@@ -1,5 +1,8 @@
 """Mooring: a heave spring-damper, linear or slack/taut, feeding the barge's mooring input."""
 
+from pythonfmu.default_experiment import DefaultExperiment
+
+from floatover_fmu.models.units import mooring_force
 from floatover_fmu.slaves.base import Stateless, UnitSlave
 
 
@@ -7,6 +10,7 @@ class Mooring(UnitSlave):
     """Heave mooring force from the barge's heave and velocity; no state."""
 
     description = "floatover Mooring: heave spring-damper, optional slack band"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -20,8 +24,6 @@ class Mooring(UnitSlave):
         self.output("F_mooring", "mooring force on the barge [N]", self._force, ("z", "v"))
 
     def _force(self):
-        from floatover_fmu.models.units import mooring_force
-
         return mooring_force(self.z, self.v, self.k_mooring, self.c_mooring, self.slack)
 
     def build_unit(self, t0):

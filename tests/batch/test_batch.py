@@ -81,7 +81,7 @@ def test_failing_unit_is_recorded(tmp_path, fmu_dir, monkeypatch):
 
     monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
     faulty = Path(__file__).resolve().parents[1] / "orchestrator" / "faulty_mooring.py"
-    FmuBuilder.build_FMU(faulty, dest=tmp_path / "FaultyMooring.fmu")
+    FmuBuilder.build_FMU(faulty, dest=tmp_path / "FaultyMooring.fmu", canGetAndSetFMUstate=True)
     for fmu in ("Barge.fmu", "Deck.fmu"):
         (tmp_path / fmu).write_bytes((fmu_dir / fmu).read_bytes())
     comps, conns = SYSTEMS["two_body_mooring"]
@@ -105,7 +105,7 @@ def test_kill_and_resume(tmp_path):
     """SIGKILL the batch after some scenarios finished, then --resume: every scenario once,
     every file whole."""
     csv = tmp_path / "many.csv"
-    csv.write_text(HEADER + "".join(f"s{k},one_body,1.5,{6 + k},3,20\n" for k in range(8)))
+    csv.write_text(HEADER + "".join(f"s{k},one_body,1.5,{6 + k},3,400\n" for k in range(8)))
     out = tmp_path / "out"
     cmd = [
         sys.executable,

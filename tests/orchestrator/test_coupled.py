@@ -157,6 +157,7 @@ def test_unit_error_names_unit_time_and_step(tmp_path, fmu_dir):
     FmuBuilder.build_FMU(
         __file__.replace("test_coupled.py", "faulty_mooring.py"),
         dest=tmp_path / "FaultyMooring.fmu",
+        canGetAndSetFMUstate=True,
     )
     for fmu in ("Barge.fmu", "Deck.fmu"):
         (tmp_path / fmu).write_bytes((fmu_dir / fmu).read_bytes())
