@@ -131,9 +131,7 @@ def compile_loader(out: Path) -> Path | None:
         return None
     libpython = ""
     if sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        candidate = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var(
-            "LDLIBRARY"
-        )
+        candidate = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
         libpython = str(candidate) if candidate.exists() else ""
     command = [
         cc,
@@ -183,10 +181,28 @@ def _repack(fmu: Path, name: str, loader: Path | None):
 
 def _forget(src: Path, ident: dict):
     """Drop the build's copy from this interpreter: the FMUs import their own."""
-    for key in [k for k in sys.modules if k == ident["module"] or k.split(".")[0] == ident["package"]]:
+    for key in [
+        k for k in sys.modules if k == ident["module"] or k.split(".")[0] == ident["package"]
+    ]:
         del sys.modules[key]
     while str(src) in sys.path:
         sys.path.remove(str(src))
+
+
+def ports(name: str) -> list[tuple]:
+    """Inputs and outputs of the FMU ``name`` as ``(variable, causality, type, unit)``,
+    in registration order, from its slave's declarations (no build needed)."""
+    import importlib
+
+    from floatover_fmu.units import unit_of
+
+    module = importlib.import_module(f"floatover_fmu.slaves.{SLAVES[name].stem}")
+    slave = getattr(module, name)(instance_name="ports")
+    return [
+        (v.name, v.causality.name, type(v).__name__, unit_of(v.description))
+        for v in slave.vars.values()
+        if v.causality.name in ("input", "output")
+    ]
 
 
 def variables(fmu: Path) -> list[dict]:

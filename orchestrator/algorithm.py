@@ -53,8 +53,7 @@ def _require(coupling, flag, attribute, why):
     for s in coupling.slaves.values():
         if not getattr(s, attribute):
             raise CapabilityError(
-                f"unit {s.name!r} declares {flag}=\"false\": {why}; "
-                "run it with --algorithm fixed"
+                f'unit {s.name!r} declares {flag}="false": {why}; run it with --algorithm fixed'
             )
 
 

@@ -134,11 +134,14 @@ def _cosim(args) -> int:
     from tqdm import tqdm
 
     from orchestrator.algorithm import EventLocatingAlgorithm, FixedStepAlgorithm
+    from orchestrator.coupled import floatover_fmus
     from orchestrator.execution import Execution
     from orchestrator.observers import EventRecorder, TimeSeriesRecorder
-    from orchestrator.system import read_ssd
+    from orchestrator.system import read_system
 
-    system = read_ssd(args.system)
+    system = read_system(args.system, fmus=floatover_fmus)
+    if args.out:
+        _writable(args.out)
     if args.algorithm == "fixed":
         algorithm = FixedStepAlgorithm(args.step)
     else:
@@ -167,6 +170,35 @@ def _cosim(args) -> int:
         f"{st.rejected_error} rejected for error, {st.rejected_event} for events, "
         f"{len(table)} events"
     )
+    return 0
+
+
+def _writable(path):
+    """A FloatoverError now, not after the run, when ``path`` cannot be written."""
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_dir():
+        raise FloatoverError(f"--out {path}: is a folder; expected a file name")
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FloatoverError(f"--out {path}: cannot create {parent} ({exc.strerror})") from None
+    if not os.access(parent, os.W_OK):
+        raise FloatoverError(f"--out {path}: {parent} is not writable")
+
+
+def _export_ssp(args) -> int:
+    from pathlib import Path
+
+    from orchestrator.coupled import floatover_fmus
+    from orchestrator.system import export_ssp
+
+    out = Path(args.out or Path(args.system).with_suffix(".ssp"))
+    _writable(out)
+    export_ssp(args.system, out, fmus=floatover_fmus)
+    print(f"wrote {out}")
     return 0
 
 
@@ -337,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.set_defaults(run=_plot)
 
     cosim = commands.add_parser("cosim", help="run an SSP system of FMUs")
-    cosim.add_argument("system", help="system structure file (.ssd)")
+    cosim.add_argument("system", help="system structure file (.ssd) or SSP archive (.ssp)")
     cosim.add_argument("--stop-time", type=_positive_float, required=True, help="[s]")
     cosim.add_argument(
         "--algorithm",
@@ -364,6 +396,11 @@ def build_parser() -> argparse.ArgumentParser:
     cosim.add_argument("--out", help="CSV of every output (events beside it)")
     cosim.add_argument("--quiet", action="store_true", help="no progress bar")
     cosim.set_defaults(run=_cosim)
+
+    export = commands.add_parser("export-ssp", help="an SSP archive of a system and its FMUs")
+    export.add_argument("system", help="system structure file (.ssd)")
+    export.add_argument("--out", help="the archive (default: SYSTEM.ssp beside the .ssd)")
+    export.set_defaults(run=_export_ssp)
 
     build = commands.add_parser("build-fmus", help="build every FMU and its manifest")
     build.add_argument("--out", default="fmus", help="output folder (default fmus/)")

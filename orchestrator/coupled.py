@@ -10,6 +10,7 @@ the analysis treats both alike.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import time
@@ -24,40 +25,10 @@ from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecord
 from orchestrator.results import refined_max
 from orchestrator.system import read_ssd, write_ssd
 
-BARGE_IO = [
-    ("F_deck", "input"),
-    ("F_mooring", "input"),
-    ("dF_deck", "input"),
-    ("dF_mooring", "input"),
-    ("z", "output"),
-    ("v", "output"),
-    ("F_radiation", "output"),
-    ("F_excitation", "output"),
-]
-DECK_IO = [
-    ("z_barge", "input"),
-    ("v_barge", "input"),
-    ("dz_barge", "input"),
-    ("dv_barge", "input"),
-    ("F_dsu", "output"),
-    ("z_deck", "output"),
-    ("v_deck", "output"),
-    ("F_lmu", "output"),
-    ("gap_indicator", "output"),
-    ("gap_rate", "output"),
-]
-LMU_IO = [
-    ("z_carrier", "input"),
-    ("v_carrier", "input"),
-    ("F_lmu", "output"),
-    ("gap_indicator", "output"),
-    ("gap_rate", "output"),
-]
-MOORING_IO = [("z", "input"), ("v", "input"), ("F_mooring", "output")]
-
-SYSTEMS = {
+#: the shipped systems: units as (name, FMU, parameters), and connections
+_SYSTEMS = {
     "one_body": (
-        [("Barge", "Barge.fmu", BARGE_IO, {"mass": 6.61e7}), ("LMU", "LMUContact.fmu", LMU_IO, {})],
+        [("Barge", "Barge", {"mass": 6.61e7}), ("LMU", "LMUContact", {})],
         [
             ("Barge", "z", "LMU", "z_carrier"),
             ("Barge", "v", "LMU", "v_carrier"),
@@ -65,7 +36,7 @@ SYSTEMS = {
         ],
     ),
     "two_body": (
-        [("Barge", "Barge.fmu", BARGE_IO, {"mass": 4.59e7}), ("Deck", "Deck.fmu", DECK_IO, {})],
+        [("Barge", "Barge", {"mass": 4.59e7}), ("Deck", "Deck", {})],
         [
             ("Barge", "z", "Deck", "z_barge"),
             ("Barge", "v", "Deck", "v_barge"),
@@ -74,9 +45,9 @@ SYSTEMS = {
     ),
     "two_body_mooring": (
         [
-            ("Barge", "Barge.fmu", BARGE_IO, {"mass": 4.59e7}),
-            ("Deck", "Deck.fmu", DECK_IO, {}),
-            ("Mooring", "Mooring.fmu", MOORING_IO, {"k_mooring": 5e6}),
+            ("Barge", "Barge", {"mass": 4.59e7}),
+            ("Deck", "Deck", {}),
+            ("Mooring", "Mooring", {"k_mooring": 5e6}),
         ],
         [
             ("Barge", "z", "Deck", "z_barge"),
@@ -88,14 +59,26 @@ SYSTEMS = {
         ],
     ),
 }
+SYSTEM_NAMES = tuple(_SYSTEMS)
+
+
+@functools.cache
+def system_definition(name) -> tuple[list, list]:
+    """A shipped system as :func:`~orchestrator.system.write_ssd` takes it: components
+    ``(name, source, connectors, parameters)``, with each FMU's inputs and outputs (type
+    and unit) from its slave's own declarations, and the connections."""
+    from floatover_fmu.build import ports
+
+    comps, conns = _SYSTEMS[name]
+    return [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps], list(conns)
 
 
 def write_systems(out) -> dict:
     """Write the shipped ``.ssd`` files into ``out``; return their paths by name."""
     out = Path(out)
     return {
-        name: write_ssd(out / f"{name}.ssd", name, comps, conns)
-        for name, (comps, conns) in SYSTEMS.items()
+        name: write_ssd(out / f"{name}.ssd", name, *system_definition(name))
+        for name in SYSTEM_NAMES
     }
 
 
@@ -111,6 +94,13 @@ def fmu_dir() -> Path:
         / "floatover"
         / (f"fmus-{__version__}")
     )
+
+
+def floatover_fmus() -> Path:
+    """The folder of floatover's own FMUs, built there first when missing or stale."""
+    from floatover_fmu.build import ensure_fmus
+
+    return ensure_fmus(fmu_dir())
 
 
 def system_files(directory=None) -> dict:

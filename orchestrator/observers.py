@@ -28,6 +28,7 @@ class TimeSeriesRecorder:
                 for v in s.description.modelVariables
                 if v.causality == "output"
             ]
+        self._types = {f"{u}.{v}": execution.slaves[u].variables[v].type for u, v in self.variables}
         # read with the master's own reads after each step: no extra call into the units
         self._coupling = execution.coupling
         self._idx = self._coupling.observe(self.variables)
@@ -41,8 +42,16 @@ class TimeSeriesRecorder:
         pass
 
     def frame(self) -> pd.DataFrame:
+        """Integer and Boolean variables keep their types (read as floats)."""
         columns = [f"{u}.{v}" for u, v in self.variables]
-        return pd.DataFrame(self.rows, columns=columns, index=pd.Index(self.times, name="t"))
+        frame = pd.DataFrame(self.rows, columns=columns, index=pd.Index(self.times, name="t"))
+        for column in columns:
+            kind = self._types.get(column)
+            if kind in ("Integer", "Enumeration"):
+                frame[column] = frame[column].astype("int64")
+            elif kind == "Boolean":
+                frame[column] = frame[column].astype(bool)
+        return frame
 
 
 class StepRecorder(TimeSeriesRecorder):

@@ -86,8 +86,18 @@ class Port:
             get, set_ = _CALLS[kind]
             array = _ctype(kind) * len(vrs)
             self._groups.append(
-                (kind, positions, (c_uint * len(vrs))(*vrs), len(vrs), array, array(),
-                 functions[get], functions[set_], get, set_)
+                (
+                    kind,
+                    positions,
+                    (c_uint * len(vrs))(*vrs),
+                    len(vrs),
+                    array,
+                    array(),
+                    functions[get],
+                    functions[set_],
+                    get,
+                    set_,
+                )
             )
         self._real = len(self._groups) == 1 and self._groups[0][0] == "Real"
 

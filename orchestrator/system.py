@@ -11,6 +11,10 @@ Reference: Modelica Association, System Structure and Parameterization 1.0 (2019
 
 from __future__ import annotations
 
+import shutil
+import tempfile
+import weakref
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -60,9 +64,112 @@ def _q(tag):
     return f"{{{NS[prefix]}}}{local}"
 
 
+ARCHIVE_SSD = "SystemStructure.ssd"
+
+
+def read_system(path, *, fmus=None) -> System:
+    """A system from a ``.ssd`` file or an ``.ssp`` archive (extracted to a temporary
+    folder that lives as long as the returned System).
+
+    ``fmus`` is a folder of floatover's own FMUs: a component whose source is missing
+    and is named like one of them (``Barge.fmu``, ...) is taken from there, so the
+    shipped ``.ssd`` files run without a build step of their own. A source missing
+    otherwise is an error naming the component and the file."""
+    path = Path(path)
+    if path.suffix.lower() == ".ssp":
+        system = _read_archive(path)
+    else:
+        system = read_ssd(path)
+    for comp in system.components.values():
+        if comp.source.exists():
+            continue
+        if fmus is not None and (Path(fmus()) / comp.source.name).exists():
+            comp.source = Path(fmus()) / comp.source.name
+            continue
+        raise SystemError_(
+            f"{path}: component {comp.name!r}: FMU file {comp.source} does not exist"
+        )
+    return system
+
+
+def _read_archive(path: Path) -> System:
+    tmp = tempfile.mkdtemp(prefix="floatover_ssp_")
+    try:
+        with zipfile.ZipFile(path) as z:
+            for name in z.namelist():
+                target = (Path(tmp) / name).resolve()
+                if not target.is_relative_to(Path(tmp).resolve()):
+                    raise SystemError_(f"{path}: entry {name!r} points outside the archive")
+            z.extractall(tmp)
+    except (OSError, zipfile.BadZipFile) as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise SystemError_(f"{path}: cannot be read as an SSP archive ({exc})") from None
+    except SystemError_:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    ssd = Path(tmp) / ARCHIVE_SSD
+    if not ssd.exists():
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise SystemError_(f"{path}: an SSP archive holds {ARCHIVE_SSD}; this one does not")
+    system = read_ssd(ssd)
+    system.path = path
+    weakref.finalize(system, shutil.rmtree, tmp, True)
+    return system
+
+
+def export_ssp(ssd, out, *, fmus=None) -> Path:
+    """Write an SSP archive of a system: ``SystemStructure.ssd`` with every component's
+    source rewritten to ``resources/<file>.fmu``, and those FMUs. Written atomically."""
+    system = read_system(ssd, fmus=fmus)
+    root = ET.parse(ssd).getroot()
+    sources = {}
+    for comp in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS):
+        source = system.components[comp.get("name")].source
+        arcname = f"resources/{source.name}"
+        if sources.setdefault(arcname, source) != source:
+            raise SystemError_(f"{ssd}: two components' FMUs are both named {source.name}")
+        comp.set("source", arcname)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tree = ET.ElementTree(root)
+    ET.indent(tree)
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr(ARCHIVE_SSD, ET.tostring(root, encoding="utf-8", xml_declaration=True))
+        for arcname, source in sorted(sources.items()):
+            z.write(source, arcname)
+    tmp.replace(out)
+    return out
+
+
+def _parameter(path, component, name, element):
+    """The value of an ``ssv:Parameter``'s typed child; SystemError_ for a bad one."""
+    tag, raw = element.tag.split("}")[-1], element.get("value")
+    try:
+        if tag == "Real":
+            return float(raw)
+        if tag in ("Integer", "Enumeration"):
+            return int(raw)
+        if tag == "Boolean":
+            return {"true": True, "false": False, "1": True, "0": False}[raw.strip()]
+        if tag == "String":
+            return raw if raw is not None else ""
+    except (TypeError, ValueError, KeyError, AttributeError):
+        pass
+    else:
+        raise SystemError_(
+            f"{path}: component {component!r} parameter {name!r}: type {tag} is not supported"
+        )
+    raise SystemError_(
+        f"{path}: component {component!r} parameter {name!r}: value={raw!r} is not a {tag}"
+    )
+
+
 def read_ssd(path) -> System:
     """Parse a ``.ssd`` file; SystemError_ names the file and what is wrong."""
     path = Path(path)
+    if path.is_dir():
+        raise SystemError_(f"{path}: is a folder; expected a .ssd file")
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
@@ -83,9 +190,7 @@ def read_ssd(path) -> System:
             value = next(iter(p), None)
             if value is None:
                 continue
-            tag = value.tag.split("}")[1]
-            raw = value.get("value")
-            params[p.get("name")] = float(raw) if tag in ("Real", "Integer") else raw
+            params[p.get("name")] = _parameter(path, name, p.get("name"), value)
         components[name] = Component(name, (path.parent / source).resolve(), params, connectors)
     connections = []
     for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
@@ -119,12 +224,17 @@ def write_ssd(path, name, components, connections, *, stop_time=None):
     Parameters
     ----------
     components : list of (name, source, connectors, parameters)
-        ``connectors`` is a list of (connector name, kind) with kind ``input``,
-        ``output`` or ``parameter``; ``parameters`` a dict of name -> float or str.
+        ``connectors`` is a list of (connector name, kind[, type[, unit]]) with kind
+        ``input``, ``output`` or ``parameter``, type ``Real`` (default), ``Integer``,
+        ``Boolean`` or ``String`` and a unit of :data:`floatover_fmu.units.UNITS`;
+        ``parameters`` a dict of name -> float, int, bool or str.
     connections : list of (start element, start connector, end element, end connector)
     """
+    from floatover_fmu.units import UNITS
+
     root = ET.Element(_q("ssd:SystemStructureDescription"), {"version": "1.0", "name": name})
     system = ET.SubElement(root, _q("ssd:System"), {"name": name})
+    units = set()
     elements = ET.SubElement(system, _q("ssd:Elements"))
     for comp_name, source, connectors, params in components:
         comp = ET.SubElement(
@@ -133,9 +243,13 @@ def write_ssd(path, name, components, connections, *, stop_time=None):
             {"name": comp_name, "source": source, "type": "application/x-fmu-sharedlibrary"},
         )
         conns = ET.SubElement(comp, _q("ssd:Connectors"))
-        for cname, kind in connectors:
+        for cname, kind, *typed in connectors:
+            kind_of = typed[0] if typed else "Real"
+            unit = typed[1] if len(typed) > 1 else None
             c = ET.SubElement(conns, _q("ssd:Connector"), {"name": cname, "kind": kind})
-            ET.SubElement(c, _q("ssc:Real"))
+            ET.SubElement(c, _q(f"ssc:{kind_of}"), {"unit": unit} if unit else {})
+            if unit:
+                units.add(unit)
         if params:
             bindings = ET.SubElement(comp, _q("ssd:ParameterBindings"))
             binding = ET.SubElement(bindings, _q("ssd:ParameterBinding"))
@@ -150,6 +264,10 @@ def write_ssd(path, name, components, connections, *, stop_time=None):
                 p = ET.SubElement(plist, _q("ssv:Parameter"), {"name": pname})
                 if isinstance(value, str):
                     ET.SubElement(p, _q("ssv:String"), {"value": value})
+                elif isinstance(value, bool):
+                    ET.SubElement(p, _q("ssv:Boolean"), {"value": str(value).lower()})
+                elif isinstance(value, int):
+                    ET.SubElement(p, _q("ssv:Integer"), {"value": str(value)})
                 else:
                     ET.SubElement(p, _q("ssv:Real"), {"value": repr(float(value))})
     conn_el = ET.SubElement(system, _q("ssd:Connections"))
@@ -159,6 +277,11 @@ def write_ssd(path, name, components, connections, *, stop_time=None):
             _q("ssd:Connection"),
             {"startElement": a, "startConnector": b, "endElement": c, "endConnector": d},
         )
+    if units:
+        defs = ET.SubElement(root, _q("ssd:Units"))
+        for unit in sorted(units):
+            u = ET.SubElement(defs, _q("ssc:Unit"), {"name": unit})
+            ET.SubElement(u, _q("ssc:BaseUnit"), {k: str(v) for k, v in UNITS[unit].items()})
     if stop_time is not None:
         ET.SubElement(
             root,

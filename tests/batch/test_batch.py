@@ -76,7 +76,7 @@ def test_failing_unit_is_recorded(tmp_path, fmu_dir, monkeypatch):
     message; the other scenarios are 'ok'."""
     from pythonfmu import FmuBuilder
 
-    from orchestrator.coupled import SYSTEMS
+    from orchestrator.coupled import system_definition
     from orchestrator.system import write_ssd
 
     monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
@@ -84,7 +84,7 @@ def test_failing_unit_is_recorded(tmp_path, fmu_dir, monkeypatch):
     FmuBuilder.build_FMU(faulty, dest=tmp_path / "FaultyMooring.fmu", canGetAndSetFMUstate=True)
     for fmu in ("Barge.fmu", "Deck.fmu"):
         (tmp_path / fmu).write_bytes((fmu_dir / fmu).read_bytes())
-    comps, conns = SYSTEMS["two_body_mooring"]
+    comps, conns = system_definition("two_body_mooring")
     comps = [(n, "FaultyMooring.fmu" if n == "Mooring" else s, io, p) for n, s, io, p in comps]
     ssd = write_ssd(tmp_path / "faulty.ssd", "faulty", comps, conns)
     csv = tmp_path / "c.csv"

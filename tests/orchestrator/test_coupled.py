@@ -9,7 +9,13 @@ import pytest
 
 from floatover_fmu.models.reference import run_reference
 from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm, _crossed
-from orchestrator.coupled import run_coupled, scenario_parameters, system_files, write_systems
+from orchestrator.coupled import (
+    run_coupled,
+    scenario_parameters,
+    system_definition,
+    system_files,
+    write_systems,
+)
 from orchestrator.execution import Execution
 from orchestrator.observers import EventRecorder, TimeSeriesRecorder
 from orchestrator.results import summarize
@@ -151,7 +157,6 @@ def test_unit_error_names_unit_time_and_step(tmp_path, fmu_dir):
     the step; `floatover cosim` exits 1."""
     from pythonfmu import FmuBuilder
 
-    from orchestrator.coupled import SYSTEMS
     from orchestrator.system import write_ssd
 
     FmuBuilder.build_FMU(
@@ -161,7 +166,7 @@ def test_unit_error_names_unit_time_and_step(tmp_path, fmu_dir):
     )
     for fmu in ("Barge.fmu", "Deck.fmu"):
         (tmp_path / fmu).write_bytes((fmu_dir / fmu).read_bytes())
-    comps, conns = SYSTEMS["two_body_mooring"]
+    comps, conns = system_definition("two_body_mooring")
     comps = [(n, "FaultyMooring.fmu" if n == "Mooring" else src, io, p) for n, src, io, p in comps]
     ssd = write_ssd(tmp_path / "faulty.ssd", "faulty", comps, conns)
     proc = subprocess.run(
@@ -227,12 +232,11 @@ def test_units_without_dependency_information(tmp_path, fmu_dir, systems):
     read, and the setup resolves the resulting loop by passing values until they settle.
     As our outputs do not in fact feed through where they say so, the run is the same to
     the last bit as with the declared dependencies."""
-    from orchestrator.coupled import SYSTEMS
     from orchestrator.system import write_ssd
 
     for fmu in ("Barge.fmu", "Deck.fmu"):
         _without_dependencies(fmu_dir / fmu, tmp_path / fmu)
-    comps, conns = SYSTEMS["two_body"]
+    comps, conns = system_definition("two_body")
     plain = read_ssd(write_ssd(tmp_path / "plain.ssd", "plain", comps, conns))
     row = {"system": "two_body", "wave_period": 22.0, "wave_height": 1.5}
     _, params = scenario_parameters(row)

@@ -1,0 +1,1 @@
+"""The FMU loader: C source compiled by the FMU builder (not imported)."""

@@ -1,0 +1,209 @@
+/*
+ * A third-party FMI 2.0 co-simulation FMU written in C (not with pythonfmu), for the
+ * master's interop tests: an undamped oscillator x'' = -omega^2 x + u, stepped exactly
+ * for an input held over the step, with Integer and Boolean outputs.
+ *
+ *   Real    0 omega (parameter)  1 x0 (parameter)  2 u (input)  3 x  4 v (outputs)
+ *   Integer 0 crossings (sign changes of x at communication points)  1 steps
+ *   Boolean 0 positive (x > 0)
+ *
+ * Compiled with -DWITH_STATE=1 it can get and set its state; with 0 it cannot, and
+ * those calls return fmi2Error.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#ifndef WITH_STATE
+#define WITH_STATE 1
+#endif
+
+typedef struct {
+    double omega, x0, u, x, v;
+    int crossings, steps;
+} Data;
+
+typedef struct {
+    Data d;
+    fmi2CallbackFunctions cb;
+    char name[128];
+} Instance;
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
+                              fmi2String resources, const fmi2CallbackFunctions *cb,
+                              fmi2Boolean visible, fmi2Boolean logging) {
+    Instance *m = calloc(1, sizeof(Instance));
+    if (!m) return NULL;
+    m->cb = *cb;
+    strncpy(m->name, name ? name : "", sizeof m->name - 1);
+    m->d.omega = 1.0;
+    m->d.x0 = 1.0;
+    return m;
+}
+
+void fmi2FreeInstance(fmi2Component c) { free(c); }
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String k[]) {
+    return fmi2OK;
+}
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0,
+                               fmi2Boolean sd, fmi2Real stop) {
+    return fmi2OK;
+}
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Data *d = &((Instance *)c)->d;
+    d->x = d->x0;
+    d->v = 0.0;
+    return fmi2OK;
+}
+fmi2Status fmi2Terminate(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2Reset(fmi2Component c) { return fmi2OK; }
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        switch (vr[i]) {
+        case 0: v[i] = d->omega; break;
+        case 1: v[i] = d->x0; break;
+        case 2: v[i] = d->u; break;
+        case 3: v[i] = d->x; break;
+        case 4: v[i] = d->v; break;
+        default: return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                       const fmi2Real v[]) {
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        switch (vr[i]) {
+        case 0: d->omega = v[i]; break;
+        case 1: d->x0 = v[i]; break;
+        case 2: d->u = v[i]; break;
+        default: return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          fmi2Integer v[]) {
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] == 0) v[i] = d->crossings;
+        else if (vr[i] == 1) v[i] = d->steps;
+        else return fmi2Error;
+    }
+    return fmi2OK;
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Integer v[]) {
+    return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          fmi2Boolean v[]) {
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] != 0) return fmi2Error;
+        v[i] = d->x > 0;
+    }
+    return fmi2OK;
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Boolean v[]) {
+    return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                         fmi2String v[]) {
+    return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                         const fmi2String v[]) {
+    return n ? fmi2Error : fmi2OK;
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+    Data *d = &((Instance *)c)->d;
+    double w = d->omega, rest = d->u / (w * w), y = d->x - rest;
+    double cs = cos(w * h), sn = sin(w * h);
+    double x = rest + y * cs + d->v / w * sn;
+    double v = -y * w * sn + d->v * cs;
+    if ((x > 0) != (d->x > 0)) d->crossings++;
+    d->x = x;
+    d->v = v;
+    d->steps++;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+#if WITH_STATE
+    Data *copy = *s ? (Data *)*s : malloc(sizeof(Data));
+    if (!copy) return fmi2Error;
+    *copy = ((Instance *)c)->d;
+    *s = copy;
+    return fmi2OK;
+#else
+    return fmi2Error;
+#endif
+}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+#if WITH_STATE
+    ((Instance *)c)->d = *(Data *)s;
+    return fmi2OK;
+#else
+    return fmi2Error;
+#endif
+}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+#if WITH_STATE
+    free(*s);
+    *s = NULL;
+    return fmi2OK;
+#else
+    return fmi2Error;
+#endif
+}
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
+    return fmi2Error;
+}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
+    return fmi2Error;
+}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n,
+                                   fmi2FMUstate *s) {
+    return fmi2Error;
+}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
+                                        size_t nu, const fmi2ValueReference z[], size_t nz,
+                                        const fmi2Real dv[], fmi2Real df[]) {
+    return fmi2Error;
+}
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t n, const fmi2Integer o[], const fmi2Real v[]) {
+    return fmi2Error;
+}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                        size_t n, const fmi2Integer o[], fmi2Real v[]) {
+    return fmi2Error;
+}
+fmi2Status fmi2CancelStep(fmi2Component c) { return fmi2Error; }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
+    return fmi2Error;
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    return fmi2Error;
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
+    return fmi2Error;
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    return fmi2Error;
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
+    return fmi2Error;
+}

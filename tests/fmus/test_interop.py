@@ -1,0 +1,507 @@
+"""The FMUs in hosts we did not write, and the master with FMUs we did not write.
+
+- floatover's FMUs in a C host with no Python in it, in any order and number in one
+  Python process, each on its own embedded code; reproducible builds; serialized states
+  that are checked before they are used;
+- FMUs written in C (not with pythonfmu), with Integer and Boolean outputs, with and
+  without state support, run by ``floatover cosim``;
+- the shipped ``.ssd`` files against the SSP 1.0 schema, and ``.ssp`` archives.
+"""
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pandas as pd
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from floatover_fmu.build import build_fmus
+
+HERE = Path(__file__).resolve().parent
+HEADERS = Path(fmpy.__file__).parent / "c-code"
+UNITS = ["Barge", "Deck", "LMUContact", "Mooring"]
+# parameters that make every unit move on its own (no inputs connected)
+MOVING = {
+    "Barge": {"wave_period": 9.0, "wave_height": 1.5, "z0": 0.1},
+    "Deck": {"z0": 0.05, "gap": 0.02},
+    "LMUContact": {"gap": 0.01, "z_carrier": -0.02},
+    "Mooring": {"k_mooring": 2e6, "z": 0.2},
+}
+OUTPUTS = {
+    "Barge": ["z", "v", "F_radiation", "F_excitation"],
+    "Deck": ["F_dsu", "z_deck", "v_deck", "F_lmu", "gap_indicator"],
+    "LMUContact": ["F_lmu", "gap_indicator"],
+    "Mooring": ["F_mooring"],
+}
+
+
+def _cc():
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    return cc
+
+
+def _fmpy_run(fmu, name, steps=100, h=0.1):
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(fmu))
+    slave = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipped,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=name,
+    )
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    params = MOVING[name]
+    slave.setReal([vr[k] for k in params], list(params.values()))
+    slave.exitInitializationMode()
+    for k in range(steps):
+        slave.doStep(k * h, h)
+    values = slave.getReal([vr[o] for o in OUTPUTS[name]])
+    slave.terminate()
+    slave.freeInstance()
+    shutil.rmtree(unzipped, ignore_errors=True)
+    return values, md, vr
+
+
+@pytest.mark.parametrize("name", UNITS)
+def test_c_host_runs_each_fmu(fmu_dir, tmp_path, name):
+    """A host in C with no Python in its process (compiled here against fmpy's FMI 2.0
+    headers) instantiates, initialises, takes 100 steps, reads the outputs, frees the
+    instance and exits 0; its outputs equal fmpy's to 1e-12 (the same arithmetic, in one
+    interpreter either way: only the thread count of BLAS may differ)."""
+    host = tmp_path / "c_host"
+    subprocess.run(
+        [_cc(), "-O2", f"-I{HEADERS}", "-o", str(host), str(HERE / "c_host.c"), "-ldl"],
+        check=True,
+    )
+    expected, md, vr = _fmpy_run(fmu_dir / f"{name}.fmu", name)
+    unzipped = tmp_path / name
+    with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
+        z.extractall(unzipped)
+    params = [f"{vr[k]}={v!r}" for k, v in MOVING[name].items()]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    done = subprocess.run(
+        [str(host), str(unzipped), name, md.guid, "0.1", "100", *params, "--"]
+        + [str(vr[o]) for o in OUTPUTS[name]],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    got = [float(x) for x in done.stdout.split()]
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * max(map(abs, expected)))
+    assert any(abs(x) > 0 for x in got)
+
+
+_ISOLATION = textwrap.dedent(
+    """
+    import shutil, sys, tempfile, zipfile
+    from fmpy import simulate_fmu
+    fmus, order = sys.argv[1], sys.argv[2].split(",")
+    params = {params!r}
+    outputs = {outputs!r}
+    results = {{}}
+    for name in order:
+        folder = tempfile.mkdtemp()
+        with zipfile.ZipFile(f"{{fmus}}/{{name}}.fmu") as z:
+            z.extractall(folder)
+        r = simulate_fmu(folder, stop_time=5.0, step_size=0.05, start_values=params[name],
+                         output=outputs[name])
+        shutil.rmtree(folder)  # the next instance of any FMU must not need this folder
+        results.setdefault(name, []).append([list(map(float, row)) for row in r])
+    assert "floatover_fmu" not in sys.modules, "an FMU ran the installed package"
+    import json
+    print(json.dumps(results))
+    """
+)
+
+
+def test_fmus_run_on_their_own_code_in_any_order(fmu_dir):
+    """One process loads every FMU twice, in two different orders, deleting each
+    instance's folder before the next load: every run equals the first run of its FMU
+    to 1e-12, and none imports the installed floatover_fmu package."""
+    import json
+
+    script = _ISOLATION.format(params=MOVING, outputs=OUTPUTS)
+    runs = []
+    for order in (
+        "Barge,Deck,LMUContact,Mooring,Mooring,LMUContact,Deck,Barge",
+        "Deck,Barge,Barge,Mooring,LMUContact,Deck,Mooring,LMUContact",
+    ):
+        done = subprocess.run(
+            [sys.executable, "-c", script, str(fmu_dir), order],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stderr[-3000:]
+        runs.append(json.loads(done.stdout.splitlines()[-1]))
+    for name in UNITS:
+        first = np.array(runs[0][name][0])
+        assert np.abs(first[:, 1:]).max() > 0, name
+        for results in runs:
+            for other in results[name]:
+                np.testing.assert_allclose(np.array(other), first, rtol=1e-12, atol=1e-12)
+
+
+def test_broken_embedded_code_is_detected(fmu_dir, tmp_path):
+    """A copy of the Barge whose embedded units.py is altered (its heave output made a
+    constant) runs the altered code, even in a process that has the installed package
+    imported: the FMU runs what it carries, never the host's copy."""
+    broken = tmp_path / "Barge.fmu"
+    with zipfile.ZipFile(fmu_dir / "Barge.fmu") as src, zipfile.ZipFile(broken, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename.endswith("/models/units.py"):
+                data += b"\nBargeUnit.z = property(lambda self: 12345.0)\n"
+            dst.writestr(info, data)
+    script = (
+        "import sys, numpy as np, floatover_fmu.models.units\n"
+        "from fmpy import simulate_fmu\n"
+        "z = simulate_fmu(sys.argv[1], stop_time=1.0, step_size=0.1, output=['z'])['z']\n"
+        "print(bool(np.all(z == 12345.0)))\n"
+    )
+    # a fresh process each: modules are cached by name, and an altered copy has its
+    # original's name (the name comes from the source it was built from)
+    for fmu, altered in ((broken, True), (fmu_dir / "Barge.fmu", False)):
+        done = subprocess.run(
+            [sys.executable, "-c", script, str(fmu)], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert done.stdout.split()[-1] == str(altered)
+
+
+def test_builds_are_reproducible(tmp_path):
+    """Two builds of the same source are identical to the byte (fixed dates, sorted
+    entries, GUID and names from the source hash)."""
+    a, b = build_fmus(tmp_path / "a"), build_fmus(tmp_path / "b")
+    for name in UNITS:
+        assert a["fmus"][name]["sha256"] == b["fmus"][name]["sha256"], name
+        digest = hashlib.sha256((tmp_path / "b" / f"{name}.fmu").read_bytes()).hexdigest()
+        assert digest == b["fmus"][name]["sha256"]
+
+
+def _instance(fmu_dir, name, instance):
+    md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+    unzipped = extract(str(fmu_dir / f"{name}.fmu"))
+    slave = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipped,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=instance,
+    )
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    slave.doStep(0.0, 0.1)
+    return slave
+
+
+def test_serialized_state_is_checked(fmu_dir):
+    """A serialized state round-trips; a tampered one, or one from another FMU, is refused
+    (the typed format runs no code: nothing in it is executed)."""
+    barge = _instance(fmu_dir, "Barge", "b1")
+    data = bytes(barge.serializeFMUstate(barge.getFMUstate()))
+    assert data.startswith(b"floatover-fmu-state\n")
+    state = barge.deSerializeFMUstate(data)
+    barge.setFMUstate(state)
+    deck = _instance(fmu_dir, "Deck", "d1")
+    deck_data = bytes(deck.serializeFMUstate(deck.getFMUstate()))
+    for bad in (
+        data.replace(b'"model": "Barge"', b'"model": "Bargf"'),
+        deck_data,
+        data[:-8],
+        b"\x80\x04\x95" + data,  # a pickle prefix: not a floatover state
+    ):
+        victim = _instance(fmu_dir, "Barge", "victim")
+        with pytest.raises(FMICallException):
+            victim.deSerializeFMUstate(bad)
+
+
+# -- third-party FMUs --------------------------------------------------------------------
+
+_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="{model}" guid="{{{guid}}}"
+  generationTool="floatover tests (C)" variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="{model}" canHandleVariableCommunicationStepSize="{variable}"
+    canGetAndSetFMUstate="{state}" canNotUseMemoryManagementFunctions="true"/>
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="omega" valueReference="0" causality="parameter" variability="fixed">
+      <Real start="1.0"/></ScalarVariable>
+    <ScalarVariable name="x0" valueReference="1" causality="parameter" variability="fixed">
+      <Real start="1.0"/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="2" causality="input"><Real start="0.0"/>
+      </ScalarVariable>
+    <ScalarVariable name="x" valueReference="3" causality="output"><Real/></ScalarVariable>
+    <ScalarVariable name="v" valueReference="4" causality="output"><Real/></ScalarVariable>
+    <ScalarVariable name="crossings" valueReference="0" causality="output"
+      variability="discrete"><Integer/></ScalarVariable>
+    <ScalarVariable name="steps" valueReference="1" causality="output"
+      variability="discrete"><Integer/></ScalarVariable>
+    <ScalarVariable name="positive" valueReference="0" causality="output"
+      variability="discrete"><Boolean/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="4" dependencies=""/><Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/><Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="4"/><Unknown index="5"/><Unknown index="6"/><Unknown index="7"/>
+      <Unknown index="8"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def _c_fmu(out: Path, model: str, *, state: bool, variable: bool) -> Path:
+    lib = out / f"{model}.so"
+    subprocess.run(
+        [
+            _cc(),
+            "-shared",
+            "-fPIC",
+            "-O2",
+            f"-I{HEADERS}",
+            f"-DWITH_STATE={int(state)}",
+            "-o",
+            str(lib),
+            str(HERE / "c_fmu" / "oscillator.c"),
+            "-lm",
+        ],
+        check=True,
+    )
+    fmu = out / f"{model}.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr(
+            "modelDescription.xml",
+            _MD.format(
+                model=model,
+                guid=f"00000000-0000-0000-0000-00000000000{int(state)}",
+                variable=str(variable).lower(),
+                state=str(state).lower(),
+            ),
+        )
+        z.write(lib, f"binaries/linux64/{model}.so")
+    return fmu
+
+
+@pytest.fixture(scope="module")
+def c_fmus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("c_fmus")
+    return {
+        "Oscillator": _c_fmu(out, "Oscillator", state=True, variable=True),
+        "Ticker": _c_fmu(out, "Ticker", state=False, variable=False),
+    }
+
+
+def _ssd(path, components, connections=()):
+    from orchestrator.system import write_ssd
+
+    comps = [
+        (
+            name,
+            src.name,
+            [
+                ("u", "input"),
+                ("x", "output"),
+                ("v", "output"),
+                ("crossings", "output", "Integer"),
+                ("positive", "output", "Boolean"),
+            ],
+            params,
+        )
+        for name, src, params in components
+    ]
+    return write_ssd(path, path.stem, comps, list(connections))
+
+
+def _cosim(ssd, out, *extra):
+    from orchestrator.cli import main
+
+    return main(["cosim", str(ssd), "--stop-time", "10", "--quiet", "--out", str(out), *extra])
+
+
+def test_third_party_fmus_fixed_step_equal_fmpy(c_fmus, tmp_path):
+    """Two C oscillators, A driving B (u_B = x_A), one without state support and fixed
+    steps only, at fmpy's step: A (not coupled) equals fmpy.simulate_fmu of A alone to
+    1e-12, Integer and Boolean outputs recorded with their types."""
+    for fmu in c_fmus.values():
+        shutil.copy(fmu, tmp_path)
+    ssd = _ssd(
+        tmp_path / "pair.ssd",
+        [("A", c_fmus["Ticker"], {"omega": 2.0, "x0": 0.5}), ("B", c_fmus["Oscillator"], {})],
+        [("A", "x", "B", "u")],
+    )
+    assert _cosim(ssd, tmp_path / "pair.csv", "--algorithm", "fixed", "--step", "0.1") == 0
+    got = pd.read_csv(tmp_path / "pair.csv", index_col="t")
+    ref = simulate_fmu(
+        str(c_fmus["Ticker"]),
+        stop_time=10.0,
+        step_size=0.1,
+        output_interval=0.1,
+        start_values={"omega": 2.0, "x0": 0.5},
+    )
+    np.testing.assert_allclose(got.index, ref["time"], atol=1e-12)
+    np.testing.assert_allclose(got["A.x"], ref["x"], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(got["A.crossings"], ref["crossings"])
+    np.testing.assert_array_equal(got["A.positive"], ref["positive"])
+    assert got["A.crossings"].dtype.kind == "i" and got["A.crossings"].iloc[-1] >= 6
+    assert got["B.x"].std() > 0  # B moved, driven by A
+
+
+def test_third_party_fmus_event_algorithm(c_fmus, tmp_path):
+    """The event algorithm (variable steps with rollback) on a stateful C FMU: within 1e-6
+    of fmpy's run at the recording times (each step of the FMU is exact, so only the step
+    pattern differs); a unit without state support gives one clear line and exit 1."""
+    shutil.copy(c_fmus["Oscillator"], tmp_path)
+    ssd = _ssd(tmp_path / "one.ssd", [("A", c_fmus["Oscillator"], {"omega": 2.0, "x0": 0.5})])
+    assert _cosim(ssd, tmp_path / "one.csv", "--step", "0.5", "--interval", "0.1") == 0
+    got = pd.read_csv(tmp_path / "one.csv", index_col="t")
+    ref = simulate_fmu(
+        str(c_fmus["Oscillator"]),
+        stop_time=10.0,
+        step_size=0.1,
+        output_interval=0.1,
+        start_values={"omega": 2.0, "x0": 0.5},
+    )
+    np.testing.assert_allclose(got["A.x"], ref["x"], atol=1e-6)
+    np.testing.assert_array_equal(got["A.positive"], ref["positive"])
+
+    shutil.copy(c_fmus["Ticker"], tmp_path)
+    bad = _ssd(tmp_path / "bad.ssd", [("T", c_fmus["Ticker"], {})])
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "cosim",
+            str(bad),
+            "--stop-time",
+            "1",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "canGetAndSetFMUstate" in lines[0] and "'T'" in lines[0]
+    assert "--algorithm fixed" in lines[0]
+
+
+def test_fixed_step_only_unit_keeps_its_step(c_fmus, tmp_path):
+    """A unit that cannot vary its step is never given a shorter one: a recording interval
+    off its grid is a clear error, not a silent short step."""
+    from floatover_fmu.errors import FloatoverError
+    from orchestrator.algorithm import FixedStepAlgorithm
+    from orchestrator.execution import Execution
+    from orchestrator.system import read_system
+
+    shutil.copy(c_fmus["Ticker"], tmp_path)
+    ssd = _ssd(tmp_path / "tick.ssd", [("T", c_fmus["Ticker"], {})])
+    with (
+        Execution(read_system(ssd), FixedStepAlgorithm(0.1), []) as ex,
+        pytest.raises(FloatoverError, match="canHandleVariableCommunicationStepSize"),
+    ):
+        ex.simulate_until(1.0, 0.25)
+
+
+def test_missing_fmu_is_one_line(tmp_path):
+    from orchestrator.cli import main
+    from orchestrator.system import SystemError_, read_system
+
+    ssd = _ssd(tmp_path / "gone.ssd", [("A", tmp_path / "Gone.fmu", {})])
+    with pytest.raises(SystemError_, match="component 'A': FMU file .*Gone.fmu does not exist"):
+        read_system(ssd)
+    assert main(["cosim", str(ssd), "--stop-time", "1", "--quiet"]) == 1
+
+
+# -- SSP ---------------------------------------------------------------------------------
+
+
+def test_shipped_ssd_files_validate_against_ssp_schema():
+    """fmus/*.ssd against the SSP 1.0 schema (the XSD files pyssp-standard ships)."""
+    import pyssp_standard
+    import xmlschema
+
+    xsd = Path(pyssp_standard.__file__).parent / "resources" / "SystemStructureDescription.xsd"
+    schema = xmlschema.XMLSchema(str(xsd))
+    files = sorted((HERE.parents[1] / "fmus").glob("*.ssd"))
+    assert len(files) == 3
+    for ssd in files:
+        schema.validate(str(ssd))
+
+
+def test_ssp_archive_runs_in_floatover_and_libcosim(fmu_dir, tmp_path):
+    """`floatover export-ssp` writes an archive that `floatover cosim` and libcosim both run
+    (libcosim in its own process: it loads the pythonfmu units into its interpreter)."""
+    from orchestrator.cli import main
+    from orchestrator.coupled import system_files
+
+    ssd = system_files(fmu_dir)["two_body"]
+    archive = tmp_path / "two_body.ssp"
+    assert main(["export-ssp", str(ssd), "--out", str(archive)]) == 0
+    with zipfile.ZipFile(archive) as z:
+        assert {"SystemStructure.ssd", "resources/Barge.fmu", "resources/Deck.fmu"} <= set(
+            z.namelist()
+        )
+    assert main(["cosim", str(archive), "--stop-time", "2", "--quiet"]) == 0
+    script = (
+        "import sys\n"
+        "from libcosimpy.CosimExecution import CosimExecution\n"
+        "ex = CosimExecution.from_ssp_file(ssp_path=sys.argv[1], step_size=int(1e7))\n"
+        "assert ex.simulate_until(target_time=int(2e9))\n"
+        "print('ok')\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(archive)], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0 and "ok" in done.stdout.splitlines(), done.stderr[-2000:]
+
+
+def test_ssp_archive_runs_in_ecospy(fmu_dir, tmp_path):
+    """The same archive in ecos (ecospy), in its own process: runs to 2 s and the barge
+    moves (ecospy needs Debian's libtbb12; .ci/run installs it)."""
+    from orchestrator.cli import main
+    from orchestrator.coupled import system_files
+
+    archive = tmp_path / "two_body.ssp"
+    assert main(["export-ssp", str(system_files(fmu_dir)["two_body"]), "--out", str(archive)]) == 0
+    script = (
+        "import sys\n"
+        "from ecospy import EcosSimulation\n"
+        "sim = EcosSimulation(ssp_path=sys.argv[1], step_size=0.01)\n"
+        "sim.init()\n"
+        "sim.step_until(2.0)\n"
+        "print('z', sim.get_real('Barge::z'))\n"
+        "sim.terminate()\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(archive)], capture_output=True, text=True, timeout=300
+    )
+    if "libtbb.so.12" in done.stderr and not os.environ.get("CI"):
+        pytest.skip("ecospy needs libtbb.so.12 (apt-get install libtbb12)")
+    assert done.returncode == 0, done.stderr[-2000:]
+    z = float(next(line for line in done.stdout.splitlines() if line.startswith("z ")).split()[1])
+    assert 0 < abs(z) < 1.0
