@@ -85,6 +85,12 @@ class Coupling:
             for c in system.connections
         ]
         self.n = len(self.links)
+        for a, x, b, y in self.links:
+            if "String" in (slaves[a].key(x)[0], slaves[b].key(y)[0]):
+                raise CapabilityError(
+                    f"connection {a}.{x} -> {b}.{y}: String connections are not supported "
+                    "(the master's coupling signals are numbers)"
+                )
         # units with a gap indicator, and whether they have its rate too
         self.gaps = [
             (name, "gap_rate" in s.variables)

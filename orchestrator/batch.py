@@ -60,7 +60,8 @@ def _atomic_write(path: Path, write):
         raise
 
 
-def _provenance(mode):
+def _provenance(mode, recording):
+    """Version, mode, date and, for a co-simulation, the sha256 of every FMU it loaded."""
     from orchestrator import __version__
 
     out = {
@@ -68,13 +69,9 @@ def _provenance(mode):
         "mode": mode,
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
-    if mode == "coupled":
-        from orchestrator.coupled import fmu_dir
-
-        manifest = Path(fmu_dir()) / "manifest.json"
-        if manifest.exists():
-            data = json.loads(manifest.read_text())
-            out["fmu_sha256"] = json.dumps({k: v["sha256"] for k, v in data["fmus"].items()})
+    loaded = recording.meta.get("fmu_sha256")
+    if loaded:
+        out["fmu_sha256"] = json.dumps(loaded)
     return out
 
 
@@ -92,7 +89,7 @@ def write_recording(path: Path, recording, row, mode):
         values = ev[c].to_numpy()
         data[f"event_{c}"] = ("event", values.astype(str) if values.dtype == object else values)
     ds = xr.Dataset(data, coords={"t": s.index.to_numpy()})
-    ds.attrs.update(_provenance(mode))
+    ds.attrs.update(_provenance(mode, recording))
     ds.attrs["scenario"] = json.dumps({k: v for k, v in row.items() if v is not None})
     ds.attrs["period"] = recording.period
     _atomic_write(path, lambda tmp: ds.to_netcdf(tmp))

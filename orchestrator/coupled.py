@@ -234,6 +234,7 @@ def run_coupled(
             (transient + periods) * period, period / records_per_period, progress=progress
         )
         stats = algorithm.stats
+        loaded = ex.fmu_sha256
     frame = recorder.frame()
     frame = frame[frame.index >= transient * period - 1e-9]
     series = pd.DataFrame(index=frame.index)
@@ -258,6 +259,7 @@ def run_coupled(
     meta = {
         "scenario": dict(row),
         "mode": "coupled",
+        "fmu_sha256": loaded,
         "tolerance": tolerance,
         "accepted_steps": stats.accepted,
         "rejected_error": stats.rejected_error,

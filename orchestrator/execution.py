@@ -63,6 +63,11 @@ class Execution:
             o.start(self)
 
     @property
+    def fmu_sha256(self) -> dict:
+        """sha256 of each unit's ``.fmu`` file, as loaded."""
+        return {name: s.sha256 for name, s in self.slaves.items()}
+
+    @property
     def time(self) -> float:
         return self.algorithm.t_ns / NS
 

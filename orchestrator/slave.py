@@ -9,9 +9,11 @@ instance name, the time, the step size and the unit's last log messages.
 from __future__ import annotations
 
 import enum
+import hashlib
 import shutil
 import tempfile
 from ctypes import byref
+from pathlib import Path
 
 from floatover_fmu.errors import FloatoverError
 
@@ -159,6 +161,8 @@ class Slave:
         The FMU's ``canGetAndSetFMUstate``.
     variable_step : bool
         The FMU's ``canHandleVariableCommunicationStepSize``.
+    sha256 : str
+        Hash of the ``.fmu`` file loaded (for provenance).
     """
 
     fatal = False
@@ -189,6 +193,7 @@ class Slave:
         self.can_save_state = bool(cs.canGetAndSetFMUstate)
         self.variable_step = bool(cs.canHandleVariableCommunicationStepSize)
         self.variables = {v.name: v for v in self.description.modelVariables}
+        self.sha256 = hashlib.sha256(Path(self.path).read_bytes()).hexdigest()
         self._tmp = tempfile.mkdtemp(prefix=f"floatover_{name}_")
         unzipped = extract(self.path, self._tmp)
         callbacks = fmi2CallbackFunctions()

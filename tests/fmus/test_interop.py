@@ -273,8 +273,9 @@ _MD = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def _c_fmu(out: Path, model: str, *, state: bool, variable: bool) -> Path:
+def _c_fmu(out: Path, model: str, *, state: bool, variable: bool, fatal_at=None) -> Path:
     lib = out / f"{model}.so"
+    extra = [] if fatal_at is None else [f"-DFATAL_AT={fatal_at!r}"]
     subprocess.run(
         [
             _cc(),
@@ -283,6 +284,7 @@ def _c_fmu(out: Path, model: str, *, state: bool, variable: bool) -> Path:
             "-O2",
             f"-I{HEADERS}",
             f"-DWITH_STATE={int(state)}",
+            *extra,
             "-o",
             str(lib),
             str(HERE / "c_fmu" / "oscillator.c"),
@@ -425,6 +427,50 @@ def test_fixed_step_only_unit_keeps_its_step(c_fmus, tmp_path):
         pytest.raises(FloatoverError, match="canHandleVariableCommunicationStepSize"),
     ):
         ex.simulate_until(1.0, 0.25)
+
+
+@pytest.mark.parametrize("algorithm", ["event", "fixed"])
+def test_no_call_after_fatal(tmp_path, algorithm):
+    """A C unit returns fmi2Fatal from fmi2DoStep at t = 3 s and aborts the process on any
+    later FMI call (freeing a saved state, terminating, freeing the instance): the run
+    ends with one line naming the unit and exit 1, not with an abort."""
+    fmu = _c_fmu(tmp_path, "Doomed", state=True, variable=True, fatal_at=3.0)
+    ssd = _ssd(tmp_path / "doomed.ssd", [("D", fmu, {})])
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "cosim",
+            str(ssd),
+            "--stop-time",
+            "10",
+            "--quiet",
+            "--algorithm",
+            algorithm,
+            "--step",
+            "0.1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 1, (done.returncode, done.stderr[-2000:])
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "unit 'D': fmi2DoStep failed" in lines[0], lines
+
+
+def test_provenance_names_the_fmus_loaded(fmu_dir):
+    """A coupled run records the sha256 of each .fmu file it loaded."""
+    from orchestrator.coupled import run_coupled
+
+    rec = run_coupled(
+        {"system": "one_body", "wave_period": 9.0, "wave_height": 1.0, "n_periods": 1},
+        directory=fmu_dir,
+    )
+    for unit, fmu in (("Barge", "Barge.fmu"), ("LMU", "LMUContact.fmu")):
+        digest = hashlib.sha256((fmu_dir / fmu).read_bytes()).hexdigest()
+        assert rec.meta["fmu_sha256"][unit] == digest
 
 
 def test_missing_fmu_is_one_line(tmp_path):

@@ -8,7 +8,8 @@
  *   Boolean 0 positive (x > 0)
  *
  * Compiled with -DWITH_STATE=1 it can get and set its state; with 0 it cannot, and
- * those calls return fmi2Error.
+ * those calls return fmi2Error. Compiled with -DFATAL_AT=T, fmi2DoStep returns fmi2Fatal
+ * once t >= T, and any FMI call after that aborts the process (FMI 2.0 allows none).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -19,6 +20,10 @@
 #ifndef WITH_STATE
 #define WITH_STATE 1
 #endif
+
+static int fatal = 0;
+#define GUARD \
+    if (fatal) abort();
 
 typedef struct {
     double omega, x0, u, x, v;
@@ -46,25 +51,41 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     return m;
 }
 
-void fmi2FreeInstance(fmi2Component c) { free(c); }
+void fmi2FreeInstance(fmi2Component c) {
+    GUARD
+    free(c);
+}
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String k[]) {
+    GUARD
     return fmi2OK;
 }
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0,
                                fmi2Boolean sd, fmi2Real stop) {
+    GUARD
     return fmi2OK;
 }
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    GUARD
+    return fmi2OK;
+}
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    GUARD
     Data *d = &((Instance *)c)->d;
     d->x = d->x0;
     d->v = 0.0;
     return fmi2OK;
 }
-fmi2Status fmi2Terminate(fmi2Component c) { return fmi2OK; }
-fmi2Status fmi2Reset(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c) {
+    GUARD
+    return fmi2OK;
+}
+fmi2Status fmi2Reset(fmi2Component c) {
+    GUARD
+    return fmi2OK;
+}
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    GUARD
     Data *d = &((Instance *)c)->d;
     for (size_t i = 0; i < n; i++) {
         switch (vr[i]) {
@@ -80,6 +101,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                        const fmi2Real v[]) {
+    GUARD
     Data *d = &((Instance *)c)->d;
     for (size_t i = 0; i < n; i++) {
         switch (vr[i]) {
@@ -93,6 +115,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           fmi2Integer v[]) {
+    GUARD
     Data *d = &((Instance *)c)->d;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == 0) v[i] = d->crossings;
@@ -103,10 +126,12 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Integer v[]) {
+    GUARD
     return n ? fmi2Error : fmi2OK;
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           fmi2Boolean v[]) {
+    GUARD
     Data *d = &((Instance *)c)->d;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] != 0) return fmi2Error;
@@ -116,18 +141,28 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Boolean v[]) {
+    GUARD
     return n ? fmi2Error : fmi2OK;
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                          fmi2String v[]) {
+    GUARD
     return n ? fmi2Error : fmi2OK;
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                          const fmi2String v[]) {
+    GUARD
     return n ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+    GUARD
+#ifdef FATAL_AT
+    if (t + h >= FATAL_AT) {
+        fatal = 1;
+        return fmi2Fatal;
+    }
+#endif
     Data *d = &((Instance *)c)->d;
     double w = d->omega, rest = d->u / (w * w), y = d->x - rest;
     double cs = cos(w * h), sn = sin(w * h);
@@ -141,6 +176,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    GUARD
 #if WITH_STATE
     Data *copy = *s ? (Data *)*s : malloc(sizeof(Data));
     if (!copy) return fmi2Error;
@@ -152,6 +188,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
 #endif
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+    GUARD
 #if WITH_STATE
     ((Instance *)c)->d = *(Data *)s;
     return fmi2OK;
@@ -160,6 +197,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
 #endif
 }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    GUARD
 #if WITH_STATE
     free(*s);
     *s = NULL;
@@ -169,41 +207,55 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
 #endif
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n,
                                    fmi2FMUstate *s) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
                                         size_t nu, const fmi2ValueReference z[], size_t nz,
                                         const fmi2Real dv[], fmi2Real df[]) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                        size_t n, const fmi2Integer o[], const fmi2Real v[]) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                         size_t n, const fmi2Integer o[], fmi2Real v[]) {
+    GUARD
     return fmi2Error;
 }
-fmi2Status fmi2CancelStep(fmi2Component c) { return fmi2Error; }
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    GUARD
+    return fmi2Error;
+}
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    GUARD
     return fmi2Error;
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
+    GUARD
     return fmi2Error;
 }
