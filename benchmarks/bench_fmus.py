@@ -34,14 +34,17 @@ def per_step(fn, steps):
 
 
 def unit_cost(name, steps):
-    from floatover_fmu.hydro import fit_radiation, load_database
+    from floatover_fmu.models.assembly import floating, radiation
+    from floatover_fmu.models.excitation import WaveExcitation
+    from floatover_fmu.models.systems import Contact, Deck
     from floatover_fmu.models.units import BargeUnit, DeckUnit
 
     if name == "Barge":
-        fit = fit_radiation(load_database("barge"))
-        unit = BargeUnit(4.59e7, fit.report.A_inf, 9.28e7, fit.model, 4e7, 2 * np.pi / 22)
+        db, fit = radiation("barge")
+        body = floating(db, fit, 4.59e7)
+        unit = BargeUnit(body, WaveExcitation.harmonic_force(4e7, 2 * np.pi / 22))
     elif name == "Deck":
-        unit = DeckUnit(2.02e7, 3.97e9, 0.05 * 2 * np.sqrt(3.97e9 * 2.02e7), 6.5e8, 0.0, 0.0)
+        unit = DeckUnit(Deck(), Contact())
     else:
         return None
     u, du = np.zeros(2), np.zeros(2)

@@ -199,7 +199,12 @@ def ports(name: str) -> list[tuple]:
     module = importlib.import_module(f"floatover_fmu.slaves.{SLAVES[name].stem}")
     slave = getattr(module, name)(instance_name="ports")
     return [
-        (v.name, v.causality.name, type(v).__name__, unit_of(v.description))
+        (
+            v.name,
+            v.causality.name,
+            type(v).__name__,
+            unit_of(v.description) if type(v).__name__ == "Real" else None,
+        )
         for v in slave.vars.values()
         if v.causality.name in ("input", "output")
     ]

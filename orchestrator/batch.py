@@ -21,10 +21,10 @@ import time
 from concurrent.futures import as_completed
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
+from floatover_fmu.recording import read_recording
 from orchestrator.algorithm import DEFAULT_TOLERANCE
 from orchestrator.scenarios import ScenarioError, read_frame, validate_rows
 
@@ -76,66 +76,23 @@ def _provenance(mode, recording):
 
 
 def write_recording(path: Path, recording, row, mode):
-    """Time series and events of one run as NetCDF, with the scenario and provenance."""
-    import xarray as xr
-
-    s = recording.series
-    data = {
-        c: ("t", s[c].to_numpy().astype(np.int8 if s[c].dtype == bool else float))
-        for c in s.columns
-    }
-    ev = recording.events
-    for c in ev.columns:
-        values = ev[c].to_numpy()
-        data[f"event_{c}"] = ("event", values.astype(str) if values.dtype == object else values)
-    ds = xr.Dataset(data, coords={"t": s.index.to_numpy()})
-    ds.attrs.update(_provenance(mode, recording))
-    ds.attrs["scenario"] = json.dumps({k: v for k, v in row.items() if v is not None})
-    ds.attrs["period"] = recording.period
-    _atomic_write(path, lambda tmp: ds.to_netcdf(tmp))
-
-
-def read_recording(path: Path):
-    """A Recording back from ``write_recording``'s file."""
-    import xarray as xr
-
-    from floatover_fmu.models.reference import Recording
-
-    with xr.open_dataset(path) as ds:
-        ds.load()
-    series = pd.DataFrame(
-        {k: ds[k].to_numpy() for k in ds.data_vars if "t" in ds[k].dims},
-        index=pd.Index(ds["t"].to_numpy(), name="t"),
-    )
-    events = pd.DataFrame({k[6:]: ds[k].to_numpy() for k in ds.data_vars if k.startswith("event_")})
-    if "kind" in events:
-        events["kind"] = events["kind"].astype(str)
-    return Recording(
-        series=series,
-        events=events,
-        period=float(ds.attrs["period"]),
-        meta={**ds.attrs, "scenario": json.loads(ds.attrs["scenario"])},
-    )
+    """Time series and events of one run as NetCDF, with the scenario and provenance,
+    written atomically."""
+    attrs = _provenance(mode, recording)
+    _atomic_write(path, lambda tmp: recording.to_netcdf(tmp, row, attrs))
 
 
 def run_one(row: dict, mode: str, out_dir: str, tolerance: float = DEFAULT_TOLERANCE) -> dict:
     """Run one scenario and write its files; never raises for a scenario's own failure."""
-    from orchestrator.results import summarize
 
     out = Path(out_dir)
     sid = str(row["scenario_id"])
     t0 = time.perf_counter()
     result = {"status": "ok", "error": ""}
     try:
-        if mode == "coupled":
-            from orchestrator.coupled import run_coupled
+        from orchestrator.run import run_scenario
 
-            rec = run_coupled(row, tolerance=tolerance)
-        else:
-            from floatover_fmu.models.reference import run_reference
-
-            rec = run_reference(row)
-        summary = summarize(rec, sid)
+        rec, summary = run_scenario(row, mode=mode, tolerance=tolerance)
         write_recording(out / "runs" / f"{sid}.nc", rec, row, mode)
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
     except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash

@@ -11,8 +11,6 @@ import json
 import os
 import sys
 
-import numpy as np
-
 from floatover_fmu.errors import FloatoverError
 from orchestrator.algorithm import DEFAULT_TOLERANCE
 
@@ -57,28 +55,11 @@ def _hydro_fit(args) -> int:
 def _run_row(
     row, lyapunov=False, steps_per_period=64, mode="monolithic", tolerance=DEFAULT_TOLERANCE
 ):
-    from orchestrator.results import summarize
+    from orchestrator.run import run_scenario
 
-    if mode == "coupled":
-        from orchestrator.coupled import run_coupled
-
-        rec = run_coupled(row, tolerance=tolerance)
-        return rec, summarize(rec, row["scenario_id"])
-    from floatover_fmu.models.reference import run_reference
-
-    rec = run_reference(row, steps_per_period=steps_per_period)
-    lam = None
-    if lyapunov:
-        from floatover_fmu.models.lyapunov import largest_lyapunov
-        from floatover_fmu.models.reference import build_system
-
-        system, period, _ = build_system(row)
-        x0 = np.zeros(system.n)
-        x0[0], x0[1] = row.get("z0") or 0.0, row.get("v0") or 0.0
-        lam = largest_lyapunov(
-            system, x0, period, rec.meta["step"], transient=int(row.get("transient_periods") or 0)
-        )
-    return rec, summarize(rec, row["scenario_id"], lyapunov=lam)
+    return run_scenario(
+        row, mode=mode, tolerance=tolerance, lyapunov=lyapunov, steps_per_period=steps_per_period
+    )
 
 
 def _simulate(args) -> int:

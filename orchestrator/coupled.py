@@ -4,14 +4,13 @@ The shipped systems (``one_body.ssd``, ``two_body.ssd``, ``two_body_mooring.ssd`
 written next to the built FMUs by :func:`system_files`; the copies in the repository's
 ``fmus/`` are the same files. :func:`run_coupled` maps a scenario row onto the units'
 parameters, runs the system with the event-locating algorithm and returns a
-:class:`~floatover_fmu.models.reference.Recording` with the monolithic run's columns, so
+:class:`~floatover_fmu.recording.Recording` with the monolithic run's columns, so
 the analysis treats both alike.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import os
 import time
 from pathlib import Path
@@ -19,16 +18,23 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from floatover_fmu.models.defaults import MOORING, TABLE1
+from floatover_fmu.models.excitation import format_components
+from floatover_fmu.models.scenario import Scenario
+from floatover_fmu.recording import Recording
 from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm
 from orchestrator.execution import Execution
 from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
 from orchestrator.results import refined_max
-from orchestrator.system import read_ssd, write_ssd
+from orchestrator.system import SystemError_, read_ssd, write_ssd
 
 #: the shipped systems: units as (name, FMU, parameters), and connections
 _SYSTEMS = {
     "one_body": (
-        [("Barge", "Barge", {"mass": 6.61e7}), ("LMU", "LMUContact", {})],
+        [
+            ("Barge", "Barge", {"mass": TABLE1["m_barge"] + TABLE1["m_deck"]}),
+            ("LMU", "LMUContact", {}),
+        ],
         [
             ("Barge", "z", "LMU", "z_carrier"),
             ("Barge", "v", "LMU", "v_carrier"),
@@ -36,7 +42,7 @@ _SYSTEMS = {
         ],
     ),
     "two_body": (
-        [("Barge", "Barge", {"mass": 4.59e7}), ("Deck", "Deck", {})],
+        [("Barge", "Barge", {"mass": TABLE1["m_barge"]}), ("Deck", "Deck", {})],
         [
             ("Barge", "z", "Deck", "z_barge"),
             ("Barge", "v", "Deck", "v_barge"),
@@ -45,9 +51,9 @@ _SYSTEMS = {
     ),
     "two_body_mooring": (
         [
-            ("Barge", "Barge", {"mass": 4.59e7}),
+            ("Barge", "Barge", {"mass": TABLE1["m_barge"]}),
             ("Deck", "Deck", {}),
-            ("Mooring", "Mooring", {"k_mooring": 5e6}),
+            ("Mooring", "Mooring", {"k_mooring": MOORING["k_mooring"]}),
         ],
         [
             ("Barge", "z", "Deck", "z_barge"),
@@ -111,62 +117,81 @@ def system_files(directory=None) -> dict:
     return write_systems(directory)
 
 
-def _get(row, key, default=None):
-    value = row.get(key)
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return default
-    return value
-
-
-def scenario_parameters(row) -> tuple[str, dict]:
-    """The system name and ``{unit: {parameter: value}}`` of a scenario row."""
-    from floatover_fmu.models.reference import TABLE1
-
-    kind = row["system"]
-    if kind not in ("one_body", "two_body"):
+def scenario_parameters(scenario) -> tuple[str, dict]:
+    """The shipped system's name and ``{unit: {parameter: value}}`` of a scenario: the FMUs'
+    parameter sets (their -1 / 0 mean "from the database" / "automatic", the FMU contract
+    for what the Scenario holds as None)."""
+    sc = Scenario.from_row(scenario)
+    if sc.system not in ("one_body", "two_body"):
         from floatover_fmu.models.systems import ParameterError
 
-        raise ParameterError(f"system={kind!r} has no co-simulation (one_body, two_body)")
-    m_barge = float(_get(row, "m_barge", TABLE1["m_barge"]))
-    m_deck = float(_get(row, "m_deck", TABLE1["m_deck"]))
+        raise ParameterError(f"system={sc.system!r} has no co-simulation (one_body, two_body)")
     barge = {
-        "mass": float(_get(row, "mass", m_barge + m_deck)) if kind == "one_body" else m_barge,
-        "hydro": str(_get(row, "hydro", "barge")),
-        "wave_height": float(_get(row, "wave_height", 0.0)),
-        "wave_period": float(row["wave_period"]),
-        "wave_phase": float(_get(row, "wave_phase", 0.0)),
-        "force_amplitude": float(_get(row, "force_amplitude", -1.0)),
-        "added_mass_inf": float(_get(row, "added_mass_inf", -1.0)),
-        "k_hydrostatic": float(_get(row, "k_hydrostatic", -1.0)),
-        "ssm_order": float(_get(row, "ssm_order", 0)),
-        "z0": float(_get(row, "z0", 0.0)),
-        "v0": float(_get(row, "v0", 0.0)),
+        "mass": sc.body_mass,
+        "hydro": sc.hydro,
+        "wave_height": float(sc.wave_height),
+        "wave_period": sc.period,
+        "wave_phase": float(sc.wave_phase),
+        "force_amplitude": -1.0 if sc.force_amplitude is None else float(sc.force_amplitude),
+        "added_mass_inf": -1.0 if sc.added_mass_inf is None else float(sc.added_mass_inf),
+        "k_hydrostatic": -1.0 if sc.k_hydrostatic is None else float(sc.k_hydrostatic),
+        "ssm_order": float(sc.ssm_order or 0),
+        "z0": float(sc.z0),
+        "v0": float(sc.v0),
     }
-    contact = {
-        "k_lmu": float(_get(row, "k_lmu", TABLE1["k_lmu"])),
-        "b_lmu": float(_get(row, "b_lmu", TABLE1["b_lmu"])),
-        "gap": float(_get(row, "gap", TABLE1["gap"])),
-    }
-    if kind == "one_body":
+    if sc.components:
+        barge["wave_components"] = format_components(*zip(*sc.components, strict=True))
+    contact = {"k_lmu": float(sc.k_lmu), "b_lmu": float(sc.b_lmu), "gap": float(sc.gap)}
+    if sc.system == "one_body":
         return "one_body", {"Barge": barge, "LMU": contact}
     deck = {
-        "m_deck": m_deck,
-        "k_dsu": float(_get(row, "k_dsu", TABLE1["k_dsu"])),
-        "dsu_damping_ratio": float(_get(row, "dsu_damping_ratio", TABLE1["dsu_damping_ratio"])),
+        "m_deck": float(sc.m_deck),
+        "k_dsu": float(sc.k_dsu),
+        "dsu_damping_ratio": float(sc.dsu_damping_ratio),
         **contact,
     }
-    if _get(row, "k_mooring") is not None or _get(row, "c_mooring") is not None:
+    if sc.has_mooring:
         mooring = {
-            "k_mooring": float(_get(row, "k_mooring", 0.0)),
-            "c_mooring": float(_get(row, "c_mooring", 0.0)),
+            "k_mooring": float(sc.k_mooring or 0.0),
+            "c_mooring": float(sc.c_mooring or 0.0),
             "slack": 0.0,
         }
         return "two_body_mooring", {"Barge": barge, "Deck": deck, "Mooring": mooring}
     return "two_body", {"Barge": barge, "Deck": deck}
 
 
+def _roles(system):
+    """From the units' model descriptions: the impacting unit (it has a ``gap_indicator``),
+    the unit that carries it (the source of its inputs), the outputs of each, and the
+    unit of every coupling signal's source."""
+    from fmpy import read_model_description
+
+    described = {
+        name: {
+            v.name: v
+            for v in read_model_description(str(comp.source)).modelVariables
+            if v.causality == "output"
+        }
+        for name, comp in system.components.items()
+    }
+    impact = [n for n, outputs in described.items() if "gap_indicator" in outputs]
+    if len(impact) != 1:
+        raise SystemError_(
+            f"{system.path}: expected one unit with a gap_indicator output, found {impact}"
+        )
+    impact = impact[0]
+    carriers = [c.start_element for c in system.connections if c.end_element == impact]
+    if not carriers:
+        raise SystemError_(f"{system.path}: nothing is connected to {impact!r}'s inputs")
+    units = {
+        (c.start_element, c.start_connector): described[c.start_element][c.start_connector].unit
+        for c in system.connections
+    }
+    return impact, carriers[0], described, units
+
+
 def run_coupled(
-    row,
+    scenario,
     *,
     tolerance=DEFAULT_TOLERANCE,
     time_tol=1e-6,
@@ -177,37 +202,42 @@ def run_coupled(
     """Co-simulate one scenario; the Recording has the monolithic run's columns.
 
     The coupling error per step is held below ``tolerance`` relative to each coupling
-    signal's nominal size (the wave force, and the heave it causes on the hydrostatic
-    spring); events are located to ``time_tol`` [s]; the record has
-    ``records_per_period`` points per wave period (steps land on them; default 128).
-    Peak forces and penetrations are taken at every accepted step, not from the record
-    (the steps are short where the forces change fast: the DSU mode rings at ~14 rad/s).
+    signal's nominal size (a force [N] of the wave's size, the heave [m] it causes on the
+    hydrostatic spring and the velocity [m/s] of that heave, by the unit of the signal);
+    events are located to ``time_tol`` [s]; the record has ``records_per_period`` points
+    per period (steps land on them; default 128). Peak forces and penetrations are taken
+    at every accepted step, not from the record (the steps are short where the forces
+    change fast: the DSU mode rings at ~14 rad/s).
     """
-    from floatover_fmu.models.reference import Recording
+    from floatover_fmu.hydro import load_database
+    from floatover_fmu.models.assembly import wave
 
     t_wall = time.perf_counter()
-    name, params = scenario_parameters(row)
-    custom = _get(row, "ssd")  # a user's system file with the same unit names
-    system = read_ssd(custom) if custom else read_ssd(system_files(directory)[name])
-    period = float(row["wave_period"])
+    sc = Scenario.from_row(scenario)
+    name, params = scenario_parameters(sc)
+    # a user's system file plays the same roles, whatever its units are called
+    system = read_ssd(sc.ssd) if sc.ssd else read_ssd(system_files(directory)[name])
+    period = sc.period
     if records_per_period is None:
         records_per_period = 128
-    transient = int(_get(row, "transient_periods", 0))
-    periods = int(_get(row, "n_periods", 50))
+    transient, periods = sc.transient_periods, sc.n_periods
+    impact, carrier, described, signal_units = _roles(system)
     # nominal sizes of the coupling signals: a force of the wave's size and the heave it
     # causes on the hydrostatic spring
-    force = _nominal_force(params["Barge"])
-    k33 = 9.3e7 if params["Barge"]["k_hydrostatic"] < 0 else params["Barge"]["k_hydrostatic"]
+    db = load_database(sc.hydro)
+    excitation = wave(
+        db,
+        omega=2 * np.pi / period,
+        wave_height=sc.wave_height,
+        wave_phase=sc.wave_phase,
+        force_amplitude=sc.force_amplitude,
+        components=sc.components,
+    )
+    force = max(excitation.nominal_force(), 1.0)
+    k33 = sc.k_hydrostatic if sc.k_hydrostatic is not None else db.hydrostatic_stiffness
     z_nom = force / k33
-    v_nom = z_nom * 2 * np.pi / period
-    nominal = {
-        ("Barge", "z"): z_nom,
-        ("Barge", "v"): v_nom,
-        ("LMU", "F_lmu"): force,
-        ("Deck", "F_dsu"): force,
-    }
-    impact_unit = "LMU" if name == "one_body" else "Deck"
-    nominal[("Mooring", "F_mooring")] = force
+    by_unit = {"m": z_nom, "m/s": z_nom * 2 * np.pi / period, "N": force}
+    nominal = {key: by_unit.get(unit, 1.0) for key, unit in signal_units.items()}
     algorithm = EventLocatingAlgorithm(
         tolerance,
         max_step=period / 16,
@@ -215,18 +245,19 @@ def run_coupled(
         initial_step=period / 1000,
         time_tol=time_tol,
     )
+    has_deck = "F_dsu" in described[impact]
     columns = [
-        ("Barge", "z"),
-        ("Barge", "v"),
-        (impact_unit, "F_lmu"),
-        (impact_unit, "gap_indicator"),
-        (impact_unit, "gap_rate"),
+        (carrier, "z"),
+        (carrier, "v"),
+        (impact, "F_lmu"),
+        (impact, "gap_indicator"),
+        (impact, "gap_rate"),
     ]
-    if impact_unit == "Deck":
-        columns += [("Deck", "z_deck"), ("Deck", "v_deck"), ("Deck", "F_dsu")]
-    fine = [(impact_unit, "F_lmu"), (impact_unit, "gap_indicator")]
-    if impact_unit == "Deck":
-        fine.append(("Deck", "F_dsu"))
+    if has_deck:
+        columns += [(impact, "z_deck"), (impact, "v_deck"), (impact, "F_dsu")]
+    fine = [(impact, "F_lmu"), (impact, "gap_indicator")]
+    if has_deck:
+        fine.append((impact, "F_dsu"))
     recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
     observers = [recorder, events, steps]
     with Execution(system, algorithm, observers, parameters=params, nominal=nominal) as ex:
@@ -235,29 +266,35 @@ def run_coupled(
         )
         stats = algorithm.stats
         loaded = ex.fmu_sha256
+    start = transient * period - 1e-9
     frame = recorder.frame()
-    frame = frame[frame.index >= transient * period - 1e-9]
+    frame = frame[frame.index >= start]
     series = pd.DataFrame(index=frame.index)
-    series["z"], series["v"] = frame["Barge.z"], frame["Barge.v"]
-    gap = params[impact_unit]["gap"]
-    series["z_impact"] = frame[f"{impact_unit}.gap_indicator"] - gap
-    series["v_impact"] = frame[f"{impact_unit}.gap_rate"]
-    if impact_unit == "Deck":
-        series["z_deck"], series["v_deck"] = frame["Deck.z_deck"], frame["Deck.v_deck"]
-        series["dsu_force"] = frame["Deck.F_dsu"]
-    series["lmu_force"] = frame[f"{impact_unit}.F_lmu"]
+    series["z"], series["v"] = frame[f"{carrier}.z"], frame[f"{carrier}.v"]
+    gap = sc.gap
+    series["z_impact"] = frame[f"{impact}.gap_indicator"] - gap
+    series["v_impact"] = frame[f"{impact}.gap_rate"]
+    if has_deck:
+        series["z_deck"], series["v_deck"] = frame[f"{impact}.z_deck"], frame[f"{impact}.v_deck"]
+        series["dsu_force"] = frame[f"{impact}.F_dsu"]
+    series["lmu_force"] = frame[f"{impact}.F_lmu"]
     series["contact"] = series["lmu_force"] != 0
     series["penetration"] = np.where(series["contact"], -(series["z_impact"] + gap), 0.0)
     ev = events.frame()
-    ev = ev[ev["t"] >= transient * period - 1e-9].reset_index(drop=True)
+    ev = ev[ev["t"] >= start].reset_index(drop=True)
     ev = pd.DataFrame({"t": ev["t"], "kind": ev["kind"], "z": -gap, "v": ev["v"]})
     at_steps = steps.frame()
-    at_steps = at_steps[at_steps.index >= transient * period - 1e-9]
+    at_steps = at_steps[at_steps.index >= start]
     ev["peak_force"], ev["peak_penetration"] = _contact_peaks(
-        ev, at_steps[f"{impact_unit}.F_lmu"], -at_steps[f"{impact_unit}.gap_indicator"]
+        ev, at_steps[f"{impact}.F_lmu"], -at_steps[f"{impact}.gap_indicator"]
     )
+    peaks = {}
+    if has_deck:
+        peaks["dsu_force"] = refined_max(
+            at_steps.index.to_numpy(), at_steps[f"{impact}.F_dsu"].abs().to_numpy()
+        )
     meta = {
-        "scenario": dict(row),
+        "scenario": sc.as_row(),
         "mode": "coupled",
         "fmu_sha256": loaded,
         "tolerance": tolerance,
@@ -265,15 +302,7 @@ def run_coupled(
         "rejected_error": stats.rejected_error,
         "rejected_event": stats.rejected_event,
         "iterations": stats.iterations,
-        "peaks": (
-            {
-                "dsu_force": refined_max(
-                    at_steps.index.to_numpy(), at_steps["Deck.F_dsu"].abs().to_numpy()
-                )
-            }
-            if impact_unit == "Deck"
-            else {}
-        ),
+        "peaks": peaks,
         "wall_time_s": time.perf_counter() - t_wall,
     }
     return Recording(series=series, events=ev, period=period, meta=meta)
@@ -295,15 +324,3 @@ def _contact_peaks(events, force, depth):
             peaks_f[i] = refined_max(t[inside], f[inside])
             peaks_d[i] = refined_max(t[inside], d[inside])
     return peaks_f, peaks_d
-
-
-def _nominal_force(barge):
-    if barge["force_amplitude"] >= 0:
-        return max(barge["force_amplitude"], 1.0)
-    from floatover_fmu.hydro import load_database
-
-    db = load_database(barge["hydro"])
-    w = 2 * np.pi / barge["wave_period"]
-    return max(
-        float(np.interp(w, db.omega, np.abs(db.excitation_force))) * barge["wave_height"] / 2, 1.0
-    )

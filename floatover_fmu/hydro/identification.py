@@ -52,46 +52,10 @@ from floatover_fmu.hydro.irf import (
     estimate_added_mass_inf,
     impulse_response,
 )
+from floatover_fmu.statespace import StateSpace
 
 #: an automatic fit takes the lowest order whose B and A errors are both below this
 AUTO_ORDER_TOLERANCE = 0.02
-
-
-@dataclass(frozen=True)
-class StateSpace:
-    """Continuous-time radiation model ``z' = A z + B v``, ``mu = C z + D v``.
-
-    ``v`` is the heave velocity [m/s] and ``mu`` the convolution force [N]; the
-    radiation force on the body is ``-mu``.
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: float = 0.0
-
-    @property
-    def order(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def poles(self) -> np.ndarray:
-        return np.linalg.eigvals(self.A)
-
-    def frequency_response(self, omega) -> np.ndarray:
-        """K(j omega) [N s/m] at the frequencies ``omega`` [rad/s]."""
-        omega = np.atleast_1d(np.asarray(omega, float))
-        pencil = 1j * omega[:, None, None] * np.eye(self.order) - self.A
-        x = np.linalg.solve(pencil, np.broadcast_to(self.B, (omega.size, *self.B.shape)))
-        return (self.C @ x)[:, 0, 0] + self.D
-
-    def impulse(self, t) -> np.ndarray:
-        """Impulse response ``C exp(A t) B`` [N/m/s] at times ``t`` (the D part excluded)."""
-        t = np.asarray(t, float)
-        lam, vec = np.linalg.eig(self.A)
-        left = (self.C @ vec).ravel()
-        right = np.linalg.solve(vec, self.B).ravel()
-        return np.real(np.exp(np.outer(t, lam)) @ (left * right))
 
 
 def kung(h, dt, order):

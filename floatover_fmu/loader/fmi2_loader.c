@@ -17,15 +17,20 @@
  *      <modelIdentifier>_pythonfmu.so, and forwards every FMI call to it.
  *
  * The interpreter this loader starts is never finalized: it stays for the life of the
- * process, as an interpreter already present belongs to the host. pythonfmu's library
- * is unloaded when the last instance is freed (and loaded again by the next
- * fmi2Instantiate): pythonfmu destroys its interpreter guard twice when it is still
- * loaded at process exit (once from its static destructor, once from its fini
- * function), which corrupted the heap and crashed hosts at exit; unloaded with
- * dlclose the two run in an order that destroys it once.
+ * process, as an interpreter already present belongs to the host.
+ *
+ * pythonfmu's library destroys its interpreter guard (a static std::shared_ptr) twice
+ * when the process exits: once from the static destructor that exit() runs, once more
+ * from its own fini function that the dynamic loader runs afterwards, on memory already
+ * freed; the heap corruption crashed hosts at exit. (The library is never unloaded before
+ * that: its C++ unique symbols make it NODELETE.) This loader registers, right after
+ * loading it, an exit handler that runs that fini function first (the last entry of the
+ * library's DT_FINI_ARRAY): the guard is then destroyed once and the two later calls find
+ * it empty.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <link.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -48,11 +53,8 @@ typedef void *(*save_thread_t)(void);
 typedef wchar_t *(*decode_locale_t)(const char *, size_t *);
 typedef void (*set_program_name_t)(const wchar_t *);
 
-static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
-static int python_ready = 0;
-static void *target = NULL;      /* pythonfmu's export library while instances exist */
-static unsigned generation = 0;  /* counts its loads: cached symbols go stale with it */
-static long instances = 0;
+static pthread_once_t once = PTHREAD_ONCE_INIT;
+static void *target = NULL; /* pythonfmu's export library */
 static char failure[1024] = "";
 
 static const char *setting(const char *name, const char *fallback) {
@@ -99,17 +101,30 @@ static int start_python(void) {
     return 0;
 }
 
-/* Under the lock: Python started (once), pythonfmu's library loaded. */
+/* pythonfmu's own fini function, run from exit() before its static destructors (see the
+ * header); the library's DT_FINI_ARRAY is read from its dynamic section. */
+static void finalize_pythonfmu(void) {
+    struct link_map *map = NULL;
+    if (!target || dlinfo(target, RTLD_DI_LINKMAP, &map) != 0 || !map) return;
+    ElfW(Addr) array = 0;
+    size_t size = 0;
+    for (const ElfW(Dyn) *d = map->l_ld; d->d_tag != DT_NULL; d++) {
+        if (d->d_tag == DT_FINI_ARRAY) array = d->d_un.d_ptr;
+        if (d->d_tag == DT_FINI_ARRAYSZ) size = d->d_un.d_val;
+    }
+    size_t n = size / sizeof(void (*)(void));
+    if (!array || n < 2) return; /* only the compiler's own entry: nothing to order */
+    void (**entries)(void) = (void (**)(void))(map->l_addr + array);
+    entries[n - 1]();
+}
+
 static void load(void) {
     Dl_info self;
     if (!dladdr((void *)&load, &self) || !self.dli_fname) {
         snprintf(failure, sizeof failure, "cannot locate the loader library itself");
         return;
     }
-    if (!python_ready) {
-        if (start_python() != 0) return;
-        python_ready = 1;
-    }
+    if (start_python() != 0) return;
     size_t n = strlen(self.dli_fname);
     const char *dot = strrchr(self.dli_fname, '.');
     size_t stem = dot ? (size_t)(dot - self.dli_fname) : n;
@@ -124,26 +139,19 @@ static void load(void) {
     if (!target)
         snprintf(failure, sizeof failure, "cannot load %s: %s", path, dlerror());
     else
-        generation++;
+        atexit(finalize_pythonfmu);
 }
 
 static void *resolve(const char *name) {
-    pthread_mutex_lock(&lock);
-    if (!target) load();
-    void *sym = target ? dlsym(target, name) : NULL;
-    pthread_mutex_unlock(&lock);
-    return sym;
+    pthread_once(&once, load);
+    return target ? dlsym(target, name) : NULL;
 }
 
 /* A forwarded function: the target's symbol, looked up once. */
 #define FORWARD(ret, name, fail, params, args)                                     \
     ret name params {                                                             \
         static name##TYPE *fn = NULL;                                             \
-        static unsigned loaded = 0;                                               \
-        if (!fn || loaded != generation) {                                        \
-            fn = (name##TYPE *)resolve(#name);                                    \
-            loaded = generation;                                                  \
-        }                                                                         \
+        if (!fn) fn = (name##TYPE *)resolve(#name);                               \
         if (!fn) return fail;                                                     \
         return fn args;                                                           \
     }
@@ -165,26 +173,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
             fprintf(stderr, "floatover loader: %s\n", failure);
         return NULL;
     }
-    fmi2Component c =
-        fn(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
-    if (c) {
-        pthread_mutex_lock(&lock);
-        instances++;
-        pthread_mutex_unlock(&lock);
-    }
-    return c;
+    return fn(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
 }
 
 void fmi2FreeInstance(fmi2Component c) {
-    fmi2FreeInstanceTYPE *fn = (fmi2FreeInstanceTYPE *)resolve("fmi2FreeInstance");
-    if (!fn || !c) return;
-    fn(c);
-    pthread_mutex_lock(&lock);
-    if (--instances == 0 && target) {
-        dlclose(target);
-        target = NULL;
-    }
-    pthread_mutex_unlock(&lock);
+    static fmi2FreeInstanceTYPE *fn = NULL;
+    if (!fn) fn = (fmi2FreeInstanceTYPE *)resolve("fmi2FreeInstance");
+    if (fn) fn(c);
 }
 
 FORWARD(fmi2Status, fmi2SetDebugLogging, fmi2Error,

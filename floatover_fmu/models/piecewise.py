@@ -1,10 +1,11 @@
-"""Exact solver for piecewise-linear systems under harmonic forcing.
+"""Exact solver for piecewise-linear systems under wave forcing.
 
 Between contact events every system of the paper is linear and time-invariant
-with a harmonic force. With the state augmented by ``c = cos(w t + theta)``,
-``s = sin(w t + theta)`` and a constant 1, each contact mode ``k`` is
-``X' = M_k X`` and the transition over a time ``tau`` is ``expm(M_k tau)``:
-exact, whatever the step. Contact starts and ends where a linear gap function
+with a force made of harmonic components (:class:`~floatover_fmu.models.excitation.WaveExcitation`).
+With the state augmented by the excitation's forcing states (``c_k = cos(w_k t + p_k)``,
+``s_k = sin(w_k t + p_k)`` for each component and a constant 1), each contact mode ``k``
+is ``X' = M_k X`` and the transition over a time ``tau`` is ``expm(M_k tau)``:
+exact, whatever the step and whatever the number of components. Contact starts and ends where a linear gap function
 ``g(X) = L . X`` changes sign (contact while ``g < 0``). Crossings are found on
 that exact solution:
 
@@ -61,8 +62,8 @@ class Trajectory:
     events: list = field(default_factory=list)
 
 
-def augment(a, b_const, e_force, force_amplitude, omega):
-    """The augmented generator ``[[A, f e (on s), b], [harmonic block], [0]]``.
+def augment(a, b_const, e_force, excitation):
+    """The augmented generator ``[[A, e F, b], [0, W, 0]]`` of one contact mode.
 
     Parameters
     ----------
@@ -71,19 +72,17 @@ def augment(a, b_const, e_force, force_amplitude, omega):
     b_const : (n,) ndarray
         Constant term of the mode (for example ``-k_lmu * gap / m``).
     e_force : (n,) ndarray
-        Where the unit harmonic force enters (``1/m`` at the velocity row).
-    force_amplitude : float
-        f [N]; the force is ``f sin(w t + theta)``.
-    omega : float
-        w [rad/s].
+        Where the wave force enters (``1/m`` at the velocity row).
+    excitation : WaveExcitation
+        The wave: its force is ``coefficients() . states``, its states evolve by
+        ``generator()`` (W); the last forcing state is the constant 1.
     """
-    n = a.shape[0]
-    m = np.zeros((n + 3, n + 3))
+    n, k = a.shape[0], excitation.n_states
+    m = np.zeros((n + k, n + k))
     m[:n, :n] = a
-    m[:n, n + 1] = force_amplitude * np.asarray(e_force)
-    m[:n, n + 2] = b_const
-    m[n, n + 1] = -omega  # c' = -w s
-    m[n + 1, n] = omega  # s' = w c
+    m[:n, n:] = np.multiply.outer(np.asarray(e_force, float), excitation.coefficients())
+    m[:n, -1] = b_const
+    m[n:, n:] = excitation.generator()
     return m
 
 
@@ -116,31 +115,35 @@ class _Mode:
 
 
 class PiecewiseLinearSystem:
-    """A two-mode (free / contact) linear system with harmonic forcing, solved exactly.
+    """A two-mode (free / contact) linear system under wave forcing, solved exactly.
 
     Parameters
     ----------
-    free, contact : (n+3, n+3) ndarray
-        Augmented generators (see :func:`augment`) without and with contact.
-    gap_row : (n+3,) ndarray
+    free, contact : (n+k, n+k) ndarray
+        Augmented generators (see :func:`augment`) without and with contact; k is the
+        excitation's number of forcing states.
+    gap_row : (n+k,) ndarray
         ``g(X) = gap_row . X``; contact while ``g < 0``.
-    omega, phase : float
-        Forcing frequency [rad/s] and phase theta [rad].
+    excitation : WaveExcitation
+        The wave whose forcing states augment the state.
     names : list of str
         Names of the n physical states.
     """
 
-    def __init__(self, free, contact, gap_row, omega, phase=0.0, names=None):
+    def __init__(self, free, contact, gap_row, excitation, names=None):
         self.generators = (np.asarray(free, float), np.asarray(contact, float))
         self.gap_row = np.asarray(gap_row, float)
-        self.omega, self.phase = float(omega), float(phase)
-        self.n = self.generators[0].shape[0] - 3
+        self.excitation = excitation
+        self.n = self.generators[0].shape[0] - excitation.n_states
         self.names = list(names) if names is not None else [f"x{i}" for i in range(self.n)]
         self._modes, self._h = None, None
 
+    def physical(self, mode) -> np.ndarray:
+        """The (n, n) state matrix of a mode, without the forcing states."""
+        return self.generators[mode][: self.n, : self.n]
+
     def augmented(self, x, t):
-        wt = self.omega * t + self.phase
-        return np.r_[np.asarray(x, float), np.cos(wt), np.sin(wt), 1.0]
+        return np.r_[np.asarray(x, float), self.excitation.states(t)]
 
     def mode_of(self, state):
         g = float(self.gap_row @ state)
@@ -221,7 +224,9 @@ class PiecewiseLinearSystem:
             raise SolverError("maximum() needs a simulate() call first")
         m = self._modes[mode]
         x0 = self.augmented(x_start, t_start)
-        c = (np.r_[np.asarray(row, float), 0.0, 0.0, 0.0] @ m.vec) * (m.vinv @ x0)
+        full = np.zeros(m.n)
+        full[: self.n] = row
+        c = (full @ m.vec) * (m.vinv @ x0)
         taus = np.linspace(0.0, duration, samples)
         values = (np.exp(np.multiply.outer(taus, m.lam)) @ c).real
         i = int(np.argmax(values))

@@ -1,20 +1,24 @@
-"""The paper's systems as piecewise-linear state-space models.
+"""The physics as objects: bodies, connections, contacts and loads, each law written once,
+and the paper's systems assembled from them as piecewise-linear state-space models.
 
-Heave z is positive up and measured from static equilibrium; forces are
-positive up. The wave force is ``f sin(w t + theta)``.
+Heave z is positive up and measured from static equilibrium; forces are positive up. The
+wave force comes from a :class:`~floatover_fmu.models.excitation.WaveExcitation`.
 
-* :func:`andreaus`: the bilinear soft-impact oscillator, eqs. (7)-(9); contact
-  while ``x >= delta``.
-* :func:`one_body`: barge and deck as one rigid body with the LMU contact,
-  eqs. (10)-(11); contact while ``z <= -gap``.
-* :func:`two_body`: barge and deck on the DSU spring-damper, eqs. (12)-(16);
-  contact while ``z_D <= -gap``.
-* :func:`free_body`: the Cummins equation without forcing or contact (the
-  transient decay of section 4.1, Fig. 6).
+* :class:`Floating`: a floating body and its Cummins equation (eq. 15) with the radiation
+  state-space model (eq. 6), :meth:`Floating.cummins`;
+* :class:`Deck`: the deck mass on the DSU spring-damper, eqs. (12), (14), (16);
+* :class:`Contact`: the LMU law, eq. (11); :class:`Andreaus` the oscillator's obstacle,
+  eqs. (7)-(9);
+* :class:`Mooring`: a heave spring-damper on the barge (linear, or with a slack band in the
+  co-simulation unit).
 
-The radiation convolution ``mu = int h(t - s) v(s) ds`` is the state-space
-model ``xi' = A xi + B v``, ``mu = C xi + D v`` (eq. 6), so the radiation force
-is ``-mu``.
+Systems: :func:`andreaus` (contact while ``x >= delta``), :func:`one_body` (barge and deck
+as one rigid body, eqs. 10-11; contact while ``z <= -gap``), :func:`two_body` (eqs. 12-16;
+contact while ``z_D <= -gap``) and :func:`free_body` (Fig. 6's transient decay). The
+co-simulation units (:mod:`floatover_fmu.models.units`) are built from the same objects.
+
+The radiation convolution ``mu = int h(t - s) v(s) ds`` is the state-space model
+``xi' = A xi + B v``, ``mu = C xi + D v`` (eq. 6), so the radiation force is ``-mu``.
 """
 
 from __future__ import annotations
@@ -24,8 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from floatover_fmu.errors import FloatoverError
-from floatover_fmu.hydro.identification import StateSpace
+from floatover_fmu.models.defaults import ANDREAUS, TABLE1
+from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.piecewise import PiecewiseLinearSystem, augment
+from floatover_fmu.statespace import StateSpace
 
 
 class ParameterError(FloatoverError, ValueError):
@@ -42,58 +48,10 @@ def check_value(name, value, *, positive=False, nonnegative=False):
         raise ParameterError(f"{name}={value!r} must be >= 0")
 
 
-@dataclass(frozen=True)
-class Forcing:
-    """Harmonic force ``amplitude sin(omega t + phase)``: [N], [rad/s], [rad]."""
-
-    amplitude: float
-    omega: float
-    phase: float = 0.0
-
-    def __post_init__(self):
-        check_value("force_amplitude", self.amplitude, nonnegative=True)
-        check_value("omega", self.omega, positive=True)
-        check_value("phase", self.phase)
-
-
-@dataclass(frozen=True)
-class Andreaus:
-    """Eqs. (7)-(9): mass [kg], stiffnesses [N/m], dampings [N s/m], obstacle delta [m]."""
-
-    mass: float = 1.0
-    k1: float = 1.0
-    k2: float = 1e3
-    b1: float = 6.2e-4
-    b2: float = 6.2
-    delta: float = 1.0
-
-    def __post_init__(self):
-        check_value("mass", self.mass, positive=True)
-        for name in ("k1", "k2", "b1", "b2"):
-            check_value(name, getattr(self, name), nonnegative=True)
-        check_value("delta", self.delta)
-
-
-def andreaus(p: Andreaus, forcing: Forcing) -> PiecewiseLinearSystem:
-    """State ``[x, v]``; contact while ``x >= delta`` (``g = delta - x``)."""
-    m = p.mass
-    free = np.array([[0.0, 1.0], [-p.k1 / m, -p.b1 / m]])
-    contact = np.array([[0.0, 1.0], [-(p.k1 + p.k2) / m, -(p.b1 + p.b2) / m]])
-    e = np.array([0.0, 1.0 / m])
-    gap_row = np.r_[-1.0, 0.0, 0.0, 0.0, p.delta]
-    return PiecewiseLinearSystem(
-        augment(free, np.zeros(2), e, forcing.amplitude, forcing.omega),
-        augment(contact, np.array([0.0, p.k2 * p.delta / m]), e, forcing.amplitude, forcing.omega),
-        gap_row,
-        forcing.omega,
-        forcing.phase,
-        names=["x", "v"],
-    )
-
-
+# -- bodies ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Floating:
-    """Table 1 quantities of a floating barge (and deck).
+    """A floating body in heave (Table 1 quantities).
 
     Attributes
     ----------
@@ -118,78 +76,43 @@ class Floating:
         check_value("added_mass_inf", self.added_mass_inf, nonnegative=True)
         check_value("k_hydrostatic", self.stiffness, nonnegative=True)
 
+    @property
+    def inertia(self) -> float:
+        """M + A33(inf) [kg]."""
+        return self.mass + self.added_mass_inf
 
-@dataclass(frozen=True)
-class Contact:
-    """LMU law of eq. (11): stiffness [N/m], damping [N s/m], initial gap [m]."""
+    def cummins(self) -> np.ndarray:
+        """Eq. (15) without external forces, as rows of ``[z, v, xi]``: ``z' = v``,
+        ``(M + A_inf) v' = -K z - (C xi + D v)``, ``xi' = A xi + B v``."""
+        rad = self.radiation
+        inertia = self.inertia
+        a = np.zeros((2 + rad.order, 2 + rad.order))
+        a[0, 1] = 1.0
+        a[1, 0] = -self.stiffness / inertia
+        a[1, 1] = -rad.D.item() / inertia
+        a[1, 2:] = -rad.C.ravel() / inertia
+        a[2:, 1] = rad.B.ravel()
+        a[2:, 2:] = rad.A
+        return a
 
-    k_lmu: float = 6.5e8
-    b_lmu: float = 0.0
-    gap: float = 0.0
-
-    def __post_init__(self):
-        check_value("k_lmu", self.k_lmu, nonnegative=True)
-        check_value("b_lmu", self.b_lmu, nonnegative=True)
-        check_value("gap", self.gap, nonnegative=True)
-
-
-def _body_block(body: Floating):
-    """Rows of ``[z, v, xi]`` for the Cummins equation without external forces."""
-    rad = body.radiation
-    r = rad.order
-    inertia = body.mass + body.added_mass_inf
-    a = np.zeros((2 + r, 2 + r))
-    a[0, 1] = 1.0
-    a[1, 0] = -body.stiffness / inertia
-    a[1, 1] = -rad.D / inertia
-    a[1, 2:] = -rad.C.ravel() / inertia
-    a[2:, 1] = rad.B.ravel()
-    a[2:, 2:] = rad.A
-    return a, inertia
+    def radiation_force(self, v, xi) -> float:
+        """``-(C xi + D v)`` [N]."""
+        rad = self.radiation
+        return float(-(rad.C.ravel() @ xi) - rad.D.item() * v)
 
 
-def free_body(body: Floating) -> PiecewiseLinearSystem:
-    """State ``[z, v, xi]``, no forcing and no contact (both modes are the same)."""
-    a, _ = _body_block(body)
-    n = a.shape[0]
-    gen = augment(a, np.zeros(n), np.zeros(n), 0.0, 1.0)
-    gap_row = np.zeros(n + 3)
-    gap_row[-1] = 1.0  # g = 1 > 0: never in contact
-    names = ["z", "v"] + [f"xi{i}" for i in range(n - 2)]
-    return PiecewiseLinearSystem(gen, gen, gap_row, 1.0, 0.0, names=names)
-
-
-def one_body(body: Floating, contact: Contact, forcing: Forcing) -> PiecewiseLinearSystem:
-    """Eqs. (10)-(11): state ``[z, v, xi]``; contact while ``z <= -gap``."""
-    a, inertia = _body_block(body)
-    n = a.shape[0]
-    e = np.zeros(n)
-    e[1] = 1.0 / inertia
-    a_c = a.copy()
-    a_c[1, 0] -= contact.k_lmu / inertia
-    a_c[1, 1] -= contact.b_lmu / inertia
-    b_c = np.zeros(n)
-    b_c[1] = -contact.k_lmu * contact.gap / inertia
-    gap_row = np.zeros(n + 3)
-    gap_row[0], gap_row[-1] = 1.0, contact.gap
-    names = ["z", "v"] + [f"xi{i}" for i in range(n - 2)]
-    return PiecewiseLinearSystem(
-        augment(a, np.zeros(n), e, forcing.amplitude, forcing.omega),
-        augment(a_c, b_c, e, forcing.amplitude, forcing.omega),
-        gap_row,
-        forcing.omega,
-        forcing.phase,
-        names=names,
-    )
+def dsu_damping(mass, k_dsu, damping_ratio) -> float:
+    """Eq. (14): ``B_DSU = 2 mu M_D sqrt(K_DSU / M_D)`` [N s/m]."""
+    return 2.0 * damping_ratio * mass * np.sqrt(k_dsu / mass)
 
 
 @dataclass(frozen=True)
 class Deck:
     """Deck on the DSUs, eqs. (12)-(14): mass [kg], k_dsu [N/m], damping ratio mu [-]."""
 
-    mass: float = 2.02e7
-    k_dsu: float = 3.97e9
-    damping_ratio: float = 0.05
+    mass: float = TABLE1["m_deck"]
+    k_dsu: float = TABLE1["k_dsu"]
+    damping_ratio: float = TABLE1["dsu_damping_ratio"]
 
     def __post_init__(self):
         check_value("m_deck", self.mass, positive=True)
@@ -198,27 +121,201 @@ class Deck:
 
     @property
     def b_dsu(self) -> float:
-        """Eq. (14): ``B_DSU = 2 mu M_D sqrt(K_DSU / M_D)`` [N s/m]."""
-        return 2.0 * self.damping_ratio * self.mass * np.sqrt(self.k_dsu / self.mass)
+        """Eq. (14) [N s/m]."""
+        return dsu_damping(self.mass, self.k_dsu, self.damping_ratio)
+
+    def force_on_barge(self, z, v, z_deck, v_deck):
+        """Eq. (16): ``F_D = -K (z - z_D) - B (v - v_D)`` [N] (arrays or floats)."""
+        return -self.k_dsu * (z - z_deck) - self.b_dsu * (v - v_deck)
+
+
+# -- contacts ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Contact:
+    """LMU law of eq. (11): stiffness [N/m], damping [N s/m], initial gap [m].
+
+    Contact while ``z + gap < 0`` (or at 0 while closing); the mating force on the impacting
+    body is then ``-k (z + gap) - b v``, zero otherwise.
+    """
+
+    k_lmu: float = TABLE1["k_lmu"]
+    b_lmu: float = TABLE1["b_lmu"]
+    gap: float = TABLE1["gap"]
+
+    def __post_init__(self):
+        check_value("k_lmu", self.k_lmu, nonnegative=True)
+        check_value("b_lmu", self.b_lmu, nonnegative=True)
+        check_value("gap", self.gap, nonnegative=True)
+
+    def in_contact(self, z, v) -> bool:
+        g = z + self.gap
+        return bool(g < 0 or (g == 0 and v < 0))
+
+    def penetration(self, z):
+        """Depth below the receptor [m] (positive in contact)."""
+        return -(z + self.gap)
+
+    def force(self, z, v, contact=None):
+        """Eq. (11) [N]; ``contact`` (a bool array) says where it acts (default: from z, v)."""
+        if contact is None:
+            return (
+                float(-self.k_lmu * (z + self.gap) - self.b_lmu * v)
+                if self.in_contact(z, v)
+                else 0.0
+            )
+        return np.where(contact, self.k_lmu * self.penetration(z) - self.b_lmu * v, 0.0)
+
+    def rows(self, n, z_index):
+        """The force and the penetration as ``row . x + offset`` of an n-state (for the
+        exact per-contact maxima): ``(force_row, depth_row, (force_offset, depth_offset))``."""
+        force, depth = np.zeros(n), np.zeros(n)
+        depth[z_index] = -1.0
+        force[z_index], force[z_index + 1] = -self.k_lmu, -self.b_lmu
+        return force, depth, (-self.k_lmu * self.gap, -self.gap)
+
+
+@dataclass(frozen=True)
+class Andreaus:
+    """Eqs. (7)-(9): mass [kg], stiffnesses [N/m], dampings [N s/m], obstacle delta [m].
+
+    Contact while ``x >= delta``; the obstacle's force is then ``-k2 (x - delta) - b2 v``."""
+
+    mass: float = ANDREAUS["mass"]
+    k1: float = ANDREAUS["k1"]
+    k2: float = ANDREAUS["k2"]
+    b1: float = ANDREAUS["b1"]
+    b2: float = ANDREAUS["b2"]
+    delta: float = ANDREAUS["delta"]
+
+    def __post_init__(self):
+        check_value("mass", self.mass, positive=True)
+        for name in ("k1", "k2", "b1", "b2"):
+            check_value(name, getattr(self, name), nonnegative=True)
+        check_value("delta", self.delta)
+
+    def penetration(self, x):
+        return x - self.delta
+
+    def force(self, x, v, contact):
+        """Eq. (9)'s contact part [N] where ``contact``, else 0."""
+        return np.where(contact, -self.k2 * self.penetration(x) - self.b2 * v, 0.0)
+
+    def rows(self, n, z_index):
+        force, depth = np.zeros(n), np.zeros(n)
+        depth[z_index] = 1.0
+        force[z_index], force[z_index + 1] = -self.k2, -self.b2
+        return force, depth, (self.k2 * self.delta, -self.delta)
+
+
+# -- loads -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Mooring:
+    """Heave mooring ``-k z - c v`` [N/m, N s/m]; with ``slack > 0`` a taut line acting only
+    when ``|z| > slack`` (``-k (z - sign(z) slack) - c v``; the co-simulation unit only:
+    it is not piecewise linear on one switching surface)."""
+
+    stiffness: float = 0.0
+    damping: float = 0.0
+    slack: float = 0.0
+
+    def __post_init__(self):
+        check_value("k_mooring", self.stiffness, nonnegative=True)
+        check_value("c_mooring", self.damping, nonnegative=True)
+        check_value("slack", self.slack, nonnegative=True)
+
+    def force(self, z, v) -> float:
+        if self.slack > 0:
+            if abs(z) <= self.slack:
+                return float(-self.damping * v) if self.damping else 0.0
+            return float(-self.stiffness * (z - np.sign(z) * self.slack) - self.damping * v)
+        return float(-self.stiffness * z - self.damping * v)
+
+
+# -- systems -----------------------------------------------------------------------------
+def _gap_row(n, excitation, index, sign, offset):
+    row = np.zeros(n + excitation.n_states)
+    row[index], row[-1] = sign, offset
+    return row
+
+
+def andreaus(p: Andreaus, excitation: WaveExcitation) -> PiecewiseLinearSystem:
+    """State ``[x, v]``; contact while ``x >= delta`` (``g = delta - x``)."""
+    m = p.mass
+    free = np.array([[0.0, 1.0], [-p.k1 / m, -p.b1 / m]])
+    contact = np.array([[0.0, 1.0], [-(p.k1 + p.k2) / m, -(p.b1 + p.b2) / m]])
+    e = np.array([0.0, 1.0 / m])
+    return PiecewiseLinearSystem(
+        augment(free, np.zeros(2), e, excitation),
+        augment(contact, np.array([0.0, p.k2 * p.delta / m]), e, excitation),
+        _gap_row(2, excitation, 0, -1.0, p.delta),
+        excitation,
+        names=["x", "v"],
+    )
+
+
+def _names(body_states):
+    return ["z", "v"] + [f"xi{i}" for i in range(body_states - 2)]
+
+
+def free_body(body: Floating) -> PiecewiseLinearSystem:
+    """State ``[z, v, xi]``, no forcing and no contact (both modes are the same)."""
+    a = body.cummins()
+    n = a.shape[0]
+    calm = WaveExcitation.none()
+    gen = augment(a, np.zeros(n), np.zeros(n), calm)
+    gap_row = _gap_row(n, calm, 0, 0.0, 1.0)  # g = 1 > 0: never in contact
+    return PiecewiseLinearSystem(gen, gen, gap_row, calm, names=_names(n))
+
+
+def _with_contact(a, row, contact: Contact, mass):
+    """A mode matrix and constant with the LMU acting on the body whose velocity row is
+    ``row`` (its heave is ``row - 1``), eq. (11) / eq. (13)."""
+    n = a.shape[0]
+    a_c = a.copy()
+    a_c[row, row - 1] -= contact.k_lmu / mass
+    a_c[row, row] -= contact.b_lmu / mass
+    b_c = np.zeros(n)
+    b_c[row] = -contact.k_lmu * contact.gap / mass
+    return a_c, b_c
+
+
+def one_body(body: Floating, contact: Contact, excitation: WaveExcitation) -> PiecewiseLinearSystem:
+    """Eqs. (10)-(11): state ``[z, v, xi]``; contact while ``z <= -gap``."""
+    a = body.cummins()
+    n = a.shape[0]
+    e = np.zeros(n)
+    e[1] = 1.0 / body.inertia
+    a_c, b_c = _with_contact(a, 1, contact, body.inertia)
+    return PiecewiseLinearSystem(
+        augment(a, np.zeros(n), e, excitation),
+        augment(a_c, b_c, e, excitation),
+        _gap_row(n, excitation, 0, 1.0, contact.gap),
+        excitation,
+        names=_names(n),
+    )
 
 
 def two_body(
     barge: Floating,
     deck: Deck,
     contact: Contact,
-    forcing: Forcing,
+    excitation: WaveExcitation,
     *,
-    mooring: tuple[float, float] = (0.0, 0.0),
+    mooring: Mooring | None = None,
 ) -> PiecewiseLinearSystem:
     """Eqs. (12)-(16): state ``[z, v, xi, z_D, v_D]``; contact while ``z_D <= -gap``.
 
-    ``mooring = (k, c)`` adds a linear heave mooring ``-k z - c v`` on the barge [N/m, N s/m].
+    A linear ``mooring`` adds ``-k z - c v`` on the barge.
     """
-    a_b, inertia = _body_block(barge)
+    a_b = barge.cummins()
+    inertia = barge.inertia
     nb = a_b.shape[0]
     n = nb + 2
     iz, iv = nb, nb + 1
     k, c, md = deck.k_dsu, deck.b_dsu, deck.mass
+    mooring = mooring or Mooring()
+    if mooring.slack:
+        raise ParameterError("a slack mooring has no monolithic model; use the Mooring unit")
     a = np.zeros((n, n))
     a[:nb, :nb] = a_b
     # barge: F_D = -K (z - z_D) - B (v - v_D), eq. (16)
@@ -226,29 +323,21 @@ def two_body(
     a[1, 1] -= c / inertia
     a[1, iz] += k / inertia
     a[1, iv] += c / inertia
-    a[1, 0] -= mooring[0] / inertia
-    a[1, 1] -= mooring[1] / inertia
+    a[1, 0] -= mooring.stiffness / inertia
+    a[1, 1] -= mooring.damping / inertia
     # deck, eq. (12)
     a[iz, iv] = 1.0
     a[iv, iz] = -k / md
     a[iv, iv] = -c / md
     a[iv, 0] = k / md
     a[iv, 1] = c / md
-    a_c = a.copy()  # eq. (13)
-    a_c[iv, iz] -= contact.k_lmu / md
-    a_c[iv, iv] -= contact.b_lmu / md
-    b_c = np.zeros(n)
-    b_c[iv] = -contact.k_lmu * contact.gap / md
+    a_c, b_c = _with_contact(a, iv, contact, md)  # eq. (13)
     e = np.zeros(n)
     e[1] = 1.0 / inertia
-    gap_row = np.zeros(n + 3)
-    gap_row[iz], gap_row[-1] = 1.0, contact.gap
-    names = ["z", "v"] + [f"xi{i}" for i in range(nb - 2)] + ["z_deck", "v_deck"]
     return PiecewiseLinearSystem(
-        augment(a, np.zeros(n), e, forcing.amplitude, forcing.omega),
-        augment(a_c, b_c, e, forcing.amplitude, forcing.omega),
-        gap_row,
-        forcing.omega,
-        forcing.phase,
-        names=names,
+        augment(a, np.zeros(n), e, excitation),
+        augment(a_c, b_c, e, excitation),
+        _gap_row(n, excitation, iz, 1.0, contact.gap),
+        excitation,
+        names=_names(nb) + ["z_deck", "v_deck"],
     )

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from floatover_fmu.hydro.identification import StateSpace
+from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.piecewise import augment
 
 _CACHE_SIZE = 64
@@ -94,60 +94,39 @@ class _HermiteStepper:
 
 
 class BargeUnit:
-    """Cummins heave (eq. 15) with the radiation state-space model and a regular wave.
+    """Cummins heave (eq. 15) of a :class:`~floatover_fmu.models.systems.Floating` body with
+    its radiation state-space model, under a wave excitation.
 
-    State ``[z, v, xi, c, s, 1]``; inputs (N): the external heave forces (deck/DSU
-    and mooring), summed.
+    State ``[z, v, xi, forcing states]``; inputs (N): the external heave forces
+    (deck/DSU and mooring), summed.
 
     Parameters
     ----------
-    mass, added_mass_inf, stiffness : float
-        Rigid mass [kg], A33(inf) [kg], K33 [N/m].
-    radiation : StateSpace
-        Eq. (6) model of the convolution.
-    force_amplitude, omega, phase : float
-        Wave force ``f sin(omega t + phase)`` [N], [rad/s], [rad].
+    body : Floating
+        Mass, A33(inf), K33 and radiation model.
+    excitation : WaveExcitation
+        The wave force.
     z0, v0 : float
         Initial heave [m] and velocity [m/s].
     """
 
     n_inputs = 2
 
-    def __init__(
-        self,
-        mass,
-        added_mass_inf,
-        stiffness,
-        radiation: StateSpace,
-        force_amplitude,
-        omega,
-        phase=0.0,
-        z0=0.0,
-        v0=0.0,
-        t0=0.0,
-    ):
-        r = radiation.order
-        n = 2 + r
-        inertia = mass + added_mass_inf
-        a = np.zeros((n, n))
-        a[0, 1] = 1.0
-        a[1, 0] = -stiffness / inertia
-        a[1, 1] = -radiation.D / inertia
-        a[1, 2:] = -radiation.C.ravel() / inertia
-        a[2:, 1] = radiation.B.ravel()
-        a[2:, 2:] = radiation.A
+    def __init__(self, body, excitation, z0=0.0, v0=0.0, t0=0.0):
+        a = body.cummins()
+        n = a.shape[0]
         e_force = np.zeros(n)
-        e_force[1] = 1.0 / inertia
-        m = augment(a, np.zeros(n), e_force, force_amplitude, omega)
-        e = np.zeros((n + 3, self.n_inputs))
-        e[1, :] = 1.0 / inertia
+        e_force[1] = 1.0 / body.inertia
+        m = augment(a, np.zeros(n), e_force, excitation)
+        e = np.zeros((m.shape[0], self.n_inputs))
+        e[1, :] = 1.0 / body.inertia
         self.stepper = _LinearStepper(m, e)
-        self.radiation, self.n = radiation, n
-        self.force_amplitude, self.omega, self.phase = force_amplitude, omega, phase
+        self.body, self.excitation, self.n = body, excitation, n
+        self._force_row = excitation.coefficients()
         self.time = float(t0)
-        self.state = np.zeros(n + 3)
+        self.state = np.zeros(m.shape[0])
         self.state[0], self.state[1] = z0, v0
-        self.state[n:] = [np.cos(omega * t0 + phase), np.sin(omega * t0 + phase), 1.0]
+        self.state[n:] = excitation.states(t0)
 
     def snapshot(self):
         return self.state.copy(), self.time
@@ -171,19 +150,20 @@ class BargeUnit:
     @property
     def radiation_force(self) -> float:
         """``-(C xi + D v)`` [N]."""
-        rad = self.radiation
-        return float(-(rad.C.ravel() @ self.state[2 : self.n]) - rad.D * self.state[1])
+        return self.body.radiation_force(self.state[1], self.state[2 : self.n])
 
     @property
     def excitation_force(self) -> float:
-        return float(self.force_amplitude * self.state[self.n + 1])
+        """The wave force [N]."""
+        return float(self._force_row @ self.state[self.n :])
 
 
 class DeckUnit:
-    """Deck on the DSU spring-damper with the LMU below it, eqs. (12)-(14).
+    """Deck on the DSU spring-damper with the LMU below it, eqs. (12)-(14), from the
+    :class:`~floatover_fmu.models.systems.Deck` and
+    :class:`~floatover_fmu.models.systems.Contact` objects.
 
-    State ``[z_D, v_D, c, s, 1]`` (the harmonic states are unused and kept for a
-    uniform layout); inputs: the barge's heave z3 [m] and velocity v3 [m/s]. The
+    State ``[z_D, v_D, 1]``; inputs: the barge's heave z3 [m] and velocity v3 [m/s]. The
     contact mode is chosen at the start of each step from the gap ``z_D + gap``
     (contact while < 0, or at 0 while closing) and held over the step: the master
     finds the crossings from the ``gap`` output and lands steps on them.
@@ -196,20 +176,22 @@ class DeckUnit:
 
     n_inputs = 2
 
-    def __init__(self, mass, k_dsu, b_dsu, k_lmu, b_lmu, gap, z0=0.0, v0=0.0, t0=0.0):
-        self.mass, self.k_dsu, self.b_dsu = mass, k_dsu, b_dsu
-        self.k_lmu, self.b_lmu, self.gap = k_lmu, b_lmu, gap
+    def __init__(self, deck, contact, z0=0.0, v0=0.0, t0=0.0):
+        self.deck, self.contact = deck, contact
+        mass, k_dsu, b_dsu = deck.mass, deck.k_dsu, deck.b_dsu
         a = np.array([[0.0, 1.0], [-k_dsu / mass, -b_dsu / mass]])
-        e = np.zeros((5, 2))
+        calm = WaveExcitation.none()
+        e = np.zeros((2 + calm.n_states, 2))
         e[1] = [k_dsu / mass, b_dsu / mass]
-        free = augment(a, np.zeros(2), np.zeros(2), 0.0, 1.0)
+        free = augment(a, np.zeros(2), np.zeros(2), calm)
         a_c = a.copy()
-        a_c[1] -= [k_lmu / mass, b_lmu / mass]
-        contact = augment(a_c, np.array([0.0, -k_lmu * gap / mass]), np.zeros(2), 0.0, 1.0)
-        self.steppers = (_LinearStepper(free, e), _LinearStepper(contact, e))
-        self.hermite = (_HermiteStepper(free, e), _HermiteStepper(contact, e))
+        a_c[1] -= [contact.k_lmu / mass, contact.b_lmu / mass]
+        b_c = np.array([0.0, -contact.k_lmu * contact.gap / mass])
+        contact_mode = augment(a_c, b_c, np.zeros(2), calm)
+        self.steppers = (_LinearStepper(free, e), _LinearStepper(contact_mode, e))
+        self.hermite = (_HermiteStepper(free, e), _HermiteStepper(contact_mode, e))
         self.time = float(t0)
-        self.state = np.array([z0, v0, 1.0, 0.0, 1.0])
+        self.state = np.r_[z0, v0, calm.states(t0)]
 
     def snapshot(self):
         return self.state.copy(), self.time
@@ -219,8 +201,7 @@ class DeckUnit:
 
     @property
     def in_contact(self) -> bool:
-        g = self.state[0] + self.gap
-        return bool(g < 0 or (g == 0 and self.state[1] < 0))
+        return self.contact.in_contact(self.state[0], self.state[1])
 
     def step(self, h, u0, du):
         mode = 1 if self.in_contact else 0
@@ -233,28 +214,9 @@ class DeckUnit:
 
     def dsu_force(self, z3, v3) -> float:
         """Force of the DSUs on a barge at heave z3 [m], velocity v3 [m/s], eq. (16) [N]."""
-        return float(-self.k_dsu * (z3 - self.state[0]) - self.b_dsu * (v3 - self.state[1]))
+        return float(self.deck.force_on_barge(z3, v3, self.state[0], self.state[1]))
 
     @property
     def lmu_force(self) -> float:
         """Eq. (13)'s right side while in contact, else 0 [N]."""
-        if not self.in_contact:
-            return 0.0
-        return float(-self.k_lmu * (self.state[0] + self.gap) - self.b_lmu * self.state[1])
-
-
-def lmu_force(z, v, k_lmu, b_lmu, gap) -> float:
-    """Eq. (11): mating force on a carrier at heave z [m], velocity v [m/s] [N]."""
-    if z + gap < 0 or (z + gap == 0 and v < 0):
-        return float(-k_lmu * (z + gap) - b_lmu * v)
-    return 0.0
-
-
-def mooring_force(z, v, stiffness, damping, slack=0.0) -> float:
-    """Heave mooring: ``-k z - c v``, or with ``slack > 0`` a taut line that acts only
-    when ``|z| > slack`` (``-k (z - sign(z) slack)``) [N]."""
-    if slack > 0:
-        if abs(z) <= slack:
-            return float(-damping * v) if damping else 0.0
-        return float(-stiffness * (z - np.sign(z) * slack) - damping * v)
-    return float(-stiffness * z - damping * v)
+        return self.contact.force(self.state[0], self.state[1])

@@ -53,8 +53,13 @@ class StateFormatError(ValueError):
     """A serialized FMU state is not one this FMU wrote."""
 
 
-class Stateless:
-    """The unit of a slave with nothing to integrate (an algebraic force law)."""
+class Law:
+    """The unit of a slave with nothing to integrate: an algebraic force law (a
+    :class:`~floatover_fmu.models.systems.Contact` or
+    :class:`~floatover_fmu.models.systems.Mooring`), evaluated on the current inputs."""
+
+    def __init__(self, law):
+        self.force = law.force
 
     def snapshot(self):
         return None
@@ -82,7 +87,7 @@ class UnitSlave(Fmi2Slave):
 
     # -- registration -------------------------------------------------------------------
     def _register(self, kind, name, description, **kwargs):
-        unit = unit_of(description)
+        unit = unit_of(description) if kind is Real else None
         if unit is not None:
             self._units[name] = unit
         self.register_variable(kind(name, description=description, **kwargs))

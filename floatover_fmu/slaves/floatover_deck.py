@@ -1,9 +1,10 @@
 """Deck: deck mass on the DSU spring-damper with the LMU contact below it."""
 
-import math
-
 from pythonfmu.default_experiment import DefaultExperiment
 
+from floatover_fmu.models.defaults import TABLE1
+from floatover_fmu.models.systems import Contact
+from floatover_fmu.models.systems import Deck as DeckBody
 from floatover_fmu.models.units import DeckUnit
 from floatover_fmu.slaves.base import UnitSlave
 
@@ -16,12 +17,16 @@ class Deck(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("m_deck", 2.02e7, "deck mass M_D [kg]", positive=True)
-        self.parameter("k_dsu", 3.97e9, "DSU stiffness K_DSU [N/m]", positive=True)
-        self.parameter("dsu_damping_ratio", 0.05, "mu of eq. (14) [-]", nonnegative=True)
-        self.parameter("k_lmu", 6.5e8, "LMU stiffness K_LMU [N/m]", nonnegative=True)
-        self.parameter("b_lmu", 0.0, "LMU damping B_LMU [N s/m]", nonnegative=True)
-        self.parameter("gap", 0.0, "initial gap g between cone and receptor [m]", nonnegative=True)
+        self.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
+        self.parameter("k_dsu", TABLE1["k_dsu"], "DSU stiffness K_DSU [N/m]", positive=True)
+        self.parameter(
+            "dsu_damping_ratio", TABLE1["dsu_damping_ratio"], "mu of eq. (14) [-]", nonnegative=True
+        )
+        self.parameter("k_lmu", TABLE1["k_lmu"], "LMU stiffness K_LMU [N/m]", nonnegative=True)
+        self.parameter("b_lmu", TABLE1["b_lmu"], "LMU damping B_LMU [N s/m]", nonnegative=True)
+        self.parameter(
+            "gap", TABLE1["gap"], "initial gap g between cone and receptor [m]", nonnegative=True
+        )
         self.parameter("z0", 0.0, "initial deck heave [m]")
         self.parameter("v0", 0.0, "initial deck velocity [m/s]")
         self.input("z_barge", 0.0, "barge heave [m]")
@@ -51,10 +56,9 @@ class Deck(UnitSlave):
         )
 
     def build_unit(self, t0):
-        b_dsu = 2 * self.dsu_damping_ratio * self.m_deck * math.sqrt(self.k_dsu / self.m_deck)
-        return DeckUnit(
-            self.m_deck, self.k_dsu, b_dsu, self.k_lmu, self.b_lmu, self.gap, self.z0, self.v0, t0
-        )
+        deck = DeckBody(self.m_deck, self.k_dsu, self.dsu_damping_ratio)
+        contact = Contact(self.k_lmu, self.b_lmu, self.gap)
+        return DeckUnit(deck, contact, self.z0, self.v0, t0)
 
     def do_step(self, current_time, step_size):
         self.unit.step(step_size, (self.z_barge, self.v_barge), (self.dz_barge, self.dv_barge))

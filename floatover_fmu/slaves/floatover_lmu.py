@@ -2,8 +2,9 @@
 
 from pythonfmu.default_experiment import DefaultExperiment
 
-from floatover_fmu.models.units import lmu_force
-from floatover_fmu.slaves.base import Stateless, UnitSlave
+from floatover_fmu.models.defaults import TABLE1
+from floatover_fmu.models.systems import Contact
+from floatover_fmu.slaves.base import Law, UnitSlave
 
 
 class LMUContact(UnitSlave):
@@ -14,9 +15,9 @@ class LMUContact(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("k_lmu", 6.5e8, "LMU stiffness K_LMU [N/m]", nonnegative=True)
-        self.parameter("b_lmu", 0.0, "LMU damping B_LMU [N s/m]", nonnegative=True)
-        self.parameter("gap", 0.0, "initial gap g [m]", nonnegative=True)
+        self.parameter("k_lmu", TABLE1["k_lmu"], "LMU stiffness K_LMU [N/m]", nonnegative=True)
+        self.parameter("b_lmu", TABLE1["b_lmu"], "LMU damping B_LMU [N s/m]", nonnegative=True)
+        self.parameter("gap", TABLE1["gap"], "initial gap g [m]", nonnegative=True)
         self.input("z_carrier", 0.0, "carrier heave [m]")
         self.input("v_carrier", 0.0, "carrier heave velocity [m/s]")
         self.output(
@@ -39,10 +40,10 @@ class LMUContact(UnitSlave):
         )
 
     def _force(self):
-        return lmu_force(self.z_carrier, self.v_carrier, self.k_lmu, self.b_lmu, self.gap)
+        return self.unit.force(self.z_carrier, self.v_carrier)
 
     def build_unit(self, t0):
-        return Stateless()
+        return Law(Contact(self.k_lmu, self.b_lmu, self.gap))
 
     def do_step(self, current_time, step_size):
         return True

@@ -2,8 +2,9 @@
 
 from pythonfmu.default_experiment import DefaultExperiment
 
-from floatover_fmu.models.units import mooring_force
-from floatover_fmu.slaves.base import Stateless, UnitSlave
+from floatover_fmu.models.defaults import MOORING
+from floatover_fmu.models.systems import Mooring as MooringLaw
+from floatover_fmu.slaves.base import Law, UnitSlave
 
 
 class Mooring(UnitSlave):
@@ -14,20 +15,27 @@ class Mooring(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("k_mooring", 1e6, "mooring heave stiffness [N/m]", nonnegative=True)
-        self.parameter("c_mooring", 0.0, "mooring heave damping [N s/m]", nonnegative=True)
         self.parameter(
-            "slack", 0.0, "half-width of the slack band [m]; 0: linear", nonnegative=True
+            "k_mooring", MOORING["k_mooring"], "mooring heave stiffness [N/m]", nonnegative=True
+        )
+        self.parameter(
+            "c_mooring", MOORING["c_mooring"], "mooring heave damping [N s/m]", nonnegative=True
+        )
+        self.parameter(
+            "slack",
+            MOORING["slack"],
+            "half-width of the slack band [m]; 0: linear",
+            nonnegative=True,
         )
         self.input("z", 0.0, "barge heave [m]")
         self.input("v", 0.0, "barge heave velocity [m/s]")
         self.output("F_mooring", "mooring force on the barge [N]", self._force, ("z", "v"))
 
     def _force(self):
-        return mooring_force(self.z, self.v, self.k_mooring, self.c_mooring, self.slack)
+        return self.unit.force(self.z, self.v)
 
     def build_unit(self, t0):
-        return Stateless()
+        return Law(MooringLaw(self.k_mooring, self.c_mooring, self.slack))
 
     def do_step(self, current_time, step_size):
         return True

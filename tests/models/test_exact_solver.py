@@ -5,6 +5,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from floatover_fmu.models import systems
+from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.reference import build_system, run_reference
 
 
@@ -14,7 +15,7 @@ def test_undamped_andreaus_conserves_energy():
     each contact to 1e-9 s, where the energy is continuous, so the drift over 1000 contacts
     stays at round-off; 1e-9 relative is the issue's bound."""
     p = systems.Andreaus(b1=0.0, b2=0.0)
-    system = systems.andreaus(p, systems.Forcing(0.0, 1.0))
+    system = systems.andreaus(p, WaveExcitation.harmonic_force(0.0, 1.0))
     traj = system.simulate([2.0, 0.0], 1700.0, 0.05)
     assert len(traj.events) >= 1000
     x, v = traj.x[:, 0], traj.x[:, 1]
@@ -31,7 +32,7 @@ def test_free_oscillation_closed_form():
     solver matches it to round-off at a step of a third of the natural period."""
     m, k, c, f, w = 2.0, 8.0, 0.4, 1.5, 1.3
     p = systems.Andreaus(mass=m, k1=k, b1=c, k2=0.0, b2=0.0, delta=1e9)
-    traj = systems.andreaus(p, systems.Forcing(f, w)).simulate([0.3, -0.2], 60.0, 0.7)
+    traj = systems.andreaus(p, WaveExcitation.harmonic_force(f, w)).simulate([0.3, -0.2], 60.0, 0.7)
     # particular solution X sin(wt - phi) plus the homogeneous part fitted to x0, v0
     zeta, wn = c / (2 * np.sqrt(k * m)), np.sqrt(k / m)
     wd = wn * np.sqrt(1 - zeta**2)
@@ -47,19 +48,23 @@ def test_free_oscillation_closed_form():
 
 
 def _rhs_factory(system):
-    a_free, a_contact = (g[:-3, :-3] for g in system.generators)
-    f_free, f_contact = (g[:-3, -2] for g in system.generators)
-    c_free, c_contact = (g[:-3, -1] for g in system.generators)
-    row, const = system.gap_row[:-3], system.gap_row[-1]
+    """The right-hand side of each mode with the wave force from the excitation's own
+    cos/sin (not the solver's forcing states)."""
+    n, exc = system.n, system.excitation
+    a = [system.physical(m) for m in (0, 1)]
+    forcing = [g[:n, n:-1] for g in system.generators]
+    const = [g[:n, -1] for g in system.generators]
+    row, offset = system.gap_row[:n], system.gap_row[-1]
 
     def rhs(t, x, contact):
-        s = np.sin(system.omega * t + system.phase)
-        if contact:
-            return a_contact @ x + f_contact * s + c_contact
-        return a_free @ x + f_free * s + c_free
+        m = 1 if contact else 0
+        wt = exc.omega * t + exc.phase
+        harmonic = np.empty(2 * exc.n_components)
+        harmonic[0::2], harmonic[1::2] = np.cos(wt), np.sin(wt)
+        return a[m] @ x + forcing[m] @ harmonic + const[m]
 
     def gap(t, x, contact=None):
-        return row @ x + const
+        return row @ x + offset
 
     return rhs, gap
 

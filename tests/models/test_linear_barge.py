@@ -5,7 +5,8 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 from floatover_fmu.hydro import load_database
-from floatover_fmu.models.reference import TABLE1, run_reference
+from floatover_fmu.models.defaults import TABLE1
+from floatover_fmu.models.reference import run_reference
 
 
 @pytest.mark.parametrize("period", [5.0, 10.0, 15.0, 20.0])

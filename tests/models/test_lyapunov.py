@@ -3,11 +3,12 @@
 import numpy as np
 
 from floatover_fmu.models import systems
+from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.lyapunov import largest_lyapunov
 
 
 def _estimate(omega, x0):
-    system = systems.andreaus(systems.Andreaus(), systems.Forcing(1.4881, omega))
+    system = systems.andreaus(systems.Andreaus(), WaveExcitation.harmonic_force(1.4881, omega))
     period = 2 * np.pi / omega
     return largest_lyapunov(system, x0, period, period / 64, periods=300, transient=300)
 

@@ -1,0 +1,41 @@
+"""From inputs to model objects: the one place a scenario's numbers become a body, a wave,
+a deck and a contact. The monolithic run (:mod:`floatover_fmu.models.reference`) and the
+FMUs (:mod:`floatover_fmu.slaves`) both build their models here.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from floatover_fmu.hydro import fit_radiation, load_database
+from floatover_fmu.models.excitation import WaveExcitation, excitation_per_unit_amplitude
+from floatover_fmu.models.systems import Floating
+
+
+@functools.lru_cache(maxsize=16)
+def radiation(hydro, order=None, cutoff=None):
+    """``(database, fit)`` of a hydro database and fit options, kept in this process."""
+    db = load_database(hydro)
+    return db, fit_radiation(db, order=order, cutoff=cutoff)
+
+
+def floating(db, fit, mass, added_mass_inf=None, k_hydrostatic=None) -> Floating:
+    """The floating body: A33(inf) and K33 from the fit and the database unless given."""
+    a_inf = fit.report.A_inf if added_mass_inf is None else float(added_mass_inf)
+    k33 = db.hydrostatic_stiffness if k_hydrostatic is None else float(k_hydrostatic)
+    return Floating(float(mass), float(a_inf), float(k33), fit.model)
+
+
+def wave(db, *, omega, wave_height=0.0, wave_phase=0.0, force_amplitude=None, components=()):
+    """The wave excitation: components on the database's body when given, else the paper's
+    regular wave (``force_amplitude sin(omega t + wave_phase)``, with the force amplitude
+    ``|X(omega)| H / 2`` unless given)."""
+    if components:
+        w, a, p = (np.array(c, float) for c in zip(*components, strict=True))
+        return WaveExcitation.from_database(db, w, a, p)
+    if force_amplitude is not None:
+        return WaveExcitation.harmonic_force(float(force_amplitude), omega, wave_phase)
+    magnitude, _ = excitation_per_unit_amplitude(db, omega)
+    return WaveExcitation.regular(float(wave_height), omega, wave_phase, float(magnitude))

@@ -1,0 +1,43 @@
+"""One scenario, run: the single entry the command line and the batch both use."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from floatover_fmu.models.scenario import Scenario
+from orchestrator.algorithm import DEFAULT_TOLERANCE
+
+
+def run_scenario(
+    scenario,
+    *,
+    mode="monolithic",
+    tolerance=DEFAULT_TOLERANCE,
+    lyapunov=False,
+    steps_per_period=64,
+):
+    """Run a scenario (a :class:`~floatover_fmu.models.scenario.Scenario` or a validated CSV
+    row) with the exact monolithic solver or as a co-simulation of the FMUs; return the
+    Recording and its summary (:func:`orchestrator.results.summarize`).
+
+    ``lyapunov`` adds the largest Lyapunov exponent (monolithic only)."""
+    from orchestrator.results import summarize
+
+    sc = Scenario.from_row(scenario)
+    if mode == "coupled":
+        from orchestrator.coupled import run_coupled
+
+        rec = run_coupled(sc, tolerance=tolerance)
+        return rec, summarize(rec, sc.scenario_id)
+    from floatover_fmu.models.reference import build_system, run_reference
+
+    rec = run_reference(sc, steps_per_period=steps_per_period)
+    lam = None
+    if lyapunov:
+        from floatover_fmu.models.lyapunov import largest_lyapunov
+
+        system, period, _ = build_system(sc)
+        x0 = np.zeros(system.n)
+        x0[0], x0[1] = sc.z0, sc.v0
+        lam = largest_lyapunov(system, x0, period, rec.meta["step"], transient=sc.transient_periods)
+    return rec, summarize(rec, sc.scenario_id, lyapunov=lam)
