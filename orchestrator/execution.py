@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from orchestrator.algorithm import NS, Coupling, EventLocatingAlgorithm
+from orchestrator.algorithm import NS, EventLocatingAlgorithm
+from orchestrator.coupling import Coupling
 from orchestrator.slave import Slave, UnitError
 from orchestrator.system import System
 

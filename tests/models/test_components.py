@@ -60,7 +60,6 @@ def test_two_components_with_contact_against_solve_ivp():
     see the same impacts, at the same times to 1e-6 s, with the same peak LMU force to
     1e-6 relative (the issue's acceptance)."""
     from scipy.integrate import solve_ivp
-
     from test_exact_solver import _rhs_factory  # the same independent right-hand side
 
     system, period, _ = build_system(_scenario(COMPONENTS))
@@ -85,7 +84,9 @@ def test_two_components_with_contact_against_solve_ivp():
     t_exact = np.array([e.t for e in traj.events])
     np.testing.assert_allclose(t_exact, [e[0] for e in events], rtol=0, atol=1e-6)
     k_lmu = 6.5e8
-    for (ta, xa, _), (tb, _, _), e in zip(events[0::2], events[1::2], traj.events[0::2], strict=False):
+    for (ta, xa, _), (tb, _, _), e in zip(
+        events[0::2], events[1::2], traj.events[0::2], strict=False
+    ):
         fine = np.linspace(ta, tb, 400)
         ref = solve_ivp(rhs, (ta, tb), xa, t_eval=fine, args=(True,), **opts)
         sub = system.simulate(e.state, tb, (tb - ta) / 399, t0=e.t)

@@ -1,0 +1,312 @@
+"""Resolved connections of a co-simulation: where each coupling signal comes from and goes
+to, and the reads and writes that move them, as plans with names.
+
+The master algorithms (:mod:`orchestrator.algorithm`) step the units; this module only
+reads, writes and orders them. No physics.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from floatover_fmu.errors import FloatoverError
+from orchestrator.slave import Port, Slave, StepResult
+
+
+class CapabilityError(FloatoverError, ValueError):
+    """A unit lacks a capability the algorithm needs (a flag of its model description)."""
+
+
+class Write(NamedTuple):
+    """The inputs of one unit set in one call: link indices of the values, of the rates
+    (``d<name>`` inputs), and the port."""
+
+    values: list
+    rates: list
+    port: Port
+
+
+class EndValues(NamedTuple):
+    """The value inputs alone (no rates) of a unit whose outputs feed through."""
+
+    links: list
+    port: Port
+
+
+class Read(NamedTuple):
+    """What is read from one unit in one call: its slice ``[lo, hi)`` of
+    :attr:`Coupling.values`, the port, and ``(link, position)`` of each coupling source
+    in the read."""
+
+    lo: int
+    hi: int
+    port: Port
+    sources: list
+
+
+class SweepStep(NamedTuple):
+    """One unit's part of a Gauss-Seidel pass: write its inputs, step, read it."""
+
+    slave: Slave
+    write: Write | None
+    end_values: EndValues | None
+    read: Read | None
+
+
+class FeedthroughPlan(NamedTuple):
+    """Units read as they are, then units whose outputs feed through, in dependency order."""
+
+    free: list
+    ordered: list
+
+
+class Coupling:
+    """Resolved connections: where each coupling signal comes from and goes to.
+
+    After every step each unit is read once, in one call, for everything the master
+    needs from it (coupling sources, gap indicators and their rates). Outputs that feed
+    inputs through (the ``dependencies`` of the model description's ``ModelStructure``;
+    an output without that attribute may depend on every input) are read only after
+    their unit's inputs were set to the values at the end of the step, units in the
+    order of their feedthrough. Where that order has a cycle (an algebraic loop), values
+    are passed around until they stop changing.
+    """
+
+    def __init__(self, system, slaves):
+        self.slaves = slaves
+        self.names = list(slaves)
+        self.links = [
+            (c.start_element, c.start_connector, c.end_element, c.end_connector)
+            for c in system.connections
+        ]
+        self.n = len(self.links)
+        for a, x, b, y in self.links:
+            if "String" in (slaves[a].key(x)[0], slaves[b].key(y)[0]):
+                raise CapabilityError(
+                    f"connection {a}.{x} -> {b}.{y}: String connections are not supported "
+                    "(the master's coupling signals are numbers)"
+                )
+        # units with a gap indicator, and whether they have its rate too
+        self.gaps = [
+            (name, "gap_rate" in s.variables)
+            for name, s in slaves.items()
+            if "gap_indicator" in s.variables
+        ]
+        # writes: per destination, values (and rates where it has them) in one call, and
+        # the values alone for the feedthrough pass after a step
+        dst = {}
+        for i, (_, _, b, var) in enumerate(self.links):
+            dest = slaves[b]
+            rate = "d" + var
+            rate_vr = dest.key(rate) if rate in dest.variables else None
+            dst.setdefault(b, []).append((i, dest.key(var), rate_vr))
+        self._writes, self._values = {}, {}
+        for name, items in dst.items():
+            idx = np.array([i for i, _, _ in items], dtype=int)
+            ridx = np.array([i for i, _, r in items if r is not None], dtype=int)
+            vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
+            self._writes[name] = Write(idx, ridx, slaves[name].port(vrs))
+            self._values[name] = EndValues(idx, slaves[name].port([vr for _, vr, _ in items]))
+        self._written = {
+            name: {vr for _, vr, _ in items} | {r for _, _, r in items if r is not None}
+            for name, items in dst.items()
+        }
+        self._observed = []
+        self.order = self.names
+        self._build_reads()
+
+    def observe(self, variables) -> list:
+        """Read ``[(unit, variable)]`` too, in the same call as the rest, after every step;
+        returns their positions in :attr:`values` (observers read them from there)."""
+        self._observed.extend(variables)
+        self._build_reads()
+        self.settle()  # the new reads start with the values now
+        return [self._observed_y[(u, v)] for u, v in variables]
+
+    @property
+    def values(self) -> list:
+        """Everything read after the last step (or settle), unit by unit."""
+        return self._y
+
+    def _build_reads(self):
+        slaves = self.slaves
+        reads = {name: [] for name in slaves}  # what is read from each unit: one port each
+
+        def slot(name, var):
+            vr = slaves[name].key(var)
+            if vr not in reads[name]:
+                reads[name].append(vr)
+            return name, reads[name].index(vr)
+
+        link_slots = [slot(a, b) for a, b, _, _ in self.links]
+        gap_slots = [slot(name, "gap_indicator") for name, *_ in self.gaps]
+        rate_slots = [slot(name, "gap_rate") if has_rate else None for name, has_rate in self.gaps]
+        observed_slots = [slot(u, v) for u, v in self._observed]
+        offset, self._reads = {}, {}
+        total = 0
+        for name, vrs in reads.items():
+            offset[name] = total
+            total += len(vrs)
+            if vrs:
+                self._reads[name] = Read(
+                    offset[name], offset[name] + len(vrs), slaves[name].port(vrs), []
+                )
+        self._y = [0.0] * total
+
+        def flat(slots):
+            return np.array([offset[n] + i for n, i in slots], dtype=int)
+
+        self._link_y = flat(link_slots)
+        self._gap_y = flat(gap_slots)
+        self._gap_list = self._gap_y.tolist()
+        self._link_list = self._link_y.tolist()
+        self._rate_y = [None if r is None else offset[r[0]] + r[1] for r in rate_slots]
+        self._observed_y = {
+            key: offset[n] + i for key, (n, i) in zip(self._observed, observed_slots, strict=True)
+        }
+        self._through = self._feedthrough_units(reads)
+        self._plan = self._feedthrough_plan(self._through)
+        self.set_order(self.order)
+
+    def _feedthrough_units(self, reads):
+        through = set()
+        for name, vrs in reads.items():
+            deps = {
+                (u.variable.type, u.variable.valueReference): u.dependencies
+                for u in self.slaves[name].description.outputs
+            }
+            written = self._written.get(name, set())
+            for vr in vrs:
+                d = deps.get(vr, [])
+                if (written if d is None else {(v.type, v.valueReference) for v in d}) & written:
+                    through.add(name)
+        return through
+
+    def set_order(self, order):
+        """The order of a Gauss-Seidel sweep (:meth:`sweep`): every unit, once. A link
+        from a unit to one at or before it in the order carries a predicted value."""
+        order = list(order)
+        if sorted(order) != sorted(self.names):
+            raise ValueError(f"order {order} must name each unit once: {self.names}")
+        rank = {name: i for i, name in enumerate(order)}
+        self.order = order
+        self.predicted = np.array(
+            [i for i, (a, _, b, _) in enumerate(self.links) if rank[a] >= rank[b]], dtype=int
+        )
+        self._sweep = []
+        for name in order:
+            write = self._writes.get(name)
+            if write is not None:
+                write = Write(write.values.tolist(), write.rates.tolist(), write.port)
+            values = self._values.get(name) if name in self._through else None
+            if values is not None:
+                values = EndValues(values.links.tolist(), values.port)
+            read = self._reads.get(name)
+            if read is not None:
+                lo, hi = read.lo, read.hi
+                out = [(i, int(k) - lo) for i, k in enumerate(self._link_y) if lo <= k < hi]
+                read = Read(lo, hi, read.port, out)
+            self._sweep.append(SweepStep(self.slaves[name], write, values, read))
+
+    def _feedthrough_plan(self, through):
+        """``(free units, feedthrough units in order)``, or None for a cycle."""
+        free = [n for n in self._reads if n not in through]
+        order, done = [], set()
+        pending = [n for n in self._reads if n in through]
+        while pending:
+            ready = [
+                n
+                for n in pending
+                if not any(a in through and a not in done for a, _, b, _ in self.links if b == n)
+            ]
+            if not ready:
+                return None
+            for n in ready:
+                order.append(n)
+                done.add(n)
+                pending.remove(n)
+        return FeedthroughPlan(free, order)
+
+    def _sources(self) -> np.ndarray:
+        y = self._y
+        return np.array([y[i] for i in self._link_list])
+
+    def _read(self, name):
+        read = self._reads[name]
+        self._y[read.lo : read.hi] = read.port.get()
+
+    def read(self) -> np.ndarray:
+        """Every unit's outputs as they are (no inputs set): the coupling sources."""
+        for name in self._reads:
+            self._read(name)
+        return self._sources()
+
+    def write(self, u, du=None):
+        for idx, ridx, port in self._writes.values():  # Write tuples
+            if ridx.size:
+                rates = np.zeros(ridx.size) if du is None else du[ridx]
+                port.set(np.concatenate([u[idx], rates]).tolist())
+            else:
+                port.set(u[idx].tolist())
+
+    def _write_values(self, name, u):
+        if name in self._values:
+            idx, port = self._values[name]
+            port.set(u[idx].tolist())
+
+    def settle(self, max_passes=None):
+        """The coupling sources at the end of a step, with the inputs of units whose
+        outputs feed through set to the end values first; returns them."""
+        if self._plan is not None:
+            free, order = self._plan
+            for name in free:
+                self._read(name)
+            for name in order:
+                self._write_values(name, self._sources())
+                self._read(name)
+            return self._sources()
+        u = self.read()
+        for _ in range(max_passes or len(self.slaves) + 1):
+            for name in self._values:
+                self._write_values(name, u)
+            new = self.read()
+            if np.array_equal(new, u):
+                return new
+            u = new
+        return u
+
+    def sweep(self, t, h, u0, end, interpolate=True):
+        """One Gauss-Seidel pass over a step of ``h`` from ``t`` [s]: each unit in turn gets
+        its inputs as lines from ``u0`` to the end values (those of units already stepped
+        in this pass, the guesses in ``end`` for the others), steps, and is read. ``u0``
+        and ``end`` are lists (plain floats: quicker than numpy at this size); ``end`` is
+        updated in place. Returns False when a unit discards the step."""
+        y = self._y
+        for slave, write, values, read in self._sweep:
+            if write is not None:
+                vidx, ridx, port = write
+                if interpolate:
+                    port.set([u0[i] for i in vidx] + [(end[i] - u0[i]) / h for i in ridx])
+                else:
+                    port.set([u0[i] for i in vidx] + [0.0] * len(ridx))
+            if slave.do_step(t, h) is StepResult.DISCARDED:
+                return False
+            if values is not None:  # outputs that feed inputs through: inputs at the end
+                values[1].set([end[i] for i in values[0]])
+            if read is not None:
+                lo, hi, port, out = read
+                got = port.get()
+                y[lo:hi] = got
+                for i, j in out:
+                    end[i] = got[j]
+        return True
+
+    def gap_values(self) -> list:
+        """The gap indicators as read by the last :meth:`settle` or :meth:`sweep`."""
+        y = self._y
+        return [y[i] for i in self._gap_list]
+
+    def gap_rates(self):
+        return [np.nan if i is None else self._y[i] for i in self._rate_y]
