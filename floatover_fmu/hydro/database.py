@@ -3,7 +3,9 @@
 The data model is :class:`HydroDatabase`: the heave entries of a capytaine
 dataset (``added_mass``, ``radiation_damping``, ``excitation_force`` over
 ``omega``), the infinite-frequency added mass and the hydrostatics, with the
-file it came from. Shipped databases are reached by name (:data:`SHIPPED`).
+file it came from, and every coefficient with capytaine's dimensions
+(:attr:`HydroDatabase.coefficients`). Shipped databases are reached by name
+(:data:`SHIPPED`); :func:`floatover_fmu.hydro.load.load_database` reads any source.
 """
 
 from __future__ import annotations
@@ -63,10 +65,24 @@ class HydroDatabase:
     source: str = "<memory>"
     recommended_cutoff: float | None = None
     attrs: dict = field(default_factory=dict)
+    dataset: object = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         validate_arrays(
             self.omega, self.added_mass, self.radiation_damping, self.excitation_force, self.source
+        )
+
+    @property
+    def coefficients(self):
+        """The coefficients with capytaine's dimensions and names, as an xarray Dataset:
+        ``added_mass`` and ``radiation_damping`` over ``(omega, radiating_dof,
+        influenced_dof)``, ``excitation_force`` (complex) over ``(omega, wave_direction,
+        influenced_dof)``, finite frequencies only: every DOF and heading the source holds
+        (the attributes above are the heave entries the models use today)."""
+        if self.dataset is not None:
+            return self.dataset
+        return coefficient_dataset(
+            self.omega, self.added_mass, self.radiation_damping, self.excitation_force
         )
 
     def check_damping(self, cutoff: float) -> None:
@@ -94,6 +110,28 @@ class HydroDatabase:
         if not np.isfinite(value) or value < 0:
             raise DatabaseError(f"added_mass_inf={value!r} must be a finite value >= 0 kg")
         return replace(self, added_mass_inf=float(value))
+
+
+def coefficient_dataset(omega, added_mass, damping, excitation, *, dof=DOF, heading=np.pi):
+    """Heave arrays over omega as a Dataset with capytaine's dimensions (one DOF, one
+    wave direction [rad])."""
+    import xarray as xr
+
+    coords = {"omega": np.asarray(omega, float), "radiating_dof": [dof], "influenced_dof": [dof]}
+    data = {
+        name: (
+            ("omega", "radiating_dof", "influenced_dof"),
+            np.asarray(values, float)[:, None, None],
+        )
+        for name, values in (("added_mass", added_mass), ("radiation_damping", damping))
+    }
+    if excitation is not None:
+        coords["wave_direction"] = [float(heading)]
+        data["excitation_force"] = (
+            ("omega", "wave_direction", "influenced_dof"),
+            np.asarray(excitation, complex)[:, None, None],
+        )
+    return xr.Dataset(data, coords=coords)
 
 
 def validate_arrays(omega, added_mass, damping, excitation, source):
@@ -155,20 +193,6 @@ def resolve(name_or_path: str | Path) -> Path:
             f"the shipped names {sorted(SHIPPED)})"
         )
     return path
-
-
-def load_database(name_or_path: str | Path) -> HydroDatabase:
-    """Load a heave database by shipped name, capytaine NetCDF path or WAMIT ``.1`` path.
-
-    A WAMIT ``.1`` file is read with its ``.3`` sibling when one exists (see
-    :func:`floatover_fmu.hydro.wamit.read_wamit`).
-    """
-    path = resolve(name_or_path)
-    if path.suffix.lower() == ".1":
-        from floatover_fmu.hydro.wamit import read_wamit
-
-        return read_wamit(path)
-    return read_capytaine(path)
 
 
 def _heave(da, source, name):
@@ -278,4 +302,11 @@ def read_capytaine(path: str | Path) -> HydroDatabase:
             float(ds.attrs["recommended_cutoff"]) if "recommended_cutoff" in ds.attrs else None
         ),
         attrs={k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
+        dataset=_finite(ds, keep),
     )
+
+
+def _finite(ds, keep):
+    """The coefficient variables at the kept (finite, > 0) frequencies, with their dims."""
+    names = [v for v in ("added_mass", "radiation_damping", "excitation_force") if v in ds]
+    return ds[names].isel(omega=np.flatnonzero(keep))

@@ -5,7 +5,6 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 # every module a unit needs is imported with the slave, while this FMU's folder exists
-import floatover_fmu.hydro.wamit  # noqa: F401 - read by load_database for WAMIT files
 from floatover_fmu.hydro.database import SHIPPED
 from floatover_fmu.models.assembly import floating, radiation, wave
 from floatover_fmu.models.defaults import HYDRO, TABLE1, WAVE

@@ -150,3 +150,18 @@ def test_wamit_truncated_line(tmp_path, hemisphere):
         r"Bbar\), got 3",
     ):
         load_database(p1)
+
+
+def test_coefficients_keep_capytaines_dimensions(barge, tmp_path):
+    """The loaded database keeps capytaine's dimensions and names (for more DOFs later);
+    its heave entries are the arrays the models read. A WAMIT file gives the same layout."""
+    ds = barge.coefficients
+    assert set(ds["added_mass"].dims) == {"omega", "radiating_dof", "influenced_dof"}
+    assert set(ds["excitation_force"].dims) == {"omega", "wave_direction", "influenced_dof"}
+    heave = ds["added_mass"].sel(radiating_dof="Heave", influenced_dof="Heave").to_numpy()
+    np.testing.assert_array_equal(heave, barge.added_mass)
+    x = ds["excitation_force"].isel(wave_direction=0).sel(influenced_dof="Heave").to_numpy()
+    np.testing.assert_array_equal(x, barge.excitation_force)
+    path_1, _ = write_wamit(barge, tmp_path / "b")
+    wamit = read_wamit(path_1).coefficients
+    assert set(wamit["radiation_damping"].dims) == {"omega", "radiating_dof", "influenced_dof"}
