@@ -102,15 +102,18 @@ class Port:
                 )
             )
         self._real = len(self._groups) == 1 and self._groups[0][0] == "Real"
+        if self._real:  # the hot path: Real variables only, one call each way
+            _, _, self._vrs, _, self._array, self._buffer, self._get, self._set = self._groups[0][
+                :8
+            ]
 
     def get(self):
         component = self.slave.fmu.component
         if self._real:
-            _, _, vrs, n, _, buffer, call, _, name, _ = self._groups[0]
-            status = call(component, vrs, n, buffer)
+            status = self._get(component, self._vrs, self.n, self._buffer)
             if status > 1:
-                self.slave.fail(name, status)
-            return buffer[:]
+                self.slave.fail("fmi2GetReal", status)
+            return self._buffer[:]
         out = [0.0] * self.n
         for kind, positions, vrs, n, _, buffer, call, _, name, _ in self._groups:
             status = call(component, vrs, n, buffer)
@@ -123,10 +126,9 @@ class Port:
     def set(self, values):
         component = self.slave.fmu.component
         if self._real:
-            _, _, vrs, n, array, _, _, call, _, name = self._groups[0]
-            status = call(component, vrs, n, array(*values))
+            status = self._set(component, self._vrs, self.n, self._array(*values))
             if status > 1:
-                self.slave.fail(name, status)
+                self.slave.fail("fmi2SetReal", status)
             return
         for kind, positions, vrs, n, array, _, _, call, _, name in self._groups:
             status = call(component, vrs, n, array(*(_to_fmi(kind, values[i]) for i in positions)))

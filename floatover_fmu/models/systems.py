@@ -23,7 +23,7 @@ The radiation convolution ``mu = int h(t - s) v(s) ds`` is the state-space model
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -113,20 +113,31 @@ class Deck:
     mass: float = TABLE1["m_deck"]
     k_dsu: float = TABLE1["k_dsu"]
     damping_ratio: float = TABLE1["dsu_damping_ratio"]
+    #: B_DSU of eq. (14) [N s/m], from the three above
+    b_dsu: float = field(init=False, repr=False)
 
     def __post_init__(self):
         check_value("m_deck", self.mass, positive=True)
         check_value("k_dsu", self.k_dsu, positive=True)
         check_value("dsu_damping_ratio", self.damping_ratio, nonnegative=True)
-
-    @property
-    def b_dsu(self) -> float:
-        """Eq. (14) [N s/m]."""
-        return dsu_damping(self.mass, self.k_dsu, self.damping_ratio)
+        object.__setattr__(self, "b_dsu", dsu_damping(self.mass, self.k_dsu, self.damping_ratio))
 
     def force_on_barge(self, z, v, z_deck, v_deck):
         """Eq. (16): ``F_D = -K (z - z_D) - B (v - v_D)`` [N] (arrays or floats)."""
         return -self.k_dsu * (z - z_deck) - self.b_dsu * (v - v_deck)
+
+    def force_row(self) -> np.ndarray:
+        """Eq. (16) as coefficients of ``(z, v, z_D, v_D)`` [N/m, N s/m]."""
+        k, c = self.k_dsu, self.b_dsu
+        return np.array([-k, -c, k, c])
+
+    def motion(self):
+        """Eq. (12) as ``[z_D, v_D]' = own @ [z_D, v_D] + carrier @ [z, v]``: the two
+        (2, 2) matrices (the LMU comes on top in contact)."""
+        k, c, md = self.k_dsu, self.b_dsu, self.mass
+        own = np.array([[0.0, 1.0], [-k / md, -c / md]])
+        carrier = np.array([[0.0, 0.0], [k / md, c / md]])
+        return own, carrier
 
 
 # -- contacts ----------------------------------------------------------------------------
@@ -267,7 +278,7 @@ def free_body(body: Floating) -> PiecewiseLinearSystem:
     return PiecewiseLinearSystem(gen, gen, gap_row, calm, names=_names(n))
 
 
-def _with_contact(a, row, contact: Contact, mass):
+def with_contact(a, row, contact: Contact, mass):
     """A mode matrix and constant with the LMU acting on the body whose velocity row is
     ``row`` (its heave is ``row - 1``), eq. (11) / eq. (13)."""
     n = a.shape[0]
@@ -285,7 +296,7 @@ def one_body(body: Floating, contact: Contact, excitation: WaveExcitation) -> Pi
     n = a.shape[0]
     e = np.zeros(n)
     e[1] = 1.0 / body.inertia
-    a_c, b_c = _with_contact(a, 1, contact, body.inertia)
+    a_c, b_c = with_contact(a, 1, contact, body.inertia)
     return PiecewiseLinearSystem(
         augment(a, np.zeros(n), e, excitation),
         augment(a_c, b_c, e, excitation),
@@ -312,26 +323,24 @@ def two_body(
     nb = a_b.shape[0]
     n = nb + 2
     iz, iv = nb, nb + 1
-    k, c, md = deck.k_dsu, deck.b_dsu, deck.mass
     mooring = mooring or Mooring()
     if mooring.slack:
         raise ParameterError("a slack mooring has no monolithic model; use the Mooring unit")
     a = np.zeros((n, n))
     a[:nb, :nb] = a_b
-    # barge: F_D = -K (z - z_D) - B (v - v_D), eq. (16)
-    a[1, 0] -= k / inertia
-    a[1, 1] -= c / inertia
-    a[1, iz] += k / inertia
-    a[1, iv] += c / inertia
+    # barge: the DSU force of eq. (16) and the mooring
+    dz, dv, dzd, dvd = deck.force_row() / inertia
+    a[1, 0] += dz
+    a[1, 1] += dv
+    a[1, iz] += dzd
+    a[1, iv] += dvd
     a[1, 0] -= mooring.stiffness / inertia
     a[1, 1] -= mooring.damping / inertia
     # deck, eq. (12)
-    a[iz, iv] = 1.0
-    a[iv, iz] = -k / md
-    a[iv, iv] = -c / md
-    a[iv, 0] = k / md
-    a[iv, 1] = c / md
-    a_c, b_c = _with_contact(a, iv, contact, md)  # eq. (13)
+    own, carrier = deck.motion()
+    a[iz:, iz:] = own
+    a[iz:, :2] = carrier
+    a_c, b_c = with_contact(a, iv, contact, deck.mass)  # eq. (13)
     e = np.zeros(n)
     e[1] = 1.0 / inertia
     return PiecewiseLinearSystem(

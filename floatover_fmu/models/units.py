@@ -21,6 +21,7 @@ from scipy.linalg import expm
 
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.piecewise import augment
+from floatover_fmu.models.systems import with_contact
 
 _CACHE_SIZE = 64
 
@@ -178,15 +179,12 @@ class DeckUnit:
 
     def __init__(self, deck, contact, z0=0.0, v0=0.0, t0=0.0):
         self.deck, self.contact = deck, contact
-        mass, k_dsu, b_dsu = deck.mass, deck.k_dsu, deck.b_dsu
-        a = np.array([[0.0, 1.0], [-k_dsu / mass, -b_dsu / mass]])
+        a, carrier = deck.motion()
         calm = WaveExcitation.none()
         e = np.zeros((2 + calm.n_states, 2))
-        e[1] = [k_dsu / mass, b_dsu / mass]
+        e[:2] = carrier
         free = augment(a, np.zeros(2), np.zeros(2), calm)
-        a_c = a.copy()
-        a_c[1] -= [contact.k_lmu / mass, contact.b_lmu / mass]
-        b_c = np.array([0.0, -contact.k_lmu * contact.gap / mass])
+        a_c, b_c = with_contact(a, 1, contact, deck.mass)
         contact_mode = augment(a_c, b_c, np.zeros(2), calm)
         self.steppers = (_LinearStepper(free, e), _LinearStepper(contact_mode, e))
         self.hermite = (_HermiteStepper(free, e), _HermiteStepper(contact_mode, e))

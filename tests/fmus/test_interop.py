@@ -52,28 +52,32 @@ def _cc():
     return cc
 
 
-def _fmpy_run(fmu, name, steps=100, h=0.1):
+def _initialized(fmu, instance, params=None):
+    """An fmpy FMU2Slave of ``fmu``, initialised with Real ``params`` set by name."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipped = extract(str(fmu))
     slave = FMU2Slave(
         guid=md.guid,
-        unzipDirectory=unzipped,
+        unzipDirectory=extract(str(fmu)),
         modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName=name,
+        instanceName=instance,
     )
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
-    params = MOVING[name]
-    slave.setReal([vr[k] for k in params], list(params.values()))
+    if params:
+        slave.setReal([vr[k] for k in params], list(params.values()))
     slave.exitInitializationMode()
+    return slave, md, vr
+
+
+def _fmpy_run(fmu, name, steps=100, h=0.1):
+    slave, md, vr = _initialized(fmu, name, MOVING[name])
     for k in range(steps):
         slave.doStep(k * h, h)
     values = slave.getReal([vr[o] for o in OUTPUTS[name]])
     slave.terminate()
     slave.freeInstance()
-    shutil.rmtree(unzipped, ignore_errors=True)
     return values, md, vr
 
 
@@ -197,18 +201,7 @@ def test_builds_are_reproducible(tmp_path):
 
 
 def _instance(fmu_dir, name, instance):
-    md = read_model_description(str(fmu_dir / f"{name}.fmu"))
-    unzipped = extract(str(fmu_dir / f"{name}.fmu"))
-    slave = FMU2Slave(
-        guid=md.guid,
-        unzipDirectory=unzipped,
-        modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName=instance,
-    )
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
+    slave, _, _ = _initialized(fmu_dir / f"{name}.fmu", instance)
     slave.doStep(0.0, 0.1)
     return slave
 
