@@ -168,12 +168,11 @@ class Contact:
 
     def force(self, z, v, contact=None):
         """Eq. (11) [N]; ``contact`` (a bool array) says where it acts (default: from z, v)."""
-        if contact is None:
-            return (
-                float(-self.k_lmu * (z + self.gap) - self.b_lmu * v)
-                if self.in_contact(z, v)
-                else 0.0
-            )
+        if contact is None:  # one state (a co-simulation unit, on every read)
+            g = z + self.gap
+            if g < 0 or (g == 0 and v < 0):
+                return float(-self.k_lmu * g - self.b_lmu * v)
+            return 0.0
         return np.where(contact, self.k_lmu * self.penetration(z) - self.b_lmu * v, 0.0)
 
     def rows(self, n, z_index):

@@ -246,12 +246,14 @@ class UnitSlave(Fmi2Slave):
 
     def _set_fmu_state(self, state):
         snap, variables = state["unit"], state["vars"]
-        if variables.keys() != set(self._state_names or ()) and self._state_names is not None:
-            raise StateFormatError("FMU state: its variables are not this FMU's")
-        if snap is not None and self.unit is not None and len(snap[0]) != len(self.unit.state):
-            raise StateFormatError(
-                f"FMU state has {len(snap[0])} unit values, this unit {len(self.unit.state)}"
-            )
+        if state.get("serialized"):  # read from bytes: check it fits this instance
+            names = self._state_names
+            if names is not None and variables.keys() != set(names):
+                raise StateFormatError("FMU state: its variables are not this FMU's")
+            if snap is not None and self.unit is not None and len(snap[0]) != len(self.unit.state):
+                raise StateFormatError(
+                    f"FMU state has {len(snap[0])} unit values, this unit {len(self.unit.state)}"
+                )
         self.__dict__.update(variables)
         if snap is not None and self.unit is not None:
             self.unit.restore(snap)
@@ -302,14 +304,14 @@ class UnitSlave(Fmi2Slave):
         if unit is None:
             if payload:
                 raise StateFormatError("serialized state: trailing bytes")
-            return {"unit": None, "vars": variables}
+            return {"unit": None, "vars": variables, "serialized": True}
         size = unit.get("size") if isinstance(unit, dict) else None
         if not isinstance(size, int) or len(payload) != 8 * size:
             raise StateFormatError(
                 f"serialized state: {len(payload)} bytes of unit state, expected 8 x {size}"
             )
         values = np.frombuffer(payload, dtype="<f8").astype(float)
-        return {"unit": (values, float(unit["time"])), "vars": variables}
+        return {"unit": (values, float(unit["time"])), "vars": variables, "serialized": True}
 
 
 def _identity() -> tuple[str, str]:
