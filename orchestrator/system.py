@@ -77,6 +77,8 @@ def read_system(path, *, fmus=None) -> System:
     otherwise is an error naming the component and the file."""
     path = Path(path)
     if path.suffix.lower() == ".ssp":
+        if not path.exists():
+            raise SystemError_(f"{path}: no such file (expected a .ssd or .ssp system)")
         system = _read_archive(path)
     else:
         system = read_ssd(path)
@@ -134,11 +136,15 @@ def export_ssp(ssd, out, *, fmus=None) -> Path:
     tmp = out.with_name(f".{out.name}.tmp")
     tree = ET.ElementTree(root)
     ET.indent(tree)
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr(ARCHIVE_SSD, ET.tostring(root, encoding="utf-8", xml_declaration=True))
-        for arcname, source in sorted(sources.items()):
-            z.write(source, arcname)
-    tmp.replace(out)
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr(ARCHIVE_SSD, ET.tostring(root, encoding="utf-8", xml_declaration=True))
+            for arcname, source in sorted(sources.items()):
+                z.write(source, arcname)
+        tmp.replace(out)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise SystemError_(f"{out}: cannot be written ({exc.strerror})") from None
     return out
 
 
@@ -170,6 +176,8 @@ def read_ssd(path) -> System:
     path = Path(path)
     if path.is_dir():
         raise SystemError_(f"{path}: is a folder; expected a .ssd file")
+    if not path.exists():
+        raise SystemError_(f"{path}: no such file (expected a .ssd or .ssp system)")
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:

@@ -544,3 +544,21 @@ def test_ssp_archive_runs_in_ecospy(fmu_dir, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     z = float(next(line for line in done.stdout.splitlines() if line.startswith("z ")).split()[1])
     assert 0 < abs(z) < 1.0
+
+
+def test_ssp_mistakes_are_one_line(tmp_path, capsys):
+    """A missing system, an archive that is not a zip and an archive that cannot be written
+    end in one line and exit 1."""
+    from orchestrator.cli import main
+
+    bad = tmp_path / "bad.ssp"
+    bad.write_text("not a zip")
+    assert main(["cosim", str(tmp_path / "missing.ssd"), "--stop-time", "1", "--quiet"]) == 1
+    assert main(["cosim", str(bad), "--stop-time", "1", "--quiet"]) == 1
+    ssd = HERE.parents[1] / "fmus" / "two_body.ssd"
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["export-ssp", str(ssd), "--out", str(blocker / "x.ssp")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and "no such file" in err[0] and "not a zip file" in err[1]
+    assert err[2].startswith("floatover: error: --out")
