@@ -292,17 +292,16 @@ class Slave:
         if not values:
             return
         keys = [self.key(k) for k in values]
-        checked = []
         for (kind, _), (name, value) in zip(keys, values.items(), strict=True):
             try:
-                checked.append(_to_fmi(kind, value) if kind != "String" else str(value))
+                _to_fmi(kind, value)
             except (TypeError, ValueError):
                 raise UnitError(
                     self.name, "set", self.time, None, f"{name}={value!r} is not a {kind} value"
                 ) from None
         port = self.port(keys)
         self._usable("set")
-        port.set([c.decode() if isinstance(c, bytes) else c for c in checked])
+        port.set(list(values.values()))
 
     def get(self, names) -> dict:
         """Values of variables of any type by name (floats; str for String)."""

@@ -562,3 +562,40 @@ def test_ssp_mistakes_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and "no such file" in err[0] and "not a zip file" in err[1]
     assert err[2].startswith("floatover: error: --out")
+
+
+def test_build_without_a_compiler_falls_back(tmp_path, monkeypatch):
+    """Without a working C compiler the build says so and ships pythonfmu's binary alone:
+    the FMU still runs in a Python host."""
+    monkeypatch.setenv("CC", "/bin/false")
+    with pytest.warns(UserWarning, match="did not compile"):
+        manifest = build_fmus(tmp_path, names=["Mooring"])
+    assert manifest["fmus"]["Mooring"]["loader"] is False
+    with zipfile.ZipFile(tmp_path / "Mooring.fmu") as z:
+        assert "binaries/linux64/Mooring_pythonfmu.so" not in z.namelist()
+    res = simulate_fmu(
+        str(tmp_path / "Mooring.fmu"), stop_time=1.0, step_size=0.5, start_values={"z": 0.1}
+    )
+    assert res["F_mooring"][-1] == pytest.approx(-0.1 * 5e6)
+
+
+def test_libcosim_then_orchestrator_in_one_process_exits_cleanly(fmu_dir, tmp_path):
+    """libcosim runs the FMUs, then the orchestrator runs them again in the same process:
+    both run, on the FMUs' own code, and the process exits 0."""
+    from orchestrator.coupled import system_files
+
+    ssd = system_files(fmu_dir)["one_body"]
+    script = (
+        "import sys\n"
+        "from libcosimpy.CosimExecution import CosimExecution\n"
+        "ex = CosimExecution.from_ssp_file(ssp_path=sys.argv[1], step_size=int(1e7))\n"
+        "assert ex.simulate_until(target_time=int(1e9))\n"
+        "from orchestrator.cli import main\n"
+        "assert main(['cosim', sys.argv[1], '--stop-time', '1', '--quiet']) == 0\n"
+        "print('both ran')\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(ssd)], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "both ran" in done.stdout
