@@ -130,10 +130,6 @@ class WaveExcitation:
         """Forcing states: (c_k, s_k) per component and the constant 1."""
         return 2 * self.omega.size + 1
 
-    @property
-    def periods(self) -> np.ndarray:
-        return 2 * np.pi / self.omega
-
     def states(self, t) -> np.ndarray:
         """``[c_1, s_1, ..., c_K, s_K, 1]`` at time t [s]."""
         wt = self.omega * t + self.phase
@@ -168,11 +164,6 @@ class WaveExcitation:
     def nominal_force(self, dof=0) -> float:
         """The sum of the components' force amplitudes [N]: a bound of |F(t)|."""
         return float(np.sum(self.amplitude * np.abs(self.X[:, dof])))
-
-    # -- as one FMU String parameter ------------------------------------------------------
-    def to_text(self) -> str:
-        """The components as :func:`format_components` writes them."""
-        return format_components(self.omega, self.amplitude, self.phase)
 
 
 def format_components(omega, amplitude, phase) -> str:

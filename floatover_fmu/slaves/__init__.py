@@ -1,6 +1,7 @@
-"""pythonfmu slaves: one Fmi2Slave per file, thin adapters over ``floatover_fmu.models``.
+"""pythonfmu slaves: one Fmi2Slave per file, declarations of ports and parameters over
+``floatover_fmu.models``.
 
-Every script has a unique module name (``floatover_barge``, ``floatover_deck``, ...):
-pythonfmu units in one process share the interpreter, and two scripts of the same
-name collide.
+pythonfmu units in one process share the interpreter, so two slave modules or packages of
+the same name collide: the FMU builder (:mod:`floatover_fmu.build`) gives each FMU's slave
+module and its copy of this package names unique to the FMU and its source.
 """
