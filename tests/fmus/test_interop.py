@@ -250,16 +250,24 @@ _MD = """<?xml version="1.0" encoding="UTF-8"?>
       variability="discrete"><Integer/></ScalarVariable>
     <ScalarVariable name="positive" valueReference="0" causality="output"
       variability="discrete"><Boolean/></ScalarVariable>
+    <ScalarVariable name="first_count" valueReference="2" causality="parameter"
+      variability="fixed"><Integer start="0"/></ScalarVariable>
+    <ScalarVariable name="invert" valueReference="1" causality="parameter"
+      variability="fixed"><Boolean start="false"/></ScalarVariable>
+    <ScalarVariable name="label" valueReference="0" causality="parameter"
+      variability="fixed"><String start=""/></ScalarVariable>
+    <ScalarVariable name="tag" valueReference="1" causality="output"
+      variability="discrete"><String/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
       <Unknown index="4" dependencies=""/><Unknown index="5" dependencies=""/>
       <Unknown index="6" dependencies=""/><Unknown index="7" dependencies=""/>
-      <Unknown index="8" dependencies=""/>
+      <Unknown index="8" dependencies=""/><Unknown index="12" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="4"/><Unknown index="5"/><Unknown index="6"/><Unknown index="7"/>
-      <Unknown index="8"/>
+      <Unknown index="8"/><Unknown index="12"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
@@ -322,6 +330,7 @@ def _ssd(path, components, connections=()):
                 ("v", "output"),
                 ("crossings", "output", "Integer"),
                 ("positive", "output", "Boolean"),
+                ("tag", "output", "String"),
             ],
             params,
         )
@@ -339,12 +348,14 @@ def _cosim(ssd, out, *extra):
 def test_third_party_fmus_fixed_step_equal_fmpy(c_fmus, tmp_path):
     """Two C oscillators, A driving B (u_B = x_A), one without state support and fixed
     steps only, at fmpy's step: A (not coupled) equals fmpy.simulate_fmu of A alone to
-    1e-12, Integer and Boolean outputs recorded with their types."""
+    1e-12. Its Real, Integer, Boolean and String parameters come from the .ssd, and its
+    Integer, Boolean and String outputs are recorded with their types."""
     for fmu in c_fmus.values():
         shutil.copy(fmu, tmp_path)
+    params = {"omega": 2.0, "x0": 0.5, "first_count": 3, "invert": True, "label": "vendor A"}
     ssd = _ssd(
         tmp_path / "pair.ssd",
-        [("A", c_fmus["Ticker"], {"omega": 2.0, "x0": 0.5}), ("B", c_fmus["Oscillator"], {})],
+        [("A", c_fmus["Ticker"], params), ("B", c_fmus["Oscillator"], {})],
         [("A", "x", "B", "u")],
     )
     assert _cosim(ssd, tmp_path / "pair.csv", "--algorithm", "fixed", "--step", "0.1") == 0
@@ -354,13 +365,16 @@ def test_third_party_fmus_fixed_step_equal_fmpy(c_fmus, tmp_path):
         stop_time=10.0,
         step_size=0.1,
         output_interval=0.1,
-        start_values={"omega": 2.0, "x0": 0.5},
+        start_values=params,
     )
     np.testing.assert_allclose(got.index, ref["time"], atol=1e-12)
     np.testing.assert_allclose(got["A.x"], ref["x"], rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(got["A.crossings"], ref["crossings"])
     np.testing.assert_array_equal(got["A.positive"], ref["positive"])
-    assert got["A.crossings"].dtype.kind == "i" and got["A.crossings"].iloc[-1] >= 6
+    assert got["A.crossings"].dtype.kind == "i" and got["A.crossings"].iloc[0] == 3
+    assert got["A.crossings"].iloc[-1] >= 9
+    assert not got["A.positive"].iloc[0]  # x0 > 0, inverted
+    assert set(got["A.tag"]) == {"vendor A"}
     assert got["B.x"].std() > 0  # B moved, driven by A
 
 

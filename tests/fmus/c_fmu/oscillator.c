@@ -4,8 +4,10 @@
  * for an input held over the step, with Integer and Boolean outputs.
  *
  *   Real    0 omega (parameter)  1 x0 (parameter)  2 u (input)  3 x  4 v (outputs)
- *   Integer 0 crossings (sign changes of x at communication points)  1 steps
- *   Boolean 0 positive (x > 0)
+ *   Integer 0 crossings (sign changes of x at communication points, from first_count)
+ *           1 steps  2 first_count (parameter)
+ *   Boolean 0 positive (x > 0, or x <= 0 when invert)  1 invert (parameter)
+ *   String  0 label (parameter)  1 tag (output: the label)
  *
  * Compiled with -DWITH_STATE=1 it can get and set its state; with 0 it cannot, and
  * those calls return fmi2Error. Compiled with -DFATAL_AT=T, fmi2DoStep returns fmi2Fatal
@@ -27,7 +29,8 @@ static int fatal = 0;
 
 typedef struct {
     double omega, x0, u, x, v;
-    int crossings, steps;
+    int crossings, steps, first, invert;
+    char label[64];
 } Data;
 
 typedef struct {
@@ -73,6 +76,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Data *d = &((Instance *)c)->d;
     d->x = d->x0;
     d->v = 0.0;
+    d->crossings = d->first;
     return fmi2OK;
 }
 fmi2Status fmi2Terminate(fmi2Component c) {
@@ -120,6 +124,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == 0) v[i] = d->crossings;
         else if (vr[i] == 1) v[i] = d->steps;
+        else if (vr[i] == 2) v[i] = d->first;
         else return fmi2Error;
     }
     return fmi2OK;
@@ -127,32 +132,54 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Integer v[]) {
     GUARD
-    return n ? fmi2Error : fmi2OK;
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] != 2) return fmi2Error;
+        d->first = v[i];
+    }
+    return fmi2OK;
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           fmi2Boolean v[]) {
     GUARD
     Data *d = &((Instance *)c)->d;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != 0) return fmi2Error;
-        v[i] = d->x > 0;
+        if (vr[i] == 0) v[i] = (d->x > 0) != (d->invert != 0);
+        else if (vr[i] == 1) v[i] = d->invert;
+        else return fmi2Error;
     }
     return fmi2OK;
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Boolean v[]) {
     GUARD
-    return n ? fmi2Error : fmi2OK;
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] != 1) return fmi2Error;
+        d->invert = v[i] != 0;
+    }
+    return fmi2OK;
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                          fmi2String v[]) {
     GUARD
-    return n ? fmi2Error : fmi2OK;
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] > 1) return fmi2Error;
+        v[i] = d->label;
+    }
+    return fmi2OK;
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                          const fmi2String v[]) {
     GUARD
-    return n ? fmi2Error : fmi2OK;
+    Data *d = &((Instance *)c)->d;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] != 0) return fmi2Error;
+        strncpy(d->label, v[i] ? v[i] : "", sizeof d->label - 1);
+        d->label[sizeof d->label - 1] = 0;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
