@@ -112,6 +112,29 @@ def test_c_host_runs_each_fmu(fmu_dir, tmp_path, name):
     assert any(abs(x) > 0 for x in got)
 
 
+def test_c_host_finds_python_from_the_environment(fmu_dir, tmp_path):
+    """``$FLOATOVER_LIBPYTHON`` comes before the path recorded at build time: a wrong one
+    is reported by name through the host's logger, and fmi2Instantiate returns NULL."""
+    host = tmp_path / "c_host"
+    subprocess.run(
+        [_cc(), "-O2", f"-I{HEADERS}", "-o", str(host), str(HERE / "c_host.c"), "-ldl"],
+        check=True,
+    )
+    with zipfile.ZipFile(fmu_dir / "Mooring.fmu") as z:
+        z.extractall(tmp_path / "Mooring")
+    guid = read_model_description(str(fmu_dir / "Mooring.fmu")).guid
+    env = {**os.environ, "FLOATOVER_LIBPYTHON": str(tmp_path / "no_libpython.so")}
+    done = subprocess.run(
+        [str(host), str(tmp_path / "Mooring"), "Mooring", guid, "0.1", "1", "--", "5"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
+    assert done.returncode == 1
+    assert "cannot load libpython" in done.stderr and "no_libpython.so" in done.stderr
+
+
 _ISOLATION = textwrap.dedent(
     """
     import shutil, sys, tempfile, zipfile
