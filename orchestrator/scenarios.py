@@ -14,8 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
-
-SYSTEMS = ("one_body", "two_body", "andreaus", "free_decay")
+from floatover_fmu.models.scenario import SYSTEMS
 
 
 class ScenarioError(FloatoverError, ValueError):

@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 from floatover_fmu.models.defaults import ANDREAUS, HYDRO, TABLE1
 
 SYSTEMS = ("one_body", "two_body", "andreaus", "free_decay")
-FLOATING = ("one_body", "two_body", "free_decay")
 
 
 @dataclass(frozen=True)
@@ -103,9 +102,6 @@ class Scenario:
             elif value is not None and value != ():
                 out[f.name] = list(map(list, value)) if f.name == "components" else value
         return out
-
-    def replace(self, **changes) -> Scenario:
-        return dataclasses.replace(self, **changes)
 
     # -- derived ---------------------------------------------------------------------------
     @property
