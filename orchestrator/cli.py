@@ -400,6 +400,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.run(args)
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("floatover: interrupted", file=sys.stderr)
+        return 130
     except FloatoverError as exc:
         if args.debug:
             raise
