@@ -1,5 +1,11 @@
 """floatover orchestrator: runs the FMUs, couples them, and analyses the results."""
 
-from floatover_fmu import __version__
-
 __all__ = ["__version__"]
+
+
+def __getattr__(name):
+    if name == "__version__":
+        import floatover_fmu
+
+        return floatover_fmu.__version__
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -37,10 +37,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from orchestrator.coupling import CapabilityError, Coupling
+from orchestrator.defaults import DEFAULT_TOLERANCE
 from orchestrator.slave import StepResult, UnitError
 
 NS = 1_000_000_000
-DEFAULT_TOLERANCE = 1e-3  # coupling error per step, relative to each signal's scale
 
 
 def _require(coupling, flag, attribute, why):

@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import time
 from concurrent.futures import as_completed
 from pathlib import Path
@@ -24,8 +23,9 @@ from pathlib import Path
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
+from floatover_fmu.files import atomic_write
 from floatover_fmu.recording import read_recording
-from orchestrator.algorithm import DEFAULT_TOLERANCE
+from orchestrator.defaults import DEFAULT_TOLERANCE
 from orchestrator.scenarios import ScenarioError, read_frame, validate_rows
 
 RESULT_COLUMNS = [
@@ -44,20 +44,6 @@ RESULT_COLUMNS = [
 
 class BatchError(FloatoverError, RuntimeError):
     """The batch cannot start (its output folder, its scheduler)."""
-
-
-def _atomic_write(path: Path, write):
-    """``write(tmp_path)`` then rename onto ``path``: readers never see a partial file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _provenance(mode, recording):
@@ -79,11 +65,14 @@ def write_recording(path: Path, recording, row, mode):
     """Time series and events of one run as NetCDF, with the scenario and provenance,
     written atomically."""
     attrs = _provenance(mode, recording)
-    _atomic_write(path, lambda tmp: recording.to_netcdf(tmp, row, attrs))
+    atomic_write(path, lambda tmp: recording.to_netcdf(tmp, row, attrs))
 
 
-def run_one(row: dict, mode: str, out_dir: str, tolerance: float = DEFAULT_TOLERANCE) -> dict:
-    """Run one scenario and write its files; never raises for a scenario's own failure."""
+def run_one(
+    row: dict, mode: str, out_dir: str, tolerance: float = DEFAULT_TOLERANCE, plot: bool = False
+) -> dict:
+    """Run one scenario and write its files (and, with ``plot``, its panels figure, drawn
+    here so that the workers draw in parallel); never raises for a scenario's own failure."""
 
     out = Path(out_dir)
     sid = str(row["scenario_id"])
@@ -98,8 +87,15 @@ def run_one(row: dict, mode: str, out_dir: str, tolerance: float = DEFAULT_TOLER
     except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash
         result.update(status="failed", error=" ".join(f"{type(exc).__name__}: {exc}".split()))
     result["wall_time_s"] = round(time.perf_counter() - t0, 3)
+    if plot and result["status"] == "ok":
+        try:
+            from orchestrator.plotting import plot_run
+
+            plot_run(rec, summary, out / "figures")
+        except Exception:  # noqa: BLE001, S110 - the figure is drawn again by plot_batch
+            pass
     record = {**row, **result}
-    _atomic_write(
+    atomic_write(
         out / "runs" / f"{sid}.json",
         lambda tmp: Path(tmp).write_text(json.dumps(record, default=str)),
     )
@@ -116,7 +112,7 @@ def write_summary(out: Path, rows: list[dict], keys: list[str]):
             records.append(json.loads(path.read_text()))
     inputs = [c for c in (rows[0].keys() if rows else []) if c not in RESULT_COLUMNS]
     frame = pd.DataFrame(records, columns=inputs + RESULT_COLUMNS)
-    _atomic_write(out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
+    atomic_write(out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
     return frame
 
 
@@ -158,11 +154,16 @@ def _executor(jobs, scheduler, mode):
     ), None
 
 
-def _warm(rows):
-    """Import the writers and fit each radiation model once in this process, so the forked
-    workers inherit them instead of each paying for them."""
+def _warm(rows, plot=False):
+    """Import the writers (and the plotting library) and fit each radiation model once in
+    this process, so the forked workers inherit them instead of each paying for them."""
+    import netCDF4  # noqa: F401
     import xarray  # noqa: F401
 
+    if plot:
+        from orchestrator.plotting import _plt
+
+        _plt()
     from floatover_fmu.models.reference import warm_radiation
 
     for row in rows:
@@ -181,8 +182,10 @@ def run_batch(
     skip_invalid=False,
     tolerance=DEFAULT_TOLERANCE,
     progress=True,
+    plot=False,
 ) -> pd.DataFrame:
-    """Run every scenario of ``csv`` into ``out``; return the summary table."""
+    """Run every scenario of ``csv`` into ``out``; return the summary table. With ``plot``,
+    each worker draws the panels of the scenarios it ran (see :func:`plot_batch`)."""
     from tqdm import tqdm
 
     out = Path(out)
@@ -209,7 +212,7 @@ def run_batch(
     ]
     for i, messages in bad.items():
         record = {**rows[i], "status": "failed", "error": "invalid: " + "; ".join(messages)}
-        _atomic_write(
+        atomic_write(
             runs / f"{keys[i]}.json",
             lambda tmp, r=record: Path(tmp).write_text(json.dumps(r, default=str)),
         )
@@ -220,7 +223,7 @@ def run_batch(
     ]
     done = len(rows) - len(todo)
     if mode == "monolithic" and not scheduler:
-        _warm(todo)
+        _warm(todo, plot)
     elif mode == "coupled" and not scheduler:
         from orchestrator.coupled import system_files
 
@@ -234,7 +237,7 @@ def run_batch(
                 todo,
                 mode,
                 out,
-                tolerance,
+                (tolerance, plot),
                 jobs,
                 scheduler,
                 deaths,
@@ -246,7 +249,7 @@ def run_batch(
     return write_summary(out, rows, keys)
 
 
-def _run_pool(todo, mode, out, tolerance, jobs, scheduler, deaths, bar, on_result):
+def _run_pool(todo, mode, out, options, jobs, scheduler, deaths, bar, on_result):
     """Run ``todo`` on one executor; return the rows to run again if a worker process died
     (a unit's library can take its process down). A row in flight at two deaths is
     recorded as failed, so a crashing scenario cannot stall the batch."""
@@ -255,7 +258,7 @@ def _run_pool(todo, mode, out, tolerance, jobs, scheduler, deaths, bar, on_resul
     executor, client = _executor(jobs, scheduler, mode)
     runs = Path(out) / "runs"
     try:
-        futures = {executor.submit(run_one, row, mode, str(out), tolerance): row for row in todo}
+        futures = {executor.submit(run_one, row, mode, str(out), *options): row for row in todo}
         for fut in as_completed(futures):
             try:
                 record = fut.result()
@@ -280,7 +283,7 @@ def _run_pool(todo, mode, out, tolerance, jobs, scheduler, deaths, bar, on_resul
                 "status": "failed",
                 "error": "the worker process died while running this scenario",
             }
-            _atomic_write(
+            atomic_write(
                 runs / f"{row['scenario_id']}.json",
                 lambda tmp, r=record: Path(tmp).write_text(json.dumps(r, default=str)),
             )
@@ -306,36 +309,66 @@ def sweep_column(summary: pd.DataFrame) -> str | None:
     return numeric[0] if numeric else None
 
 
-def plot_batch(out, sweep=None, panels=True) -> list[Path]:
-    """Bifurcation diagrams over the swept column and the Fig. 11 panels per scenario."""
-    from orchestrator.plotting import plot_bifurcation, plot_run
+def _draw_panel(nc_path, fig_dir) -> Path:
+    """The panels figure of one recorded run (a worker's task)."""
+    from orchestrator.plotting import plot_run
     from orchestrator.results import summarize
+
+    rec = read_recording(nc_path)
+    return plot_run(rec, summarize(rec, rec.meta["scenario"]["scenario_id"]), fig_dir)
+
+
+def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Path]:
+    """Bifurcation diagrams over the swept column and the Fig. 11 panels per scenario.
+
+    Returns every figure of the folder. Panels are drawn on ``jobs`` processes; without
+    ``redraw``, only those missing or older than their run (the workers of a batch draw
+    theirs as they finish)."""
+    from orchestrator.plotting import plot_bifurcation
 
     out = Path(out)
     summary_path = out / "summary.csv"
     if not summary_path.exists():
         raise BatchError(f"{summary_path}: no batch summary here")
-    summary = pd.read_csv(summary_path)
+    summary = pd.read_csv(summary_path, dtype={"scenario_id": str})
     ok = summary[summary["status"] == "ok"]
+    runs = [out / "runs" / f"{sid}.nc" for sid in ok["scenario_id"].astype(str)]
+    runs = [p for p in runs if p.exists()]
+    if not runs:
+        raise BatchError(f"{out}: no successful run to plot (see {summary_path})")
+    if sweep is not None and sweep not in summary.columns:
+        inputs = [c for c in summary.columns if c not in RESULT_COLUMNS]
+        raise BatchError(f"--sweep {sweep}: no such column (have {', '.join(inputs)})")
     sweep = sweep or sweep_column(ok)
-    results, written = [], []
-    for _, srow in ok.iterrows():
-        path = out / "runs" / f"{srow['scenario_id']}.nc"
-        if not path.exists():
-            continue
-        rec = read_recording(path)
-        row = rec.meta["scenario"]
-        summ = summarize(rec, row["scenario_id"])
-        results.append((row, rec, summ))
-        if panels:
-            written.append(plot_run(rec, summ, out / "figures"))
-    if sweep and results:
-        results = [
-            r
-            for r in results
-            if r[0].get(sweep) is not None
-            and not (isinstance(r[0][sweep], float) and math.isnan(r[0][sweep]))
+    written = []
+    if panels:
+        fig_dir = out / "figures"
+        figures = [fig_dir / f"{p.stem}.png" for p in runs]
+        todo = [
+            p
+            for p, f in zip(runs, figures, strict=True)
+            if redraw or not f.exists() or f.stat().st_mtime < p.stat().st_mtime
         ]
-        results.sort(key=lambda r: float(r[0][sweep]))
-        written.insert(0, plot_bifurcation(results, sweep, out / f"bifurcation_{sweep}.png"))
+        if jobs > 1 and len(todo) > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(min(jobs, len(todo))) as pool:
+                list(pool.map(_draw_panel, todo, [fig_dir] * len(todo)))
+        else:
+            for p in todo:
+                _draw_panel(p, fig_dir)
+        written = figures
+    if sweep:
+        motions = dict(zip(ok["scenario_id"].astype(str), ok["motion"], strict=True))
+        results = []
+        for path in runs:
+            rec = read_recording(path)
+            row = rec.meta["scenario"]
+            value = row.get(sweep)
+            if value is None or (isinstance(value, float) and math.isnan(value)):
+                continue
+            results.append((row, rec, {"motion": motions[path.stem]}))
+        if results:
+            results.sort(key=lambda r: float(r[0][sweep]))
+            written.insert(0, plot_bifurcation(results, sweep, out / f"bifurcation_{sweep}.png"))
     return written

@@ -12,7 +12,7 @@ import os
 import sys
 
 from floatover_fmu.errors import FloatoverError
-from orchestrator.algorithm import DEFAULT_TOLERANCE
+from orchestrator.defaults import DEFAULT_TOLERANCE
 
 
 def _hydro_fit(args) -> int:
@@ -205,6 +205,7 @@ def _batch(args) -> int:
         skip_invalid=args.skip_invalid,
         tolerance=args.tolerance,
         progress=not args.quiet,
+        plot=not args.no_plot and not args.no_panels,
     )
     ok = int((summary["status"] == "ok").sum())
     print(f"{ok} of {len(summary)} scenarios ok; wrote {out / 'summary.csv'}")
@@ -212,7 +213,7 @@ def _batch(args) -> int:
         detail = r["motion"] if r["status"] == "ok" else r["error"]
         print(f"  {r['scenario_id']}: {r['status']} {detail}")
     if not args.no_plot and ok:
-        figures = plot_batch(out, panels=not args.no_panels)
+        figures = plot_batch(out, panels=not args.no_panels, redraw=False, jobs=args.jobs)
         print(f"wrote {len(figures)} figures in {out}" + (f", {figures[0]}" if figures else ""))
     return 0 if ok == len(summary) else 2
 
@@ -220,7 +221,7 @@ def _batch(args) -> int:
 def _plot(args) -> int:
     from orchestrator.batch import plot_batch
 
-    figures = plot_batch(args.dir, sweep=args.sweep, panels=not args.no_panels)
+    figures = plot_batch(args.dir, sweep=args.sweep, panels=not args.no_panels, jobs=args.jobs)
     for f in figures:
         print(f"wrote {f}")
     return 0
@@ -347,6 +348,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("dir", help="a folder written by floatover batch")
     plot.add_argument("--sweep", help="the swept column (default: the one that varies)")
     plot.add_argument("--no-panels", action="store_true", help="bifurcation diagrams only")
+    plot.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="processes drawing the panels (default: the number of cores)",
+    )
     plot.set_defaults(run=_plot)
 
     cosim = commands.add_parser("cosim", help="run an SSP system of FMUs")
@@ -396,6 +403,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    # the solver's matrices are tiny: BLAS threads only spin and compete with the solver
+    # (set before numpy is first imported; a value the user set is kept)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.algorithm import DEFAULT_TOLERANCE
+from orchestrator.defaults import DEFAULT_TOLERANCE
 
 
 def run_scenario(

@@ -1,19 +1,26 @@
-"""Hydrodynamic databases, impulse responses and radiation state-space models."""
+"""Hydrodynamic databases, impulse responses and radiation state-space models.
 
-from floatover_fmu.hydro.database import SHIPPED, HydroDatabase
-from floatover_fmu.hydro.identification import FitReport, RadiationFit, fit_radiation
-from floatover_fmu.hydro.irf import ImpulseResponse, impulse_response
-from floatover_fmu.hydro.load import load_database
-from floatover_fmu.statespace import StateSpace
+The names below are imported on first use, so that reading a cached fit
+(:mod:`floatover_fmu.hydro.cache`) does not pay for the fitting code's imports.
+"""
 
-__all__ = [
-    "SHIPPED",
-    "FitReport",
-    "HydroDatabase",
-    "ImpulseResponse",
-    "RadiationFit",
-    "StateSpace",
-    "fit_radiation",
-    "impulse_response",
-    "load_database",
-]
+import importlib
+
+_WHERE = {
+    "SHIPPED": "floatover_fmu.hydro.database",
+    "HydroDatabase": "floatover_fmu.hydro.database",
+    "FitReport": "floatover_fmu.hydro.identification",
+    "RadiationFit": "floatover_fmu.hydro.identification",
+    "fit_radiation": "floatover_fmu.hydro.identification",
+    "ImpulseResponse": "floatover_fmu.hydro.irf",
+    "impulse_response": "floatover_fmu.hydro.irf",
+    "load_database": "floatover_fmu.hydro.load",
+    "StateSpace": "floatover_fmu.statespace",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name):
+    if name in _WHERE:
+        return getattr(importlib.import_module(_WHERE[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

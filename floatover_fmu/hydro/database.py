@@ -81,6 +81,8 @@ class HydroDatabase:
         (the attributes above are the heave entries the models use today)."""
         if self.dataset is not None:
             return self.dataset
+        if Path(self.source).suffix == ".nc" and Path(self.source).is_file():
+            return read_capytaine(self.source).dataset  # a database read from the fit cache
         return coefficient_dataset(
             self.omega, self.added_mass, self.radiation_damping, self.excitation_force
         )

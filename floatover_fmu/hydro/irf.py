@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from floatover_fmu.errors import IdentificationError
 
@@ -84,6 +83,8 @@ def fit_tail(omega, damping, cutoff, band_fraction=0.3):
         )
     slope = np.polyfit(np.log(w), np.log(b), 1)[0]
     p = float(np.clip(-slope, *TAIL_EXPONENT_BOUNDS))
+    from scipy.interpolate import PchipInterpolator
+
     b_s = float(PchipInterpolator(omega, damping)(cutoff))
     return Tail(
         cutoff=float(cutoff), beta=b_s * cutoff**p, p=p, fit_band=(float(w[0]), float(w[-1]))
@@ -157,6 +158,8 @@ def impulse_response(
     tail = tail or fit_tail(omega, damping, cutoff)
     if omega[0] > 0:
         omega, damping = np.r_[0.0, omega], np.r_[0.0, damping]
+    from scipy.interpolate import PchipInterpolator
+
     spline = PchipInterpolator(omega, damping)
     inside = omega[omega < cutoff]
     grid = np.unique(

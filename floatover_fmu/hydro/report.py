@@ -85,8 +85,8 @@ def plot_fit(fit: RadiationFit, path: str | Path) -> Path:
     )
     ax.set(xlabel="t [s]", ylabel="h33 [N/m/s]", title="impulse response function")
     ax.legend(fontsize=8)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    from floatover_fmu.files import save_figure
+
+    path = save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

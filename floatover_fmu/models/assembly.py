@@ -9,16 +9,17 @@ import functools
 
 import numpy as np
 
-from floatover_fmu.hydro import fit_radiation, load_database
 from floatover_fmu.models.excitation import WaveExcitation, excitation_per_unit_amplitude
 from floatover_fmu.models.systems import Floating
 
 
 @functools.lru_cache(maxsize=16)
 def radiation(hydro, order=None, cutoff=None):
-    """``(database, fit)`` of a hydro database and fit options, kept in this process."""
-    db = load_database(hydro)
-    return db, fit_radiation(db, order=order, cutoff=cutoff)
+    """``(database, fit)`` of a hydro database and fit options: kept in this process, and
+    fitted once per database content and options (:mod:`floatover_fmu.hydro.cache`)."""
+    from floatover_fmu.hydro.cache import cached_fit
+
+    return cached_fit(hydro, order, cutoff)
 
 
 def floating(db, fit, mass, added_mass_inf=None, k_hydrostatic=None) -> Floating:

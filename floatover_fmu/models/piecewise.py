@@ -33,6 +33,7 @@ from floatover_fmu.errors import FloatoverError
 
 FREE, CONTACT = 0, 1
 _QUARTERS = np.array([0.25, 0.5, 0.75, 1.0])
+_add = np.add.reduce  # ndarray.sum without its Python-level wrapper (the same reduction)
 
 
 class SolverError(FloatoverError, RuntimeError):
@@ -96,17 +97,22 @@ class _Mode:
         self.phi_h = expm(m * h)
         # one product gives the next state and the signed gap at the four probe times
         # (>= 0 while the state stays in this mode)
-        self.step = np.vstack([self.phi_h, [sign * gap_row @ expm(m * tau) for tau in taus]])
+        probes = np.array([sign * gap_row @ expm(m * tau) for tau in taus])
+        self.step = np.vstack([self.phi_h, probes])
         self.n = n
         lam, vec = np.linalg.eig(m)
         self.modal = np.linalg.cond(vec) < 1e6
         if self.modal:
             self.lam, self.vec, self.vinv = lam, vec, np.linalg.inv(vec)
             self.left = gap_row @ vec
+            # exp(lambda tau) at the quarter probes of a whole step, for an event step's
+            # first pass (it starts at the step's start)
+            self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
+            self.h = h
 
     def gap_and_rate(self, coef, tau):
         e = coef * np.exp(self.lam * tau)
-        return e.sum().real, (e @ self.lam).real
+        return _add(e).real, (e @ self.lam).real
 
     def propagate(self, x0, tau):
         if self.modal:
@@ -247,6 +253,71 @@ class PiecewiseLinearSystem:
                 best, best_tau = value, tau
         return float(best), float(t_start + best_tau)
 
+    def maxima(self, x_starts, t_starts, durations, mode, rows, *, samples=64, chunk=1024):
+        """:meth:`maximum` of several linear functions over many intervals at once.
+
+        ``x_starts`` (N, n) and ``t_starts``, ``durations`` (N,) give the intervals, all in
+        ``mode``; ``rows`` (R, n) the functions. Returns the (N, R) maxima. The same samples
+        and Newton steps as :meth:`maximum`, for all intervals together (an array operation
+        over the intervals rather than a Python call per interval).
+        """
+        if self._modes is None:
+            raise SolverError("maxima() needs a simulate() call first")
+        m = self._modes[mode]
+        x_starts = np.atleast_2d(np.asarray(x_starts, float))
+        t_starts = np.asarray(t_starts, float)
+        durations = np.asarray(durations, float)
+        rows = np.atleast_2d(np.asarray(rows, float))
+        full = np.zeros((rows.shape[0], m.n))
+        full[:, : self.n] = rows
+        left = full @ m.vec  # (R, n_modes)
+        exc = self.excitation
+        out = np.empty((len(t_starts), rows.shape[0]))
+        for lo in range(0, len(t_starts), chunk):
+            sl = slice(lo, lo + chunk)
+            wt = np.multiply.outer(t_starts[sl], exc.omega) + exc.phase
+            forcing = np.empty((wt.shape[0], exc.n_states))
+            forcing[:, 0:-1:2], forcing[:, 1:-1:2], forcing[:, -1] = np.cos(wt), np.sin(wt), 1.0
+            x0 = np.hstack([x_starts[sl], forcing])
+            w = x0 @ m.vinv.T  # (N, n_modes)
+            dur = durations[sl]
+            taus = np.linspace(0.0, dur, samples, axis=1)  # as np.linspace per interval
+            # exp(lambda tau_s) on the evenly spaced samples as powers of one step's factor
+            expo = np.empty((len(dur), samples, m.lam.size), complex)
+            expo[:, 0] = 1.0
+            expo[:, 1:] = np.exp(np.multiply.outer(taus[:, 1], m.lam))[:, None, :]
+            np.cumprod(expo, axis=1, out=expo)
+            for r in range(rows.shape[0]):
+                c = left[r] * w  # (N, n_modes)
+                values = np.matmul(expo, c[:, :, None])[:, :, 0].real
+                i = np.argmax(values, axis=1)
+                idx = np.arange(len(i))
+                best = values[idx, i]
+                inner = (i > 0) & (i < samples - 1)
+                if inner.any():
+                    k = np.flatnonzero(inner)
+                    ck, ik = c[k], i[k]
+                    tau = taus[k, ik]
+                    lo_b, hi_b = taus[k, ik - 1], taus[k, ik + 1]
+                    scale = 1e-12 * np.maximum(dur[k], 1.0)
+                    active = np.ones(len(k), bool)
+                    for _ in range(20):
+                        if not active.any():
+                            break
+                        a = np.flatnonzero(active)
+                        e = ck[a] * np.exp(np.multiply.outer(tau[a], m.lam))
+                        d1, d2 = (e @ m.lam).real, (e @ m.lam**2).real
+                        concave = d2 < 0
+                        active[a[~concave]] = False
+                        a, d1, d2 = a[concave], d1[concave], d2[concave]
+                        step = d1 / d2
+                        tau[a] = np.minimum(np.maximum(tau[a] - step, lo_b[a]), hi_b[a])
+                        active[a[np.abs(step) < scale[a]]] = False
+                    value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real
+                    best[k] = np.where(value > best[k], value, best[k])
+                out[sl, r] = best
+        return out
+
     def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events):
         sign = (1.0, -1.0)
         elapsed = 0.0
@@ -259,16 +330,23 @@ class PiecewiseLinearSystem:
                 raise SolverError("the exact solver needs a diagonalizable generator")
             w = m.vinv @ state
             coef = m.left * w
-            values = (np.exp(np.multiply.outer(remaining * _QUARTERS, m.lam)) @ coef).real
-            values = (values * sign[mode]).tolist()
-            first_out = next((i for i, v in enumerate(values) if v < 0), None)
-            if first_out is None:
-                return (m.vec @ (np.exp(m.lam * remaining) * w)).real, mode
+            if elapsed == 0.0 and remaining == m.h:
+                quarters = m.quarter_exp
+            else:
+                quarters = np.exp(np.multiply.outer(remaining * _QUARTERS, m.lam))
+            values = ((quarters @ coef).real * sign[mode]).tolist()
+            first_out = None
+            for i, v in enumerate(values):
+                if v < 0:
+                    first_out = i
+                    break
+            if first_out is None:  # the last quarter is exp(lambda remaining)
+                return (m.vec @ (quarters[3] * w)).real, mode
             hi, f_hi = remaining * _QUARTERS[first_out], values[first_out]
             if first_out > 0:
                 lo, f_lo = remaining * _QUARTERS[first_out - 1], values[first_out - 1]
             else:
-                lo, f_lo = 0.0, abs(coef.sum().real)
+                lo, f_lo = 0.0, abs(float(_add(coef).real))
             tau = self._find_root(m, coef, lo, f_lo, hi, f_hi, sign[mode], time_tol)
             state = (m.vec @ (np.exp(m.lam * tau) * w)).real
             elapsed += tau
@@ -295,9 +373,10 @@ class PiecewiseLinearSystem:
         Newton leaves it.
         """
         x = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+        lam, exp = m.lam, np.exp
         for _ in range(100):
-            f_x, rate = m.gap_and_rate(coef, x)
-            f_x, rate = f_x * s, rate * s
+            e = coef * exp(lam * x)  # gap_and_rate, inlined: this is the solver's inner loop
+            f_x, rate = float(_add(e).real) * s, float((e @ lam).real) * s
             if f_x < 0:
                 hi = x
             else:

@@ -145,13 +145,16 @@ def _contact_peaks(law, system, traj, z_index, t_end):
     force_row, depth_row, (f_off, d_off) = law.rows(system.n, z_index)
     peaks_f = np.full(len(traj.events), np.nan)
     peaks_d = np.full(len(traj.events), np.nan)
-    for i, e in enumerate(traj.events):
-        if e.direction < 0:
-            continue
-        t_out = traj.events[i + 1].t if i + 1 < len(traj.events) else t_end
-        duration = t_out - e.t
-        if duration <= 0:
-            continue
-        peaks_f[i] = system.maximum(e.state, e.t, duration, 1, force_row)[0] + f_off
-        peaks_d[i] = system.maximum(e.state, e.t, duration, 1, depth_row)[0] + d_off
+    ends = [e.t for e in traj.events[1:]] + [t_end]
+    starts = [i for i, e in enumerate(traj.events) if e.direction > 0 and ends[i] - e.t > 0]
+    if starts:
+        peaks = system.maxima(
+            np.array([traj.events[i].state for i in starts]),
+            np.array([traj.events[i].t for i in starts]),
+            np.array([ends[i] - traj.events[i].t for i in starts]),
+            1,
+            np.vstack([force_row, depth_row]),
+        )
+        peaks_f[starts] = peaks[:, 0] + f_off
+        peaks_d[starts] = peaks[:, 1] + d_off
     return peaks_f, peaks_d

@@ -1,0 +1,47 @@
+"""Files written whole or not at all.
+
+Every result file (run recordings, summaries, figures, cache entries) is written to a
+temporary file in its own folder and renamed into place, so that a reader, a resumed
+batch or a killed process never sees a partial file. The file then gets the mode a plain
+``open()`` would give it (0644 under the usual umask), not the 0600 of a temporary file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_MODE = 0o666 & ~_umask()
+
+
+def atomic_write(path, write) -> Path:
+    """Call ``write(tmp)`` with a temporary path beside ``path``, then rename it onto ``path``.
+
+    The temporary file is removed when ``write`` raises (or on Ctrl-C); its name starts with
+    a dot and ends in ``.tmp``, so that leftovers of a killed process are easy to clean."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, _MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def save_figure(fig, path, **kwargs) -> Path:
+    """``fig.savefig`` as a PNG, atomically."""
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", **kwargs))

@@ -1,0 +1,236 @@
+"""The radiation-fit cache: each distinct model is fitted once, then read back.
+
+A fit (eq. 5 plus Kung's realization and balanced truncation) costs far more than the run
+that uses it, and a batch or a study uses the same few models many times. A cached entry
+is keyed by
+
+* the sha256 of the database's content (the file, and a WAMIT ``.3`` sibling),
+* every fit option (order, cut-off, and the fixed options of :func:`fit_radiation`),
+* the sha256 of the fitting code itself, so a changed algorithm never reads an old fit.
+
+Entries live in memory within a process and on disk in ``cache_dir() / "fits"`` (beside
+the built FMUs, ``$XDG_CACHE_HOME/floatover``). An entry is one ``.npz`` file of plain
+arrays and a JSON header (no pickle: the FMUs' embedded copies of this package read the
+same entries), written to a temporary file and renamed into place, so a concurrent reader
+sees a whole entry or none. An entry that cannot be read (truncated, corrupt) is refitted
+with a warning and replaced.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import warnings
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = 1
+# the options fit_radiation is called with besides order and cut-off (its defaults)
+FIXED_OPTIONS = {"max_order": 10, "nyquist_factor": 6.0, "max_samples": 400}
+# the code a fit depends on: any change to it is a different fit
+_CODE = ("database.py", "irf.py", "identification.py", "wamit.py", "load.py")
+
+_memory: dict = {}
+STATS = {"memory": 0, "disk": 0, "fitted": 0, "refitted_corrupt": 0}
+
+
+def cache_dir() -> Path:
+    """floatover's per-user cache folder: ``$XDG_CACHE_HOME/floatover`` (else
+    ``~/.cache/floatover``)."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "floatover"
+
+
+def _sha256(paths) -> str:
+    digest = hashlib.sha256()
+    for p in paths:
+        digest.update(Path(p).read_bytes())
+    return digest.hexdigest()
+
+
+_code_hash = None
+
+
+def code_hash() -> str:
+    """sha256 of the fitting code (this package's hydro modules and the state-space class).
+
+    An FMU embeds this package under its own name; the name is put back before hashing, so
+    the FMUs and the installed package share entries when their code is the same."""
+    global _code_hash
+    if _code_hash is None:
+        here = Path(__file__).resolve().parent
+        package = __name__.split(".")[0].encode()
+        digest = hashlib.sha256()
+        for p in [here / name for name in _CODE] + [here.parent / "statespace.py"]:
+            digest.update(p.read_bytes().replace(package, b"floatover" + b"_fmu"))
+        _code_hash = digest.hexdigest()
+    return _code_hash
+
+
+def database_files(path: Path) -> list[Path]:
+    """The files a database's content comes from."""
+    files = [path]
+    if path.suffix.lower() == ".1":
+        for suffix in (".3", ".3".upper()):
+            sibling = path.with_suffix(suffix)
+            if sibling.exists():
+                files.append(sibling)
+                break
+    return files
+
+
+def fit_key(path: Path, order=None, cutoff=None) -> str:
+    """The cache key of a database file and fit options."""
+    options = {
+        "order": None if order is None else int(order),
+        "cutoff": None if cutoff is None else float(cutoff),
+        **FIXED_OPTIONS,
+    }
+    text = json.dumps(
+        {
+            "format": FORMAT,
+            "database": _sha256(database_files(path)),
+            "options": options,
+            "code": code_hash(),
+        },
+        sort_keys=True,
+    )
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cached_fit(hydro, order=None, cutoff=None):
+    """``(database, fit)`` of a database (shipped name or path) and fit options: from this
+    process's memory, else from the disk cache, else fitted and stored."""
+    from floatover_fmu.hydro.database import resolve
+
+    path = resolve(hydro)
+    key = fit_key(path, order, cutoff)
+    if key in _memory:
+        STATS["memory"] += 1
+        return _memory[key]
+    entry = cache_dir() / "fits" / f"{key}.npz"
+    result = None
+    if entry.exists():
+        try:
+            result = read_entry(entry, source=str(path))
+            STATS["disk"] += 1
+        except Exception as exc:  # noqa: BLE001 - any unreadable entry is refitted
+            warnings.warn(
+                f"radiation-fit cache entry {entry} cannot be read ({type(exc).__name__}: "
+                f"{exc}); refitting",
+                stacklevel=2,
+            )
+            STATS["refitted_corrupt"] += 1
+    if result is None:
+        from floatover_fmu.hydro.identification import fit_radiation
+        from floatover_fmu.hydro.load import load_database
+
+        db = load_database(path)
+        fit = fit_radiation(db, order=order, cutoff=cutoff, **FIXED_OPTIONS)
+        STATS["fitted"] += 1
+        try:
+            write_entry(entry, db, fit)
+        except OSError as exc:  # a read-only cache costs speed, not results
+            warnings.warn(f"radiation-fit cache {entry.parent} not written ({exc})", stacklevel=2)
+        result = (fit.database, fit)
+    _memory[key] = result
+    return result
+
+
+def _report_dict(report) -> dict:
+    d = asdict(report)
+    d["poles"] = [[float(p.real), float(p.imag)] for p in report.poles]
+    return d
+
+
+def _report(d):
+    from floatover_fmu.hydro.identification import FitReport
+
+    d = dict(d)
+    d["poles"] = [complex(re, im) for re, im in d["poles"]]
+    return FitReport(**d)
+
+
+def write_entry(path: Path, db, fit) -> None:
+    """One fit as a ``.npz`` of arrays plus a JSON header, written atomically."""
+    header = {
+        "format": FORMAT,
+        "database": {
+            "added_mass_inf": db.added_mass_inf,
+            "hydrostatic_stiffness": db.hydrostatic_stiffness,
+            "rho": db.rho,
+            "g": db.g,
+            "name": db.name,
+            "recommended_cutoff": db.recommended_cutoff,
+            "attrs": json.loads(json.dumps(db.attrs, default=str)),
+            "has_excitation": db.excitation_force is not None,
+        },
+        "tail": {
+            "cutoff": fit.irf.tail.cutoff,
+            "beta": fit.irf.tail.beta,
+            "p": fit.irf.tail.p,
+            "fit_band": list(fit.irf.tail.fit_band),
+        },
+        "report": _report_dict(fit.report),
+        "table": [_report_dict(r) for r in fit.table],
+    }
+    arrays = {
+        "header": np.array(json.dumps(header)),
+        "omega": db.omega,
+        "added_mass": db.added_mass,
+        "radiation_damping": db.radiation_damping,
+        "excitation_force": (
+            np.zeros(0, complex) if db.excitation_force is None else db.excitation_force
+        ),
+        "A": fit.model.A,
+        "B": fit.model.B,
+        "C": fit.model.C,
+        "D": fit.model.D,
+        "irf_t": fit.irf.t,
+        "irf_h": fit.irf.h,
+    }
+    from floatover_fmu.files import atomic_write
+
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+
+    atomic_write(path, write)
+
+
+def read_entry(path: Path, source: str):
+    """``(database, fit)`` from an entry; ``source`` names the database in messages."""
+    from floatover_fmu.hydro.database import HydroDatabase
+    from floatover_fmu.hydro.identification import RadiationFit
+    from floatover_fmu.hydro.irf import ImpulseResponse, Tail
+    from floatover_fmu.statespace import StateSpace
+
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(str(arrays["header"]))
+    if header.get("format") != FORMAT:
+        raise ValueError(f"format {header.get('format')!r}, expected {FORMAT}")
+    d = header["database"]
+    db = HydroDatabase(
+        omega=arrays["omega"],
+        added_mass=arrays["added_mass"],
+        radiation_damping=arrays["radiation_damping"],
+        excitation_force=arrays["excitation_force"] if d["has_excitation"] else None,
+        added_mass_inf=d["added_mass_inf"],
+        hydrostatic_stiffness=d["hydrostatic_stiffness"],
+        rho=d["rho"],
+        g=d["g"],
+        name=d["name"],
+        source=source,
+        recommended_cutoff=d["recommended_cutoff"],
+        attrs=d["attrs"],
+    )
+    t = header["tail"]
+    irf = ImpulseResponse(
+        arrays["irf_t"], arrays["irf_h"], Tail(t["cutoff"], t["beta"], t["p"], tuple(t["fit_band"]))
+    )
+    model = StateSpace(arrays["A"], arrays["B"], arrays["C"], arrays["D"])
+    table = [_report(r) for r in header["table"]]
+    return db, RadiationFit(model, irf, _report(header["report"]), table, db)
