@@ -73,3 +73,23 @@ def test_bad_input_is_one_line(bad_files, case):
 def test_debug_shows_traceback(bad_files):
     proc = run("--debug", "hydro", "fit", str(bad_files["missing"][0]))
     assert proc.returncode == 1 and "Traceback" in proc.stderr and "DatabaseError" in proc.stderr
+
+
+def test_simulate_imports_only_what_it_runs(tmp_path):
+    """With the fit in the cache, ``simulate`` reads it without the fitting code's or the
+    writers' libraries: no xarray, netCDF4, matplotlib, scipy.interpolate or FMI host."""
+    csv = tmp_path / "one.csv"
+    csv.write_text("scenario_id,system,wave_height,wave_period,n_periods\nA,one_body,1.5,12,5\n")
+    env = {**__import__("os").environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}
+    code = (
+        "import sys; from orchestrator.cli import main; "
+        f"rc = main(['simulate', {str(csv)!r}, '--id', 'A', '--json']); "
+        "heavy = ['xarray', 'netCDF4', 'matplotlib', 'scipy.interpolate', 'fmpy', 'pythonfmu']; "
+        "print(rc, [m for m in heavy if m in sys.modules], file=sys.stderr)"
+    )
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    # the first run fits, reading the database with xarray
+    assert first.stderr.strip().startswith("0 ") and "xarray" in first.stderr, first.stderr
+    warm = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert warm.stderr.strip() == "0 []", warm.stderr
+    assert json.loads(warm.stdout)["motion"] == json.loads(first.stdout)["motion"]

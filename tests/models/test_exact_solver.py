@@ -172,3 +172,37 @@ def test_contact_peaks_do_not_depend_on_the_grid():
         6.5e8 * coarse.events["peak_penetration"].dropna(),
         rtol=1e-12,
     )
+
+
+@pytest.mark.parametrize("system_name", ["one_body", "two_body"])
+def test_vectorised_peaks_equal_the_per_contact_maximum(system_name):
+    """``maxima`` (every contact in one array operation) gives what ``maximum`` (one call per
+    contact) gives: the same samples and Newton steps, so equal to round-off (1e-12 relative;
+    only the summation order of the modal sums differs)."""
+    row = {
+        "system": system_name,
+        "wave_period": 13.0,
+        "wave_height": 1.5,
+        "n_periods": 20,
+        "transient_periods": 20,
+    }
+    system, period, _ = build_system(row)
+    traj = system.simulate(np.zeros(system.n), 40 * period, period / 64)
+    rows = np.zeros((2, system.n))
+    rows[0, 0], rows[1, 1] = -1.0, 1.0  # depth below 0 and heave velocity: two functions
+    starts = [i for i, e in enumerate(traj.events[:-1]) if e.direction > 0]
+    assert len(starts) > 20
+    ends = [traj.events[i + 1].t for i in starts]
+    got = system.maxima(
+        np.array([traj.events[i].state for i in starts]),
+        np.array([traj.events[i].t for i in starts]),
+        np.array([t - traj.events[i].t for t, i in zip(ends, starts, strict=True)]),
+        1,
+        rows,
+        chunk=7,  # several chunks, one of them partial
+    )
+    for k, i in enumerate(starts):
+        e = traj.events[i]
+        for r in range(2):
+            want = system.maximum(e.state, e.t, ends[k] - e.t, 1, rows[r])[0]
+            assert got[k, r] == pytest.approx(want, rel=1e-12, abs=1e-15)
