@@ -10,10 +10,54 @@ provenance the writer adds as attributes.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+
+from floatover_fmu.errors import FloatoverError
+
+
+class RecordingTooLarge(FloatoverError, ValueError):
+    """A run would record more than this machine's memory holds."""
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (MemAvailable), or None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(n_samples: int, n_columns: int, what: str, *, copies: int = 3) -> None:
+    """Refuse, before running, a recording that cannot fit: ``n_samples`` rows of
+    ``n_columns`` float64 values, held ``copies`` times (the states, the table and the
+    file's buffers)."""
+    need = int(n_samples) * int(n_columns) * 8 * copies
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise RecordingTooLarge(
+            f"{what}: the recording would need about {_size(need)} ({n_samples:,} samples of "
+            f"{n_columns} columns), more than the {_size(have)} available; record fewer "
+            "periods (n_periods) or run the transient separately (transient_periods is "
+            "not recorded)"
+        )
+
+
+def _size(n) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if n < 1024 or unit == "TiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
 
 
 @dataclass

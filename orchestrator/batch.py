@@ -69,7 +69,12 @@ def write_recording(path: Path, recording, row, mode):
 
 
 def run_one(
-    row: dict, mode: str, out_dir: str, tolerance: float = DEFAULT_TOLERANCE, plot: bool = False
+    row: dict,
+    mode: str,
+    out_dir: str,
+    tolerance: float = DEFAULT_TOLERANCE,
+    plot: bool = False,
+    input_hash: str = "",
 ) -> dict:
     """Run one scenario and write its files (and, with ``plot``, its panels figure, drawn
     here so that the workers draw in parallel); never raises for a scenario's own failure."""
@@ -94,24 +99,97 @@ def run_one(
             plot_run(rec, summary, out / "figures")
         except Exception:  # noqa: BLE001, S110 - the figure is drawn again by plot_batch
             pass
-    record = {**row, **result}
-    atomic_write(
-        out / "runs" / f"{sid}.json",
-        lambda tmp: Path(tmp).write_text(json.dumps(record, default=str)),
-    )
+    record = {**row, **result, "input_hash": input_hash}
+    _write_record(out / "runs" / f"{sid}.json", record)
     return record
+
+
+def _write_record(path, record):
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(record, default=str)))
+
+
+def input_hash(row: dict, mode: str, tolerance: float) -> str:
+    """sha256 of what a result depends on: the validated row, the mode and its options, the
+    package version and the content of every file the row names (its hydro database, its
+    system file). A result is reused by ``--resume`` only while this is unchanged."""
+    import hashlib
+
+    from floatover_fmu import __version__
+    from floatover_fmu.hydro.cache import database_files
+    from floatover_fmu.hydro.database import resolve
+    from floatover_fmu.models.defaults import HYDRO
+
+    digest = hashlib.sha256()
+    options = {"mode": mode, "steps_per_period": 64, "version": __version__}
+    if mode == "coupled":
+        options["tolerance"] = float(tolerance)
+    digest.update(json.dumps([row, options], sort_keys=True, default=str).encode())
+    files = []
+    if row.get("system") in ("one_body", "two_body", "free_decay"):
+        try:
+            files += database_files(resolve(row.get("hydro") or HYDRO))
+        except FloatoverError:
+            pass  # the run reports it
+    if mode == "coupled" and row.get("ssd"):
+        files.append(Path(row["ssd"]))
+    for f in files:
+        try:
+            digest.update(f.read_bytes())
+        except OSError:
+            digest.update(b"<unreadable>")
+    return digest.hexdigest()
+
+
+def _readable_recording(path: Path) -> bool:
+    """Whether a run's NetCDF file opens and holds its time series (a truncated file does
+    not open)."""
+    try:
+        import netCDF4
+
+        with netCDF4.Dataset(path) as ds:
+            return "t" in ds.variables or "t" in ds.dimensions
+    except Exception:  # noqa: BLE001 - any file that does not open is rerun
+        return False
+
+
+def _reusable(runs: Path, key: str, expected: str) -> str:
+    """'reuse', or why a stored result cannot be reused: 'missing', 'unreadable', 'changed'."""
+    path = runs / f"{key}.json"
+    if not path.exists():
+        return "missing"
+    try:
+        record = json.loads(path.read_text())
+        if not isinstance(record, dict) or "status" not in record:
+            return "unreadable"
+    except (OSError, ValueError):
+        return "unreadable"
+    if record.get("input_hash") != expected:
+        return "changed"
+    if record["status"] == "ok" and not _readable_recording(runs / f"{key}.nc"):
+        return "unreadable"
+    return "reuse"
 
 
 def write_summary(out: Path, rows: list[dict], keys: list[str]):
     """summary.csv: every input column, then the result columns, one row per CSV row
     (``keys`` name each row's result file)."""
+    from orchestrator.scenarios import COLUMNS
+
     records = []
     for key in keys:
         path = out / "runs" / f"{key}.json"
-        if path.exists():
+        try:
             records.append(json.loads(path.read_text()))
+        except (OSError, ValueError):
+            continue  # not there yet, or being replaced
     inputs = [c for c in (rows[0].keys() if rows else []) if c not in RESULT_COLUMNS]
     frame = pd.DataFrame(records, columns=inputs + RESULT_COLUMNS)
+    integers = [c for c in inputs if c in COLUMNS and COLUMNS[c].kind == "int"]
+    for c in [*integers, "period_m", "impacts_n"]:
+        as_int = pd.to_numeric(frame[c], errors="coerce")
+        whole = as_int.isna() | (as_int == as_int.round())
+        if whole.all() and frame[c].isna().equals(as_int.isna()):
+            frame[c] = as_int.astype("Int64")  # whole numbers stay whole, with empty cells
     atomic_write(out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
     return frame
 
@@ -119,9 +197,13 @@ def write_summary(out: Path, rows: list[dict], keys: list[str]):
 def _one_thread():
     """Worker initializer: one BLAS thread per worker; the pool is the parallelism (tiny
     matrices gain nothing from threads, and 2 workers x 2 threads on 2 cores thrash)."""
+    import signal
+
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
+    # Ctrl-C is the main process's: it stops the workers itself, and keeps what they wrote
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _executor(jobs, scheduler, mode):
@@ -132,9 +214,14 @@ def _executor(jobs, scheduler, mode):
             raise BatchError(
                 "--scheduler needs dask.distributed (pip install 'floatover[dask]')"
             ) from None
+        if "://" not in scheduler or not scheduler.rsplit(":", 1)[-1].isdigit():
+            raise BatchError(
+                f"--scheduler {scheduler}: expected a Dask scheduler address "
+                "tcp://host:port (for example tcp://127.0.0.1:8786)"
+            )
         try:
             client = Client(scheduler, timeout=10)
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:
             raise BatchError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         return client.get_executor(pure=False), client
     from concurrent.futures import ProcessPoolExecutor
@@ -189,6 +276,7 @@ def run_batch(
     from tqdm import tqdm
 
     out = Path(out)
+    _check_out(out)
     frame = read_frame(csv)
     rows, problems = validate_rows(frame, csv)
     fatal = [m for i, m in problems if i is None]
@@ -201,33 +289,40 @@ def run_batch(
     runs = out / "runs"
     if runs.exists() and any(runs.glob("*.json")) and not resume:
         raise BatchError(
-            f"{out} already holds results; use --resume to complete them or choose another --out"
+            f"--out {out}: already holds results; use --resume to complete them or choose "
+            "another --out"
         )
-    runs.mkdir(parents=True, exist_ok=True)
-    for stale in list(runs.glob(".*.tmp")) + list(out.glob(".*.tmp")):
-        stale.unlink()  # left by an interrupted write; the file it was for was never renamed
     # an invalid row's result is filed under its line number: its id may be missing or taken
+    lines = frame.attrs.get("lines") or [i + 2 for i in range(len(rows))]
     keys = [
-        f"invalid_row{i + 2}" if i in bad else str(r["scenario_id"]) for i, r in enumerate(rows)
+        f"invalid_row{lines[i]}" if i in bad else str(r["scenario_id"]) for i, r in enumerate(rows)
     ]
-    for i, messages in bad.items():
-        record = {**rows[i], "status": "failed", "error": "invalid: " + "; ".join(messages)}
-        atomic_write(
-            runs / f"{keys[i]}.json",
-            lambda tmp, r=record: Path(tmp).write_text(json.dumps(r, default=str)),
-        )
-    todo = [
-        r
-        for i, r in enumerate(rows)
-        if i not in bad and not (runs / f"{r['scenario_id']}.json").exists()
-    ]
-    done = len(rows) - len(todo)
+    hashes = ["" if i in bad else input_hash(r, mode, tolerance) for i, r in enumerate(rows)]
     if mode == "monolithic" and not scheduler:
-        _warm(todo, plot)
+        _warm([r for i, r in enumerate(rows) if i not in bad], plot)
     elif mode == "coupled" and not scheduler:
         from orchestrator.coupled import system_files
 
         system_files()  # build the FMUs once here rather than in every worker
+    executor = _executor(jobs, scheduler, mode)  # a bad address fails before anything is written
+    runs.mkdir(parents=True, exist_ok=True)
+    for stale in list(runs.glob(".*.tmp")) + list(out.glob(".*.tmp")):
+        stale.unlink()  # left by an interrupted write; the file it was for was never renamed
+    for i, messages in bad.items():
+        record = {**rows[i], "status": "failed", "error": "invalid: " + "; ".join(messages)}
+        _write_record(runs / f"{keys[i]}.json", record)
+    state = {"reuse": 0, "missing": 0, "unreadable": 0, "changed": 0}
+    todo = []
+    for i, r in enumerate(rows):
+        if i in bad:
+            continue
+        verdict = _reusable(runs, keys[i], hashes[i]) if resume else "missing"
+        state[verdict] += 1
+        if verdict != "reuse":
+            for suffix in (".json", ".nc"):  # never shown, never reused: it is rerun
+                (runs / f"{keys[i]}{suffix}").unlink(missing_ok=True)
+            todo.append((r, hashes[i]))
+    done = len(rows) - len(todo)
     bar = tqdm(total=len(rows), initial=done, unit="scenario", disable=not progress, desc="batch")
     deaths = {None: len(bad)}  # per scenario id: worker deaths; None: the failed count shown
     bar.set_postfix(failed=len(bad))
@@ -238,27 +333,63 @@ def run_batch(
                 mode,
                 out,
                 (tolerance, plot),
-                jobs,
-                scheduler,
+                executor,
                 deaths,
                 bar,
                 lambda: write_summary(out, rows, keys),
             )
+            if todo:
+                executor = _executor(jobs, scheduler, mode)
+    except KeyboardInterrupt:
+        bar.close()
+        summary = write_summary(out, rows, keys)
+        kept = int(summary["status"].notna().sum())
+        raise BatchInterrupted(
+            f"kept {kept} of {len(rows)} results in {out} (summary.csv); --resume runs the rest"
+        ) from None
     finally:
         bar.close()
-    return write_summary(out, rows, keys)
+    summary = write_summary(out, rows, keys)
+    summary.attrs["resume"] = {
+        "reused": state["reuse"],
+        "rerun_changed": state["changed"],
+        "rerun_unreadable": state["unreadable"],
+        "run": state["missing"],
+    }
+    return summary
 
 
-def _run_pool(todo, mode, out, options, jobs, scheduler, deaths, bar, on_result):
-    """Run ``todo`` on one executor; return the rows to run again if a worker process died
-    (a unit's library can take its process down). A row in flight at two deaths is
-    recorded as failed, so a crashing scenario cannot stall the batch."""
+def _check_out(out: Path):
+    """BatchError now, before any work, when ``out`` cannot hold the results."""
+    if out.exists() and not out.is_dir():
+        raise BatchError(f"--out {out}: is a file; expected a folder for the results")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise BatchError(f"--out {out}: {probe} is a file, so {out} cannot be created")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise BatchError(f"--out {out}: {probe} is not writable")
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a batch; the message says what was kept."""
+
+
+def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
+    """Run ``todo`` (rows and their input hashes) on one executor; return those to run again
+    if a worker process died (a unit's library can take its process down). A row in flight
+    at two deaths is recorded as failed, so a crashing scenario cannot stall the batch.
+    Ctrl-C stops the workers at once: what they finished is kept, the rest is not written."""
     from concurrent.futures.process import BrokenProcessPool
 
-    executor, client = _executor(jobs, scheduler, mode)
+    executor, client = executor
     runs = Path(out) / "runs"
+    interrupted = False
     try:
-        futures = {executor.submit(run_one, row, mode, str(out), *options): row for row in todo}
+        futures = {
+            executor.submit(run_one, row, mode, str(out), *options, h): row for row, h in todo
+        }
         for fut in as_completed(futures):
             try:
                 record = fut.result()
@@ -268,13 +399,22 @@ def _run_pool(todo, mode, out, options, jobs, scheduler, deaths, bar, on_result)
             bar.set_postfix(failed=deaths[None])
             bar.update(1)
             on_result()
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        if client is None:
-            executor.shutdown(wait=True, cancel_futures=True)
-        else:
-            executor.shutdown(wait=True)
+        if client is not None:
+            if interrupted:
+                client.cancel(list(getattr(executor, "_futures", [])), force=True)
+            executor.shutdown(wait=not interrupted)
             client.close()
-    left = [r for r in todo if not (runs / f"{r['scenario_id']}.json").exists()]
+        else:
+            if interrupted:  # the workers ignore SIGINT; their writes are atomic
+                for proc in list((getattr(executor, "_processes", None) or {}).values()):
+                    proc.terminate()
+            executor.shutdown(wait=not interrupted, cancel_futures=True)
+    hashes = {r["scenario_id"]: h for r, h in todo}
+    left = [r for r, _ in todo if not (runs / f"{r['scenario_id']}.json").exists()]
     for row in left:
         deaths[row["scenario_id"]] = deaths.get(row["scenario_id"], 0) + 1
         if deaths[row["scenario_id"]] >= 2:
@@ -282,16 +422,14 @@ def _run_pool(todo, mode, out, options, jobs, scheduler, deaths, bar, on_result)
                 **row,
                 "status": "failed",
                 "error": "the worker process died while running this scenario",
+                "input_hash": hashes[row["scenario_id"]],
             }
-            atomic_write(
-                runs / f"{row['scenario_id']}.json",
-                lambda tmp, r=record: Path(tmp).write_text(json.dumps(r, default=str)),
-            )
+            _write_record(runs / f"{row['scenario_id']}.json", record)
             deaths[None] = deaths.get(None, 0) + 1
             bar.set_postfix(failed=deaths[None])
             bar.update(1)
             on_result()
-    return [r for r in left if deaths[r["scenario_id"]] < 2]
+    return [(r, hashes[r["scenario_id"]]) for r in left if deaths[r["scenario_id"]] < 2]
 
 
 def sweep_column(summary: pd.DataFrame) -> str | None:

@@ -1,4 +1,4 @@
-"""The ``floatover`` command line: a thin layer over the Python API.
+"""The floatover command line: wave-induced LMU impacts during float-over installation.
 
 Every user error (:class:`floatover_fmu.errors.FloatoverError`) ends in one
 line on stderr and exit status 1; ``--debug`` shows the traceback instead.
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 
@@ -19,6 +20,8 @@ def _hydro_fit(args) -> int:
     from floatover_fmu.hydro import fit_radiation, load_database
     from floatover_fmu.hydro.report import fit_summary, plot_fit
 
+    if args.plot:
+        _writable(args.plot, "--plot")
     db = load_database(args.database)
     fit = fit_radiation(
         db,
@@ -53,30 +56,50 @@ def _hydro_fit(args) -> int:
 
 
 def _run_row(
-    row, lyapunov=False, steps_per_period=64, mode="monolithic", tolerance=DEFAULT_TOLERANCE
+    row,
+    lyapunov=False,
+    steps_per_period=64,
+    mode="monolithic",
+    tolerance=DEFAULT_TOLERANCE,
+    progress=False,
 ):
     from orchestrator.run import run_scenario
 
     return run_scenario(
-        row, mode=mode, tolerance=tolerance, lyapunov=lyapunov, steps_per_period=steps_per_period
+        row,
+        mode=mode,
+        tolerance=tolerance,
+        lyapunov=lyapunov,
+        steps_per_period=steps_per_period,
+        progress=progress,
     )
 
 
 def _simulate(args) -> int:
-    from orchestrator.plotting import plot_run
+    from pathlib import Path
+
     from orchestrator.scenarios import find, read_scenarios
 
+    if args.plot:
+        _writable_folder(args.plot, "--plot")
+    if args.mode == "coupled" and args.lyapunov:
+        _warn("--lyapunov is estimated by the monolithic solver; --mode coupled ignores it")
+    if args.mode == "monolithic" and args.tolerance is not None:
+        _warn("--tolerance is the coupling tolerance; the monolithic solver ignores it")
     row = find(read_scenarios(args.csv), args.id, args.csv)
     rec, summary = _run_row(
         row,
-        lyapunov=args.lyapunov,
+        lyapunov=args.lyapunov and args.mode == "monolithic",
         steps_per_period=max(args.steps_per_period, 256 if args.plot else 0),
         mode=args.mode,
-        tolerance=args.tolerance,
+        tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
+        progress=not args.json,
     )
     summary["mode"] = args.mode
     if args.plot:
-        summary["plot"] = str(plot_run(rec, summary, args.plot))
+        from orchestrator.plotting import plot_run
+
+        summary["plot"] = str(plot_run(rec, summary, Path(args.plot)))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -154,20 +177,36 @@ def _cosim(args) -> int:
     return 0
 
 
-def _writable(path):
+def _writable(path, option="--out"):
     """A FloatoverError now, not after the run, when ``path`` cannot be written."""
     from pathlib import Path
 
     path = Path(path)
     if path.is_dir():
-        raise FloatoverError(f"--out {path}: is a folder; expected a file name")
-    parent = path.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise FloatoverError(f"--out {path}: cannot create {parent} ({exc.strerror})") from None
-    if not os.access(parent, os.W_OK):
-        raise FloatoverError(f"--out {path}: {parent} is not writable")
+        raise FloatoverError(f"{option} {path}: is a folder; expected a file name")
+    probe = path.parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise FloatoverError(f"{option} {path}: {probe} is a file, so {path} cannot be created")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise FloatoverError(f"{option} {path}: {probe} is not writable")
+
+
+def _writable_folder(path, option):
+    """A FloatoverError now, not after the run, when ``path`` cannot be a folder to write."""
+    from pathlib import Path
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise FloatoverError(f"{option} {path}: is a file; expected a folder")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise FloatoverError(f"{option} {path}: {probe} is a file, so {path} cannot be created")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise FloatoverError(f"{option} {path}: {probe} is not writable")
 
 
 def _export_ssp(args) -> int:
@@ -195,6 +234,8 @@ def _batch(args) -> int:
     if csv is None:  # the embedded default: the paper's Fig. 10 barge campaign
         csv = Path(__file__).resolve().parent / "campaigns" / DEFAULT_CAMPAIGN
     out = Path(args.out or Path("results") / Path(csv).stem)
+    if args.mode == "monolithic" and args.tolerance is not None:
+        _warn("--tolerance is the coupling tolerance; a monolithic batch is exact and ignores it")
     summary = run_batch(
         csv,
         out,
@@ -203,19 +244,34 @@ def _batch(args) -> int:
         scheduler=args.scheduler,
         resume=args.resume,
         skip_invalid=args.skip_invalid,
-        tolerance=args.tolerance,
+        tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
         progress=not args.quiet,
         plot=not args.no_plot and not args.no_panels,
     )
     ok = int((summary["status"] == "ok").sum())
+    resumed = summary.attrs.get("resume")
+    if args.resume and resumed:
+        print(
+            f"resume: {resumed['reused']} reused, {resumed['rerun_changed']} rerun (inputs "
+            f"changed), {resumed['rerun_unreadable']} rerun (unreadable), {resumed['run']} "
+            "run for the first time"
+        )
     print(f"{ok} of {len(summary)} scenarios ok; wrote {out / 'summary.csv'}")
     for _, r in summary.iterrows():
         detail = r["motion"] if r["status"] == "ok" else r["error"]
         print(f"  {r['scenario_id']}: {r['status']} {detail}")
     if not args.no_plot and ok:
         figures = plot_batch(out, panels=not args.no_panels, redraw=False, jobs=args.jobs)
-        print(f"wrote {len(figures)} figures in {out}" + (f", {figures[0]}" if figures else ""))
+        print(f"wrote {_count(len(figures), 'figure')} in {out}, {figures[0]}")
     return 0 if ok == len(summary) else 2
+
+
+def _count(n, noun):
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def _warn(message):
+    print(f"floatover: warning: {message}", file=sys.stderr)
 
 
 def _plot(args) -> int:
@@ -248,15 +304,25 @@ def _positive_int(text):
 
 
 def _positive_float(text):
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
     return value
 
 
 def build_parser() -> argparse.ArgumentParser:
+    import floatover_fmu
+
     parser = argparse.ArgumentParser(prog="floatover", description=__doc__.splitlines()[0])
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument(
+        "--debug", action="store_true", help="show tracebacks on errors (anywhere on the line)"
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"floatover {floatover_fmu.__version__}"
+    )
     commands = parser.add_subparsers(dest="command", required=True)
     hydro = commands.add_parser("hydro", help="hydrodynamic databases")
     hydro_commands = hydro.add_subparsers(dest="hydro_command", required=True)
@@ -292,8 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--tolerance",
         type=_positive_float,
-        default=DEFAULT_TOLERANCE,
-        help="coupling error per step, relative (coupled mode; default %(default)g)",
+        help=f"coupling error per step, relative (coupled mode; default {DEFAULT_TOLERANCE:g})",
     )
     sim.add_argument(
         "--lyapunov",
@@ -334,8 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument(
         "--tolerance",
         type=_positive_float,
-        default=DEFAULT_TOLERANCE,
-        help="coupling tolerance (coupled mode)",
+        help=f"coupling tolerance (coupled mode; default {DEFAULT_TOLERANCE:g})",
     )
     batch.add_argument("--no-plot", action="store_true", help="no figures")
     batch.add_argument(
@@ -407,17 +471,22 @@ def main(argv=None) -> int:
     # (set before numpy is first imported; a value the user set is kept)
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv  # accepted anywhere on the line
+    argv = [a for a in argv if a != "--debug"]
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.debug = debug
     try:
         return args.run(args)
-    except KeyboardInterrupt:
-        if args.debug:
+    except KeyboardInterrupt as exc:
+        if debug:
             raise
-        print("floatover: interrupted", file=sys.stderr)
+        detail = str(exc).strip()
+        print("floatover: interrupted" + (f": {detail}" if detail else ""), file=sys.stderr)
         return 130
     except FloatoverError as exc:
-        if args.debug:
+        if debug:
             raise
         print(f"floatover: error: {exc}", file=sys.stderr)
         from orchestrator.slave import Slave
@@ -426,6 +495,12 @@ def main(argv=None) -> int:
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(1)
+        return 1
+    except OSError as exc:  # a file that cannot be read or written, named by the OS
+        if debug:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"floatover: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
 
 

@@ -209,8 +209,8 @@ def run_coupled(
     at every accepted step, not from the record (the steps are short where the forces
     change fast: the DSU mode rings at ~14 rad/s).
     """
-    from floatover_fmu.hydro import load_database
-    from floatover_fmu.models.assembly import wave
+    from floatover_fmu.models.assembly import radiation, wave
+    from floatover_fmu.recording import check_memory
 
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)
@@ -224,7 +224,8 @@ def run_coupled(
     impact, carrier, described, signal_units = _roles(system)
     # nominal sizes of the coupling signals: a force of the wave's size and the heave it
     # causes on the hydrostatic spring
-    db = load_database(sc.hydro)
+    check_memory((transient + periods) * records_per_period + 1, 12, f"n_periods={sc.n_periods}")
+    db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
     excitation = wave(
         db,
         omega=2 * np.pi / period,

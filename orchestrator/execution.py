@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 
 from orchestrator.algorithm import NS, EventLocatingAlgorithm
 from orchestrator.coupling import Coupling
@@ -60,6 +63,7 @@ class Execution:
             self.close()
             raise
         self._step_observers = [o for o in self.observers if hasattr(o, "step")]
+        self._interrupted = lambda: False
         for o in self.observers:
             o.start(self)
 
@@ -89,7 +93,8 @@ class Execution:
         thread only adds synchronisation to every product (about 15 % of the run)."""
         from threadpoolctl import threadpool_limits
 
-        with threadpool_limits(limits=1, user_api="blas"):
+        with threadpool_limits(limits=1, user_api="blas"), deferred_interrupt() as hit:
+            self._interrupted = hit
             self._simulate_until(stop_time, record_interval, progress)
 
     def _simulate_until(self, stop_time, record_interval, progress):
@@ -102,6 +107,8 @@ class Execution:
         while self.algorithm.t_ns < stop_ns:
             target = min(self.t0_ns + k * rec_ns, stop_ns)
             while self.algorithm.t_ns < target:
+                if self._interrupted():
+                    raise Interrupted(f"interrupted at t = {self.time:g} s of {stop_time:g} s")
                 self.step(target)
             self._record()
             k += 1
@@ -124,4 +131,32 @@ class Execution:
         self.close()
 
 
-__all__ = ["Execution", "UnitError"]
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C, taken between two steps: its message says where the run stopped."""
+
+
+@contextlib.contextmanager
+def deferred_interrupt():
+    """Hold a Ctrl-C until the loop asks: yields a function that tells whether one came.
+
+    A unit runs Python code inside its FMI calls; a KeyboardInterrupt raised there would be
+    reported by the unit as a failed step (status Error or Fatal), not as an interruption.
+    The first Ctrl-C is held and the loop stops at its next step; a second one interrupts
+    at once (for a unit that never returns)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    hits = []
+
+    def hold(signum, frame):
+        hits.append(signum)
+        signal.signal(signal.SIGINT, previous)
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield lambda: bool(hits)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+__all__ = ["Execution", "Interrupted", "UnitError", "deferred_interrupt"]

@@ -15,23 +15,41 @@ def run_scenario(
     tolerance=DEFAULT_TOLERANCE,
     lyapunov=False,
     steps_per_period=64,
+    progress=False,
 ):
     """Run a scenario (a :class:`~floatover_fmu.models.scenario.Scenario` or a validated CSV
     row) with the exact monolithic solver or as a co-simulation of the FMUs; return the
     Recording and its summary (:func:`orchestrator.results.summarize`).
 
-    ``lyapunov`` adds the largest Lyapunov exponent (monolithic only)."""
+    ``lyapunov`` adds the largest Lyapunov exponent (monolithic only); ``progress`` shows a
+    bar over the simulated time for long runs."""
     from orchestrator.results import summarize
 
     sc = Scenario.from_row(scenario)
     if mode == "coupled":
         from orchestrator.coupled import run_coupled
 
-        rec = run_coupled(sc, tolerance=tolerance)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            t_end = (sc.transient_periods + sc.n_periods) * sc.period
+            bar = tqdm(
+                total=round(t_end), unit="s", desc=f"{sc.scenario_id or sc.system} simulated"
+            )
+        try:
+            rec = run_coupled(
+                sc,
+                tolerance=tolerance,
+                progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
+            )
+        finally:
+            if bar is not None:
+                bar.close()
         return rec, summarize(rec, sc.scenario_id)
     from floatover_fmu.models.reference import build_system, run_reference
 
-    rec = run_reference(sc, steps_per_period=steps_per_period)
+    rec = run_reference(sc, steps_per_period=steps_per_period, progress=progress)
     lam = None
     if lyapunov:
         from floatover_fmu.models.lyapunov import largest_lyapunov

@@ -7,7 +7,9 @@ whole and every problem is reported at once, by row, scenario id and column.
 
 from __future__ import annotations
 
+import csv
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,19 +24,23 @@ class ScenarioError(FloatoverError, ValueError):
 
     def __init__(self, path, problems):
         self.path, self.problems = str(path), list(problems)
-        head = f"{self.path}: {len(self.problems)} problem(s)"
-        super().__init__(head + "".join(f"\n  {p}" for p in self.problems))
+        if len(self.problems) == 1:
+            super().__init__(f"{self.path}: {self.problems[0]}")
+        else:
+            head = f"{self.path}: {len(self.problems)} problems"
+            super().__init__(head + "".join(f"\n  {p}" for p in self.problems))
 
 
 @dataclass(frozen=True)
 class Column:
-    """One scenario column: kind (``str``, ``float``, ``int``), lower bound, strictness."""
+    """One scenario column: kind (``str``, ``float``, ``int``), bounds, strictness, unit."""
 
     kind: str = "float"
     minimum: float | None = None
     strict: bool = False
     required_for: tuple = ()
     unit: str = ""
+    maximum: float | None = None  # a bound past which a value is a mistake, not a case
 
 
 NUM = Column
@@ -42,29 +48,29 @@ COLUMNS = {
     "scenario_id": Column("str", required_for=SYSTEMS),
     "system": Column("str", required_for=SYSTEMS),
     "hydro": Column("str"),
-    "wave_height": NUM(minimum=0.0, unit="m"),
+    "wave_height": NUM(minimum=0.0, unit="m", maximum=50.0),
     "wave_period": NUM(minimum=0.0, strict=True, required_for=("one_body", "two_body"), unit="s"),
     "wave_phase": NUM(unit="rad"),
-    "force_amplitude": NUM(minimum=0.0, required_for=("andreaus",), unit="N"),
-    "added_mass_inf": NUM(minimum=0.0, unit="kg"),
-    "m_barge": NUM(minimum=0.0, strict=True, unit="kg"),
-    "m_deck": NUM(minimum=0.0, strict=True, unit="kg"),
-    "k_hydrostatic": NUM(minimum=0.0, unit="N/m"),
-    "k_lmu": NUM(minimum=0.0, unit="N/m"),
-    "b_lmu": NUM(minimum=0.0, unit="N s/m"),
-    "gap": NUM(minimum=0.0, unit="m"),
-    "k_dsu": NUM(minimum=0.0, strict=True, unit="N/m"),
-    "dsu_damping_ratio": NUM(minimum=0.0, unit="-"),
-    "k_mooring": NUM(minimum=0.0, unit="N/m"),
-    "c_mooring": NUM(minimum=0.0, unit="N s/m"),
-    "z0": NUM(unit="m"),
-    "v0": NUM(unit="m/s"),
+    "force_amplitude": NUM(minimum=0.0, required_for=("andreaus",), unit="N", maximum=1e12),
+    "added_mass_inf": NUM(minimum=0.0, unit="kg", maximum=1e12),
+    "m_barge": NUM(minimum=0.0, strict=True, unit="kg", maximum=1e12),
+    "m_deck": NUM(minimum=0.0, strict=True, unit="kg", maximum=1e12),
+    "k_hydrostatic": NUM(minimum=0.0, unit="N/m", maximum=1e15),
+    "k_lmu": NUM(minimum=0.0, unit="N/m", maximum=1e15),
+    "b_lmu": NUM(minimum=0.0, unit="N s/m", maximum=1e15),
+    "gap": NUM(minimum=0.0, unit="m", maximum=100.0),
+    "k_dsu": NUM(minimum=0.0, strict=True, unit="N/m", maximum=1e15),
+    "dsu_damping_ratio": NUM(minimum=0.0, unit="-", maximum=10.0),
+    "k_mooring": NUM(minimum=0.0, unit="N/m", maximum=1e15),
+    "c_mooring": NUM(minimum=0.0, unit="N s/m", maximum=1e15),
+    "z0": NUM(unit="m", minimum=-100.0, maximum=100.0),
+    "v0": NUM(unit="m/s", minimum=-100.0, maximum=100.0),
     "n_periods": Column("int", minimum=1, unit="-"),
     "transient_periods": Column("int", minimum=0, unit="-"),
-    "ssm_order": Column("int", minimum=1, unit="-"),
+    "ssm_order": Column("int", minimum=1, unit="-", maximum=40),
     "ssd": Column("str"),
     "cutoff": NUM(minimum=0.0, strict=True, unit="rad/s"),
-    "mass": NUM(minimum=0.0, strict=True, unit="kg"),
+    "mass": NUM(minimum=0.0, strict=True, unit="kg", maximum=1e12),
     "k1": NUM(minimum=0.0, unit="N/m"),
     "k2": NUM(minimum=0.0, unit="N/m"),
     "b1": NUM(minimum=0.0, unit="N s/m"),
@@ -72,6 +78,22 @@ COLUMNS = {
     "delta": NUM(unit="m"),
     "omega": NUM(minimum=0.0, strict=True, required_for=("andreaus",), unit="rad/s"),
 }
+
+
+#: a scenario id names its result files: letters, digits, ".", "_" and "-", no leading dot
+ID_PATTERN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
+
+
+def id_problem(sid: str) -> str | None:
+    """Why ``sid`` cannot be a scenario id (it becomes a file name), or None."""
+    if len(sid) > 200:
+        return f"{sid[:20]!r}...: is {len(sid)} characters long (at most 200)"
+    if not ID_PATTERN.fullmatch(sid) or ".." in sid:
+        return (
+            f"{sid!r} is not a safe name: use letters, digits, '.', '_' and '-', "
+            "not starting with '.' and without '..'"
+        )
+    return None
 
 
 def _empty(value) -> bool:
@@ -92,11 +114,14 @@ def _check_value(name, spec, raw):
         if value != int(value):
             return None, f"{raw!r} must be a whole number"
         value = int(value)
+    unit = f" {spec.unit}" if spec.unit and spec.unit != "-" else ""
     if spec.minimum is not None:
         if spec.strict and not value > spec.minimum:
-            return None, f"{raw!r} must be > {spec.minimum:g}"
+            return None, f"{raw!r} must be > {spec.minimum:g}{unit}"
         if not spec.strict and value < spec.minimum:
-            return None, f"{raw!r} must be >= {spec.minimum:g}"
+            return None, f"{raw!r} must be >= {spec.minimum:g}{unit}"
+    if spec.maximum is not None and value > spec.maximum:
+        return None, f"{raw!r} must be <= {spec.maximum:g}{unit}"
     return value, None
 
 
@@ -124,11 +149,12 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
     for col in ("scenario_id", "system"):
         if col not in frame.columns:
             problem(None, f"column {col!r}: missing (every scenario needs it)")
-    seen = {}
+    seen, wheres = {}, []
+    lines = frame.attrs.get("lines") or [i + 2 for i in range(len(frame))]
     for i, record in enumerate(frame.to_dict("records")):
-        line = i + 2  # the header is line 1
+        line = lines[i]
         sid = record.get("scenario_id")
-        where = f"row {line} (scenario_id={sid})"
+        where = f"row {line} " + ("(no scenario_id)" if _empty(sid) else f"(scenario_id={sid})")
         row = {}
         for name, raw in record.items():
             if name not in COLUMNS or _empty(raw):
@@ -137,7 +163,12 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
             value, issue = _check_value(name, COLUMNS[name], raw)
             if issue:
                 problem(i, f"{where}, column {name!r}: {issue}")
+                value = raw  # kept as given, for the record of an invalid row
             row[name] = value
+        if not _empty(sid):
+            issue = id_problem(str(sid))
+            if issue:
+                problem(i, f"{where}, column 'scenario_id': {issue}")
         system = row.get("system")
         if system is not None and system not in SYSTEMS:
             problem(i, f"{where}, column 'system': {system!r} is not one of {', '.join(SYSTEMS)}")
@@ -157,21 +188,100 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
                 problem(i, f"{where}, column 'scenario_id': duplicate of row {seen[sid]}")
             seen.setdefault(sid, line)
         rows.append(row)
+        wheres.append(where)
+    flagged = {i for i, _ in problems if i is not None}
+    if not any(i is None for i, _ in problems):
+        _check_waves(rows, wheres, flagged, problem)
     return rows, problems
 
 
+def _check_waves(rows, wheres, flagged, problem):
+    """A regular wave's frequency must lie in its hydro database's range (the excitation is
+    never extrapolated). Reads each database and fit a row uses, as its run will."""
+    from floatover_fmu.errors import FloatoverError
+    from floatover_fmu.models.assembly import radiation
+    from floatover_fmu.models.defaults import HYDRO
+
+    for i, row in enumerate(rows):
+        if i in flagged or row.get("system") not in ("one_body", "two_body"):
+            continue
+        if row.get("force_amplitude") is not None or row.get("wave_period") is None:
+            continue
+        hydro = row.get("hydro") or HYDRO
+        try:
+            db, _ = radiation(hydro, row.get("ssm_order"), row.get("cutoff"))
+        except FloatoverError as exc:
+            problem(i, f"{wheres[i]}, column 'hydro': {exc}")
+            continue
+        period = row["wave_period"]
+        lo, hi = float(db.omega[0]), float(db.omega[-1])
+        if not lo * (1 - 1e-12) <= 2 * math.pi / period <= hi * (1 + 1e-12):
+            problem(
+                i,
+                f"{wheres[i]}, column 'wave_period': {period:g} s is outside the range of "
+                f"{db.source}: {2 * math.pi / hi:.4g} to {2 * math.pi / lo:.4g} s "
+                f"(omega {lo:g} to {hi:g} rad/s)",
+            )
+
+
 def read_frame(path) -> pd.DataFrame:
-    """The CSV as strings (empty cells None); ScenarioError if it cannot be read."""
+    """The CSV as strings (empty cells None); ScenarioError if it cannot be read as a table.
+
+    Lines starting with ``#`` (and anything after a ``#``) are comments; blank lines are
+    skipped. Every data row must have as many fields as the header, and every column a
+    unique name. ``frame.attrs["lines"]`` holds each row's line number in the file."""
     path = Path(path)
+    if path.is_dir():
+        raise ScenarioError(path, ["is a folder; expected a scenario CSV file"])
     try:
-        frame = pd.read_csv(
-            path, dtype=str, keep_default_na=False, comment="#", skipinitialspace=True
-        )
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise ScenarioError(path, ["no such file"]) from None
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            path, [f"is not UTF-8 text ({exc.reason} at byte {exc.start})"]
+        ) from None
+    except OSError as exc:
+        raise ScenarioError(path, [f"cannot be read ({exc.strerror})"]) from None
+    numbered = [
+        (no, line.split("#", 1)[0])
+        for no, line in enumerate(text.splitlines(), 1)
+        if line.split("#", 1)[0].strip()
+    ]
+    if not numbered:
+        raise ScenarioError(
+            path, ["is empty; expected a header line of column names (see scenarios/README.md)"]
+        )
+    try:
+        table = list(csv.reader([line for _, line in numbered], skipinitialspace=True))
+    except csv.Error as exc:
         raise ScenarioError(path, [f"cannot be read as CSV ({exc})"]) from None
-    return frame.replace("", None)
+    header = [name.strip() for name in table[0]]
+    head_line = numbered[0][0]
+    problems = []
+    first = {}
+    for i, name in enumerate(header, 1):
+        if not name:
+            problems.append(f"line {head_line}: column {i} of the header has no name")
+        elif name in first:
+            problems.append(
+                f"line {head_line}: column {name!r} appears twice (columns {first[name]} and {i})"
+            )
+        first.setdefault(name, i)
+    for (no, _), fields in zip(numbered[1:], table[1:], strict=True):
+        if len(fields) != len(header):
+            problems.append(
+                f"line {no}: {len(fields)} fields, but the header (line {head_line}) has "
+                f"{len(header)} columns"
+            )
+    if problems:
+        raise ScenarioError(path, problems)
+    if len(table) == 1:
+        raise ScenarioError(path, [f"has a header (line {head_line}) but no scenario rows"])
+    cells = [[f.strip() or None for f in fields] for fields in table[1:]]
+    frame = pd.DataFrame(cells, columns=header, dtype=object)
+    frame.attrs["lines"] = [no for no, _ in numbered[1:]]
+    return frame
 
 
 def read_scenarios(path) -> list[dict]:

@@ -12,6 +12,7 @@ import enum
 import hashlib
 import shutil
 import tempfile
+import weakref
 from ctypes import byref
 from pathlib import Path
 
@@ -168,6 +169,8 @@ class Slave:
     """
 
     fatal = False
+    #: live instances by name, to file each log message under the instance it names
+    _instances = weakref.WeakValueDictionary()
 
     def __init__(self, path, name, parameters=None):
         from fmpy import calloc, extract, free, read_model_description
@@ -181,6 +184,7 @@ class Slave:
 
         self.name, self.path = name, str(path)
         self.messages = []
+        Slave._instances[name] = self
         self.time = 0.0
         self._alive = False
         self._tmp = None
@@ -219,6 +223,10 @@ class Slave:
             "fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         )
         self._alive = True
+        # loggingOn at instantiation is a request only: some exporters (pythonfmu among them)
+        # pass a unit's messages, its reasons for failing included, only once debug logging
+        # is switched on for all categories
+        self._call("fmi2SetDebugLogging", lambda: self.fmu.setDebugLogging(True, []))
         self._parameters = dict(parameters or {})
         functions = self.fmu._functions
         self._do_step = functions["fmi2DoStep"]
@@ -231,7 +239,10 @@ class Slave:
 
     def _detail(self, fallback):
         """The unit's Error/Fatal log messages on one line."""
-        text = "; ".join(m for s, m in self.messages if s >= 3) or fallback
+        found = [m for s, m in self.messages if s >= 3]
+        # pythonfmu adds a generic line after the unit's own reason: keep the reason
+        own = [m for m in found if not m.startswith("Fatal py exception encountered")]
+        text = "; ".join(own or found) or fallback
         return " ".join(text.split())
 
     def fail(self, function, status, step=None):
@@ -240,9 +251,14 @@ class Slave:
         raise UnitError(self.name, function, self.time, step, self._detail(f"status {status}"))
 
     def _log(self, env, instance, status, category, message):
+        # a message is filed under the instance it names: an exporter may keep the logger of
+        # the instance created last and send every instance's messages through it
         text = message.decode("utf-8", "replace") if message else ""
-        self.messages.append((int(status), text))
-        del self.messages[:-20]
+        name = instance.decode("utf-8", "replace") if instance else self.name
+        target = Slave._instances.get(name)
+        target = self if target is None else target
+        target.messages.append((int(status), text))
+        del target.messages[:-20]
 
     def _usable(self, function, step=None):
         """A UnitError instead of a call that FMI forbids after an fmi2Fatal."""

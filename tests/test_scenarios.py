@@ -44,7 +44,7 @@ def test_cli_reports_and_exits_1(tmp_path, capsys):
     path.write_text(BAD)
     assert main(["simulate", str(path), "--id", "ok1"]) == 1
     err = capsys.readouterr().err
-    assert "4 problem(s)" in err and "must be > 0" in err
+    assert "4 problems" in err and "must be > 0" in err
 
 
 @pytest.mark.parametrize(

@@ -38,5 +38,7 @@ def wave(db, *, omega, wave_height=0.0, wave_phase=0.0, force_amplitude=None, co
         return WaveExcitation.from_database(db, w, a, p)
     if force_amplitude is not None:
         return WaveExcitation.harmonic_force(float(force_amplitude), omega, wave_phase)
+    if not wave_height:  # calm water (a free decay): no excitation to read
+        return WaveExcitation.regular(0.0, omega, wave_phase, 0.0)
     magnitude, _ = excitation_per_unit_amplitude(db, omega)
     return WaveExcitation.regular(float(wave_height), omega, wave_phase, float(magnitude))

@@ -46,6 +46,15 @@ def excitation_per_unit_amplitude(db, omega) -> tuple[np.ndarray, np.ndarray]:
     if db.excitation_force is None:
         raise ExcitationError(f"{db.source} has no excitation_force; give force_amplitude")
     omega = np.asarray(omega, float)
+    lo, hi = float(db.omega[0]), float(db.omega[-1])
+    outside = omega[(omega < lo * (1 - 1e-12)) | (omega > hi * (1 + 1e-12))]
+    if outside.size:  # the data end there: never extrapolate an excitation
+        w = float(outside[0])
+        raise ExcitationError(
+            f"wave frequency omega = {w:.6g} rad/s (T = {2 * np.pi / w:.6g} s) is outside "
+            f"{db.source}'s range {lo:g} to {hi:g} rad/s (T = {2 * np.pi / hi:.4g} to "
+            f"{2 * np.pi / lo:.4g} s)"
+        )
     x = np.asarray(db.excitation_force)
     magnitude = np.interp(omega, db.omega, np.abs(x))
     phase = np.interp(omega, db.omega, np.unwrap(np.angle(x)))

@@ -161,7 +161,16 @@ class PiecewiseLinearSystem:
         return CONTACT if rate < 0 else FREE
 
     def simulate(
-        self, x0, t_end, h, *, t0=0.0, record_from=None, time_tol=1e-9, max_events_per_step=50
+        self,
+        x0,
+        t_end,
+        h,
+        *,
+        t0=0.0,
+        record_from=None,
+        time_tol=1e-9,
+        max_events_per_step=50,
+        progress=None,
     ):
         """Integrate from ``x0`` at ``t0`` to ``t_end`` on the grid ``t0 + n h``.
 
@@ -178,6 +187,8 @@ class PiecewiseLinearSystem:
             Record states and events from this time on (default ``t0``).
         time_tol : float
             Event time tolerance [s].
+        progress : callable, optional
+            Called with the simulated time [s] every 2**16 steps and at the end.
         """
         if self._h != h:
             self._modes = [
@@ -198,6 +209,8 @@ class PiecewiseLinearSystem:
         n = self.n
         modes_ = self._modes
         for step in range(n_steps):
+            if progress is not None and not step & 0xFFFF:
+                progress(t0 + step * h)
             m = modes_[mode]
             y = m.step @ state
             if min(y[m.n :].tolist()) >= 0.0:
@@ -216,6 +229,8 @@ class PiecewiseLinearSystem:
             if k >= 0:
                 xs[k] = state[:n]
                 modes[k] = mode
+        if progress is not None:
+            progress(t0 + n_steps * h)
         t = t0 + h * np.arange(first, n_steps + 1)
         return Trajectory(t=t, x=xs, mode=modes, events=events)
 

@@ -19,7 +19,7 @@ from floatover_fmu.models.assembly import floating, radiation, wave
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
-from floatover_fmu.recording import Recording
+from floatover_fmu.recording import Recording, check_memory
 
 __all__ = ["Recording", "build_system", "run_reference", "warm_radiation"]
 
@@ -80,14 +80,16 @@ def build_system(scenario):
 
 
 def run_reference(
-    scenario, *, steps_per_period: int = 64, max_step: float | None = None
+    scenario, *, steps_per_period: int = 64, max_step: float | None = None, progress=False
 ) -> Recording:
     """Simulate one scenario with the exact monolithic solver.
 
     The grid step is ``T / N`` with N a multiple of ``steps_per_period`` such that the
     step is at most ``max_step`` (default: 1/8 of the shortest natural period of the
     contact mode), so that sections at phase 0.25, 0.5, 0.75 of the period fall on the grid.
-    ``n_periods`` periods are recorded after ``transient_periods``.
+    ``n_periods`` periods are recorded after ``transient_periods``. A recording that would
+    not fit in memory is refused before the run (:class:`RecordingTooLarge`); ``progress``
+    shows a bar over the simulated time for runs of more than a million steps.
     """
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)
@@ -99,9 +101,26 @@ def run_reference(
     n = steps_per_period * max(1, int(np.ceil(period / steps_per_period / max_step)))
     h = period / n
     transient, periods = sc.transient_periods, sc.n_periods
+    check_memory(periods * n + 1, system.n + 8, f"n_periods={periods}")
     x0 = np.zeros(system.n)
     x0[0], x0[1] = sc.z0, sc.v0
-    traj = system.simulate(x0, (transient + periods) * period, h, record_from=transient * period)
+    t_end = (transient + periods) * period
+    bar = None
+    if progress and (transient + periods) * n > 1_000_000:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(t_end), unit="s", desc=f"{sc.scenario_id or sc.system} simulated")
+    try:
+        traj = system.simulate(
+            x0,
+            t_end,
+            h,
+            record_from=transient * period,
+            progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
+        )
+    finally:
+        if bar is not None:
+            bar.close()
     z_index = system.names.index("z_deck") if "z_deck" in system.names else 0
     data = {name: traj.x[:, i] for i, name in enumerate(system.names)}
     data["contact"] = traj.mode.astype(bool)

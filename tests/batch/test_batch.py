@@ -38,7 +38,7 @@ def test_invalid_rows_stop_the_batch(mixed, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["batch", str(mixed), "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
-    assert "4 problem(s)" in err
+    assert "4 problems" in err
     for needle in (
         "row 5 (scenario_id=d), column 'wave_period': required for system=one_body",
         "row 6 (scenario_id=e), column 'wave_period': '-22' must be > 0",
