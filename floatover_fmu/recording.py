@@ -60,6 +60,50 @@ def _size(n) -> str:
         n /= 1024
 
 
+#: units and long names of a recording's variables (CF conventions)
+VARIABLES = {
+    "t": ("s", "simulated time"),
+    "z": ("m", "heave displacement of the barge (of the one body), positive up"),
+    "v": ("m s-1", "heave velocity of the barge (of the one body)"),
+    "x": ("m", "displacement of the Andreaus oscillator"),
+    "z_deck": ("m", "heave displacement of the deck, positive up"),
+    "v_deck": ("m s-1", "heave velocity of the deck"),
+    "z_impact": ("m", "heave displacement of the impacting body (deck, or the one body)"),
+    "v_impact": ("m s-1", "heave velocity of the impacting body"),
+    "lmu_force": ("N", "LMU mating force on the impacting body, positive up"),
+    "dsu_force": ("N", "DSU force of the deck on the barge"),
+    "penetration": ("m", "LMU penetration depth (0 without contact)"),
+    "contact": ("1", "LMU contact flag"),
+    "event_t": ("s", "time of a contact event"),
+    "event_kind": ("1", "kind of contact event: penetration (contact starts) or separation"),
+    "event_z": ("m", "heave displacement of the impacting body at the event"),
+    "event_v": ("m s-1", "heave velocity of the impacting body at the event (impact velocity)"),
+    "event_peak_force": ("N", "peak LMU force of the contact that starts at this event"),
+    "event_peak_penetration": ("m", "peak penetration of the contact that starts at this event"),
+}
+
+
+def variable_attrs(name: str) -> dict:
+    """``units`` and ``long_name`` (and for some, ``flag_*`` or ``comment``) of a variable."""
+    if name in VARIABLES:
+        units, long_name = VARIABLES[name]
+        attrs = {"units": units, "long_name": long_name}
+        if name == "contact":
+            attrs.update(flag_values=np.array([0, 1], np.int8), flag_meanings="free contact")
+        return attrs
+    if name.startswith("xi") and name[2:].isdigit():
+        return {
+            "units": "1",
+            "long_name": f"radiation state {name[2:]} of the barge's state-space model",
+            "comment": (
+                "state of the balanced realization of the radiation impulse response "
+                "(Kung's method and balanced truncation): xi' = A xi + B v, radiation force "
+                "-(C xi + D v) [N]; its scale is the realization's, not a physical unit"
+            ),
+        }
+    return {"units": "1", "long_name": name}
+
+
 @dataclass
 class Recording:
     """What a run produced.
@@ -102,6 +146,14 @@ class Recording:
             values = self.events[c].to_numpy()
             data[f"event_{c}"] = ("event", values.astype(str) if values.dtype == object else values)
         ds = xr.Dataset(data, coords={"t": s.index.to_numpy()})
+        for name in ds.variables:
+            ds[name].attrs.update(variable_attrs(str(name)))
+        ds["t"].attrs["axis"] = "T"
+        ds.attrs.update(
+            Conventions="CF-1.8",
+            title=f"floatover run {scenario.get('scenario_id') or ''}".strip(),
+            source="floatover: wave-induced LMU impacts during float-over installation",
+        )
         ds.attrs.update(attrs or {})
         ds.attrs["scenario"] = json.dumps({k: v for k, v in scenario.items() if v is not None})
         ds.attrs["period"] = self.period

@@ -58,6 +58,16 @@ def _provenance(mode, recording):
     loaded = recording.meta.get("fmu_sha256")
     if loaded:
         out["fmu_sha256"] = json.dumps(loaded)
+    hydro = recording.meta.get("hydro")
+    if hydro:
+        import hashlib
+
+        from floatover_fmu.hydro.cache import database_files
+
+        digest = hashlib.sha256()
+        for f in database_files(Path(hydro)):
+            digest.update(f.read_bytes())
+        out.update(hydro_database=str(hydro), hydro_sha256=digest.hexdigest())
     return out
 
 
@@ -306,8 +316,7 @@ def run_batch(
         system_files()  # build the FMUs once here rather than in every worker
     executor = _executor(jobs, scheduler, mode)  # a bad address fails before anything is written
     runs.mkdir(parents=True, exist_ok=True)
-    for stale in list(runs.glob(".*.tmp")) + list(out.glob(".*.tmp")):
-        stale.unlink()  # left by an interrupted write; the file it was for was never renamed
+    _remove_partial_files(out)
     for i, messages in bad.items():
         record = {**rows[i], "status": "failed", "error": "invalid: " + "; ".join(messages)}
         _write_record(runs / f"{keys[i]}.json", record)
@@ -357,6 +366,13 @@ def run_batch(
         "run": state["missing"],
     }
     return summary
+
+
+def _remove_partial_files(out: Path):
+    """Remove what a killed writer left: temporary files never renamed into place."""
+    for folder in (out, out / "runs", out / "figures"):
+        for stale in folder.glob(".*.tmp"):
+            stale.unlink(missing_ok=True)
 
 
 def _check_out(out: Path):
@@ -468,6 +484,7 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
     summary_path = out / "summary.csv"
     if not summary_path.exists():
         raise BatchError(f"{summary_path}: no batch summary here")
+    _remove_partial_files(out)
     summary = pd.read_csv(summary_path, dtype={"scenario_id": str})
     ok = summary[summary["status"] == "ok"]
     runs = [out / "runs" / f"{sid}.nc" for sid in ok["scenario_id"].astype(str)]

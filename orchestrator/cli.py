@@ -31,6 +31,9 @@ def _hydro_fit(args) -> int:
         added_mass_inf=args.added_mass_inf,
     )
     summary = fit_summary(fit)
+    for note in fit.report.notes:
+        if note.startswith("misses the"):
+            _warn(f"{db.source}: the radiation fit {note}")
     if args.plot:
         summary["plot"] = str(plot_fit(fit, args.plot))
     if args.json:
@@ -313,10 +316,17 @@ def _positive_float(text):
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error on one line (the usage itself is in --help)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     import floatover_fmu
 
-    parser = argparse.ArgumentParser(prog="floatover", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="floatover", description=__doc__.splitlines()[0])
     parser.add_argument(
         "--debug", action="store_true", help="show tracebacks on errors (anywhere on the line)"
     )

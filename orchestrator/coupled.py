@@ -26,7 +26,7 @@ from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm
 from orchestrator.execution import Execution
 from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
 from orchestrator.results import refined_max
-from orchestrator.system import SystemError_, read_ssd, write_ssd
+from orchestrator.system import SystemFileError, read_ssd, write_ssd
 
 #: the shipped systems: units as (name, FMU, parameters), and connections
 _SYSTEMS = {
@@ -176,13 +176,13 @@ def _roles(system):
     }
     impact = [n for n, outputs in described.items() if "gap_indicator" in outputs]
     if len(impact) != 1:
-        raise SystemError_(
+        raise SystemFileError(
             f"{system.path}: expected one unit with a gap_indicator output, found {impact}"
         )
     impact = impact[0]
     carriers = [c.start_element for c in system.connections if c.end_element == impact]
     if not carriers:
-        raise SystemError_(f"{system.path}: nothing is connected to {impact!r}'s inputs")
+        raise SystemFileError(f"{system.path}: nothing is connected to {impact!r}'s inputs")
     units = {
         (c.start_element, c.start_connector): described[c.start_element][c.start_connector].unit
         for c in system.connections
@@ -205,7 +205,8 @@ def run_coupled(
     signal's nominal size (a force [N] of the wave's size, the heave [m] it causes on the
     hydrostatic spring and the velocity [m/s] of that heave, by the unit of the signal);
     events are located to ``time_tol`` [s]; the record has ``records_per_period`` points
-    per period (steps land on them; default 128). Peak forces and penetrations are taken
+    per period over the analysed periods (steps land on them; default 512, fine enough for
+    smooth phase plots; the transient at 128). Peak forces and penetrations are taken
     at every accepted step, not from the record (the steps are short where the forces
     change fast: the DSU mode rings at ~14 rad/s).
     """
@@ -219,12 +220,12 @@ def run_coupled(
     system = read_ssd(sc.ssd) if sc.ssd else read_ssd(system_files(directory)[name])
     period = sc.period
     if records_per_period is None:
-        records_per_period = 128
+        records_per_period = 512
     transient, periods = sc.transient_periods, sc.n_periods
     impact, carrier, described, signal_units = _roles(system)
     # nominal sizes of the coupling signals: a force of the wave's size and the heave it
     # causes on the hydrostatic spring
-    check_memory((transient + periods) * records_per_period + 1, 12, f"n_periods={sc.n_periods}")
+    check_memory(periods * records_per_period + 128 * transient + 1, 12, f"n_periods={periods}")
     db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
     excitation = wave(
         db,
@@ -262,6 +263,10 @@ def run_coupled(
     recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
     observers = [recorder, events, steps]
     with Execution(system, algorithm, observers, parameters=params, nominal=nominal) as ex:
+        # the transient is dropped: it keeps T/128 record times (the step pattern the
+        # coupled checks were measured with); the analysed periods get records_per_period
+        if transient:
+            ex.simulate_until(transient * period, period / 128, progress=progress)
         ex.simulate_until(
             (transient + periods) * period, period / records_per_period, progress=progress
         )
@@ -297,6 +302,7 @@ def run_coupled(
     meta = {
         "scenario": sc.as_row(),
         "mode": "coupled",
+        "hydro": db.source,
         "fmu_sha256": loaded,
         "tolerance": tolerance,
         "accepted_steps": stats.accepted,

@@ -80,6 +80,30 @@ def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Pa
     return save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
 
 
+#: how a swept scenario column reads on an axis (its unit is the column's)
+NAMES = {
+    "wave_period": "wave period T",
+    "wave_height": "wave height H",
+    "force_amplitude": "force amplitude f",
+    "omega": "forcing frequency omega",
+    "k_lmu": "LMU stiffness K_LMU",
+    "k_dsu": "DSU stiffness K_DSU",
+    "dsu_damping_ratio": "DSU damping ratio mu",
+    "gap": "LMU gap g",
+    "wave_phase": "wave phase theta",
+    "m_deck": "deck mass M_D",
+}
+
+
+def axis_label(column: str) -> str:
+    """``"wave period T [s]"`` for ``wave_period``: a name and the column's unit."""
+    from orchestrator.scenarios import COLUMNS
+
+    unit = COLUMNS[column].unit if column in COLUMNS else ""
+    name = NAMES.get(column, column.replace("_", " "))
+    return f"{name} [{unit}]" if unit else name
+
+
 def plot_bifurcation(results, sweep: str, path, *, phase: float = 0.75) -> Path:
     """Impact velocities and Poincare displacements against a swept scenario column.
 
@@ -103,8 +127,9 @@ def plot_bifurcation(results, sweep: str, path, *, phase: float = 0.75) -> Path:
             xytext=(0, 6),
             ha="center",
         )
-    a1.set(ylabel="impact velocity [m/s]", title=f"bifurcation diagram over {sweep}")
-    a2.set(xlabel=sweep, ylabel=f"Poincare displacement at phi = {phase:g} T [m]")
+    label = axis_label(sweep)
+    a1.set(ylabel="impact velocity [m/s]", title=f"bifurcation diagram over the {label}")
+    a2.set(xlabel=label, ylabel=f"Poincare displacement at phi = {phase:g} T [m]")
     path = save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path

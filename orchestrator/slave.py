@@ -201,6 +201,8 @@ class Slave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.sha256 = hashlib.sha256(Path(self.path).read_bytes()).hexdigest()
         self._tmp = tempfile.mkdtemp(prefix=f"floatover_{name}_")
+        # the extracted files go with the instance, or at exit for one never closed
+        weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
         unzipped = extract(self.path, self._tmp)
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._log)

@@ -30,7 +30,7 @@ for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
 
-class SystemError_(FloatoverError, ValueError):
+class SystemFileError(FloatoverError, ValueError):
     """A system description is malformed or inconsistent."""
 
 
@@ -78,7 +78,7 @@ def read_system(path, *, fmus=None) -> System:
     path = Path(path)
     if path.suffix.lower() == ".ssp":
         if not path.exists():
-            raise SystemError_(f"{path}: no such file (expected a .ssd or .ssp system)")
+            raise SystemFileError(f"{path}: no such file (expected a .ssd or .ssp system)")
         system = _read_archive(path)
     else:
         system = read_ssd(path)
@@ -88,7 +88,7 @@ def read_system(path, *, fmus=None) -> System:
         if fmus is not None and (Path(fmus()) / comp.source.name).exists():
             comp.source = Path(fmus()) / comp.source.name
             continue
-        raise SystemError_(
+        raise SystemFileError(
             f"{path}: component {comp.name!r}: FMU file {comp.source} does not exist"
         )
     return system
@@ -101,18 +101,18 @@ def _read_archive(path: Path) -> System:
             for name in z.namelist():
                 target = (Path(tmp) / name).resolve()
                 if not target.is_relative_to(Path(tmp).resolve()):
-                    raise SystemError_(f"{path}: entry {name!r} points outside the archive")
+                    raise SystemFileError(f"{path}: entry {name!r} points outside the archive")
             z.extractall(tmp)
     except (OSError, zipfile.BadZipFile) as exc:
         shutil.rmtree(tmp, ignore_errors=True)
-        raise SystemError_(f"{path}: cannot be read as an SSP archive ({exc})") from None
-    except SystemError_:
+        raise SystemFileError(f"{path}: cannot be read as an SSP archive ({exc})") from None
+    except SystemFileError:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     ssd = Path(tmp) / ARCHIVE_SSD
     if not ssd.exists():
         shutil.rmtree(tmp, ignore_errors=True)
-        raise SystemError_(f"{path}: an SSP archive holds {ARCHIVE_SSD}; this one does not")
+        raise SystemFileError(f"{path}: an SSP archive holds {ARCHIVE_SSD}; this one does not")
     system = read_ssd(ssd)
     system.path = path
     weakref.finalize(system, shutil.rmtree, tmp, True)
@@ -129,7 +129,7 @@ def export_ssp(ssd, out, *, fmus=None) -> Path:
         source = system.components[comp.get("name")].source
         arcname = f"resources/{source.name}"
         if sources.setdefault(arcname, source) != source:
-            raise SystemError_(f"{ssd}: two components' FMUs are both named {source.name}")
+            raise SystemFileError(f"{ssd}: two components' FMUs are both named {source.name}")
         comp.set("source", arcname)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -144,12 +144,12 @@ def export_ssp(ssd, out, *, fmus=None) -> Path:
         tmp.replace(out)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
-        raise SystemError_(f"{out}: cannot be written ({exc.strerror})") from None
+        raise SystemFileError(f"{out}: cannot be written ({exc.strerror})") from None
     return out
 
 
 def _parameter(path, component, name, element):
-    """The value of an ``ssv:Parameter``'s typed child; SystemError_ for a bad one."""
+    """The value of an ``ssv:Parameter``'s typed child; SystemFileError for a bad one."""
     tag, raw = element.tag.split("}")[-1], element.get("value")
     try:
         if tag == "Real":
@@ -163,33 +163,33 @@ def _parameter(path, component, name, element):
     except (TypeError, ValueError, KeyError, AttributeError):
         pass
     else:
-        raise SystemError_(
+        raise SystemFileError(
             f"{path}: component {component!r} parameter {name!r}: type {tag} is not supported"
         )
-    raise SystemError_(
+    raise SystemFileError(
         f"{path}: component {component!r} parameter {name!r}: value={raw!r} is not a {tag}"
     )
 
 
 def read_ssd(path) -> System:
-    """Parse a ``.ssd`` file; SystemError_ names the file and what is wrong."""
+    """Parse a ``.ssd`` file; SystemFileError names the file and what is wrong."""
     path = Path(path)
     if path.is_dir():
-        raise SystemError_(f"{path}: is a folder; expected a .ssd file")
+        raise SystemFileError(f"{path}: is a folder; expected a .ssd file")
     if not path.exists():
-        raise SystemError_(f"{path}: no such file (expected a .ssd or .ssp system)")
+        raise SystemFileError(f"{path}: no such file (expected a .ssd or .ssp system)")
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
-        raise SystemError_(f"{path}: cannot be read as SSP ({exc})") from None
+        raise SystemFileError(f"{path}: cannot be read as SSP ({exc})") from None
     system = root.find("ssd:System", NS)
     if system is None:
-        raise SystemError_(f"{path}: no ssd:System element")
+        raise SystemFileError(f"{path}: no ssd:System element")
     components = {}
     for comp in system.iterfind("ssd:Elements/ssd:Component", NS):
         name, source = comp.get("name"), comp.get("source")
         if not name or not source:
-            raise SystemError_(f"{path}: a ssd:Component lacks 'name' or 'source'")
+            raise SystemFileError(f"{path}: a ssd:Component lacks 'name' or 'source'")
         connectors = {
             c.get("name"): c.get("kind") for c in comp.iterfind("ssd:Connectors/ssd:Connector", NS)
         }
@@ -213,9 +213,9 @@ def read_ssd(path) -> System:
             (conn.end_element, conn.end_connector),
         ):
             if element not in components:
-                raise SystemError_(f"{path}: connection names unknown component {element!r}")
+                raise SystemFileError(f"{path}: connection names unknown component {element!r}")
             if components[element].connectors and connector not in components[element].connectors:
-                raise SystemError_(f"{path}: component {element!r} has no connector {connector!r}")
+                raise SystemFileError(f"{path}: component {element!r} has no connector {connector!r}")
         connections.append(conn)
     step = None
     experiment = root.find("ssd:DefaultExperiment", NS)

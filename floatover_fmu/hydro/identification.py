@@ -331,4 +331,11 @@ def fit_radiation(
         )
     if not table[pick].stable:
         raise IdentificationError(f"{db.source}: the order-{table[pick].order} model is unstable")
-    return RadiationFit(fits[pick], irf, table[pick], table, db)
+    rep = table[pick]
+    if max(rep.B_max_rel_err, rep.A_max_rel_err) >= tolerance:
+        rep.notes.append(
+            f"misses the {tolerance:.0%} target: B error {rep.B_max_rel_err:.1%}, A error "
+            f"{rep.A_max_rel_err:.1%} at order {rep.order} (check the cut-off, A(inf) and "
+            "the order)"
+        )
+    return RadiationFit(fits[pick], irf, rep, table, db)

@@ -505,10 +505,10 @@ def test_provenance_names_the_fmus_loaded(fmu_dir):
 
 def test_missing_fmu_is_one_line(tmp_path):
     from orchestrator.cli import main
-    from orchestrator.system import SystemError_, read_system
+    from orchestrator.system import SystemFileError, read_system
 
     ssd = _ssd(tmp_path / "gone.ssd", [("A", tmp_path / "Gone.fmu", {})])
-    with pytest.raises(SystemError_, match="component 'A': FMU file .*Gone.fmu does not exist"):
+    with pytest.raises(SystemFileError, match="component 'A': FMU file .*Gone.fmu does not exist"):
         read_system(ssd)
     assert main(["cosim", str(ssd), "--stop-time", "1", "--quiet"]) == 1
 
