@@ -90,14 +90,17 @@ def _simulate(args) -> int:
     if args.mode == "monolithic" and args.tolerance is not None:
         _warn("--tolerance is the coupling tolerance; the monolithic solver ignores it")
     row = find(read_scenarios(args.csv), args.id, args.csv)
-    rec, summary = _run_row(
-        row,
-        lyapunov=args.lyapunov and args.mode == "monolithic",
-        steps_per_period=max(args.steps_per_period, 256 if args.plot else 0),
-        mode=args.mode,
-        tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
-        progress=not args.json,
-    )
+    try:
+        rec, summary = _run_row(
+            row,
+            lyapunov=args.lyapunov and args.mode == "monolithic",
+            steps_per_period=max(args.steps_per_period, 256 if args.plot else 0),
+            mode=args.mode,
+            tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
+            progress=not args.json,
+        )
+    except KeyboardInterrupt as exc:
+        raise KeyboardInterrupt(_joined(exc, "nothing was written")) from None
     summary["mode"] = args.mode
     if args.plot:
         from orchestrator.plotting import plot_run
@@ -157,11 +160,14 @@ def _cosim(args) -> int:
         )
     series, events = TimeSeriesRecorder(), EventRecorder()
     interval = args.interval or args.step
-    with (
-        Execution(system, algorithm, [series, events]) as ex,
-        tqdm(total=args.stop_time, unit="s", desc=system.name, disable=args.quiet) as bar,
-    ):
-        ex.simulate_until(args.stop_time, interval, progress=lambda t: bar.update(t - bar.n))
+    try:
+        with (
+            Execution(system, algorithm, [series, events]) as ex,
+            tqdm(total=args.stop_time, unit="s", desc=system.name, disable=args.quiet) as bar,
+        ):
+            ex.simulate_until(args.stop_time, interval, progress=lambda t: bar.update(t - bar.n))
+    except KeyboardInterrupt as exc:
+        raise KeyboardInterrupt(_joined(exc, "nothing was written")) from None
     frame, table = series.frame(), events.frame()
     if args.out:
         from pathlib import Path
@@ -267,6 +273,11 @@ def _batch(args) -> int:
         figures = plot_batch(out, panels=not args.no_panels, redraw=False, jobs=args.jobs)
         print(f"wrote {_count(len(figures), 'figure')} in {out}, {figures[0]}")
     return 0 if ok == len(summary) else 2
+
+
+def _joined(exc, text):
+    """An interruption's own message (where it stopped), then ``text``."""
+    return "; ".join(part for part in (str(exc).strip(), text) if part)
 
 
 def _count(n, noun):

@@ -215,7 +215,9 @@ def read_ssd(path) -> System:
             if element not in components:
                 raise SystemFileError(f"{path}: connection names unknown component {element!r}")
             if components[element].connectors and connector not in components[element].connectors:
-                raise SystemFileError(f"{path}: component {element!r} has no connector {connector!r}")
+                raise SystemFileError(
+                    f"{path}: component {element!r} has no connector {connector!r}"
+                )
         connections.append(conn)
     step = None
     experiment = root.find("ssd:DefaultExperiment", NS)

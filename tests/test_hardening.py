@@ -151,9 +151,7 @@ def test_outputs_that_cannot_be_written(work):
     (folder / "afile").write_text("x")
     floatover(work, "batch", "one.csv", "--out", "afile", expect=["--out afile", "is a file"])
     floatover(work, "batch", "one.csv", "--out", "afile/sub", expect=["afile is a file"])
-    floatover(
-        work, "simulate", "one.csv", "--id", "A", "--plot", "afile", expect=["--plot afile"]
-    )
+    floatover(work, "simulate", "one.csv", "--id", "A", "--plot", "afile", expect=["--plot afile"])
     t0 = time.perf_counter()
     floatover(
         work,
