@@ -12,6 +12,30 @@ import os
 import tempfile
 from pathlib import Path
 
+from floatover_fmu.errors import FloatoverError
+
+
+class OutputError(FloatoverError, ValueError):
+    """An output path that cannot be written (said before any work is done)."""
+
+
+def check_writable(path, option: str, *, folder: bool) -> None:
+    """OutputError now, not after a run, when ``path`` cannot be written: a file name that
+    is a folder (or a folder name that is a file), a parent that is a file, or no write
+    permission where it would be created. ``option`` names it in the message."""
+    path = Path(path)
+    if folder and path.exists() and not path.is_dir():
+        raise OutputError(f"{option} {path}: is a file; expected a folder")
+    if not folder and path.is_dir():
+        raise OutputError(f"{option} {path}: is a folder; expected a file name")
+    probe = path if folder else path.parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputError(f"{option} {path}: {probe} is a file, so {path} cannot be created")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"{option} {path}: {probe} is not writable")
+
 
 def _umask() -> int:
     mask = os.umask(0o022)

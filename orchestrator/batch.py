@@ -23,7 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
-from floatover_fmu.files import atomic_write
+from floatover_fmu.files import atomic_write, check_writable
 from floatover_fmu.recording import read_recording
 from orchestrator.defaults import DEFAULT_TOLERANCE
 from orchestrator.scenarios import ScenarioError, read_frame, validate_rows
@@ -286,7 +286,7 @@ def run_batch(
     from tqdm import tqdm
 
     out = Path(out)
-    _check_out(out)
+    check_writable(out, "--out", folder=True)
     frame = read_frame(csv)
     rows, problems = validate_rows(frame, csv)
     fatal = [m for i, m in problems if i is None]
@@ -373,19 +373,6 @@ def _remove_partial_files(out: Path):
     for folder in (out, out / "runs", out / "figures"):
         for stale in folder.glob(".*.tmp"):
             stale.unlink(missing_ok=True)
-
-
-def _check_out(out: Path):
-    """BatchError now, before any work, when ``out`` cannot hold the results."""
-    if out.exists() and not out.is_dir():
-        raise BatchError(f"--out {out}: is a file; expected a folder for the results")
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise BatchError(f"--out {out}: {probe} is a file, so {out} cannot be created")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise BatchError(f"--out {out}: {probe} is not writable")
 
 
 class BatchInterrupted(KeyboardInterrupt):

@@ -187,35 +187,15 @@ def _cosim(args) -> int:
 
 
 def _writable(path, option="--out"):
-    """A FloatoverError now, not after the run, when ``path`` cannot be written."""
-    from pathlib import Path
+    from floatover_fmu.files import check_writable
 
-    path = Path(path)
-    if path.is_dir():
-        raise FloatoverError(f"{option} {path}: is a folder; expected a file name")
-    probe = path.parent
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise FloatoverError(f"{option} {path}: {probe} is a file, so {path} cannot be created")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise FloatoverError(f"{option} {path}: {probe} is not writable")
+    check_writable(path, option, folder=False)
 
 
 def _writable_folder(path, option):
-    """A FloatoverError now, not after the run, when ``path`` cannot be a folder to write."""
-    from pathlib import Path
+    from floatover_fmu.files import check_writable
 
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise FloatoverError(f"{option} {path}: is a file; expected a folder")
-    probe = path
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise FloatoverError(f"{option} {path}: {probe} is a file, so {path} cannot be created")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise FloatoverError(f"{option} {path}: {probe} is not writable")
+    check_writable(path, option, folder=True)
 
 
 def _export_ssp(args) -> int:
