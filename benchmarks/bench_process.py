@@ -16,7 +16,8 @@ Prints one JSON object:
 With ``--against OTHER_TREE`` (a source checkout, for example a ``git worktree`` of an
 older commit) every timing is also taken with that tree on ``PYTHONPATH``, interleaved
 with this one, and ``ratio`` gives this tree's minimum over the other's. Minima over the
-repeats are the figures to compare: the machine's noise only ever adds time.
+repeats are the figures to compare: the machine's noise only ever adds time. The processes
+may write bytecode (``__pycache__``), as an installed package has it.
 """
 
 import argparse
@@ -57,6 +58,8 @@ print(json.dumps(out))
 
 def _timed(tree, cache, args, cwd):
     env = {**os.environ, "PYTHONPATH": str(tree), "XDG_CACHE_HOME": str(cache)}
+    # as an installed package is used: with its compiled bytecode (written by the first run)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "orchestrator.cli", *args],
@@ -122,6 +125,7 @@ def main():
     stats = subprocess.run(
         [sys.executable, "-c", FIT_CACHE, str(HERE), str(args.jobs)],
         env=env,
+        cwd=work,
         check=True,
         capture_output=True,
         text=True,

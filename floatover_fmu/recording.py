@@ -38,7 +38,9 @@ def available_memory() -> int | None:
         return None
 
 
-def check_memory(n_samples: int, n_columns: int, what: str, *, copies: int = 3) -> None:
+def check_memory(
+    n_samples: int, n_columns: int, what: str, *, copies: int = 3, detail: str = ""
+) -> None:
     """Refuse, before running, a recording that cannot fit: ``n_samples`` rows of
     ``n_columns`` float64 values, held ``copies`` times (the states, the table and the
     file's buffers)."""
@@ -47,10 +49,23 @@ def check_memory(n_samples: int, n_columns: int, what: str, *, copies: int = 3) 
     if have is not None and need > 0.8 * have:
         raise RecordingTooLarge(
             f"{what}: the recording would need about {_size(need)} ({n_samples:,} samples of "
-            f"{n_columns} columns), more than the {_size(have)} available; record fewer "
+            f"{n_columns} columns{detail}), more than the {_size(have)} available; record fewer "
             "periods (n_periods) or run the transient separately (transient_periods is "
             "not recorded)"
         )
+
+
+def record_decimation(n_samples, n_columns, steps_per_period, *, budget=0.25) -> int:
+    """The smallest factor d, dividing ``steps_per_period / 4``, that keeps a record of
+    ``n_samples`` rows within ``budget`` of the available memory (1 if it fits whole)."""
+    have = available_memory()
+    if have is None:
+        return 1
+    quarter = max(1, steps_per_period // 4)
+    for d in range(1, quarter + 1):
+        if quarter % d == 0 and (n_samples // d) * n_columns * 8 * 3 <= budget * have:
+            return d
+    return quarter
 
 
 def _size(n) -> str:

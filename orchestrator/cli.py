@@ -475,6 +475,10 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv  # accepted anywhere on the line
     argv = [a for a in argv if a != "--debug"]
+    if not debug:  # a warning is one line, as an error is
+        import warnings
+
+        warnings.formatwarning = lambda message, *args, **kwargs: f"floatover: warning: {message}\n"
     parser = build_parser()
     args = parser.parse_args(argv)
     args.debug = debug

@@ -134,7 +134,12 @@ def test_bad_values_are_named(work):
     assert not (folder / "out").exists() and not (folder.parent / "etc").exists()
     _csv(folder, "big.csv", HEADER + "A,one_body,1.5,22,100000000,0\n")
     floatover(
-        work, "simulate", "big.csv", "--id", "A", expect=["n_periods=100000000", "TiB", "more"]
+        work,
+        "simulate",
+        "big.csv",
+        "--id",
+        "A",
+        expect=["n_periods=100000000", "GiB", "4 per period", "more than"],
     )
 
 

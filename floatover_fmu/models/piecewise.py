@@ -171,6 +171,7 @@ class PiecewiseLinearSystem:
         time_tol=1e-9,
         max_events_per_step=50,
         progress=None,
+        record_every=1,
     ):
         """Integrate from ``x0`` at ``t0`` to ``t_end`` on the grid ``t0 + n h``.
 
@@ -189,6 +190,9 @@ class PiecewiseLinearSystem:
             Event time tolerance [s].
         progress : callable, optional
             Called with the simulated time [s] every 2**16 steps and at the end.
+        record_every : int
+            Keep every ``record_every``-th grid point of the record (a long record held in
+            less memory; the integration and the events are unchanged).
         """
         if self._h != h:
             self._modes = [
@@ -198,7 +202,8 @@ class PiecewiseLinearSystem:
             self._h = h
         n_steps = int(round((t_end - t0) / h))
         first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
-        n_rec = n_steps + 1 - first
+        d = int(record_every)
+        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
         xs = np.empty((max(n_rec, 0), self.n))
         modes = np.empty(max(n_rec, 0), dtype=np.int8)
         events = []
@@ -208,30 +213,36 @@ class PiecewiseLinearSystem:
             xs[0], modes[0] = state[: self.n], mode
         n = self.n
         modes_ = self._modes
-        for step in range(n_steps):
-            if progress is not None and not step & 0xFFFF:
-                progress(t0 + step * h)
-            m = modes_[mode]
-            y = m.step @ state
-            if min(y[m.n :].tolist()) >= 0.0:
-                state = y[: m.n]
-            else:
-                state, mode = self._step_with_events(
-                    state,
-                    mode,
-                    t0 + step * h,
-                    h,
-                    time_tol,
-                    events if step + 1 > first else None,
-                    max_events_per_step,
-                )
-            k = step + 1 - first
-            if k >= 0:
-                xs[k] = state[:n]
-                modes[k] = mode
+        full = modes_[0].n
+        with_events = self._step_with_events
+        for start in range(0, n_steps, 1 << 16):
+            if progress is not None:
+                progress(t0 + start * h)
+            for step in range(start, min(start + (1 << 16), n_steps)):
+                y = modes_[mode].step @ state
+                if min(y[full:].tolist()) >= 0.0:
+                    state = y[:full]
+                else:
+                    state, mode = with_events(
+                        state,
+                        mode,
+                        t0 + step * h,
+                        h,
+                        time_tol,
+                        events if step + 1 > first else None,
+                        max_events_per_step,
+                    )
+                k = step + 1 - first
+                if k >= 0:
+                    if d == 1:
+                        xs[k] = state[:n]
+                        modes[k] = mode
+                    elif not k % d:
+                        xs[k // d] = state[:n]
+                        modes[k // d] = mode
         if progress is not None:
             progress(t0 + n_steps * h)
-        t = t0 + h * np.arange(first, n_steps + 1)
+        t = t0 + h * np.arange(first, n_steps + 1, d)
         return Trajectory(t=t, x=xs, mode=modes, events=events)
 
     def maximum(self, x_start, t_start, duration, mode, row, *, samples=64):
@@ -268,7 +279,7 @@ class PiecewiseLinearSystem:
                 best, best_tau = value, tau
         return float(best), float(t_start + best_tau)
 
-    def maxima(self, x_starts, t_starts, durations, mode, rows, *, samples=64, chunk=1024):
+    def maxima(self, x_starts, t_starts, durations, mode, rows, *, samples=64, chunk=256):
         """:meth:`maximum` of several linear functions over many intervals at once.
 
         ``x_starts`` (N, n) and ``t_starts``, ``durations`` (N,) give the intervals, all in
@@ -302,9 +313,11 @@ class PiecewiseLinearSystem:
             expo[:, 0] = 1.0
             expo[:, 1:] = np.exp(np.multiply.outer(taus[:, 1], m.lam))[:, None, :]
             np.cumprod(expo, axis=1, out=expo)
+            coefs = left[:, None, :] * w  # (R, N, n_modes)
+            all_values = np.matmul(expo, coefs.transpose(1, 2, 0)).real  # (N, S, R)
             for r in range(rows.shape[0]):
-                c = left[r] * w  # (N, n_modes)
-                values = np.matmul(expo, c[:, :, None])[:, :, 0].real
+                c = coefs[r]
+                values = all_values[:, :, r]
                 i = np.argmax(values, axis=1)
                 idx = np.arange(len(i))
                 best = values[idx, i]
@@ -334,11 +347,13 @@ class PiecewiseLinearSystem:
         return out
 
     def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events):
-        sign = (1.0, -1.0)
+        # the solver's hot path: the same arithmetic as the modal formulas in _Mode, with
+        # Python floats for the scalars (numpy scalars cost more per operation)
         elapsed = 0.0
+        modes, n, exp, outer = self._modes, self.n, np.exp, np.multiply.outer
         for _ in range(max_events):
             remaining = h - elapsed
-            m = self._modes[mode]
+            m = modes[mode]
             if remaining <= time_tol:
                 return m.propagate(state, remaining), mode
             if not m.modal:
@@ -348,22 +363,23 @@ class PiecewiseLinearSystem:
             if elapsed == 0.0 and remaining == m.h:
                 quarters = m.quarter_exp
             else:
-                quarters = np.exp(np.multiply.outer(remaining * _QUARTERS, m.lam))
-            values = ((quarters @ coef).real * sign[mode]).tolist()
-            first_out = None
-            for i, v in enumerate(values):
-                if v < 0:
+                quarters = exp(outer(remaining * _QUARTERS, m.lam))
+            sign = 1.0 if mode == FREE else -1.0
+            values = ((quarters @ coef).real * sign).tolist()
+            first_out = -1
+            for i in range(4):
+                if values[i] < 0:
                     first_out = i
                     break
-            if first_out is None:  # the last quarter is exp(lambda remaining)
+            if first_out < 0:  # the last quarter is exp(lambda remaining)
                 return (m.vec @ (quarters[3] * w)).real, mode
-            hi, f_hi = remaining * _QUARTERS[first_out], values[first_out]
+            hi, f_hi = float(remaining * _QUARTERS[first_out]), values[first_out]
             if first_out > 0:
-                lo, f_lo = remaining * _QUARTERS[first_out - 1], values[first_out - 1]
+                lo, f_lo = float(remaining * _QUARTERS[first_out - 1]), values[first_out - 1]
             else:
                 lo, f_lo = 0.0, abs(float(_add(coef).real))
-            tau = self._find_root(m, coef, lo, f_lo, hi, f_hi, sign[mode], time_tol)
-            state = (m.vec @ (np.exp(m.lam * tau) * w)).real
+            tau = self._find_root(m, coef, lo, f_lo, hi, f_hi, sign, time_tol)
+            state = (m.vec @ (exp(m.lam * tau) * w)).real
             elapsed += tau
             mode = 1 - mode
             if events is not None:
@@ -371,7 +387,7 @@ class PiecewiseLinearSystem:
                     Event(
                         t=t_start + elapsed,
                         direction=+1 if mode == CONTACT else -1,
-                        state=state[: self.n].copy(),
+                        state=state[:n].copy(),
                     )
                 )
         raise SolverError(

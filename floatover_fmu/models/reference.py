@@ -19,7 +19,7 @@ from floatover_fmu.models.assembly import floating, radiation, wave
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
-from floatover_fmu.recording import Recording, check_memory
+from floatover_fmu.recording import Recording, check_memory, record_decimation
 
 __all__ = ["Recording", "build_system", "run_reference", "warm_radiation"]
 
@@ -101,7 +101,23 @@ def run_reference(
     n = steps_per_period * max(1, int(np.ceil(period / steps_per_period / max_step)))
     h = period / n
     transient, periods = sc.transient_periods, sc.n_periods
-    check_memory(periods * n + 1, system.n + 8, f"n_periods={periods}")
+    # a record too long for the memory is decimated, by a factor that keeps the quarter
+    # periods (the Poincare sections) on it; refused only if 4 points per period do not fit
+    every = record_decimation(periods * n + 1, system.n + 8, n)
+    if every > 1:
+        import warnings
+
+        warnings.warn(
+            f"n_periods={periods}: the record keeps every {every}th of the {n} steps per "
+            "period to fit in memory (contact peaks and events stay exact)",
+            stacklevel=2,
+        )
+    check_memory(
+        periods * (n // every) + 1,
+        system.n + 8,
+        f"n_periods={periods}",
+        detail=f", {n // every} per period" if every > 1 else "",
+    )
     x0 = np.zeros(system.n)
     x0[0], x0[1] = sc.z0, sc.v0
     t_end = (transient + periods) * period
@@ -117,6 +133,7 @@ def run_reference(
             h,
             record_from=transient * period,
             progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
+            record_every=every,
         )
     finally:
         if bar is not None:
@@ -152,6 +169,7 @@ def run_reference(
         "scenario": sc.as_row(),
         **derived,
         "step": h,
+        "record_step": h * every,
         "wall_time_s": time.perf_counter() - t_wall,
     }
     return Recording(series=series, events=events, period=period, meta=meta)

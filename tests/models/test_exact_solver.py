@@ -206,3 +206,32 @@ def test_vectorised_peaks_equal_the_per_contact_maximum(system_name):
         for r in range(2):
             want = system.maximum(e.state, e.t, ends[k] - e.t, 1, rows[r])[0]
             assert got[k, r] == pytest.approx(want, rel=1e-12, abs=1e-15)
+
+
+def test_a_decimated_record_is_the_same_solution(monkeypatch):
+    """Keeping every d-th grid point changes the record, not the integration: the states are
+    bit for bit the full record's every d-th, and the events are the same. A run whose
+    record does not fit in memory is decimated by a factor that keeps the quarter-period
+    sections on the grid, and says so."""
+    row = {"system": "one_body", "wave_period": 13.0, "wave_height": 1.5, "n_periods": 8}
+    system, period, _ = build_system(row)
+    h = period / 64
+    full = system.simulate(np.zeros(system.n), 8 * period, h, record_from=2 * period)
+    part = system.simulate(
+        np.zeros(system.n), 8 * period, h, record_from=2 * period, record_every=4
+    )
+    np.testing.assert_array_equal(part.x, full.x[::4])
+    np.testing.assert_array_equal(part.t, full.t[::4])
+    np.testing.assert_array_equal(part.mode, full.mode[::4])
+    assert [e.t for e in part.events] == [e.t for e in full.events]
+
+    from floatover_fmu import recording
+
+    whole = run_reference(row)
+    need = len(whole.series) * (system.n + 8) * 8 * 3
+    monkeypatch.setattr(recording, "available_memory", lambda: int(need / 0.25 / 3))
+    with pytest.warns(UserWarning, match="keeps every 4th of the 64 steps per period"):
+        small = run_reference(row)
+    assert len(small.series) == (len(whole.series) - 1) // 4 + 1
+    np.testing.assert_array_equal(small.series["z"], whole.series["z"].to_numpy()[::4])
+    np.testing.assert_array_equal(small.events["peak_force"], whole.events["peak_force"])
