@@ -93,13 +93,10 @@ def fmu_dir() -> Path:
     env = os.environ.get("FLOATOVER_FMU_DIR")
     if env:
         return Path(env)
+    from floatover_fmu.hydro.cache import cache_dir
     from orchestrator import __version__
 
-    return (
-        Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-        / "floatover"
-        / (f"fmus-{__version__}")
-    )
+    return cache_dir() / f"fmus-{__version__}"
 
 
 def floatover_fmus() -> Path:

@@ -244,7 +244,7 @@ def _interrupt(work, args, ready, *, after=0.0):
     )
     deadline = time.time() + 120
     while time.time() < deadline and not ready() and proc.poll() is None:
-        time.sleep(0.1)
+        time.sleep(0.02)
     time.sleep(after)
     assert proc.poll() is None, "finished before it could be interrupted"
     proc.send_signal(signal.SIGINT)
@@ -254,7 +254,8 @@ def _interrupt(work, args, ready, *, after=0.0):
 
 def test_ctrl_c_stops_cleanly_and_keeps_the_results(work):
     folder, _ = work
-    rows = "".join(f"s{k},one_body,1.5,{8 + k},400,0\n" for k in range(10))
+    # each scenario takes about a second, so the batch is still running when Ctrl-C comes
+    rows = "".join(f"s{k},one_body,1.5,{8 + k},2500,0\n" for k in range(10))
     _csv(folder, "many.csv", HEADER + rows)
     runs = folder / "out" / "runs"
     rc, err = _interrupt(
@@ -282,7 +283,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_results(work):
         work,
         ["cosim", ROOT / "fmus" / "two_body.ssd", "--stop-time", "20000"],
         lambda: True,
-        after=6,
+        after=8,  # past loading the FMUs: the run itself is interrupted
     )
     assert rc == 130
     _check_message(err, ["interrupted at t = "])  # between steps, not as a unit's failure
