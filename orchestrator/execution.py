@@ -143,7 +143,10 @@ def deferred_interrupt():
     reported by the unit as a failed step (status Error or Fatal), not as an interruption.
     The first Ctrl-C is held and the loop stops at its next step; a second one interrupts
     at once (for a unit that never returns)."""
-    if threading.current_thread() is not threading.main_thread():
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is signal.SIG_IGN  # started in the background
+    ):
         yield lambda: False
         return
     hits = []

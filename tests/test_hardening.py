@@ -241,6 +241,9 @@ def _interrupt(work, args, ready, *, after=0.0):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a process started in the background inherits SIGINT ignored (and Python then keeps
+        # it ignored): give the command the disposition a terminal gives it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.time() + 120
     while time.time() < deadline and not ready() and proc.poll() is None:
