@@ -9,6 +9,8 @@ Prints one JSON object:
   FMUs, fitting the radiation model, stepping, recording), steps and iterations, the
   monolithic solver's time on the same case and the ratio, and the acceptance figures
   against the monolithic solution (labels, peak LMU and DSU forces, penetration instants);
+* ``recording_cost``: the coupled run with its analysed periods recorded at T/512 (the
+  default) and at T/128: wall time and steps;
 * ``convergence``: one-body and two-body heave error against the exact solution (relative
   to the heave amplitude) for coupling tolerances 1e-3 .. 1e-6 over two wave periods.
 """
@@ -66,6 +68,30 @@ def speed(periods, tolerance, analysed=10):
     }
 
 
+def recording_cost(repeat=3):
+    """What the T/512 record of the analysed periods costs against T/128: two-body, T = 22 s,
+    40 transient and 10 analysed periods, minimum wall time of ``repeat`` interleaved runs."""
+    row = {
+        "scenario_id": "rec",
+        "system": "two_body",
+        "wave_period": 22.0,
+        "wave_height": 1.5,
+        "n_periods": 10,
+        "transient_periods": 40,
+    }
+    times, steps = {128: [], 512: []}, {}
+    for _ in range(repeat):
+        for per_period in times:
+            t0 = time.perf_counter()
+            co = run_coupled(row, records_per_period=per_period)
+            times[per_period].append(time.perf_counter() - t0)
+            steps[per_period] = co.meta["accepted_steps"]
+    return {
+        f"records_per_period_{k}": {"wall_s": round(min(v), 3), "accepted_steps": steps[k]}
+        for k, v in times.items()
+    } | {"ratio_512_to_128": round(min(times[512]) / min(times[128]), 3)}
+
+
 def convergence():
     table = {}
     for system in ("one_body", "two_body"):
@@ -104,7 +130,11 @@ def main():
     args = parser.parse_args()
     print(
         json.dumps(
-            {"two_body_T22": speed(args.periods, args.tolerance), "convergence": convergence()},
+            {
+                "two_body_T22": speed(args.periods, args.tolerance),
+                "recording_cost": recording_cost(),
+                "convergence": convergence(),
+            },
             indent=2,
         )
     )
