@@ -29,7 +29,7 @@ def _panel_axes():
     if "fig" not in _PANELS:
         fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
         # a fixed layout: constrained layout costs half of the drawing time of these panels
-        fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=0.91, wspace=0.2, hspace=0.3)
+        fig.subplots_adjust(left=0.085, right=0.985, bottom=0.07, top=0.91, wspace=0.24, hspace=0.3)
         ax[0, 0].set(xlabel="t [s]", ylabel="heave [m]", title="time history")
         ax[0, 1].set(xlabel="t_I mod T [s]", ylabel="velocity at impact [m/s]", title="impact map")
         ax[1, 0].set(xlabel="heave [m]", ylabel="velocity [m/s]", title="Poincare map")
