@@ -109,6 +109,14 @@ class _Mode:
             # first pass (it starts at the step's start)
             self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
             self.h = h
+            # a real generator's eigenvalues come in exact conjugate pairs: sums over the
+            # modes of real data are then sums over one mode of each pair, doubled
+            upper, lower = lam[lam.imag > 0], lam[lam.imag < 0]
+            if np.array_equal(np.sort_complex(upper), np.sort_complex(lower.conj())):
+                self.half = np.flatnonzero(lam.imag >= 0)
+                self.weight = np.where(lam[self.half].imag > 0, 2.0, 1.0)
+            else:
+                self.half, self.weight = np.arange(lam.size), np.ones(lam.size)
 
     def gap_and_rate(self, coef, tau):
         e = coef * np.exp(self.lam * tau)
@@ -204,46 +212,80 @@ class PiecewiseLinearSystem:
         first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
         d = int(record_every)
         n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
-        xs = np.empty((max(n_rec, 0), self.n))
+        # whole augmented states are recorded (a row copy without slicing), cut to n at the end
+        full = self._modes[0].n
+        xs = np.empty((max(n_rec, 0), full))
         modes = np.empty(max(n_rec, 0), dtype=np.int8)
         events = []
         state = self.augmented(x0, t0)
         mode = self.mode_of(state)
-        if first == 0:
-            xs[0], modes[0] = state[: self.n], mode
-        n = self.n
-        modes_ = self._modes
-        full = modes_[0].n
-        with_events = self._step_with_events
-        for start in range(0, n_steps, 1 << 16):
+        if first == 0 and n_rec:
+            xs[0], modes[0] = state, mode
+        run = (t0, h, time_tol, max_events_per_step)
+        chunk = 1 << 16  # progress is reported between chunks of steps
+        # the transient: no record, no events; its last step ends on the record's first point
+        quiet = min(max(first - 1, 0), n_steps)
+        for lo in range(0, quiet, chunk):
+            hi = min(lo + chunk, quiet)
+            state, mode = self._advance(state, mode, lo, hi, None, run)
             if progress is not None:
-                progress(t0 + start * h)
-            for step in range(start, min(start + (1 << 16), n_steps)):
-                y = modes_[mode].step @ state
-                if min(y[full:].tolist()) >= 0.0:
-                    state = y[:full]
-                else:
-                    state, mode = with_events(
-                        state,
-                        mode,
-                        t0 + step * h,
-                        h,
-                        time_tol,
-                        events if step + 1 > first else None,
-                        max_events_per_step,
-                    )
-                k = step + 1 - first
-                if k >= 0:
-                    if d == 1:
-                        xs[k] = state[:n]
-                        modes[k] = mode
-                    elif not k % d:
-                        xs[k // d] = state[:n]
-                        modes[k // d] = mode
+                progress(t0 + hi * h)
+        if first > 0 and n_rec:
+            state, mode = self._advance(state, mode, first - 1, first, None, run)
+            xs[0], modes[0] = state, mode
+        start = first
+        if d == 1:
+            for lo in range(start, n_steps, chunk):
+                hi = min(lo + chunk, n_steps)
+                state, mode = self._record(state, mode, lo, hi, events, run, xs, modes, first)
+                if progress is not None:
+                    progress(t0 + hi * h)
+        else:
+            for q in range(1, n_rec):
+                lo = start + (q - 1) * d
+                state, mode = self._advance(state, mode, lo, lo + d, events, run)
+                xs[q], modes[q] = state, mode
+                if progress is not None and not q % max(1, chunk // d):
+                    progress(t0 + (lo + d) * h)
+            if n_rec:
+                lo = start + (n_rec - 1) * d
+                state, mode = self._advance(state, mode, lo, n_steps, events, run)
         if progress is not None:
             progress(t0 + n_steps * h)
         t = t0 + h * np.arange(first, n_steps + 1, d)
-        return Trajectory(t=t, x=xs, mode=modes, events=events)
+        return Trajectory(t=t, x=xs[:, : self.n], mode=modes, events=events)
+
+    def _advance(self, state, mode, lo, hi, events, run):
+        """Steps ``lo`` to ``hi`` (grid indices) without recording; events go to ``events``
+        unless it is None."""
+        t0, h, time_tol, max_events = run
+        modes_, full, with_events = self._modes, self._modes[0].n, self._step_with_events
+        for step in range(lo, hi):
+            y = modes_[mode].step @ state
+            if min(y[full:].tolist()) >= 0.0:
+                state = y[:full]
+            else:
+                state, mode = with_events(
+                    state, mode, t0 + step * h, h, time_tol, events, max_events
+                )
+        return state, mode
+
+    def _record(self, state, mode, lo, hi, events, run, xs, modes, first):
+        """:meth:`_advance` that records the state after every step (at ``step + 1 - first``):
+        the solver's inner loop, kept apart so that it tests nothing but the probes."""
+        t0, h, time_tol, max_events = run
+        modes_, full, with_events = self._modes, self._modes[0].n, self._step_with_events
+        for step in range(lo, hi):
+            y = modes_[mode].step @ state
+            if min(y[full:].tolist()) >= 0.0:
+                state = y[:full]
+            else:
+                state, mode = with_events(
+                    state, mode, t0 + step * h, h, time_tol, events, max_events
+                )
+            xs[step + 1 - first] = state
+            modes[step + 1 - first] = mode
+        return state, mode
 
     def maximum(self, x_start, t_start, duration, mode, row, *, samples=64):
         """Exact maximum of ``row . x(t)`` over ``[t_start, t_start + duration]`` in one mode.
@@ -308,13 +350,17 @@ class PiecewiseLinearSystem:
             w = x0 @ m.vinv.T  # (N, n_modes)
             dur = durations[sl]
             taus = np.linspace(0.0, dur, samples, axis=1)  # as np.linspace per interval
-            # exp(lambda tau_s) on the evenly spaced samples as powers of one step's factor
-            expo = np.empty((len(dur), samples, m.lam.size), complex)
+            # exp(lambda tau_s) on the evenly spaced samples as powers of one step's factor,
+            # for one mode of each complex-conjugate pair (the sum is real: twice its real
+            # part stands for the pair)
+            half, weight = m.half, m.weight
+            expo = np.empty((len(dur), samples, half.size), complex)
             expo[:, 0] = 1.0
-            expo[:, 1:] = np.exp(np.multiply.outer(taus[:, 1], m.lam))[:, None, :]
+            expo[:, 1:] = np.exp(np.multiply.outer(taus[:, 1], m.lam[half]))[:, None, :]
             np.cumprod(expo, axis=1, out=expo)
             coefs = left[:, None, :] * w  # (R, N, n_modes)
-            all_values = np.matmul(expo, coefs.transpose(1, 2, 0)).real  # (N, S, R)
+            sampled = coefs[:, :, half] * weight
+            all_values = np.matmul(expo, sampled.transpose(1, 2, 0)).real  # (N, S, R)
             for r in range(rows.shape[0]):
                 c = coefs[r]
                 values = all_values[:, :, r]
