@@ -271,8 +271,9 @@ class PiecewiseLinearSystem:
         return state, mode
 
     def _record(self, state, mode, lo, hi, events, run, xs, modes, first):
-        """:meth:`_advance` that records the state after every step (at ``step + 1 - first``):
-        the solver's inner loop, kept apart so that it tests nothing but the probes."""
+        """:meth:`_advance`, recording the state after every step at ``step + 1 - first``.
+        The same loop written twice on purpose: this is the solver's innermost loop, and a
+        test of whether to record would cost every step."""
         t0, h, time_tol, max_events = run
         modes_, full, with_events = self._modes, self._modes[0].n, self._step_with_events
         for step in range(lo, hi):
