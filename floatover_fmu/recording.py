@@ -38,20 +38,21 @@ def available_memory() -> int | None:
         return None
 
 
-def check_memory(
-    n_samples: int, n_columns: int, what: str, *, copies: int = 3, detail: str = ""
-) -> None:
-    """Refuse, before running, a recording that cannot fit: ``n_samples`` rows of
-    ``n_columns`` float64 values, held ``copies`` times (the states, the table and the
-    file's buffers)."""
-    need = int(n_samples) * int(n_columns) * 8 * copies
+def _record_bytes(n_samples, n_columns) -> int:
+    """Memory of a record of ``n_samples`` rows of ``n_columns`` float64 values, held three
+    times while it is made (the states, the table and the file's buffers)."""
+    return int(n_samples) * int(n_columns) * 8 * 3
+
+
+def check_memory(n_samples: int, n_columns: int, what: str, *, detail: str = "") -> None:
+    """Refuse, before running, a recording that cannot fit in the available memory."""
+    need = _record_bytes(n_samples, n_columns)
     have = available_memory()
     if have is not None and need > 0.8 * have:
         raise RecordingTooLarge(
             f"{what}: the recording would need about {_size(need)} ({n_samples:,} samples of "
             f"{n_columns} columns{detail}), more than the {_size(have)} available; record fewer "
-            "periods (n_periods) or run the transient separately (transient_periods is "
-            "not recorded)"
+            "periods (n_periods; the transient_periods are not recorded)"
         )
 
 
@@ -63,7 +64,7 @@ def record_decimation(n_samples, n_columns, steps_per_period, *, budget=0.25) ->
         return 1
     quarter = max(1, steps_per_period // 4)
     for d in range(1, quarter + 1):
-        if quarter % d == 0 and (n_samples // d) * n_columns * 8 * 3 <= budget * have:
+        if quarter % d == 0 and _record_bytes(n_samples // d, n_columns) <= budget * have:
             return d
     return quarter
 

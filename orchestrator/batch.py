@@ -60,14 +60,9 @@ def _provenance(mode, recording):
         out["fmu_sha256"] = json.dumps(loaded)
     hydro = recording.meta.get("hydro")
     if hydro:
-        import hashlib
+        from floatover_fmu.hydro.cache import database_sha256
 
-        from floatover_fmu.hydro.cache import database_files
-
-        digest = hashlib.sha256()
-        for f in database_files(Path(hydro)):
-            digest.update(f.read_bytes())
-        out.update(hydro_database=str(hydro), hydro_sha256=digest.hexdigest())
+        out.update(hydro_database=str(hydro), hydro_sha256=database_sha256(hydro))
     return out
 
 
@@ -125,29 +120,26 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
     import hashlib
 
     from floatover_fmu import __version__
-    from floatover_fmu.hydro.cache import database_files
+    from floatover_fmu.hydro.cache import database_sha256
     from floatover_fmu.hydro.database import resolve
     from floatover_fmu.models.defaults import HYDRO
 
-    digest = hashlib.sha256()
     options = {"mode": mode, "steps_per_period": 64, "version": __version__}
     if mode == "coupled":
         options["tolerance"] = float(tolerance)
-    digest.update(json.dumps([row, options], sort_keys=True, default=str).encode())
-    files = []
+    files = {}
     if row.get("system") in ("one_body", "two_body", "free_decay"):
         try:
-            files += database_files(resolve(row.get("hydro") or HYDRO))
-        except FloatoverError:
-            pass  # the run reports it
+            files["hydro"] = database_sha256(resolve(row.get("hydro") or HYDRO))
+        except (FloatoverError, OSError):
+            files["hydro"] = "<unreadable>"  # the run reports it
     if mode == "coupled" and row.get("ssd"):
-        files.append(Path(row["ssd"]))
-    for f in files:
         try:
-            digest.update(f.read_bytes())
+            files["ssd"] = hashlib.sha256(Path(row["ssd"]).read_bytes()).hexdigest()
         except OSError:
-            digest.update(b"<unreadable>")
-    return digest.hexdigest()
+            files["ssd"] = "<unreadable>"
+    text = json.dumps([row, options, files], sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _readable_recording(path: Path) -> bool:

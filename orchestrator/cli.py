@@ -13,6 +13,7 @@ import os
 import sys
 
 from floatover_fmu.errors import FloatoverError
+from floatover_fmu.files import check_writable
 from orchestrator.defaults import DEFAULT_TOLERANCE
 
 
@@ -21,7 +22,7 @@ def _hydro_fit(args) -> int:
     from floatover_fmu.hydro.report import fit_summary, plot_fit
 
     if args.plot:
-        _writable(args.plot, "--plot")
+        check_writable(args.plot, "--plot", folder=False)
     db = load_database(args.database)
     fit = fit_radiation(
         db,
@@ -84,7 +85,7 @@ def _simulate(args) -> int:
     from orchestrator.scenarios import find, read_scenarios
 
     if args.plot:
-        _writable_folder(args.plot, "--plot")
+        check_writable(args.plot, "--plot", folder=True)
     if args.mode == "coupled" and args.lyapunov:
         _warn("--lyapunov is estimated by the monolithic solver; --mode coupled ignores it")
     if args.mode == "monolithic" and args.tolerance is not None:
@@ -151,7 +152,7 @@ def _cosim(args) -> int:
 
     system = read_system(args.system, fmus=floatover_fmus)
     if args.out:
-        _writable(args.out)
+        check_writable(args.out, "--out", folder=False)
     if args.algorithm == "fixed":
         algorithm = FixedStepAlgorithm(args.step)
     else:
@@ -186,18 +187,6 @@ def _cosim(args) -> int:
     return 0
 
 
-def _writable(path, option="--out"):
-    from floatover_fmu.files import check_writable
-
-    check_writable(path, option, folder=False)
-
-
-def _writable_folder(path, option):
-    from floatover_fmu.files import check_writable
-
-    check_writable(path, option, folder=True)
-
-
 def _export_ssp(args) -> int:
     from pathlib import Path
 
@@ -205,7 +194,7 @@ def _export_ssp(args) -> int:
     from orchestrator.system import export_ssp
 
     out = Path(args.out or Path(args.system).with_suffix(".ssp"))
-    _writable(out)
+    check_writable(out, "--out", folder=False)
     export_ssp(args.system, out, fmus=floatover_fmus)
     print(f"wrote {out}")
     return 0

@@ -70,15 +70,16 @@ def code_hash() -> str:
 
 
 def database_files(path: Path) -> list[Path]:
-    """The files a database's content comes from."""
-    files = [path]
-    if path.suffix.lower() == ".1":
-        for suffix in (".3", ".3".upper()):
-            sibling = path.with_suffix(suffix)
-            if sibling.exists():
-                files.append(sibling)
-                break
-    return files
+    """The files a database's content comes from (a WAMIT ``.1`` file and the ``.3``
+    sibling that :func:`~floatover_fmu.hydro.wamit.read_wamit` reads with it)."""
+    path = Path(path)
+    sibling = path.with_suffix(".3")
+    return [path, sibling] if path.suffix.lower() == ".1" and sibling.exists() else [path]
+
+
+def database_sha256(path) -> str:
+    """sha256 of a database's content (every file of :func:`database_files`)."""
+    return _sha256(database_files(Path(path)))
 
 
 def fit_key(path: Path, order=None, cutoff=None) -> str:
@@ -91,7 +92,7 @@ def fit_key(path: Path, order=None, cutoff=None) -> str:
     text = json.dumps(
         {
             "format": FORMAT,
-            "database": _sha256(database_files(path)),
+            "database": database_sha256(path),
             "options": options,
             "code": code_hash(),
         },
