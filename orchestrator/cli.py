@@ -490,6 +490,10 @@ def main(argv=None) -> int:
             sys.stderr.flush()
             os._exit(1)
         return 1
+    except BrokenPipeError:  # the reader went away (``floatover ... | head``): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except OSError as exc:  # a file that cannot be read or written, named by the OS
         if debug:
             raise

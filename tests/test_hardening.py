@@ -441,3 +441,17 @@ def test_interrupted_figure_never_shows_half_a_file(tmp_path):
     assert path.read_bytes() == good and not list(tmp_path.glob(".*.tmp"))
     plt.close(fig)
     assert good[:4] == b"\x89PNG"
+
+
+def test_a_closed_pipe_stops_quietly(work):
+    """``floatover ... | head`` : when the reader goes away, no error line and exit 141."""
+    folder, env = work
+    _csv(folder, "one.csv", HEADER + ROW)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli", "simulate", "one.csv", "--id", "A", "--json"],
+        cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    proc.stdout.close()  # the reader is gone before the first line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert "error" not in err and "Traceback" not in err, err
