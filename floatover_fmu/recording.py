@@ -96,6 +96,12 @@ VARIABLES = {
     "event_v": ("m s-1", "heave velocity of the impacting body at the event (impact velocity)"),
     "event_peak_force": ("N", "peak LMU force of the contact that starts at this event"),
     "event_peak_penetration": ("m", "peak penetration of the contact that starts at this event"),
+    "eta": ("m", "wave elevation at the hydro database's origin"),
+    "wave_omega": ("rad s-1", "angular frequency of a realised wave component"),
+    "wave_amplitude": ("m", "elevation amplitude of a realised wave component"),
+    "wave_phase": ("rad", "elevation phase of a realised wave component"),
+    "wave_force_amplitude_heave": ("N", "heave force amplitude of a realised wave component"),
+    "wave_force_phase_heave": ("rad", "heave force phase of a realised wave component"),
 }
 
 
@@ -137,12 +143,16 @@ class Recording:
         Forcing period T [s].
     meta : dict
         Scenario, derived parameters and provenance.
+    waves : DataFrame or None
+        The realised wave components of an irregular sea (one row per component; see
+        :func:`floatover_fmu.models.reference.components_table`).
     """
 
     series: pd.DataFrame
     events: pd.DataFrame
     period: float
     meta: dict = field(default_factory=dict)
+    waves: pd.DataFrame | None = None
 
     def to_netcdf(self, path, scenario: dict, attrs=None):
         """Write the recording to ``path`` with ``scenario`` (JSON) and ``attrs`` as
@@ -161,6 +171,9 @@ class Recording:
         for c in self.events.columns:
             values = self.events[c].to_numpy()
             data[f"event_{c}"] = ("event", values.astype(str) if values.dtype == object else values)
+        if self.waves is not None:
+            for c in self.waves.columns:
+                data[f"wave_{c}"] = ("component", self.waves[c].to_numpy(float))
         ds = xr.Dataset(data, coords={"t": s.index.to_numpy()})
         for name in ds.variables:
             ds[name].attrs.update(variable_attrs(str(name)))
@@ -189,7 +202,9 @@ def read_recording(path) -> Recording:
     events = pd.DataFrame({k[6:]: ds[k].to_numpy() for k in ds.data_vars if k.startswith("event_")})
     if "kind" in events:
         events["kind"] = events["kind"].astype(str)
+    waves = pd.DataFrame({k[5:]: ds[k].to_numpy() for k in ds.data_vars if k.startswith("wave_")})
     return Recording(
+        waves=waves if len(waves.columns) else None,
         series=series,
         events=events,
         period=float(ds.attrs["period"]),

@@ -37,6 +37,13 @@ RESULT_COLUMNS = [
     "max_dsu_force",
     "max_penetration",
     "max_impact_velocity",
+    "impact_count",
+    "impacts_per_hour",
+    "heave_std",
+    "heave_velocity_std",
+    "deck_heave_std",
+    "deck_heave_velocity_std",
+    "lost_energy_fraction",
     "wall_time_s",
     "error",
 ]
@@ -133,6 +140,11 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
             files["hydro"] = database_sha256(resolve(row.get("hydro") or HYDRO))
         except (FloatoverError, OSError):
             files["hydro"] = "<unreadable>"  # the run reports it
+    if row.get("wave_file"):
+        try:
+            files["wave_file"] = hashlib.sha256(Path(row["wave_file"]).read_bytes()).hexdigest()
+        except OSError:
+            files["wave_file"] = "<unreadable>"
     if mode == "coupled" and row.get("ssd"):
         try:
             files["ssd"] = hashlib.sha256(Path(row["ssd"]).read_bytes()).hexdigest()

@@ -11,9 +11,10 @@ import json
 import math
 import os
 import sys
+from pathlib import Path
 
 from floatover_fmu.errors import FloatoverError
-from floatover_fmu.files import check_writable
+from floatover_fmu.files import atomic_write, check_writable
 from orchestrator.defaults import DEFAULT_TOLERANCE
 
 
@@ -117,6 +118,42 @@ def _simulate(args) -> int:
         )
         if args.plot:
             print(f"wrote {summary['plot']}")
+    return 0
+
+
+def _waves(args) -> int:
+    from floatover_fmu.models.assembly import radiation, sea_state
+    from floatover_fmu.models.reference import components_table
+    from floatover_fmu.models.scenario import Scenario
+    from orchestrator.scenarios import ScenarioError, find, read_scenarios
+
+    check_writable(args.out, "--out", folder=False)
+    sc = Scenario.from_row(find(read_scenarios(args.csv), args.id, args.csv))
+    if not sc.irregular:
+        raise ScenarioError(args.csv, [f"scenario_id={args.id}: sea=regular has no components"])
+    db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
+    excitation, real = sea_state(db, sc)
+    table = components_table(real, excitation)
+    atomic_write(args.out, lambda tmp: table.to_csv(tmp, index=False, float_format="%.17g"))
+    print(
+        f"wrote {args.out}: {len(table)} components, Hs {real.hs:.4g} m, band "
+        f"{real.band[0]:.4g} to {real.band[1]:.4g} rad/s, lost energy "
+        f"{100 * real.lost_energy_fraction:.3g} %"
+    )
+    return 0
+
+
+def _stats(args) -> int:
+    from orchestrator.stats import batch_statistics, parse_limits
+
+    limits = parse_limits(args.limit)
+    group_by = [c.strip() for c in args.group_by.split(",") if c.strip()]
+    frame = batch_statistics(
+        args.dir, group_by, exposure=args.exposure, limits=limits, progress=not args.quiet
+    )
+    print(
+        f"wrote {Path(args.dir) / 'stats.csv'}: {len(frame)} sea states, exposure {args.exposure:g} s"
+    )
     return 0
 
 
@@ -447,6 +484,33 @@ def build_parser() -> argparse.ArgumentParser:
     build = commands.add_parser("build-fmus", help="build every FMU and its manifest")
     build.add_argument("--out", default="fmus", help="output folder (default fmus/)")
     build.set_defaults(run=_build_fmus)
+
+    waves = commands.add_parser("waves", help="the realised wave components of an irregular sea")
+    waves.add_argument("csv", help="scenario CSV (see scenarios/README.md)")
+    waves.add_argument("--id", required=True, help="scenario_id of the row")
+    waves.add_argument("--out", required=True, metavar="FILE.csv", help="components CSV")
+    waves.set_defaults(run=_waves)
+
+    stats = commands.add_parser("stats", help="extreme statistics of a batch of irregular seas")
+    stats.add_argument("dir", help="a folder written by floatover batch")
+    stats.add_argument(
+        "--group-by", default="hs,tp", help="columns that name a sea state (default hs,tp)"
+    )
+    stats.add_argument(
+        "--exposure",
+        type=_positive_float,
+        default=10800.0,
+        help="exposure E of the most probable maximum [s] (default 10800, 3 hours)",
+    )
+    stats.add_argument(
+        "--limit",
+        action="append",
+        metavar="QUANTITY=VALUE",
+        help="a not-to-exceed limit (lmu_force [N], dsu_force [N], impact_velocity [m/s], "
+        "penetration [m]); repeatable",
+    )
+    stats.add_argument("--quiet", action="store_true", help="no progress bar")
+    stats.set_defaults(run=_stats)
 
     bif = commands.add_parser("bifurcation", help="bifurcation diagram over a swept column")
     bif.add_argument("csv", help="scenario CSV, one row per value of the swept column")

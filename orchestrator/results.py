@@ -61,6 +61,9 @@ def _peak(series, events, column, event_column, extra=None):
 def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict:
     """The keys of ``floatover simulate --json`` (see the README)."""
     series, events, period = recording.series, recording.events, recording.period
+    scenario = recording.meta.get("scenario", {})
+    if (scenario.get("sea") or "regular") != "regular":
+        return _summarize_irregular(recording, scenario_id, scenario)
     motion = classify(series, events, period, lyapunov=lyapunov, phase=phase)
     m = motion.period_m or 1
     t_end = float(series.index[-1])
@@ -80,14 +83,70 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
             else None
         ),
         "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
-        "max_impact_velocity": (
-            float(np.abs(events["v"][events["kind"] == "penetration"]).max())
-            if len(events)
-            else 0.0
-        ),
+        "max_impact_velocity": _max_impact_velocity(events),
         "impacts": _impacts_one_cycle(events, period, m, t_end) if len(events) else [],
         "poincare": poincare(series, period, phase).tolist(),
         "period": period,
         "wall_time_s": recording.meta.get("wall_time_s"),
     }
+    out.update(realisation_statistics(recording))
+    return out
+
+
+def _max_impact_velocity(events) -> float:
+    """The largest |v| at a penetration [m/s] (0 without contact)."""
+    hits = events["v"][events["kind"] == "penetration"] if len(events) else []
+    return float(np.abs(hits).max()) if len(hits) else 0.0
+
+
+def realisation_statistics(recording) -> dict:
+    """Per-realisation figures of a record: impact count and rate, and the standard
+    deviations of heave and heave velocity (the barge's, and the deck's when there is one)."""
+    series, events = recording.series, recording.events
+    t = series.index.to_numpy()
+    duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    count = int((events["kind"] == "penetration").sum()) if len(events) else 0
+    out = {
+        "impact_count": count,
+        "impacts_per_hour": count / duration * 3600.0 if duration > 0 else None,
+        "heave_std": float(series["z"].std(ddof=0)) if "z" in series else None,
+        "heave_velocity_std": float(series["v"].std(ddof=0)) if "v" in series else None,
+        "deck_heave_std": None,
+        "deck_heave_velocity_std": None,
+        "lost_energy_fraction": recording.meta.get("lost_energy_fraction"),
+    }
+    if "z_deck" in series:
+        out["deck_heave_std"] = float(series["z_deck"].std(ddof=0))
+        out["deck_heave_velocity_std"] = float(series["v_deck"].std(ddof=0))
+    return out
+
+
+def _summarize_irregular(recording, scenario_id, scenario) -> dict:
+    """An irregular sea's summary: no motion period, the extremes and the statistics of
+    the realisation."""
+    series, events = recording.series, recording.events
+    t = series.index.to_numpy()
+    out = {
+        "scenario_id": scenario_id,
+        "motion": "irregular",
+        "period_m": None,
+        "impacts_n": None,
+        "sea": scenario.get("sea"),
+        "hs": recording.meta.get("hs", scenario.get("hs")),
+        "tp": scenario.get("tp"),
+        "seed": scenario.get("seed", 0),
+        "duration": float(t[-1] - t[0]) if len(t) > 1 else 0.0,
+        "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
+        "max_dsu_force": (
+            _peak(
+                series, events, "dsu_force", None, recording.meta.get("peaks", {}).get("dsu_force")
+            )
+            if "dsu_force" in series
+            else None
+        ),
+        "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
+        "max_impact_velocity": _max_impact_velocity(events),
+        "wall_time_s": recording.meta.get("wall_time_s"),
+    }
+    out.update(realisation_statistics(recording))
     return out

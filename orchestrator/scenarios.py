@@ -49,7 +49,7 @@ COLUMNS = {
     "system": Column("str", required_for=SYSTEMS),
     "hydro": Column("str"),
     "wave_height": NUM(minimum=0.0, unit="m", maximum=50.0),
-    "wave_period": NUM(minimum=0.0, strict=True, required_for=("one_body", "two_body"), unit="s"),
+    "wave_period": NUM(minimum=0.0, strict=True, unit="s"),
     "wave_phase": NUM(unit="rad"),
     "force_amplitude": NUM(minimum=0.0, required_for=("andreaus",), unit="N", maximum=1e12),
     "added_mass_inf": NUM(minimum=0.0, unit="kg", maximum=1e12),
@@ -77,7 +77,24 @@ COLUMNS = {
     "b2": NUM(minimum=0.0, unit="N s/m"),
     "delta": NUM(unit="m"),
     "omega": NUM(minimum=0.0, strict=True, required_for=("andreaus",), unit="rad/s"),
+    # irregular seas (floatover_fmu.models.sea, docs/irregular_seas.md)
+    "sea": Column("str"),
+    "hs": NUM(minimum=0.0, unit="m", maximum=30.0),
+    "tp": NUM(minimum=0.0, strict=True, unit="s", maximum=100.0),
+    "gamma": NUM(minimum=1.0, unit="-", maximum=20.0),
+    "seed": Column("int", minimum=0, unit="-"),
+    "n_components": Column("int", minimum=1, unit="-", maximum=100000),
+    "omega_min": NUM(minimum=0.0, strict=True, unit="rad/s"),
+    "omega_max": NUM(minimum=0.0, strict=True, unit="rad/s"),
+    "wave_file": Column("str"),
+    "hs_swell": NUM(minimum=0.0, unit="m", maximum=30.0),
+    "tp_swell": NUM(minimum=0.0, strict=True, unit="s", maximum=100.0),
+    "gamma_swell": NUM(minimum=1.0, unit="-", maximum=20.0),
+    "wave_heading": NUM(minimum=-360.0, maximum=360.0, unit="deg"),
+    "duration": NUM(minimum=0.0, strict=True, unit="s"),
+    "transient": NUM(minimum=0.0, unit="s"),
 }
+FLOATING = ("one_body", "two_body")
 
 
 #: a scenario id names its result files: letters, digits, ".", "_" and "-", no leading dot
@@ -177,12 +194,8 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
                 if system in spec.required_for and _empty(record.get(name)):
                     missing = "" if name in frame.columns else " (column missing)"
                     problem(i, f"{where}, column {name!r}: required for system={system}{missing}")
-            if (
-                system in ("one_body", "two_body")
-                and _empty(record.get("wave_height"))
-                and _empty(record.get("force_amplitude"))
-            ):
-                problem(i, f"{where}: give wave_height or force_amplitude")
+            for issue in _sea_problems(row, system, path):
+                problem(i, f"{where}, {issue}")
         if sid is not None and not _empty(sid):
             if sid in seen:
                 problem(i, f"{where}, column 'scenario_id': duplicate of row {seen[sid]}")
@@ -195,6 +208,60 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
     return rows, problems
 
 
+def _sea_problems(row, system, path):
+    """What is wrong with a row's wave: a regular wave's columns, or an irregular sea's
+    (its file resolved relative to the scenario file, in place)."""
+    from floatover_fmu.models.sea import FILE_SEAS, SEAS
+
+    sea = row.get("sea") or "regular"
+    if sea not in SEAS:
+        yield f"column 'sea': {sea!r} is not one of {', '.join(SEAS)}"
+        return
+    if sea == "regular":
+        if system in FLOATING:
+            if row.get("wave_period") is None:
+                yield "column 'wave_period': required for system=" + system
+            if row.get("wave_height") is None and row.get("force_amplitude") is None:
+                yield "give wave_height or force_amplitude"
+        return
+    if system not in FLOATING:
+        yield f"column 'sea': sea={sea} needs a floating system (one_body or two_body)"
+        return
+    for name in ("wave_height", "wave_period", "force_amplitude"):
+        if row.get(name) is not None:
+            yield f"column {name!r}: a regular-wave column; sea={sea} takes hs, tp (and the sea's columns)"
+    if sea in ("jonswap", "pierson_moskowitz"):
+        for name in ("hs", "tp"):
+            if row.get(name) is None:
+                yield f"column {name!r}: required for sea={sea}"
+    if sea in FILE_SEAS:
+        if row.get("wave_file") is None:
+            yield f"column 'wave_file': required for sea={sea}"
+        else:
+            wave_file = Path(row["wave_file"])
+            if not wave_file.is_absolute():
+                wave_file = Path(path).parent / wave_file
+            row["wave_file"] = str(wave_file)
+            if not wave_file.is_file():
+                yield f"column 'wave_file': {wave_file}: no such file"
+    elif row.get("wave_file") is not None:
+        yield f"column 'wave_file': only for sea={', '.join(FILE_SEAS)}"
+    if (row.get("hs_swell") is None) != (row.get("tp_swell") is None):
+        yield "columns 'hs_swell', 'tp_swell': a swell needs both"
+    elif row.get("hs_swell") is not None and sea not in (
+        "jonswap",
+        "pierson_moskowitz",
+        "spectrum_file",
+    ):
+        yield f"column 'hs_swell': a swell is added to a spectral sea, not to sea={sea}"
+    lo, hi = row.get("omega_min"), row.get("omega_max")
+    if lo is not None and hi is not None and not lo < hi:
+        yield f"columns 'omega_min', 'omega_max': {lo:g} >= {hi:g} rad/s; expected omega_min < omega_max"
+    tp, duration = row.get("tp"), row.get("duration")
+    if tp is not None and duration is not None and duration < 10 * tp:
+        yield f"column 'duration': {duration:g} s is shorter than 10 tp = {10 * tp:g} s"
+
+
 def _check_waves(rows, wheres, flagged, problem):
     """A regular wave's frequency must lie in its hydro database's range (the excitation is
     never extrapolated). Reads each database and fit a row uses, as its run will."""
@@ -203,15 +270,23 @@ def _check_waves(rows, wheres, flagged, problem):
     from floatover_fmu.models.defaults import HYDRO
 
     for i, row in enumerate(rows):
-        if i in flagged or row.get("system") not in ("one_body", "two_body"):
+        if i in flagged or row.get("system") not in FLOATING:
             continue
-        if row.get("force_amplitude") is not None or row.get("wave_period") is None:
+        irregular = (row.get("sea") or "regular") != "regular"
+        if not irregular and (
+            row.get("force_amplitude") is not None or row.get("wave_period") is None
+        ):
             continue
         hydro = row.get("hydro") or HYDRO
         try:
             db, _ = radiation(hydro, row.get("ssm_order"), row.get("cutoff"))
         except FloatoverError as exc:
             problem(i, f"{wheres[i]}, column 'hydro': {exc}")
+            continue
+        if irregular:
+            issue = _sea_realisation_problem(db, row)
+            if issue:
+                problem(i, f"{wheres[i]}, {issue}")
             continue
         period = row["wave_period"]
         lo, hi = float(db.omega[0]), float(db.omega[-1])
@@ -222,6 +297,35 @@ def _check_waves(rows, wheres, flagged, problem):
                 f"{db.source}: {2 * math.pi / hi:.4g} to {2 * math.pi / lo:.4g} s "
                 f"(omega {lo:g} to {hi:g} rad/s)",
             )
+
+
+def _sea_realisation_problem(db, row):
+    """Realise a row's sea as its run will (spectra, files, band and heading); the problem,
+    or None."""
+    import warnings
+
+    from floatover_fmu.errors import FloatoverError
+    from floatover_fmu.models.assembly import sea_state
+    from floatover_fmu.models.scenario import Scenario
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sea_state(db, Scenario.from_row(row))
+    except FloatoverError as exc:
+        text = str(exc)
+        column = next(
+            (
+                c
+                for c in ("wave_heading", "wave_file", "n_components", "omega_min")
+                if text.startswith(c)
+            ),
+            "sea",
+        )
+        if text.startswith(column):
+            return f"column {column!r}: {text[len(column) :].lstrip('=: ')}"
+        return f"column 'sea': {text}"
+    return None
 
 
 def read_frame(path) -> pd.DataFrame:

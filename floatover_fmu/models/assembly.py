@@ -6,6 +6,7 @@ FMUs (:mod:`floatover_fmu.slaves`) both build their models here.
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 
 import numpy as np
 
@@ -42,3 +43,27 @@ def wave(db, *, omega, wave_height=0.0, wave_phase=0.0, force_amplitude=None, co
         return WaveExcitation.regular(0.0, omega, wave_phase, 0.0)
     magnitude, _ = excitation_per_unit_amplitude(db, omega)
     return WaveExcitation.regular(float(wave_height), omega, wave_phase, float(magnitude))
+
+
+def headings(db) -> list:
+    """The wave headings [deg] the database's excitation is read at (capytaine's
+    ``wave_direction``; the first one of the file)."""
+    ds = db.dataset
+    if ds is not None and "wave_direction" in getattr(ds, "coords", {}):
+        return [float(np.degrees(np.atleast_1d(ds["wave_direction"].values)[0]))]
+    return [180.0]
+
+
+def sea_state(db, sc):
+    """``(excitation, realisation)`` of a scenario's irregular sea on the database's body
+    (:mod:`floatover_fmu.models.sea`)."""
+    from floatover_fmu.models.sea import SeaError, realisation
+
+    known = headings(db)
+    if not any(abs((sc.wave_heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
+        raise SeaError(
+            f"wave_heading={sc.wave_heading:g} deg: {Path(db.source).name} holds the excitation "
+            f"at {', '.join(f'{h:g}' for h in known)} deg only"
+        )
+    real = realisation(sc, (float(db.omega[0]), float(db.omega[-1])))
+    return WaveExcitation.from_database(db, real.omega, real.amplitude, real.phase), real

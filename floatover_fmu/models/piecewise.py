@@ -470,3 +470,327 @@ class PiecewiseLinearSystem:
                 return min(hi, x_new + 0.5 * tol) if f_x >= 0 else x_new
             x = x_new
         return hi
+
+
+# -- many components: the particular solutions superposed ------------------------------
+class _SuperposedMode:
+    """One contact mode ``x' = A x + b + e F(t)`` with ``F = Re sum_k phi_k exp(i w_k t)``:
+    its modal form, its particular solution ``x_p(t) = Re sum_k Y_k exp(i w_k t) + c`` and
+    the gap's ``g_p(t) = L . x_p(t) + offset``."""
+
+    def __init__(self, a, b, e, gap_row, offset, phasors, omega):
+        self.a = np.asarray(a, float)
+        lam, vec = np.linalg.eig(self.a)
+        if np.linalg.cond(vec) >= 1e6:
+            raise SolverError("the exact solver needs a diagonalizable generator")
+        self.lam, self.vec, self.vinv = lam, vec, np.linalg.inv(vec)
+        self.const = -np.linalg.solve(self.a, np.asarray(b, float))
+        # (i w_k I - A)^-1 e phi_k in the modal basis: one division per mode and component
+        ve = self.vinv @ np.asarray(e, float)
+        resolvent = ve[None, :] / (1j * omega[:, None] - lam[None, :])
+        self.Y = (phasors[:, None] * resolvent) @ vec.T  # (K, n)
+        self.G = self.Y @ gap_row  # (K,)
+        self.g_const = float(gap_row @ self.const + offset)
+        self.left = gap_row @ vec
+        self.omega = omega
+
+    def particular(self, rotor):
+        """x_p at the times whose phasors ``exp(i w_k t)`` are the rows of ``rotor``."""
+        return (rotor @ self.Y).real + self.const
+
+
+class SuperposedSystem:
+    """A two-mode linear system under a wave of many components, solved exactly.
+
+    The same solution and event location as :class:`PiecewiseLinearSystem`, written as
+    the homogeneous solution (the modal form of each mode's A) plus the superposed
+    particular solution of each component (DESIGN.md section 6), so the state keeps its
+    physical size and a step costs ``O(n^2 + n K)`` rather than ``O((n + 2K)^2)``. The
+    particular solutions on the grid are computed a block of steps at a time, as one
+    real matrix product with precomputed rotations ``exp(i w_k m h)``.
+
+    Parameters
+    ----------
+    modes : [(A, b), (A_c, b_c)]
+        The free and the contact mode: state matrices and constant terms.
+    e_force : (n,) ndarray
+        Where the wave force enters.
+    gap_row, gap_offset
+        ``g(x) = gap_row . x + gap_offset``; contact while ``g < 0``.
+    excitation : WaveExcitation
+    names : list of str
+    """
+
+    block = 256
+
+    def __init__(self, modes, e_force, gap_row, gap_offset, excitation, names=None):
+        self.excitation = excitation
+        self.gap_row = np.asarray(gap_row, float)
+        self.gap_offset = float(gap_offset)
+        self.e_force = np.asarray(e_force, float)
+        # F(t) = sum a (Re X cos + Im X sin) = Re sum a conj(X) exp(i p) exp(i w t)
+        x = excitation.X[:, 0]
+        self.phasors = excitation.amplitude * np.conj(x) * np.exp(1j * excitation.phase)
+        self.omega = excitation.omega
+        self.modes = [
+            _SuperposedMode(a, b, e_force, self.gap_row, self.gap_offset, self.phasors, self.omega)
+            for a, b in modes
+        ]
+        self.n = self.gap_row.size
+        self.names = list(names) if names is not None else [f"x{i}" for i in range(self.n)]
+        self._h = None
+
+    def physical(self, mode) -> np.ndarray:
+        return self.modes[mode].a
+
+    def gap(self, x) -> float:
+        return float(self.gap_row @ x + self.gap_offset)
+
+    def mode_of(self, x, t):
+        g = self.gap(x)
+        if g < 0:
+            return CONTACT
+        if g > 0:
+            return FREE
+        m = self.modes[FREE]
+        force = float((self.phasors * self._rotor(t)).real.sum())
+        rate = self.gap_row @ (m.a @ x - m.a @ m.const + self.e_force * force)
+        return CONTACT if rate < 0 else FREE
+
+    def _prepare(self, h):
+        if self._h == h:
+            return
+        b = self.block
+        k = np.arange(b + 1)
+        # rotations over a block: whole steps, and the quarter probes of each step
+        self._rot = np.exp(1j * np.multiply.outer(k * h, self.omega))  # (B+1, K)
+        quarters = (np.arange(b)[:, None] + _QUARTERS[None, :]).ravel() * h
+        self._rot_q = np.exp(1j * np.multiply.outer(quarters, self.omega))  # (4B, K)
+        self._rot_real = np.hstack([self._rot.real, -self._rot.imag])
+        self._rot_q_real = np.hstack([self._rot_q.real, -self._rot_q.imag])
+        taus = h * _QUARTERS
+        self._step = []
+        for j, m in enumerate(self.modes):
+            sign = 1.0 if j == FREE else -1.0
+            phi = (m.vec @ (np.exp(m.lam * h)[:, None] * m.vinv)).real
+            probes = np.array([sign * (m.left * np.exp(m.lam * tau)) @ m.vinv for tau in taus]).real
+            self._step.append(np.vstack([phi, probes]))
+        self._h = h
+
+    def _block(self, j, t_start):
+        """For mode j and the block of steps from ``t_start``: the particular solution at
+        its grid points (B+1, n) and the step offsets Z (B, n+4) such that a step from
+        grid point i is ``step @ x + Z[i]`` (next state, then the four signed gaps)."""
+        m = self.modes[j]
+        phase = self._rotor(t_start)
+        w = phase[:, None] * m.Y  # (K, n)
+        xp = self._rot_real @ np.vstack([w.real, w.imag]) + m.const
+        g = phase * m.G
+        gp = (self._rot_q_real @ np.r_[g.real, g.imag] + m.g_const).reshape(-1, 4)
+        sign = 1.0 if j == FREE else -1.0
+        step = self._step[j]
+        z = np.empty((self.block, self.n + 4))
+        z[:, : self.n] = xp[1:]
+        z[:, self.n :] = sign * gp
+        z -= xp[:-1] @ step.T
+        return xp, z
+
+    def simulate(
+        self,
+        x0,
+        t_end,
+        h,
+        *,
+        t0=0.0,
+        record_from=None,
+        time_tol=1e-9,
+        max_events_per_step=50,
+        progress=None,
+        record_every=1,
+    ):
+        """As :meth:`PiecewiseLinearSystem.simulate`."""
+        self._prepare(h)
+        n_steps = int(round((t_end - t0) / h))
+        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
+        d = int(record_every)
+        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
+        xs = np.empty((max(n_rec, 0), self.n))
+        modes = np.empty(max(n_rec, 0), dtype=np.int8)
+        events = []
+        x = np.asarray(x0, float).copy()
+        mode = self.mode_of(x, t0)
+        if first == 0 and n_rec:
+            xs[0], modes[0] = x, mode
+        n = self.n
+        steps = self._step
+        report = max(1, (1 << 16) // self.block)
+        for blk, lo in enumerate(range(0, n_steps, self.block)):
+            hi = min(lo + self.block, n_steps)
+            t_blk = t0 + lo * h
+            cache = [None, None]
+            for i in range(hi - lo):
+                step = lo + i
+                c = cache[mode]
+                if c is None:
+                    c = cache[mode] = self._block(mode, t_blk)
+                y = steps[mode] @ x + c[1][i]
+                if min(y[n:].tolist()) >= 0.0:
+                    x = y[:n]
+                else:
+                    x, mode = self._step_with_events(
+                        x,
+                        mode,
+                        t0 + step * h,
+                        h,
+                        time_tol,
+                        events if step >= first else None,
+                        max_events_per_step,
+                        y[n:].tolist(),
+                    )
+                q = step + 1 - first
+                if q >= 0 and q % d == 0 and q // d < n_rec:
+                    xs[q // d], modes[q // d] = x, mode
+            if progress is not None and not (blk + 1) % report:
+                progress(t0 + hi * h)
+        if progress is not None:
+            progress(t0 + n_steps * h)
+        t = t0 + h * np.arange(first, n_steps + 1, d)
+        return Trajectory(t=t, x=xs, mode=modes, events=events)
+
+    # -- one step with events --------------------------------------------------------------
+    def _rotor(self, t):
+        return np.exp(1j * self.omega * t)
+
+    def _step_with_events(self, x, mode, t_start, h, time_tol, events, max_events, probes):
+        """One step from ``x`` at ``t_start`` through its events; ``probes`` are the signed
+        gaps at the step's quarters, already computed by the caller."""
+        elapsed = 0.0
+        rotor0 = self._rotor(t_start)
+        w = self.omega
+        for _ in range(max_events):
+            remaining = h - elapsed
+            m = self.modes[mode]
+            rotor = rotor0 * np.exp(1j * w * elapsed) if elapsed else rotor0
+            u = m.vinv @ (x - m.particular(rotor))
+            if remaining <= time_tol:
+                break
+            coef = m.left * u
+            gk = m.G * rotor
+            sign = 1.0 if mode == FREE else -1.0
+
+            def g(tau, coef=coef, gk=gk, m=m, sign=sign):
+                e = coef * np.exp(m.lam * tau)
+                r = gk * np.exp(1j * w * tau)
+                value = _add(e).real + _add(r).real + m.g_const
+                rate = (e @ m.lam).real + (r @ (1j * w)).real
+                return sign * float(value), sign * float(rate)
+
+            if elapsed:
+                taus = remaining * _QUARTERS
+                values = (
+                    sign
+                    * (
+                        (np.exp(np.multiply.outer(taus, m.lam)) @ coef).real
+                        + (np.exp(1j * np.multiply.outer(taus, w)) @ gk).real
+                        + m.g_const
+                    )
+                ).tolist()
+            else:
+                values = probes
+            first_out = next((i for i in range(4) if values[i] < 0), -1)
+            if first_out < 0:
+                break
+            hi_, f_hi = float(remaining * _QUARTERS[first_out]), values[first_out]
+            if first_out > 0:
+                lo_, f_lo = float(remaining * _QUARTERS[first_out - 1]), values[first_out - 1]
+            else:
+                lo_, f_lo = 0.0, abs(g(0.0)[0])
+            tau = _find_root_of(g, lo_, f_lo, hi_, f_hi, time_tol)
+            x = self._propagate(m, u, rotor, tau)
+            elapsed += tau
+            mode = 1 - mode
+            if events is not None:
+                events.append(
+                    Event(
+                        t=t_start + elapsed, direction=+1 if mode == CONTACT else -1, state=x.copy()
+                    )
+                )
+        else:
+            raise SolverError(
+                f"more than {max_events} contact events in one step at "
+                f"t = {t_start:.6g} s; reduce the step"
+            )
+        return self._propagate(m, u, rotor, remaining), mode
+
+    def _propagate(self, m, u, rotor, tau):
+        """The state a time tau after the one with modal deviation u and phasors rotor."""
+        homogeneous = (m.vec @ (np.exp(m.lam * tau) * u)).real
+        return homogeneous + m.particular(rotor * np.exp(1j * self.omega * tau))
+
+    # -- exact maxima over contacts ----------------------------------------------------------
+    def maxima(self, x_starts, t_starts, durations, mode, rows, *, samples=64, chunk=32):
+        """As :meth:`PiecewiseLinearSystem.maxima`: the (N, R) maxima of ``rows . x(t)``
+        over each interval, from the mode's exact solution (64 samples, then Newton)."""
+        m = self.modes[mode]
+        x_starts = np.atleast_2d(np.asarray(x_starts, float))
+        t_starts = np.asarray(t_starts, float)
+        durations = np.asarray(durations, float)
+        rows = np.atleast_2d(np.asarray(rows, float))
+        w = self.omega
+        out = np.empty((len(t_starts), rows.shape[0]))
+        left = rows @ m.vec  # (R, modes)
+        py = m.Y @ rows.T  # (K, R)
+        pc = rows @ m.const  # (R,)
+        for lo in range(0, len(t_starts), chunk):
+            sl = slice(lo, lo + chunk)
+            rotor = np.exp(1j * np.multiply.outer(t_starts[sl], w))  # (N, K)
+            u = (x_starts[sl] - m.particular(rotor)) @ m.vinv.T  # (N, modes)
+            dur = durations[sl]
+            taus = np.linspace(0.0, dur, samples, axis=1)  # (N, S)
+            eh = np.exp(np.multiply.outer(taus, m.lam))  # (N, S, modes)
+            ep = np.exp(1j * np.multiply.outer(taus, w))  # (N, S, K)
+            for r in range(rows.shape[0]):
+                ch = left[r] * u  # (N, modes)
+                cp = py[:, r] * rotor  # (N, K)
+                values = np.einsum("nsm,nm->ns", eh, ch).real + np.einsum("nsk,nk->ns", ep, cp).real
+                i = np.argmax(values, axis=1)
+                idx = np.arange(len(i))
+                best = values[idx, i]
+                for q in np.flatnonzero((i > 0) & (i < samples - 1)):
+                    tau, a, b = taus[q, i[q]], taus[q, i[q] - 1], taus[q, i[q] + 1]
+                    for _ in range(20):
+                        e1 = ch[q] * np.exp(m.lam * tau)
+                        e2 = cp[q] * np.exp(1j * w * tau)
+                        d1 = (e1 @ m.lam).real + (e2 @ (1j * w)).real
+                        d2 = (e1 @ m.lam**2).real - (e2 @ w**2).real
+                        if d2 >= 0:
+                            break
+                        step = d1 / d2
+                        tau = min(max(tau - step, a), b)
+                        if abs(step) < 1e-12 * max(dur[q], 1.0):
+                            break
+                    value = (ch[q] @ np.exp(m.lam * tau)).real + (cp[q] @ np.exp(1j * w * tau)).real
+                    best[q] = max(best[q], value)
+                out[sl, r] = best + pc[r]
+        return out
+
+
+def _find_root_of(g, lo, f_lo, hi, f_hi, tol):
+    """:meth:`PiecewiseLinearSystem._find_root` for a gap function ``g(tau) -> (s g, s g')``."""
+    x = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+    for _ in range(100):
+        f_x, rate = g(x)
+        if f_x < 0:
+            hi = x
+        else:
+            lo = x
+        if f_x == 0.0 or hi - lo <= tol:
+            return x if f_x == 0.0 else hi
+        step = f_x / rate if rate != 0 else np.inf
+        x_new = x - step
+        if not lo < x_new < hi:
+            x_new = 0.5 * (lo + hi)
+        elif abs(step) < 0.5 * tol:
+            return min(hi, x_new + 0.5 * tol) if f_x >= 0 else x_new
+        x = x_new
+    return hi

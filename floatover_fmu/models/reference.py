@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.models import systems
-from floatover_fmu.models.assembly import floating, radiation, wave
+from floatover_fmu.models.assembly import floating, radiation, sea_state, wave
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
@@ -48,14 +48,23 @@ def build_system(scenario):
         excitation = WaveExcitation.harmonic_force(float(sc.force_amplitude), omega, sc.wave_phase)
         return systems.andreaus(contact_law(sc), excitation), period, derived
     db, fit = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
-    excitation = wave(
-        db,
-        omega=omega,
-        wave_height=sc.wave_height,
-        wave_phase=sc.wave_phase,
-        force_amplitude=sc.force_amplitude,
-        components=sc.components,
-    )
+    if sc.irregular:
+        excitation, real = sea_state(db, sc)
+        derived.update(
+            realisation=real,
+            lost_energy_fraction=real.lost_energy_fraction,
+            n_components=excitation.n_components,
+            hs=real.hs,
+        )
+    else:
+        excitation = wave(
+            db,
+            omega=omega,
+            wave_height=sc.wave_height,
+            wave_phase=sc.wave_phase,
+            force_amplitude=sc.force_amplitude,
+            components=sc.components,
+        )
     body = floating(db, fit, sc.body_mass, sc.added_mass_inf, sc.k_hydrostatic)
     derived.update(
         force_amplitude=excitation.nominal_force(),
@@ -100,27 +109,32 @@ def run_reference(
         max_step = 2 * np.pi / fastest / 8 if fastest > 0 else period
     n = steps_per_period * max(1, int(np.ceil(period / steps_per_period / max_step)))
     h = period / n
-    transient, periods = sc.transient_periods, sc.n_periods
+    transient_time, record_time = sc.record_time
+    # the record starts on the grid: whole steps of transient and of record
+    transient, periods = transient_time / period, record_time / period
+    n_record = int(round(periods * n))
     # a record too long for the memory is decimated, by a factor that keeps the quarter
     # periods (the Poincare sections) on it; refused only if 4 points per period do not fit
-    every = record_decimation(periods * n + 1, system.n + 8, n)
+    what = f"duration={record_time:g}" if sc.irregular else f"n_periods={sc.n_periods}"
+    every = record_decimation(n_record + 1, system.n + 8, n)
     if every > 1:
         import warnings
 
         warnings.warn(
-            f"n_periods={periods}: the record keeps every {every}th of the {n} steps per "
+            f"{what}: the record keeps every {every}th of the {n} steps per "
             "period to fit in memory (contact peaks and events stay exact)",
             stacklevel=2,
         )
     check_memory(
-        periods * (n // every) + 1,
+        n_record // every + 1,
         system.n + 8,
-        f"n_periods={periods}",
+        what,
         detail=f", {n // every} per period" if every > 1 else "",
     )
     x0 = np.zeros(system.n)
     x0[0], x0[1] = sc.z0, sc.v0
-    t_end = (transient + periods) * period
+    t_start = round(transient * n) * h
+    t_end = t_start + n_record * h
     bar = None
     if progress and (transient + periods) * n > 1_000_000:
         from tqdm import tqdm
@@ -131,7 +145,7 @@ def run_reference(
             x0,
             t_end,
             h,
-            record_from=transient * period,
+            record_from=t_start,
             progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
             record_every=every,
         )
@@ -142,6 +156,9 @@ def run_reference(
     data = {name: traj.x[:, i] for i, name in enumerate(system.names)}
     data["contact"] = traj.mode.astype(bool)
     series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
+    real = derived.pop("realisation", None)
+    if real is not None:
+        series["eta"] = real.elevation(traj.t)
     series["z_impact"] = traj.x[:, z_index]
     series["v_impact"] = traj.x[:, z_index + 1]
     law = contact_law(sc)
@@ -172,7 +189,24 @@ def run_reference(
         "record_step": h * every,
         "wall_time_s": time.perf_counter() - t_wall,
     }
-    return Recording(series=series, events=events, period=period, meta=meta)
+    waves = None if real is None else components_table(real, system.excitation)
+    return Recording(series=series, events=events, period=period, meta=meta, waves=waves)
+
+
+def components_table(real, excitation) -> pd.DataFrame:
+    """The realised components: ``omega`` [rad/s], ``amplitude`` [m], ``phase`` [rad], and
+    the heave force's ``force_amplitude_heave`` [N] and ``force_phase_heave`` [rad], so that
+    ``F(t) = sum force_amplitude cos(omega t + force_phase)``."""
+    x = excitation.X[:, 0]
+    return pd.DataFrame(
+        {
+            "omega": real.omega,
+            "amplitude": real.amplitude,
+            "phase": real.phase,
+            "force_amplitude_heave": real.amplitude * np.abs(x),
+            "force_phase_heave": np.mod(real.phase - np.angle(x), 2 * np.pi),
+        }
+    )
 
 
 def _contact_peaks(law, system, traj, z_index, t_end):

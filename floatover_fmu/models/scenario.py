@@ -11,7 +11,9 @@ the co-simulation (and through it the FMUs' parameters), the batch and the comma
 The wave is either the paper's regular wave (``wave_height``, ``wave_period``,
 ``wave_phase``, or a ``force_amplitude`` given directly) or, through the Python API, a list
 of components (``components``: ``(omega [rad/s], amplitude [m], phase [rad])`` each, in
-the convention of :mod:`floatover_fmu.models.excitation`).
+the convention of :mod:`floatover_fmu.models.excitation`), or an irregular sea (``sea`` other
+than ``regular``: a spectrum, components or an elevation from a file, realised by
+:mod:`floatover_fmu.models.sea`), recorded over ``duration`` seconds after ``transient``.
 """
 
 from __future__ import annotations
@@ -39,6 +41,22 @@ class Scenario:
     wave_phase: float = 0.0
     force_amplitude: float | None = None
     components: tuple = ()
+    # an irregular sea (floatover_fmu.models.sea; durations in seconds)
+    sea: str = "regular"
+    hs: float | None = None
+    tp: float | None = None
+    gamma: float = 3.3
+    seed: int = 0
+    n_components: int = 200
+    omega_min: float | None = None
+    omega_max: float | None = None
+    wave_file: str | None = None
+    hs_swell: float | None = None
+    tp_swell: float | None = None
+    gamma_swell: float = 3.3
+    wave_heading: float = 180.0
+    duration: float | None = None
+    transient: float | None = None
     # the barge
     mass: float | None = None  # a single body's mass (the hemisphere) instead of MB + MD
     m_barge: float = TABLE1["m_barge"]
@@ -110,11 +128,29 @@ class Scenario:
         component's when only components are given), or ``2 pi / omega`` (Andreaus)."""
         if self.system == "andreaus":
             return 2 * math.pi / float(self.omega)
+        if self.irregular:
+            return float(self.tp) if self.tp is not None else 10.0
         if self.wave_period is not None:
             return float(self.wave_period)
         if self.components:
             return max(2 * math.pi / c[0] for c in self.components)
         raise ValueError("a floating system needs wave_period (or wave components)")
+
+    @property
+    def irregular(self) -> bool:
+        """An irregular sea: recorded over ``duration`` after ``transient`` seconds, with the
+        step set by ``tp`` (10 s when a file gives the sea and no tp is given)."""
+        return self.sea != "regular"
+
+    @property
+    def record_time(self) -> tuple[float, float]:
+        """``(transient, recorded)`` durations [s]: from ``transient``/``duration`` for an
+        irregular sea (defaults 0 s and 1 hour), else whole periods."""
+        if self.irregular:
+            return float(self.transient or 0.0), float(
+                3600.0 if self.duration is None else self.duration
+            )
+        return self.transient_periods * self.period, self.n_periods * self.period
 
     @property
     def body_mass(self) -> float:

@@ -30,7 +30,7 @@ import numpy as np
 from floatover_fmu.errors import FloatoverError
 from floatover_fmu.models.defaults import ANDREAUS, TABLE1
 from floatover_fmu.models.excitation import WaveExcitation
-from floatover_fmu.models.piecewise import PiecewiseLinearSystem, augment
+from floatover_fmu.models.piecewise import PiecewiseLinearSystem, SuperposedSystem, augment
 from floatover_fmu.statespace import StateSpace
 
 
@@ -248,18 +248,47 @@ def _gap_row(n, excitation, index, sign, offset):
     return row
 
 
+#: up to this many wave components the forcing states augment the state (one small matrix
+#: product per step); above it their particular solutions are superposed
+#: (:class:`~floatover_fmu.models.piecewise.SuperposedSystem`), at a cost linear in their number
+AUGMENTED_MAX_COMPONENTS = 4
+
+
+def piecewise(free, contact, e, gap, excitation, names, *, superposed=None):
+    """The exact solver's system for the modes ``free = (A, b)`` and ``contact = (A_c, b_c)``
+    under ``excitation`` entering at ``e``, with the gap ``gap = (index, sign, offset)``
+    (``g = sign x[index] + offset``, contact while g < 0). ``superposed`` forces the form
+    (default: by the number of components)."""
+    n = free[0].shape[0]
+    index, sign, offset = gap
+    if superposed is None:
+        superposed = excitation.n_components > AUGMENTED_MAX_COMPONENTS
+    if superposed:
+        row = np.zeros(n)
+        row[index] = sign
+        return SuperposedSystem([free, contact], e, row, offset, excitation, names=names)
+    return PiecewiseLinearSystem(
+        augment(free[0], free[1], e, excitation),
+        augment(contact[0], contact[1], e, excitation),
+        _gap_row(n, excitation, index, sign, offset),
+        excitation,
+        names=names,
+    )
+
+
 def andreaus(p: Andreaus, excitation: WaveExcitation) -> PiecewiseLinearSystem:
     """State ``[x, v]``; contact while ``x >= delta`` (``g = delta - x``)."""
     m = p.mass
     free = np.array([[0.0, 1.0], [-p.k1 / m, -p.b1 / m]])
     contact = np.array([[0.0, 1.0], [-(p.k1 + p.k2) / m, -(p.b1 + p.b2) / m]])
     e = np.array([0.0, 1.0 / m])
-    return PiecewiseLinearSystem(
-        augment(free, np.zeros(2), e, excitation),
-        augment(contact, np.array([0.0, p.k2 * p.delta / m]), e, excitation),
-        _gap_row(2, excitation, 0, -1.0, p.delta),
+    return piecewise(
+        (free, np.zeros(2)),
+        (contact, np.array([0.0, p.k2 * p.delta / m])),
+        e,
+        (0, -1.0, p.delta),
         excitation,
-        names=["x", "v"],
+        ["x", "v"],
     )
 
 
@@ -296,13 +325,7 @@ def one_body(body: Floating, contact: Contact, excitation: WaveExcitation) -> Pi
     e = np.zeros(n)
     e[1] = 1.0 / body.inertia
     a_c, b_c = with_contact(a, 1, contact, body.inertia)
-    return PiecewiseLinearSystem(
-        augment(a, np.zeros(n), e, excitation),
-        augment(a_c, b_c, e, excitation),
-        _gap_row(n, excitation, 0, 1.0, contact.gap),
-        excitation,
-        names=_names(n),
-    )
+    return piecewise((a, np.zeros(n)), (a_c, b_c), e, (0, 1.0, contact.gap), excitation, _names(n))
 
 
 def two_body(
@@ -342,10 +365,11 @@ def two_body(
     a_c, b_c = with_contact(a, iv, contact, deck.mass)  # eq. (13)
     e = np.zeros(n)
     e[1] = 1.0 / inertia
-    return PiecewiseLinearSystem(
-        augment(a, np.zeros(n), e, excitation),
-        augment(a_c, b_c, e, excitation),
-        _gap_row(n, excitation, iz, 1.0, contact.gap),
+    return piecewise(
+        (a, np.zeros(n)),
+        (a_c, b_c),
+        e,
+        (iz, 1.0, contact.gap),
         excitation,
-        names=_names(nb) + ["z_deck", "v_deck"],
+        _names(nb) + ["z_deck", "v_deck"],
     )

@@ -1,0 +1,114 @@
+"""``floatover stats``: extreme statistics over the realisations of a batch folder."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from floatover_fmu.errors import FloatoverError
+from floatover_fmu.files import atomic_write
+from orchestrator.analysis.extremes import QUANTITIES, group_statistics, realisation_peaks
+
+#: summary.csv column holding each quantity's per-realisation maximum
+MAXIMUM_COLUMN = {
+    "lmu_force": "max_lmu_force",
+    "dsu_force": "max_dsu_force",
+    "impact_velocity": "max_impact_velocity",
+    "penetration": "max_penetration",
+}
+
+
+class StatsError(FloatoverError, ValueError):
+    """A batch folder cannot give statistics (the message names the file or option)."""
+
+
+def parse_limits(items) -> dict:
+    """``["lmu_force=3e7", ...]`` as ``{quantity: value}``; StatsError naming a bad one."""
+    limits = {}
+    for item in items or []:
+        name, _, value = item.partition("=")
+        name = name.strip()
+        if name not in QUANTITIES:
+            raise StatsError(f"--limit {item!r}: {name!r} is not one of {', '.join(QUANTITIES)}")
+        try:
+            limits[name] = float(value)
+        except ValueError:
+            raise StatsError(f"--limit {item!r}: {value!r} is not a number") from None
+        if not math.isfinite(limits[name]) or limits[name] <= 0:
+            raise StatsError(f"--limit {item!r}: the limit must be a finite number > 0")
+    return limits
+
+
+def batch_statistics(
+    directory, group_by, *, exposure=10800.0, limits=None, confidence=0.9, progress=True
+) -> pd.DataFrame:
+    """``DIR/stats.csv``: for each group of realisations (rows of ``DIR/summary.csv`` with
+    status ok sharing the ``group_by`` columns) the statistics of each quantity
+    (:func:`orchestrator.analysis.extremes.group_statistics`) over an exposure [s]."""
+    from floatover_fmu.recording import read_recording
+
+    directory = Path(directory)
+    path = directory / "summary.csv"
+    if not path.is_file():
+        raise StatsError(f"{path}: no such file (expected a folder written by floatover batch)")
+    summary = pd.read_csv(path)
+    missing = [c for c in group_by if c not in summary.columns]
+    if missing:
+        raise StatsError(
+            f"--group-by {','.join(group_by)}: {path} has no column {', '.join(missing)}"
+        )
+    ok = summary[summary["status"] == "ok"]
+    if "motion" in ok:
+        ok = ok[ok["motion"] == "irregular"]
+    if ok.empty:
+        raise StatsError(f"{path}: no irregular-sea run finished (status ok, motion irregular)")
+    if "duration" not in ok or ok["duration"].isna().any():
+        raise StatsError(f"{path}: column duration is missing or empty")
+    limits = limits or {}
+    records = []
+    groups = list(ok.groupby(list(group_by), dropna=False, sort=True))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(ok), unit="run", desc="statistics")
+    try:
+        for key, rows in groups:
+            key = key if isinstance(key, tuple) else (key,)
+            peaks = {q: [] for q in QUANTITIES}
+            for sid in rows["scenario_id"].astype(str):
+                run = directory / "runs" / f"{sid}.nc"
+                try:
+                    rec = read_recording(run)
+                except (OSError, ValueError, KeyError) as exc:
+                    raise StatsError(f"{run}: cannot be read ({exc})") from None
+                for q, values in realisation_peaks(rec).items():
+                    peaks[q].append(values)
+                if bar is not None:
+                    bar.update(1)
+            record = dict(zip(group_by, key, strict=True))
+            record.update(n_seeds=len(rows), duration=float(rows["duration"].mean()))
+            for q in QUANTITIES:
+                maxima = pd.to_numeric(rows[MAXIMUM_COLUMN[q]], errors="coerce")
+                if maxima.isna().all():
+                    continue  # the system has no such quantity (no DSU in one body)
+                stats = group_statistics(
+                    maxima.fillna(0.0).to_numpy(),
+                    np.concatenate(peaks[q]) if peaks[q] else np.array([]),
+                    rows["duration"].to_numpy(float),
+                    exposure,
+                    limit=limits.get(q),
+                    confidence=confidence,
+                )
+                record.update({f"{q}_{k}": v for k, v in stats.items()})
+            records.append(record)
+    finally:
+        if bar is not None:
+            bar.close()
+    frame = pd.DataFrame(records)
+    frame.attrs["exposure"] = exposure
+    atomic_write(directory / "stats.csv", lambda tmp: frame.to_csv(tmp, index=False))
+    return frame
