@@ -282,7 +282,8 @@ def components_from_elevation(t, eta, limits, source) -> Realisation:
     total = float(np.sum(amplitude[1:] ** 2) / 2.0)
     if total <= 0:
         raise SeaError(f"{source}: the elevation is constant")
-    keep = (omega >= limits[0]) & (omega <= limits[1]) & (amplitude > 0)
+    # terms of round-off size (a record made of fewer components) are not components
+    keep = (omega >= limits[0]) & (omega <= limits[1]) & (amplitude > 1e-12 * amplitude.max())
     lost = 1.0 - float(np.sum(amplitude[keep] ** 2) / 2.0) / total
     return Realisation(
         omega[keep],
