@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import re
 
-#: unit name -> exponents of the SI base units (FMI 2.0 ``BaseUnit`` attributes)
+#: unit name -> exponents of the SI base units (FMI 2.0 ``BaseUnit`` attributes; ``factor``
+#: scales a unit to them)
 UNITS = {
     "m": {"m": 1},
     "s": {"s": 1},
     "kg": {"kg": 1},
     "rad": {"rad": 1},
+    "deg": {"rad": 1, "factor": 0.017453292519943295},  # pi / 180 rad
     "m/s": {"m": 1, "s": -1},
     "m/s^2": {"m": 1, "s": -2},
     "rad/s": {"rad": 1, "s": -1},

@@ -486,6 +486,8 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
         inputs = [c for c in summary.columns if c not in RESULT_COLUMNS]
         raise BatchError(f"--sweep {sweep}: no such column (have {', '.join(inputs)})")
     sweep = sweep or sweep_column(ok)
+    if "motion" in ok and (ok["motion"] == "irregular").all():
+        sweep = None  # no motion period: no Poincare points to draw over a sweep
     written = []
     if panels:
         fig_dir = out / "figures"

@@ -138,6 +138,23 @@ def scenario_parameters(scenario) -> tuple[str, dict]:
     }
     if sc.components:
         barge["wave_components"] = format_components(*zip(*sc.components, strict=True))
+    if sc.irregular:
+        barge.update(
+            sea=sc.sea,
+            hs=float(sc.hs or 0.0),
+            tp=float(sc.tp or 10.0),
+            gamma=float(sc.gamma),
+            seed=int(sc.seed),
+            n_components=int(sc.n_components),
+            omega_min=-1.0 if sc.omega_min is None else float(sc.omega_min),
+            omega_max=-1.0 if sc.omega_max is None else float(sc.omega_max),
+            wave_file=str(Path(sc.wave_file).resolve()) if sc.wave_file else "",
+            hs_swell=float(sc.hs_swell or 0.0),
+            tp_swell=float(sc.tp_swell or 16.0),
+            gamma_swell=float(sc.gamma_swell),
+            wave_heading=float(sc.wave_heading),
+            wave_height=0.0,
+        )
     contact = {"k_lmu": float(sc.k_lmu), "b_lmu": float(sc.b_lmu), "gap": float(sc.gap)}
     if sc.system == "one_body":
         return "one_body", {"Barge": barge, "LMU": contact}
@@ -207,7 +224,7 @@ def run_coupled(
     at every accepted step, not from the record (the steps are short where the forces
     change fast: the DSU mode rings at ~14 rad/s).
     """
-    from floatover_fmu.models.assembly import radiation, wave
+    from floatover_fmu.models.assembly import radiation, sea_state, wave
     from floatover_fmu.recording import check_memory
 
     t_wall = time.perf_counter()
@@ -218,21 +235,33 @@ def run_coupled(
     period = sc.period
     if records_per_period is None:
         records_per_period = 512
-    transient, periods = sc.transient_periods, sc.n_periods
+    transient_time, record_time = sc.record_time
+    transient, periods = transient_time / period, record_time / period
     impact, carrier, described, signal_units = _roles(system)
     # nominal sizes of the coupling signals: a force of the wave's size and the heave it
     # causes on the hydrostatic spring
-    check_memory(periods * records_per_period + 128 * transient + 1, 12, f"n_periods={periods}")
+    what = f"duration={record_time:g}" if sc.irregular else f"n_periods={sc.n_periods}"
+    check_memory(int(periods * records_per_period + 128 * transient) + 1, 12, what)
     db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
-    excitation = wave(
-        db,
-        omega=2 * np.pi / period,
-        wave_height=sc.wave_height,
-        wave_phase=sc.wave_phase,
-        force_amplitude=sc.force_amplitude,
-        components=sc.components,
-    )
-    force = max(excitation.nominal_force(), 1.0)
+    if sc.irregular:
+        import warnings
+
+        with warnings.catch_warnings():  # the Barge realises the sea and says what it loses
+            warnings.simplefilter("ignore")
+            excitation, real = sea_state(db, sc)
+        # the nominal force of a sea: its significant force amplitude, 2 sqrt(2 m0_F)
+        force = max(2.0 * np.sqrt(np.sum(np.abs(excitation.phasors()) ** 2)), 1.0)
+    else:
+        real = None
+        excitation = wave(
+            db,
+            omega=2 * np.pi / period,
+            wave_height=sc.wave_height,
+            wave_phase=sc.wave_phase,
+            force_amplitude=sc.force_amplitude,
+            components=sc.components,
+        )
+        force = max(excitation.nominal_force(), 1.0)
     k33 = sc.k_hydrostatic if sc.k_hydrostatic is not None else db.hydrostatic_stiffness
     z_nom = force / k33
     by_unit = {"m": z_nom, "m/s": z_nom * 2 * np.pi / period, "N": force}
@@ -254,6 +283,8 @@ def run_coupled(
     ]
     if has_deck:
         columns += [(impact, "z_deck"), (impact, "v_deck"), (impact, "F_dsu")]
+    if real is not None and "eta" in described[carrier]:
+        columns.append((carrier, "eta"))
     fine = [(impact, "F_lmu"), (impact, "gap_indicator")]
     if has_deck:
         fine.append((impact, "F_dsu"))
@@ -263,13 +294,13 @@ def run_coupled(
         # the transient is dropped: it keeps T/128 record times (the step pattern the
         # coupled checks were measured with); the analysed periods get records_per_period
         if transient:
-            ex.simulate_until(transient * period, period / 128, progress=progress)
+            ex.simulate_until(transient_time, period / 128, progress=progress)
         ex.simulate_until(
-            (transient + periods) * period, period / records_per_period, progress=progress
+            transient_time + record_time, period / records_per_period, progress=progress
         )
         stats = algorithm.stats
         loaded = ex.fmu_sha256
-    start = transient * period - 1e-9
+    start = transient_time - 1e-9
     frame = recorder.frame()
     frame = frame[frame.index >= start]
     series = pd.DataFrame(index=frame.index)
@@ -280,6 +311,12 @@ def run_coupled(
     if has_deck:
         series["z_deck"], series["v_deck"] = frame[f"{impact}.z_deck"], frame[f"{impact}.v_deck"]
         series["dsu_force"] = frame[f"{impact}.F_dsu"]
+    if real is not None:
+        series["eta"] = (
+            frame[f"{carrier}.eta"]
+            if f"{carrier}.eta" in frame
+            else real.elevation(series.index.to_numpy())
+        )
     series["lmu_force"] = frame[f"{impact}.F_lmu"]
     series["contact"] = series["lmu_force"] != 0
     series["penetration"] = np.where(series["contact"], -(series["z_impact"] + gap), 0.0)
@@ -309,7 +346,13 @@ def run_coupled(
         "peaks": peaks,
         "wall_time_s": time.perf_counter() - t_wall,
     }
-    return Recording(series=series, events=ev, period=period, meta=meta)
+    waves = None
+    if real is not None:
+        from floatover_fmu.models.reference import components_table
+
+        meta.update(lost_energy_fraction=real.lost_energy_fraction, hs=real.hs)
+        waves = components_table(real, excitation)
+    return Recording(series=series, events=ev, period=period, meta=meta, waves=waves)
 
 
 def _contact_peaks(events, force, depth):

@@ -47,7 +47,10 @@ def _panel_axes():
 
 
 def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Path:
-    """Time history, impact map, Poincare map and mating force (the rows of Fig. 11)."""
+    """Time history, impact map, Poincare map and mating force (the rows of Fig. 11); for
+    an irregular sea, :func:`plot_irregular`."""
+    if summary.get("motion") == "irregular":
+        return plot_irregular(recording, summary, out_dir)
     s, period = recording.series, recording.period
     shown = s[s.index >= s.index[-1] - periods_shown * period * (summary["period_m"] or 1)]
     fig, ax = _panel_axes()
@@ -78,6 +81,129 @@ def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Pa
         a.legend(fontsize=8, loc="upper right", ncols=2)
     ax[0, 1].set_xlim(0, period)
     return save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
+
+
+def _welch(series, column, record_step):
+    """One-sided spectral density [unit^2 s/rad] over omega [rad/s] (Welch, 8 segments)."""
+    from scipy.signal import welch
+
+    y = series[column].to_numpy(float)
+    f, p = welch(y, fs=1.0 / record_step, nperseg=max(64, len(y) // 8))
+    return 2 * np.pi * f, p / (2 * np.pi)
+
+
+def plot_irregular(recording, summary: dict, out_dir, *, window: float = 300.0) -> Path:
+    """An irregular-sea run: the target spectrum against the realised one (Welch of eta),
+    the heave response spectrum against |RAO|^2 S, a time history around the largest
+    impact with the impacts marked, and the exceedance probability of the contact peaks
+    with their Weibull tail fit."""
+    import warnings
+
+    from floatover_fmu.models import systems
+    from floatover_fmu.models.assembly import radiation
+    from floatover_fmu.models.excitation import excitation_per_unit_amplitude
+    from floatover_fmu.models.reference import build_system
+    from floatover_fmu.models.scenario import Scenario
+    from orchestrator.analysis.extremes import fit_weibull_tail
+
+    plt = _plt()
+    s, events = recording.series, recording.events
+    step = float(np.median(np.diff(s.index.to_numpy())))
+    sc = Scenario.from_row(recording.meta["scenario"])
+    with warnings.catch_warnings():  # the run has said what the sea loses
+        warnings.simplefilter("ignore")
+        system, _, _ = build_system(sc)
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
+    fig.subplots_adjust(left=0.085, right=0.985, bottom=0.07, top=0.91, wspace=0.24, hspace=0.3)
+    fig.suptitle(
+        f"{summary['scenario_id']}: {sc.sea}, Hs = {summary['hs']:.3g} m"
+        + (f", Tp = {sc.tp:g} s" if sc.tp else "")
+        + f", seed {sc.seed}, {summary['duration']:.0f} s"
+    )
+    waves = recording.waves
+    omega = waves["omega"].to_numpy()
+    w_eta, p_eta = _welch(s, "eta", step)
+    band = (w_eta >= 0.5 * omega.min()) & (w_eta <= 1.2 * omega.max())
+    a = ax[0, 0]
+    a.plot(w_eta[band], p_eta[band], lw=1, label="realised (Welch of eta)")
+    spectrum = _target_spectrum(sc)
+    grid = np.linspace(omega.min(), omega.max(), 400)
+    if spectrum is not None:
+        a.plot(grid, spectrum(grid), "k--", lw=1, label="target S(omega)")
+    a.set(xlabel="omega [rad/s]", ylabel="S [m^2 s/rad]", title="wave spectrum")
+    # the heave response: Welch of z against the linear |RAO|^2 S of the free mode
+    z_row = np.zeros(system.n)
+    z_row[0] = 1.0
+    a = ax[0, 1]
+    w_z, p_z = _welch(s, "z", step)
+    a.plot(w_z[band], p_z[band], lw=1, label="heave response (Welch)")
+    if spectrum is not None:
+        db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
+        x, _ = excitation_per_unit_amplitude(db, grid)
+        rao = np.abs(systems.transfer(system, grid, z_row)) * x
+        a.plot(grid, rao**2 * spectrum(grid), "k--", lw=1, label="|RAO|^2 S, no contact")
+    a.set(xlabel="omega [rad/s]", ylabel="S_z [m^2 s/rad]", title="barge heave spectrum")
+    # a time history around the largest impact
+    hits = events[events["kind"] == "penetration"] if len(events) else events
+    centre = (
+        float(hits.loc[hits["peak_force"].idxmax(), "t"])
+        if len(hits)
+        else float(s.index[len(s) // 2])
+    )
+    shown = s[(s.index >= centre - window / 2) & (s.index <= centre + window / 2)]
+    a = ax[1, 0]
+    a.plot(shown.index, shown["eta"], lw=0.8, color="0.6", label="wave elevation eta")
+    a.plot(shown.index, shown["z_impact"], lw=1, label="impacting body heave")
+    near = (
+        hits[(hits["t"] >= shown.index[0]) & (hits["t"] <= shown.index[-1])] if len(hits) else hits
+    )
+    if len(near):
+        a.plot(near["t"], near["z"], "v", color="C3", ms=5, label="impact")
+    a.set(
+        xlabel="t [s]",
+        ylabel="elevation, heave [m]",
+        title="time history around the largest impact",
+    )
+    # exceedance of the contact peaks
+    a = ax[1, 1]
+    peaks = np.sort(np.abs(hits["peak_force"].to_numpy(float)))[::-1] if len(hits) else np.array([])
+    if peaks.size:
+        p = np.arange(1, peaks.size + 1) / (peaks.size + 1)
+        a.semilogy(peaks / 1e6, p, ".", ms=3, label=f"{peaks.size} contact peaks")
+        tail = fit_weibull_tail(peaks)
+        if tail is not None:
+            xs = np.linspace(tail.threshold, peaks.max() * 1.15, 100)
+            a.semilogy(
+                xs / 1e6,
+                tail.exceedance(xs),
+                "k--",
+                lw=1,
+                label=f"Weibull tail fit (shape {tail.shape:.2f})",
+            )
+    else:
+        a.text(0.5, 0.5, "no contact", transform=a.transAxes, ha="center")
+    a.set(
+        xlabel="peak LMU force [MN]", ylabel="probability of exceedance [-]", title="contact peaks"
+    )
+    for a in ax.flat:
+        if a.lines:
+            a.legend(fontsize=8, loc="upper right")
+    path = save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _target_spectrum(sc):
+    """The target spectrum of a scenario's sea, or None (components or an elevation)."""
+    from floatover_fmu.models import sea
+
+    if sc.sea in ("jonswap", "pierson_moskowitz"):
+        swell = None if sc.hs_swell is None else (sc.hs_swell, sc.tp_swell, sc.gamma_swell)
+        return sea.spectral_sea(sc.sea, sc.hs, sc.tp, sc.gamma, swell)
+    if sc.sea == "spectrum_file":
+        w, s = sea.read_table(sc.wave_file, ("omega", "S"), "wave_file")
+        return sea.tabulated_spectrum(w, s, sc.wave_file)
+    return None
 
 
 #: how a swept scenario column reads on an axis (its unit is the column's)

@@ -33,7 +33,7 @@ def run_scenario(
         if progress:
             from tqdm import tqdm
 
-            t_end = (sc.transient_periods + sc.n_periods) * sc.period
+            t_end = sum(sc.record_time)
             bar = tqdm(
                 total=round(t_end), unit="s", desc=f"{sc.scenario_id or sc.system} simulated"
             )

@@ -170,6 +170,17 @@ class WaveExcitation:
         arg = np.multiply.outer(t, self.omega) + self.phase - np.angle(x)
         return (np.cos(arg) * (self.amplitude * np.abs(x))).sum(axis=-1) + 0.0 * t
 
+    def phasors(self, dof=0) -> np.ndarray:
+        """Complex force amplitudes phi_k [N] with ``F(t) = Re sum_k phi_k exp(i omega_k t)``:
+        ``a_k conj(X_k) exp(i p_k)``."""
+        return self.amplitude * np.conj(self.X[:, dof]) * np.exp(1j * self.phase)
+
+    def elevation(self, t):
+        """eta(t) [m] at the database's origin (for a force given directly, the
+        components' amplitudes are not elevations)."""
+        t = np.asarray(t, float)
+        return np.cos(np.multiply.outer(t, self.omega) + self.phase) @ self.amplitude
+
     def nominal_force(self, dof=0) -> float:
         """The sum of the components' force amplitudes [N]: a bound of |F(t)|."""
         return float(np.sum(self.amplitude * np.abs(self.X[:, dof])))

@@ -529,8 +529,7 @@ class SuperposedSystem:
         self.gap_offset = float(gap_offset)
         self.e_force = np.asarray(e_force, float)
         # F(t) = sum a (Re X cos + Im X sin) = Re sum a conj(X) exp(i p) exp(i w t)
-        x = excitation.X[:, 0]
-        self.phasors = excitation.amplitude * np.conj(x) * np.exp(1j * excitation.phase)
+        self.phasors = excitation.phasors()
         self.omega = excitation.omega
         self.modes = [
             _SuperposedMode(a, b, e_force, self.gap_row, self.gap_offset, self.phasors, self.omega)

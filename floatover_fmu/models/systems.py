@@ -267,12 +267,24 @@ def piecewise(free, contact, e, gap, excitation, names, *, superposed=None):
         row = np.zeros(n)
         row[index] = sign
         return SuperposedSystem([free, contact], e, row, offset, excitation, names=names)
-    return PiecewiseLinearSystem(
+    system = PiecewiseLinearSystem(
         augment(free[0], free[1], e, excitation),
         augment(contact[0], contact[1], e, excitation),
         _gap_row(n, excitation, index, sign, offset),
         excitation,
         names=names,
+    )
+    system.e_force = np.asarray(e, float)
+    return system
+
+
+def transfer(system, omega, row) -> np.ndarray:
+    """The free mode's linear response ``row . x`` per unit wave force at ``omega``
+    [rad/s]: ``row . (i omega I - A)^-1 e`` (the RAO is this times X(omega))."""
+    a = system.physical(0)
+    eye = np.eye(a.shape[0])
+    return np.array(
+        [row @ np.linalg.solve(1j * w * eye - a, system.e_force) for w in np.ravel(omega)]
     )
 
 

@@ -20,8 +20,8 @@ import numpy as np
 from scipy.linalg import expm
 
 from floatover_fmu.models.excitation import WaveExcitation
-from floatover_fmu.models.piecewise import augment
-from floatover_fmu.models.systems import with_contact
+from floatover_fmu.models.piecewise import _SuperposedMode, augment
+from floatover_fmu.models.systems import AUGMENTED_MAX_COMPONENTS, with_contact
 
 _CACHE_SIZE = 64
 
@@ -118,16 +118,31 @@ class BargeUnit:
         n = a.shape[0]
         e_force = np.zeros(n)
         e_force[1] = 1.0 / body.inertia
-        m = augment(a, np.zeros(n), e_force, excitation)
+        self.body, self.excitation, self.n = body, excitation, n
+        self.time = float(t0)
+        # few components: their forcing states in the state; many: the state is the
+        # deviation from the wave's particular solution (the superposed form of the
+        # exact solver), so a step costs O(n^2 + n K), not O((n + 2K)^2)
+        self.superposed = excitation.n_components > AUGMENTED_MAX_COMPONENTS
+        if self.superposed:
+            self._wave = _SuperposedMode(
+                a, np.zeros(n), e_force, np.zeros(n), 0.0, excitation.phasors(), excitation.omega
+            )
+            self._phasors = excitation.phasors()
+            m = a
+        else:
+            m = augment(a, np.zeros(n), e_force, excitation)
+            self._force_row = excitation.coefficients()
         e = np.zeros((m.shape[0], self.n_inputs))
         e[1, :] = 1.0 / body.inertia
         self.stepper = _LinearStepper(m, e)
-        self.body, self.excitation, self.n = body, excitation, n
-        self._force_row = excitation.coefficients()
-        self.time = float(t0)
         self.state = np.zeros(m.shape[0])
         self.state[0], self.state[1] = z0, v0
-        self.state[n:] = excitation.states(t0)
+        if not self.superposed:
+            self.state[n:] = excitation.states(t0)
+
+    def _particular(self, t):
+        return self._wave.particular(np.exp(1j * self.excitation.omega * t))
 
     def snapshot(self):
         return self.state.copy(), self.time
@@ -137,7 +152,11 @@ class BargeUnit:
 
     def step(self, h, u0, du):
         """Advance by ``h`` [s] with inputs ``u0 + du * tau`` [N], [N/s]."""
-        self.state = self.stepper.step(self.state, h, u0, du)
+        if self.superposed:
+            x = self.state - self._particular(self.time)
+            self.state = self.stepper.step(x, h, u0, du) + self._particular(self.time + h)
+        else:
+            self.state = self.stepper.step(self.state, h, u0, du)
         self.time += h
 
     @property
@@ -156,6 +175,9 @@ class BargeUnit:
     @property
     def excitation_force(self) -> float:
         """The wave force [N]."""
+        if self.superposed:
+            rotor = np.exp(1j * self.excitation.omega * self.time)
+            return float((self._phasors * rotor).real.sum())
         return float(self._force_row @ self.state[self.n :])
 
 

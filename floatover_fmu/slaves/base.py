@@ -26,7 +26,7 @@ import uuid
 from pathlib import Path
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from floatover_fmu.models.systems import ParameterError, check_value
@@ -80,6 +80,7 @@ class UnitSlave(Fmi2Slave):
         self.version = "development" if BUILD is None else BUILD.VERSION
         self.unit = None
         self._checks = []
+        self._integer_checks = []
         self._depends = {}
         self._units = {}
         self._state_names = None
@@ -115,6 +116,20 @@ class UnitSlave(Fmi2Slave):
             variability=Fmi2Variability.fixed,
             start=start,
         )
+
+    def integer_parameter(self, name, start, description, *, minimum=None):
+        """An Integer parameter (``minimum``: the smallest value accepted)."""
+        setattr(self, name, int(start))
+        self._register(
+            Integer,
+            name,
+            description,
+            causality=Fmi2Causality.parameter,
+            variability=Fmi2Variability.fixed,
+            start=int(start),
+        )
+        if minimum is not None:
+            self._integer_checks.append((name, minimum))
 
     def input(self, name, start, description):
         setattr(self, name, start)
@@ -154,6 +169,11 @@ class UnitSlave(Fmi2Slave):
 
     # -- life cycle ---------------------------------------------------------------------
     def check_parameters(self):
+        for name, minimum in self._integer_checks:
+            if getattr(self, name) < minimum:
+                raise SlaveParameterError(
+                    f"parameter {name}={getattr(self, name)!r} must be >= {minimum}"
+                )
         for name, positive, nonnegative in self._checks:
             try:
                 check_value(name, getattr(self, name), positive=positive, nonnegative=nonnegative)

@@ -6,9 +6,11 @@ from pythonfmu.default_experiment import DefaultExperiment
 
 # every module a unit needs is imported with the slave, while this FMU's folder exists
 from floatover_fmu.hydro.database import SHIPPED
-from floatover_fmu.models.assembly import floating, radiation, wave
+from floatover_fmu.models.assembly import floating, radiation, sea_state, wave
 from floatover_fmu.models.defaults import HYDRO, TABLE1, WAVE
 from floatover_fmu.models.excitation import parse_components
+from floatover_fmu.models.scenario import Scenario
+from floatover_fmu.models.sea import realisation  # noqa: F401 - imported with the slave
 from floatover_fmu.models.units import BargeUnit
 from floatover_fmu.slaves.base import UnitSlave
 
@@ -21,6 +23,7 @@ class Barge(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self._elevation = None
         self.string_parameter("hydro", HYDRO, "hydro database: shipped name or path (.nc, .1)")
         self.parameter("mass", TABLE1["m_barge"], "rigid mass moving in heave [kg]", positive=True)
         self.parameter("added_mass_inf", -1.0, "A33(inf) [kg]; < 0: the database's")
@@ -38,6 +41,25 @@ class Barge(UnitSlave):
             "wave components 'omega,amplitude,phase;...' [rad/s, m, rad] with eta = sum a "
             "cos(omega t + phase); empty: the regular wave above",
         )
+        # an irregular sea (floatover_fmu.models.sea): the same realisation as a monolithic run
+        self.string_parameter(
+            "sea",
+            "regular",
+            "regular (the wave above), jonswap, pierson_moskowitz, spectrum_file, "
+            "components_file or elevation_file",
+        )
+        self.parameter("hs", 0.0, "significant wave height Hs [m]", nonnegative=True)
+        self.parameter("tp", 10.0, "spectral peak period Tp [s]", positive=True)
+        self.parameter("gamma", 3.3, "JONSWAP peak enhancement factor [-]", positive=True)
+        self.integer_parameter("seed", 0, "seed of the realisation", minimum=0)
+        self.integer_parameter("n_components", 200, "wave components", minimum=1)
+        self.parameter("omega_min", -1.0, "lowest frequency [rad/s]; <= 0: the 99.9 % band's")
+        self.parameter("omega_max", -1.0, "highest frequency [rad/s]; <= 0: the 99.9 % band's")
+        self.string_parameter("wave_file", "", "spectrum, components or elevation CSV (path)")
+        self.parameter("hs_swell", 0.0, "swell Hs [m]; 0: no swell", nonnegative=True)
+        self.parameter("tp_swell", 16.0, "swell Tp [s]", positive=True)
+        self.parameter("gamma_swell", 3.3, "swell peak enhancement factor [-]", positive=True)
+        self.parameter("wave_heading", 180.0, "wave direction [deg] (capytaine's)")
         self.parameter("z0", 0.0, "initial heave [m]")
         self.parameter("v0", 0.0, "initial heave velocity [m/s]")
         self.input("F_deck", 0.0, "heave force from the deck / DSUs / LMU [N]")
@@ -55,6 +77,7 @@ class Barge(UnitSlave):
         self.output(
             "F_excitation", "wave excitation force [N]", lambda: self.unit.excitation_force, ()
         )
+        self.output("eta", "wave elevation at the database's origin [m]", self._eta, ())
 
     def build_unit(self, t0):
         hydro = self.hydro
@@ -71,6 +94,13 @@ class Barge(UnitSlave):
             None if self.added_mass_inf < 0 else self.added_mass_inf,
             None if self.k_hydrostatic < 0 else self.k_hydrostatic,
         )
+        if self.sea != "regular":
+            try:
+                excitation, _ = sea_state(db, self._sea_scenario())
+            except ValueError as exc:
+                raise ValueError(f"parameter sea={self.sea!r}: {exc}") from None
+            self._elevation = excitation
+            return BargeUnit(body, excitation, self.z0, self.v0, t0)
         components = ()
         if self.wave_components.strip():
             components = tuple(zip(*parse_components(self.wave_components), strict=True))
@@ -85,7 +115,33 @@ class Barge(UnitSlave):
             )
         except ValueError as exc:
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
+        self._elevation = None if self.force_amplitude >= 0 else excitation
         return BargeUnit(body, excitation, self.z0, self.v0, t0)
+
+    def _sea_scenario(self):
+        """The sea parameters as the Scenario the monolithic run reads."""
+        swell = self.hs_swell > 0
+        return Scenario(
+            "one_body",
+            sea=self.sea,
+            hs=self.hs,
+            tp=self.tp,
+            gamma=self.gamma,
+            seed=int(self.seed),
+            n_components=int(self.n_components),
+            omega_min=self.omega_min if self.omega_min > 0 else None,
+            omega_max=self.omega_max if self.omega_max > 0 else None,
+            wave_file=self.wave_file or None,
+            hs_swell=self.hs_swell if swell else None,
+            tp_swell=self.tp_swell if swell else None,
+            gamma_swell=self.gamma_swell,
+            wave_heading=self.wave_heading,
+        )
+
+    def _eta(self):
+        if self._elevation is None:
+            return 0.0
+        return float(self._elevation.elevation(self.unit.time))
 
     def do_step(self, current_time, step_size):
         self.unit.step(step_size, (self.F_deck, self.F_mooring), (self.dF_deck, self.dF_mooring))
