@@ -521,7 +521,7 @@ class SuperposedSystem:
     names : list of str
     """
 
-    block = 256
+    block = 512
 
     def __init__(self, modes, e_force, gap_row, gap_offset, excitation, names=None):
         self.excitation = excitation
@@ -538,6 +538,9 @@ class SuperposedSystem:
         self.n = self.gap_row.size
         self.names = list(names) if names is not None else [f"x{i}" for i in range(self.n)]
         self._h = None
+        # [Y_j, Y_other] by starting mode j: both particular solutions in one product
+        ys = [m.Y for m in self.modes]
+        self._pair = [np.hstack([ys[0], ys[1]]), np.hstack([ys[1], ys[0]])]
 
     def physical(self, mode) -> np.ndarray:
         return self.modes[mode].a
@@ -627,6 +630,14 @@ class SuperposedSystem:
             hi = min(lo + self.block, n_steps)
             t_blk = t0 + lo * h
             cache = [None, None]
+            rotor_blk = self._rotor(t_blk)
+
+            def xp_at(j, k, cache=cache, t_blk=t_blk):
+                # the particular solution of mode j at the block's grid point k
+                if cache[j] is None:
+                    cache[j] = self._block(j, t_blk)
+                return cache[j][0][k]
+
             for i in range(hi - lo):
                 step = lo + i
                 c = cache[mode]
@@ -645,6 +656,9 @@ class SuperposedSystem:
                         events if step >= first else None,
                         max_events_per_step,
                         y[n:].tolist(),
+                        rotor_blk * self._rot[i],
+                        c[0][i],
+                        lambda j, k=i + 1, xp_at=xp_at: xp_at(j, k),
                     )
                 q = step + 1 - first
                 if q >= 0 and q % d == 0 and q // d < n_rec:
@@ -660,54 +674,68 @@ class SuperposedSystem:
     def _rotor(self, t):
         return np.exp(1j * self.omega * t)
 
-    def _step_with_events(self, x, mode, t_start, h, time_tol, events, max_events, probes):
-        """One step from ``x`` at ``t_start`` through its events; ``probes`` are the signed
-        gaps at the step's quarters, already computed by the caller."""
+    def _step_with_events(
+        self, x, mode, t_start, h, time_tol, events, max_events, probes, rotor, xp_start, xp_end
+    ):
+        """One step from ``x`` at ``t_start`` through its events. From the caller: the
+        signed gaps at the step's quarters (``probes``), the phasors ``exp(i w t_start)``
+        (``rotor``), the particular solution of the starting mode there (``xp_start``) and
+        ``xp_end(mode)``, that of a mode at the step's end."""
         elapsed = 0.0
-        rotor0 = self._rotor(t_start)
-        w = self.omega
+        iw = 1j * self.omega
+        exp, outer = np.exp, np.multiply.outer
+        m = self.modes[mode]
+        u = m.vinv @ (x - xp_start)
+        values = probes
         for _ in range(max_events):
             remaining = h - elapsed
-            m = self.modes[mode]
-            rotor = rotor0 * np.exp(1j * w * elapsed) if elapsed else rotor0
-            u = m.vinv @ (x - m.particular(rotor))
             if remaining <= time_tol:
                 break
             coef = m.left * u
             gk = m.G * rotor
             sign = 1.0 if mode == FREE else -1.0
-
-            def g(tau, coef=coef, gk=gk, m=m, sign=sign):
-                e = coef * np.exp(m.lam * tau)
-                r = gk * np.exp(1j * w * tau)
-                value = _add(e).real + _add(r).real + m.g_const
-                rate = (e @ m.lam).real + (r @ (1j * w)).real
-                return sign * float(value), sign * float(rate)
-
-            if elapsed:
+            if values is None:  # the quarters of what is left of the step
                 taus = remaining * _QUARTERS
-                values = (
-                    sign
-                    * (
-                        (np.exp(np.multiply.outer(taus, m.lam)) @ coef).real
-                        + (np.exp(1j * np.multiply.outer(taus, w)) @ gk).real
-                        + m.g_const
-                    )
-                ).tolist()
-            else:
-                values = probes
-            first_out = next((i for i in range(4) if values[i] < 0), -1)
+                quarter = exp(iw * taus[0])
+                q1 = gk * quarter  # gk rotated by a quarter, a half, ... of the rest
+                q2 = q1 * quarter
+                q3 = q2 * quarter
+                particular = [_add(q1).real, _add(q2).real, _add(q3).real]
+                particular.append(_add(q3 * quarter).real)
+                homogeneous = (exp(outer(taus, m.lam)) @ coef).real.tolist()
+                values = [
+                    sign * (hv + pv + m.g_const)
+                    for hv, pv in zip(homogeneous, particular, strict=True)
+                ]
+            first_out = -1
+            for i in range(4):
+                if values[i] < 0:
+                    first_out = i
+                    break
             if first_out < 0:
                 break
+
+            def g(tau, coef=coef, gk=gk, m=m, sign=sign):
+                e = coef * exp(m.lam * tau)
+                r = gk * exp(iw * tau)
+                value = _add(e).real + _add(r).real + m.g_const
+                rate = (e @ m.lam).real + (r @ iw).real
+                return sign * float(value), sign * float(rate)
+
             hi_, f_hi = float(remaining * _QUARTERS[first_out]), values[first_out]
             if first_out > 0:
                 lo_, f_lo = float(remaining * _QUARTERS[first_out - 1]), values[first_out - 1]
             else:
                 lo_, f_lo = 0.0, abs(g(0.0)[0])
             tau = _find_root_of(g, lo_, f_lo, hi_, f_hi, time_tol)
-            x = self._propagate(m, u, rotor, tau)
+            rotor = rotor * exp(iw * tau)
+            nxt = self.modes[1 - mode]
+            both = (rotor @ self._pair[mode]).real  # both modes' particular solutions
+            n = self.n
+            x = (m.vec @ (exp(m.lam * tau) * u)).real + both[:n] + m.const
+            u = nxt.vinv @ (x - both[n:] - nxt.const)
             elapsed += tau
-            mode = 1 - mode
+            mode, m, values = 1 - mode, nxt, None
             if events is not None:
                 events.append(
                     Event(
@@ -719,7 +747,7 @@ class SuperposedSystem:
                 f"more than {max_events} contact events in one step at "
                 f"t = {t_start:.6g} s; reduce the step"
             )
-        return self._propagate(m, u, rotor, remaining), mode
+        return (m.vec @ (exp(m.lam * remaining) * u)).real + xp_end(mode), mode
 
     def _propagate(self, m, u, rotor, tau):
         """The state a time tau after the one with modal deviation u and phasors rotor."""
@@ -727,9 +755,14 @@ class SuperposedSystem:
         return homogeneous + m.particular(rotor * np.exp(1j * self.omega * tau))
 
     # -- exact maxima over contacts ----------------------------------------------------------
-    def maxima(self, x_starts, t_starts, durations, mode, rows, *, samples=64, chunk=32):
+    def maxima(self, x_starts, t_starts, durations, mode, rows, *, chunk=64):
         """As :meth:`PiecewiseLinearSystem.maxima`: the (N, R) maxima of ``rows . x(t)``
-        over each interval, from the mode's exact solution (64 samples, then Newton)."""
+        over each interval, from the mode's exact solution.
+
+        Intervals within a factor 2 in length are sampled together, 64 samples over the
+        longest (32 or more over each), and each best sample is refined by Newton's method
+        on the exact derivative. The samples share one table of ``exp(lambda tau_j)`` and
+        ``exp(i w_k tau_j)``, so sampling a chunk of intervals is two matrix products."""
         m = self.modes[mode]
         x_starts = np.atleast_2d(np.asarray(x_starts, float))
         t_starts = np.asarray(t_starts, float)
@@ -737,40 +770,69 @@ class SuperposedSystem:
         rows = np.atleast_2d(np.asarray(rows, float))
         w = self.omega
         out = np.empty((len(t_starts), rows.shape[0]))
+        if not len(t_starts):
+            return out
         left = rows @ m.vec  # (R, modes)
         py = m.Y @ rows.T  # (K, R)
         pc = rows @ m.const  # (R,)
-        for lo in range(0, len(t_starts), chunk):
-            sl = slice(lo, lo + chunk)
-            rotor = np.exp(1j * np.multiply.outer(t_starts[sl], w))  # (N, K)
-            u = (x_starts[sl] - m.particular(rotor)) @ m.vinv.T  # (N, modes)
-            dur = durations[sl]
-            taus = np.linspace(0.0, dur, samples, axis=1)  # (N, S)
-            eh = np.exp(np.multiply.outer(taus, m.lam))  # (N, S, modes)
-            ep = np.exp(1j * np.multiply.outer(taus, w))  # (N, S, K)
+        # chunks of intervals within a factor 2 in length share one table of 64 samples
+        # over the longest: every interval gets 32 or more
+        order = np.argsort(durations)
+        chunks, a = [], 0
+        while a < len(order):
+            b = a + 1
+            limit = 2.0 * durations[order[a]]
+            while b < len(order) and b - a < chunk and durations[order[b]] <= limit:
+                b += 1
+            chunks.append(order[a:b])
+            a = b
+        for sel in chunks:
+            dur = durations[sel]
+            spacing = float(dur.max()) / 63 or 1.0
+            taus = np.arange(int(np.ceil(dur.max() / spacing)) + 1) * spacing
+            eh = np.exp(np.multiply.outer(taus, m.lam))  # (J, modes)
+            ep = np.exp(1j * np.multiply.outer(taus, w))  # (J, K)
+            rotor = np.exp(1j * np.multiply.outer(t_starts[sel], w))  # (N, K)
+            u = (x_starts[sel] - m.particular(rotor)) @ m.vinv.T  # (N, modes)
+            inside = taus[:, None] <= dur[None, :] + 1e-12
             for r in range(rows.shape[0]):
                 ch = left[r] * u  # (N, modes)
                 cp = py[:, r] * rotor  # (N, K)
-                values = np.einsum("nsm,nm->ns", eh, ch).real + np.einsum("nsk,nk->ns", ep, cp).real
-                i = np.argmax(values, axis=1)
-                idx = np.arange(len(i))
-                best = values[idx, i]
-                for q in np.flatnonzero((i > 0) & (i < samples - 1)):
-                    tau, a, b = taus[q, i[q]], taus[q, i[q] - 1], taus[q, i[q] + 1]
+                values = (eh @ ch.T).real + (ep @ cp.T).real  # (J, N)
+                values[~inside] = -np.inf
+                i = np.argmax(values, axis=0)
+                best = values[i, np.arange(len(sel))]
+                # the end points are exact values too
+                end_e = ch * np.exp(np.multiply.outer(dur, m.lam))
+                end_p = cp * np.exp(1j * np.multiply.outer(dur, w))
+                best = np.maximum(best, end_e.sum(axis=1).real + end_p.sum(axis=1).real)
+                nxt = taus[np.minimum(i + 1, len(taus) - 1)]
+                interior = (i > 0) & (i < len(taus) - 1) & (nxt <= dur + 1e-12)
+                k = np.flatnonzero(interior)
+                if k.size:  # Newton on f' from the best sample, inside its neighbours
+                    ck, pk, ik = ch[k], cp[k], i[k]
+                    tau, lo_b, hi_b = taus[ik], taus[ik - 1], taus[ik + 1]
+                    scale = 1e-12 * np.maximum(dur[k], 1.0)
+                    active = np.ones(k.size, bool)
                     for _ in range(20):
-                        e1 = ch[q] * np.exp(m.lam * tau)
-                        e2 = cp[q] * np.exp(1j * w * tau)
+                        a = np.flatnonzero(active)
+                        if not a.size:
+                            break
+                        e1 = ck[a] * np.exp(np.multiply.outer(tau[a], m.lam))
+                        e2 = pk[a] * np.exp(1j * np.multiply.outer(tau[a], w))
                         d1 = (e1 @ m.lam).real + (e2 @ (1j * w)).real
                         d2 = (e1 @ m.lam**2).real - (e2 @ w**2).real
-                        if d2 >= 0:
-                            break
+                        concave = d2 < 0
+                        active[a[~concave]] = False
+                        a, d1, d2 = a[concave], d1[concave], d2[concave]
                         step = d1 / d2
-                        tau = min(max(tau - step, a), b)
-                        if abs(step) < 1e-12 * max(dur[q], 1.0):
-                            break
-                    value = (ch[q] @ np.exp(m.lam * tau)).real + (cp[q] @ np.exp(1j * w * tau)).real
-                    best[q] = max(best[q], value)
-                out[sl, r] = best + pc[r]
+                        tau[a] = np.minimum(np.maximum(tau[a] - step, lo_b[a]), hi_b[a])
+                        active[a[np.abs(step) < scale[a]]] = False
+                    value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real + (
+                        pk * np.exp(1j * np.multiply.outer(tau, w))
+                    ).sum(axis=1).real
+                    best[k] = np.maximum(best[k], value)
+                out[sel, r] = best + pc[r]
         return out
 
 

@@ -215,13 +215,33 @@ class Realisation:
 
     def elevation(self, t):
         """eta(t) [m] at times t [s]."""
-        t = np.asarray(t, float)
+        return elevation(self.omega, self.amplitude, self.phase, t)
+
+
+def elevation(omega, amplitude, phase, t, *, block=512):
+    """``sum_k a_k cos(omega_k t + p_k)`` at times t [s]. On an evenly spaced grid the
+    phasors of a block of times are one rotation table times each block's first phasors
+    (a matrix product rather than K cosines per time: the cost of a long record)."""
+    t = np.asarray(t, float)
+    if (
+        t.ndim != 1
+        or t.size < 2 * block
+        or not np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9, atol=0)
+    ):
         out = np.zeros(t.shape)
-        for lo in range(0, self.omega.size, 64):  # bounded memory for long records
+        for lo in range(0, omega.size, 64):  # bounded memory for long records
             sl = slice(lo, lo + 64)
-            arg = np.multiply.outer(t, self.omega[sl]) + self.phase[sl]
-            out += np.cos(arg) @ self.amplitude[sl]
+            out += np.cos(np.multiply.outer(t, omega[sl]) + phase[sl]) @ amplitude[sl]
         return out
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    rot = np.exp(1j * np.multiply.outer(np.arange(block) * dt, omega))  # (B, K)
+    table = np.hstack([rot.real, -rot.imag])
+    out = np.empty(t.size)
+    for lo in range(0, t.size, block):
+        first = amplitude * np.exp(1j * (omega * t[lo] + phase))
+        n = min(block, t.size - lo)
+        out[lo : lo + n] = table[:n] @ np.r_[first.real, first.imag]
+    return out
 
 
 def realise(spectrum, n_components, seed, band, limits, name="sea") -> Realisation:
