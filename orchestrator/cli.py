@@ -149,7 +149,12 @@ def _stats(args) -> int:
     limits = parse_limits(args.limit)
     group_by = [c.strip() for c in args.group_by.split(",") if c.strip()]
     frame = batch_statistics(
-        args.dir, group_by, exposure=args.exposure, limits=limits, progress=not args.quiet
+        args.dir,
+        group_by,
+        exposure=args.exposure,
+        limits=limits,
+        progress=not args.quiet,
+        plot=not args.no_plot,
     )
     print(
         f"wrote {Path(args.dir) / 'stats.csv'}: {len(frame)} sea states, exposure {args.exposure:g} s"
@@ -509,6 +514,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a not-to-exceed limit (lmu_force [N], dsu_force [N], impact_velocity [m/s], "
         "penetration [m]); repeatable",
     )
+    stats.add_argument("--no-plot", action="store_true", help="no DIR/stats/*.png figures")
     stats.add_argument("--quiet", action="store_true", help="no progress bar")
     stats.set_defaults(run=_stats)
 

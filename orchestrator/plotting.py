@@ -193,6 +193,74 @@ def plot_irregular(recording, summary: dict, out_dir, *, window: float = 300.0) 
     return path
 
 
+def plot_extremes(
+    title, peaks, maxima, duration, exposure, path, *, quantity="LMU force", scale=1e-6, unit="MN"
+) -> Path:
+    """The extremes of one sea state: the exceedance probability of every contact peak with
+    its Weibull tail fit, and of the per-realisation maxima with their Gumbel fit, the MPM
+    over the exposure marked (``orchestrator.analysis.extremes``)."""
+    from scipy.stats import gumbel_r
+
+    from orchestrator.analysis.extremes import fit_gumbel, fit_weibull_tail
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.1, top=0.91)
+    peaks = np.sort(np.asarray(peaks, float))[::-1]
+    if peaks.size:
+        p = np.arange(1, peaks.size + 1) / (peaks.size + 1)
+        ax.semilogy(peaks * scale, p, ".", ms=2, color="C0", label=f"{peaks.size} contact peaks")
+        tail = fit_weibull_tail(peaks)
+        if tail is not None:
+            xs = np.linspace(tail.threshold, peaks.max() * 1.2, 200)
+            ax.semilogy(
+                xs * scale,
+                tail.exceedance(xs),
+                "--",
+                color="C0",
+                label=f"Weibull tail fit, shape {tail.shape:.2f}",
+            )
+    maxima = np.sort(np.asarray(maxima, float))[::-1]
+    k = exposure / duration
+    if maxima.size > 1 and np.ptp(maxima) > 0:
+        p = np.arange(1, maxima.size + 1) / (maxima.size + 1)
+        ax.semilogy(
+            maxima * scale,
+            p,
+            "o",
+            ms=4,
+            color="C1",
+            label=f"maxima of {maxima.size} realisations of {duration:.0f} s",
+        )
+        fit = fit_gumbel(maxima, k)
+        xs = np.linspace(maxima.min() * 0.9, maxima.max() * 1.2, 200)
+        ax.semilogy(
+            xs * scale,
+            gumbel_r.sf(xs, fit.location, fit.scale),
+            "-",
+            color="C1",
+            label=f"Gumbel fit (u {fit.location * scale:.3g}, b {fit.scale * scale:.3g} {unit})",
+        )
+        ax.axvline(
+            fit.mpm * scale,
+            color="C3",
+            lw=1,
+            label=f"MPM over {exposure:.0f} s: {fit.mpm * scale:.3g} {unit}",
+        )
+        ax.axvspan(
+            fit.mpm_lo * scale,
+            fit.mpm_hi * scale,
+            color="C3",
+            alpha=0.15,
+            label="90 % bounds (bootstrap)",
+        )
+    ax.set(xlabel=f"peak {quantity} [{unit}]", ylabel="probability of exceedance [-]", title=title)
+    ax.legend(fontsize=8, loc="lower left")
+    path = save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _target_spectrum(sc):
     """The target spectrum of a scenario's sea, or None (components or an elevation)."""
     from floatover_fmu.models import sea

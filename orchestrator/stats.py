@@ -25,6 +25,14 @@ class StatsError(FloatoverError, ValueError):
     """A batch folder cannot give statistics (the message names the file or option)."""
 
 
+def _label(column, value) -> str:
+    from orchestrator.scenarios import COLUMNS
+
+    unit = COLUMNS[column].unit if column in COLUMNS else ""
+    unit = "" if unit in ("", "-") else f" {unit}"
+    return f"{column} = {value:g}{unit}" if isinstance(value, float) else f"{column} = {value}"
+
+
 def parse_limits(items) -> dict:
     """``["lmu_force=3e7", ...]`` as ``{quantity: value}``; StatsError naming a bad one."""
     limits = {}
@@ -43,7 +51,7 @@ def parse_limits(items) -> dict:
 
 
 def batch_statistics(
-    directory, group_by, *, exposure=10800.0, limits=None, confidence=0.9, progress=True
+    directory, group_by, *, exposure=10800.0, limits=None, confidence=0.9, progress=True, plot=True
 ) -> pd.DataFrame:
     """``DIR/stats.csv``: for each group of realisations (rows of ``DIR/summary.csv`` with
     status ok sharing the ``group_by`` columns) the statistics of each quantity
@@ -104,6 +112,21 @@ def batch_statistics(
                     confidence=confidence,
                 )
                 record.update({f"{q}_{k}": v for k, v in stats.items()})
+                if plot and q == "lmu_force" and not stats["flag"]:
+                    from orchestrator.plotting import plot_extremes
+
+                    name = "_".join(
+                        f"{c}{v:g}" if isinstance(v, float) else f"{c}{v}"
+                        for c, v in zip(group_by, key, strict=True)
+                    )
+                    plot_extremes(
+                        ", ".join(_label(c, v) for c, v in zip(group_by, key, strict=True)),
+                        np.concatenate(peaks[q]),
+                        maxima.fillna(0.0).to_numpy(),
+                        float(rows["duration"].mean()),
+                        exposure,
+                        directory / "stats" / f"{name}.png",
+                    )
             records.append(record)
     finally:
         if bar is not None:
