@@ -27,7 +27,12 @@ from floatover_fmu.models.reference import run_reference
 from orchestrator.scenarios import read_scenarios
 out = {}
 for csv in sorted(glob.glob(sys.argv[1] + "/scenarios/*.csv")):
-    for row in read_scenarios(csv):
+    try:
+        rows = read_scenarios(csv)
+    except ValueError:  # columns the other tree does not know: compared by neither
+        print("skipped", csv, file=sys.stderr)
+        continue
+    for row in rows:
         if "coupled" not in csv:
             rec = run_reference(row)
             out[csv.rsplit("/", 1)[-1] + ":" + row["scenario_id"]] = (rec.series, rec.events)
@@ -53,7 +58,10 @@ def main():
     this, other = _run(HERE, work / "this.pkl"), _run(args.against.resolve(), work / "other.pkl")
     peaks = ("peak_force", "peak_penetration")
     cases = {}
+    skipped = sorted(set(this) - set(other))
     for key in this:
+        if key not in other:
+            continue
         (sa, ea), (sb, eb) = this[key], other[key]
         same = sa.equals(sb) and ea.drop(columns=list(peaks)).equals(eb.drop(columns=list(peaks)))
         worst = 0.0
@@ -68,6 +76,7 @@ def main():
             {
                 "against": str(args.against),
                 "scenarios": len(cases),
+                "not_in_other": skipped,
                 "identical": sum(c["series_and_events_identical"] for c in cases.values()),
                 "peak_max_rel_diff": max(c["peak_max_rel_diff"] for c in cases.values()),
                 "cases": cases,

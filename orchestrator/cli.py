@@ -173,6 +173,15 @@ def _bifurcation(args) -> int:
         raise ScenarioError(
             args.csv, [f"column {args.sweep!r}: --sweep needs a value in every row"]
         )
+    irregular = [r["scenario_id"] for r in rows if (r.get("sea") or "regular") != "regular"]
+    if irregular:
+        raise ScenarioError(
+            args.csv,
+            [
+                f"scenario_id={irregular[0]}: an irregular sea has no Poincare section to "
+                "draw over a sweep; use floatover batch and floatover stats"
+            ],
+        )
     results = []
     for row in tqdm(rows, desc="scenarios", unit="run"):
         rec, summary = _run_row(row)

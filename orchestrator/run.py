@@ -26,6 +26,14 @@ def run_scenario(
     from orchestrator.results import summarize
 
     sc = Scenario.from_row(scenario)
+    if lyapunov and sc.irregular:
+        import warnings
+
+        warnings.warn(
+            "--lyapunov needs a periodic forcing; an irregular sea has none (ignored)",
+            stacklevel=2,
+        )
+        lyapunov = False
     if mode == "coupled":
         from orchestrator.coupled import run_coupled
 

@@ -521,7 +521,7 @@ class SuperposedSystem:
     names : list of str
     """
 
-    block = 512
+    block = 256
 
     def __init__(self, modes, e_force, gap_row, gap_offset, excitation, names=None):
         self.excitation = excitation
@@ -579,23 +579,28 @@ class SuperposedSystem:
             self._step.append(np.vstack([phi, probes]))
         self._h = h
 
-    def _block(self, j, t_start):
-        """For mode j and the block of steps from ``t_start``: the particular solution at
-        its grid points (B+1, n) and the step offsets Z (B, n+4) such that a step from
-        grid point i is ``step @ x + Z[i]`` (next state, then the four signed gaps)."""
-        m = self.modes[j]
+    def _blocks(self, t_start):
+        """For both modes and the block of steps from ``t_start``: the particular solution
+        at its grid points (B+1, n) and the step offsets Z (B, n+4) such that a step from
+        grid point i is ``step @ x + Z[i]`` (next state, then the four signed gaps). Both
+        modes in one product each: the rotation tables are read once per block."""
+        n = self.n
         phase = self._rotor(t_start)
-        w = phase[:, None] * m.Y  # (K, n)
-        xp = self._rot_real @ np.vstack([w.real, w.imag]) + m.const
-        g = phase * m.G
-        gp = (self._rot_q_real @ np.r_[g.real, g.imag] + m.g_const).reshape(-1, 4)
-        sign = 1.0 if j == FREE else -1.0
-        step = self._step[j]
-        z = np.empty((self.block, self.n + 4))
-        z[:, : self.n] = xp[1:]
-        z[:, self.n :] = sign * gp
-        z -= xp[:-1] @ step.T
-        return xp, z
+        w = np.hstack([phase[:, None] * m.Y for m in self.modes])  # (K, 2n)
+        xp_both = self._rot_real @ np.vstack([w.real, w.imag])  # (B+1, 2n)
+        g = np.column_stack([phase * m.G for m in self.modes])  # (K, 2)
+        gp_both = self._rot_q_real @ np.vstack([g.real, g.imag])  # (4B, 2)
+        out = []
+        for j, m in enumerate(self.modes):
+            xp = xp_both[:, j * n : (j + 1) * n] + m.const
+            gp = (gp_both[:, j] + m.g_const).reshape(-1, 4)
+            sign = 1.0 if j == FREE else -1.0
+            z = np.empty((self.block, n + 4))
+            z[:, :n] = xp[1:]
+            z[:, n:] = sign * gp
+            z -= xp[:-1] @ self._step[j].T
+            out.append((xp, z))
+        return out
 
     def simulate(
         self,
@@ -629,20 +634,16 @@ class SuperposedSystem:
         for blk, lo in enumerate(range(0, n_steps, self.block)):
             hi = min(lo + self.block, n_steps)
             t_blk = t0 + lo * h
-            cache = [None, None]
+            cache = self._blocks(t_blk)
             rotor_blk = self._rotor(t_blk)
 
-            def xp_at(j, k, cache=cache, t_blk=t_blk):
+            def xp_at(j, k, cache=cache):
                 # the particular solution of mode j at the block's grid point k
-                if cache[j] is None:
-                    cache[j] = self._block(j, t_blk)
                 return cache[j][0][k]
 
             for i in range(hi - lo):
                 step = lo + i
                 c = cache[mode]
-                if c is None:
-                    c = cache[mode] = self._block(mode, t_blk)
                 y = steps[mode] @ x + c[1][i]
                 if min(y[n:].tolist()) >= 0.0:
                     x = y[:n]
