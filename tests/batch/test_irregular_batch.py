@@ -164,3 +164,52 @@ def test_weibull_tail_recovers_its_parameters():
     level = tail.level(1e5)
     exact = weibull_min.ppf(1 - 1e-5, 1.6, scale=2.0)
     assert level == pytest.approx(exact, rel=0.05)
+
+
+def test_waves_command_writes_the_force_of_each_component(tmp_path, capsys):
+    """The components table's force columns give the same force as the solver's
+    excitation: F(t) = sum force_amplitude cos(omega t + force_phase)."""
+    import pandas as pd
+
+    from floatover_fmu.models.assembly import radiation, sea_state
+    from floatover_fmu.models.scenario import Scenario
+
+    path = _csv(tmp_path, "w,one_body,jonswap,1.5,12,,3,80,3600,0,")
+    out = tmp_path / "w.csv"
+    assert main(["waves", str(path), "--id", "w", "--out", str(out)]) == 0
+    table = pd.read_csv(out)
+    assert list(table.columns) == [
+        "omega",
+        "amplitude",
+        "phase",
+        "force_amplitude_heave",
+        "force_phase_heave",
+    ]
+    assert len(table) == 80
+    db, _ = radiation("barge")
+    excitation, _ = sea_state(db, Scenario.from_row(read_scenarios(path)[0]))
+    t = np.linspace(0, 500, 1001)
+    omega, phase = table["omega"].to_numpy(), table["force_phase_heave"].to_numpy()
+    force = np.cos(np.multiply.outer(t, omega) + phase)
+    np.testing.assert_allclose(
+        force @ table["force_amplitude_heave"].to_numpy(),
+        excitation.force(t),
+        atol=1e-9 * excitation.nominal_force(),
+    )
+    assert "80 components" in capsys.readouterr().out
+
+
+def test_resume_reruns_a_row_whose_wave_file_changed(tmp_path):
+    waves = tmp_path / "waves.csv"
+    waves.write_text("omega,amplitude,phase\n0.5,0.5,0.0\n0.6,0.3,1.0\n")
+    path = _csv(tmp_path, "c,one_body,components_file,,,,,,600,0,waves.csv")
+    out = tmp_path / "out"
+    run_batch(path, out, progress=False)
+    first = read_recording(out / "runs" / "c.nc")
+    summary = run_batch(path, out, resume=True, progress=False)
+    assert summary.attrs["resume"]["reused"] == 1
+    waves.write_text("omega,amplitude,phase\n0.5,0.8,0.0\n0.6,0.3,1.0\n")
+    summary = run_batch(path, out, resume=True, progress=False)
+    assert summary.attrs["resume"]["rerun_changed"] == 1
+    again = read_recording(out / "runs" / "c.nc")
+    assert again.waves["amplitude"][0] == 0.8 and first.waves["amplitude"][0] == 0.5
