@@ -49,6 +49,10 @@ RESULT_COLUMNS = [
 ]
 
 
+#: where the pool's bookkeeping counts each distinct warning (no scenario id is a tuple)
+_WARNINGS = ("warnings",)
+
+
 class BatchError(FloatoverError, RuntimeError):
     """The batch cannot start (its output folder, its scheduler)."""
 
@@ -96,9 +100,15 @@ def run_one(
     t0 = time.perf_counter()
     result = {"status": "ok", "error": ""}
     try:
+        import warnings
+
         from orchestrator.run import run_scenario
 
-        rec, summary = run_scenario(row, mode=mode, tolerance=tolerance)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rec, summary = run_scenario(row, mode=mode, tolerance=tolerance)
+        # said once by the batch for all its scenarios, not once per worker
+        result["warnings"] = sorted({str(w.message) for w in caught})
         write_recording(out / "runs" / f"{sid}.nc", rec, row, mode)
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
     except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash
@@ -362,6 +372,10 @@ def run_batch(
         ) from None
     finally:
         bar.close()
+    for message, count in deaths.get(_WARNINGS, {}).items():
+        import warnings
+
+        warnings.warn(f"{message} ({count} of {len(rows)} scenarios)", stacklevel=2)
     summary = write_summary(out, rows, keys)
     summary.attrs["resume"] = {
         "reused": state["reuse"],
@@ -403,6 +417,9 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
             except BrokenProcessPool:
                 break
             deaths[None] = deaths.get(None, 0) + (record["status"] != "ok")
+            for message in record.get("warnings", ()):
+                deaths.setdefault(_WARNINGS, {}).setdefault(message, 0)
+                deaths[_WARNINGS][message] += 1
             bar.set_postfix(failed=deaths[None])
             bar.update(1)
             on_result()

@@ -162,6 +162,37 @@ def _stats(args) -> int:
     return 0
 
 
+def _operability(args) -> int:
+    from orchestrator.operability import DEFAULT_STUDY, read_study, run_study
+
+    path = Path(args.study) if args.study else DEFAULT_STUDY
+    out = Path(args.out) if args.out else Path("results") / path.stem
+    check_writable(out, "--out", folder=True)
+    study = read_study(path)
+    try:
+        result = run_study(
+            study,
+            out,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            plot=not args.no_plot,
+            progress=not args.quiet,
+        )
+    except KeyboardInterrupt as exc:
+        raise KeyboardInterrupt(_joined(exc, "--resume completes the study")) from None
+    how = "exact scaling from one Hs per Tp" if result["exact_scaling"] else "every cell simulated"
+    print(
+        f"{result['realisations']} realisations ({how}); wrote {out / 'operability.csv'}, "
+        f"{out / 'cells.csv'}" + (f", {result['figure']}" if "figure" in result else "")
+    )
+    for tp, hs in result["allowable_hs"].items():
+        print(f"  Tp {tp} s: allowable Hs {hs} m")
+    if "operable_percent" in result:
+        print(f"  operable: {result['operable_percent']:.1f} % of the scatter diagram")
+    return 0
+
+
 def _bifurcation(args) -> int:
     from tqdm import tqdm
 
@@ -526,6 +557,23 @@ def build_parser() -> argparse.ArgumentParser:
     stats.add_argument("--no-plot", action="store_true", help="no DIR/stats/*.png figures")
     stats.add_argument("--quiet", action="store_true", help="no progress bar")
     stats.set_defaults(run=_stats)
+
+    op = commands.add_parser(
+        "operability", help="allowable Hs per Tp from LMU, DSU and impact-velocity limits"
+    )
+    op.add_argument("study", nargs="?", help="study TOML (default: the embedded two-body study)")
+    op.add_argument("--out", help="output folder (default results/STUDY_STEM)")
+    op.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: the number of cores)",
+    )
+    op.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port)")
+    op.add_argument("--resume", action="store_true", help="run only what is missing or changed")
+    op.add_argument("--no-plot", action="store_true", help="no operability.png")
+    op.add_argument("--quiet", action="store_true", help="no progress bar")
+    op.set_defaults(run=_operability)
 
     bif = commands.add_parser("bifurcation", help="bifurcation diagram over a swept column")
     bif.add_argument("csv", help="scenario CSV, one row per value of the swept column")

@@ -327,3 +327,118 @@ def plot_bifurcation(results, sweep: str, path, *, phase: float = 0.75) -> Path:
     path = save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
+
+
+_CRITERIA = {
+    "lmu_force": ("LMU force", "o", "C0"),
+    "dsu_force": ("DSU force", "s", "C1"),
+    "impact_velocity": ("impact velocity", "D", "C2"),
+    "penetration": ("penetration", "v", "C3"),
+}
+
+
+def plot_operability(study, cells, table, path) -> Path:
+    """The allowable Hs against Tp, with its bounds and the governing criterion marked, beside
+    a heat map of the largest utilisation (MPM / limit) over the grid."""
+    from orchestrator.operability import parse_allowable
+
+    plt = _plt()
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5.5))
+    fig.subplots_adjust(left=0.06, right=0.97, bottom=0.11, top=0.88, wspace=0.2)
+    keys = [
+        k
+        for k in table.columns
+        if k in ("gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swell")
+    ]
+    groups = table.groupby(keys, sort=True) if keys else [((), table)]
+    shown = set()
+    for g, (key, rows) in enumerate(groups):
+        rows = rows.sort_values("tp")
+        tp = rows["tp"].to_numpy(float)
+        parsed = [parse_allowable(v) if v != "inf" else (np.nan, ">") for v in rows["allowable_hs"]]
+        value = np.array([v for v, _ in parsed])
+        lo = np.array(
+            [parse_allowable(v)[0] if v != "inf" else np.nan for v in rows["allowable_hs_lo"]]
+        )
+        hi = np.array(
+            [parse_allowable(v)[0] if v != "inf" else np.nan for v in rows["allowable_hs_hi"]]
+        )
+        suffix = (
+            ""
+            if not keys
+            else " ("
+            + ", ".join(f"{k} {v:g}" for k, v in zip(keys, np.atleast_1d(key), strict=True))
+            + ")"
+        )
+        left.fill_between(
+            tp,
+            lo,
+            hi,
+            color=f"C{g}",
+            alpha=0.15,
+            lw=0,
+            label=f"90 % bounds{suffix}" if g == 0 or keys else None,
+        )
+        left.plot(tp, value, "-", color="0.3", lw=1, label=f"allowable Hs{suffix}")
+        for t, v, (_, bound), crit in zip(tp, value, parsed, rows["governing"], strict=True):
+            name, marker, color = _CRITERIA[crit]
+            label = f"governed by {name}" if crit not in shown else None
+            shown.add(crit)
+            left.plot(t, v, marker, color=color, ms=8, mec="k", label=label)
+            if bound:
+                left.annotate(
+                    "",
+                    (t, v + (0.15 if bound == ">" else -0.15)),
+                    (t, v),
+                    arrowprops={"arrowstyle": "->", "color": color},
+                )
+        if study.alpha is not None and "forecast_limit" in rows:
+            fl = np.array(
+                [parse_allowable(v)[0] if v != "inf" else np.nan for v in rows["forecast_limit"]]
+            )
+            left.plot(
+                tp, fl, "--", color="0.5", lw=1, label=f"forecast limit (alpha = {study.alpha:g})"
+            )
+    hs = sorted(study.grid["hs"])
+    left.set(
+        xlabel="peak period Tp [s]",
+        ylabel="allowable significant wave height Hs [m]",
+        title=f"allowable Hs: MPM over TR = {study.reference_period / 3600:g} h within every limit",
+    )
+    left.set_ylim(0, max(hs) * 1.25)
+    left.legend(fontsize=8, loc="upper left")
+    first = table.iloc[0]
+    sel = np.ones(len(cells), bool)
+    for k in keys:
+        sel &= np.isclose(cells[k].to_numpy(float), first[k])
+    worst = cells[sel].groupby(["tp", "hs"])["utilisation"].max().unstack("hs")
+    tps = worst.index.to_numpy(float)
+    mesh = right.pcolormesh(
+        _edges(tps),
+        _edges(worst.columns.to_numpy(float)),
+        worst.to_numpy().T,
+        cmap="RdYlGn_r",
+        vmin=0,
+        vmax=2,
+        shading="flat",
+    )
+    right.contour(tps, worst.columns.to_numpy(float), worst.to_numpy().T, levels=[1.0], colors="k")
+    fig.colorbar(mesh, ax=right, label="largest utilisation MPM / limit [-]")
+    right.set(
+        xlabel="peak period Tp [s]",
+        ylabel="significant wave height Hs [m]",
+        title="utilisation over the grid (black: 1)",
+    )
+    method = "exact scaling from one Hs per Tp" if study.exact_scaling else "every cell simulated"
+    fig.suptitle(f"operability: {study.seeds} seeds of {study.duration:g} s per cell, {method}")
+    path = save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _edges(centres):
+    c = np.asarray(centres, float)
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.r_[c[0] - (mid[0] - c[0]), mid, c[-1] + (c[-1] - mid[-1])]

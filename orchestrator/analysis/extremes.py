@@ -59,7 +59,7 @@ def fit_gumbel(maxima, k, *, confidence=0.9, n_boot=1000, seed=0) -> GumbelFit:
     if x.size < 2 or np.ptp(x) == 0:
         value = float(x.max()) if x.size else math.nan
         return GumbelFit(value, 0.0, k, value, value, value)
-    u, b = gumbel_r.fit(x)
+    u, b = (float(v[0]) for v in gumbel_mle(x))  # scipy.stats.gumbel_r.fit's MLE, to 1e-13
     mpm = u + b * math.log(k)
     rng = np.random.default_rng(seed)
     ub, bb = gumbel_mle(gumbel_r.rvs(u, b, size=(n_boot, x.size), random_state=rng))

@@ -1,0 +1,613 @@
+"""Operability: the allowable sea states of a float-over from LMU, DSU and impact limits.
+
+A study (a TOML file, ``docs/operability.md``) names a base scenario, a grid of sea states
+(Hs by Tp, and optionally gamma, heading and a swell), the seeds and duration of each
+realisation, the exposure (the reference period TR = TPOP + TC of DNV-ST-N001) and the
+limits. Every realisation is a row of an ordinary batch (``DIR/scenarios.csv``, run by
+:func:`orchestrator.batch.run_batch` on local processes or Dask, resumable); each cell's
+most probable maximum over TR comes from :mod:`orchestrator.analysis.extremes`; the
+allowable Hs of a Tp column is the largest Hs whose every criterion's MPM is within its
+limit, interpolated between grid points.
+
+Exact scaling: with no gap, linear contact laws, a sea of one spectral shape (no swell) and
+the system starting from rest, the system is positively homogeneous: every response scales
+with Hs at a fixed seed (the realisation's frequencies and phases do not depend on Hs, its
+amplitudes are proportional to it). Then one Hs per column is simulated and the others
+scaled; the allowable Hs is exact (utilisation is proportional to Hs), inside or outside
+the grid. Otherwise the whole grid is simulated and an allowable Hs outside it is written as
+a bound (``> 3``, ``< 0.5``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from floatover_fmu.errors import FloatoverError
+from floatover_fmu.files import atomic_write
+from orchestrator.analysis.extremes import QUANTITIES, group_statistics
+from orchestrator.stats import MAXIMUM_COLUMN
+
+DEFAULT_STUDY = Path(__file__).resolve().parent / "campaigns" / "two_body_operability.toml"
+#: optional grid keys beside hs and tp, in the order they name a column
+COLUMN_KEYS = ("tp", "gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swell")
+UNITS = {"lmu_force": "N", "dsu_force": "N", "impact_velocity": "m/s", "penetration": "m"}
+
+
+class StudyError(FloatoverError, ValueError):
+    """A study file has problems; ``problems`` lists every one of them."""
+
+    def __init__(self, path, problems):
+        self.path, self.problems = str(path), list(problems)
+        if len(self.problems) == 1:
+            super().__init__(f"{self.path}: {self.problems[0]}")
+        else:
+            head = f"{self.path}: {len(self.problems)} problems"
+            super().__init__(head + "".join(f"\n  {p}" for p in self.problems))
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study (units in ``docs/operability.md``)."""
+
+    path: Path
+    base: dict
+    grid: dict  # key -> list of values; hs and tp always
+    seeds: int
+    duration: float
+    transient: float
+    reference_period: float
+    limits: dict
+    alpha: float | None = None
+    first_seed: int = 1
+    scatter: pd.DataFrame | None = None
+    scaling: bool = True
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def columns(self) -> list[dict]:
+        """Every grid column: the values of the keys other than hs, Tp varying slowest."""
+        keys = [k for k in COLUMN_KEYS if k in self.grid]
+        return [
+            dict(zip(keys, v, strict=True))
+            for v in itertools.product(*(self.grid[k] for k in keys))
+        ]
+
+    @property
+    def exact_scaling(self) -> bool:
+        """Whether responses scale exactly with Hs (see the module docstring)."""
+        b = self.base
+        return (
+            self.scaling
+            and float(b.get("gap") or 0.0) == 0.0
+            and "hs_swell" not in self.grid
+            and b.get("hs_swell") is None
+            and float(b.get("z0") or 0.0) == 0.0
+            and float(b.get("v0") or 0.0) == 0.0
+            and (b.get("sea") or "jonswap") in ("jonswap", "pierson_moskowitz")
+        )
+
+
+def _number_list(value, name, problems, *, positive=True):
+    values = value if isinstance(value, list) else [value]
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            problems.append(f"[grid] {name}: {v!r} is not a number")
+        elif positive and v <= 0:
+            problems.append(f"[grid] {name}: {v!r} must be > 0")
+        else:
+            out.append(float(v))
+    if not values:
+        problems.append(f"[grid] {name}: the list is empty")
+    return sorted(set(out))
+
+
+def read_study(path) -> Study:
+    """Read and validate a study file; StudyError lists every problem at once."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise StudyError(path, ["no such file"]) from None
+    except IsADirectoryError:
+        raise StudyError(path, ["is a folder; expected a study TOML file"]) from None
+    except UnicodeDecodeError:
+        raise StudyError(path, ["is not UTF-8 text"]) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(path, [f"is not valid TOML ({exc})"]) from None
+    problems = []
+    known = {
+        "base",
+        "grid",
+        "seeds",
+        "first_seed",
+        "duration",
+        "transient",
+        "exposure",
+        "limits",
+        "scatter",
+        "scaling",
+    }
+    for key in data:
+        if key not in known:
+            problems.append(f"{key!r}: unknown key (expected {', '.join(sorted(known))})")
+    base = _base(data.get("base"), path, problems)
+    grid_in = data.get("grid")
+    grid = {}
+    if not isinstance(grid_in, dict):
+        problems.append("[grid]: missing (give hs and tp lists)")
+    else:
+        for key in grid_in:
+            if key not in ("hs", *COLUMN_KEYS):
+                problems.append(
+                    f"[grid] {key}: unknown key (expected hs, {', '.join(COLUMN_KEYS)})"
+                )
+        for key in ("hs", "tp"):
+            if key not in grid_in:
+                problems.append(f"[grid] {key}: missing (a list of values)")
+        for key, value in grid_in.items():
+            if key in ("hs", *COLUMN_KEYS):
+                grid[key] = _number_list(value, key, problems, positive=key != "wave_heading")
+    seeds = data.get("seeds", 10)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        problems.append(f"seeds: {seeds!r} must be a whole number >= 1")
+    first_seed = data.get("first_seed", 1)
+    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or first_seed < 0:
+        problems.append(f"first_seed: {first_seed!r} must be a whole number >= 0")
+    duration = _positive(data, "duration", 3600.0, problems)
+    transient = _positive(data, "transient", 300.0, problems, zero=True)
+    exposure = data.get("exposure", {})
+    reference, alpha = 3 * 3600.0, None
+    if not isinstance(exposure, dict):
+        problems.append("[exposure]: expected a table with tpop and tc [h]")
+    else:
+        for key in exposure:
+            if key not in ("tpop", "tc", "alpha"):
+                problems.append(f"[exposure] {key}: unknown key (expected tpop, tc, alpha)")
+        tpop = _positive(exposure, "tpop", 2.0, problems, where="[exposure] ")
+        tc = _positive(exposure, "tc", 1.0, problems, where="[exposure] ", zero=True)
+        if tpop is not None and tc is not None:
+            reference = 3600.0 * (tpop + tc)
+        if "alpha" in exposure:
+            alpha = exposure["alpha"]
+            if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha <= 1:
+                problems.append(f"[exposure] alpha: {alpha!r} must be a number in (0, 1]")
+                alpha = None
+            else:
+                alpha = float(alpha)
+    limits = {}
+    raw = data.get("limits")
+    if not isinstance(raw, dict) or not raw:
+        problems.append(f"[limits]: give at least one of {', '.join(QUANTITIES)}")
+    else:
+        for key, value in raw.items():
+            if key not in QUANTITIES:
+                problems.append(
+                    f"[limits] {key}: unknown criterion (expected one of {', '.join(QUANTITIES)})"
+                )
+            elif (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or value <= 0
+            ):
+                problems.append(f"[limits] {key}: {value!r} must be a number > 0 [{UNITS[key]}]")
+            else:
+                limits[key] = float(value)
+    if base.get("system") == "one_body" and "dsu_force" in limits:
+        problems.append(
+            '[limits] dsu_force: the one-body system has no DSU (use system = "two_body")'
+        )
+    scatter = _scatter(data.get("scatter"), path, problems)
+    scaling = data.get("scaling", True)
+    if not isinstance(scaling, bool):
+        problems.append(f"scaling: {scaling!r} must be true or false")
+    if not problems and duration is not None:
+        tp_min = min(grid["tp"])
+        if duration < 10 * max(grid["tp"]):
+            problems.append(
+                f"duration: {duration:g} s is shorter than 10 tp = {10 * max(grid['tp']):g} s"
+            )
+        del tp_min
+    if not problems:
+        problems += _check_rows(path, base, grid, duration, transient)
+    if problems:
+        raise StudyError(path, problems)
+    return Study(
+        path,
+        base,
+        grid,
+        seeds,
+        duration,
+        transient,
+        reference,
+        limits,
+        alpha,
+        first_seed,
+        scatter,
+        scaling,
+    )
+
+
+def _positive(table, key, default, problems, *, where="", zero=False):
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        problems.append(f"{where}{key}: {value!r} is not a number")
+        return None
+    if value < 0 or (value == 0 and not zero):
+        problems.append(f"{where}{key}: {value!r} must be {'>= 0' if zero else '> 0'}")
+        return None
+    return float(value)
+
+
+def _base(raw, path, problems) -> dict:
+    """The base scenario: inline keys, or a row of a scenario CSV (``scenarios``, ``id``)."""
+    from orchestrator.scenarios import COLUMNS, find, read_scenarios
+
+    if raw is None:
+        problems.append("[base]: missing (inline scenario columns, or scenarios and id)")
+        return {}
+    if not isinstance(raw, dict):
+        problems.append("[base]: expected a table")
+        return {}
+    if "scenarios" in raw:
+        csv = Path(raw["scenarios"])
+        csv = csv if csv.is_absolute() else path.parent / csv
+        if "id" not in raw:
+            problems.append("[base] id: the scenario_id of the row in scenarios")
+            return {}
+        try:
+            row = dict(find(read_scenarios(csv), raw["id"], csv))
+        except FloatoverError as exc:
+            problems.append(f"[base]: {exc}")
+            return {}
+        return {k: v for k, v in row.items() if v is not None and k != "scenario_id"}
+    out = {}
+    for key, value in raw.items():
+        if key not in COLUMNS or key == "scenario_id":
+            problems.append(f"[base] {key}: not a scenario column (see scenarios/README.md)")
+            continue
+        out[key] = value
+    if "wave_file" in out:
+        f = Path(out["wave_file"])
+        out["wave_file"] = str(f if f.is_absolute() else path.parent / f)
+    if "system" not in out:
+        problems.append("[base] system: missing (one_body or two_body)")
+    return out
+
+
+def _scatter(raw, path, problems):
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or "file" not in raw:
+        problems.append("[scatter] file: the scatter diagram CSV (columns hs, tp, occurrence)")
+        return None
+    csv = Path(raw["file"])
+    csv = csv if csv.is_absolute() else path.parent / csv
+    try:
+        frame = pd.read_csv(csv, comment="#")
+    except (OSError, ValueError) as exc:
+        problems.append(f"[scatter] file {csv}: cannot be read ({exc})")
+        return None
+    missing = [c for c in ("hs", "tp", "occurrence") if c not in frame.columns]
+    if missing:
+        problems.append(
+            f"[scatter] file {csv}: no column {', '.join(missing)} (expected hs, tp, occurrence)"
+        )
+        return None
+    for c in ("hs", "tp", "occurrence"):
+        values = pd.to_numeric(frame[c], errors="coerce")
+        bad = values.isna() | ~np.isfinite(values)
+        if bad.any():
+            line = int(np.flatnonzero(bad.to_numpy())[0]) + 2
+            problems.append(
+                f"[scatter] file {csv} line {line} column {c}: {frame[c].iloc[line - 2]!r} is not a number"
+            )
+            return None
+        frame[c] = values
+    if (frame["occurrence"] < 0).any():
+        problems.append(f"[scatter] file {csv}: column occurrence must be >= 0")
+        return None
+    if not frame["occurrence"].sum() > 0:
+        problems.append(
+            f"[scatter] file {csv}: the occurrences sum to {frame['occurrence'].sum():g}; expected a positive total"
+        )
+        return None
+    return frame
+
+
+def _check_rows(path, base, grid, duration, transient) -> list[str]:
+    """Validate the study's scenarios as a scenario file would be (the base at the grid's
+    corners: each Tp with the largest Hs), naming the study."""
+    from orchestrator.scenarios import validate_rows
+
+    rows = []
+    for column in _product(grid):
+        rows.append(_row(base, {**column, "hs": max(grid["hs"])}, 1, duration, transient))
+    frame = pd.DataFrame(rows, dtype=object)
+    _, problems = validate_rows(frame, path)
+    out = []
+    for _, message in problems:
+        message = (
+            message.split(", ", 1)[1] if message.startswith("row ") and ", " in message else message
+        )
+        out.append(f"[base] with the grid: {message}")
+    return sorted(set(out))
+
+
+def _product(grid):
+    keys = [k for k in COLUMN_KEYS if k in grid]
+    return [dict(zip(keys, v, strict=True)) for v in itertools.product(*(grid[k] for k in keys))]
+
+
+def _row(base, cell, seed, duration, transient) -> dict:
+    row = {
+        "sea": "jonswap",
+        **base,
+        **cell,
+        "seed": seed,
+        "duration": duration,
+        "transient": transient,
+    }
+    row["scenario_id"] = cell_id(cell) + f"_s{seed}"
+    for key in ("wave_height", "wave_period", "n_periods", "transient_periods"):
+        row.pop(key, None)
+    return row
+
+
+def cell_id(cell) -> str:
+    """``tp12_hs1.5``: a cell's keys and values as a safe name."""
+    names = {"wave_heading": "dir", "hs_swell": "hss", "tp_swell": "tps", "gamma_swell": "gs"}
+    parts = [f"{names.get(k, k)}{v:g}" for k, v in cell.items() if k != "hs"]
+    if "hs" in cell:
+        parts.append(f"hs{cell['hs']:g}")
+    return "_".join(parts)
+
+
+# -- the study's scenarios ----------------------------------------------------------------
+def scenario_rows(study: Study) -> list[dict]:
+    """Every realisation the study simulates: with exact scaling one Hs per column (the
+    largest), else the whole grid; the same seeds in every cell (common random numbers)."""
+    hs_values = [max(study.grid["hs"])] if study.exact_scaling else study.grid["hs"]
+    rows = []
+    for column in study.columns:
+        for hs in hs_values:
+            for k in range(study.seeds):
+                rows.append(
+                    _row(
+                        study.base,
+                        {**column, "hs": hs},
+                        study.first_seed + k,
+                        study.duration,
+                        study.transient,
+                    )
+                )
+    return rows
+
+
+def write_scenarios(study: Study, path) -> Path:
+    """The study's realisations as a scenario CSV (written atomically)."""
+    frame = pd.DataFrame(scenario_rows(study))
+    cols = ["scenario_id"] + [c for c in frame.columns if c != "scenario_id"]
+    atomic_write(path, lambda tmp: frame[cols].to_csv(tmp, index=False, float_format="%.17g"))
+    return Path(path)
+
+
+# -- cells and the allowable Hs ---------------------------------------------------------
+def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
+    """cells.csv: per grid cell and criterion the MPM over TR with its bounds, the
+    probability of exceeding the limit and the utilisation MPM / limit."""
+    ok = summary[summary["status"] == "ok"]
+    failed = summary[summary["status"] != "ok"]
+    if len(failed):
+        sid = failed["scenario_id"].iloc[0]
+        raise StudyError(study.path, [f"realisation {sid} failed: {failed['error'].iloc[0]}"])
+    records = []
+    for column in study.columns:
+        mask = np.ones(len(ok), bool)
+        for key, value in column.items():
+            mask &= np.isclose(pd.to_numeric(ok[key]).to_numpy(float), value)
+        sims = ok[mask]
+        for hs in study.grid["hs"]:
+            if study.exact_scaling:
+                ref = max(study.grid["hs"])
+                rows, factor, method = sims, hs / ref, f"scaled from hs = {ref:g} m"
+            else:
+                rows = sims[np.isclose(pd.to_numeric(sims["hs"]).to_numpy(float), hs)]
+                factor, method = 1.0, "simulated"
+            for q, limit in study.limits.items():
+                maxima = pd.to_numeric(rows[MAXIMUM_COLUMN[q]], errors="coerce").fillna(0.0)
+                maxima = maxima.to_numpy(float) * factor
+                stats = group_statistics(
+                    maxima,
+                    np.array([]),
+                    rows["duration"].to_numpy(float),
+                    study.reference_period,
+                    limit=limit,
+                )
+                records.append(
+                    {
+                        **column,
+                        "hs": hs,
+                        "criterion": q,
+                        "n_seeds": len(rows),
+                        "n_with_contact": int(np.count_nonzero(maxima > 0)),
+                        "mpm": stats["mpm"],
+                        "mpm_lo": stats["mpm_lo"],
+                        "mpm_hi": stats["mpm_hi"],
+                        "limit": limit,
+                        "p_exceed": stats["p_exceed"],
+                        "utilisation": stats["mpm"] / limit,
+                        "utilisation_lo": stats["mpm_lo"] / limit,
+                        "utilisation_hi": stats["mpm_hi"] / limit,
+                        "flag": stats["flag"],
+                        "method": method,
+                    }
+                )
+    return pd.DataFrame(records)
+
+
+def _crossing(hs, u):
+    """The Hs where a utilisation curve first exceeds 1, linear between grid points:
+    ``(value, bound)`` with bound ``""``, ``">"`` (all within) or ``"<"`` (none)."""
+    hs, u = np.asarray(hs, float), np.asarray(u, float)
+    u = np.where(np.isnan(u), np.inf, u)  # no estimate: not allowed
+    over = np.flatnonzero(u > 1.0)
+    if not over.size:
+        return float(hs[-1]), ">"
+    i = int(over[0])
+    if i == 0:
+        return float(hs[0]), "<"
+    h0, h1, u0, u1 = hs[i - 1], hs[i], u[i - 1], u[i]
+    if not np.isfinite(u1):
+        return float(h0), ""
+    return float(h0 + (1.0 - u0) / (u1 - u0) * (h1 - h0)), ""
+
+
+def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
+    """operability.csv: per grid column the allowable Hs, its bounds and the governing
+    criterion (and the forecast limit alpha x Hs when alpha is given)."""
+    records = []
+    keys = [k for k in COLUMN_KEYS if k in study.grid]
+    for column in study.columns:
+        sel = np.ones(len(cells), bool)
+        for key, value in column.items():
+            sel &= np.isclose(cells[key].to_numpy(float), value)
+        c = cells[sel]
+        record = dict(column)
+        if study.exact_scaling:
+            # utilisation is proportional to Hs: U(hs) = u_ref hs / hs_ref, exactly
+            ref = max(study.grid["hs"])
+            at = c[np.isclose(c["hs"], ref)].set_index("criterion")
+            values = {}
+            for col, name in (
+                ("utilisation", ""),
+                ("utilisation_hi", "_lo"),
+                ("utilisation_lo", "_hi"),
+            ):
+                u = at[col]
+                worst = u.idxmax()
+                values[name] = (ref / u[worst] if u[worst] > 0 else math.inf, worst)
+            value, governing = values[""]
+            record.update(
+                allowable_hs=_fmt(value),
+                allowable_hs_lo=_fmt(values["_lo"][0]),
+                allowable_hs_hi=_fmt(values["_hi"][0]),
+                governing=governing,
+                method="exact scaling",
+            )
+            numeric = value
+        else:
+            hs = sorted(study.grid["hs"])
+            result = {}
+            for col in ("utilisation", "utilisation_hi", "utilisation_lo"):
+                table = c.pivot(index="hs", columns="criterion", values=col).reindex(hs)
+                worst = table.max(axis=1)
+                result[col] = (*_crossing(hs, worst.to_numpy()), table)
+            value, bound, table = result["utilisation"]
+            numeric = value
+            # the governing criterion: the highest utilisation at the allowable Hs
+            at = {q: float(np.interp(value, hs, table[q].fillna(np.inf).to_numpy())) for q in table}
+            governing = max(at, key=at.get)
+            record.update(
+                allowable_hs=_fmt(value, bound),
+                allowable_hs_lo=_fmt(*result["utilisation_hi"][:2]),
+                allowable_hs_hi=_fmt(*result["utilisation_lo"][:2]),
+                governing=governing,
+                method="grid interpolation",
+            )
+        if study.alpha is not None:
+            bound = (
+                parse_allowable(record["allowable_hs"])[1]
+                if record["allowable_hs"] != "inf"
+                else ""
+            )
+            record["forecast_limit"] = _fmt(study.alpha * numeric, bound)
+        record["_value"] = numeric
+        records.append(record)
+    frame = pd.DataFrame(records)
+    return frame[[*keys, *[c for c in frame.columns if c not in keys]]]
+
+
+def _fmt(value, bound=""):
+    if math.isinf(value):
+        return "inf"
+    text = f"{value:.4g}"
+    return f"{bound} {text}" if bound else text
+
+
+def parse_allowable(text) -> tuple[float, str]:
+    """``("> 3")`` -> ``(3.0, ">")``; ``"2.41"`` -> ``(2.41, "")``."""
+    text = str(text).strip()
+    if text[:1] in "<>":
+        return float(text[1:]), text[0]
+    return float(text), ""
+
+
+def scatter_operability(study: Study, table: pd.DataFrame) -> tuple[float, pd.DataFrame]:
+    """The percentage of the scatter diagram's occurrence that is operable: a bin is
+    operable when its Hs is at most the allowable Hs at its Tp (linear in Tp between the
+    grid's columns; a bound counts as its value, bins outside the Tp grid as not operable).
+    Uses the first column of each Tp when other grid keys vary."""
+    scatter = study.scatter.copy()
+    per_tp = table.drop_duplicates("tp").sort_values("tp")
+    tps = per_tp["tp"].to_numpy(float)
+    limit = np.array(
+        [parse_allowable(v)[0] if v != "inf" else np.inf for v in per_tp["allowable_hs"]]
+    )
+    inside = (scatter["tp"] >= tps.min()) & (scatter["tp"] <= tps.max())
+    at = np.interp(scatter["tp"], tps, np.where(np.isinf(limit), 1e9, limit))
+    scatter["allowable_hs"] = np.where(inside, at, np.nan)
+    scatter["operable"] = inside & (scatter["hs"] <= scatter["allowable_hs"] + 1e-12)
+    percent = (
+        100.0 * scatter.loc[scatter["operable"], "occurrence"].sum() / scatter["occurrence"].sum()
+    )
+    return float(percent), scatter
+
+
+# -- the whole study ----------------------------------------------------------------------
+def run_study(
+    study: Study, out, *, jobs=1, scheduler=None, resume=False, plot=True, progress=True
+) -> dict:
+    """Run a study into ``out``: the realisations as a batch, then cells.csv,
+    operability.csv, the figure and study.json. Returns study.json's content."""
+    from orchestrator.batch import run_batch
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = write_scenarios(study, out / "scenarios.csv")
+    summary = run_batch(csv, out, jobs=jobs, scheduler=scheduler, resume=resume, progress=progress)
+    cells = cell_statistics(study, summary)
+    atomic_write(out / "cells.csv", lambda tmp: cells.to_csv(tmp, index=False))
+    table = allowable(study, cells)
+    atomic_write(
+        out / "operability.csv", lambda tmp: table.drop(columns="_value").to_csv(tmp, index=False)
+    )
+    result = {
+        "study": str(study.path),
+        "realisations": len(summary),
+        "exact_scaling": study.exact_scaling,
+        "reference_period_s": study.reference_period,
+        "limits": study.limits,
+        "allowable_hs": dict(
+            zip(table["tp"].map(lambda v: f"{v:g}"), table["allowable_hs"], strict=False)
+        ),
+    }
+    if study.scatter is not None:
+        percent, bins = scatter_operability(study, table)
+        atomic_write(out / "scatter_operability.csv", lambda tmp: bins.to_csv(tmp, index=False))
+        result["operable_percent"] = percent
+    if plot:
+        from orchestrator.plotting import plot_operability
+
+        result["figure"] = str(plot_operability(study, cells, table, out / "operability.png"))
+    atomic_write(out / "study.json", lambda tmp: Path(tmp).write_text(json.dumps(result, indent=2)))
+    return result
