@@ -1,0 +1,305 @@
+"""Operability studies: exact scaling against the whole grid, the gap that breaks it, cells
+without contact, bad study files, interruption and Dask, scatter diagrams."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.operability import (
+    StudyError,
+    allowable,
+    cell_statistics,
+    parse_allowable,
+    read_study,
+    run_study,
+)
+
+pytestmark = pytest.mark.filterwarnings("ignore:sea=jonswap")
+
+STUDY = """
+seeds = {seeds}
+duration = 600.0
+transient = 100.0
+scaling = {scaling}
+
+[base]
+system = "one_body"
+gap = {gap}
+n_components = 60
+
+[grid]
+tp = [10.0, 12.0]
+hs = [0.5, 1.0, 1.5, 2.0]
+
+[exposure]
+tpop = 1.0
+tc = 0.5
+alpha = 0.8
+
+[limits]
+lmu_force = {lmu}
+impact_velocity = {velocity}
+"""
+
+
+def _study(
+    tmp_path,
+    name="study.toml",
+    *,
+    seeds=3,
+    scaling="true",
+    gap=0.0,
+    lmu=3.0e7,
+    velocity=0.08,
+    extra="",
+):
+    path = tmp_path / name
+    path.write_text(
+        STUDY.format(seeds=seeds, scaling=scaling, gap=gap, lmu=lmu, velocity=velocity) + extra
+    )
+    return path
+
+
+def _value(text):
+    return parse_allowable(text)[0]
+
+
+def test_exact_scaling_equals_the_whole_grid(tmp_path):
+    """With gap = 0 the responses scale with Hs at a fixed seed: the allowable Hs from one
+    simulated Hs per Tp, scaled, equals the one interpolated on the fully simulated grid.
+    Utilisation is then linear in Hs, so linear interpolation adds no error: the two agree
+    to the fits' round-off (1e-9)."""
+    scaled = run_study(
+        read_study(_study(tmp_path, "a.toml")), tmp_path / "a", plot=False, progress=False
+    )
+    full = run_study(
+        read_study(_study(tmp_path, "b.toml", scaling="false")),
+        tmp_path / "b",
+        plot=False,
+        progress=False,
+    )
+    assert scaled["exact_scaling"] and not full["exact_scaling"]
+    assert scaled["realisations"] == 2 * 3 and full["realisations"] == 2 * 4 * 3
+    a = pd.read_csv(tmp_path / "a" / "operability.csv")
+    b = pd.read_csv(tmp_path / "b" / "operability.csv")
+    assert list(a["method"]) == ["exact scaling"] * 2
+    assert list(b["method"]) == ["grid interpolation"] * 2
+    for col in ("allowable_hs", "allowable_hs_lo", "allowable_hs_hi"):
+        np.testing.assert_allclose(
+            [_value(v) for v in a[col]], [_value(v) for v in b[col]], rtol=1e-9
+        )
+    assert list(a["governing"]) == list(b["governing"])
+    # every allowable Hs of this study lies inside the grid, so neither is a bound
+    assert not any(str(v)[:1] in "<>" for v in b["allowable_hs"])
+    ca = pd.read_csv(tmp_path / "a" / "cells.csv")
+    cb = pd.read_csv(tmp_path / "b" / "cells.csv")
+    np.testing.assert_allclose(ca["mpm"], cb["mpm"], rtol=1e-9)
+    np.testing.assert_allclose(ca["p_exceed"], cb["p_exceed"], rtol=1e-6, atol=1e-12)
+
+
+def test_a_gap_breaks_the_scaling_and_the_grid_is_used(tmp_path):
+    """With a 0.1 m gap the response does not scale with Hs: the study simulates every cell,
+    and its allowable Hs differs from what scaling one Hs would have given."""
+    study = read_study(_study(tmp_path, gap=0.1))
+    assert not study.exact_scaling
+    result = run_study(study, tmp_path / "g", plot=False, progress=False)
+    assert result["realisations"] == 2 * 4 * 3
+    table = pd.read_csv(tmp_path / "g" / "operability.csv")
+    assert list(table["method"]) == ["grid interpolation"] * 2
+    cells = pd.read_csv(tmp_path / "g" / "cells.csv")
+    # what scaling the largest Hs would claim: utilisation proportional to Hs
+    summary = pd.read_csv(tmp_path / "g" / "summary.csv")
+    forced = type(study)(**{**study.__dict__, "scaling": True, "base": {**study.base, "gap": 0.0}})
+    top = summary[np.isclose(summary["hs"], 2.0)]
+    pretend = allowable(forced, cell_statistics(forced, top))
+    grid = [_value(v) for v in table["allowable_hs"]]
+    claimed = [_value(v) for v in pretend["allowable_hs"]]
+    assert max(abs(g / c - 1) for g, c in zip(grid, claimed, strict=True)) > 0.02
+    # the utilisation of a criterion is not proportional to Hs on the grid
+    u = cells[(cells["tp"] == 12.0) & (cells["criterion"] == "lmu_force")]["utilisation"]
+    ratios = u.to_numpy() / np.array([0.5, 1.0, 1.5, 2.0])
+    assert np.ptp(ratios[ratios > 0]) > 0.05 * ratios.max()
+
+
+def test_cells_without_contact_have_zero_utilisation(tmp_path):
+    """A 2 m gap is never closed by these seas: zero utilisation, the cells flagged as having
+    too few contacts (no law fitted), and the allowable Hs above the grid."""
+    result = run_study(
+        read_study(_study(tmp_path, gap=2.0)), tmp_path / "n", plot=False, progress=False
+    )
+    cells = pd.read_csv(tmp_path / "n" / "cells.csv")
+    assert (cells["utilisation"] == 0).all()
+    assert (cells["flag"] == "few_contacts").all()
+    assert cells["mpm_lo"].isna().all()
+    assert all(v.startswith(">") for v in result["allowable_hs"].values())
+
+
+BAD = {
+    "unknown criterion": (
+        "[limits]\nlmu_force = 3e7\nbending = 2",
+        "[limits] bending: unknown criterion",
+    ),
+    "zero limit": ("[limits]\nlmu_force = 0", "[limits] lmu_force: 0 must be a number > 0"),
+    "negative limit": (
+        "[limits]\nlmu_force = -3e7",
+        "[limits] lmu_force: -30000000.0 must be a number > 0",
+    ),
+    "empty grid": ("[grid]\ntp = []\nhs = [1.0]", "[grid] tp: the list is empty"),
+    "no seeds": ("seeds = 0", "seeds: 0 must be a whole number >= 1"),
+    "bad base": (
+        '[base]\nsystem = "one_body"\ngamma = 0.5',
+        "[base] with the grid: column 'gamma': 0.5 must be >= 1",
+    ),
+}
+
+
+def _bad_study(tmp_path, replace):
+    """The test study with one table or key replaced."""
+    text = STUDY.format(seeds=3, scaling="true", gap=0.0, lmu=3e7, velocity=0.08)
+    head = replace.split("\n", 1)[0]
+    if head.startswith("["):
+        start = text.index(head)
+        end = text.find("\n[", start + 1)
+        text = text[:start] + replace + "\n" + (text[end:] if end >= 0 else "")
+    else:
+        key = head.split("=")[0].strip()
+        text = "\n".join(
+            replace if line.startswith(key + " ") else line for line in text.split("\n")
+        )
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_study_files_are_reported(tmp_path, case, capsys):
+    replace, message = BAD[case]
+    path = _bad_study(tmp_path, replace)
+    with pytest.raises(StudyError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        read_study(path)
+    assert main(["operability", str(path), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and str(path) in err
+
+
+def test_every_problem_of_a_study_at_once(tmp_path):
+    path = tmp_path / "many.toml"
+    path.write_text("seeds = -1\n[base]\nsystem = 'one_body'\n[grid]\nhs = []\n[limits]\nfoo = 1\n")
+    with pytest.raises(StudyError) as err:
+        read_study(path)
+    text = str(err.value)
+    for part in ("seeds: -1", "[grid] tp: missing", "[grid] hs: the list is empty", "[limits] foo"):
+        assert part in text
+
+
+def test_scatter_diagram_percentage(tmp_path):
+    """Bins at most the allowable Hs at their Tp (linear between the grid's columns) count as
+    operable; the percentage is of the total occurrence."""
+    (tmp_path / "scatter.csv").write_text(
+        "hs,tp,occurrence\n0.25,10,10\n0.25,11,20\n0.75,12,30\n3.0,10,40\n0.25,30,5\n"
+    )
+    path = _study(tmp_path, extra='\n[scatter]\nfile = "scatter.csv"\n')
+    result = run_study(read_study(path), tmp_path / "s", plot=False, progress=False)
+    bins = pd.read_csv(tmp_path / "s" / "scatter_operability.csv")
+    table = pd.read_csv(tmp_path / "s" / "operability.csv").set_index("tp")
+    limit = {tp: _value(v) for tp, v in table["allowable_hs"].items()}
+    expected = []
+    for _, b in bins.iterrows():
+        if b["tp"] > 12:
+            expected.append(False)  # outside the Tp grid
+        else:
+            at = np.interp(b["tp"], [10, 12], [limit[10.0], limit[12.0]])
+            expected.append(b["hs"] <= at)
+    assert list(bins["operable"]) == expected
+    total = 105
+    share = sum(o for o, e in zip(bins["occurrence"], expected, strict=True) if e) / total
+    assert result["operable_percent"] == pytest.approx(100 * share)
+
+
+def test_scatter_that_sums_to_zero_is_refused(tmp_path):
+    (tmp_path / "scatter.csv").write_text("hs,tp,occurrence\n0.5,10,0\n1.0,12,0\n")
+    path = _study(tmp_path, extra='\n[scatter]\nfile = "scatter.csv"\n')
+    with pytest.raises(StudyError, match="occurrences sum to 0; expected a positive total"):
+        read_study(path)
+
+
+def test_killed_study_resumes_to_the_same_answer(tmp_path):
+    """SIGKILL in the middle of a study, then --resume: the same operability.csv as an
+    uninterrupted run."""
+    path = _study(tmp_path, scaling="false", seeds=2)
+    clean = tmp_path / "clean"
+    assert (
+        main(["operability", str(path), "--out", str(clean), "--quiet", "--jobs", "2", "--no-plot"])
+        == 0
+    )
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "operability",
+            str(path),
+            "--out",
+            str(out),
+            "--quiet",
+            "--jobs",
+            "1",
+            "--no-plot",
+        ],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list((out / "runs").glob("*.json"))) < 4:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = len(list((out / "runs").glob("*.json")))
+    assert 4 <= done < 16, done  # killed in the middle
+    assert (
+        main(["operability", str(path), "--out", str(out), "--quiet", "--resume", "--no-plot"]) == 0
+    )
+    assert (out / "operability.csv").read_text() == (clean / "operability.csv").read_text()
+
+
+def test_dask_cells_equal_local_cells(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    path = _study(tmp_path, seeds=2)
+    run_study(read_study(path), tmp_path / "local", jobs=2, plot=False, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        run_study(
+            read_study(path),
+            tmp_path / "dask",
+            scheduler=cluster.scheduler_address,
+            plot=False,
+            progress=False,
+        )
+    assert (tmp_path / "local" / "cells.csv").read_text() == (
+        tmp_path / "dask" / "cells.csv"
+    ).read_text()
+
+
+def test_the_default_study_validates():
+    """The embedded study reads, and scales exactly (Table 1 has no gap)."""
+    from orchestrator.operability import DEFAULT_STUDY, scenario_rows
+
+    study = read_study(DEFAULT_STUDY)
+    assert study.exact_scaling and study.base["system"] == "two_body"
+    assert len(study.grid["tp"]) == 8 and len(study.grid["hs"]) == 6 and study.seeds == 10
+    assert study.reference_period == 3 * 3600.0
+    assert len(scenario_rows(study)) == 8 * 10
