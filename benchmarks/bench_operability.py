@@ -50,9 +50,20 @@ def _run(args, out):
     shutil.rmtree(out, ignore_errors=True)
     t0 = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "orchestrator.cli", "operability", *args, "--out", str(out),
-         "--quiet"],
-        check=True, cwd=out.parent, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        [
+            sys.executable,
+            "-m",
+            "orchestrator.cli",
+            "operability",
+            *args,
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        check=True,
+        cwd=out.parent,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
         env={**os.environ, "PYTHONPATH": str(HERE)},
     )
     return time.perf_counter() - t0
@@ -68,15 +79,28 @@ def main():
     default = _run(["--jobs", str(args.jobs)], work / "default")
     one = _run([str(study), "--jobs", "1"], work / "gap1")
     many = _run([str(study), "--jobs", str(args.jobs)], work / f"gap{args.jobs}")
-    print(json.dumps({
-        "default_study": {"realisations": 80, "jobs": args.jobs, "wall_s": round(default, 1),
-                          "target_wall_s": 600},
-        "gap_0.05": {
-            "realisations": 240, "simulated_s": 240 * 1800,
-            "wall_s_1_job": round(one, 1), f"wall_s_{args.jobs}_jobs": round(many, 1),
-            "speed_up": round(one / many, 2), "target_speed_up": 1.8, "target_wall_s": 600,
-        },
-    }, indent=2))
+    print(
+        json.dumps(
+            {
+                "default_study": {
+                    "realisations": 80,
+                    "jobs": args.jobs,
+                    "wall_s": round(default, 1),
+                    "target_wall_s": 600,
+                },
+                "gap_0.05": {
+                    "realisations": 240,
+                    "simulated_s": 240 * 1800,
+                    "wall_s_1_job": round(one, 1),
+                    f"wall_s_{args.jobs}_jobs": round(many, 1),
+                    "speed_up": round(one / many, 2),
+                    "target_speed_up": 1.8,
+                    "target_wall_s": 600,
+                },
+            },
+            indent=2,
+        )
+    )
     shutil.rmtree(work, ignore_errors=True)
 
 

@@ -73,6 +73,8 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         "period_m": motion.period_m,
         "impacts_n": motion.impacts_n,
         "poincare_mismatch": motion.mismatch,
+        "max_period_tested": motion.max_tested,
+        "hint": motion.hint,
         "lyapunov": None if lyapunov is None else float(lyapunov),
         "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
         "max_dsu_force": (

@@ -10,6 +10,8 @@ import pandas as pd
 
 #: default relative tolerance for two Poincare points to count as the same
 PERIOD_RTOL = 1e-3
+#: the longest motion period searched by default [wave periods]
+DEFAULT_MAX_PERIOD = 64
 
 
 def _sample(series: pd.DataFrame, times: np.ndarray, z_col: str, v_col: str) -> np.ndarray:
@@ -66,7 +68,10 @@ class Motion:
     """A motion label with what it rests on.
 
     ``label`` is ``P{m}-I{n}`` (period m, n impacts per motion period of m wave
-    periods), ``non-impacting`` (periodic, no contact) or ``non-periodic``.
+    periods), ``non-impacting`` (periodic, no contact), ``non-periodic``, or ``unsettled``
+    (no period found but a negative largest Lyapunov exponent: the motion converges to an
+    attractor the record has not reached). ``max_tested`` is the largest m the record
+    could test (three m-cycles recorded).
     """
 
     label: str
@@ -74,6 +79,22 @@ class Motion:
     impacts_n: int | None
     mismatch: float
     lyapunov: float | None = None
+    max_tested: int = 0
+
+    @property
+    def hint(self) -> str | None:
+        """What to do about a label that may not be the motion's (None when it is)."""
+        if self.label == "unsettled":
+            return (
+                "no period found but the Lyapunov exponent is negative: record longer "
+                "(transient_periods) so the motion reaches its attractor"
+            )
+        if self.label == "non-periodic" and self.max_tested < DEFAULT_MAX_PERIOD:
+            return (
+                f"periods up to {self.max_tested} were tested; record at least "
+                f"{3 * DEFAULT_MAX_PERIOD} periods (n_periods) to test up to {DEFAULT_MAX_PERIOD}"
+            )
+        return None
 
 
 def classify(
@@ -81,7 +102,7 @@ def classify(
     events: pd.DataFrame,
     period: float,
     *,
-    max_period: int = 8,
+    max_period: int = DEFAULT_MAX_PERIOD,
     rtol: float = PERIOD_RTOL,
     phase: float = 0.75,
     lyapunov: float | None = None,
@@ -92,23 +113,44 @@ def classify(
 
     The motion is period-m when every Poincare point equals the one m periods later to
     ``rtol`` of the range of z and of v over the record, for the smallest such m up to
-    ``max_period``; at least two repeats of the m-cycle must be in the record. n is the
+    ``max_period`` (64 by default) for which the record holds three m-cycles. n is the
     number of penetrations per m wave periods over the whole number of m-cycles
     recorded, and must be the same in every cycle. Otherwise the motion is
-    ``non-periodic`` (with the Lyapunov estimate when one is given).
+    ``non-periodic`` (with the Lyapunov estimate when one is given), or ``unsettled`` when
+    that estimate is negative.
     """
     points = poincare(series, period, phase, z_col=z_col, v_col=v_col)
     z, v = series[z_col].to_numpy(), series[v_col].to_numpy()
     scale = np.array([max(np.ptp(z), 1e-300), max(np.ptp(v), 1e-300)])
     best = np.inf
-    for m in range(1, max_period + 1):
-        if len(points) < 3 * m:
-            break
+    tested = min(max_period, len(points) // 3)
+    for m in range(1, tested + 1):
         diff = np.max(np.abs(points[m:] - points[:-m]) / scale)
         best = min(best, diff)
         if diff <= rtol:
-            return _label(events, period, m, diff, series.index[0], series.index[-1], lyapunov)
-    return Motion("non-periodic", None, None, float(best), lyapunov)
+            found = _label(events, period, m, diff, series.index[0], series.index[-1], lyapunov)
+            return _settled(found, tested)
+    return _settled(Motion("non-periodic", None, None, float(best), lyapunov), tested)
+
+
+def _settled(motion, tested):
+    label = motion.label
+    if label == "non-periodic" and motion.lyapunov is not None and motion.lyapunov < 0:
+        label = "unsettled"
+    return Motion(
+        label, motion.period_m, motion.impacts_n, motion.mismatch, motion.lyapunov, tested
+    )
+
+
+def spread(series, period, m, *, phase=0.75, z_col="z_impact", v_col="v_impact") -> float:
+    """The largest difference of Poincare points m periods apart, relative to the range of
+    z and of v (what :func:`classify` compares with its tolerance)."""
+    points = poincare(series, period, phase, z_col=z_col, v_col=v_col)
+    if len(points) <= m:
+        return float("nan")
+    z, v = series[z_col].to_numpy(), series[v_col].to_numpy()
+    scale = np.array([max(np.ptp(z), 1e-300), max(np.ptp(v), 1e-300)])
+    return float(np.max(np.abs(points[m:] - points[:-m]) / scale))
 
 
 def _label(events, period, m, diff, t_start, t_end, lyapunov):
