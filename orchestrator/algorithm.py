@@ -134,6 +134,8 @@ class EventLocatingAlgorithm:
         Iterations before the step is halved.
     interpolate : bool
         Lines over the step (True) or held inputs (False).
+    contact_tolerance : float, optional
+        The coupling error per step while a unit is in contact (default: ``tolerance``).
     """
 
     #: the step-size controller
@@ -150,8 +152,10 @@ class EventLocatingAlgorithm:
         iteration_tol=None,
         max_iterations=30,
         interpolate=True,
+        contact_tolerance=None,
     ):
         self.tolerance = tolerance
+        self.contact_tolerance = contact_tolerance
         self.max_ns, self.min_ns = int(max_step * NS), max(1, int(min_step * NS))
         self.initial_ns = int((initial_step or max_step / 10) * NS)
         self.time_tol_ns = max(1, int(time_tol * NS))
@@ -189,8 +193,17 @@ class EventLocatingAlgorithm:
         self.last_h = None
         self._after_event = False
         self._err_prev = 0.0
+        self._plan = None  # (recording time, step): the split of the way to it
         self.gap = coupling.gap_values()
         self._checked = self.c.predicted.tolist()
+
+    def _step_tolerance(self):
+        """The tolerance of the coming step: ``contact_tolerance`` while any unit is in
+        contact (an event indicator below zero), where the coupling forces change fastest
+        and an error moves the impact, else ``tolerance``."""
+        if self.contact_tolerance is not None and any(g < 0 for g in self.gap):
+            return self.contact_tolerance
+        return self.tolerance
 
     # -- transaction helpers ---------------------------------------------------------------
     def _save(self):
@@ -261,10 +274,11 @@ class EventLocatingAlgorithm:
                     continue
                 u1, pred = result
                 err = self._error(u1, pred)
-                if err > self.tolerance and h_ns > self.min_ns:
+                tol = self._step_tolerance()
+                if err > tol and h_ns > self.min_ns:
                     self.stats.rejected_error += 1
                     self._restore(states)
-                    self.h_ns = max(self.min_ns, self.CONTROL.rejected(h_ns, self.tolerance, err))
+                    self.h_ns = max(self.min_ns, self.CONTROL.rejected(h_ns, tol, err))
                     continue
                 gap = self.c.gap_values()
                 crossed = _crossed(gap, self.gap)
@@ -280,16 +294,23 @@ class EventLocatingAlgorithm:
             self._free(states)
 
     def _length(self, limit_ns):
-        """The trial step: never past the limit (a recording time), and the rest of the way
-        to it split into equal steps no longer than the controller allows. The fewest
-        steps that fit, and step lengths that repeat (the rest is the same after each
-        recording time), so the units' transition matrices are reused."""
+        """The trial step: never past the limit (a recording time), and the way to it split
+        into equal steps no longer than the controller allows. The split is kept for the
+        rest of the way once chosen (while the controller allows its step), so the step
+        lengths of an interval are the same few values every time: the units reuse their
+        transition matrices."""
         rest = limit_ns - self.t_ns
         h = max(self.min_ns, min(self.h_ns, self.max_ns))
+        plan = self._plan
+        if plan is not None and plan[0] == limit_ns and plan[1] <= h:
+            return min(plan[1], rest)
         if h >= rest:
+            self._plan = None
             return rest
         n = -(-rest // h)
-        return -(-rest // n)
+        step = -(-rest // n)
+        self._plan = (limit_ns, step)
+        return step
 
     def _locate(self, states, h_ns, u_hi, gap_hi, crossed):
         """Illinois on the step length for the earliest crossing; the units end at the step
@@ -360,7 +381,7 @@ class EventLocatingAlgorithm:
         self.stats.accepted += 1
         # the controller's proposal evolves from its own value: a step cut short by an event
         # or a recording point says nothing about the step the error allows
-        grow = self.CONTROL.growth(self.tolerance, err, self._err_prev)
+        grow = self.CONTROL.growth(self._step_tolerance(), err, self._err_prev)
         self._err_prev = err
         self.h_ns = max(self.min_ns, min(self.max_ns, int(self.h_ns * grow)))
 

@@ -28,6 +28,9 @@ from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecord
 from orchestrator.results import refined_max
 from orchestrator.system import SystemFileError, read_ssd, write_ssd
 
+#: the coupling tolerance in contact, relative to the tolerance elsewhere
+CONTACT_FACTOR = 0.3
+
 #: the shipped systems: units as (name, FMU, parameters), and connections
 _SYSTEMS = {
     "one_body": (
@@ -218,9 +221,12 @@ def run_coupled(
     The coupling error per step is held below ``tolerance`` relative to each coupling
     signal's nominal size (a force [N] of the wave's size, the heave [m] it causes on the
     hydrostatic spring and the velocity [m/s] of that heave, by the unit of the signal);
-    events are located to ``time_tol`` [s]; the record has ``records_per_period`` points
-    per period over the analysed periods (steps land on them; default 512, fine enough for
-    smooth phase plots; the transient at 128). Peak forces and penetrations are taken
+    while a unit is in contact the tolerance is ``CONTACT_FACTOR`` times smaller (the
+    coupling forces change fastest there, and their error moves the impact: at T = 25 s the
+    one-body orbit is near a period doubling and an error of 1e-3 doubles it); events are
+    located to ``time_tol`` [s]; the record has ``records_per_period`` points per period
+    (default 256; steps land on them) over the transient and the analysed periods alike.
+    Peak forces and penetrations are taken
     at every accepted step, not from the record (the steps are short where the forces
     change fast: the DSU mode rings at ~14 rad/s).
     """
@@ -234,14 +240,14 @@ def run_coupled(
     system = read_ssd(sc.ssd) if sc.ssd else read_ssd(system_files(directory)[name])
     period = sc.period
     if records_per_period is None:
-        records_per_period = 512
+        records_per_period = 256
     transient_time, record_time = sc.record_time
     transient, periods = transient_time / period, record_time / period
     impact, carrier, described, signal_units = _roles(system)
     # nominal sizes of the coupling signals: a force of the wave's size and the heave it
     # causes on the hydrostatic spring
     what = f"duration={record_time:g}" if sc.irregular else f"n_periods={sc.n_periods}"
-    check_memory(int(periods * records_per_period + 128 * transient) + 1, 12, what)
+    check_memory(int((periods + transient) * records_per_period) + 1, 12, what)
     db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
     if sc.irregular:
         import warnings
@@ -268,6 +274,7 @@ def run_coupled(
     nominal = {key: by_unit.get(unit, 1.0) for key, unit in signal_units.items()}
     algorithm = EventLocatingAlgorithm(
         tolerance,
+        contact_tolerance=tolerance * CONTACT_FACTOR,
         max_step=period / 16,
         min_step=1e-7,
         initial_step=period / 1000,
@@ -291,10 +298,9 @@ def run_coupled(
     recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
     observers = [recorder, events, steps]
     with Execution(system, algorithm, observers, parameters=params, nominal=nominal) as ex:
-        # the transient is dropped: it keeps T/128 record times (the step pattern the
-        # coupled checks were measured with); the analysed periods get records_per_period
-        if transient:
-            ex.simulate_until(transient_time, period / 128, progress=progress)
+        # one record grid over the transient and the analysed periods: a change of step
+        # pattern between them kicks the orbit's slowly decaying modes (at T = 25 s a
+        # Floquet multiplier near -0.93 kept alternating Poincare points in the record)
         ex.simulate_until(
             transient_time + record_time, period / records_per_period, progress=progress
         )

@@ -5,6 +5,18 @@ from __future__ import annotations
 import numpy as np
 
 from orchestrator.analysis import classify, poincare
+from orchestrator.analysis.motion import PERIOD_RTOL
+
+
+def label_margin(motion, rtol=PERIOD_RTOL):
+    """How far a label is from the classifier's tolerance: ``rtol / mismatch``, where the
+    mismatch is the Poincare points' largest relative difference at the motion period
+    (above 1: periodic by that factor; below 1, for a non-periodic motion: the nearest
+    period missed by that factor; round-off, 1e-19, bounds the mismatch from below). None
+    without Poincare points."""
+    if not np.isfinite(motion.mismatch):
+        return None
+    return float(rtol / max(motion.mismatch, 1e-19))
 
 
 def _impacts_one_cycle(events, period, m, t_end):
@@ -66,6 +78,17 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         return _summarize_irregular(recording, scenario_id, scenario)
     motion = classify(series, events, period, lyapunov=lyapunov, phase=phase)
     m = motion.period_m or 1
+    margin = label_margin(motion)
+    if recording.meta.get("mode") == "coupled" and margin is not None and 0.1 < margin < 10:
+        import warnings
+
+        warnings.warn(
+            f"{scenario_id or 'coupled run'}: the Poincare points repeat to "
+            f"{motion.mismatch:.2g} of their range, {margin:.3g} times the classifier's "
+            f"{PERIOD_RTOL:g}: the label {motion.label} is within 10x of the coupling error "
+            "(a lower --tolerance confirms it)",
+            stacklevel=2,
+        )
     t_end = float(series.index[-1])
     out = {
         "scenario_id": scenario_id,
@@ -74,6 +97,7 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         "impacts_n": motion.impacts_n,
         "poincare_mismatch": motion.mismatch,
         "max_period_tested": motion.max_tested,
+        "label_margin": margin,
         "hint": motion.hint,
         "lyapunov": None if lyapunov is None else float(lyapunov),
         "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
