@@ -68,9 +68,70 @@ def speed(periods, tolerance, analysed=10):
     }
 
 
+def profile_breakdown(periods=20):
+    """Where a coupled run's time goes (two-body, T = 22 s, ``periods`` periods, under
+    cProfile, so every figure is inflated alike): the FMI calls by kind (their time
+    includes the unit's own work inside the FMU), the units' arithmetic, the master's own
+    arithmetic, and the calls per accepted step; and the floor of one FMI call, a
+    one-variable fmi2GetReal through ctypes into the pythonfmu slave."""
+    import cProfile
+    import pstats
+
+    row = {
+        "scenario_id": "prof",
+        "system": "two_body",
+        "wave_period": 22.0,
+        "wave_height": 1.5,
+        "n_periods": 5,
+        "transient_periods": periods - 5,
+    }
+    run_coupled({**row, "n_periods": 1, "transient_periods": 0})  # FMUs built and fitted
+    prof = cProfile.Profile()
+    prof.enable()
+    co = run_coupled(row)
+    prof.disable()
+    stats = pstats.Stats(prof).stats
+    total = sum(v[2] for v in stats.values())
+    steps = co.meta["accepted_steps"]
+
+    def cum(file_part, name):
+        hits = [v for (f, _, n), v in stats.items() if file_part in f and n == name]
+        return sum(v[3] for v in hits), sum(v[1] for v in hits)
+
+    out = {"accepted_steps": steps, "profiled_s": round(total, 2)}
+    for name in ("do_step", "set", "get", "get_state", "set_state", "free_state"):
+        t, n = cum("orchestrator/slave.py", name)
+        out[f"fmi_{name}"] = {"s": round(t, 2), "calls_per_step": round(n / steps, 2)}
+    units = sum(
+        v[3] for (f, _, n), v in stats.items() if f.endswith("models/units.py") and n == "step"
+    )
+    out["units_step_inside_fmus_s"] = round(units, 2)
+    master = sum(
+        v[2]
+        for (f, _, _), v in stats.items()
+        if "orchestrator/algorithm.py" in f or "orchestrator/coupling.py" in f
+    )
+    out["master_own_s"] = round(master, 2)
+    # the floor: one fmi2GetReal of one variable
+    from orchestrator.coupled import system_files
+    from orchestrator.slave import Slave
+
+    slave = Slave(system_files()["two_body"].parent / "Barge.fmu", "floor")
+    slave.initialize(0.0)
+    vr = [slave.vr("z")]
+    n = 20000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        slave.get_real(vr)
+    out["floor_one_get_real_us"] = round(1e6 * (time.perf_counter() - t0) / n, 2)
+    slave.close()
+    return out
+
+
 def recording_cost(repeat=3):
-    """What the T/512 record of the analysed periods costs against T/128: two-body, T = 22 s,
-    40 transient and 10 analysed periods, minimum wall time of ``repeat`` interleaved runs."""
+    """What the record costs: T/128, T/256 (the default) and T/512 record times over the
+    whole run: two-body, T = 22 s, 40 transient and 10 analysed periods, minimum wall time
+    of ``repeat`` interleaved runs."""
     row = {
         "scenario_id": "rec",
         "system": "two_body",
@@ -79,7 +140,7 @@ def recording_cost(repeat=3):
         "n_periods": 10,
         "transient_periods": 40,
     }
-    times, steps = {128: [], 512: []}, {}
+    times, steps = {128: [], 256: [], 512: []}, {}
     for _ in range(repeat):
         for per_period in times:
             t0 = time.perf_counter()
@@ -132,6 +193,7 @@ def main():
         json.dumps(
             {
                 "two_body_T22": speed(args.periods, args.tolerance),
+                "profile": profile_breakdown(),
                 "recording_cost": recording_cost(),
                 "convergence": convergence(),
             },

@@ -1,12 +1,14 @@
 """Long checks, left out of the default run (``python -m pytest -m slow`` runs them).
 
 They extend the default coupled-against-monolithic checks to whole campaigns: every wave
-period of the paper's Fig. 10 sweep as shipped, and the Fig. 15 variants at a tight
-coupling tolerance, where the coupling error is far below the comparison's tolerance.
+period of the paper's Fig. 10 sweep with a long transient, the periodic Fig. 14/15 cases at
+the default tolerance, and all of them, the undamped DSU included, at a tight coupling
+tolerance, where the coupling error is far below the comparison's tolerance.
 """
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orchestrator.run import run_scenario
@@ -22,30 +24,39 @@ def _both(row, tolerance):
     return mono, co
 
 
-# At T = 25 s the coupled Poincare points alternate between two values from one wave period
-# to the next (1e-3 of their range apart), so the period-1 orbit is labelled P2-I8 where the
-# exact solver gives P1-I4. A known defect of the master at the default tolerance: strict,
-# so the test fails once it is fixed and the mark must go.
-KNOWN = {"T25": "coupled Poincare points alternate period to period: P2-I8 for P1-I4"}
-
-
 @pytest.mark.parametrize(
     "row",
-    [
-        pytest.param(r, marks=pytest.mark.xfail(reason=KNOWN[r["scenario_id"]], strict=True))
-        if r["scenario_id"] in KNOWN
-        else r
-        for r in read_scenarios(ROOT / "scenarios" / "fig10_one_body_period_sweep.csv")
-    ],
+    read_scenarios(ROOT / "scenarios" / "fig10_one_body_period_sweep.csv"),
     ids=lambda r: r["scenario_id"],
 )
 def test_fig10_sweep_coupled_equals_monolithic(row):
-    """The shipped Fig. 10 campaign (200 transient and 30 analysed periods): the coupled
-    label is the monolithic one and the peak LMU force agrees within 0.5 % (the coupling
-    error at the default tolerance is ~1e-3 per step on the signals' nominal size)."""
+    """Every Fig. 10 wave period with 800 transient and 40 analysed periods, at the default
+    tolerance: the coupled label is the monolithic one, with a margin of 10 or more (the
+    classifier's 1e-3 over the coupled Poincare points' mismatch), the peak LMU force within
+    0.5 % and every penetration instant within 1e-3 T. At T = 25 s the orbit is close to a
+    period doubling (a Floquet multiplier near -0.93): the contact tolerance keeps it P1."""
+    row = {**row, "transient_periods": 800, "n_periods": 40}
+    rm, mono = run_scenario(row)
+    rc, co = run_scenario(row, mode="coupled")
+    assert co["motion"] == mono["motion"]
+    assert co["label_margin"] >= 10
+    assert co["max_lmu_force"] == pytest.approx(mono["max_lmu_force"], rel=5e-3)
+    tm = rm.events["t"][rm.events["kind"] == "penetration"].to_numpy()
+    tc = rc.events["t"][rc.events["kind"] == "penetration"].to_numpy()
+    assert len(tm) == len(tc) > 0
+    assert np.max(np.abs(tm - tc)) < 1e-3 * row["wave_period"]
+
+
+@pytest.mark.parametrize("sid", ["fig14", "fig15_soft_dsu", "fig15_stiff_lmu"])
+def test_fig14_15_at_the_default_tolerance(sid):
+    """The periodic Fig. 14/15 cases as shipped, at the default tolerance: labels equal, peak
+    LMU and DSU forces within 0.5 %."""
+    rows = read_scenarios(ROOT / "scenarios" / "fig14_15_two_body.csv")
+    row = next(r for r in rows if r["scenario_id"] == sid)
     mono, co = _both(row, 1e-3)
     assert co["motion"] == mono["motion"]
-    assert co["max_lmu_force"] == pytest.approx(mono["max_lmu_force"], rel=5e-3)
+    for key in ("max_lmu_force", "max_dsu_force"):
+        assert co[key] == pytest.approx(mono[key], rel=5e-3), key
 
 
 @pytest.mark.parametrize(
