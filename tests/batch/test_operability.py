@@ -303,3 +303,13 @@ def test_the_default_study_validates():
     assert len(study.grid["tp"]) == 8 and len(study.grid["hs"]) == 6 and study.seeds == 10
     assert study.reference_period == 3 * 3600.0
     assert len(scenario_rows(study)) == 8 * 10
+
+
+def test_the_default_study_is_installed_with_the_package():
+    """The embedded study ships as package data (a non-editable install has no source
+    tree to read it from)."""
+    import tomllib
+
+    text = (Path(__file__).resolve().parents[2] / "pyproject.toml").read_text()
+    data = tomllib.loads(text)["tool"]["setuptools"]["package-data"]
+    assert "*.toml" in data["orchestrator.campaigns"]
