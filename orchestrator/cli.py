@@ -385,6 +385,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _jobs(parser, help_text):
+    parser.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1, help=help_text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     import floatover_fmu
 
@@ -455,12 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     batch.add_argument("--out", help="output folder (default results/CSV_STEM)")
     batch.add_argument("--mode", choices=["monolithic", "coupled"], default="monolithic")
-    batch.add_argument(
-        "--jobs",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="worker processes (default: the number of cores)",
-    )
+    _jobs(batch, "worker processes (default: the number of cores)")
     batch.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port)")
     batch.add_argument("--resume", action="store_true", help="run only what is missing")
     batch.add_argument(
@@ -484,12 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("dir", help="a folder written by floatover batch")
     plot.add_argument("--sweep", help="the swept column (default: the one that varies)")
     plot.add_argument("--no-panels", action="store_true", help="bifurcation diagrams only")
-    plot.add_argument(
-        "--jobs",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="processes drawing the panels (default: the number of cores)",
-    )
+    _jobs(plot, "processes drawing the panels (default: the number of cores)")
     plot.set_defaults(run=_plot)
 
     cosim = commands.add_parser("cosim", help="run an SSP system of FMUs")
@@ -563,12 +557,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     op.add_argument("study", nargs="?", help="study TOML (default: the embedded two-body study)")
     op.add_argument("--out", help="output folder (default results/STUDY_STEM)")
-    op.add_argument(
-        "--jobs",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="worker processes (default: the number of cores)",
-    )
+    _jobs(op, "worker processes (default: the number of cores)")
     op.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port)")
     op.add_argument("--resume", action="store_true", help="run only what is missing or changed")
     op.add_argument("--no-plot", action="store_true", help="no operability.png")

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from floatover_fmu.errors import FloatoverError
+from floatover_fmu.errors import FloatoverError, ProblemsError
 from floatover_fmu.files import atomic_write
 from orchestrator.analysis.extremes import QUANTITIES, group_statistics
 from orchestrator.stats import MAXIMUM_COLUMN
@@ -41,16 +41,8 @@ COLUMN_KEYS = ("tp", "gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swe
 UNITS = {"lmu_force": "N", "dsu_force": "N", "impact_velocity": "m/s", "penetration": "m"}
 
 
-class StudyError(FloatoverError, ValueError):
+class StudyError(ProblemsError):
     """A study file has problems; ``problems`` lists every one of them."""
-
-    def __init__(self, path, problems):
-        self.path, self.problems = str(path), list(problems)
-        if len(self.problems) == 1:
-            super().__init__(f"{self.path}: {self.problems[0]}")
-        else:
-            head = f"{self.path}: {len(self.problems)} problems"
-            super().__init__(head + "".join(f"\n  {p}" for p in self.problems))
 
 
 @dataclass(frozen=True)

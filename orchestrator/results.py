@@ -101,13 +101,7 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         "hint": motion.hint,
         "lyapunov": None if lyapunov is None else float(lyapunov),
         "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
-        "max_dsu_force": (
-            _peak(
-                series, events, "dsu_force", None, recording.meta.get("peaks", {}).get("dsu_force")
-            )
-            if "dsu_force" in series
-            else None
-        ),
+        "max_dsu_force": _max_dsu_force(recording),
         "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
         "max_impact_velocity": _max_impact_velocity(events),
         "impacts": _impacts_one_cycle(events, period, m, t_end) if len(events) else [],
@@ -117,6 +111,16 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
     }
     out.update(realisation_statistics(recording))
     return out
+
+
+def _max_dsu_force(recording):
+    """The largest |DSU force| [N] (None without a deck): the co-simulation's peak over
+    its accepted steps when it has one, else the record's, refined by a parabola."""
+    series = recording.series
+    if "dsu_force" not in series:
+        return None
+    extra = recording.meta.get("peaks", {}).get("dsu_force")
+    return _peak(series, recording.events, "dsu_force", None, extra)
 
 
 def _max_impact_velocity(events) -> float:
@@ -163,13 +167,7 @@ def _summarize_irregular(recording, scenario_id, scenario) -> dict:
         "seed": scenario.get("seed", 0),
         "duration": float(t[-1] - t[0]) if len(t) > 1 else 0.0,
         "max_lmu_force": _peak(series, events, "lmu_force", "peak_force"),
-        "max_dsu_force": (
-            _peak(
-                series, events, "dsu_force", None, recording.meta.get("peaks", {}).get("dsu_force")
-            )
-            if "dsu_force" in series
-            else None
-        ),
+        "max_dsu_force": _max_dsu_force(recording),
         "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
         "max_impact_velocity": _max_impact_velocity(events),
         "wall_time_s": recording.meta.get("wall_time_s"),

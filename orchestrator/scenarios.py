@@ -15,20 +15,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from floatover_fmu.errors import FloatoverError
+from floatover_fmu.errors import ProblemsError
 from floatover_fmu.models.scenario import SYSTEMS
 
 
-class ScenarioError(FloatoverError, ValueError):
+class ScenarioError(ProblemsError):
     """A scenario file has problems; ``problems`` lists every one of them."""
-
-    def __init__(self, path, problems):
-        self.path, self.problems = str(path), list(problems)
-        if len(self.problems) == 1:
-            super().__init__(f"{self.path}: {self.problems[0]}")
-        else:
-            head = f"{self.path}: {len(self.problems)} problems"
-            super().__init__(head + "".join(f"\n  {p}" for p in self.problems))
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,26 @@ _QUARTERS = np.array([0.25, 0.5, 0.75, 1.0])
 _add = np.add.reduce  # ndarray.sum without its Python-level wrapper (the same reduction)
 
 
+def _newton_maxima(tau, lo, hi, scale, derivatives):
+    """Newton's method on f' = 0 for many maxima at once, from their best samples ``tau``,
+    kept inside ``[lo, hi]`` (the neighbouring samples); ``derivatives(a, tau_a)`` gives
+    f' and f'' of the intervals ``a`` at ``tau_a``. A point stops where f is not concave
+    or its step falls below ``scale``. ``tau`` is refined in place and returned."""
+    active = np.ones(tau.size, bool)
+    for _ in range(20):
+        if not active.any():
+            break
+        a = np.flatnonzero(active)
+        d1, d2 = derivatives(a, tau[a])
+        concave = d2 < 0
+        active[a[~concave]] = False
+        a, d1, d2 = a[concave], d1[concave], d2[concave]
+        step = d1 / d2
+        tau[a] = np.minimum(np.maximum(tau[a] - step, lo[a]), hi[a])
+        active[a[np.abs(step) < scale[a]]] = False
+    return tau
+
+
 class SolverError(FloatoverError, RuntimeError):
     """The exact solver cannot proceed (for example, too many events in one step)."""
 
@@ -375,19 +395,12 @@ class PiecewiseLinearSystem:
                     tau = taus[k, ik]
                     lo_b, hi_b = taus[k, ik - 1], taus[k, ik + 1]
                     scale = 1e-12 * np.maximum(dur[k], 1.0)
-                    active = np.ones(len(k), bool)
-                    for _ in range(20):
-                        if not active.any():
-                            break
-                        a = np.flatnonzero(active)
-                        e = ck[a] * np.exp(np.multiply.outer(tau[a], m.lam))
-                        d1, d2 = (e @ m.lam).real, (e @ m.lam**2).real
-                        concave = d2 < 0
-                        active[a[~concave]] = False
-                        a, d1, d2 = a[concave], d1[concave], d2[concave]
-                        step = d1 / d2
-                        tau[a] = np.minimum(np.maximum(tau[a] - step, lo_b[a]), hi_b[a])
-                        active[a[np.abs(step) < scale[a]]] = False
+
+                    def derivatives(a, t, ck=ck):
+                        e = ck[a] * np.exp(np.multiply.outer(t, m.lam))
+                        return (e @ m.lam).real, (e @ m.lam**2).real
+
+                    tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
                     value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real
                     best[k] = np.where(value > best[k], value, best[k])
                 out[sl, r] = best
@@ -450,26 +463,13 @@ class PiecewiseLinearSystem:
         inside the bracket (which shrinks with every evaluation); bisection when
         Newton leaves it.
         """
-        x = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
         lam, exp = m.lam, np.exp
-        for _ in range(100):
-            e = coef * exp(lam * x)  # gap_and_rate, inlined: this is the solver's inner loop
-            f_x, rate = float(_add(e).real) * s, float((e @ lam).real) * s
-            if f_x < 0:
-                hi = x
-            else:
-                lo = x
-            if f_x == 0.0 or hi - lo <= tol:
-                return x if f_x == 0.0 else hi
-            step = f_x / rate if rate != 0 else np.inf
-            x_new = x - step
-            if not lo < x_new < hi:
-                x_new = 0.5 * (lo + hi)
-            elif abs(step) < 0.5 * tol:
-                # converged: land just outside the mode so the next mode starts consistent
-                return min(hi, x_new + 0.5 * tol) if f_x >= 0 else x_new
-            x = x_new
-        return hi
+
+        def g(x):
+            e = coef * exp(lam * x)
+            return float(_add(e).real) * s, float((e @ lam).real) * s
+
+        return _find_root_of(g, lo, f_lo, hi, f_hi, tol)
 
 
 # -- many components: the particular solutions superposed ------------------------------
@@ -814,21 +814,14 @@ class SuperposedSystem:
                     ck, pk, ik = ch[k], cp[k], i[k]
                     tau, lo_b, hi_b = taus[ik], taus[ik - 1], taus[ik + 1]
                     scale = 1e-12 * np.maximum(dur[k], 1.0)
-                    active = np.ones(k.size, bool)
-                    for _ in range(20):
-                        a = np.flatnonzero(active)
-                        if not a.size:
-                            break
-                        e1 = ck[a] * np.exp(np.multiply.outer(tau[a], m.lam))
-                        e2 = pk[a] * np.exp(1j * np.multiply.outer(tau[a], w))
+
+                    def derivatives(a, t, ck=ck, pk=pk):
+                        e1 = ck[a] * np.exp(np.multiply.outer(t, m.lam))
+                        e2 = pk[a] * np.exp(1j * np.multiply.outer(t, w))
                         d1 = (e1 @ m.lam).real + (e2 @ (1j * w)).real
-                        d2 = (e1 @ m.lam**2).real - (e2 @ w**2).real
-                        concave = d2 < 0
-                        active[a[~concave]] = False
-                        a, d1, d2 = a[concave], d1[concave], d2[concave]
-                        step = d1 / d2
-                        tau[a] = np.minimum(np.maximum(tau[a] - step, lo_b[a]), hi_b[a])
-                        active[a[np.abs(step) < scale[a]]] = False
+                        return d1, (e1 @ m.lam**2).real - (e2 @ w**2).real
+
+                    tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
                     value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real + (
                         pk * np.exp(1j * np.multiply.outer(tau, w))
                     ).sum(axis=1).real
@@ -838,7 +831,11 @@ class SuperposedSystem:
 
 
 def _find_root_of(g, lo, f_lo, hi, f_hi, tol):
-    """:meth:`PiecewiseLinearSystem._find_root` for a gap function ``g(tau) -> (s g, s g')``."""
+    """The crossing of a gap function ``g(tau) -> (s g, s g')`` on [lo, hi]: inside the mode
+    (s g >= 0) at lo, outside at hi, ``f_lo``, ``f_hi`` the values there. Newton steps from a
+    secant guess, kept inside the bracket (which shrinks with every evaluation); bisection
+    when Newton leaves it. Converged, it lands just outside the mode, so the next mode
+    starts consistent."""
     x = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
     for _ in range(100):
         f_x, rate = g(x)
