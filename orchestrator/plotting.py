@@ -422,7 +422,10 @@ def plot_operability(study, cells, table, path) -> Path:
         vmax=2,
         shading="flat",
     )
-    right.contour(tps, worst.columns.to_numpy(float), worst.to_numpy().T, levels=[1.0], colors="k")
+    if worst.shape[0] > 1 and worst.shape[1] > 1:  # a contour needs a 2 x 2 grid at least
+        right.contour(
+            tps, worst.columns.to_numpy(float), worst.to_numpy().T, levels=[1.0], colors="k"
+        )
     fig.colorbar(mesh, ax=right, label="largest utilisation MPM / limit [-]")
     right.set(
         xlabel="peak period Tp [s]",

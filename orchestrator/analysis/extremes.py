@@ -44,10 +44,12 @@ class GumbelFit:
 
     def p_exceed(self, limit) -> float:
         """Probability that the maximum over the exposure exceeds ``limit``."""
-        from scipy.stats import gumbel_r
-
-        cdf = gumbel_r.cdf(limit, self.location, self.scale)
-        return float(1.0 - cdf**self.k)
+        if self.scale <= 0:  # equal maxima: a step at the location
+            return float(limit < self.location)
+        # log F(L) = -exp(-(L - u) / b), so 1 - F^k = -expm1(-k exp(-(L - u) / b)),
+        # without the overflow of exp for a limit far below the law
+        z = min(-(limit - self.location) / self.scale, 700.0)
+        return float(-np.expm1(-self.k * np.exp(z)))
 
 
 def fit_gumbel(maxima, k, *, confidence=0.9, n_boot=1000, seed=0) -> GumbelFit:

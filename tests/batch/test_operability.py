@@ -313,3 +313,15 @@ def test_the_default_study_is_installed_with_the_package():
     text = (Path(__file__).resolve().parents[2] / "pyproject.toml").read_text()
     data = tomllib.loads(text)["tool"]["setuptools"]["package-data"]
     assert "*.toml" in data["orchestrator.campaigns"]
+
+
+def test_a_one_cell_study_runs_and_plots(tmp_path):
+    """The smallest grid, one Tp and one Hs, with its figure (a 1 x 1 utilisation map)."""
+    path = tmp_path / "one.toml"
+    path.write_text(
+        "seeds = 2\nduration = 600.0\ntransient = 0.0\n[base]\nsystem = 'one_body'\n"
+        "n_components = 40\n[grid]\ntp = [12.0]\nhs = [1.0]\n[limits]\nlmu_force = 3e7\n"
+    )
+    result = run_study(read_study(path), tmp_path / "o", progress=False)
+    assert Path(result["figure"]).stat().st_size > 10_000
+    assert len(pd.read_csv(tmp_path / "o" / "operability.csv")) == 1
