@@ -169,18 +169,16 @@ def _operability(args) -> int:
     out = Path(args.out) if args.out else Path("results") / path.stem
     check_writable(out, "--out", folder=True)
     study = read_study(path)
-    try:
-        result = run_study(
-            study,
-            out,
-            jobs=args.jobs,
-            scheduler=args.scheduler,
-            resume=args.resume,
-            plot=not args.no_plot,
-            progress=not args.quiet,
-        )
-    except KeyboardInterrupt as exc:
-        raise KeyboardInterrupt(_joined(exc, "--resume completes the study")) from None
+    # Ctrl-C: the batch keeps what finished and says that --resume runs the rest
+    result = run_study(
+        study,
+        out,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        plot=not args.no_plot,
+        progress=not args.quiet,
+    )
     how = "exact scaling from one Hs per Tp" if result["exact_scaling"] else "every cell simulated"
     print(
         f"{result['realisations']} realisations ({how}); wrote {out / 'operability.csv'}, "

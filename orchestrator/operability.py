@@ -24,7 +24,7 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -61,16 +61,11 @@ class Study:
     first_seed: int = 1
     scatter: pd.DataFrame | None = None
     scaling: bool = True
-    extra: dict = field(default_factory=dict)
 
     @property
     def columns(self) -> list[dict]:
         """Every grid column: the values of the keys other than hs, Tp varying slowest."""
-        keys = [k for k in COLUMN_KEYS if k in self.grid]
-        return [
-            dict(zip(keys, v, strict=True))
-            for v in itertools.product(*(self.grid[k] for k in keys))
-        ]
+        return _product(self.grid)
 
     @property
     def exact_scaling(self) -> bool:
@@ -203,12 +198,10 @@ def read_study(path) -> Study:
     if not isinstance(scaling, bool):
         problems.append(f"scaling: {scaling!r} must be true or false")
     if not problems and duration is not None:
-        tp_min = min(grid["tp"])
         if duration < 10 * max(grid["tp"]):
             problems.append(
                 f"duration: {duration:g} s is shorter than 10 tp = {10 * max(grid['tp']):g} s"
             )
-        del tp_min
     if not problems:
         problems += _check_rows(path, base, grid, duration, transient)
     if problems:

@@ -750,11 +750,6 @@ class SuperposedSystem:
             )
         return (m.vec @ (exp(m.lam * remaining) * u)).real + xp_end(mode), mode
 
-    def _propagate(self, m, u, rotor, tau):
-        """The state a time tau after the one with modal deviation u and phasors rotor."""
-        homogeneous = (m.vec @ (np.exp(m.lam * tau) * u)).real
-        return homogeneous + m.particular(rotor * np.exp(1j * self.omega * tau))
-
     # -- exact maxima over contacts ----------------------------------------------------------
     def maxima(self, x_starts, t_starts, durations, mode, rows, *, chunk=64):
         """As :meth:`PiecewiseLinearSystem.maxima`: the (N, R) maxima of ``rows . x(t)``

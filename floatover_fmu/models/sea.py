@@ -84,10 +84,14 @@ def jonswap(omega, hs, tp, gamma=3.3):
     """S_J(omega) [m^2 s/rad]: the JONSWAP spectrum normalised so that m0 = Hs^2 / 16
     (the A_gamma = 1 - 0.287 ln(gamma) of DNV-RP-C205 is an approximation of that
     normalisation). ``gamma = 1`` is Pierson-Moskowitz."""
+    return _jonswap_shape(omega, hs, tp, gamma) * _jonswap_scale(hs, tp, gamma)
+
+
+def _jonswap_scale(hs, tp, gamma) -> float:
+    """The factor that makes the JONSWAP shape's m0 Hs^2 / 16 (1 for Pierson-Moskowitz)."""
     if gamma == 1.0:
-        return pierson_moskowitz(omega, hs, tp)
-    scale = hs**2 / 16.0 / _moment0(lambda w: _jonswap_shape(w, hs, tp, gamma), tp)
-    return _jonswap_shape(omega, hs, tp, gamma) * scale
+        return 1.0
+    return hs**2 / 16.0 / _moment0(lambda w: _jonswap_shape(w, hs, tp, gamma), tp)
 
 
 @dataclass(frozen=True)
@@ -138,14 +142,7 @@ def spectral_sea(kind, hs, tp, gamma=3.3, swell=None) -> Spectrum:
     parts = [(float(hs), float(tp), g)]
     if swell is not None:
         parts.append(tuple(float(x) for x in swell))
-    scales = []
-    for h, t, gg in parts:
-        if gg == 1.0:
-            scales.append(1.0)
-        else:
-            scales.append(
-                h**2 / 16.0 / _moment0(lambda w, h=h, t=t, gg=gg: _jonswap_shape(w, h, t, gg), t)
-            )
+    scales = [_jonswap_scale(h, t, gg) for h, t, gg in parts]
 
     def density(omega):
         return sum(

@@ -16,10 +16,6 @@ from floatover_fmu.models.scenario import Scenario
 LIMITS = (0.02, 2.47)  # the barge database's frequency range [rad/s]
 
 
-def _jonswap(**kw):
-    return Scenario("one_body", sea="jonswap", hs=1.5, tp=12.0, **kw)
-
-
 @pytest.mark.parametrize(("gamma", "tp"), [(1.0, 8.0), (3.3, 12.0), (7.0, 16.0)])
 def test_jonswap_m0_is_hs_squared_over_16(gamma, tp):
     """The normalisation: the spectrum's integral over (0, inf) (adaptive quadrature, apart
