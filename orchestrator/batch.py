@@ -139,6 +139,7 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
     from floatover_fmu import __version__
     from floatover_fmu.hydro.cache import database_sha256
     from floatover_fmu.hydro.database import resolve
+    from floatover_fmu.hydro.multidof import resolve_multidof
     from floatover_fmu.models.defaults import HYDRO
 
     options = {"mode": mode, "steps_per_period": 64, "version": __version__}
@@ -150,11 +151,19 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
             files["hydro"] = database_sha256(resolve(row.get("hydro") or HYDRO))
         except (FloatoverError, OSError):
             files["hydro"] = "<unreadable>"  # the run reports it
-    if row.get("wave_file"):
+    if row.get("dofs") == "heave_roll_pitch":
+        from floatover_fmu.models.layout import hydro_name
+
         try:
-            files["wave_file"] = hashlib.sha256(Path(row["wave_file"]).read_bytes()).hexdigest()
-        except OSError:
-            files["wave_file"] = "<unreadable>"
+            files["hydro_3dof"] = database_sha256(resolve_multidof(hydro_name(row)))
+        except (FloatoverError, OSError):
+            files["hydro_3dof"] = "<unreadable>"
+    for column in ("wave_file", "legs_file", "dsu_file"):
+        if row.get(column):
+            try:
+                files[column] = hashlib.sha256(Path(row[column]).read_bytes()).hexdigest()
+            except OSError:
+                files[column] = "<unreadable>"
     if mode == "coupled" and row.get("ssd"):
         try:
             files["ssd"] = hashlib.sha256(Path(row["ssd"]).read_bytes()).hexdigest()

@@ -5,13 +5,18 @@ Run from anywhere with capytaine installed (``pip install floatover[bem]``)::
     python -m floatover_fmu.data.make_databases            # both databases
     python -m floatover_fmu.data.make_databases hemisphere  # one of them
 
-Each database is a capytaine dataset (heave only) written with
+Each database is a capytaine dataset written with
 ``capytaine.export_dataset(..., format="netcdf")`` so that complex values are
 split along a ``complex`` dimension. It holds ``added_mass``,
 ``radiation_damping`` and ``excitation_force`` (with its Froude-Krylov and
 diffraction parts) over ``omega`` [rad/s], the infinite-frequency added mass as
 the ``omega = inf`` entry of ``added_mass``, and the hydrostatics
 (``hydrostatic_stiffness`` [N/m], ``disp_volume`` [m^3], ``rho``, ``g``).
+``barge.nc`` and ``hemisphere.nc`` are heave only, in head seas. ``barge_3dof.nc`` holds heave,
+roll and pitch about the origin on the waterline (3x3 coefficients with their couplings), the
+excitation at headings 90 to 180 deg every 15 deg, the 3x3 buoyancy stiffness (the centre of
+mass put at the origin, so gravity terms are left to the mass distribution) and the centre of
+buoyancy.
 
 Meshing choices (see the project's design notes):
 
@@ -123,7 +128,35 @@ def barge_body():
     return body, omega, 1.3
 
 
-BODIES = {"hemisphere": hemisphere_body, "barge": barge_body}
+def barge_3dof_body():
+    """The barge of ``barge_body`` in heave, roll and pitch about the origin on the waterline.
+
+    The centre of mass is put at the rotation centre so that capytaine's rigid-body stiffness
+    holds the buoyancy and waterplane terms only: the gravity terms -m g z_G belong to the
+    mass distribution (barge, ballast, deck), which the scenario gives (see
+    ``floatover_fmu.models.rigid``).
+    """
+    import capytaine as cpt
+
+    hull = _half_prism_mesh(198.0, 51.2, 42.06, 7.2, nx=80, ny=10, nz=5)  # 2600 panels
+    lid = hull.generate_lid(z=-0.5)
+    body = cpt.FloatingBody(
+        mesh=hull,
+        lid_mesh=lid,
+        dofs=cpt.rigid_body_dofs(only=list(DOFS_3), rotation_center=(0.0, 0.0, 0.0)),
+        center_of_mass=(0.0, 0.0, 0.0),
+        name="barge_3dof",
+    )
+    omega = np.arange(0.02, 2.47 + 1e-9, 0.05)
+    return body, omega, 1.3
+
+
+#: the degrees of freedom of the three-DOF database, in order
+DOFS_3 = ("Heave", "Roll", "Pitch")
+#: the headings of the three-DOF database [deg]: beam to head seas every 15 deg
+HEADINGS_3 = tuple(range(90, 181, 15))
+
+BODIES = {"hemisphere": hemisphere_body, "barge": barge_body, "barge_3dof": barge_3dof_body}
 
 
 def compute(name: str, out_dir: Path = HERE) -> Path:
@@ -132,13 +165,15 @@ def compute(name: str, out_dir: Path = HERE) -> Path:
     import xarray as xr
 
     body, omega, cutoff = BODIES[name]()
+    dofs = list(body.dofs)
+    headings = np.radians(HEADINGS_3) if len(dofs) > 1 else np.array([np.pi])
     solver = cpt.BEMSolver(method="direct")
     t0 = time.perf_counter()
     test_matrix = xr.Dataset(
         coords={
             "omega": omega,
-            "radiating_dof": ["Heave"],
-            "wave_direction": [np.pi],
+            "radiating_dof": dofs,
+            "wave_direction": headings,
             "water_depth": [np.inf],
             "rho": [RHO],
             "g": [G],
@@ -148,7 +183,7 @@ def compute(name: str, out_dir: Path = HERE) -> Path:
     inf_matrix = xr.Dataset(
         coords={
             "omega": [np.inf],
-            "radiating_dof": ["Heave"],
+            "radiating_dof": dofs,
             "water_depth": [np.inf],
             "rho": [RHO],
             "g": [G],
@@ -160,8 +195,21 @@ def compute(name: str, out_dir: Path = HERE) -> Path:
     ds_inf = solver.fill_dataset(inf_matrix, no_lid, hydrostatics=False, progress_bar=False)
     ds = ds.combine_first(ds_inf[["added_mass", "radiation_damping"]])
     hull_body = body.immersed_part()
-    stiffness = float(np.asarray(hull_body.compute_hydrostatic_stiffness(rho=RHO, g=G)).ravel()[0])
-    ds["hydrostatic_stiffness"] = xr.DataArray(stiffness, attrs={"units": "N/m"})
+    stiffness = hull_body.compute_hydrostatic_stiffness(rho=RHO, g=G)
+    if len(dofs) == 1:
+        ds["hydrostatic_stiffness"] = xr.DataArray(
+            float(stiffness.values.ravel()[0]), attrs={"units": "N/m"}
+        )
+    else:
+        ds["hydrostatic_stiffness"] = stiffness.assign_attrs(
+            units="N/m, N/rad, N m/m, N m/rad",
+            description="buoyancy and waterplane terms about the origin; gravity terms excluded",
+        )
+        ds["center_of_buoyancy"] = xr.DataArray(
+            np.asarray(hull_body.center_of_buoyancy, dtype=float),
+            dims=["xyz"],
+            attrs={"units": "m"},
+        )
     ds["disp_volume"] = xr.DataArray(float(hull_body.disp_volume), attrs={"units": "m^3"})
     ds.attrs.update(
         {

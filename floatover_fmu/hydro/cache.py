@@ -31,7 +31,7 @@ FORMAT = 1
 # the options fit_radiation is called with besides order and cut-off (its defaults)
 FIXED_OPTIONS = {"max_order": 10, "nyquist_factor": 6.0, "max_samples": 400}
 # the code a fit depends on: any change to it is a different fit
-_CODE = ("database.py", "irf.py", "identification.py", "wamit.py", "load.py")
+_CODE = ("database.py", "irf.py", "identification.py", "wamit.py", "load.py", "multidof.py")
 
 _memory: dict = {}
 STATS = {"memory": 0, "disk": 0, "fitted": 0, "refitted_corrupt": 0}
@@ -235,3 +235,82 @@ def read_entry(path: Path, source: str):
     model = StateSpace(arrays["A"], arrays["B"], arrays["C"], arrays["D"])
     table = [_report(r) for r in header["table"]]
     return db, RadiationFit(model, irf, _report(header["report"]), table, db)
+
+
+# -- radiation models of several DOFs ------------------------------------------------------
+def cached_matrix_fit(hydro, order=None, cutoff=None):
+    """``(database, fit)`` of a several-DOF database (:mod:`floatover_fmu.hydro.multidof`):
+    from memory, else the disk cache, else fitted by
+    :func:`~floatover_fmu.hydro.identification.fit_radiation_matrix` and stored."""
+    from floatover_fmu.hydro.multidof import read_multidof, resolve_multidof
+
+    path = resolve_multidof(hydro)
+    key = "mimo-" + fit_key(path, order, cutoff)
+    if key in _memory:
+        STATS["memory"] += 1
+        return _memory[key]
+    db = read_multidof(path)
+    entry = cache_dir() / "fits" / f"{key}.npz"
+    fit = None
+    if entry.exists():
+        try:
+            fit = _read_matrix_entry(entry, db)
+            STATS["disk"] += 1
+        except Exception as exc:  # noqa: BLE001 - any unreadable entry is refitted
+            warnings.warn(
+                f"radiation-fit cache entry {entry} cannot be read ({type(exc).__name__}: "
+                f"{exc}); refitting",
+                stacklevel=2,
+            )
+            STATS["refitted_corrupt"] += 1
+    if fit is None:
+        from floatover_fmu.hydro.identification import fit_radiation_matrix
+
+        fit = fit_radiation_matrix(db, order=order, cutoff=cutoff)
+        STATS["fitted"] += 1
+        header = {
+            "format": FORMAT,
+            "report": asdict(fit.report),
+            "table": [asdict(r) for r in fit.table],
+        }
+        arrays = {
+            "header": np.array(json.dumps(header)),
+            "A": fit.model.A,
+            "B": fit.model.B,
+            "C": fit.model.C,
+            "D": fit.model.D,
+            "t": fit.t,
+            "h": fit.h,
+        }
+        from floatover_fmu.files import atomic_write
+
+        def write(tmp):
+            with open(tmp, "wb") as f:
+                np.savez(f, **arrays)
+
+        try:
+            atomic_write(entry, write)
+        except OSError as exc:
+            warnings.warn(f"radiation-fit cache {entry.parent} not written ({exc})", stacklevel=2)
+    _memory[key] = (db, fit)
+    return db, fit
+
+
+def _read_matrix_entry(path, db):
+    from floatover_fmu.hydro.identification import MatrixFit, MatrixFitReport, PairFit
+    from floatover_fmu.statespace import StateSpace
+
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(str(arrays["header"]))
+    if header.get("format") != FORMAT:
+        raise ValueError(f"format {header.get('format')!r}, expected {FORMAT}")
+
+    def report(d):
+        d = dict(d)
+        d["pairs"] = [PairFit(**p) for p in d["pairs"]]
+        return MatrixFitReport(**d)
+
+    model = StateSpace(arrays["A"], arrays["B"], arrays["C"], arrays["D"])
+    table = [report(r) for r in header["table"]]
+    return MatrixFit(model, arrays["t"], arrays["h"], report(header["report"]), table, db)

@@ -339,3 +339,241 @@ def fit_radiation(
             "the order)"
         )
     return RadiationFit(fits[pick], irf, rep, table, db)
+
+
+# -- several DOFs: the kernel matrix --------------------------------------------------------
+def kung_block(h, order):
+    """Kung's realization of a matrix impulse response ``h`` (N, n, n): the block Hankel
+    matrix of the samples, its SVD, and ``h_k ~= C_d A_d^k B_d``. Returns
+    ``(A_d, B_d, C_d, singular_values)``."""
+    h = np.asarray(h, float)
+    n_t, p, m_in = h.shape
+    m = n_t // 2
+    if not 1 <= order <= m * min(p, m_in):
+        raise IdentificationError(f"order={order} is out of range for {n_t} samples")
+    # block (r, c) = h[r + c]: rows r*p..., columns c*m_in...
+    idx = np.add.outer(np.arange(m), np.arange(m))  # (m, m)
+    hankel = h[idx].transpose(0, 2, 1, 3).reshape(m * p, m * m_in)
+    u, s, vt = linalg.svd(hankel, full_matrices=False)
+    root = np.sqrt(s[:order])
+    obs = u[:, :order] * root
+    ctrb = root[:, None] * vt[:order]
+    a_d = linalg.lstsq(obs[:-p], obs[p:])[0]
+    return a_d, ctrb[:, :m_in], obs[:p, :], s
+
+
+@dataclass
+class PairFit:
+    """The fit of one kernel entry K_ij: errors of B_ij and of A_ij - A_ij(inf) over the
+    data up to the cut-off, relative to ``scale`` (the entry's own peak on the diagonal,
+    ``sqrt(peak B_ii peak B_jj)`` off it); ``zero`` when the entry vanishes in the data
+    (a symmetry)."""
+
+    influenced: str
+    radiating: str
+    B_max_rel_err: float
+    A_max_rel_err: float
+    irf_r2: float
+    zero: bool
+
+
+@dataclass
+class MatrixFitReport:
+    """Accuracy of a radiation model with several inputs and outputs, entry by entry."""
+
+    order: int
+    dofs: list
+    pairs: list
+    stable: bool
+    passive: bool
+    passivity_enforced: bool
+    min_eigenvalue: float
+    feedthrough_added: list
+    cutoff: float
+    dt: float
+    n_samples: int
+    kung_order: int
+    notes: list = field(default_factory=list)
+
+    @property
+    def worst(self) -> float:
+        """The largest B or A error over the non-zero entries."""
+        errs = [max(p.B_max_rel_err, p.A_max_rel_err) for p in self.pairs if not p.zero]
+        return max(errs) if errs else 0.0
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class MatrixFit:
+    """A fitted radiation model of several DOFs: ``model`` maps the velocities to the
+    convolution forces (the radiation force is ``-y``), ``h`` the kernel samples at ``t``."""
+
+    model: StateSpace
+    t: np.ndarray
+    h: np.ndarray
+    report: MatrixFitReport
+    table: list
+    database: object
+
+
+def _pair_kernel(omega, damping, t, cutoff):
+    """h_ij(t) by eq. (5): a power-law tail of the entry's sign where B_ij keeps one sign
+    near the cut-off, no tail where it changes sign there."""
+    from floatover_fmu.hydro.irf import Tail, fit_tail
+
+    near = (omega <= cutoff * (1 + 1e-12)) & (omega >= 0.7 * cutoff)
+    b = damping[near]
+    sign = 1.0 if np.all(b > 0) else (-1.0 if np.all(b < 0) else 0.0)
+    if sign:
+        tail = fit_tail(omega, sign * damping, cutoff)
+        return sign * impulse_response(omega, sign * damping, t, cutoff, tail=tail).h
+    no_tail = Tail(cutoff=float(cutoff), beta=0.0, p=2.0, fit_band=(float(cutoff),) * 2)
+    return impulse_response(omega, damping, t, cutoff, tail=no_tail).h
+
+
+def _matrix_passivity(model, cutoff, scale):
+    """min over the passivity grid of the eigenvalues of S^-1 (K + K^H) S^-1 / 2."""
+    w = _passivity_grid(cutoff, model.poles)
+    k = model.frequency_response(w) / np.outer(scale, scale)
+    return float(np.min(np.linalg.eigvalsh(0.5 * (k + np.conj(np.swapaxes(k, 1, 2))))))
+
+
+def _evaluate_matrix(model, t, h, db, cutoff, scale, zero, kung_order):
+    keep = db.omega <= cutoff * (1 + 1e-12)
+    w = db.omega[keep]
+    k = model.frequency_response(w)
+    h_model = model.impulse(t)
+    pairs = []
+    for i, di in enumerate(db.dofs):
+        for j, dj in enumerate(db.dofs):
+            b_data, a_data = db.radiation_damping[keep, i, j], db.added_mass[keep, i, j]
+            a_inf = db.added_mass_inf[i, j]
+            if i == j:
+                b_scale = np.max(np.abs(b_data))
+                a_scale = np.max(np.abs(a_data - a_inf))
+            else:
+                b_scale = np.sqrt(
+                    np.max(np.abs(db.radiation_damping[keep, i, i]))
+                    * np.max(np.abs(db.radiation_damping[keep, j, j]))
+                )
+                a_scale = np.sqrt(
+                    np.max(np.abs(db.added_mass[keep, i, i] - db.added_mass_inf[i, i]))
+                    * np.max(np.abs(db.added_mass[keep, j, j] - db.added_mass_inf[j, j]))
+                )
+            b_err = np.max(np.abs(k[:, i, j].real - b_data)) / b_scale
+            a_err = np.max(np.abs(a_inf + k[:, i, j].imag / w - a_data)) / a_scale
+            hij = h[:, i, j]
+            ss = np.sum((hij - hij.mean()) ** 2)
+            r2 = 1.0 - np.sum((hij - h_model[:, i, j]) ** 2) / ss if ss > 0 else 1.0
+            pairs.append(PairFit(di, dj, float(b_err), float(a_err), float(r2), bool(zero[i, j])))
+    lam_min = _matrix_passivity(model, cutoff, scale)
+    return MatrixFitReport(
+        order=model.order,
+        dofs=list(db.dofs),
+        pairs=pairs,
+        stable=bool(np.all(model.poles.real < 0)),
+        passive=lam_min >= 0,
+        passivity_enforced=False,
+        min_eigenvalue=lam_min,
+        feedthrough_added=[0.0] * db.n_dofs,
+        cutoff=float(cutoff),
+        dt=float(t[1] - t[0]),
+        n_samples=len(t),
+        kung_order=kung_order,
+    )
+
+
+def fit_radiation_matrix(
+    db,
+    order: int | None = None,
+    cutoff: float | None = None,
+    *,
+    max_order: int = 40,
+    tolerance: float = AUTO_ORDER_TOLERANCE,
+    max_samples: int = 400,
+) -> MatrixFit:
+    """Identify the radiation model of a :class:`~floatover_fmu.hydro.multidof.MultiDofDatabase`.
+
+    Every entry's kernel h_ij(t) comes from eq. (5); the matrix is realised by Kung's
+    block-Hankel SVD on kernels scaled by ``s_i = sqrt(max |h_ii|)`` (so that DOFs of
+    different units weigh alike), taken to continuous time by the matrix logarithm and
+    reduced by balanced truncation. The order is the lowest up to ``max_order`` whose
+    entries all fit within ``tolerance`` (else the best one). Passivity is the sign of the
+    eigenvalues of ``K(jw) + K(jw)^H``; a non-passive fit gets the smallest feedthrough
+    ``D = d S^2`` (a multiple of each DOF's own scale) that makes them >= 0.
+    """
+    cutoff = db.default_cutoff if cutoff is None else float(cutoff)
+    n = db.n_dofs
+    diag_grids = [
+        default_time_grid(db.omega, db.radiation_damping[:, i, i], cutoff, max_samples=max_samples)
+        for i in range(n)
+    ]
+    dt = min(g[1] - g[0] for g in diag_grids)
+    t_end = max(g[-1] for g in diag_grids)
+    t = np.arange(int(min(max_samples, np.ceil(t_end / dt) + 1))) * dt
+    peak = np.array([np.max(np.abs(db.radiation_damping[:, i, i])) for i in range(n)])
+    zero = np.zeros((n, n), bool)
+    h = np.zeros((len(t), n, n))
+    for i in range(n):
+        for j in range(n):
+            bij = db.radiation_damping[:, i, j]
+            if i != j and np.max(np.abs(bij)) < 1e-6 * np.sqrt(peak[i] * peak[j]):
+                zero[i, j] = True  # a symmetry of the hull: no coupling to fit
+                continue
+            h[:, i, j] = _pair_kernel(db.omega, bij, t, cutoff)
+    h = 0.5 * (h + h.transpose(0, 2, 1))  # B is symmetric; so is its kernel
+    scale = np.sqrt(np.max(np.abs(np.diagonal(h, axis1=1, axis2=2)), axis=0))
+    hs = h / np.outer(scale, scale)
+    orders = [order] if order is not None else list(range(1, max_order + 1))
+    top = max(orders)
+    kung_order = min(len(t) // 2 * n, max(60, 3 * top))
+    while True:
+        try:
+            a_d, b_d, c_d, _ = kung_block(hs, kung_order)
+            a, b, c = to_continuous(a_d, b_d, c_d, dt)
+            break
+        except IdentificationError as exc:
+            kung_order -= 1
+            if kung_order < top:
+                raise IdentificationError(
+                    f"{db.source}: no stable realization of order >= {top} ({exc})"
+                ) from None
+    table, fits = [], []
+    s_mat = np.diag(scale)
+    for r in orders:
+        try:
+            ar, br, cr, _ = balanced_truncation(a, b, c, r)
+        except IdentificationError:
+            break
+        model = StateSpace(ar, br @ s_mat, s_mat @ cr, np.zeros((n, n)))
+        report = _evaluate_matrix(model, t, h, db, cutoff, scale, zero, kung_order)
+        if not report.passive and report.stable:
+            d = -report.min_eigenvalue * (1 + 1e-6)
+            model = StateSpace(model.A, model.B, model.C, d * s_mat @ s_mat)
+            new = _evaluate_matrix(model, t, h, db, cutoff, scale, zero, kung_order)
+            new.passivity_enforced, new.passive = True, True
+            new.feedthrough_added = [float(x) for x in d * scale**2]
+            new.notes.append(
+                f"min eigenvalue of (K + K^H)/2 was {report.min_eigenvalue:.3g} of each DOF's "
+                f"scale; feedthrough D = {d:.3g} S^2 added, worst error {report.worst:.4f} -> "
+                f"{new.worst:.4f}"
+            )
+            report = new
+        table.append(report)
+        fits.append(model)
+        if order is None and report.stable and report.worst < tolerance:
+            break
+    stable = [i for i, rep in enumerate(table) if rep.stable]
+    if not stable:
+        raise IdentificationError(f"{db.source}: no stable radiation model up to order {top}")
+    ok = [i for i in stable if table[i].worst < tolerance]
+    pick = ok[0] if ok else min(stable, key=lambda i: table[i].worst)
+    rep = table[pick]
+    if rep.worst >= tolerance:
+        rep.notes.append(
+            f"misses the {tolerance:.0%} target: worst entry error {rep.worst:.1%} at order "
+            f"{rep.order}"
+        )
+    return MatrixFit(fits[pick], t, h, rep, table, db)

@@ -28,3 +28,47 @@ MOORING = {"k_mooring": 5e6, "c_mooring": 0.0, "slack": 0.0}
 
 #: the shipped hydro database a barge reads unless told otherwise
 HYDRO = "barge"
+
+# -- heave, roll and pitch (an example layout, not data of the paper) ----------------------
+#: the shipped database of heave, roll and pitch with headings 90..180 deg
+HYDRO_3DOF = "barge_3dof"
+
+#: mass distribution [m]: centres of gravity (x, y, z) from the origin on the waterline,
+#: midships, and radii of gyration about the body's own centre of gravity (x: roll, y: pitch).
+#: The barge's centre (with its ballast) lies 2 m below the waterline; the deck's 25 m above.
+MASS_3DOF = {
+    "x_cog_barge": 0.0,
+    "y_cog_barge": 0.0,
+    "z_cog_barge": -2.0,
+    "r_roll_barge": 16.0,
+    "r_pitch_barge": 50.0,
+    "x_cog_deck": 0.0,
+    "y_cog_deck": 0.0,
+    "z_cog_deck": 25.0,
+    "r_roll_deck": 20.0,
+    "r_pitch_deck": 25.0,
+}
+
+#: linear viscous roll damping of the hull, as a fraction of critical [-]
+ROLL_DAMPING_RATIO = 0.05
+
+#: the deck's plan [m]: a rectangle centred on the origin, length along x and width along y
+DECK_PLAN = {"deck_length": 80.0, "deck_width": 70.0}
+
+#: four LMUs on jacket legs outboard of the barge sides (half-beam 23.3 m midships), each a
+#: quarter of Table 1's lumped LMU: (name, x [m], y [m], gap [m], k_lmu [N/m], b_lmu [N s/m])
+LEGS = (
+    ("A1", 30.0, 30.0, 0.0, TABLE1["k_lmu"] / 4, 0.0),
+    ("A2", 30.0, -30.0, 0.0, TABLE1["k_lmu"] / 4, 0.0),
+    ("B1", -30.0, 30.0, 0.0, TABLE1["k_lmu"] / 4, 0.0),
+    ("B2", -30.0, -30.0, 0.0, TABLE1["k_lmu"] / 4, 0.0),
+)
+
+#: six DSUs in two rows on the barge deck, each a sixth of Table 1's DSU stiffness:
+#: (name, x [m], y [m], k_dsu [N/m], dsu_damping_ratio [-])
+DSUS = tuple(
+    (f"D{i + 1}", x, y, TABLE1["k_dsu"] / 6, TABLE1["dsu_damping_ratio"])
+    for i, (x, y) in enumerate(
+        [(30.0, 18.0), (30.0, -18.0), (0.0, 18.0), (0.0, -18.0), (-30.0, 18.0), (-30.0, -18.0)]
+    )
+)

@@ -61,11 +61,15 @@ class SolverError(FloatoverError, RuntimeError):
 
 
 class Event(NamedTuple):
-    """A contact entry (``direction = +1``) or exit (``-1``) at time ``t`` [s]."""
+    """A contact entry (``direction = +1``) or exit (``-1``) at time ``t`` [s]; with several
+    contacts, ``contact`` is which one and ``mode`` the set of active contacts after it
+    (a bit mask)."""
 
     t: float
     direction: int
     state: np.ndarray
+    contact: int = 0
+    mode: int = -1
 
 
 @dataclass
@@ -164,6 +168,9 @@ class PiecewiseLinearSystem:
         Names of the n physical states.
     """
 
+    #: the record's mode type (a contact set as a bit mask in the several-contact systems)
+    mode_dtype = np.int8
+
     def __init__(self, free, contact, gap_row, excitation, names=None):
         self.generators = (np.asarray(free, float), np.asarray(contact, float))
         self.gap_row = np.asarray(gap_row, float)
@@ -222,12 +229,7 @@ class PiecewiseLinearSystem:
             Keep every ``record_every``-th grid point of the record (a long record held in
             less memory; the integration and the events are unchanged).
         """
-        if self._h != h:
-            self._modes = [
-                _Mode(m, self.gap_row, h, s)
-                for m, s in zip(self.generators, (1.0, -1.0), strict=True)
-            ]
-            self._h = h
+        self._prepare(h)
         n_steps = int(round((t_end - t0) / h))
         first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
         d = int(record_every)
@@ -235,7 +237,7 @@ class PiecewiseLinearSystem:
         # whole augmented states are recorded (a row copy without slicing), cut to n at the end
         full = self._modes[0].n
         xs = np.empty((max(n_rec, 0), full))
-        modes = np.empty(max(n_rec, 0), dtype=np.int8)
+        modes = np.empty(max(n_rec, 0), dtype=self.mode_dtype)
         events = []
         state = self.augmented(x0, t0)
         mode = self.mode_of(state)
@@ -274,6 +276,15 @@ class PiecewiseLinearSystem:
             progress(t0 + n_steps * h)
         t = t0 + h * np.arange(first, n_steps + 1, d)
         return Trajectory(t=t, x=xs[:, : self.n], mode=modes, events=events)
+
+    def _prepare(self, h):
+        """The modes' transitions for the step h (once per step length)."""
+        if self._h != h:
+            self._modes = [
+                _Mode(m, self.gap_row, h, s)
+                for m, s in zip(self.generators, (1.0, -1.0), strict=True)
+            ]
+            self._h = h
 
     def _advance(self, state, mode, lo, hi, events, run):
         """Steps ``lo`` to ``hi`` (grid indices) without recording; events go to ``events``

@@ -47,6 +47,10 @@ def build_system(scenario):
     if sc.system == "andreaus":
         excitation = WaveExcitation.harmonic_force(float(sc.force_amplitude), omega, sc.wave_phase)
         return systems.andreaus(contact_law(sc), excitation), period, derived
+    if sc.positioned:
+        from floatover_fmu.models import layout
+
+        return layout.build(sc)
     db, fit = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
     if sc.irregular:
         excitation, real = sea_state(db, sc)
@@ -104,7 +108,8 @@ def run_reference(
     sc = Scenario.from_row(scenario)
     system, period, derived = build_system(sc)
     if max_step is None:
-        lam = np.linalg.eigvals(system.physical(1))
+        stiffest = system.all_closed() if hasattr(system, "all_closed") else 1
+        lam = np.linalg.eigvals(system.physical(stiffest))
         fastest = np.max(np.abs(lam.imag)) if np.any(lam.imag) else np.max(np.abs(lam))
         max_step = 2 * np.pi / fastest / 8 if fastest > 0 else period
     n = steps_per_period * max(1, int(np.ceil(period / steps_per_period / max_step)))
@@ -132,7 +137,7 @@ def run_reference(
         detail=f", {n // every} per period" if every > 1 else "",
     )
     x0 = np.zeros(system.n)
-    x0[0], x0[1] = sc.z0, sc.v0
+    x0[0], x0[system.names.index("v") if "v" in system.names else 1] = sc.z0, sc.v0
     t_start = round(transient * n) * h
     t_end = t_start + n_record * h
     bar = None
@@ -152,11 +157,19 @@ def run_reference(
     finally:
         if bar is not None:
             bar.close()
+    real = derived.pop("realisation", None)
+    meta = {"scenario": sc.as_row(), **derived, "step": h, "record_step": h * every}
+    waves = None if real is None else components_table(real, system.excitation)
+    if sc.positioned:
+        from floatover_fmu.models.layout import record
+
+        series, events, tables = record(system, traj, float(traj.t[-1]), real)
+        meta.update(tables, wall_time_s=time.perf_counter() - t_wall)
+        return Recording(series=series, events=events, period=period, meta=meta, waves=waves)
     z_index = system.names.index("z_deck") if "z_deck" in system.names else 0
     data = {name: traj.x[:, i] for i, name in enumerate(system.names)}
     data["contact"] = traj.mode.astype(bool)
     series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
-    real = derived.pop("realisation", None)
     if real is not None:
         series["eta"] = real.elevation(traj.t)
     series["z_impact"] = traj.x[:, z_index]
@@ -182,14 +195,7 @@ def run_reference(
     events["peak_force"], events["peak_penetration"] = _contact_peaks(
         law, system, traj, z_index, float(series.index[-1])
     )
-    meta = {
-        "scenario": sc.as_row(),
-        **derived,
-        "step": h,
-        "record_step": h * every,
-        "wall_time_s": time.perf_counter() - t_wall,
-    }
-    waves = None if real is None else components_table(real, system.excitation)
+    meta["wall_time_s"] = time.perf_counter() - t_wall
     return Recording(series=series, events=events, period=period, meta=meta, waves=waves)
 
 

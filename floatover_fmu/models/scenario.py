@@ -22,7 +22,14 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from floatover_fmu.models.defaults import ANDREAUS, HYDRO, TABLE1
+from floatover_fmu.models.defaults import (
+    ANDREAUS,
+    DECK_PLAN,
+    HYDRO,
+    MASS_3DOF,
+    ROLL_DAMPING_RATIO,
+    TABLE1,
+)
 
 SYSTEMS = ("one_body", "two_body", "andreaus", "free_decay")
 
@@ -71,6 +78,23 @@ class Scenario:
     k_lmu: float = TABLE1["k_lmu"]
     b_lmu: float = TABLE1["b_lmu"]
     gap: float = TABLE1["gap"]
+    # heave, roll and pitch; LMUs and DSUs at their positions (floatover_fmu.models.rigid)
+    dofs: str = "heave"
+    legs_file: str | None = None
+    dsu_file: str | None = None
+    roll_damping_ratio: float = ROLL_DAMPING_RATIO
+    deck_length: float = DECK_PLAN["deck_length"]
+    deck_width: float = DECK_PLAN["deck_width"]
+    x_cog_barge: float = MASS_3DOF["x_cog_barge"]
+    y_cog_barge: float = MASS_3DOF["y_cog_barge"]
+    z_cog_barge: float = MASS_3DOF["z_cog_barge"]
+    r_roll_barge: float = MASS_3DOF["r_roll_barge"]
+    r_pitch_barge: float = MASS_3DOF["r_pitch_barge"]
+    x_cog_deck: float = MASS_3DOF["x_cog_deck"]
+    y_cog_deck: float = MASS_3DOF["y_cog_deck"]
+    z_cog_deck: float = MASS_3DOF["z_cog_deck"]
+    r_roll_deck: float = MASS_3DOF["r_roll_deck"]
+    r_pitch_deck: float = MASS_3DOF["r_pitch_deck"]
     # a heave mooring (absent unless one of them is given)
     k_mooring: float | None = None
     c_mooring: float | None = None
@@ -164,6 +188,12 @@ class Scenario:
         if self.system == "andreaus":
             return float(ANDREAUS["mass"])
         return float(self.m_barge + self.m_deck)
+
+    @property
+    def positioned(self) -> bool:
+        """LMUs and DSUs at their positions (several contacts): heave, roll and pitch, or a
+        legs or DSU file (:mod:`floatover_fmu.models.layout`)."""
+        return self.dofs != "heave" or self.legs_file is not None or self.dsu_file is not None
 
     @property
     def has_mooring(self) -> bool:

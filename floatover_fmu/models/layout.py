@@ -1,0 +1,420 @@
+"""A scenario's LMUs and DSUs at their positions: files, checks, the system and its record.
+
+A scenario is *positioned* (``Scenario.positioned``) when it has ``dofs =
+heave_roll_pitch`` or names a ``legs_file`` or a ``dsu_file``. Its system is built by
+:mod:`floatover_fmu.models.rigid` with one contact per leg:
+
+* ``legs_file``: a CSV with columns ``name, x, y, gap, k_lmu, b_lmu`` (m, m, m, N/m, N s/m),
+  one row per LMU; without one, the four legs of ``defaults.LEGS``, each with a quarter of
+  the scenario's ``k_lmu`` and ``b_lmu`` and the scenario's ``gap``;
+* ``dsu_file``: a CSV with columns ``name, x, y, k_dsu, dsu_damping_ratio``; without one,
+  the six DSUs of ``defaults.DSUS``, each with a sixth of the scenario's ``k_dsu`` and its
+  ``dsu_damping_ratio``.
+
+With ``dofs = heave`` roll and pitch are locked: the heave database and fit of the paper,
+the legs' positions irrelevant, each leg its own switching surface. With
+``heave_roll_pitch`` the hydrodynamics come from a several-DOF database (``barge_3dof``
+for the shipped barge) and its fit by :func:`~floatover_fmu.hydro.identification.fit_radiation_matrix`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from floatover_fmu.errors import FloatoverError
+from floatover_fmu.models import rigid
+from floatover_fmu.models.defaults import DSUS, HYDRO, HYDRO_3DOF, LEGS, TABLE1
+from floatover_fmu.models.excitation import WaveExcitation
+from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
+
+LEG_COLUMNS = ("name", "x", "y", "gap", "k_lmu", "b_lmu")
+DSU_COLUMNS = ("name", "x", "y", "k_dsu", "dsu_damping_ratio")
+#: the bounds of each file column: (minimum or None, strict)
+_BOUNDS = {
+    "x": (None, False),
+    "y": (None, False),
+    "gap": (0.0, False),
+    "k_lmu": (0.0, False),
+    "b_lmu": (0.0, False),
+    "k_dsu": (0.0, True),
+    "dsu_damping_ratio": (0.0, False),
+}
+
+
+class LayoutError(FloatoverError, ValueError):
+    """A legs or DSU file, or the layout they make, is wrong (the message names the file,
+    row, column and value)."""
+
+
+def hydro_name(sc) -> str:
+    """The several-DOF database of a heave-roll-pitch scenario: ``barge_3dof`` for the
+    shipped barge (``hydro`` empty, ``barge`` or ``barge_3dof``), else ``hydro`` itself."""
+    hydro = (sc.get("hydro") if isinstance(sc, dict) else sc.hydro) or HYDRO
+    return HYDRO_3DOF if hydro in (HYDRO, HYDRO_3DOF) else hydro
+
+
+def read_table(path, columns, what):
+    """The rows of a legs or DSU file as dicts, checked: the header, a name per row (unique)
+    and finite numbers within bounds. LayoutError naming file, row and column."""
+    path = Path(path)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            lines = [r for r in csv.reader(f)]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LayoutError(f"{path}: cannot be read as a {what} file ({exc})") from None
+    lines = [r for r in lines if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    if not lines:
+        raise LayoutError(
+            f"{path}: empty; expected a {what} file with columns {', '.join(columns)}"
+        )
+    header = [c.strip() for c in lines[0]]
+    missing = [c for c in columns if c not in header]
+    unknown = [c for c in header if c not in columns]
+    if missing or unknown:
+        parts = []
+        if missing:
+            parts.append(f"missing column(s) {', '.join(missing)}")
+        if unknown:
+            parts.append(f"unknown column(s) {', '.join(unknown)}")
+        raise LayoutError(f"{path}: {'; '.join(parts)}; expected the columns {', '.join(columns)}")
+    if len(lines) < 2:
+        raise LayoutError(f"{path}: no {what} rows after the header")
+    rows, seen, problems = [], {}, []
+    for number, cells in enumerate(lines[1:], start=2):
+        if len(cells) != len(header):
+            problems.append(f"row {number}: {len(cells)} cells, expected {len(header)}")
+            continue
+        record = dict(zip(header, (c.strip() for c in cells), strict=True))
+        name = record["name"]
+        if not name:
+            problems.append(f"row {number}, column 'name': empty")
+        elif name in seen:
+            problems.append(f"row {number}, column 'name': {name!r} repeats row {seen[name]}")
+        seen.setdefault(name, number)
+        row = {"name": name}
+        for col in columns[1:]:
+            raw = record[col]
+            try:
+                value = float(raw)
+            except ValueError:
+                problems.append(f"row {number}, column {col!r}: {raw!r} is not a number")
+                continue
+            low, strict = _BOUNDS[col]
+            if not math.isfinite(value):
+                problems.append(f"row {number}, column {col!r}: {raw} must be finite")
+            elif low is not None and (value <= low if strict else value < low):
+                problems.append(
+                    f"row {number}, column {col!r}: {raw} must be {'>' if strict else '>='} {low:g}"
+                )
+            row[col] = value
+        rows.append(row)
+    if problems:
+        raise LayoutError(f"{path}: " + "; ".join(problems))
+    return rows
+
+
+def legs(sc) -> tuple:
+    """The scenario's LMUs (:class:`~floatover_fmu.models.rigid.Leg`)."""
+    if sc.legs_file is None:
+        scale = sc.k_lmu / TABLE1["k_lmu"] if TABLE1["k_lmu"] else 1.0
+        return tuple(
+            Leg(name, x, y, sc.gap, k * scale, sc.b_lmu / len(LEGS)) for name, x, y, _, k, _ in LEGS
+        )
+    return tuple(
+        Leg(r["name"], r["x"], r["y"], r["gap"], r["k_lmu"], r["b_lmu"])
+        for r in read_table(sc.legs_file, LEG_COLUMNS, "legs")
+    )
+
+
+def supports(sc) -> tuple:
+    """The scenario's DSUs (:class:`~floatover_fmu.models.rigid.Support`)."""
+    if sc.dsu_file is None:
+        return tuple(
+            Support(name, x, y, sc.k_dsu / len(DSUS), sc.dsu_damping_ratio)
+            for name, x, y, _, _ in DSUS
+        )
+    return tuple(
+        Support(r["name"], r["x"], r["y"], r["k_dsu"], r["dsu_damping_ratio"])
+        for r in read_table(sc.dsu_file, DSU_COLUMNS, "DSU")
+    )
+
+
+def _check_plan(sc, items, what, column):
+    half_l, half_w = sc.deck_length / 2, sc.deck_width / 2
+    for item in items:
+        if abs(item.x) > half_l or abs(item.y) > half_w:
+            source = getattr(sc, column) or "the default layout"
+            raise LayoutError(
+                f"{source}: {what} {item.name!r} at x={item.x:g}, y={item.y:g} m is outside the "
+                f"deck's plan (|x| <= deck_length/2 = {half_l:g} m, |y| <= deck_width/2 = "
+                f"{half_w:g} m)"
+            )
+
+
+def _check_supports(sc, items, dofs):
+    if sc.system != "two_body" or len(dofs) == 1:
+        return
+    rows = np.array([rigid.point_row(dofs, s.x, s.y) for s in items])
+    source = sc.dsu_file or "the default layout"
+    if len(items) < 3 or np.linalg.matrix_rank(rows, tol=1e-9 * np.abs(rows).max()) < 3:
+        raise LayoutError(
+            f"{source}: {len(items)} DSU(s){' on one line' if len(items) >= 3 else ''}; a deck "
+            "with roll and pitch needs at least 3 DSUs not on one line"
+        )
+
+
+def bodies(sc):
+    """``(barge, deck)`` mass bodies of a scenario."""
+    barge = MassBody(
+        float(sc.m_barge),
+        (sc.x_cog_barge, sc.y_cog_barge, sc.z_cog_barge),
+        sc.r_roll_barge,
+        sc.r_pitch_barge,
+    )
+    deck = MassBody(
+        float(sc.m_deck),
+        (sc.x_cog_deck, sc.y_cog_deck, sc.z_cog_deck),
+        sc.r_roll_deck,
+        sc.r_pitch_deck,
+    )
+    return barge, deck
+
+
+def _dofs(sc):
+    if sc.dofs not in DOF_SETS:
+        raise LayoutError(f"dofs={sc.dofs!r} is not one of {', '.join(DOF_SETS)}")
+    return DOF_SETS[sc.dofs]
+
+
+def hull(sc):
+    """``(Hull, database, fit, derived)``: heave alone from the heave database and its fit
+    (the paper's), heave-roll-pitch from a several-DOF database and its matrix fit, with
+    the viscous roll damping."""
+    from floatover_fmu.models.assembly import radiation
+
+    dofs = _dofs(sc)
+    if dofs == ("Heave",):
+        db, fit = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
+        a_inf = fit.report.A_inf if sc.added_mass_inf is None else float(sc.added_mass_inf)
+        k33 = db.hydrostatic_stiffness if sc.k_hydrostatic is None else float(sc.k_hydrostatic)
+        h = rigid.Hull(dofs, np.array([[a_inf]]), np.array([[k33]]), fit.model, np.zeros((1, 1)))
+        return (
+            h,
+            db,
+            fit,
+            {"added_mass_inf": a_inf, "k_hydrostatic": k33, "ssm_order": fit.report.order},
+        )
+    from floatover_fmu.hydro.cache import cached_matrix_fit
+
+    db, fit = cached_matrix_fit(hydro_name(sc), sc.ssm_order, sc.cutoff)
+    a_inf = db.added_mass_inf.copy()
+    buoyancy = db.hydrostatic_stiffness.copy()
+    if sc.added_mass_inf is not None:
+        a_inf[0, 0] = float(sc.added_mass_inf)
+    if sc.k_hydrostatic is not None:
+        buoyancy[0, 0] = float(sc.k_hydrostatic)
+    barge, deck = bodies(sc)
+    mass = barge.mass_matrix(dofs) + deck.mass_matrix(dofs)
+    restoring = buoyancy + barge.gravity_stiffness(dofs, db.g) + deck.gravity_stiffness(dofs, db.g)
+    r = dofs.index("Roll")
+    b44 = rigid.roll_damping(
+        sc.roll_damping_ratio,
+        restoring[r, r],
+        mass[r, r],
+        lambda w: float(np.interp(w, db.omega, db.added_mass[:, r, r])),
+    )
+    viscous = np.zeros((3, 3))
+    viscous[r, r] = b44
+    total = barge.mass + deck.mass
+    derived = {
+        "ssm_order": fit.report.order,
+        "radiation_fit_worst_error": fit.report.worst,
+        "roll_damping": b44,
+        "gm_roll": restoring[r, r] / (total * db.g),
+        "gm_pitch": restoring[2, 2] / (total * db.g),
+    }
+    for i, name in ((1, "roll"), (2, "pitch")):
+        w = rigid.natural_frequency(
+            restoring[i, i],
+            mass[i, i],
+            lambda w, i=i: float(np.interp(w, db.omega, db.added_mass[:, i, i])),
+            start=0.5,
+        )
+        derived[f"{name}_natural_period"] = None if w is None else 2 * np.pi / w
+    return rigid.Hull(dofs, a_inf, buoyancy, fit.model, viscous), db, fit, derived
+
+
+def excitation(sc, db, dofs, omega):
+    """``(excitation, realisation or None)``. A regular wave keeps the paper's convention for
+    heave (``|X3| H/2 sin(omega t + wave_phase)``), and roll and pitch their phases relative
+    to heave; an irregular sea is realised as in the heave path, each component with its
+    excitation at the scenario's heading."""
+    from floatover_fmu.models.assembly import sea_state, wave
+
+    if dofs == ("Heave",):
+        from floatover_fmu.models.assembly import headings
+
+        known = headings(db)
+        if not any(abs((sc.wave_heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
+            raise LayoutError(
+                f"wave_heading={sc.wave_heading:g} deg: {Path(db.source).name} holds the "
+                f"excitation at {', '.join(f'{h:g}' for h in known)} deg only"
+            )
+        if sc.irregular:
+            return sea_state(db, sc)
+        return (
+            wave(
+                db,
+                omega=omega,
+                wave_height=sc.wave_height,
+                wave_phase=sc.wave_phase,
+                force_amplitude=sc.force_amplitude,
+                components=sc.components,
+            ),
+            None,
+        )
+    db.heading_index(sc.wave_heading)  # a heading the database lacks: its own message
+    if sc.irregular:
+        from floatover_fmu.models.sea import realisation
+
+        real = realisation(sc, (float(db.omega[0]), float(db.omega[-1])))
+        x = db.excitation(real.omega, sc.wave_heading)
+        return WaveExcitation(real.omega, real.amplitude, real.phase, x), real
+    if sc.force_amplitude is not None or sc.components:
+        raise LayoutError(
+            "dofs=heave_roll_pitch takes a wave (wave_height, wave_period, wave_heading), "
+            "not force_amplitude or components"
+        )
+    x = db.excitation([omega], sc.wave_heading)
+    x = x * (1j * np.exp(-1j * np.angle(x[0, 0])))
+    return WaveExcitation([omega], [sc.wave_height / 2.0], [sc.wave_phase], x), None
+
+
+def build(sc):
+    """The positioned system of a scenario, its period [s] and derived quantities."""
+    period = sc.period
+    omega = 2 * np.pi / period
+    dofs = _dofs(sc)
+    if sc.system not in ("one_body", "two_body"):
+        raise LayoutError(
+            f"dofs, legs_file and dsu_file are for one_body and two_body, not {sc.system}"
+        )
+    the_legs = legs(sc)
+    _check_plan(sc, the_legs, "leg", "legs_file")
+    the_hull, db, _fit, derived = hull(sc)
+    exc, real = excitation(sc, db, dofs, omega)
+    derived.update(omega=omega, hydro=db.source, force_amplitude=exc.nominal_force())
+    if real is not None:
+        derived.update(
+            realisation=real,
+            lost_energy_fraction=real.lost_energy_fraction,
+            n_components=exc.n_components,
+            hs=real.hs,
+        )
+    g = db.g
+    if sc.system == "one_body":
+        if dofs == ("Heave",):
+            body = [MassBody(sc.body_mass)]
+        else:
+            body = list(bodies(sc))
+        system = rigid.one_body(the_hull, body, the_legs, exc, g=g)
+    else:
+        the_supports = supports(sc)
+        _check_plan(sc, the_supports, "DSU", "dsu_file")
+        _check_supports(sc, the_supports, dofs)
+        barge, deck = bodies(sc)
+        if dofs == ("Heave",):
+            barge, deck = MassBody(barge.mass), MassBody(deck.mass)
+        system = rigid.two_body(
+            the_hull,
+            barge,
+            deck,
+            the_supports,
+            the_legs,
+            exc,
+            k_mooring=sc.k_mooring or 0.0,
+            c_mooring=sc.c_mooring or 0.0,
+            g=g,
+        )
+    return system, period, derived
+
+
+def record(system, traj, t_end, real=None):
+    """``(series, events, tables)`` of a positioned run: the states, each leg's force and
+    penetration (``lmu_force_<name>``, ``penetration_<name>``), each DSU's force
+    (``dsu_force_<name>``), the totals ``lmu_force`` and ``dsu_force``, and the events with
+    their leg and exact peaks; ``tables`` lists the legs and DSUs with their positions."""
+    lay = system.layout
+    x = traj.x
+    data = {name: x[:, i] for i, name in enumerate(system.names)}
+    series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
+    if real is not None:
+        series["eta"] = real.elevation(traj.t)
+    n = len(lay.dofs)
+    series["z_impact"] = x[:, lay.impact]
+    series["v_impact"] = x[:, lay.impact + n]
+    mode = traj.mode.astype(np.int64)
+    series["contact"] = mode != 0
+    total = np.zeros(len(traj.t))
+    for i, leg in enumerate(lay.legs):
+        w, rate = lay.leg_motion(x, i)
+        closed = (mode >> i & 1).astype(bool)
+        force = np.where(closed, -leg.k_lmu * (w + leg.gap) - leg.b_lmu * rate, 0.0)
+        series[f"lmu_force_{leg.name}"] = force
+        series[f"penetration_{leg.name}"] = np.where(closed, -(w + leg.gap), 0.0)
+        total += force
+    series["lmu_force"] = total
+    closed_any = mode != 0
+    series["penetration"] = np.where(
+        closed_any, series[[f"penetration_{leg.name}" for leg in lay.legs]].max(axis=1), 0.0
+    )
+    if lay.deck is not None:
+        forces = lay.dsu_forces(x)
+        for j, s in enumerate(lay.supports):
+            series[f"dsu_force_{s.name}"] = forces[:, j]
+        series["dsu_force"] = forces.sum(axis=1)
+    ev = traj.events
+    rows, offsets = zip(*(lay.leg_rows(system.n, i) for i in range(len(lay.legs))), strict=True)
+    peaks = system.contact_peaks(traj, rows, offsets, t_end)
+    leg_w = [lay.leg_motion(e.state, e.contact) for e in ev]
+    events = pd.DataFrame(
+        {
+            "t": [e.t for e in ev],
+            "kind": ["penetration" if e.direction > 0 else "separation" for e in ev],
+            "z": [w for w, _ in leg_w],
+            "v": [r for _, r in leg_w],
+            "leg": [lay.legs[e.contact].name for e in ev],
+            "peak_force": peaks[:, 0] if len(ev) else [],
+            "peak_penetration": peaks[:, 1] if len(ev) else [],
+        }
+    )
+    tables = {
+        "legs": [
+            {
+                "name": leg.name,
+                "x": leg.x,
+                "y": leg.y,
+                "gap": leg.gap,
+                "k_lmu": leg.k_lmu,
+                "b_lmu": leg.b_lmu,
+            }
+            for leg in lay.legs
+        ],
+        "dsus": [
+            {
+                "name": s.name,
+                "x": s.x,
+                "y": s.y,
+                "k_dsu": s.k_dsu,
+                "dsu_damping_ratio": s.damping_ratio,
+            }
+            for s in lay.supports
+        ],
+        "dofs": list(lay.dofs),
+    }
+    return series, events, tables

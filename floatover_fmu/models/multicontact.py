@@ -1,0 +1,254 @@
+"""Exact solver for linear systems with several contacts, each on its own switching surface.
+
+A system with N unilateral contacts (the LMUs on the jacket legs) has a contact mode for
+every set of active contacts: the mode is a bit mask, bit i set while contact i is
+closed. Each mode is linear and time-invariant, ``X' = M_S X`` in the state augmented
+by the wave's forcing states (:func:`~floatover_fmu.models.piecewise.augment`), so its
+transition over a step is ``expm(M_S h)``, exact. Contact i starts and ends where its
+gap ``g_i(X) = L_i . X`` changes sign (closed while ``g_i < 0``).
+
+A step is accepted when every gap keeps its sign at the quarter probes ``h/4 .. h``
+(one product of the mode's stacked transition and probe rows). Otherwise the first
+quarter where a gap leaves is bracketed, the crossing of every gap leaving there is
+refined on the modal form (as in :class:`~floatover_fmu.models.piecewise.PiecewiseLinearSystem`),
+and the earliest is taken. Gaps whose crossings lie within the time tolerance of it
+switch together (two legs touching at once: a layout symmetric about the centreline in
+head seas does so exactly), at the latest of those crossings, so that every switched gap
+starts its new mode on the new side. Modes are built when first entered: at most
+2**N, usually far fewer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm, matrix_balance
+
+from floatover_fmu.models.piecewise import (
+    _QUARTERS,
+    Event,
+    PiecewiseLinearSystem,
+    SolverError,
+    _find_root_of,
+)
+
+
+class _ContactMode:
+    """One contact set: transition, probe rows of every gap (signed to be >= 0 inside the
+    mode) and the modal form (the attributes :meth:`PiecewiseLinearSystem.maxima` reads)."""
+
+    def __init__(self, m, gap_rows, h, mask):
+        self.m = m
+        self.n = m.shape[0]
+        n_gaps = gap_rows.shape[0]
+        self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
+        self.phi_h = expm(m * h)
+        signed = self.signs[:, None] * gap_rows
+        probes = [signed @ expm(m * tau) for tau in h * _QUARTERS]  # 4 x (N, n)
+        # rows: the next state, then the N gaps at h/4, then at h/2, ...
+        self.step = np.vstack([self.phi_h, *probes])
+        # the eigenvectors of the diagonally balanced generator (states of very different
+        # units: metres, radians, radiation states), mapped back: their conditioning is the
+        # one that bounds the modal form's round-off
+        balanced, (scale, _) = matrix_balance(m, permute=False, separate=True)
+        lam, vec_b = np.linalg.eig(balanced)
+        self.modal = np.linalg.cond(vec_b) < 1e6
+        self.h = h
+        if self.modal:
+            vec = scale[:, None] * vec_b
+            vinv = np.linalg.inv(vec_b) / scale[None, :]
+            self.lam, self.vec, self.vinv = lam, vec, vinv
+            self.left = gap_rows @ vec  # (N, n_modes)
+            self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
+            upper, lower = lam[lam.imag > 0], lam[lam.imag < 0]
+            if np.array_equal(np.sort_complex(upper), np.sort_complex(lower.conj())):
+                self.half = np.flatnonzero(lam.imag >= 0)
+                self.weight = np.where(lam[self.half].imag > 0, 2.0, 1.0)
+            else:
+                self.half, self.weight = np.arange(lam.size), np.ones(lam.size)
+
+    def propagate(self, x0, tau):
+        if self.modal:
+            return (self.vec @ (np.exp(self.lam * tau) * (self.vinv @ x0))).real
+        return expm(self.m * tau) @ x0
+
+
+class _Modes(dict):
+    """The modes by contact mask, each built on first use."""
+
+    def __init__(self, system, h):
+        super().__init__()
+        self.system, self.h = system, h
+
+    def __missing__(self, mask):
+        mode = _ContactMode(self.system.generator(mask), self.system.gap_rows, self.h, mask)
+        self[mask] = mode
+        return mode
+
+
+class MultiContactSystem(PiecewiseLinearSystem):
+    """A linear system with N contacts under wave forcing, solved exactly.
+
+    Parameters
+    ----------
+    generator : callable
+        ``generator(mask)`` -> the augmented (n+k, n+k) generator of the contact set
+        ``mask`` (bit i: contact i closed).
+    gap_rows : (N, n+k) ndarray
+        ``g_i(X) = gap_rows[i] . X``; contact i is closed while ``g_i < 0``.
+    excitation : WaveExcitation
+    names : list of str
+        The n physical states.
+    contact_names : list of str
+        The N contacts.
+    """
+
+    mode_dtype = np.int32
+
+    def __init__(self, generator, gap_rows, excitation, names, contact_names):
+        self.generator = generator
+        self.gap_rows = np.atleast_2d(np.asarray(gap_rows, float))
+        self.excitation = excitation
+        self.n = self.gap_rows.shape[1] - excitation.n_states
+        self.names = list(names)
+        self.contact_names = list(contact_names)
+        if len(self.contact_names) != self.gap_rows.shape[0]:
+            raise ValueError("one contact name per gap row")
+        if self.gap_rows.shape[0] > 30:
+            raise SolverError(f"{self.gap_rows.shape[0]} contacts: at most 30 are supported")
+        self._modes, self._h = _Modes(self, None), None
+        free = generator(0)
+        self.generators = (free,)  # the free mode, for physical(0) and transfer functions
+
+    @property
+    def n_contacts(self) -> int:
+        return self.gap_rows.shape[0]
+
+    def physical(self, mode) -> np.ndarray:
+        return self.generator(int(mode))[: self.n, : self.n]
+
+    def all_closed(self) -> int:
+        """The mask of every contact closed (for the fastest dynamics)."""
+        return (1 << self.n_contacts) - 1
+
+    def mode_of(self, state):
+        g = self.gap_rows @ state
+        rate = self.gap_rows @ (self.generator(0) @ state)
+        mask = 0
+        for i, (gi, ri) in enumerate(zip(g, rate, strict=True)):
+            if gi < 0 or (gi == 0 and ri < 0):
+                mask |= 1 << i
+        return mask
+
+    def _prepare(self, h):
+        if self._h != h:
+            self._modes = _Modes(self, h)
+            self._h = h
+
+    def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events):
+        elapsed = 0.0
+        modes, n, exp, outer = self._modes, self.n, np.exp, np.multiply.outer
+        count = 0
+        while count < max_events:
+            remaining = h - elapsed
+            m = modes[mode]
+            if remaining <= time_tol:
+                return m.propagate(state, remaining), mode
+            if not m.modal:
+                raise SolverError("the exact solver needs a diagonalizable generator")
+            w = m.vinv @ state
+            coef = m.left * w  # (N, n_modes)
+            if elapsed == 0.0 and remaining == m.h:
+                quarters = m.quarter_exp
+            else:
+                quarters = exp(outer(remaining * _QUARTERS, m.lam))
+            values = (coef @ quarters.T).real * m.signs[:, None]  # (N, 4)
+            out = values < 0
+            if not out.any():
+                return (m.vec @ (quarters[3] * w)).real, mode
+            q = int(np.flatnonzero(out.any(axis=0))[0])
+            hi = float(remaining * _QUARTERS[q])
+            lo = float(remaining * _QUARTERS[q - 1]) if q > 0 else 0.0
+            lam = m.lam
+            roots = {}
+            for i in np.flatnonzero(out[:, q]).tolist():
+                ci, si = coef[i], float(m.signs[i])
+
+                def g(x, ci=ci, si=si, lam=lam):
+                    e = ci * exp(lam * x)
+                    return float(e.sum().real) * si, float((e @ lam).real) * si
+
+                f_lo = float(values[i, q - 1]) if q > 0 else abs(float(ci.sum().real))
+                roots[i] = _find_root_of(g, lo, f_lo, hi, float(values[i, q]), time_tol)
+            first = min(roots.values())
+            switched = sorted(i for i, tau in roots.items() if tau <= first + time_tol)
+            tau = max(roots[i] for i in switched)
+            state = (m.vec @ (exp(lam * tau) * w)).real
+            elapsed += tau
+            for i in switched:
+                mode ^= 1 << i
+            if events is not None:
+                t_event = t_start + elapsed
+                for i in switched:
+                    closed = mode >> i & 1
+                    events.append(
+                        Event(
+                            t=t_event,
+                            direction=+1 if closed else -1,
+                            state=state[:n].copy(),
+                            contact=i,
+                            mode=mode,
+                        )
+                    )
+            count += len(switched)
+        raise SolverError(
+            f"more than {max_events} contact events in one step at "
+            f"t = {t_start:.6g} s; reduce the step"
+        )
+
+    def contact_peaks(self, traj, rows, offsets, t_end):
+        """Exact peaks of each contact's linear functions over each of its closures.
+
+        ``rows[i]`` (R, n) and ``offsets[i]`` (R,) are contact i's functions (its force and
+        penetration); the result has one (R,) array per event, the maxima over the closure
+        that event opens (NaN for openings). A closure spans the segments between all
+        events until its own opening; each segment is one mode, solved exactly.
+        """
+        events = traj.events
+        n_rows = np.asarray(rows[0]).shape[0]
+        peaks = np.full((len(events), n_rows), np.nan)
+        if not events:
+            return peaks
+        # segments: from each distinct event time to the next (or t_end), in the mode after
+        times = [e.t for e in events]
+        seg_start = [
+            k for k in range(len(events)) if k + 1 == len(events) or times[k + 1] != times[k]
+        ]
+        seg_t = np.array([times[k] for k in seg_start])
+        seg_end = np.r_[seg_t[1:], t_end]
+        seg_mode = np.array([events[k].mode for k in seg_start])
+        seg_state = np.array([events[k].state for k in seg_start])
+        all_rows = np.vstack([np.asarray(r, float) for r in rows])  # (N R, n)
+        seg_max = np.full((len(seg_start), all_rows.shape[0]), -np.inf)
+        for mask in np.unique(seg_mode).tolist():
+            sel = np.flatnonzero((seg_mode == mask) & (seg_end > seg_t))
+            if mask == 0 or not sel.size:
+                continue
+            active = [i for i in range(self.n_contacts) if mask >> i & 1]
+            cols = np.concatenate([np.arange(i * n_rows, (i + 1) * n_rows) for i in active])
+            seg_max[np.ix_(sel, cols)] = self.maxima(
+                seg_state[sel], seg_t[sel], seg_end[sel] - seg_t[sel], mask, all_rows[cols]
+            )
+        seg_of_time = {t: s for s, t in enumerate(seg_t.tolist())}
+        for k, e in enumerate(events):
+            if e.direction < 0:
+                continue
+            s0 = seg_of_time[e.t]
+            s1 = len(seg_t)
+            for later in range(k + 1, len(events)):
+                if events[later].contact == e.contact and events[later].direction < 0:
+                    s1 = seg_of_time[events[later].t]
+                    break
+            cols = np.arange(e.contact * n_rows, (e.contact + 1) * n_rows)
+            if s1 > s0:
+                peaks[k] = seg_max[s0:s1][:, cols].max(axis=0) + np.asarray(offsets[e.contact])
+        return peaks

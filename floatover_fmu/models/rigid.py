@@ -1,0 +1,362 @@
+"""Rigid bodies in heave, roll and pitch, with LMUs and DSUs at their positions.
+
+Axes: the origin is the hydro database's, on the waterline midships; x to the bow, y to
+port, z up. Roll phi is about x and pitch theta about y, right-handed, small angles,
+about the origin. A point (x, y) of a body moves vertically by
+
+    w = z + y phi - x theta = J(x, y) . q,   J = [1, y, -x] over (heave, roll, pitch),
+
+so a vertical force f there is the generalised force J^T f. Every LMU and DSU is a
+linear law on w and its rate, so the systems stay piecewise linear: the contact mode is
+the set of closed LMUs (:class:`~floatover_fmu.models.multicontact.MultiContactSystem`).
+
+Surge, sway and yaw are not modelled: no horizontal force acts on a body, so its centre
+of gravity does not move horizontally, and a body's rotational inertia is its own about
+its centre of gravity plus the vertical-lever terms of that centre's offset in plan
+(``I_xx + m y_G^2``, ``I_yy + m x_G^2``, ``-m x_G y_G``). Gravity adds ``-m g z_G`` to
+the roll and pitch restoring of each body (the buoyancy and waterplane terms are the
+database's). A subset of the DOFs (``heave`` alone) drops the others' rows and columns:
+the locked DOFs.
+
+* :class:`MassBody`: mass, centre of gravity and radii of gyration;
+* :class:`Leg`: an LMU on a jacket leg, eq. (11) at (x, y); :class:`Support`: a DSU,
+  eq. (16) at (x, y), with the damping of eq. (14) shared by stiffness;
+* :class:`Hull`: the hydrodynamics (A(inf), buoyancy restoring, the radiation model of
+  several inputs and outputs, the viscous roll damping);
+* :func:`one_body` and :func:`two_body`: the systems.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from floatover_fmu.models.excitation import WaveExcitation
+from floatover_fmu.models.multicontact import MultiContactSystem
+from floatover_fmu.models.systems import ParameterError, check_value
+from floatover_fmu.statespace import StateSpace
+
+#: scenario ``dofs`` values and the DOFs they keep
+DOF_SETS = {"heave": ("Heave",), "heave_roll_pitch": ("Heave", "Roll", "Pitch")}
+_POSITION = {"Heave": "z", "Roll": "phi", "Pitch": "theta"}
+_RATE = {"Heave": "v", "Roll": "phi_rate", "Pitch": "theta_rate"}
+
+
+def point_row(dofs, x, y) -> np.ndarray:
+    """J(x, y): the vertical motion of the point (x, y) per unit of each DOF."""
+    value = {"Heave": 1.0, "Roll": float(y), "Pitch": -float(x)}
+    return np.array([value[d] for d in dofs])
+
+
+def state_names(dofs, suffix="") -> list:
+    return [_POSITION[d] + suffix for d in dofs] + [_RATE[d] + suffix for d in dofs]
+
+
+@dataclass(frozen=True)
+class MassBody:
+    """A rigid mass: ``mass`` [kg], centre of gravity ``cog`` (x, y, z) [m] and radii of
+    gyration about it, ``r_roll`` (about x) and ``r_pitch`` (about y) [m]."""
+
+    mass: float
+    cog: tuple = (0.0, 0.0, 0.0)
+    r_roll: float = 0.0
+    r_pitch: float = 0.0
+
+    def __post_init__(self):
+        check_value("mass", self.mass, positive=True)
+        for name, value in zip(("x_cog", "y_cog", "z_cog"), self.cog, strict=True):
+            check_value(name, value)
+        check_value("r_roll", self.r_roll, nonnegative=True)
+        check_value("r_pitch", self.r_pitch, nonnegative=True)
+
+    def mass_matrix(self, dofs) -> np.ndarray:
+        m, (x, y, _) = self.mass, self.cog
+        full = np.array(
+            [
+                [m, m * y, -m * x],
+                [m * y, m * (self.r_roll**2 + y * y), -m * x * y],
+                [-m * x, -m * x * y, m * (self.r_pitch**2 + x * x)],
+            ]
+        )
+        return _select(full, dofs)
+
+    def gravity_stiffness(self, dofs, g) -> np.ndarray:
+        """``-m g z_G`` on roll and pitch: the weight's moment when the body rotates."""
+        w = -self.mass * g * self.cog[2]
+        return _select(np.diag([0.0, w, w]), dofs)
+
+
+def _select(full, dofs):
+    idx = [("Heave", "Roll", "Pitch").index(d) for d in dofs]
+    return full[np.ix_(idx, idx)]
+
+
+@dataclass(frozen=True)
+class Leg:
+    """An LMU at (x, y) [m] on a jacket leg: closed while ``w + gap < 0``, then the force
+    on the body is ``-k (w + gap) - b w'`` (eq. 11 at the leg)."""
+
+    name: str
+    x: float
+    y: float
+    gap: float
+    k_lmu: float
+    b_lmu: float = 0.0
+
+    def __post_init__(self):
+        for name in ("x", "y"):
+            check_value(f"{self.name}.{name}", getattr(self, name))
+        check_value(f"{self.name}.gap", self.gap, nonnegative=True)
+        check_value(f"{self.name}.k_lmu", self.k_lmu, nonnegative=True)
+        check_value(f"{self.name}.b_lmu", self.b_lmu, nonnegative=True)
+
+
+@dataclass(frozen=True)
+class Support:
+    """A DSU at (x, y) [m]: the force on the deck ``-k (w_D - w_B) - b (w_D' - w_B')``, with
+    ``b = 2 mu k sqrt(M_D / K)`` (K the DSUs' total stiffness): eq. (14) shared among the
+    DSUs by stiffness, so that the DSUs together give eq. (14)'s damping in heave."""
+
+    name: str
+    x: float
+    y: float
+    k_dsu: float
+    damping_ratio: float
+
+    def __post_init__(self):
+        for name in ("x", "y"):
+            check_value(f"{self.name}.{name}", getattr(self, name))
+        check_value(f"{self.name}.k_dsu", self.k_dsu, positive=True)
+        check_value(f"{self.name}.dsu_damping_ratio", self.damping_ratio, nonnegative=True)
+
+
+def support_damping(supports, deck_mass) -> np.ndarray:
+    """Each DSU's damping [N s/m]."""
+    total = sum(s.k_dsu for s in supports)
+    return np.array([2 * s.damping_ratio * s.k_dsu * np.sqrt(deck_mass / total) for s in supports])
+
+
+@dataclass(frozen=True)
+class Hull:
+    """The floating hull's hydrodynamics in ``dofs``: A(inf), the buoyancy and waterplane
+    restoring (gravity excluded), the radiation model (velocities in, convolution forces
+    out) and a linear viscous damping matrix."""
+
+    dofs: tuple
+    added_mass_inf: np.ndarray
+    buoyancy: np.ndarray
+    radiation: StateSpace
+    viscous: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.dofs)
+
+
+def natural_frequency(stiffness, inertia, added_mass_at, *, start):
+    """omega with ``stiffness = omega^2 (inertia + A(omega))`` [rad/s] (fixed point from
+    ``start``); None when the restoring is not positive."""
+    if stiffness <= 0:
+        return None
+    w = start
+    for _ in range(100):
+        new = np.sqrt(stiffness / (inertia + added_mass_at(w)))
+        if abs(new - w) < 1e-12 * new:
+            return float(new)
+        w = new
+    return float(w)
+
+
+def roll_damping(ratio, stiffness, inertia, added_mass_at) -> float:
+    """``2 zeta omega_n (I44 + A44(omega_n))`` [N m s/rad], omega_n the roll natural
+    frequency (0 when roll has no positive restoring)."""
+    w = natural_frequency(
+        stiffness, inertia, added_mass_at, start=np.sqrt(max(stiffness, 0) / inertia)
+    )
+    return 0.0 if w is None else float(2 * ratio * w * (inertia + added_mass_at(w)))
+
+
+def _excitation_columns(excitation: WaveExcitation, inv_mass, n_dofs):
+    """(n_dofs, k) rows of the generalised accelerations from the forcing states."""
+    coef = np.array([excitation.coefficients(d) for d in range(n_dofs)])  # (n_dofs, k)
+    return inv_mass @ coef
+
+
+def _contact_terms(legs, mask, dofs):
+    n = len(dofs)
+    k_s, b_s, f_s = np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
+    for i, leg in enumerate(legs):
+        if mask >> i & 1:
+            j = point_row(dofs, leg.x, leg.y)
+            k_s += leg.k_lmu * np.outer(j, j)
+            b_s += leg.b_lmu * np.outer(j, j)
+            f_s -= leg.k_lmu * leg.gap * j
+    return k_s, b_s, f_s
+
+
+def _check_excitation(excitation, n):
+    if excitation.X.shape[1] != n:
+        raise ParameterError(
+            f"the wave excitation has {excitation.X.shape[1]} DOF(s); the system has {n}"
+        )
+
+
+def one_body(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81):
+    """Barge and deck (``bodies``, one MassBody or several) as one rigid body in the hull's
+    DOFs, with an LMU per leg.
+
+    State ``[q, q', xi]``; leg i is closed while ``J_i q + gap_i < 0``."""
+    dofs, n, rad = hull.dofs, hull.n, hull.radiation
+    _check_excitation(excitation, n)
+    bodies = [bodies] if isinstance(bodies, MassBody) else list(bodies)
+    r, k = rad.order, excitation.n_states
+    size = 2 * n + r
+    inertia = sum(b.mass_matrix(dofs) for b in bodies) + hull.added_mass_inf
+    inv = np.linalg.inv(inertia)
+    stiffness = hull.buoyancy + sum(b.gravity_stiffness(dofs, g) for b in bodies)
+    forcing = _excitation_columns(excitation, inv, n)
+    q, qd, xi = slice(0, n), slice(n, 2 * n), slice(2 * n, size)
+
+    @functools.cache
+    def generator(mask):
+        k_s, b_s, f_s = _contact_terms(legs, mask, dofs)
+        m = np.zeros((size + k, size + k))
+        m[q, qd] = np.eye(n)
+        m[qd, q] = -inv @ (stiffness + k_s)
+        m[qd, qd] = -inv @ (rad.D + hull.viscous + b_s)
+        m[qd, xi] = -inv @ rad.C
+        m[xi, qd] = rad.B
+        m[xi, xi] = rad.A
+        m[qd, size:] = forcing
+        m[qd, -1] += inv @ f_s
+        m[size:, size:] = excitation.generator()
+        m.setflags(write=False)
+        return m
+
+    gaps = np.zeros((len(legs), size + k))
+    for i, leg in enumerate(legs):
+        gaps[i, q] = point_row(dofs, leg.x, leg.y)
+        gaps[i, -1] = leg.gap
+    names = state_names(dofs) + [f"xi{i}" for i in range(r)]
+    system = MultiContactSystem(generator, gaps, excitation, names, [leg.name for leg in legs])
+    system.layout = Layout(dofs, tuple(legs), (), impact=0, deck=None)
+    system.e_force = np.r_[np.zeros(n), inv[:, 0], np.zeros(r)]
+    return system
+
+
+def two_body(
+    hull: Hull,
+    barge: MassBody,
+    deck: MassBody,
+    supports,
+    legs,
+    excitation: WaveExcitation,
+    *,
+    k_mooring=0.0,
+    c_mooring=0.0,
+    g=9.81,
+):
+    """The deck as a second rigid body on the DSUs, the LMUs on the deck.
+
+    State ``[q, q', xi, q_D, q_D']``; leg i is closed while ``J_i q_D + gap_i < 0``."""
+    dofs, n, rad = hull.dofs, hull.n, hull.radiation
+    _check_excitation(excitation, n)
+    if not supports:
+        raise ParameterError("the two-body system needs at least one DSU")
+    r, k = rad.order, excitation.n_states
+    nb = 2 * n + r
+    size = nb + 2 * n
+    inertia_b = barge.mass_matrix(dofs) + hull.added_mass_inf
+    inv_b = np.linalg.inv(inertia_b)
+    inv_d = np.linalg.inv(deck.mass_matrix(dofs))
+    k_b = hull.buoyancy + barge.gravity_stiffness(dofs, g)
+    k_b[0, 0] += k_mooring
+    c_b = hull.viscous.copy()
+    c_b[0, 0] += c_mooring
+    k_d = deck.gravity_stiffness(dofs, g)
+    b_j = support_damping(supports, deck.mass)
+    k_dsu, b_dsu = np.zeros((n, n)), np.zeros((n, n))
+    for s, b in zip(supports, b_j, strict=True):
+        j = point_row(dofs, s.x, s.y)
+        k_dsu += s.k_dsu * np.outer(j, j)
+        b_dsu += b * np.outer(j, j)
+    forcing = _excitation_columns(excitation, inv_b, n)
+    q, qd, xi = slice(0, n), slice(n, 2 * n), slice(2 * n, nb)
+    qD, qdD = slice(nb, nb + n), slice(nb + n, size)
+
+    @functools.cache
+    def generator(mask):
+        k_s, b_s, f_s = _contact_terms(legs, mask, dofs)
+        m = np.zeros((size + k, size + k))
+        m[q, qd] = np.eye(n)
+        m[qd, q] = -inv_b @ (k_b + k_dsu)
+        m[qd, qd] = -inv_b @ (rad.D + c_b + b_dsu)
+        m[qd, xi] = -inv_b @ rad.C
+        m[qd, qD] = inv_b @ k_dsu
+        m[qd, qdD] = inv_b @ b_dsu
+        m[xi, qd] = rad.B
+        m[xi, xi] = rad.A
+        m[qD, qdD] = np.eye(n)
+        m[qdD, qD] = -inv_d @ (k_d + k_dsu + k_s)
+        m[qdD, qdD] = -inv_d @ (b_dsu + b_s)
+        m[qdD, q] = inv_d @ k_dsu
+        m[qdD, qd] = inv_d @ b_dsu
+        m[qd, size:] = forcing
+        m[qdD, -1] += inv_d @ f_s
+        m[size:, size:] = excitation.generator()
+        m.setflags(write=False)
+        return m
+
+    gaps = np.zeros((len(legs), size + k))
+    for i, leg in enumerate(legs):
+        gaps[i, qD] = point_row(dofs, leg.x, leg.y)
+        gaps[i, -1] = leg.gap
+    names = state_names(dofs) + [f"xi{i}" for i in range(r)] + state_names(dofs, "_deck")
+    system = MultiContactSystem(generator, gaps, excitation, names, [leg.name for leg in legs])
+    system.layout = Layout(dofs, tuple(legs), tuple(supports), impact=nb, deck=(nb, b_j))
+    system.e_force = np.r_[np.zeros(n), inv_b[:, 0], np.zeros(r + 2 * n)]
+    return system
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where a system's legs and DSUs act: ``impact`` is the index of the first position
+    of the body the LMUs act on; ``deck`` is ``(index of q_D, DSU dampings)`` or None."""
+
+    dofs: tuple
+    legs: tuple
+    supports: tuple
+    impact: int
+    deck: tuple | None
+
+    def leg_motion(self, x, i):
+        """Vertical position and rate of leg i's point [m, m/s] from states ``x`` (..., n)."""
+        n = len(self.dofs)
+        j = point_row(self.dofs, self.legs[i].x, self.legs[i].y)
+        return x[..., self.impact : self.impact + n] @ j, x[
+            ..., self.impact + n : self.impact + 2 * n
+        ] @ j
+
+    def leg_rows(self, n_states, i):
+        """Leg i's force and penetration as ``row . x + offset`` over the physical state."""
+        n, leg = len(self.dofs), self.legs[i]
+        j = point_row(self.dofs, leg.x, leg.y)
+        force, depth = np.zeros(n_states), np.zeros(n_states)
+        depth[self.impact : self.impact + n] = -j
+        force[self.impact : self.impact + n] = -leg.k_lmu * j
+        force[self.impact + n : self.impact + 2 * n] = -leg.b_lmu * j
+        return np.vstack([force, depth]), np.array([-leg.k_lmu * leg.gap, -leg.gap])
+
+    def dsu_forces(self, x):
+        """Each DSU's force on the barge [N] (upwards positive: eq. 16's sign), (..., M)."""
+        n = len(self.dofs)
+        nb, b_j = self.deck
+        out = []
+        for s, b in zip(self.supports, b_j, strict=True):
+            j = point_row(self.dofs, s.x, s.y)
+            rel = (x[..., nb : nb + n] - x[..., :n]) @ j
+            rel_rate = (x[..., nb + n : nb + 2 * n] - x[..., n : 2 * n]) @ j
+            out.append(s.k_dsu * rel + b * rel_rate)
+        return np.stack(out, axis=-1)
