@@ -34,7 +34,9 @@ RESULT_COLUMNS = [
     "period_m",
     "impacts_n",
     "max_lmu_force",
+    "max_lmu_leg",
     "max_dsu_force",
+    "max_dsu_name",
     "max_penetration",
     "max_impact_velocity",
     "impact_count",
@@ -111,6 +113,7 @@ def run_one(
         result["warnings"] = sorted({str(w.message) for w in caught})
         write_recording(out / "runs" / f"{sid}.nc", rec, row, mode)
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
+        result.update({k: summary[k] for k in ("lmu", "dsu") if k in summary})  # per leg
     except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash
         result.update(status="failed", error=" ".join(f"{type(exc).__name__}: {exc}".split()))
     result["wall_time_s"] = round(time.perf_counter() - t0, 3)

@@ -49,6 +49,8 @@ def _panel_axes():
 def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Path:
     """Time history, impact map, Poincare map and mating force (the rows of Fig. 11); for
     an irregular sea, :func:`plot_irregular`."""
+    if "lmu" in summary:
+        plot_legs(recording, summary, out_dir)
     if summary.get("motion") == "irregular":
         return plot_irregular(recording, summary, out_dir)
     s, period = recording.series, recording.period
@@ -81,6 +83,72 @@ def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Pa
         a.legend(fontsize=8, loc="upper right", ncols=2)
     ax[0, 1].set_xlim(0, period)
     return save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
+
+
+def plot_legs(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Path:
+    """``<id>_legs.png``: each LMU's force over the last periods (or 300 s of an irregular
+    sea) and a plan view of the deck with each leg's peak load and each DSU's."""
+    plt = _plt()
+    s, period = recording.series, recording.period
+    span = (
+        300.0
+        if summary.get("motion") == "irregular"
+        else periods_shown * period * (summary.get("period_m") or 1)
+    )
+    shown = s[s.index >= s.index[-1] - span]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(13, 5.2), gridspec_kw={"width_ratios": [1.5, 1]})
+    for leg in summary["lmu"]:
+        a.plot(shown.index, shown[f"lmu_force_{leg['name']}"] / 1e6, lw=1, label=leg["name"])
+    a.set(xlabel="t [s]", ylabel="LMU force [MN]", title="force on each LMU")
+    a.legend(fontsize=8, loc="upper right", ncols=min(4, len(summary["lmu"])))
+    sc = recording.meta.get("scenario", {})
+    length, width = sc.get("deck_length", 80.0), sc.get("deck_width", 70.0)
+    b.add_patch(
+        plt.Rectangle((-length / 2, -width / 2), length, width, fill=False, color="0.4", lw=1)
+    )
+    peak = max([leg["max_force"] for leg in summary["lmu"]] + [1.0])
+    for leg in summary["lmu"]:
+        size = 40 + 400 * leg["max_force"] / peak
+        b.scatter(leg["x"], leg["y"], s=size, color="C3", alpha=0.7, zorder=3)
+        b.annotate(
+            f"{leg['name']}\n{leg['max_force'] / 1e6:.3g} MN",
+            (leg["x"], leg["y"]),
+            textcoords="offset points",
+            xytext=(8, 8),
+            fontsize=8,
+        )
+    for dsu in summary.get("dsu", []):
+        b.scatter(dsu["x"], dsu["y"], marker="s", s=30, color="C0", zorder=3)
+        b.annotate(
+            f"{dsu['name']} {dsu['max_force'] / 1e6:.3g}",
+            (dsu["x"], dsu["y"]),
+            textcoords="offset points",
+            xytext=(5, -11),
+            fontsize=7,
+            color="C0",
+        )
+    heading = float(sc.get("wave_heading", 180.0))
+    ux, uy = np.cos(np.radians(heading)), np.sin(np.radians(heading))
+    b.annotate(
+        "",
+        xy=(0.5 * length * ux * 0.35, 0.5 * length * uy * 0.35),
+        xytext=(-0.5 * length * ux * 0.35, -0.5 * length * uy * 0.35),
+        arrowprops={"arrowstyle": "->", "color": "C2", "lw": 2},
+    )
+    b.text(0, -width / 2 - 6, f"waves travel at {heading:g} deg (arrow)", ha="center", fontsize=8)
+    b.set(
+        xlabel="x [m] (to the bow)",
+        ylabel="y [m] (to port)",
+        title="peak LMU load (red), peak DSU force [MN] (blue)",
+        aspect="equal",
+    )
+    b.set_xlim(-length / 2 - 15, length / 2 + 15)
+    b.set_ylim(-width / 2 - 12, width / 2 + 12)
+    fig.suptitle(f"{summary['scenario_id']}: {summary['motion']}, legs and DSUs")
+    fig.tight_layout()
+    path = save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}_legs.png", dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _welch(series, column, record_step):

@@ -110,6 +110,59 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
         "wall_time_s": recording.meta.get("wall_time_s"),
     }
     out.update(realisation_statistics(recording))
+    out.update(per_leg(recording))
+    return out
+
+
+def per_leg(recording) -> dict:
+    """A positioned run's (several LMUs and DSUs) figures per leg and per DSU: ``lmu`` and
+    ``dsu`` lists of ``name, x, y`` with the leg's ``max_force`` [N] (its exact per-contact
+    peaks), ``impact_count`` and ``max_impact_velocity`` [m/s], the DSU's largest dynamic
+    |force| ``max_force`` [N] (about the static preload, as every force here); and the maxima over legs and DSUs with where
+    they occur (``max_lmu_force``, ``max_lmu_leg``, ``max_dsu_force``, ``max_dsu_name``).
+    Empty for a lumped run."""
+    meta, series, events = recording.meta, recording.series, recording.events
+    if "legs" not in meta:
+        return {}
+    t = series.index.to_numpy()
+    legs = []
+    for leg in meta["legs"]:
+        name = leg["name"]
+        mine = events[events["leg"] == name] if len(events) else events
+        hits = mine[mine["kind"] == "penetration"] if len(mine) else mine
+        force = series[f"lmu_force_{name}"].to_numpy()
+        peak = refined_max(t, force) if force.size else 0.0
+        if len(hits) and hits["peak_force"].notna().any():
+            peak = max(peak, float(hits["peak_force"].max()))
+        legs.append(
+            {
+                "name": name,
+                "x": leg["x"],
+                "y": leg["y"],
+                "max_force": max(float(peak), 0.0),
+                "impact_count": int(len(hits)),
+                "max_impact_velocity": float(np.abs(hits["v"]).max()) if len(hits) else 0.0,
+            }
+        )
+    out = {"lmu": legs}
+    top = max(legs, key=lambda r: r["max_force"])
+    out["max_lmu_force"], out["max_lmu_leg"] = top["max_force"], top["name"]
+    out["max_impact_velocity"] = max(r["max_impact_velocity"] for r in legs)
+    if meta.get("dsus") and f"dsu_force_{meta['dsus'][0]['name']}" in series:
+        dsus = []
+        for s in meta["dsus"]:
+            f = series[f"dsu_force_{s['name']}"].to_numpy()
+            dsus.append(
+                {
+                    "name": s["name"],
+                    "x": s["x"],
+                    "y": s["y"],
+                    "max_force": refined_max(t, np.abs(f)),
+                }
+            )
+        out["dsu"] = dsus
+        top = max(dsus, key=lambda r: r["max_force"])
+        out["max_dsu_force"], out["max_dsu_name"] = top["max_force"], top["name"]
     return out
 
 
@@ -173,4 +226,5 @@ def _summarize_irregular(recording, scenario_id, scenario) -> dict:
         "wall_time_s": recording.meta.get("wall_time_s"),
     }
     out.update(realisation_statistics(recording))
+    out.update(per_leg(recording))
     return out

@@ -85,7 +85,26 @@ COLUMNS = {
     "wave_heading": NUM(minimum=-360.0, maximum=360.0, unit="deg"),
     "duration": NUM(minimum=0.0, strict=True, unit="s"),
     "transient": NUM(minimum=0.0, unit="s"),
+    # heave, roll and pitch; LMUs and DSUs at their positions (docs/heave_roll_pitch.md)
+    "dofs": Column("str"),
+    "legs_file": Column("str"),
+    "dsu_file": Column("str"),
+    "roll_damping_ratio": NUM(minimum=0.0, unit="-", maximum=1.0),
+    "deck_length": NUM(minimum=0.0, strict=True, unit="m", maximum=1000.0),
+    "deck_width": NUM(minimum=0.0, strict=True, unit="m", maximum=1000.0),
+    **{
+        f"{axis}_cog_{body}": NUM(unit="m", minimum=-500.0, maximum=500.0)
+        for body in ("barge", "deck")
+        for axis in ("x", "y", "z")
+    },
+    **{
+        f"r_{dof}_{body}": NUM(minimum=0.0, unit="m", maximum=500.0)
+        for body in ("barge", "deck")
+        for dof in ("roll", "pitch")
+    },
 }
+#: the columns of a positioned scenario (several LMUs and DSUs)
+LAYOUT_COLUMNS = ("dofs", "legs_file", "dsu_file")
 FLOATING = ("one_body", "two_body")
 
 
@@ -188,6 +207,8 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
                     problem(i, f"{where}, column {name!r}: required for system={system}{missing}")
             for issue in _sea_problems(row, system, path):
                 problem(i, f"{where}, {issue}")
+            for issue in _layout_problems(row, system, path):
+                problem(i, f"{where}, {issue}")
         if sid is not None and not _empty(sid):
             if sid in seen:
                 problem(i, f"{where}, column 'scenario_id': duplicate of row {seen[sid]}")
@@ -197,6 +218,7 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
     flagged = {i for i, _ in problems if i is not None}
     if not any(i is None for i, _ in problems):
         _check_waves(rows, wheres, flagged, problem)
+    problems.sort(key=lambda p: -1 if p[0] is None else p[0])  # by row, as the file reads
     return rows, problems
 
 
@@ -254,6 +276,51 @@ def _sea_problems(row, system, path):
         yield f"column 'duration': {duration:g} s is shorter than 10 tp = {10 * tp:g} s"
 
 
+def _layout_problems(row, system, path):
+    """What is wrong with a row's DOFs and layout files (resolved relative to the scenario
+    file, in place)."""
+    from floatover_fmu.models.rigid import DOF_SETS
+
+    dofs = row.get("dofs") or "heave"
+    if dofs not in DOF_SETS:
+        yield f"column 'dofs': {dofs!r} is not one of {', '.join(DOF_SETS)}"
+    positioned = dofs != "heave" or any(row.get(c) is not None for c in LAYOUT_COLUMNS[1:])
+    if positioned and system not in FLOATING:
+        yield f"columns {', '.join(LAYOUT_COLUMNS)}: for one_body and two_body, not {system}"
+        return
+    if row.get("dsu_file") is not None and system != "two_body":
+        yield "column 'dsu_file': DSUs carry the deck of system=two_body only"
+    for column in LAYOUT_COLUMNS[1:]:
+        if row.get(column) is None:
+            continue
+        file = Path(row[column])
+        if not file.is_absolute():
+            file = Path(path).parent / file
+        row[column] = str(file)
+        if not file.is_file():
+            yield f"column {column!r}: {file}: no such file"
+
+
+def _check_layout(row):
+    """Build a positioned row's layout as its run will (files, plan, DSUs, heading, the
+    wave's range): the problem, or None."""
+    import warnings
+
+    from floatover_fmu.errors import FloatoverError
+    from floatover_fmu.models.layout import LayoutError, check
+    from floatover_fmu.models.scenario import Scenario
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            check(Scenario.from_row(row))
+    except LayoutError as exc:
+        return f"column {exc.column or 'legs_file'!r}: {exc}"
+    except FloatoverError as exc:
+        return f"column 'sea': {exc}"
+    return None
+
+
 def _check_waves(rows, wheres, flagged, problem):
     """A regular wave's frequency must lie in its hydro database's range (the excitation is
     never extrapolated). Reads each database and fit a row uses, as its run will."""
@@ -264,6 +331,15 @@ def _check_waves(rows, wheres, flagged, problem):
     for i, row in enumerate(rows):
         if i in flagged or row.get("system") not in FLOATING:
             continue
+        if (row.get("dofs") or "heave") != "heave" or any(
+            row.get(c) is not None for c in LAYOUT_COLUMNS[1:]
+        ):
+            issue = _check_layout(row)
+            if issue:
+                problem(i, f"{wheres[i]}, {issue}")
+                continue
+            if (row.get("dofs") or "heave") != "heave":
+                continue
         irregular = (row.get("sea") or "regular") != "regular"
         if not irregular and (
             row.get("force_amplitude") is not None or row.get("wave_period") is None

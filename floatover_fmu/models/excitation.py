@@ -87,7 +87,11 @@ class WaveExcitation:
         amplitude = np.atleast_1d(np.asarray(self.amplitude, float))
         phase = np.atleast_1d(np.asarray(self.phase, float))
         x = np.asarray(self.X, complex)
-        x = x.reshape(omega.size, -1) if omega.size else np.zeros((0, 1), complex)
+        x = (
+            x.reshape(omega.size, -1)
+            if omega.size
+            else np.zeros((0, x.shape[1] if x.ndim == 2 else 1), complex)
+        )
         if not (omega.shape == amplitude.shape == phase.shape):
             raise ExcitationError("omega, amplitude and phase must have one entry per component")
         for name, values in (("omega", omega), ("amplitude", amplitude), ("phase", phase)):

@@ -48,7 +48,11 @@ _BOUNDS = {
 
 class LayoutError(FloatoverError, ValueError):
     """A legs or DSU file, or the layout they make, is wrong (the message names the file,
-    row, column and value)."""
+    row, column and value); ``column`` is the scenario column it belongs to."""
+
+    def __init__(self, message, column=None):
+        super().__init__(message)
+        self.column = column
 
 
 def hydro_name(sc) -> str:
@@ -58,7 +62,7 @@ def hydro_name(sc) -> str:
     return HYDRO_3DOF if hydro in (HYDRO, HYDRO_3DOF) else hydro
 
 
-def read_table(path, columns, what):
+def read_table(path, columns, what, column=None):
     """The rows of a legs or DSU file as dicts, checked: the header, a name per row (unique)
     and finite numbers within bounds. LayoutError naming file, row and column."""
     path = Path(path)
@@ -66,7 +70,7 @@ def read_table(path, columns, what):
         with open(path, newline="", encoding="utf-8-sig") as f:
             lines = [r for r in csv.reader(f)]
     except (OSError, UnicodeDecodeError) as exc:
-        raise LayoutError(f"{path}: cannot be read as a {what} file ({exc})") from None
+        raise LayoutError(f"{path}: cannot be read as a {what} file ({exc})", column) from None
     lines = [r for r in lines if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
     if not lines:
         raise LayoutError(
@@ -83,7 +87,7 @@ def read_table(path, columns, what):
             parts.append(f"unknown column(s) {', '.join(unknown)}")
         raise LayoutError(f"{path}: {'; '.join(parts)}; expected the columns {', '.join(columns)}")
     if len(lines) < 2:
-        raise LayoutError(f"{path}: no {what} rows after the header")
+        raise LayoutError(f"{path}: no {what} rows after the header", column)
     rows, seen, problems = [], {}, []
     for number, cells in enumerate(lines[1:], start=2):
         if len(cells) != len(header):
@@ -114,7 +118,7 @@ def read_table(path, columns, what):
             row[col] = value
         rows.append(row)
     if problems:
-        raise LayoutError(f"{path}: " + "; ".join(problems))
+        raise LayoutError(f"{path}: " + "; ".join(problems), column)
     return rows
 
 
@@ -127,7 +131,7 @@ def legs(sc) -> tuple:
         )
     return tuple(
         Leg(r["name"], r["x"], r["y"], r["gap"], r["k_lmu"], r["b_lmu"])
-        for r in read_table(sc.legs_file, LEG_COLUMNS, "legs")
+        for r in read_table(sc.legs_file, LEG_COLUMNS, "legs", "legs_file")
     )
 
 
@@ -140,7 +144,7 @@ def supports(sc) -> tuple:
         )
     return tuple(
         Support(r["name"], r["x"], r["y"], r["k_dsu"], r["dsu_damping_ratio"])
-        for r in read_table(sc.dsu_file, DSU_COLUMNS, "DSU")
+        for r in read_table(sc.dsu_file, DSU_COLUMNS, "DSU", "dsu_file")
     )
 
 
@@ -152,7 +156,8 @@ def _check_plan(sc, items, what, column):
             raise LayoutError(
                 f"{source}: {what} {item.name!r} at x={item.x:g}, y={item.y:g} m is outside the "
                 f"deck's plan (|x| <= deck_length/2 = {half_l:g} m, |y| <= deck_width/2 = "
-                f"{half_w:g} m)"
+                f"{half_w:g} m)",
+                column,
             )
 
 
@@ -164,7 +169,8 @@ def _check_supports(sc, items, dofs):
     if len(items) < 3 or np.linalg.matrix_rank(rows, tol=1e-9 * np.abs(rows).max()) < 3:
         raise LayoutError(
             f"{source}: {len(items)} DSU(s){' on one line' if len(items) >= 3 else ''}; a deck "
-            "with roll and pitch needs at least 3 DSUs not on one line"
+            "with roll and pitch needs at least 3 DSUs not on one line",
+            "dsu_file",
         )
 
 
@@ -187,7 +193,7 @@ def bodies(sc):
 
 def _dofs(sc):
     if sc.dofs not in DOF_SETS:
-        raise LayoutError(f"dofs={sc.dofs!r} is not one of {', '.join(DOF_SETS)}")
+        raise LayoutError(f"{sc.dofs!r} is not one of {', '.join(DOF_SETS)}", "dofs")
     return DOF_SETS[sc.dofs]
 
 
@@ -262,8 +268,9 @@ def excitation(sc, db, dofs, omega):
         known = headings(db)
         if not any(abs((sc.wave_heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
             raise LayoutError(
-                f"wave_heading={sc.wave_heading:g} deg: {Path(db.source).name} holds the "
-                f"excitation at {', '.join(f'{h:g}' for h in known)} deg only"
+                f"{sc.wave_heading:g} deg: {Path(db.source).name} holds the "
+                f"excitation at {', '.join(f'{h:g}' for h in known)} deg only",
+                "wave_heading",
             )
         if sc.irregular:
             return sea_state(db, sc)
@@ -278,7 +285,10 @@ def excitation(sc, db, dofs, omega):
             ),
             None,
         )
-    db.heading_index(sc.wave_heading)  # a heading the database lacks: its own message
+    try:
+        db.heading_index(sc.wave_heading)
+    except FloatoverError as exc:
+        raise LayoutError(str(exc).split(": ", 1)[1], "wave_heading") from None
     if sc.irregular:
         from floatover_fmu.models.sea import realisation
 
@@ -288,11 +298,58 @@ def excitation(sc, db, dofs, omega):
     if sc.force_amplitude is not None or sc.components:
         raise LayoutError(
             "dofs=heave_roll_pitch takes a wave (wave_height, wave_period, wave_heading), "
-            "not force_amplitude or components"
+            "not force_amplitude or components",
+            "force_amplitude",
         )
     x = db.excitation([omega], sc.wave_heading)
     x = x * (1j * np.exp(-1j * np.angle(x[0, 0])))
     return WaveExcitation([omega], [sc.wave_height / 2.0], [sc.wave_phase], x), None
+
+
+def check(sc):
+    """Every check of :func:`build` that needs no radiation fit: the DOFs, the files, the
+    plan, the DSUs, the heading and the wave's frequency range. LayoutError otherwise."""
+    dofs = _dofs(sc)
+    if sc.system not in ("one_body", "two_body"):
+        raise LayoutError(
+            f"dofs, legs_file and dsu_file are for one_body and two_body, not {sc.system}",
+            "system",
+        )
+    _check_plan(sc, legs(sc), "leg", "legs_file")
+    if sc.system == "two_body":
+        the_supports = supports(sc)
+        _check_plan(sc, the_supports, "DSU", "dsu_file")
+        _check_supports(sc, the_supports, dofs)
+    if dofs == ("Heave",):
+        from floatover_fmu.hydro.load import load_database
+        from floatover_fmu.models.assembly import headings
+
+        known = headings(load_database(sc.hydro))
+        if not any(abs((sc.wave_heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
+            raise LayoutError(
+                f"{sc.wave_heading:g} deg: {Path(sc.hydro).name} holds the excitation at "
+                f"{', '.join(f'{h:g}' for h in known)} deg only (dofs=heave_roll_pitch reads "
+                "barge_3dof's headings)",
+                "wave_heading",
+            )
+        return
+    from floatover_fmu.hydro.multidof import read_multidof
+
+    try:
+        db = read_multidof(hydro_name(sc))
+    except FloatoverError as exc:
+        raise LayoutError(str(exc), "hydro") from None
+    if sc.irregular:
+        excitation(sc, db, dofs, 1.0)
+        return
+    if sc.wave_period is None:
+        raise LayoutError("required for a regular wave", "wave_period")
+    try:
+        excitation(sc, db, dofs, 2 * np.pi / sc.wave_period)
+    except LayoutError:
+        raise
+    except FloatoverError as exc:
+        raise LayoutError(str(exc), "wave_period") from None
 
 
 def build(sc):
