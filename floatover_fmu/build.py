@@ -51,6 +51,9 @@ SLAVES = {
     "Deck": PACKAGE / "slaves" / "floatover_deck.py",
     "LMUContact": PACKAGE / "slaves" / "floatover_lmu.py",
     "Mooring": PACKAGE / "slaves" / "floatover_mooring.py",
+    "BargeHRP": PACKAGE / "slaves" / "floatover_barge_hrp.py",
+    "DeckHRP": PACKAGE / "slaves" / "floatover_deck_hrp.py",
+    "LegContact": PACKAGE / "slaves" / "floatover_leg.py",
 }
 LOADER = PACKAGE / "loader" / "fmi2_loader.c"
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, "needsExecutionTool": True}

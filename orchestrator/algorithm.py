@@ -98,6 +98,7 @@ class Event:
     unit: str
     direction: int  # +1: gap closes (contact starts), -1: opens
     rate: float
+    indicator: str = "gap_indicator"
 
 
 def _crossed(gap, before):
@@ -361,7 +362,8 @@ class EventLocatingAlgorithm:
         t = (self.t_ns + h_ns) / NS
         rates = self.c.gap_rates()
         now = _crossed(gap, self.gap)
-        return [Event(t, self.c.gaps[i][0], +1 if gap[i] < 0 else -1, rates[i]) for i in now]
+        gaps = self.c.gaps
+        return [Event(t, gaps[i][0], +1 if gap[i] < 0 else -1, rates[i], gaps[i][1]) for i in now]
 
     def _accept(self, h_ns, u1, gap, err, events=()):
         h = h_ns / NS

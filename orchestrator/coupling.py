@@ -62,6 +62,18 @@ class FeedthroughPlan(NamedTuple):
     ordered: list
 
 
+def event_indicators(variables) -> list:
+    """A unit's event indicators: every variable named ``gap_indicator`` or
+    ``gap_indicator_<suffix>`` (contact while < 0), each with its rate ``gap_rate`` or
+    ``gap_rate_<suffix>`` when the unit has it (else None); in name order."""
+    out = []
+    for name in sorted(variables):
+        if name == "gap_indicator" or name.startswith("gap_indicator_"):
+            rate = "gap_rate" + name[len("gap_indicator") :]
+            out.append((name, rate if rate in variables else None))
+    return out
+
+
 class Coupling:
     """Resolved connections: where each coupling signal comes from and goes to.
 
@@ -88,11 +100,11 @@ class Coupling:
                     f"connection {a}.{x} -> {b}.{y}: String connections are not supported "
                     "(the master's coupling signals are numbers)"
                 )
-        # units with a gap indicator, and whether they have its rate too
+        # every event indicator: (unit, indicator, its rate or None), see event_indicators
         self.gaps = [
-            (name, "gap_rate" in s.variables)
+            (name, indicator, rate)
             for name, s in slaves.items()
-            if "gap_indicator" in s.variables
+            for indicator, rate in event_indicators(s.variables)
         ]
         # writes: per destination, values (and rates where it has them) in one call, and
         # the values alone for the feedthrough pass after a step
@@ -141,8 +153,8 @@ class Coupling:
             return name, reads[name].index(vr)
 
         link_slots = [slot(a, b) for a, b, _, _ in self.links]
-        gap_slots = [slot(name, "gap_indicator") for name, *_ in self.gaps]
-        rate_slots = [slot(name, "gap_rate") if has_rate else None for name, has_rate in self.gaps]
+        gap_slots = [slot(name, indicator) for name, indicator, _ in self.gaps]
+        rate_slots = [slot(name, rate) if rate else None for name, _, rate in self.gaps]
         observed_slots = [slot(u, v) for u, v in self._observed]
         offset, self._reads = {}, {}
         total = 0

@@ -77,7 +77,8 @@ class StepRecorder(TimeSeriesRecorder):
 
 
 class EventRecorder:
-    """Every located event: time, unit, direction and the gap's rate at the event."""
+    """Every located event: time, unit, direction, the gap's rate at the event and which
+    of the unit's event indicators it was."""
 
     def __init__(self):
         self.rows = []
@@ -97,8 +98,9 @@ class EventRecorder:
                     "direction": e.direction,
                     "kind": "penetration" if e.direction > 0 else "separation",
                     "v": e.rate,
+                    "indicator": e.indicator,
                 }
             )
 
     def frame(self) -> pd.DataFrame:
-        return pd.DataFrame(self.rows, columns=["t", "unit", "direction", "kind", "v"])
+        return pd.DataFrame(self.rows, columns=["t", "unit", "direction", "kind", "v", "indicator"])

@@ -152,12 +152,14 @@ def per_leg(recording) -> dict:
         dsus = []
         for s in meta["dsus"]:
             f = series[f"dsu_force_{s['name']}"].to_numpy()
+            # a co-simulation's peak over its accepted steps, when it has one
+            at_steps = meta.get("peaks", {}).get(f"dsu_force_{s['name']}", 0.0)
             dsus.append(
                 {
                     "name": s["name"],
                     "x": s["x"],
                     "y": s["y"],
-                    "max_force": refined_max(t, np.abs(f)),
+                    "max_force": max(refined_max(t, np.abs(f)), float(at_steps)),
                 }
             )
         out["dsu"] = dsus

@@ -37,6 +37,9 @@ def run_scenario(
     if mode == "coupled":
         from orchestrator.coupled import run_coupled
 
+        if sc.positioned:
+            from orchestrator.positioned import run_positioned as run_coupled
+
         bar = None
         if progress:
             from tqdm import tqdm

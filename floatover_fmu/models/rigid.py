@@ -243,6 +243,8 @@ def one_body(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81):
     system = MultiContactSystem(generator, gaps, excitation, names, [leg.name for leg in legs])
     system.layout = Layout(dofs, tuple(legs), (), impact=0, deck=None)
     system.e_force = np.r_[np.zeros(n), inv[:, 0], np.zeros(r)]
+    # where external generalised forces (heave force, roll and pitch moments) enter
+    system.force_input = np.vstack([np.zeros((n, n)), inv, np.zeros((r, n))])
     return system
 
 

@@ -240,3 +240,213 @@ class DeckUnit:
     def lmu_force(self) -> float:
         """Eq. (13)'s right side while in contact, else 0 [N]."""
         return self.contact.force(self.state[0], self.state[1])
+
+
+# -- heave, roll and pitch ---------------------------------------------------------------
+class _ChainStepper:
+    """:class:`_HermiteStepper` for k carrier DOFs at once: ``X' = M X + E [q(t), q'(t)]``
+    with each q_i the cubic through (q_i0, v_i0) and (q_i1, v_i1); four chain states per
+    DOF. ``E`` is (n, 2k): the positions' columns, then the rates'."""
+
+    def __init__(self, m, e, k):
+        self.m, self.e, self.k = np.asarray(m, float), np.asarray(e, float), k
+        self.n_aug = self.m.shape[0]
+        self._cache = {}
+
+    def matrices(self, h):
+        return _cached(self._cache, h, self._transition)
+
+    def _transition(self, h):
+        n, k = self.n_aug, self.k
+        big = np.zeros((n + 4 * k, n + 4 * k))
+        big[:n, :n] = self.m
+        for i in range(k):
+            c = n + 4 * i
+            big[:n, c] = self.e[:, i]
+            big[:n, c + 1] = self.e[:, k + i]
+            big[c, c + 1] = big[c + 1, c + 2] = big[c + 2, c + 3] = 1.0
+        return expm(big * h)[:n].copy()
+
+    def step(self, x, h, q0, v0, q1, v1):
+        a2 = (3.0 * (q1 - q0) / h - 2.0 * v0 - v1) / h
+        a3 = (2.0 * (q0 - q1) / h + v0 + v1) / h**2
+        chain = np.stack([q0, v0, 2.0 * a2, 6.0 * a3], axis=1).ravel()
+        return self.matrices(h) @ np.concatenate([x, chain])
+
+
+class RigidBargeUnit:
+    """The Cummins equation in heave, roll and pitch (or a subset) of a hull carrying rigid
+    masses (:func:`floatover_fmu.models.rigid.one_body` without legs), under a wave.
+
+    State ``[q, q', xi, forcing states]``; inputs: ``ports`` sets of generalised forces
+    (heave force [N], roll and pitch moments [N m]) in the hull's DOFs, summed. Many wave
+    components: the state is the deviation from the wave's particular solution, as in
+    :class:`BargeUnit`."""
+
+    def __init__(self, hull, bodies, excitation, ports, q0=None, t0=0.0, *, g=9.81):
+        from floatover_fmu.models import rigid
+
+        system = rigid.one_body(hull, bodies, [], excitation, g=g)
+        n_phys, n = system.n, hull.n
+        self.dofs, self.n_dofs, self.n_phys, self.ports = hull.dofs, n, n_phys, ports
+        self.excitation = excitation
+        self.time = float(t0)
+        self.superposed = excitation.n_components > AUGMENTED_MAX_COMPONENTS
+        gen = system.generator(0)
+        if self.superposed:
+            a = gen[:n_phys, :n_phys]
+            zero = np.zeros(n_phys)
+            self._waves = [
+                _SuperposedMode(
+                    a,
+                    zero,
+                    system.force_input[:, d],
+                    zero,
+                    0.0,
+                    excitation.phasors(d),
+                    excitation.omega,
+                )
+                for d in range(n)
+            ]
+            m = a
+        else:
+            m = np.array(gen)
+            self._force_rows = np.array([excitation.coefficients(d) for d in range(n)])
+        e = np.zeros((m.shape[0], n * ports))
+        for p in range(ports):
+            e[:n_phys, p * n : (p + 1) * n] = system.force_input
+        self.stepper = _LinearStepper(m, e)
+        self.state = np.zeros(m.shape[0])
+        if q0 is not None:
+            self.state[: 2 * n] = q0
+        if not self.superposed:
+            self.state[n_phys:] = excitation.states(t0)
+
+    def _particular(self, t):
+        rotor = np.exp(1j * self.excitation.omega * t)
+        return sum(w.particular(rotor) for w in self._waves)
+
+    def snapshot(self):
+        return self.state.copy(), self.time
+
+    def restore(self, snap):
+        self.state, self.time = snap[0].copy(), snap[1]
+
+    def step(self, h, u0, du):
+        """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau``."""
+        u0, du = np.asarray(u0, float), np.asarray(du, float)
+        if self.superposed:
+            x = self.state - self._particular(self.time)
+            self.state = self.stepper.step(x, h, u0, du) + self._particular(self.time + h)
+        else:
+            self.state = self.stepper.step(self.state, h, u0, du)
+        self.time += h
+
+    def excitation_force(self, dof) -> float:
+        if self.superposed:
+            rotor = np.exp(1j * self.excitation.omega * self.time)
+            return float((self.excitation.phasors(dof) * rotor).real.sum())
+        return float(self._force_rows[dof] @ self.state[self.n_phys :])
+
+
+class RigidDeckUnit:
+    """The deck as a rigid body on M DSUs with N LMUs below it, in the barge's DOFs
+    (:func:`floatover_fmu.models.rigid.two_body`'s deck rows).
+
+    State ``[q_D, q_D', 1]``; inputs: the barge's ``q`` and ``q'``. The contact set is
+    chosen at the start of each step from every leg's gap and held over the step (the
+    master lands steps on each crossing); the barge's motion over the step is held when
+    its rates are zero, else the cubic Hermite per DOF, as in :class:`DeckUnit`."""
+
+    def __init__(self, deck, supports, legs, dofs, q0=None, t0=0.0, *, g=9.81):
+        from floatover_fmu.models import rigid
+
+        n = len(dofs)
+        self.deck, self.supports, self.legs, self.dofs, self.n = deck, supports, legs, dofs, n
+        self.b_dsu = rigid.support_damping(supports, deck.mass)
+        self.k_mat, self.b_mat = np.zeros((n, n)), np.zeros((n, n))
+        self.rows_dsu = np.array([rigid.point_row(dofs, s.x, s.y) for s in supports])
+        self.rows_leg = np.array([rigid.point_row(dofs, leg.x, leg.y) for leg in legs]).reshape(
+            len(legs), n
+        )
+        for s, b, j in zip(supports, self.b_dsu, self.rows_dsu, strict=True):
+            self.k_mat += s.k_dsu * np.outer(j, j)
+            self.b_mat += b * np.outer(j, j)
+        self.inv = np.linalg.inv(deck.mass_matrix(dofs))
+        self.k_own = deck.gravity_stiffness(dofs, g) + self.k_mat
+        self.gaps = np.array([leg.gap for leg in legs])
+        self.k_leg = np.array([leg.k_lmu for leg in legs])
+        self.b_leg = np.array([leg.b_lmu for leg in legs])
+        self._modes = {}
+        self.time = float(t0)
+        self.state = np.zeros(2 * n + 1)
+        self.state[-1] = 1.0
+        if q0 is not None:
+            self.state[: 2 * n] = q0
+
+    def _mode(self, mask):
+        found = self._modes.get(mask)
+        if found is None:
+            from floatover_fmu.models.rigid import _contact_terms
+
+            n, inv = self.n, self.inv
+            k_s, b_s, f_s = _contact_terms(self.legs, mask, self.dofs)
+            m = np.zeros((2 * n + 1, 2 * n + 1))
+            m[:n, n : 2 * n] = np.eye(n)
+            m[n : 2 * n, :n] = -inv @ (self.k_own + k_s)
+            m[n : 2 * n, n : 2 * n] = -inv @ (self.b_mat + b_s)
+            m[n : 2 * n, -1] = inv @ f_s
+            e = np.zeros((2 * n + 1, 2 * n))
+            e[n : 2 * n, :n] = inv @ self.k_mat
+            e[n : 2 * n, n:] = inv @ self.b_mat
+            found = (_LinearStepper(m, e), _ChainStepper(m, e, n))
+            self._modes[mask] = found
+        return found
+
+    def snapshot(self):
+        return self.state.copy(), self.time
+
+    def restore(self, snap):
+        self.state, self.time = snap[0].copy(), snap[1]
+
+    @property
+    def leg_gaps(self):
+        return self.rows_leg @ self.state[: self.n] + self.gaps
+
+    @property
+    def leg_rates(self):
+        return self.rows_leg @ self.state[self.n : 2 * self.n]
+
+    @property
+    def mask(self) -> int:
+        g, r = self.leg_gaps, self.leg_rates
+        closed = (g < 0) | ((g == 0) & (r < 0))
+        return int(sum(1 << i for i in np.flatnonzero(closed)))
+
+    def step(self, h, u0, du):
+        n = self.n
+        u0, du = np.asarray(u0, float), np.asarray(du, float)
+        linear, hermite = self._mode(self.mask)
+        if not du.any():
+            self.state = linear.step(self.state, h, u0, np.zeros(2 * n))
+        else:
+            q0, v0 = u0[:n], u0[n:]
+            self.state = hermite.step(self.state, h, q0, v0, q0 + du[:n] * h, v0 + du[n:] * h)
+        self.time += h
+
+    def dsu_forces(self, q, v):
+        """Each DSU's force on the barge [N] (eq. 16) at the barge's motion (q, v)."""
+        n = self.n
+        rel = self.rows_dsu @ (self.state[:n] - q)
+        rate = self.rows_dsu @ (self.state[n : 2 * n] - v)
+        return np.array([s.k_dsu for s in self.supports]) * rel + self.b_dsu * rate
+
+    def generalised_dsu_force(self, q, v):
+        """The DSUs' generalised force on the barge (heave force, roll, pitch moments)."""
+        n = self.n
+        return self.k_mat @ (self.state[:n] - q) + self.b_mat @ (self.state[n : 2 * n] - v)
+
+    def leg_forces(self):
+        g, r = self.leg_gaps, self.leg_rates
+        closed = (self.mask >> np.arange(len(self.legs))) & 1
+        return np.where(closed.astype(bool), -self.k_leg * g - self.b_leg * r, 0.0)

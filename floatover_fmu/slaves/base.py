@@ -339,3 +339,66 @@ def _identity() -> tuple[str, str]:
     if BUILD is None:
         return "development", str(uuid.uuid5(uuid.NAMESPACE_URL, "floatover/development"))
     return BUILD.FMU, BUILD.GUID
+
+
+def wave_parameters(slave):
+    """The wave's parameters of a barge slave: the regular wave, components, an irregular
+    sea (:mod:`floatover_fmu.models.sea`: the same realisation as a monolithic run) and the
+    heading."""
+    from floatover_fmu.models.defaults import WAVE
+
+    slave.parameter(
+        "wave_height", WAVE["wave_height"], "regular wave height H [m]", nonnegative=True
+    )
+    slave.parameter("wave_period", WAVE["wave_period"], "wave period T [s]", positive=True)
+    slave.parameter("wave_phase", 0.0, "phase theta of f sin(omega t + theta) [rad]")
+    slave.parameter("force_amplitude", -1.0, "wave force f [N]; < 0: |F_exc(omega)| H / 2")
+    slave.string_parameter(
+        "wave_components",
+        "",
+        "wave components 'omega,amplitude,phase;...' [rad/s, m, rad] with eta = sum a "
+        "cos(omega t + phase); empty: the regular wave above",
+    )
+    # an irregular sea (floatover_fmu.models.sea): the same realisation as a monolithic run
+    slave.string_parameter(
+        "sea",
+        "regular",
+        "regular (the wave above), jonswap, pierson_moskowitz, spectrum_file, "
+        "components_file or elevation_file",
+    )
+    slave.parameter("hs", 0.0, "significant wave height Hs [m]", nonnegative=True)
+    slave.parameter("tp", 10.0, "spectral peak period Tp [s]", positive=True)
+    slave.parameter("gamma", 3.3, "JONSWAP peak enhancement factor [-]", positive=True)
+    slave.integer_parameter("seed", 0, "seed of the realisation", minimum=0)
+    slave.integer_parameter("n_components", 200, "wave components", minimum=1)
+    slave.parameter("omega_min", -1.0, "lowest frequency [rad/s]; <= 0: the 99.9 % band's")
+    slave.parameter("omega_max", -1.0, "highest frequency [rad/s]; <= 0: the 99.9 % band's")
+    slave.string_parameter("wave_file", "", "spectrum, components or elevation CSV (path)")
+    slave.parameter("hs_swell", 0.0, "swell Hs [m]; 0: no swell", nonnegative=True)
+    slave.parameter("tp_swell", 16.0, "swell Tp [s]", positive=True)
+    slave.parameter("gamma_swell", 3.3, "swell peak enhancement factor [-]", positive=True)
+    slave.parameter("wave_heading", 180.0, "wave direction [deg] (capytaine's)")
+
+
+def sea_scenario(slave, system="one_body", **extra):
+    """A slave's wave parameters as the Scenario the monolithic run reads."""
+    from floatover_fmu.models.scenario import Scenario
+
+    swell = slave.hs_swell > 0
+    return Scenario(
+        system,
+        sea=slave.sea,
+        hs=slave.hs,
+        tp=slave.tp,
+        gamma=slave.gamma,
+        seed=int(slave.seed),
+        n_components=int(slave.n_components),
+        omega_min=slave.omega_min if slave.omega_min > 0 else None,
+        omega_max=slave.omega_max if slave.omega_max > 0 else None,
+        wave_file=slave.wave_file or None,
+        hs_swell=slave.hs_swell if swell else None,
+        tp_swell=slave.tp_swell if swell else None,
+        gamma_swell=slave.gamma_swell,
+        wave_heading=slave.wave_heading,
+        **extra,
+    )

@@ -7,12 +7,11 @@ from pythonfmu.default_experiment import DefaultExperiment
 # every module a unit needs is imported with the slave, while this FMU's folder exists
 from floatover_fmu.hydro.database import SHIPPED
 from floatover_fmu.models.assembly import floating, radiation, sea_state, wave
-from floatover_fmu.models.defaults import HYDRO, TABLE1, WAVE
+from floatover_fmu.models.defaults import HYDRO, TABLE1
 from floatover_fmu.models.excitation import parse_components
-from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.sea import realisation  # noqa: F401 - imported with the slave
 from floatover_fmu.models.units import BargeUnit
-from floatover_fmu.slaves.base import UnitSlave
+from floatover_fmu.slaves.base import UnitSlave, sea_scenario, wave_parameters
 
 
 class Barge(UnitSlave):
@@ -29,37 +28,7 @@ class Barge(UnitSlave):
         self.parameter("added_mass_inf", -1.0, "A33(inf) [kg]; < 0: the database's")
         self.parameter("k_hydrostatic", -1.0, "K33 [N/m]; < 0: the database's")
         self.parameter("ssm_order", 0.0, "radiation model order; 0: automatic", nonnegative=True)
-        self.parameter(
-            "wave_height", WAVE["wave_height"], "regular wave height H [m]", nonnegative=True
-        )
-        self.parameter("wave_period", WAVE["wave_period"], "wave period T [s]", positive=True)
-        self.parameter("wave_phase", 0.0, "phase theta of f sin(omega t + theta) [rad]")
-        self.parameter("force_amplitude", -1.0, "wave force f [N]; < 0: |F_exc(omega)| H / 2")
-        self.string_parameter(
-            "wave_components",
-            "",
-            "wave components 'omega,amplitude,phase;...' [rad/s, m, rad] with eta = sum a "
-            "cos(omega t + phase); empty: the regular wave above",
-        )
-        # an irregular sea (floatover_fmu.models.sea): the same realisation as a monolithic run
-        self.string_parameter(
-            "sea",
-            "regular",
-            "regular (the wave above), jonswap, pierson_moskowitz, spectrum_file, "
-            "components_file or elevation_file",
-        )
-        self.parameter("hs", 0.0, "significant wave height Hs [m]", nonnegative=True)
-        self.parameter("tp", 10.0, "spectral peak period Tp [s]", positive=True)
-        self.parameter("gamma", 3.3, "JONSWAP peak enhancement factor [-]", positive=True)
-        self.integer_parameter("seed", 0, "seed of the realisation", minimum=0)
-        self.integer_parameter("n_components", 200, "wave components", minimum=1)
-        self.parameter("omega_min", -1.0, "lowest frequency [rad/s]; <= 0: the 99.9 % band's")
-        self.parameter("omega_max", -1.0, "highest frequency [rad/s]; <= 0: the 99.9 % band's")
-        self.string_parameter("wave_file", "", "spectrum, components or elevation CSV (path)")
-        self.parameter("hs_swell", 0.0, "swell Hs [m]; 0: no swell", nonnegative=True)
-        self.parameter("tp_swell", 16.0, "swell Tp [s]", positive=True)
-        self.parameter("gamma_swell", 3.3, "swell peak enhancement factor [-]", positive=True)
-        self.parameter("wave_heading", 180.0, "wave direction [deg] (capytaine's)")
+        wave_parameters(self)
         self.parameter("z0", 0.0, "initial heave [m]")
         self.parameter("v0", 0.0, "initial heave velocity [m/s]")
         self.input("F_deck", 0.0, "heave force from the deck / DSUs / LMU [N]")
@@ -96,7 +65,7 @@ class Barge(UnitSlave):
         )
         if self.sea != "regular":
             try:
-                excitation, _ = sea_state(db, self._sea_scenario())
+                excitation, _ = sea_state(db, sea_scenario(self))
             except ValueError as exc:
                 raise ValueError(f"parameter sea={self.sea!r}: {exc}") from None
             self._elevation = excitation
@@ -117,26 +86,6 @@ class Barge(UnitSlave):
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
         self._elevation = None if self.force_amplitude >= 0 else excitation
         return BargeUnit(body, excitation, self.z0, self.v0, t0)
-
-    def _sea_scenario(self):
-        """The sea parameters as the Scenario the monolithic run reads."""
-        swell = self.hs_swell > 0
-        return Scenario(
-            "one_body",
-            sea=self.sea,
-            hs=self.hs,
-            tp=self.tp,
-            gamma=self.gamma,
-            seed=int(self.seed),
-            n_components=int(self.n_components),
-            omega_min=self.omega_min if self.omega_min > 0 else None,
-            omega_max=self.omega_max if self.omega_max > 0 else None,
-            wave_file=self.wave_file or None,
-            hs_swell=self.hs_swell if swell else None,
-            tp_swell=self.tp_swell if swell else None,
-            gamma_swell=self.gamma_swell,
-            wave_heading=self.wave_heading,
-        )
 
     def _eta(self):
         if self._elevation is None:

@@ -1,0 +1,115 @@
+"""BargeHRP: the Cummins equation in heave, roll and pitch with the radiation model of
+several inputs and outputs, under a wave at a heading."""
+
+import numpy as np
+from pythonfmu.default_experiment import DefaultExperiment
+
+# every module a unit needs is imported with the slave, while this FMU's folder exists
+from floatover_fmu.hydro.cache import cached_matrix_fit
+from floatover_fmu.hydro.multidof import SHIPPED_MULTIDOF
+from floatover_fmu.models import layout, rigid  # noqa: F401 - imported with the slave
+from floatover_fmu.models.defaults import HYDRO_3DOF, MASS_3DOF, TABLE1
+from floatover_fmu.models.sea import realisation  # noqa: F401 - imported with the slave
+from floatover_fmu.models.units import RigidBargeUnit
+from floatover_fmu.slaves.base import UnitSlave, sea_scenario, wave_parameters
+
+#: the generalised-force input ports (one per LMU or deck unit connected)
+PORTS = 8
+DOFS = rigid.DOF_SETS["heave_roll_pitch"]
+MOTION = (
+    ("z", "heave, positive up [m]"),
+    ("phi", "roll about x, right-handed (port up) [rad]"),
+    ("theta", "pitch about y, right-handed (bow down) [rad]"),
+    ("v", "heave velocity [m/s]"),
+    ("phi_rate", "roll rate [rad/s]"),
+    ("theta_rate", "pitch rate [rad/s]"),
+)
+FORCES = (
+    ("F_heave", "heave force [N]"),
+    ("M_roll", "roll moment about x [N m]"),
+    ("M_pitch", "pitch moment about y [N m]"),
+)
+
+
+class BargeHRP(UnitSlave):
+    """A barge in heave, roll and pitch about the origin on the waterline, midships; inputs
+    are generalised forces on PORTS ports, summed."""
+
+    description = (
+        "floatover BargeHRP: Cummins heave, roll and pitch + radiation state-space model "
+        "(several inputs and outputs), wave excitation at a heading"
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=200.0, step_size=0.1)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._elevation = None
+        self.string_parameter("hydro", HYDRO_3DOF, "heave-roll-pitch hydro database (.nc)")
+        self.parameter(
+            "mass", TABLE1["m_barge"], "rigid mass carried by the hull [kg]", positive=True
+        )
+        for axis in "xyz":
+            self.parameter(
+                f"{axis}_cog", MASS_3DOF[f"{axis}_cog_barge"], f"centre of gravity {axis} [m]"
+            )
+        self.parameter(
+            "r_roll", MASS_3DOF["r_roll_barge"], "roll radius of gyration [m]", nonnegative=True
+        )
+        self.parameter(
+            "r_pitch", MASS_3DOF["r_pitch_barge"], "pitch radius of gyration [m]", nonnegative=True
+        )
+        self.parameter("roll_damping", -1.0, "viscous roll damping [N m s/rad]; < 0: none")
+        self.parameter("ssm_order", 0.0, "radiation model order; 0: automatic", nonnegative=True)
+        wave_parameters(self)
+        for name, text in MOTION:
+            self.parameter(f"{name}0", 0.0, f"initial {text}")
+        for k in range(1, PORTS + 1):
+            for name, text in FORCES:
+                self.input(f"{name}_{k}", 0.0, f"{text}, port {k}")
+                unit = text.rsplit("[", 1)[1].rstrip("]")
+                self.input(
+                    f"d{name}_{k}",
+                    0.0,
+                    f"rate of {name}_{k} over the coming step [{unit}/s]; 0 holds it",
+                )
+        for i, (name, text) in enumerate(MOTION):
+            self.output(name, text, lambda i=i: float(self.unit.state[i]), ())
+        self.output("eta", "wave elevation at the database's origin [m]", self._eta, ())
+
+    def build_unit(self, t0):
+        hydro = self.hydro
+        if hydro in SHIPPED_MULTIDOF:  # this instance's own copy (another's may be gone)
+            hydro = str(self.shipped_file(SHIPPED_MULTIDOF[hydro]))
+        try:
+            db, fit = cached_matrix_fit(hydro, int(round(self.ssm_order)) or None)
+        except ValueError as exc:
+            raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
+        viscous = np.zeros((3, 3))
+        viscous[1, 1] = max(self.roll_damping, 0.0)
+        hull = rigid.Hull(DOFS, db.added_mass_inf, db.hydrostatic_stiffness, fit.model, viscous)
+        body = rigid.MassBody(
+            self.mass, (self.x_cog, self.y_cog, self.z_cog), self.r_roll, self.r_pitch
+        )
+        sc = sea_scenario(
+            self,
+            dofs="heave_roll_pitch",
+            wave_height=self.wave_height,
+            wave_period=self.wave_period,
+            wave_phase=self.wave_phase,
+        )
+        try:
+            excitation, _ = layout.excitation(sc, db, DOFS, 2 * np.pi / self.wave_period)
+        except ValueError as exc:
+            raise ValueError(f"parameter wave_heading/sea: {exc}") from None
+        self._elevation = excitation
+        q0 = [getattr(self, f"{name}0") for name, _ in MOTION]
+        return RigidBargeUnit(hull, [body], excitation, PORTS, q0, t0, g=db.g)
+
+    def _eta(self):
+        return float(self._elevation.elevation(self.unit.time)) if self._elevation else 0.0
+
+    def do_step(self, current_time, step_size):
+        u0 = [getattr(self, f"{n}_{k}") for k in range(1, PORTS + 1) for n, _ in FORCES]
+        du = [getattr(self, f"d{n}_{k}") for k in range(1, PORTS + 1) for n, _ in FORCES]
+        self.unit.step(step_size, u0, du)
+        return True

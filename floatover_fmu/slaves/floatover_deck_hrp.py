@@ -1,0 +1,175 @@
+"""DeckHRP: the deck in heave, roll and pitch on M DSUs with N LMUs below it."""
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+from floatover_fmu.models import layout  # noqa: F401 - imported with the slave
+from floatover_fmu.models.defaults import DSUS, LEGS, MASS_3DOF, TABLE1
+from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
+from floatover_fmu.models.units import RigidDeckUnit
+from floatover_fmu.slaves.base import UnitSlave
+
+#: the LMU and DSU slots of the model description (a layout uses the first ones)
+LEG_SLOTS = 8
+DSU_SLOTS = 8
+#: the gap indicator of an unused leg slot [m]: never crosses
+UNUSED_GAP = 1e3
+DOFS = DOF_SETS["heave_roll_pitch"]
+BARGE = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
+_BARGE_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
+
+
+def _format(rows):
+    return ";".join(",".join(str(v) for v in r) for r in rows)
+
+
+def parse_layout(text, fields, what):
+    """``name,x,y,...;...`` -> rows; ValueError naming the entry otherwise."""
+    rows = []
+    for i, entry in enumerate([e for e in text.replace("\n", ";").split(";") if e.strip()], 1):
+        parts = [p.strip() for p in entry.split(",")]
+        try:
+            if len(parts) != fields:
+                raise ValueError
+            rows.append((parts[0], *(float(p) for p in parts[1:])))
+        except ValueError:
+            raise ValueError(
+                f"{what} entry {i} {entry.strip()!r}: expected {fields} fields"
+            ) from None
+    return rows
+
+
+class DeckHRP(UnitSlave):
+    """The deck on DSUs with LMUs, in heave, roll and pitch; inputs are the barge's motion."""
+
+    description = (
+        "floatover DeckHRP: deck in heave, roll and pitch on DSUs at their positions, with "
+        "LMUs at theirs (one gap indicator per leg for events)"
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.001)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
+        for axis in "xyz":
+            self.parameter(
+                f"{axis}_cog", MASS_3DOF[f"{axis}_cog_deck"], f"deck centre of gravity {axis} [m]"
+            )
+        self.parameter(
+            "r_roll", MASS_3DOF["r_roll_deck"], "deck roll radius of gyration [m]", nonnegative=True
+        )
+        self.parameter(
+            "r_pitch",
+            MASS_3DOF["r_pitch_deck"],
+            "deck pitch radius of gyration [m]",
+            nonnegative=True,
+        )
+        self.parameter("g", 9.81, "gravity [m/s^2]", positive=True)
+        self.string_parameter(
+            "legs",
+            _format(LEGS),
+            f"LMUs 'name,x,y,gap,k_lmu,b_lmu;...' [-, m, m, m, N/m, N s/m], at most {LEG_SLOTS}",
+        )
+        self.string_parameter(
+            "dsus",
+            _format(DSUS),
+            f"DSUs 'name,x,y,k_dsu,dsu_damping_ratio;...' [-, m, m, N/m, -], at most {DSU_SLOTS}",
+        )
+        for name, unit in zip(BARGE, _BARGE_UNITS, strict=True):
+            self.input(f"{name}_barge", 0.0, f"barge {name} [{unit}]")
+        for name, unit in zip(BARGE, _BARGE_UNITS, strict=True):
+            rate = unit + "/s" if "/" not in unit else unit.replace("/s", "/s^2")
+            self.input(
+                f"d{name}_barge",
+                0.0,
+                f"rate of {name}_barge over the coming step [{rate}]; 0 holds it",
+            )
+        inputs = tuple(f"{n}_barge" for n in BARGE)
+        for i, (name, text) in enumerate(
+            (
+                ("F_heave", "heave force [N]"),
+                ("M_roll", "roll moment [N m]"),
+                ("M_pitch", "pitch moment [N m]"),
+            )
+        ):
+            self.output(
+                name,
+                f"the DSUs' {text} on the barge, eq. (16) at each DSU",
+                lambda i=i: float(self._generalised()[i]),
+                inputs,
+            )
+        for i, (name, unit) in enumerate(
+            zip(
+                ("z_deck", "phi_deck", "theta_deck", "v_deck", "phi_rate_deck", "theta_rate_deck"),
+                _BARGE_UNITS,
+                strict=True,
+            )
+        ):
+            self.output(
+                name, f"deck {name[:-5]} [{unit}]", lambda i=i: float(self.unit.state[i]), ()
+            )
+        for k in range(1, LEG_SLOTS + 1):
+            self.output(
+                f"F_lmu_{k}",
+                f"force of LMU {k} on the deck [N]",
+                lambda k=k: self._leg(k, "force"),
+                (),
+            )
+            self.output(
+                f"gap_indicator_{k}",
+                f"LMU {k}: w + gap [m]; contact while < 0 ({UNUSED_GAP:g} for an unused slot)",
+                lambda k=k: self._leg(k, "gap"),
+                (),
+            )
+            self.output(
+                f"gap_rate_{k}",
+                f"time derivative of gap_indicator_{k} [m/s]",
+                lambda k=k: self._leg(k, "rate"),
+                (),
+            )
+        for k in range(1, DSU_SLOTS + 1):
+            self.output(
+                f"F_dsu_{k}",
+                f"force of DSU {k} on the barge [N] (0 for an unused slot)",
+                lambda k=k: self._dsu(k),
+                inputs,
+            )
+
+    def _barge(self):
+        q = [getattr(self, f"{n}_barge") for n in BARGE[:3]]
+        v = [getattr(self, f"{n}_barge") for n in BARGE[3:]]
+        return q, v
+
+    def _generalised(self):
+        return self.unit.generalised_dsu_force(*self._barge())
+
+    def _leg(self, k, what):
+        if k > len(self.unit.legs):
+            return UNUSED_GAP if what == "gap" else 0.0
+        if what == "gap":
+            return float(self.unit.leg_gaps[k - 1])
+        if what == "rate":
+            return float(self.unit.leg_rates[k - 1])
+        return float(self.unit.leg_forces()[k - 1])
+
+    def _dsu(self, k):
+        if k > len(self.unit.supports):
+            return 0.0
+        return float(self.unit.dsu_forces(*self._barge())[k - 1])
+
+    def build_unit(self, t0):
+        legs = [Leg(*r) for r in parse_layout(self.legs, 6, "parameter legs:")]
+        dsus = [Support(*r) for r in parse_layout(self.dsus, 5, "parameter dsus:")]
+        if not 1 <= len(legs) <= LEG_SLOTS:
+            raise ValueError(f"parameter legs: {len(legs)} LMUs; expected 1 to {LEG_SLOTS}")
+        if not 3 <= len(dsus) <= DSU_SLOTS:
+            raise ValueError(f"parameter dsus: {len(dsus)} DSUs; expected 3 to {DSU_SLOTS}")
+        deck = MassBody(
+            self.m_deck, (self.x_cog, self.y_cog, self.z_cog), self.r_roll, self.r_pitch
+        )
+        return RigidDeckUnit(deck, dsus, legs, DOFS, None, t0, g=self.g)
+
+    def do_step(self, current_time, step_size):
+        u0 = [getattr(self, f"{n}_barge") for n in BARGE]
+        du = [getattr(self, f"d{n}_barge") for n in BARGE]
+        self.unit.step(step_size, u0, du)
+        return True

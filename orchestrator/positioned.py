@@ -1,0 +1,374 @@
+"""Co-simulation of positioned scenarios: heave, roll and pitch with LMUs and DSUs at their
+positions (:mod:`floatover_fmu.models.layout`), as FMUs.
+
+The systems are written per layout next to the built FMUs:
+
+* ``one_body_hrp_<N>legs.ssd``: a ``BargeHRP`` (barge and deck as one rigid body) and one
+  ``LegContact`` unit per LMU, ``LMU_<name>``, each reading the barge's motion and
+  returning its generalised force on a port of its own (a vendor swaps one leg's model
+  by swapping that unit);
+* ``two_body_hrp.ssd``: a ``BargeHRP`` and a ``DeckHRP`` (the deck on its DSUs, with the
+  LMUs below it, one ``gap_indicator_<k>`` per leg), coupled through the DSUs'
+  generalised force.
+
+The master locates events on every event indicator of every unit
+(:func:`orchestrator.coupling.event_indicators`). :func:`run_positioned` returns a
+Recording with the monolithic run's columns (:func:`floatover_fmu.models.layout.record`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from floatover_fmu.models import layout
+from floatover_fmu.models.scenario import Scenario
+from floatover_fmu.models.systems import ParameterError
+from floatover_fmu.recording import Recording
+from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm
+from orchestrator.execution import Execution
+from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
+from orchestrator.results import refined_max
+from orchestrator.system import read_ssd, write_ssd
+
+MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
+FORCES = ("F_heave", "M_roll", "M_pitch")
+
+
+def equivalent_body(sc):
+    """The one-body system's barge and deck as one MassBody (the BargeHRP unit holds one):
+    total mass, combined centre of gravity and the radii of gyration that give the same
+    mass matrix about the origin. ParameterError when no single body does (both centres
+    off the centreline and off midships, with different products of inertia)."""
+    from floatover_fmu.models.rigid import DOF_SETS, MassBody
+
+    dofs = DOF_SETS["heave_roll_pitch"]
+    barge, deck = layout.bodies(sc)
+    m = barge.mass + deck.mass
+    cog = tuple(
+        (barge.mass * a + deck.mass * b) / m for a, b in zip(barge.cog, deck.cog, strict=True)
+    )
+    mm = barge.mass_matrix(dofs) + deck.mass_matrix(dofs)
+    r_roll = np.sqrt(max(mm[1, 1] / m - cog[1] ** 2, 0.0))
+    r_pitch = np.sqrt(max(mm[2, 2] / m - cog[0] ** 2, 0.0))
+    body = MassBody(m, cog, r_roll, r_pitch)
+    if not np.allclose(body.mass_matrix(dofs), mm, rtol=1e-12, atol=1e-9 * np.abs(mm).max()):
+        raise ParameterError(
+            "the co-simulated one-body system holds barge and deck as one rigid body: their "
+            "centres of gravity must not both be off the centreline and off midships"
+        )
+    return body
+
+
+def _wave_parameters(sc) -> dict:
+    out = {
+        "hydro": layout.hydro_name(sc),
+        "wave_height": float(sc.wave_height),
+        "wave_period": float(sc.period),
+        "wave_phase": float(sc.wave_phase),
+        "wave_heading": float(sc.wave_heading),
+        "ssm_order": float(sc.ssm_order or 0),
+    }
+    if sc.irregular:
+        out.update(
+            sea=sc.sea,
+            hs=float(sc.hs or 0.0),
+            tp=float(sc.tp or 10.0),
+            gamma=float(sc.gamma),
+            seed=int(sc.seed),
+            n_components=int(sc.n_components),
+            omega_min=-1.0 if sc.omega_min is None else float(sc.omega_min),
+            omega_max=-1.0 if sc.omega_max is None else float(sc.omega_max),
+            wave_file=str(Path(sc.wave_file).resolve()) if sc.wave_file else "",
+            hs_swell=float(sc.hs_swell or 0.0),
+            tp_swell=float(sc.tp_swell or 16.0),
+            gamma_swell=float(sc.gamma_swell),
+            wave_height=0.0,
+        )
+    return out
+
+
+def system_definition(sc):
+    """``(name, components, connections, parameters)`` of a positioned scenario's system."""
+    from floatover_fmu.build import ports
+    from floatover_fmu.slaves.floatover_barge_hrp import PORTS
+    from floatover_fmu.slaves.floatover_deck_hrp import DSU_SLOTS, LEG_SLOTS
+
+    if sc.dofs != "heave_roll_pitch":
+        raise ParameterError(
+            "the co-simulation of LMUs and DSUs at their positions is in heave, roll and "
+            "pitch (dofs=heave_roll_pitch)"
+        )
+    legs = layout.legs(sc)
+    hull_derived = layout.hull(sc)[3]
+    barge = _wave_parameters(sc)
+    barge["roll_damping"] = float(hull_derived["roll_damping"])
+    if sc.system == "one_body":
+        if len(legs) > PORTS:
+            raise ParameterError(f"{len(legs)} legs: the BargeHRP unit has {PORTS} force ports")
+        body = equivalent_body(sc)
+        barge.update(
+            mass=body.mass,
+            x_cog=body.cog[0],
+            y_cog=body.cog[1],
+            z_cog=body.cog[2],
+            r_roll=body.r_roll,
+            r_pitch=body.r_pitch,
+            z0=float(sc.z0),
+            v0=float(sc.v0),
+        )
+        comps = [("Barge", "BargeHRP", barge)]
+        conns, params = [], {"Barge": barge}
+        for k, leg in enumerate(legs, 1):
+            unit = f"LMU_{leg.name}"
+            p = {"x": leg.x, "y": leg.y, "gap": leg.gap, "k_lmu": leg.k_lmu, "b_lmu": leg.b_lmu}
+            comps.append((unit, "LegContact", p))
+            params[unit] = p
+            conns += [("Barge", m, unit, f"{m}_carrier") for m in MOTION]
+            conns += [(unit, f, "Barge", f"{f}_{k}") for f in FORCES]
+        name = f"one_body_hrp_{len(legs)}legs"
+    else:
+        supports = layout.supports(sc)
+        if len(legs) > LEG_SLOTS or len(supports) > DSU_SLOTS:
+            raise ParameterError(
+                f"{len(legs)} legs and {len(supports)} DSUs: the DeckHRP unit has {LEG_SLOTS} "
+                f"LMU and {DSU_SLOTS} DSU slots"
+            )
+        b, d = layout.bodies(sc)
+        barge.update(
+            mass=b.mass,
+            x_cog=b.cog[0],
+            y_cog=b.cog[1],
+            z_cog=b.cog[2],
+            r_roll=b.r_roll,
+            r_pitch=b.r_pitch,
+        )
+        deck = {
+            "m_deck": d.mass,
+            "x_cog": d.cog[0],
+            "y_cog": d.cog[1],
+            "z_cog": d.cog[2],
+            "r_roll": d.r_roll,
+            "r_pitch": d.r_pitch,
+            "legs": ";".join(
+                f"{leg.name},{leg.x!r},{leg.y!r},{leg.gap!r},{leg.k_lmu!r},{leg.b_lmu!r}"
+                for leg in legs
+            ),
+            "dsus": ";".join(
+                f"{s.name},{s.x!r},{s.y!r},{s.k_dsu!r},{s.damping_ratio!r}" for s in supports
+            ),
+        }
+        comps = [("Barge", "BargeHRP", barge), ("Deck", "DeckHRP", deck)]
+        conns = [("Barge", m, "Deck", f"{m}_barge") for m in MOTION]
+        conns += [("Deck", f, "Barge", f"{f}_1") for f in FORCES]
+        params = {"Barge": barge, "Deck": deck}
+        name = "two_body_hrp"
+    components = [(n, f"{fmu}.fmu", ports(fmu), {}) for n, fmu, _ in comps]
+    return name, components, conns, params
+
+
+def run_positioned(
+    scenario,
+    *,
+    tolerance=DEFAULT_TOLERANCE,
+    time_tol=1e-6,
+    records_per_period=256,
+    directory=None,
+    progress=None,
+):
+    """Co-simulate a positioned scenario (as :func:`orchestrator.coupled.run_coupled`)."""
+    from floatover_fmu.build import ensure_fmus
+    from floatover_fmu.files import atomic_write
+    from floatover_fmu.models.reference import build_system
+    from orchestrator.coupled import CONTACT_FACTOR, fmu_dir
+
+    t_wall = time.perf_counter()
+    sc = Scenario.from_row(scenario)
+    name, components, conns, params = system_definition(sc)
+    folder = ensure_fmus(directory or fmu_dir())
+    path = folder / f"{name}.ssd"  # written each time: its units' ports follow the build
+    atomic_write(path, lambda tmp: write_ssd(tmp, name, components, conns))
+    system = read_ssd(path)
+    period = sc.period
+    transient_time, record_time = sc.record_time
+    mono, _, derived = build_system(sc)  # the layout (checked) and the wave's size
+    lay = mono.layout
+    exc = mono.excitation
+    force = max(float(np.sum(exc.amplitude * np.abs(exc.X[:, 0]))), 1.0)
+    if sc.irregular:
+        force = max(2.0 * np.sqrt(np.sum(np.abs(exc.phasors(0)) ** 2)), 1.0)
+    z_nom = force / float(layout.hull(sc)[0].buoyancy[0, 0])  # the heave it causes
+    arm = max([np.hypot(leg.x, leg.y) for leg in lay.legs] + [1.0])
+    omega = 2 * np.pi / period
+    by_unit = {
+        "m": z_nom,
+        "m/s": z_nom * omega,
+        "rad": z_nom / arm,
+        "rad/s": z_nom / arm * omega,
+        "N": force,
+        "N m": force * arm,
+    }
+    from fmpy import read_model_description
+
+    units = {}
+    for comp_name, comp in system.components.items():
+        md = read_model_description(str(comp.source))
+        for v in md.modelVariables:
+            units[(comp_name, v.name)] = v.unit
+    nominal = {
+        (c.start_element, c.start_connector): by_unit.get(
+            units.get((c.start_element, c.start_connector)), 1.0
+        )
+        for c in system.connections
+    }
+    algorithm = EventLocatingAlgorithm(
+        tolerance,
+        contact_tolerance=tolerance * CONTACT_FACTOR,
+        max_step=period / 16,
+        min_step=1e-7,
+        initial_step=period / 1000,
+        time_tol=time_tol,
+    )
+    two = sc.system == "two_body"
+    legs = lay.legs
+    if two:
+        leg_cols = [
+            (("Deck", f"F_lmu_{k}"), ("Deck", f"gap_indicator_{k}"), ("Deck", f"gap_rate_{k}"))
+            for k in range(1, len(legs) + 1)
+        ]
+    else:
+        leg_cols = [
+            (
+                (f"LMU_{leg.name}", "F_lmu"),
+                (f"LMU_{leg.name}", "gap_indicator"),
+                (f"LMU_{leg.name}", "gap_rate"),
+            )
+            for leg in legs
+        ]
+    columns = [("Barge", m) for m in MOTION] + [c for cols in leg_cols for c in cols]
+    deck_motion = [("Deck", f"{m}_deck") for m in MOTION] if two else []
+    dsu_cols = [("Deck", f"F_dsu_{k}") for k in range(1, len(lay.supports) + 1)] if two else []
+    columns += deck_motion + dsu_cols
+    if sc.irregular:
+        columns.append(("Barge", "eta"))
+    fine = [c for cols in leg_cols for c in cols[:2]] + dsu_cols
+    recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
+    with Execution(
+        system, algorithm, [recorder, events, steps], parameters=params, nominal=nominal
+    ) as ex:
+        ex.simulate_until(
+            transient_time + record_time, period / records_per_period, progress=progress
+        )
+        stats = algorithm.stats
+        loaded = ex.fmu_sha256
+    start = transient_time - 1e-9
+    frame = recorder.frame()
+    frame = frame[frame.index >= start]
+    series = pd.DataFrame(index=frame.index)
+    for name_, state in zip(MOTION, mono.names[:6], strict=True):
+        series[state] = frame[f"Barge.{name_}"]
+    if two:
+        for name_ in MOTION:
+            series[f"{name_}_deck"] = frame[f"Deck.{name_}_deck"]
+    impact = "z_deck" if two else "z"
+    series["z_impact"] = series[impact]
+    series["v_impact"] = series["v_deck" if two else "v"]
+    if sc.irregular:
+        series["eta"] = frame["Barge.eta"]
+    total = np.zeros(len(series))
+    closed_any = np.zeros(len(series), bool)
+    for leg, (f, g, _) in zip(legs, leg_cols, strict=True):
+        force_ = frame[f"{f[0]}.{f[1]}"].to_numpy()
+        series[f"lmu_force_{leg.name}"] = force_
+        closed = force_ != 0
+        series[f"penetration_{leg.name}"] = np.where(
+            closed, -frame[f"{g[0]}.{g[1]}"].to_numpy(), 0.0
+        )
+        total += force_
+        closed_any |= closed
+    series["lmu_force"] = total
+    series["contact"] = closed_any
+    series["penetration"] = np.where(
+        closed_any, series[[f"penetration_{leg.name}" for leg in legs]].max(axis=1), 0.0
+    )
+    if two:
+        for s, (u, v) in zip(lay.supports, dsu_cols, strict=True):
+            series[f"dsu_force_{s.name}"] = frame[f"{u}.{v}"]
+        series["dsu_force"] = series[[f"dsu_force_{s.name}" for s in lay.supports]].sum(axis=1)
+    ev = events.frame()
+    ev = ev[ev["t"] >= start].reset_index(drop=True)
+    if two:
+        leg_of = {("Deck", f"gap_indicator_{k}"): legs[k - 1] for k in range(1, len(legs) + 1)}
+    else:
+        leg_of = {(f"LMU_{leg.name}", "gap_indicator"): leg for leg in legs}
+    which = [leg_of[(u, i)] for u, i in zip(ev["unit"], ev["indicator"], strict=True)]
+    out = pd.DataFrame(
+        {
+            "t": ev["t"],
+            "kind": ev["kind"],
+            "z": [-leg.gap for leg in which],
+            "v": ev["v"],
+            "leg": [leg.name for leg in which],
+        }
+    )
+    at_steps = steps.frame()
+    at_steps = at_steps[at_steps.index >= start]
+    out["peak_force"], out["peak_penetration"] = np.nan, np.nan
+    t_steps = at_steps.index.to_numpy()
+    for leg, (f, g, _) in zip(legs, leg_cols, strict=True):
+        mine = np.flatnonzero(out["leg"].to_numpy() == leg.name)
+        kinds, times = out["kind"].to_numpy()[mine], out["t"].to_numpy()[mine]
+        fv = at_steps[f"{f[0]}.{f[1]}"].to_numpy()
+        dv = -at_steps[f"{g[0]}.{g[1]}"].to_numpy()
+        for j, i in enumerate(mine):
+            if kinds[j] != "penetration":
+                continue
+            later = times[(kinds == "separation") & (times > times[j])]
+            t_out = later[0] if later.size else np.inf
+            inside = (t_steps >= times[j] - 1e-12) & (t_steps <= t_out + 1e-12)
+            if inside.any():
+                out.loc[i, "peak_force"] = refined_max(t_steps[inside], fv[inside])
+                out.loc[i, "peak_penetration"] = refined_max(t_steps[inside], dv[inside])
+    meta = {
+        "scenario": sc.as_row(),
+        "mode": "coupled",
+        "hydro": derived.get("hydro"),
+        "fmu_sha256": loaded,
+        "tolerance": tolerance,
+        "accepted_steps": stats.accepted,
+        "rejected_error": stats.rejected_error,
+        "rejected_event": stats.rejected_event,
+        "iterations": stats.iterations,
+        "legs": [
+            {
+                "name": leg.name,
+                "x": leg.x,
+                "y": leg.y,
+                "gap": leg.gap,
+                "k_lmu": leg.k_lmu,
+                "b_lmu": leg.b_lmu,
+            }
+            for leg in legs
+        ],
+        "dsus": [
+            {
+                "name": s.name,
+                "x": s.x,
+                "y": s.y,
+                "k_dsu": s.k_dsu,
+                "dsu_damping_ratio": s.damping_ratio,
+            }
+            for s in lay.supports
+        ],
+        "dofs": list(lay.dofs),
+        "wall_time_s": time.perf_counter() - t_wall,
+    }
+    if two and dsu_cols:
+        meta["peaks"] = {
+            f"dsu_force_{s.name}": refined_max(t_steps, np.abs(at_steps[f"{u}.{v}"].to_numpy()))
+            for s, (u, v) in zip(lay.supports, dsu_cols, strict=True)
+        }
+    return Recording(series=series, events=out, period=period, meta=meta)
