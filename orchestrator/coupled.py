@@ -83,12 +83,21 @@ def system_definition(name) -> tuple[list, list]:
 
 
 def write_systems(out) -> dict:
-    """Write the shipped ``.ssd`` files into ``out``; return their paths by name."""
+    """Write the shipped ``.ssd`` files into ``out``; return their paths by name: the heave
+    systems, and the heave-roll-pitch ones of the default layout (four legs, six DSUs;
+    :mod:`orchestrator.positioned` writes them for any layout)."""
+    from orchestrator.positioned import system_definition as positioned
+
     out = Path(out)
-    return {
+    paths = {
         name: write_ssd(out / f"{name}.ssd", name, *system_definition(name))
         for name in SYSTEM_NAMES
     }
+    for system in ("one_body", "two_body"):
+        sc = Scenario(system, dofs="heave_roll_pitch", wave_height=1.5, wave_period=10.0)
+        name, components, conns, _ = positioned(sc)
+        paths[name] = write_ssd(out / f"{name}.ssd", name, components, conns)
+    return paths
 
 
 def fmu_dir() -> Path:

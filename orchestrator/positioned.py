@@ -166,7 +166,7 @@ def system_definition(sc):
         conns += [("Deck", f, "Barge", f"{f}_1") for f in FORCES]
         params = {"Barge": barge, "Deck": deck}
         name = "two_body_hrp"
-    components = [(n, f"{fmu}.fmu", ports(fmu), {}) for n, fmu, _ in comps]
+    components = [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps]
     return name, components, conns, params
 
 
