@@ -11,7 +11,7 @@ from fmpy.validation import validate_fmu
 
 from orchestrator.slave import Slave, UnitError
 
-UNITS = ["Barge", "Deck", "LMUContact", "Mooring"]
+UNITS = ["Barge", "Deck", "LMUContact", "Mooring", "BargeHRP", "DeckHRP", "LegContact"]
 ONE_BODY_MASS = 4.59e7 + 2.02e7
 
 
@@ -103,6 +103,27 @@ CASES = {
         ["F_lmu", "gap_indicator"],
     ),
     "Mooring": ({"z": lambda t: 0.3 * np.sin(t), "v": lambda t: 0.3 * np.cos(t)}, ["F_mooring"]),
+    "BargeHRP": (
+        {"F_heave_1": lambda t: 1e6 * np.sin(0.3 * t), "M_roll_2": lambda t: 3e7 * np.cos(0.5 * t)},
+        ["z", "phi", "theta", "v", "phi_rate", "theta_rate"],
+    ),
+    "DeckHRP": (
+        {
+            "z_barge": lambda t: 0.2 * np.sin(0.4 * t),
+            "v_barge": lambda t: 0.08 * np.cos(0.4 * t),
+            "phi_barge": lambda t: 0.004 * np.sin(0.6 * t),
+            "phi_rate_barge": lambda t: 0.0024 * np.cos(0.6 * t),
+        },
+        ["z_deck", "phi_deck", "F_heave", "M_roll", "F_lmu_1", "gap_indicator_2", "F_dsu_3"],
+    ),
+    "LegContact": (
+        {
+            "z_carrier": lambda t: 0.1 * np.sin(t),
+            "phi_carrier": lambda t: 0.002 * np.cos(t),
+            "v_carrier": lambda t: 0.1 * np.cos(t),
+        },
+        ["F_lmu", "M_roll", "M_pitch", "gap_indicator", "gap_rate"],
+    ),
 }
 
 
@@ -143,7 +164,7 @@ def test_many_instances_in_one_process(fmu_dir):
         for k in range(20):
             for s in slaves:
                 s.do_step(k * 0.5, 0.5)
-        barges = [s for s in slaves if s.name.startswith("Barge")]
+        barges = [s for s in slaves if s.name in ("Barge0", "Barge1", "Barge2")]
         z = [s.get(["z"])["z"] for s in barges]
         assert len(set(z)) == 3
         twin = Slave(fmu_dir / "Barge.fmu", "twin", {"wave_period": 10.0})

@@ -524,7 +524,7 @@ def test_shipped_ssd_files_validate_against_ssp_schema():
     xsd = Path(pyssp_standard.__file__).parent / "resources" / "SystemStructureDescription.xsd"
     schema = xmlschema.XMLSchema(str(xsd))
     files = sorted((HERE.parents[1] / "fmus").glob("*.ssd"))
-    assert len(files) == 3
+    assert len(files) == 5  # the heave systems and the default heave-roll-pitch ones
     for ssd in files:
         schema.validate(str(ssd))
 
