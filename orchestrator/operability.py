@@ -74,12 +74,25 @@ class Study:
         return (
             self.scaling
             and float(b.get("gap") or 0.0) == 0.0
+            and _legs_without_gap(b)
             and "hs_swell" not in self.grid
             and b.get("hs_swell") is None
             and float(b.get("z0") or 0.0) == 0.0
             and float(b.get("v0") or 0.0) == 0.0
             and (b.get("sea") or "jonswap") in ("jonswap", "pierson_moskowitz")
         )
+
+
+def _legs_without_gap(base) -> bool:
+    """Whether every LMU of a legs file closes at zero gap (no file: the row's ``gap``)."""
+    if not base.get("legs_file"):
+        return True
+    from floatover_fmu.models.layout import LEG_COLUMNS, read_table
+
+    try:
+        return all(r["gap"] == 0.0 for r in read_table(base["legs_file"], LEG_COLUMNS, "legs"))
+    except Exception:  # noqa: BLE001 - the study's validation reports the file
+        return False
 
 
 def _number_list(value, name, problems, *, positive=True):

@@ -144,11 +144,16 @@ def resolve_multidof(name_or_path) -> Path:
 
 
 def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:
-    """The ``dofs`` of a capytaine NetCDF dataset (``export_dataset`` format); DatabaseError
-    naming the file and the missing variable, DOF or value otherwise."""
+    """The ``dofs`` of a capytaine NetCDF dataset (``export_dataset`` format), or of WAMIT
+    files (a ``.1`` path, with its ``.3`` and ``.hst`` siblings); DatabaseError naming the
+    file and the missing variable, DOF or value otherwise."""
     import xarray as xr
 
     path = resolve_multidof(path)
+    if path.suffix.lower() == ".1":
+        from floatover_fmu.hydro.wamit import read_wamit_dofs
+
+        return read_wamit_dofs(path, dofs=dofs)
     try:
         ds = xr.open_dataset(path)
         ds.load()

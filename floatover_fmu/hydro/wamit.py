@@ -1,4 +1,6 @@
-"""WAMIT ``.1`` (added mass and damping) and ``.3`` (excitation) files, heave only.
+"""WAMIT ``.1`` (added mass and damping) and ``.3`` (excitation) files: heave alone
+(:func:`read_wamit`), or heave, roll and pitch with the ``.hst`` restoring
+(:func:`read_wamit_dofs`).
 
 WAMIT writes nondimensional coefficients (WAMIT User Manual, section 4):
 
@@ -167,3 +169,159 @@ def write_wamit(db: HydroDatabase, stem: str | Path, *, ulen: float = 1.0) -> tu
             )
     p3.write_text("\n".join(lines) + "\n")
     return p1, p3
+
+
+# -- heave, roll and pitch -------------------------------------------------------------------
+#: WAMIT's mode numbers of the DOFs of a heave-roll-pitch database
+MODES = {"Heave": 3, "Roll": 4, "Pitch": 5}
+
+
+def _rotational(*modes) -> int:
+    return sum(1 for m in modes if m >= 4)
+
+
+def read_wamit_dofs(
+    path_1,
+    path_3=None,
+    path_hst=None,
+    *,
+    rho: float = 1025.0,
+    g: float = 9.81,
+    ulen: float = 1.0,
+    dofs=("Heave", "Roll", "Pitch"),
+):
+    """Heave, roll and pitch from WAMIT's ``.1``, ``.3`` and ``.hst`` files (the siblings of
+    ``path_1`` by default) as a :class:`~floatover_fmu.hydro.multidof.MultiDofDatabase`.
+
+    Dimensions (WAMIT User Manual, section 4), with k the number of rotational modes among
+    (i, j): ``A = rho L^(3+k) Abar``, ``B = rho L^(3+k) omega Bbar``, ``C = rho g L^(2+k)
+    Cbar``; ``X_i = rho g L^(2+k_i) Xbar`` per unit amplitude at every heading ``BETA``
+    [deg] (WAMIT's heading is the direction of propagation from the x-axis, as capytaine's
+    ``wave_direction``). The ``.hst`` restoring must be the buoyancy and waterplane part
+    alone, as this package's databases hold it: WAMIT run with the centre of gravity at the
+    origin (the gravity terms of the mass distribution are added by the scenario's bodies).
+    """
+    from floatover_fmu.hydro.multidof import MultiDofDatabase
+
+    path_1 = Path(path_1)
+    if not path_1.exists():
+        raise DatabaseError(f"{path_1}: no such WAMIT .1 file")
+    path_3 = Path(path_3) if path_3 else path_1.with_suffix(".3")
+    path_hst = Path(path_hst) if path_hst else path_1.with_suffix(".hst")
+    for p, what in ((path_3, ".3"), (path_hst, ".hst")):
+        if not p.exists():
+            raise DatabaseError(f"{p}: no such WAMIT {what} file (heave, roll and pitch need it)")
+    modes = [MODES[d] for d in dofs]
+    index = {m: i for i, m in enumerate(modes)}
+    n = len(modes)
+    added, damping, a_inf = {}, {}, np.full((n, n), np.nan)
+    for number, (per, i, j, *coef) in _rows(path_1, 5, 1, "PER I J Abar Bbar"):
+        i, j = int(i), int(j)
+        if i not in index or j not in index:
+            continue
+        scale = rho * ulen ** (3 + _rotational(i, j))
+        if per == 0.0:
+            a_inf[index[i], index[j]] = scale * coef[0]
+        elif per > 0:
+            if len(coef) != 2:
+                raise DatabaseError(
+                    f"{path_1}: line {number}: expected 5 fields (PER I J Abar Bbar) at a "
+                    "finite period, got 4"
+                )
+            w = 2 * np.pi / per
+            added.setdefault(w, np.zeros((n, n)))[index[i], index[j]] = scale * coef[0]
+            damping.setdefault(w, np.zeros((n, n)))[index[i], index[j]] = scale * w * coef[1]
+    if len(added) < 4:
+        raise DatabaseError(f"{path_1}: has {len(added)} finite periods, expected at least 4")
+    if np.isnan(a_inf).any():
+        raise DatabaseError(
+            f"{path_1}: has no zero-period (A(inf)) rows for every pair of {list(dofs)}"
+        )
+    omega = np.array(sorted(added))
+    force = {}
+    for _, (per, beta, i, _mod, _pha, re, im) in _rows(path_3, 7, 0, "PER BETA I Mod Pha Re Im"):
+        i = int(i)
+        if i not in index or per <= 0:
+            continue
+        w = 2 * np.pi / per
+        scale = rho * g * ulen ** (2 + _rotational(i))
+        force.setdefault(beta, {}).setdefault(w, np.zeros(n, complex))[index[i]] = scale * (
+            re - 1j * im
+        )
+    headings = np.array(sorted(force))
+    excitation = np.zeros((len(omega), len(headings), n), complex)
+    for h, beta in enumerate(headings):
+        keys = np.array(sorted(force[beta]))
+        for k, w in enumerate(omega):
+            near = keys[np.argmin(np.abs(keys - w))]
+            if not np.isclose(near, w, rtol=1e-9):
+                raise DatabaseError(
+                    f"{path_3}: has no excitation at period {2 * np.pi / w:.6g} s and heading "
+                    f"{beta:g} deg, which the .1 file has"
+                )
+            excitation[k, h] = force[beta][near]
+    stiffness = np.zeros((n, n))
+    for _, (i, j, c) in _rows(path_hst, 3, 0, "I J Cbar"):
+        i, j = int(i), int(j)
+        if i in index and j in index:
+            stiffness[index[i], index[j]] = rho * g * ulen ** (2 + _rotational(i, j)) * c
+    return MultiDofDatabase(
+        omega=omega,
+        dofs=tuple(dofs),
+        added_mass=np.array([added[w] for w in omega]),
+        radiation_damping=np.array([damping[w] for w in omega]),
+        added_mass_inf=a_inf,
+        excitation_force=excitation,
+        headings=headings,
+        hydrostatic_stiffness=stiffness,
+        disp_volume=np.nan,
+        center_of_buoyancy=np.full(3, np.nan),
+        rho=rho,
+        g=g,
+        source=str(path_1),
+    )
+
+
+def write_wamit_dofs(db, stem, *, ulen: float = 1.0):
+    """``stem.1``, ``stem.3`` and ``stem.hst`` of a MultiDofDatabase in WAMIT's format (the
+    inverse of :func:`read_wamit_dofs`); returns their paths."""
+    stem = Path(stem)
+    modes = [MODES[d] for d in db.dofs]
+    rho, g = db.rho, db.g
+    lines = []
+    for a, ma in enumerate(modes):
+        for b, mb in enumerate(modes):
+            s = rho * ulen ** (3 + _rotational(ma, mb))
+            lines.append(f"{0.0:14.6E} {ma:5d} {mb:5d} {db.added_mass_inf[a, b] / s:20.12E}")
+    for k in np.argsort(db.omega)[::-1]:
+        w = db.omega[k]
+        for a, ma in enumerate(modes):
+            for b, mb in enumerate(modes):
+                s = rho * ulen ** (3 + _rotational(ma, mb))
+                lines.append(
+                    f"{2 * np.pi / w:20.12E} {ma:5d} {mb:5d} {db.added_mass[k, a, b] / s:20.12E} "
+                    f"{db.radiation_damping[k, a, b] / (s * w):20.12E}"
+                )
+    p1 = stem.with_suffix(".1")
+    p1.write_text("\n".join(lines) + "\n")
+    lines = []
+    for k in np.argsort(db.omega)[::-1]:
+        for h, beta in enumerate(db.headings):
+            for a, ma in enumerate(modes):
+                x = np.conj(db.excitation_force[k, h, a]) / (
+                    rho * g * ulen ** (2 + _rotational(ma))
+                )
+                lines.append(
+                    f"{2 * np.pi / db.omega[k]:20.12E} {beta:14.6E} {ma:5d} {abs(x):20.12E} "
+                    f"{np.degrees(np.angle(x)):20.12E} {x.real:20.12E} {x.imag:20.12E}"
+                )
+    p3 = stem.with_suffix(".3")
+    p3.write_text("\n".join(lines) + "\n")
+    lines = []
+    for a, ma in enumerate(modes):
+        for b, mb in enumerate(modes):
+            c = db.hydrostatic_stiffness[a, b] / (rho * g * ulen ** (2 + _rotational(ma, mb)))
+            lines.append(f"{ma:5d} {mb:5d} {c:20.12E}")
+    ph = stem.with_suffix(".hst")
+    ph.write_text("\n".join(lines) + "\n")
+    return p1, p3, ph
