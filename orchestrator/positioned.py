@@ -200,16 +200,23 @@ def run_positioned(
     force = max(float(np.sum(exc.amplitude * np.abs(exc.X[:, 0]))), 1.0)
     if sc.irregular:
         force = max(2.0 * np.sqrt(np.sum(np.abs(exc.phasors(0)) ** 2)), 1.0)
-    z_nom = force / float(layout.hull(sc)[0].buoyancy[0, 0])  # the heave it causes
+    buoyancy = layout.hull(sc)[0].buoyancy
+    z_nom = force / float(buoyancy[0, 0])  # the heave it causes on the hydrostatic spring
     arm = max([np.hypot(leg.x, leg.y) for leg in lay.legs] + [1.0])
+    # an angle's size: the larger of the wave moments' static roll or pitch and the heave
+    # over the legs' lever
+    moments = [float(np.sum(exc.amplitude * np.abs(exc.X[:, d]))) for d in (1, 2)]
+    angle = max(
+        z_nom / arm, *(m / float(buoyancy[d, d]) for m, d in zip(moments, (1, 2), strict=True))
+    )
     omega = 2 * np.pi / period
     by_unit = {
         "m": z_nom,
         "m/s": z_nom * omega,
-        "rad": z_nom / arm,
-        "rad/s": z_nom / arm * omega,
+        "rad": angle,
+        "rad/s": angle * omega,
         "N": force,
-        "N m": force * arm,
+        "N m": max(force * arm, *moments),
     }
     from fmpy import read_model_description
 

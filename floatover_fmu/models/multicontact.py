@@ -41,9 +41,13 @@ class _ContactMode:
         self.n = m.shape[0]
         n_gaps = gap_rows.shape[0]
         self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
-        self.phi_h = expm(m * h)
+        # the transitions over h/4, h/2, 3h/4 and h: one exponential and its powers
+        quarter = expm(m * (h / 4))
+        half_step = quarter @ quarter
+        powers = [quarter, half_step, half_step @ quarter, half_step @ half_step]
+        self.phi_h = powers[3]
         signed = self.signs[:, None] * gap_rows
-        probes = [signed @ expm(m * tau) for tau in h * _QUARTERS]  # 4 x (N, n)
+        probes = [signed @ p for p in powers]  # 4 x (N, n)
         # rows: the next state, then the N gaps at h/4, then at h/2, ...
         self.step = np.vstack([self.phi_h, *probes])
         # the eigenvectors of the diagonally balanced generator (states of very different
@@ -65,6 +69,15 @@ class _ContactMode:
                 self.weight = np.where(lam[self.half].imag > 0, 2.0, 1.0)
             else:
                 self.half, self.weight = np.arange(lam.size), np.ones(lam.size)
+            # the event step's arithmetic on one mode of each conjugate pair (a real
+            # state's sum over a pair is twice the real part of one), gaps signed to be
+            # >= 0 inside the mode
+            half = self.half
+            self.lam_h = lam[half]
+            self.vinv_h = self.vinv[half]
+            self.vec_h = self.vec[:, half] * self.weight
+            self.left_h = (self.signs[:, None] * self.left)[:, half] * self.weight
+            self.quarter_h = self.quarter_exp[:, half]
 
     def propagate(self, x0, tau):
         if self.modal:
@@ -144,7 +157,7 @@ class MultiContactSystem(PiecewiseLinearSystem):
             self._modes = _Modes(self, h)
             self._h = h
 
-    def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events):
+    def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events, probes=None):
         elapsed = 0.0
         modes, n, exp, outer = self._modes, self.n, np.exp, np.multiply.outer
         count = 0
@@ -155,34 +168,45 @@ class MultiContactSystem(PiecewiseLinearSystem):
                 return m.propagate(state, remaining), mode
             if not m.modal:
                 raise SolverError("the exact solver needs a diagonalizable generator")
-            w = m.vinv @ state
-            coef = m.left * w  # (N, n_modes)
+            w = m.vinv_h @ state
+            coef = m.left_h * w  # (N, modes of one per pair): signed gaps
+            lam = m.lam_h
             if elapsed == 0.0 and remaining == m.h:
-                quarters = m.quarter_exp
+                quarters = m.quarter_h
+                if probes is not None:  # the step's own probes: the gaps at its quarters
+                    n_gaps = len(coef)
+                    values = [probes[i::n_gaps] for i in range(n_gaps)]
+                else:
+                    values = (coef @ quarters.T).real.tolist()
             else:
-                quarters = exp(outer(remaining * _QUARTERS, m.lam))
-            values = (coef @ quarters.T).real * m.signs[:, None]  # (N, 4)
-            out = values < 0
-            if not out.any():
-                return (m.vec @ (quarters[3] * w)).real, mode
-            q = int(np.flatnonzero(out.any(axis=0))[0])
+                quarters = exp(outer(remaining * _QUARTERS, lam))
+                values = (coef @ quarters.T).real.tolist()  # N rows of 4 (lists: small loops)
+            q = 4
+            for row in values:
+                for j in range(min(q, 4)):
+                    if row[j] < 0.0:
+                        q = j
+                        break
+            if q == 4:
+                return (m.vec_h @ (quarters[3] * w)).real, mode
             hi = float(remaining * _QUARTERS[q])
             lo = float(remaining * _QUARTERS[q - 1]) if q > 0 else 0.0
-            lam = m.lam
             roots = {}
-            for i in np.flatnonzero(out[:, q]).tolist():
-                ci, si = coef[i], float(m.signs[i])
+            for i, row in enumerate(values):
+                if row[q] >= 0.0:
+                    continue
+                ci = coef[i]
 
-                def g(x, ci=ci, si=si, lam=lam):
+                def g(x, ci=ci, lam=lam):
                     e = ci * exp(lam * x)
-                    return float(e.sum().real) * si, float((e @ lam).real) * si
+                    return float(e.sum().real), float((e @ lam).real)
 
-                f_lo = float(values[i, q - 1]) if q > 0 else abs(float(ci.sum().real))
-                roots[i] = _find_root_of(g, lo, f_lo, hi, float(values[i, q]), time_tol)
+                f_lo = row[q - 1] if q > 0 else abs(float(ci.sum().real))
+                roots[i] = _find_root_of(g, lo, f_lo, hi, row[q], time_tol)
             first = min(roots.values())
             switched = sorted(i for i, tau in roots.items() if tau <= first + time_tol)
             tau = max(roots[i] for i in switched)
-            state = (m.vec @ (exp(lam * tau) * w)).real
+            state = (m.vec_h @ (exp(lam * tau) * w)).real
             elapsed += tau
             for i in switched:
                 mode ^= 1 << i

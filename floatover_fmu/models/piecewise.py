@@ -293,11 +293,12 @@ class PiecewiseLinearSystem:
         modes_, full, with_events = self._modes, self._modes[0].n, self._step_with_events
         for step in range(lo, hi):
             y = modes_[mode].step @ state
-            if min(y[full:].tolist()) >= 0.0:
+            probes = y[full:].tolist()
+            if min(probes) >= 0.0:
                 state = y[:full]
             else:
                 state, mode = with_events(
-                    state, mode, t0 + step * h, h, time_tol, events, max_events
+                    state, mode, t0 + step * h, h, time_tol, events, max_events, probes
                 )
         return state, mode
 
@@ -309,11 +310,12 @@ class PiecewiseLinearSystem:
         modes_, full, with_events = self._modes, self._modes[0].n, self._step_with_events
         for step in range(lo, hi):
             y = modes_[mode].step @ state
-            if min(y[full:].tolist()) >= 0.0:
+            probes = y[full:].tolist()
+            if min(probes) >= 0.0:
                 state = y[:full]
             else:
                 state, mode = with_events(
-                    state, mode, t0 + step * h, h, time_tol, events, max_events
+                    state, mode, t0 + step * h, h, time_tol, events, max_events, probes
                 )
             xs[step + 1 - first] = state
             modes[step + 1 - first] = mode
@@ -417,7 +419,7 @@ class PiecewiseLinearSystem:
                 out[sl, r] = best
         return out
 
-    def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events):
+    def _step_with_events(self, state, mode, t_start, h, time_tol, events, max_events, probes=None):
         # the solver's hot path: the same arithmetic as the modal formulas in _Mode, with
         # Python floats for the scalars (numpy scalars cost more per operation)
         elapsed = 0.0

@@ -312,9 +312,10 @@ class RigidBargeUnit:
         else:
             m = np.array(gen)
             self._force_rows = np.array([excitation.coefficients(d) for d in range(n)])
-        e = np.zeros((m.shape[0], n * ports))
-        for p in range(ports):
-            e[:n_phys, p * n : (p + 1) * n] = system.force_input
+        # the ports' forces are summed before they enter: one input per DOF, so the
+        # exponential of a step is of the state and 2 n inputs, whatever the ports
+        e = np.zeros((m.shape[0], n))
+        e[:n_phys] = system.force_input
         self.stepper = _LinearStepper(m, e)
         self.state = np.zeros(m.shape[0])
         if q0 is not None:
@@ -333,8 +334,10 @@ class RigidBargeUnit:
         self.state, self.time = snap[0].copy(), snap[1]
 
     def step(self, h, u0, du):
-        """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau``."""
-        u0, du = np.asarray(u0, float), np.asarray(du, float)
+        """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau`` (port after port)."""
+        n = self.n_dofs
+        u0 = np.asarray(u0, float).reshape(-1, n).sum(axis=0) if len(u0) else np.zeros(n)
+        du = np.asarray(du, float).reshape(-1, n).sum(axis=0) if len(du) else np.zeros(n)
         if self.superposed:
             x = self.state - self._particular(self.time)
             self.state = self.stepper.step(x, h, u0, du) + self._particular(self.time + h)
@@ -417,11 +420,14 @@ class RigidDeckUnit:
     def leg_rates(self):
         return self.rows_leg @ self.state[self.n : 2 * self.n]
 
+    @staticmethod
+    def _closed(g, r):
+        return (g < 0) | ((g == 0) & (r < 0))
+
     @property
     def mask(self) -> int:
-        g, r = self.leg_gaps, self.leg_rates
-        closed = (g < 0) | ((g == 0) & (r < 0))
-        return int(sum(1 << i for i in np.flatnonzero(closed)))
+        closed = self._closed(self.leg_gaps, self.leg_rates).tolist()
+        return sum(1 << i for i, c in enumerate(closed) if c)
 
     def step(self, h, u0, du):
         n = self.n
@@ -448,5 +454,4 @@ class RigidDeckUnit:
 
     def leg_forces(self):
         g, r = self.leg_gaps, self.leg_rates
-        closed = (self.mask >> np.arange(len(self.legs))) & 1
-        return np.where(closed.astype(bool), -self.k_leg * g - self.b_leg * r, 0.0)
+        return np.where(self._closed(g, r), -self.k_leg * g - self.b_leg * r, 0.0)

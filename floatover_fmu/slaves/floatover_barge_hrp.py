@@ -44,6 +44,7 @@ class BargeHRP(UnitSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._elevation = None
+        self._port_of, self._ports, self._names = None, [], []
         self.string_parameter("hydro", HYDRO_3DOF, "heave-roll-pitch hydro database (.nc)")
         self.parameter(
             "mass", TABLE1["m_barge"], "rigid mass carried by the hull [kg]", positive=True
@@ -108,8 +109,23 @@ class BargeHRP(UnitSlave):
     def _eta(self):
         return float(self._elevation.elevation(self.unit.time)) if self._elevation else 0.0
 
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        # the ports a host writes: only they are read at each step (the others stay 0)
+        if self._port_of is None:
+            self._port_of = {
+                v.value_reference: int(v.name.rsplit("_", 1)[1])
+                for v in self.vars.values()
+                if v.name.rsplit("_", 1)[0].lstrip("d") in dict(FORCES)
+            }
+        for vr in vrs:
+            port = self._port_of.get(vr)
+            if port is not None and port not in self._ports:
+                self._ports = sorted({*self._ports, port})
+                self._names = [(f"{n}_{k}", f"d{n}_{k}") for k in self._ports for n, _ in FORCES]
+
     def do_step(self, current_time, step_size):
-        u0 = [getattr(self, f"{n}_{k}") for k in range(1, PORTS + 1) for n, _ in FORCES]
-        du = [getattr(self, f"d{n}_{k}") for k in range(1, PORTS + 1) for n, _ in FORCES]
+        u0 = [getattr(self, a) for a, _ in self._names]
+        du = [getattr(self, b) for _, b in self._names]
         self.unit.step(step_size, u0, du)
         return True

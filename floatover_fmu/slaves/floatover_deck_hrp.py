@@ -1,5 +1,6 @@
 """DeckHRP: the deck in heave, roll and pitch on M DSUs with N LMUs below it."""
 
+from pythonfmu import Fmi2Causality
 from pythonfmu.default_experiment import DefaultExperiment
 
 from floatover_fmu.models import layout  # noqa: F401 - imported with the slave
@@ -15,6 +16,7 @@ DSU_SLOTS = 8
 UNUSED_GAP = 1e3
 DOFS = DOF_SETS["heave_roll_pitch"]
 BARGE = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
+DECK_MOTION = tuple(f"{name}_deck" for name in BARGE)
 _BARGE_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
 
 
@@ -49,6 +51,8 @@ class DeckHRP(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self._frozen = None
+        self._slots = None
         self.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
         for axis in "xyz":
             self.parameter(
@@ -139,22 +143,81 @@ class DeckHRP(UnitSlave):
         v = [getattr(self, f"{n}_barge") for n in BARGE[3:]]
         return q, v
 
+    def _values(self):
+        """Every output of the current state and inputs (within one read: computed once)."""
+        if self._frozen is not None:
+            return self._frozen
+        q, v = self._barge()
+        unit = self.unit
+        return {
+            "gap": unit.leg_gaps.tolist(),
+            "rate": unit.leg_rates.tolist(),
+            "force": unit.leg_forces().tolist(),
+            "dsu": unit.dsu_forces(q, v).tolist(),
+            "generalised": unit.generalised_dsu_force(q, v).tolist(),
+        }
+
+    def get_real(self, vrs):
+        # a read asks for many outputs of one state: compute them once, as arrays, and
+        # answer the outputs from them (the parameters and inputs as every slave does)
+        if self.unit is None:
+            return super().get_real(vrs)
+        if self._slots is None:
+            self._slots = self._output_slots()
+        values = self._values()
+        state = self.unit.state.tolist()
+        groups = {**values, "state": state, "unused_gap": [UNUSED_GAP], "zero": [0.0]}
+        slots = self._slots
+        try:
+            return [groups[slots[vr][0]][slots[vr][1]] for vr in vrs]
+        except KeyError:
+            self._frozen = values
+            try:
+                return super().get_real(vrs)
+            finally:
+                self._frozen = None
+
+    def _output_slots(self):
+        """valueReference -> (group, index) of every output :meth:`get_real` answers from
+        its arrays (used slots only: the others keep their getters)."""
+        n_legs, n_dsus = len(self.unit.legs), len(self.unit.supports)
+        slots = {}
+        for v in self.vars.values():
+            name = v.name
+            if v.causality != Fmi2Causality.output:
+                continue
+            if name in ("F_heave", "M_roll", "M_pitch"):
+                slots[v.value_reference] = (
+                    "generalised",
+                    ("F_heave", "M_roll", "M_pitch").index(name),
+                )
+            elif name.endswith("_deck"):
+                slots[v.value_reference] = ("state", DECK_MOTION.index(name))
+            else:
+                for prefix, group, count in (
+                    ("F_lmu_", "force", n_legs),
+                    ("gap_indicator_", "gap", n_legs),
+                    ("gap_rate_", "rate", n_legs),
+                    ("F_dsu_", "dsu", n_dsus),
+                ):
+                    if name.startswith(prefix):
+                        k = int(name[len(prefix) :])
+                        unused = ("unused_gap", 0) if group == "gap" else ("zero", 0)
+                        slots[v.value_reference] = (group, k - 1) if k <= count else unused
+        return slots
+
     def _generalised(self):
-        return self.unit.generalised_dsu_force(*self._barge())
+        return self._values()["generalised"]
 
     def _leg(self, k, what):
         if k > len(self.unit.legs):
             return UNUSED_GAP if what == "gap" else 0.0
-        if what == "gap":
-            return float(self.unit.leg_gaps[k - 1])
-        if what == "rate":
-            return float(self.unit.leg_rates[k - 1])
-        return float(self.unit.leg_forces()[k - 1])
+        return self._values()[what][k - 1]
 
     def _dsu(self, k):
         if k > len(self.unit.supports):
             return 0.0
-        return float(self.unit.dsu_forces(*self._barge())[k - 1])
+        return self._values()["dsu"][k - 1]
 
     def build_unit(self, t0):
         legs = [Leg(*r) for r in parse_layout(self.legs, 6, "parameter legs:")]
