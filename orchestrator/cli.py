@@ -18,10 +18,54 @@ from floatover_fmu.files import atomic_write, check_writable
 from orchestrator.defaults import DEFAULT_TOLERANCE
 
 
+def _hydro_fit_matrix(args) -> int:
+    """``floatover hydro fit --dofs heave_roll_pitch``: the kernel matrix's fit, per entry."""
+    from floatover_fmu.hydro.identification import fit_radiation_matrix
+    from floatover_fmu.hydro.multidof import read_multidof
+    from floatover_fmu.models.layout import hydro_name
+
+    if args.plot or args.added_mass_inf is not None:
+        raise FloatoverError(
+            "--plot and --added-mass-inf are for the heave fit; --dofs heave_roll_pitch "
+            "prints the fit of every entry"
+        )
+    db = read_multidof(hydro_name({"hydro": args.database}))
+    fit = fit_radiation_matrix(
+        db, order=args.order, cutoff=args.cutoff, max_order=args.max_order or 40
+    )
+    rep = fit.report
+    if args.json:
+        print(json.dumps({"database": db.source, **rep.as_dict()}, indent=2, default=float))
+        return 0
+    print(
+        f"{db.source}: {' x '.join([str(db.n_dofs)] * 2)} kernel, order {rep.order}, cut-off "
+        f"{rep.cutoff:g} rad/s, passive {rep.passive}"
+        + (
+            " (enforced: D = diag(" + ", ".join(f"{d:.3g}" for d in rep.feedthrough_added) + "))"
+            if rep.passivity_enforced
+            else ""
+        )
+    )
+    print(f"{'influenced':>10} {'radiating':>10} {'B err':>8} {'A err':>8} {'IRF R2':>9}")
+    for pair in rep.pairs:
+        if pair.zero:
+            print(f"{pair.influenced:>10} {pair.radiating:>10} {'zero in the data (symmetry)':>27}")
+        else:
+            print(
+                f"{pair.influenced:>10} {pair.radiating:>10} {pair.B_max_rel_err:8.4f} "
+                f"{pair.A_max_rel_err:8.4f} {pair.irf_r2:9.6f}"
+            )
+    for note in rep.notes:
+        print(f"note: {note}")
+    return 0
+
+
 def _hydro_fit(args) -> int:
     from floatover_fmu.hydro import fit_radiation, load_database
     from floatover_fmu.hydro.report import fit_summary, plot_fit
 
+    if args.dofs == "heave_roll_pitch":
+        return _hydro_fit_matrix(args)
     if args.plot:
         check_writable(args.plot, "--plot", folder=False)
     db = load_database(args.database)
@@ -29,7 +73,7 @@ def _hydro_fit(args) -> int:
         db,
         order=args.order,
         cutoff=args.cutoff,
-        max_order=args.max_order,
+        max_order=args.max_order or 10,
         added_mass_inf=args.added_mass_inf,
     )
     summary = fit_summary(fit)
@@ -408,8 +452,14 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument(
         "--max-order",
         type=_positive_int,
-        default=10,
-        help="highest order of the automatic choice (default 10)",
+        help="highest order of the automatic choice (default 10; 40 with --dofs heave_roll_pitch)",
+    )
+    fit.add_argument(
+        "--dofs",
+        choices=("heave", "heave_roll_pitch"),
+        default="heave",
+        help="heave (default) or the 3 x 3 kernel of heave, roll and pitch (barge_3dof for the "
+        "shipped barge), reported entry by entry",
     )
     fit.add_argument(
         "--cutoff",

@@ -29,6 +29,8 @@ import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from floatover_fmu.models.defaults import WAVE
+from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError, check_value
 from floatover_fmu.units import UNITS, unit_of
 
@@ -345,8 +347,6 @@ def wave_parameters(slave):
     """The wave's parameters of a barge slave: the regular wave, components, an irregular
     sea (:mod:`floatover_fmu.models.sea`: the same realisation as a monolithic run) and the
     heading."""
-    from floatover_fmu.models.defaults import WAVE
-
     slave.parameter(
         "wave_height", WAVE["wave_height"], "regular wave height H [m]", nonnegative=True
     )
@@ -382,8 +382,6 @@ def wave_parameters(slave):
 
 def sea_scenario(slave, system="one_body", **extra):
     """A slave's wave parameters as the Scenario the monolithic run reads."""
-    from floatover_fmu.models.scenario import Scenario
-
     swell = slave.hs_swell > 0
     return Scenario(
         system,

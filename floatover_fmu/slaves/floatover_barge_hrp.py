@@ -5,11 +5,12 @@ import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 # every module a unit needs is imported with the slave, while this FMU's folder exists
+from floatover_fmu import files  # noqa: F401
+from floatover_fmu.hydro import identification, load, multidof, wamit  # noqa: F401
 from floatover_fmu.hydro.cache import cached_matrix_fit
 from floatover_fmu.hydro.multidof import SHIPPED_MULTIDOF
-from floatover_fmu.models import layout, rigid  # noqa: F401 - imported with the slave
+from floatover_fmu.models import assembly, layout, rigid, sea  # noqa: F401  # noqa: F401 - imported with the slave
 from floatover_fmu.models.defaults import HYDRO_3DOF, MASS_3DOF, TABLE1
-from floatover_fmu.models.sea import realisation  # noqa: F401 - imported with the slave
 from floatover_fmu.models.units import RigidBargeUnit
 from floatover_fmu.slaves.base import UnitSlave, sea_scenario, wave_parameters
 

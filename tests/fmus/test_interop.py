@@ -29,19 +29,25 @@ from floatover_fmu.build import build_fmus
 
 HERE = Path(__file__).resolve().parent
 HEADERS = Path(fmpy.__file__).parent / "c-code"
-UNITS = ["Barge", "Deck", "LMUContact", "Mooring"]
+UNITS = ["Barge", "Deck", "LMUContact", "Mooring", "BargeHRP", "DeckHRP", "LegContact"]
 # parameters that make every unit move on its own (no inputs connected)
 MOVING = {
     "Barge": {"wave_period": 9.0, "wave_height": 1.5, "z0": 0.1},
     "Deck": {"z0": 0.05, "gap": 0.02},
     "LMUContact": {"gap": 0.01, "z_carrier": -0.02},
     "Mooring": {"k_mooring": 2e6, "z": 0.2},
+    "BargeHRP": {"wave_period": 9.0, "wave_height": 1.5, "wave_heading": 135.0, "phi0": 0.01},
+    "DeckHRP": {"z_cog": 20.0, "z_barge": -0.03, "phi_barge": 0.002},
+    "LegContact": {"gap": 0.01, "z_carrier": -0.02, "theta_carrier": 0.001},
 }
 OUTPUTS = {
     "Barge": ["z", "v", "F_radiation", "F_excitation"],
     "Deck": ["F_dsu", "z_deck", "v_deck", "F_lmu", "gap_indicator"],
     "LMUContact": ["F_lmu", "gap_indicator"],
     "Mooring": ["F_mooring"],
+    "BargeHRP": ["z", "phi", "theta", "v", "phi_rate", "theta_rate", "eta"],
+    "DeckHRP": ["F_heave", "M_roll", "z_deck", "phi_deck", "F_lmu_1", "gap_indicator_3", "F_dsu_2"],
+    "LegContact": ["F_lmu", "M_roll", "M_pitch", "gap_indicator"],
 }
 
 
@@ -167,8 +173,10 @@ def test_fmus_run_on_their_own_code_in_any_order(fmu_dir):
     script = _ISOLATION.format(params=MOVING, outputs=OUTPUTS)
     runs = []
     for order in (
-        "Barge,Deck,LMUContact,Mooring,Mooring,LMUContact,Deck,Barge",
-        "Deck,Barge,Barge,Mooring,LMUContact,Deck,Mooring,LMUContact",
+        "Barge,Deck,LMUContact,Mooring,BargeHRP,DeckHRP,LegContact,"
+        "LegContact,DeckHRP,BargeHRP,Mooring,LMUContact,Deck,Barge",
+        "Deck,Barge,BargeHRP,Barge,Mooring,LegContact,LMUContact,DeckHRP,"
+        "Deck,BargeHRP,Mooring,LMUContact,DeckHRP,LegContact",
     ):
         done = subprocess.run(
             [sys.executable, "-c", script, str(fmu_dir), order],
@@ -529,19 +537,21 @@ def test_shipped_ssd_files_validate_against_ssp_schema():
         schema.validate(str(ssd))
 
 
-def test_ssp_archive_runs_in_floatover_and_libcosim(fmu_dir, tmp_path):
+@pytest.mark.parametrize(
+    "system, units", [("two_body", ("Barge", "Deck")), ("two_body_hrp", ("BargeHRP", "DeckHRP"))]
+)
+def test_ssp_archive_runs_in_floatover_and_libcosim(fmu_dir, tmp_path, system, units):
     """`floatover export-ssp` writes an archive that `floatover cosim` and libcosim both run
-    (libcosim in its own process: it loads the pythonfmu units into its interpreter)."""
+    (libcosim in its own process: it loads the pythonfmu units into its interpreter): the
+    heave system and the heave-roll-pitch one with its per-leg event indicators."""
     from orchestrator.cli import main
     from orchestrator.coupled import system_files
 
-    ssd = system_files(fmu_dir)["two_body"]
-    archive = tmp_path / "two_body.ssp"
+    ssd = system_files(fmu_dir)[system]
+    archive = tmp_path / f"{system}.ssp"
     assert main(["export-ssp", str(ssd), "--out", str(archive)]) == 0
     with zipfile.ZipFile(archive) as z:
-        assert {"SystemStructure.ssd", "resources/Barge.fmu", "resources/Deck.fmu"} <= set(
-            z.namelist()
-        )
+        assert {"SystemStructure.ssd", *(f"resources/{u}.fmu" for u in units)} <= set(z.namelist())
     assert main(["cosim", str(archive), "--stop-time", "2", "--quiet"]) == 0
     script = (
         "import sys\n"
