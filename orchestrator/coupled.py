@@ -126,6 +126,27 @@ def system_files(directory=None) -> dict:
     return write_systems(directory)
 
 
+def sea_parameters(sc) -> dict:
+    """A Barge unit's parameters of a scenario's irregular sea (the FMU contract: -1 for
+    "the band's own", 0 for "none"; the wave file's path made absolute)."""
+    return {
+        "sea": sc.sea,
+        "hs": float(sc.hs or 0.0),
+        "tp": float(sc.tp or 10.0),
+        "gamma": float(sc.gamma),
+        "seed": int(sc.seed),
+        "n_components": int(sc.n_components),
+        "omega_min": -1.0 if sc.omega_min is None else float(sc.omega_min),
+        "omega_max": -1.0 if sc.omega_max is None else float(sc.omega_max),
+        "wave_file": str(Path(sc.wave_file).resolve()) if sc.wave_file else "",
+        "hs_swell": float(sc.hs_swell or 0.0),
+        "tp_swell": float(sc.tp_swell or 16.0),
+        "gamma_swell": float(sc.gamma_swell),
+        "wave_heading": float(sc.wave_heading),
+        "wave_height": 0.0,
+    }
+
+
 def scenario_parameters(scenario) -> tuple[str, dict]:
     """The shipped system's name and ``{unit: {parameter: value}}`` of a scenario: the FMUs'
     parameter sets (their -1 / 0 mean "from the database" / "automatic", the FMU contract
@@ -151,22 +172,7 @@ def scenario_parameters(scenario) -> tuple[str, dict]:
     if sc.components:
         barge["wave_components"] = format_components(*zip(*sc.components, strict=True))
     if sc.irregular:
-        barge.update(
-            sea=sc.sea,
-            hs=float(sc.hs or 0.0),
-            tp=float(sc.tp or 10.0),
-            gamma=float(sc.gamma),
-            seed=int(sc.seed),
-            n_components=int(sc.n_components),
-            omega_min=-1.0 if sc.omega_min is None else float(sc.omega_min),
-            omega_max=-1.0 if sc.omega_max is None else float(sc.omega_max),
-            wave_file=str(Path(sc.wave_file).resolve()) if sc.wave_file else "",
-            hs_swell=float(sc.hs_swell or 0.0),
-            tp_swell=float(sc.tp_swell or 16.0),
-            gamma_swell=float(sc.gamma_swell),
-            wave_heading=float(sc.wave_heading),
-            wave_height=0.0,
-        )
+        barge.update(sea_parameters(sc))
     contact = {"k_lmu": float(sc.k_lmu), "b_lmu": float(sc.b_lmu), "gap": float(sc.gap)}
     if sc.system == "one_body":
         return "one_body", {"Barge": barge, "LMU": contact}

@@ -19,7 +19,6 @@ Recording with the monolithic run's columns (:func:`floatover_fmu.models.layout.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -73,21 +72,9 @@ def _wave_parameters(sc) -> dict:
         "ssm_order": float(sc.ssm_order or 0),
     }
     if sc.irregular:
-        out.update(
-            sea=sc.sea,
-            hs=float(sc.hs or 0.0),
-            tp=float(sc.tp or 10.0),
-            gamma=float(sc.gamma),
-            seed=int(sc.seed),
-            n_components=int(sc.n_components),
-            omega_min=-1.0 if sc.omega_min is None else float(sc.omega_min),
-            omega_max=-1.0 if sc.omega_max is None else float(sc.omega_max),
-            wave_file=str(Path(sc.wave_file).resolve()) if sc.wave_file else "",
-            hs_swell=float(sc.hs_swell or 0.0),
-            tp_swell=float(sc.tp_swell or 16.0),
-            gamma_swell=float(sc.gamma_swell),
-            wave_height=0.0,
-        )
+        from orchestrator.coupled import sea_parameters
+
+        out.update(sea_parameters(sc))
     return out
 
 
@@ -349,28 +336,7 @@ def run_positioned(
         "rejected_error": stats.rejected_error,
         "rejected_event": stats.rejected_event,
         "iterations": stats.iterations,
-        "legs": [
-            {
-                "name": leg.name,
-                "x": leg.x,
-                "y": leg.y,
-                "gap": leg.gap,
-                "k_lmu": leg.k_lmu,
-                "b_lmu": leg.b_lmu,
-            }
-            for leg in legs
-        ],
-        "dsus": [
-            {
-                "name": s.name,
-                "x": s.x,
-                "y": s.y,
-                "k_dsu": s.k_dsu,
-                "dsu_damping_ratio": s.damping_ratio,
-            }
-            for s in lay.supports
-        ],
-        "dofs": list(lay.dofs),
+        **layout.tables(lay),
         "wall_time_s": time.perf_counter() - t_wall,
     }
     if two and dsu_cols:

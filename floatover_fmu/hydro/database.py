@@ -218,16 +218,12 @@ def _heave(da, source, name):
     return da.squeeze(drop=True)
 
 
-def read_capytaine(path: str | Path) -> HydroDatabase:
-    """Read the heave data of a capytaine dataset written to NetCDF.
-
-    Complex values split along a ``complex`` dimension (capytaine's
-    ``export_dataset``) are joined again. An ``omega = inf`` entry of
-    ``added_mass`` becomes A(inf); ``omega = 0`` entries are dropped.
-    """
+def open_capytaine(path: Path):
+    """A capytaine NetCDF dataset, loaded, with complex values split along a ``complex``
+    dimension (capytaine's ``export_dataset``) joined again; DatabaseError naming the file
+    when it does not read."""
     import xarray as xr
 
-    path = Path(path)
     try:
         ds = xr.open_dataset(path)
         ds.load()
@@ -238,7 +234,19 @@ def read_capytaine(path: str | Path) -> HydroDatabase:
         for var in list(ds.data_vars):
             if "complex" in ds[var].dims:
                 ds[var] = ds[var].sel(complex="re") + 1j * ds[var].sel(complex="im")
-        ds = ds.drop_dims("complex", errors="ignore") if "complex" in ds.dims else ds
+        ds = ds.drop_dims("complex")
+    return ds
+
+
+def read_capytaine(path: str | Path) -> HydroDatabase:
+    """Read the heave data of a capytaine dataset written to NetCDF.
+
+    Complex values split along a ``complex`` dimension (capytaine's
+    ``export_dataset``) are joined again. An ``omega = inf`` entry of
+    ``added_mass`` becomes A(inf); ``omega = 0`` entries are dropped.
+    """
+    path = Path(path)
+    ds = open_capytaine(path)
     for var in ("omega",):
         if var not in ds.coords and var not in ds.variables:
             raise DatabaseError(

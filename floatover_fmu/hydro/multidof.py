@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from floatover_fmu.errors import DatabaseError
-from floatover_fmu.hydro.database import DATA_DIR
+from floatover_fmu.hydro.database import DATA_DIR, open_capytaine
 
 #: the DOFs of a heave-roll-pitch model, in capytaine's names and in this order
 DOFS = ("Heave", "Roll", "Pitch")
@@ -147,24 +147,12 @@ def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:
     """The ``dofs`` of a capytaine NetCDF dataset (``export_dataset`` format), or of WAMIT
     files (a ``.1`` path, with its ``.3`` and ``.hst`` siblings); DatabaseError naming the
     file and the missing variable, DOF or value otherwise."""
-    import xarray as xr
-
     path = resolve_multidof(path)
     if path.suffix.lower() == ".1":
         from floatover_fmu.hydro.wamit import read_wamit_dofs
 
         return read_wamit_dofs(path, dofs=dofs)
-    try:
-        ds = xr.open_dataset(path)
-        ds.load()
-        ds.close()
-    except (OSError, ValueError) as exc:
-        raise DatabaseError(f"{path}: cannot be read as NetCDF ({exc})") from None
-    if "complex" in ds.dims:
-        for var in list(ds.data_vars):
-            if "complex" in ds[var].dims:
-                ds[var] = ds[var].sel(complex="re") + 1j * ds[var].sel(complex="im")
-        ds = ds.drop_dims("complex")
+    ds = open_capytaine(path)
     for var in ("added_mass", "radiation_damping", "hydrostatic_stiffness"):
         if var not in ds.data_vars:
             raise DatabaseError(f"{path}: has no variable '{var}'")

@@ -450,7 +450,12 @@ def record(system, traj, t_end, real=None):
             "peak_penetration": peaks[:, 1] if len(ev) else [],
         }
     )
-    tables = {
+    return series, events, tables(lay)
+
+
+def tables(lay) -> dict:
+    """A layout's legs, DSUs and DOFs as the recording's metadata (plain lists of dicts)."""
+    return {
         "legs": [
             {
                 "name": leg.name,
@@ -474,4 +479,3 @@ def record(system, traj, t_end, real=None):
         ],
         "dofs": list(lay.dofs),
     }
-    return series, events, tables

@@ -61,18 +61,19 @@ class _LinearStepper:
         return self.matrices(h) @ np.concatenate([x, u0, du])
 
 
-class _HermiteStepper:
-    """Transition over a step of ``X' = M X + E [z(t), v(t)]`` where the carrier's motion
-    is the cubic through (z0, v0) at the start and (z1, v1) at the end, and v = dz/dt.
+class _ChainStepper:
+    """Transition over a step of ``X' = M X + E [q(t), q'(t)]`` where each of the k
+    carrier DOFs q_i is the cubic through (q_i0, v_i0) at the start and (q_i1, v_i1) at the
+    end, with v_i = dq_i/dt. ``E`` is (n, 2k): the positions' columns, then the rates'.
 
-    The cubic is carried by a chain of four states (z and its first three derivatives,
-    each the derivative of the previous, the last constant), so one matrix exponential
-    of the augmented system is exact for it. Cached by step length: one matrix that maps
-    the state and the chain's start values to ``X(h)``.
+    Each cubic is carried by a chain of four states (q_i and its first three derivatives,
+    each the derivative of the previous, the last constant), so one matrix exponential of
+    the augmented system is exact for it. Cached by step length: one matrix that maps the
+    state and the chains' start values to ``X(h)``.
     """
 
-    def __init__(self, m, e):
-        self.m, self.e = np.asarray(m, float), np.asarray(e, float).reshape(len(m), 2)
+    def __init__(self, m, e, k):
+        self.m, self.e, self.k = np.asarray(m, float), np.asarray(e, float), k
         self.n_aug = self.m.shape[0]
         self._cache = {}
 
@@ -80,18 +81,21 @@ class _HermiteStepper:
         return _cached(self._cache, h, self._transition)
 
     def _transition(self, h):
-        n = self.n_aug
-        big = np.zeros((n + 4, n + 4))
+        n, k = self.n_aug, self.k
+        big = np.zeros((n + 4 * k, n + 4 * k))
         big[:n, :n] = self.m
-        big[:n, n] = self.e[:, 0]
-        big[:n, n + 1] = self.e[:, 1]
-        big[n, n + 1] = big[n + 1, n + 2] = big[n + 2, n + 3] = 1.0
+        for i in range(k):
+            c = n + 4 * i
+            big[:n, c] = self.e[:, i]
+            big[:n, c + 1] = self.e[:, k + i]
+            big[c, c + 1] = big[c + 1, c + 2] = big[c + 2, c + 3] = 1.0
         return expm(big * h)[:n].copy()
 
-    def step(self, x, h, z0, v0, z1, v1):
-        a2 = (3.0 * (z1 - z0) / h - 2.0 * v0 - v1) / h
-        a3 = (2.0 * (z0 - z1) / h + v0 + v1) / h**2
-        return self.matrices(h) @ np.concatenate([x, (z0, v0, 2.0 * a2, 6.0 * a3)])
+    def step(self, x, h, q0, v0, q1, v1):
+        a2 = (3.0 * (q1 - q0) / h - 2.0 * v0 - v1) / h
+        a3 = (2.0 * (q0 - q1) / h + v0 + v1) / h**2
+        chain = np.stack([q0, v0, 2.0 * a2, 6.0 * a3], axis=1).ravel()
+        return self.matrices(h) @ np.concatenate([x, chain])
 
 
 class BargeUnit:
@@ -209,7 +213,7 @@ class DeckUnit:
         a_c, b_c = with_contact(a, 1, contact, deck.mass)
         contact_mode = augment(a_c, b_c, np.zeros(2), calm)
         self.steppers = (_LinearStepper(free, e), _LinearStepper(contact_mode, e))
-        self.hermite = (_HermiteStepper(free, e), _HermiteStepper(contact_mode, e))
+        self.hermite = (_ChainStepper(free, e, 1), _ChainStepper(contact_mode, e, 1))
         self.time = float(t0)
         self.state = np.r_[z0, v0, calm.states(t0)]
 
@@ -229,7 +233,10 @@ class DeckUnit:
         if dz == 0.0 and dv == 0.0:
             self.state = self.steppers[mode].step(self.state, h, np.array([z0, v0]), np.zeros(2))
         else:
-            self.state = self.hermite[mode].step(self.state, h, z0, v0, z0 + dz * h, v0 + dv * h)
+            q0, q1 = np.array([z0]), np.array([z0 + dz * h])
+            self.state = self.hermite[mode].step(
+                self.state, h, q0, np.array([v0]), q1, np.array([v0 + dv * h])
+            )
         self.time += h
 
     def dsu_force(self, z3, v3) -> float:
@@ -243,37 +250,6 @@ class DeckUnit:
 
 
 # -- heave, roll and pitch ---------------------------------------------------------------
-class _ChainStepper:
-    """:class:`_HermiteStepper` for k carrier DOFs at once: ``X' = M X + E [q(t), q'(t)]``
-    with each q_i the cubic through (q_i0, v_i0) and (q_i1, v_i1); four chain states per
-    DOF. ``E`` is (n, 2k): the positions' columns, then the rates'."""
-
-    def __init__(self, m, e, k):
-        self.m, self.e, self.k = np.asarray(m, float), np.asarray(e, float), k
-        self.n_aug = self.m.shape[0]
-        self._cache = {}
-
-    def matrices(self, h):
-        return _cached(self._cache, h, self._transition)
-
-    def _transition(self, h):
-        n, k = self.n_aug, self.k
-        big = np.zeros((n + 4 * k, n + 4 * k))
-        big[:n, :n] = self.m
-        for i in range(k):
-            c = n + 4 * i
-            big[:n, c] = self.e[:, i]
-            big[:n, c + 1] = self.e[:, k + i]
-            big[c, c + 1] = big[c + 1, c + 2] = big[c + 2, c + 3] = 1.0
-        return expm(big * h)[:n].copy()
-
-    def step(self, x, h, q0, v0, q1, v1):
-        a2 = (3.0 * (q1 - q0) / h - 2.0 * v0 - v1) / h
-        a3 = (2.0 * (q0 - q1) / h + v0 + v1) / h**2
-        chain = np.stack([q0, v0, 2.0 * a2, 6.0 * a3], axis=1).ravel()
-        return self.matrices(h) @ np.concatenate([x, chain])
-
-
 class RigidBargeUnit:
     """The Cummins equation in heave, roll and pitch (or a subset) of a hull carrying rigid
     masses (:func:`floatover_fmu.models.rigid.one_body` without legs), under a wave.
