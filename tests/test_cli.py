@@ -32,6 +32,19 @@ def test_fit_json(capsys, tmp_path):
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
 
+def test_fit_heave_roll_pitch_reports_every_entry(capsys):
+    """``--dofs heave_roll_pitch``: the 3 x 3 fit of barge_3dof, entry by entry (the
+    couplings the hull's symmetry removes flagged zero), within the automatic 2 %."""
+    assert main(["hydro", "fit", "barge", "--dofs", "heave_roll_pitch", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["dofs"] == ["Heave", "Roll", "Pitch"] and len(out["pairs"]) == 9
+    assert out["stable"] and out["passive"]
+    live = [p for p in out["pairs"] if not p["zero"]]
+    assert len(live) == 5 and max(max(p["B_max_rel_err"], p["A_max_rel_err"]) for p in live) < 0.02
+    assert main(["hydro", "fit", "barge", "--dofs", "heave_roll_pitch", "--plot", "x.png"]) == 1
+    assert "--plot and --added-mass-inf are for the heave fit" in capsys.readouterr().err
+
+
 def run(*args):
     return subprocess.run(
         [sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True
