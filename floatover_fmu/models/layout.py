@@ -408,33 +408,34 @@ def record(system, traj, t_end, real=None):
     their leg and exact peaks; ``tables`` lists the legs and DSUs with their positions."""
     lay = system.layout
     x = traj.x
+    # every column as an array first, then one frame (a column at a time costs more)
     data = {name: x[:, i] for i, name in enumerate(system.names)}
-    series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
     if real is not None:
-        series["eta"] = real.elevation(traj.t)
+        data["eta"] = real.elevation(traj.t)
     n = len(lay.dofs)
-    series["z_impact"] = x[:, lay.impact]
-    series["v_impact"] = x[:, lay.impact + n]
+    data["z_impact"] = x[:, lay.impact]
+    data["v_impact"] = x[:, lay.impact + n]
     mode = traj.mode.astype(np.int64)
-    series["contact"] = mode != 0
+    closed_any = mode != 0
+    data["contact"] = closed_any
     total = np.zeros(len(traj.t))
+    deepest = np.full(len(traj.t), -np.inf)
     for i, leg in enumerate(lay.legs):
         w, rate = lay.leg_motion(x, i)
         closed = (mode >> i & 1).astype(bool)
         force = np.where(closed, -leg.k_lmu * (w + leg.gap) - leg.b_lmu * rate, 0.0)
-        series[f"lmu_force_{leg.name}"] = force
-        series[f"penetration_{leg.name}"] = np.where(closed, -(w + leg.gap), 0.0)
+        depth = np.where(closed, -(w + leg.gap), 0.0)
+        data[f"lmu_force_{leg.name}"], data[f"penetration_{leg.name}"] = force, depth
         total += force
-    series["lmu_force"] = total
-    closed_any = mode != 0
-    series["penetration"] = np.where(
-        closed_any, series[[f"penetration_{leg.name}" for leg in lay.legs]].max(axis=1), 0.0
-    )
+        deepest = np.maximum(deepest, depth)
+    data["lmu_force"] = total
+    data["penetration"] = np.where(closed_any, deepest, 0.0)
     if lay.deck is not None:
         forces = lay.dsu_forces(x)
         for j, s in enumerate(lay.supports):
-            series[f"dsu_force_{s.name}"] = forces[:, j]
-        series["dsu_force"] = forces.sum(axis=1)
+            data[f"dsu_force_{s.name}"] = forces[:, j]
+        data["dsu_force"] = forces.sum(axis=1)
+    series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
     ev = traj.events
     rows, offsets = zip(*(lay.leg_rows(system.n, i) for i in range(len(lay.legs))), strict=True)
     peaks = system.contact_peaks(traj, rows, offsets, t_end)

@@ -55,11 +55,16 @@ class _ContactMode:
         # one that bounds the modal form's round-off
         balanced, (scale, _) = matrix_balance(m, permute=False, separate=True)
         lam, vec_b = np.linalg.eig(balanced)
-        self.modal = np.linalg.cond(vec_b) < 1e6
+        try:
+            inv_b = np.linalg.inv(vec_b)
+            cond = np.linalg.norm(vec_b, 1) * np.linalg.norm(inv_b, 1)  # the 1-norm's
+        except np.linalg.LinAlgError:
+            inv_b, cond = None, np.inf
+        self.modal = cond < 1e6
         self.h = h
         if self.modal:
             vec = scale[:, None] * vec_b
-            vinv = np.linalg.inv(vec_b) / scale[None, :]
+            vinv = inv_b / scale[None, :]
             self.lam, self.vec, self.vinv = lam, vec, vinv
             self.left = gap_rows @ vec  # (N, n_modes)
             self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
