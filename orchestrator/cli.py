@@ -155,11 +155,22 @@ def _simulate(args) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
+        leg = f" (leg {summary['max_lmu_leg']})" if summary.get("max_lmu_leg") else ""
         print(
             f"{summary['scenario_id']}: {summary['motion']}, max LMU force "
-            f"{summary['max_lmu_force']:.4g} N, max penetration "
+            f"{summary['max_lmu_force']:.4g} N{leg}, max penetration "
             f"{summary['max_penetration']:.4g} m, {summary['wall_time_s']:.2f} s"
         )
+        for item in summary.get("lmu", []):
+            print(
+                f"  LMU {item['name']} at ({item['x']:g}, {item['y']:g}) m: "
+                f"{item['max_force']:.4g} N, {item['impact_count']} impacts, "
+                f"{item['max_impact_velocity']:.3g} m/s"
+            )
+        for item in summary.get("dsu", []):
+            print(
+                f"  DSU {item['name']} at ({item['x']:g}, {item['y']:g}) m: {item['max_force']:.4g} N"
+            )
         if args.plot:
             print(f"wrote {summary['plot']}")
     return 0
