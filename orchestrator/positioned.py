@@ -33,6 +33,13 @@ from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecord
 from orchestrator.results import refined_max
 from orchestrator.system import read_ssd, write_ssd
 
+#: the coupling tolerance in contact, relative to the tolerance elsewhere. The heave
+#: systems tighten it (orchestrator.coupled.CONTACT_FACTOR: their labels near a period
+#: doubling need it); with several legs some leg is in contact most of the time (69 % of
+#: the record of the two-body system at 135 deg), and at the plain tolerance the labels
+#: and label margins equal the monolithic ones and the per-leg peaks agree to 3e-4, for
+#: 36 % fewer steps
+CONTACT_FACTOR_POSITIONED = 1.0
 MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
 FORCES = ("F_heave", "M_roll", "M_pitch")
 
@@ -170,7 +177,7 @@ def run_positioned(
     from floatover_fmu.build import ensure_fmus
     from floatover_fmu.files import atomic_write
     from floatover_fmu.models.reference import build_system
-    from orchestrator.coupled import CONTACT_FACTOR, fmu_dir
+    from orchestrator.coupled import fmu_dir
 
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)
@@ -220,7 +227,7 @@ def run_positioned(
     }
     algorithm = EventLocatingAlgorithm(
         tolerance,
-        contact_tolerance=tolerance * CONTACT_FACTOR,
+        contact_tolerance=tolerance * CONTACT_FACTOR_POSITIONED,
         max_step=period / 16,
         min_step=1e-7,
         initial_step=period / 1000,
