@@ -27,7 +27,14 @@ __all__ = ["Recording", "build_system", "run_reference", "warm_radiation"]
 def warm_radiation(scenario):
     """Fit (and cache in this process) the radiation model a scenario will use."""
     sc = Scenario.from_row(scenario)
-    if sc.system != "andreaus":
+    if sc.system == "andreaus":
+        return
+    if sc.dofs == "heave_roll_pitch":
+        from floatover_fmu.hydro.cache import cached_matrix_fit
+        from floatover_fmu.models.layout import hydro_name
+
+        cached_matrix_fit(hydro_name(sc), sc.ssm_order, sc.cutoff)
+    else:
         radiation(sc.hydro, sc.ssm_order, sc.cutoff)
 
 
