@@ -548,4 +548,15 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
         if results:
             results.sort(key=lambda r: float(r[0][sweep]))
             written.insert(0, plot_bifurcation(results, sweep, out / f"bifurcation_{sweep}.png"))
+        records = []
+        for sid in ok["scenario_id"].astype(str):
+            try:
+                records.append(json.loads((out / "runs" / f"{sid}.json").read_text()))
+            except (OSError, ValueError):
+                continue
+        records = [r for r in records if r.get("lmu") and r.get(sweep) is not None]
+        if records:
+            from orchestrator.plotting import plot_leg_peaks
+
+            written.insert(1, plot_leg_peaks(records, sweep, out / f"leg_peaks_{sweep}.png"))
     return written

@@ -151,6 +151,31 @@ def plot_legs(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> P
     return path
 
 
+def plot_leg_peaks(records, sweep: str, path) -> Path:
+    """``leg_peaks_<sweep>.png``: each LMU's (and DSU's) peak force over the swept column,
+    one panel per system, from a batch's run records (positioned runs)."""
+    plt = _plt()
+    systems = sorted({r["system"] for r in records})
+    fig, axes = plt.subplots(1, len(systems), figsize=(6.5 * len(systems), 4.6), squeeze=False)
+    for ax, system in zip(axes[0], systems, strict=True):
+        mine = sorted((r for r in records if r["system"] == system), key=lambda r: float(r[sweep]))
+        x = [float(r[sweep]) for r in mine]
+        for leg in [item["name"] for item in mine[0]["lmu"]]:
+            y = [next(i["max_force"] for i in r["lmu"] if i["name"] == leg) / 1e6 for r in mine]
+            ax.plot(x, y, "o-", label=f"LMU {leg}")
+        if mine[0].get("dsu"):
+            y = [max(i["max_force"] for i in r["dsu"]) / 1e6 for r in mine]
+            ax.plot(x, y, "s--", color="0.4", label="largest DSU")
+        ax.set(xlabel=axis_label(sweep), ylabel="peak force [MN]", title=system.replace("_", " "))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("peak force of each LMU")
+    fig.tight_layout()
+    path = save_figure(fig, Path(path), dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _welch(series, column, record_step):
     """One-sided spectral density [unit^2 s/rad] over omega [rad/s] (Welch, 8 segments)."""
     from scipy.signal import welch

@@ -395,3 +395,24 @@ def test_bad_layouts_are_named_by_row_and_column(tmp_path, capsys):
     ) and "90, 105, 120, 135, 150, 165, 180" in line("heading")
     assert not any("scenario_id=good" in x for x in lines)
     assert "Traceback" not in err
+
+
+def test_batch_draws_each_legs_peak_over_the_sweep(tmp_path):
+    """A positioned batch over the heading writes the per-run legs figures and the per-leg
+    peaks over the heading."""
+    from orchestrator.batch import run_batch
+
+    csv = tmp_path / "h.csv"
+    csv.write_text(
+        "scenario_id,system,dofs,wave_height,wave_period,wave_heading,n_periods\n"
+        "a,two_body,heave_roll_pitch,1.5,10,180,4\nb,two_body,heave_roll_pitch,1.5,10,90,4\n"
+    )
+    summary = run_batch(csv, tmp_path / "out", plot=True, progress=False)
+    # head seas: the bow legs, equal to round-off (either may be named); beam seas: B1
+    assert summary["max_lmu_leg"].iloc[0] in ("A1", "A2") and summary["max_lmu_leg"].iloc[1] == "B1"
+    from orchestrator.batch import plot_batch
+
+    written = plot_batch(tmp_path / "out")
+    peaks = tmp_path / "out" / "leg_peaks_wave_heading.png"
+    assert peaks in written and peaks.read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "out" / "figures" / "a_legs.png").stat().st_size > 10_000
