@@ -67,6 +67,6 @@ def run_scenario(
 
         system, period, _ = build_system(sc)
         x0 = np.zeros(system.n)
-        x0[0], x0[1] = sc.z0, sc.v0
+        x0[0], x0[system.names.index("v") if "v" in system.names else 1] = sc.z0, sc.v0
         lam = largest_lyapunov(system, x0, period, rec.meta["step"], transient=sc.transient_periods)
     return rec, summarize(rec, sc.scenario_id, lyapunov=lam)
