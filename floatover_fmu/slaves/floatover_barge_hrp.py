@@ -102,7 +102,9 @@ class BargeHRP(UnitSlave):
         try:
             excitation, _ = layout.excitation(sc, db, DOFS, 2 * np.pi / self.wave_period)
         except ValueError as exc:
-            raise ValueError(f"parameter wave_heading/sea: {exc}") from None
+            column = getattr(exc, "column", None) or "sea"
+            value = getattr(self, column, self.sea)
+            raise ValueError(f"parameter {column}={value!r}: {exc}") from None
         self._elevation = excitation
         q0 = [getattr(self, f"{name}0") for name, _ in MOTION]
         return RigidBargeUnit(hull, [body], excitation, PORTS, q0, t0, g=db.g)

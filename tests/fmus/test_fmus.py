@@ -179,21 +179,28 @@ def test_many_instances_in_one_process(fmu_dir):
 
 
 BAD = [
-    ({"mass": -1.0}, "parameter mass=-1.0 must be > 0"),
-    ({"k_hydrostatic": float("nan")}, "parameter k_hydrostatic=nan must be finite"),
-    ({"hydro": "/nonexistent/db.nc"}, "parameter hydro='/nonexistent/db.nc'"),
+    ("Barge", {"mass": -1.0}, "parameter mass=-1.0 must be > 0"),
+    ("Barge", {"k_hydrostatic": float("nan")}, "parameter k_hydrostatic=nan must be finite"),
+    ("Barge", {"hydro": "/nonexistent/db.nc"}, "parameter hydro='/nonexistent/db.nc'"),
+    ("DeckHRP", {"legs": "A1,30,30,0"}, "parameter legs: entry 1 'A1,30,30,0': expected 6 fields"),
+    (
+        "DeckHRP",
+        {"dsus": "D1,0,0,1e9,0.05;D2,10,0,1e9,0.05"},
+        "parameter dsus: 2 DSUs; expected 3 to 8",
+    ),
+    ("BargeHRP", {"wave_heading": 100.0}, "parameter wave_heading=100.0: barge_3dof.nc holds"),
 ]
 
 
-@pytest.mark.parametrize("params, message", BAD)
-def test_bad_parameter_fails_initialization(fmu_dir, params, message):
+@pytest.mark.parametrize("fmu, params, message", BAD)
+def test_bad_parameter_fails_initialization(fmu_dir, fmu, params, message):
     """A bad parameter makes fmi2ExitInitializationMode fail; the error names the parameter
     and its value, and the host process survives. (pythonfmu reports any Python exception
     as fmi2Fatal; after a Fatal no other call may be made, so each case runs in a fresh
     process.)"""
     code = (
         "import sys\nfrom math import nan\nfrom orchestrator.slave import Slave, UnitError\n"
-        f"s = Slave({str(fmu_dir / 'Barge.fmu')!r}, 'bad', {params!r})\n"
+        f"s = Slave({str(fmu_dir / f'{fmu}.fmu')!r}, 'bad', {params!r})\n"
         "try:\n    s.initialize()\nexcept UnitError as e:\n    print(e)\n    sys.exit(3)\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
