@@ -41,8 +41,14 @@ class _ContactMode:
         self.n = m.shape[0]
         n_gaps = gap_rows.shape[0]
         self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
+        # the generator balanced by a diagonal similarity (states of very different units:
+        # metres, radians, radiation states): its exponential needs far fewer squarings
+        # (1-norm 0.4 instead of 2e4 over a quarter step of the barge in heave, roll and
+        # pitch), and its eigenvectors' conditioning is the one that bounds the modal
+        # form's round-off
+        balanced, (scale, _) = matrix_balance(m, permute=False, separate=True)
         # the transitions over h/4, h/2, 3h/4 and h: one exponential and its powers
-        quarter = expm(m * (h / 4))
+        quarter = scale[:, None] * expm(balanced * (h / 4)) / scale[None, :]
         half_step = quarter @ quarter
         powers = [quarter, half_step, half_step @ quarter, half_step @ half_step]
         self.phi_h = powers[3]
@@ -50,10 +56,6 @@ class _ContactMode:
         probes = [signed @ p for p in powers]  # 4 x (N, n)
         # rows: the next state, then the N gaps at h/4, then at h/2, ...
         self.step = np.vstack([self.phi_h, *probes])
-        # the eigenvectors of the diagonally balanced generator (states of very different
-        # units: metres, radians, radiation states), mapped back: their conditioning is the
-        # one that bounds the modal form's round-off
-        balanced, (scale, _) = matrix_balance(m, permute=False, separate=True)
         lam, vec_b = np.linalg.eig(balanced)
         try:
             inv_b = np.linalg.inv(vec_b)
