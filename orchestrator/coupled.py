@@ -245,7 +245,7 @@ def run_coupled(
     at every accepted step, not from the record (the steps are short where the forces
     change fast: the DSU mode rings at ~14 rad/s).
     """
-    from floatover_fmu.models.assembly import radiation, sea_state, wave
+    from floatover_fmu.models.assembly import radiation, scenario_wave, sea_state
     from floatover_fmu.recording import check_memory
 
     t_wall = time.perf_counter()
@@ -274,14 +274,7 @@ def run_coupled(
         force = max(2.0 * np.sqrt(np.sum(np.abs(excitation.phasors()) ** 2)), 1.0)
     else:
         real = None
-        excitation = wave(
-            db,
-            omega=2 * np.pi / period,
-            wave_height=sc.wave_height,
-            wave_phase=sc.wave_phase,
-            force_amplitude=sc.force_amplitude,
-            components=sc.components,
-        )
+        excitation = scenario_wave(db, sc, 2 * np.pi / period)
         force = max(excitation.nominal_force(), 1.0)
     k33 = sc.k_hydrostatic if sc.k_hydrostatic is not None else db.hydrostatic_stiffness
     z_nom = force / k33

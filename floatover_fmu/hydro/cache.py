@@ -112,18 +112,7 @@ def cached_fit(hydro, order=None, cutoff=None):
         STATS["memory"] += 1
         return _memory[key]
     entry = cache_dir() / "fits" / f"{key}.npz"
-    result = None
-    if entry.exists():
-        try:
-            result = read_entry(entry, source=str(path))
-            STATS["disk"] += 1
-        except Exception as exc:  # noqa: BLE001 - any unreadable entry is refitted
-            warnings.warn(
-                f"radiation-fit cache entry {entry} cannot be read ({type(exc).__name__}: "
-                f"{exc}); refitting",
-                stacklevel=2,
-            )
-            STATS["refitted_corrupt"] += 1
+    result = _read_or_none(entry, lambda: read_entry(entry, source=str(path)))
     if result is None:
         from floatover_fmu.hydro.identification import fit_radiation
         from floatover_fmu.hydro.load import load_database
@@ -137,6 +126,25 @@ def cached_fit(hydro, order=None, cutoff=None):
             warnings.warn(f"radiation-fit cache {entry.parent} not written ({exc})", stacklevel=2)
         result = (fit.database, fit)
     _memory[key] = result
+    return result
+
+
+def _read_or_none(entry: Path, read):
+    """``read()`` of a cache entry, or None when there is none or it does not read (it is
+    refitted then, with a warning)."""
+    if not entry.exists():
+        return None
+    try:
+        result = read()
+    except Exception as exc:  # noqa: BLE001 - any unreadable entry is refitted
+        warnings.warn(
+            f"radiation-fit cache entry {entry} cannot be read ({type(exc).__name__}: "
+            f"{exc}); refitting",
+            stacklevel=3,
+        )
+        STATS["refitted_corrupt"] += 1
+        return None
+    STATS["disk"] += 1
     return result
 
 
@@ -251,18 +259,7 @@ def cached_matrix_fit(hydro, order=None, cutoff=None):
         return _memory[key]
     db = read_multidof(path)
     entry = cache_dir() / "fits" / f"{key}.npz"
-    fit = None
-    if entry.exists():
-        try:
-            fit = _read_matrix_entry(entry, db)
-            STATS["disk"] += 1
-        except Exception as exc:  # noqa: BLE001 - any unreadable entry is refitted
-            warnings.warn(
-                f"radiation-fit cache entry {entry} cannot be read ({type(exc).__name__}: "
-                f"{exc}); refitting",
-                stacklevel=2,
-            )
-            STATS["refitted_corrupt"] += 1
+    fit = _read_or_none(entry, lambda: _read_matrix_entry(entry, db))
     if fit is None:
         from floatover_fmu.hydro.identification import fit_radiation_matrix
 

@@ -54,16 +54,37 @@ def headings(db) -> list:
     return [180.0]
 
 
+def heading_problem(db, heading) -> str | None:
+    """``"H deg: FILE holds the excitation at ... deg only"`` when the database lacks the
+    heading [deg], else None."""
+    known = headings(db)
+    if any(abs((heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
+        return None
+    return (
+        f"{heading:g} deg: {Path(db.source).name} holds the excitation at "
+        f"{', '.join(f'{h:g}' for h in known)} deg only"
+    )
+
+
+def scenario_wave(db, sc, omega):
+    """The regular wave (or the components) of a scenario at ``omega`` [rad/s]."""
+    return wave(
+        db,
+        omega=omega,
+        wave_height=sc.wave_height,
+        wave_phase=sc.wave_phase,
+        force_amplitude=sc.force_amplitude,
+        components=sc.components,
+    )
+
+
 def sea_state(db, sc):
     """``(excitation, realisation)`` of a scenario's irregular sea on the database's body
     (:mod:`floatover_fmu.models.sea`)."""
     from floatover_fmu.models.sea import SeaError, realisation
 
-    known = headings(db)
-    if not any(abs((sc.wave_heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
-        raise SeaError(
-            f"wave_heading={sc.wave_heading:g} deg: {Path(db.source).name} holds the excitation "
-            f"at {', '.join(f'{h:g}' for h in known)} deg only"
-        )
+    problem = heading_problem(db, sc.wave_heading)
+    if problem:
+        raise SeaError(f"wave_heading={problem}")
     real = realisation(sc, (float(db.omega[0]), float(db.omega[-1])))
     return WaveExcitation.from_database(db, real.omega, real.amplitude, real.phase), real

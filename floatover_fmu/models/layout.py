@@ -260,31 +260,15 @@ def excitation(sc, db, dofs, omega):
     heave (``|X3| H/2 sin(omega t + wave_phase)``), and roll and pitch their phases relative
     to heave; an irregular sea is realised as in the heave path, each component with its
     excitation at the scenario's heading."""
-    from floatover_fmu.models.assembly import sea_state, wave
+    from floatover_fmu.models.assembly import heading_problem, scenario_wave, sea_state
 
     if dofs == ("Heave",):
-        from floatover_fmu.models.assembly import headings
-
-        known = headings(db)
-        if not any(abs((sc.wave_heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
-            raise LayoutError(
-                f"{sc.wave_heading:g} deg: {Path(db.source).name} holds the "
-                f"excitation at {', '.join(f'{h:g}' for h in known)} deg only",
-                "wave_heading",
-            )
+        problem = heading_problem(db, sc.wave_heading)
+        if problem:
+            raise LayoutError(problem, "wave_heading")
         if sc.irregular:
             return sea_state(db, sc)
-        return (
-            wave(
-                db,
-                omega=omega,
-                wave_height=sc.wave_height,
-                wave_phase=sc.wave_phase,
-                force_amplitude=sc.force_amplitude,
-                components=sc.components,
-            ),
-            None,
-        )
+        return scenario_wave(db, sc, omega), None
     try:
         db.heading_index(sc.wave_heading)
     except FloatoverError as exc:
@@ -322,15 +306,12 @@ def check(sc):
         _check_supports(sc, the_supports, dofs)
     if dofs == ("Heave",):
         from floatover_fmu.hydro.load import load_database
-        from floatover_fmu.models.assembly import headings
+        from floatover_fmu.models.assembly import heading_problem
 
-        known = headings(load_database(sc.hydro))
-        if not any(abs((sc.wave_heading - h + 180.0) % 360.0 - 180.0) < 1e-6 for h in known):
+        problem = heading_problem(load_database(sc.hydro), sc.wave_heading)
+        if problem:
             raise LayoutError(
-                f"{sc.wave_heading:g} deg: {Path(sc.hydro).name} holds the excitation at "
-                f"{', '.join(f'{h:g}' for h in known)} deg only (dofs=heave_roll_pitch reads "
-                "barge_3dof's headings)",
-                "wave_heading",
+                f"{problem} (dofs=heave_roll_pitch reads barge_3dof's headings)", "wave_heading"
             )
         return
     from floatover_fmu.hydro.multidof import read_multidof

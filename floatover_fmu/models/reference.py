@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.models import systems
-from floatover_fmu.models.assembly import floating, radiation, sea_state, wave
+from floatover_fmu.models.assembly import floating, radiation, scenario_wave, sea_state
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
@@ -68,14 +68,7 @@ def build_system(scenario):
             hs=real.hs,
         )
     else:
-        excitation = wave(
-            db,
-            omega=omega,
-            wave_height=sc.wave_height,
-            wave_phase=sc.wave_phase,
-            force_amplitude=sc.force_amplitude,
-            components=sc.components,
-        )
+        excitation = scenario_wave(db, sc, omega)
     body = floating(db, fit, sc.body_mass, sc.added_mass_inf, sc.k_hydrostatic)
     derived.update(
         force_amplitude=excitation.nominal_force(),
