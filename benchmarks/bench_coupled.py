@@ -1,8 +1,13 @@
 """Co-simulation speed and convergence.
 
     python benchmarks/bench_coupled.py [--periods 50] [--tolerance 1e-3]
+    python benchmarks/bench_coupled.py --against OTHER_TREE [--repeat 5]
 
-Prints one JSON object:
+With ``--against``, only the two-body case at T = 22 s over ``--periods`` periods, run by
+this tree and by another one (a ``git worktree`` of an earlier commit) in separate
+processes, interleaved ``--repeat`` times after one warm-up each (FMUs built, radiation
+fit cached); prints the minima, their ratio and each tree's steps. Otherwise prints one
+JSON object:
 * ``two_body_T22``: the two-body system (Table 1, h = 1.5 m, T = 22 s) over ``--periods``
   wave periods (the last 10 analysed) co-simulated by the event-locating master at the
   default tolerance: simulated seconds per wall-clock second (the whole run: loading the
@@ -184,11 +189,82 @@ def convergence():
     return table
 
 
+_SPEED = """
+import json, sys, time
+from orchestrator.coupled import run_coupled
+row = dict(scenario_id="bench", system="two_body", wave_period=22.0, wave_height=1.5,
+           n_periods=10, transient_periods=int(sys.argv[1]) - 10)
+t0 = time.perf_counter()
+co = run_coupled(row)
+print(json.dumps({"wall_s": time.perf_counter() - t0, "steps": co.meta["accepted_steps"],
+                  "iterations": co.meta["iterations"]}))
+"""
+
+
+def against(other, periods, repeat):
+    """This tree against ``other`` on the two-body T = 22 s case: minima of interleaved
+    whole runs (each its own process, BLAS on one thread, FMUs in a folder per tree)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parents[1]
+    work = Path(tempfile.mkdtemp(prefix="bench_coupled_"))
+    trees = {"this": here, "other": Path(other).resolve()}
+
+    def run(name):
+        env = {
+            **os.environ,
+            "PYTHONPATH": str(trees[name]),
+            "OPENBLAS_NUM_THREADS": "1",
+            "FLOATOVER_FMU_DIR": str(work / name),
+        }
+        done = subprocess.run(
+            [sys.executable, "-c", _SPEED, str(periods)],
+            env=env,
+            cwd=work,
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    for name in trees:  # warm-up: FMUs built, radiation fit cached
+        run(name)
+    walls = {name: [] for name in trees}
+    last = {}
+    for _ in range(repeat):
+        for name in trees:
+            last[name] = run(name)
+            walls[name].append(last[name]["wall_s"])
+    out = {
+        "case": f"two_body, T = 22 s, {periods} periods, default tolerance",
+        "other": str(trees["other"]),
+        "repeat": repeat,
+    }
+    for name in trees:
+        out[name] = {
+            "min_wall_s": round(min(walls[name]), 3),
+            "walls_s": [round(w, 3) for w in walls[name]],
+            "accepted_steps": last[name]["steps"],
+            "iterations": last[name]["iterations"],
+        }
+    out["speed_up_this_over_other"] = round(min(walls["other"]) / min(walls["this"]), 3)
+    return out
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--periods", type=int, default=50)
     parser.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE)
+    parser.add_argument("--against", help="another source tree to compare the speed with")
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
+    if args.against:
+        print(json.dumps(against(args.against, args.periods, args.repeat), indent=2))
+        return
     print(
         json.dumps(
             {

@@ -34,7 +34,10 @@ inputs held over the step, one pass (Jacobi) with no rollback and no events.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from orchestrator.coupling import CapabilityError, Coupling
 from orchestrator.defaults import DEFAULT_TOLERANCE
@@ -101,6 +104,76 @@ class Event:
     indicator: str = "gap_indicator"
 
 
+class _Secant:
+    """The interface Jacobian of a Gauss-Seidel pass, learnt by Broyden's update.
+
+    A pass maps the predicted end values ``g`` to what the units return, ``G(g)``. The units are linear and time-invariant between events, so
+    for one step length and one contact state ``G`` is affine, ``G(g) = J g + c``, with
+    the same ``J`` at every step: the master keeps one per (step length, contact state).
+    The next guess is the root of the secant model, ``g + (I - J)^-1 (G(g) - g)``; with
+    ``J = 0`` that is the plain Gauss-Seidel pass. Once ``J`` is learnt a step converges
+    in two passes. Reference: C. G. Broyden, A class of methods for solving nonlinear
+    simultaneous equations, Math. Comp. 19 (1965) 577-593; the same idea as the
+    interface quasi-Newton methods of partitioned fluid-structure interaction
+    (Degroote et al., Comput. Struct. 87 (2009) 793-801).
+    """
+
+    def __init__(self, n, jacobian=None, inverse=None):
+        self.jacobian = np.zeros((n, n)) if jacobian is None else jacobian
+        self.inverse = np.eye(n) if inverse is None else inverse  # (I - J)^-1
+        self._rows = self.inverse.tolist()  # a few floats: lists beat numpy here
+
+    def updated(self, dg, dG) -> _Secant:
+        """Broyden's update from two passes of one step (``J dg = dG`` afterwards), as a
+        new model: the master keeps it only if the step it was learnt on is accepted, so
+        a rejected step leaves no trace."""
+        norm = float(dg @ dg)
+        if norm == 0.0:
+            return self
+        jacobian = self.jacobian + np.outer(dG - self.jacobian @ dg, dg) / norm
+        try:
+            inverse = np.linalg.inv(np.eye(len(dg)) - jacobian)
+        except np.linalg.LinAlgError:  # a fixed point the secant model cannot place
+            return self
+        if not np.all(np.isfinite(inverse)):
+            return self
+        return _Secant(len(dg), jacobian, inverse)
+
+    def correction(self, residual):
+        """``(I - J)^-1 residual``."""
+        return [sum(a * r for a, r in zip(row, residual, strict=True)) for row in self._rows]
+
+
+def _hermite_root(g0, d0, g1, d1) -> float:
+    """The root in (0, 1) of the cubic with values ``g0``, ``g1`` and slopes ``d0``, ``d1``
+    (per unit of s) at s = 0 and 1, where ``g0`` and ``g1`` have opposite signs:
+    Newton's method kept inside the bracket (bisection where it would leave it)."""
+    a, b = 0.0, 1.0
+    s = g0 / (g0 - g1)  # the secant's root
+    for _ in range(30):
+        s2, s3 = s * s, s * s * s
+        p = (
+            (2 * s3 - 3 * s2 + 1) * g0
+            + (s3 - 2 * s2 + s) * d0
+            + (3 * s2 - 2 * s3) * g1
+            + (s3 - s2) * d1
+        )
+        if p == 0.0:
+            return s
+        if (p < 0) == (g0 < 0):
+            a = s
+        else:
+            b = s
+        dp = (6 * s2 - 6 * s) * g0 + (3 * s2 - 4 * s + 1) * d0 + (6 * s - 6 * s2) * g1
+        dp += (3 * s2 - 2 * s) * d1
+        step = s - p / dp if dp != 0.0 else -1.0
+        new = step if a < step < b else 0.5 * (a + b)
+        if abs(new - s) < 1e-12:
+            return new
+        s = new
+    return s
+
+
 def _crossed(gap, before):
     """Indices whose sign is strictly opposite to before (a zero crosses nothing)."""
     return [
@@ -137,6 +210,9 @@ class EventLocatingAlgorithm:
         Lines over the step (True) or held inputs (False).
     contact_tolerance : float, optional
         The coupling error per step while a unit is in contact (default: ``tolerance``).
+    accelerate : bool
+        Passes after the first move to the root of a secant model of the pass
+        (:class:`_Secant`) rather than to the pass's own output (plain Gauss-Seidel).
     """
 
     #: the step-size controller
@@ -154,6 +230,7 @@ class EventLocatingAlgorithm:
         max_iterations=30,
         interpolate=True,
         contact_tolerance=None,
+        accelerate=True,
     ):
         self.tolerance = tolerance
         self.contact_tolerance = contact_tolerance
@@ -163,6 +240,9 @@ class EventLocatingAlgorithm:
         self.iteration_tol = iteration_tol if iteration_tol is not None else tolerance * 0.3
         self.max_iterations = max_iterations
         self.interpolate = interpolate
+        self.accelerate = accelerate
+        self._secants = {}  # (step [ns], contact state) -> _Secant
+        self._learnt = None  # (key, _Secant) of the last trial step
         self.stats = Statistics()
 
     def setup(self, coupling: Coupling, t0_ns: int, nominal=None):
@@ -193,15 +273,18 @@ class EventLocatingAlgorithm:
         self.curvature = None  # and the divided difference of the last two slopes
         self.last_h = None
         self._after_event = False
+        self._third = None  # the last step's cubics, per Hermite pair (see _error)
         self._err_prev = 0.0
         self._plan = None  # (recording time, step): the split of the way to it
         self.gap = coupling.gap_values()
+        self.rates = coupling.gap_rates()  # the indicators' rates (NaN: none)
         self._checked = self.c.predicted.tolist()
 
     def _step_tolerance(self):
-        """The tolerance of the coming step: ``contact_tolerance`` while any unit is in
-        contact (an event indicator below zero), where the coupling forces change fastest
-        and an error moves the impact, else ``tolerance``."""
+        """The tolerance of the coming step's line inputs: ``contact_tolerance`` while any
+        unit is in contact (an event indicator below zero), where the coupling forces
+        change fastest and the ``O(h^2)`` error of a line moves the impact, else
+        ``tolerance``. Hermite pairs (``O(h^4)``) are held to ``tolerance`` throughout."""
         if self.contact_tolerance is not None and any(g < 0 for g in self.gap):
             return self.contact_tolerance
         return self.tolerance
@@ -232,6 +315,15 @@ class EventLocatingAlgorithm:
         else:  # the first guess: the parabola through the last three accepted points
             w = h * (h + self.last_h)
             guess = [p + c * w for p, c in zip(pred, self.curvature, strict=True)]
+        if self._third is not None:  # a Hermite pair: the last step's cubic, continued
+            guess = list(guess)
+            for (i, j), (a, d3) in zip(self.c.hermite, self._ends, strict=True):
+                guess[i] = u0[i] + h * (u0[j] + h * (0.5 * a + h * d3 / 6.0))
+                guess[j] = u0[j] + h * (a + 0.5 * h * d3)
+        key = (h_ns, tuple(g < 0 for g in self.gap))
+        solver = self._secants.get(key) if self.accelerate else None
+        self._learnt = None
+        last = None  # (guess, end) of the last pass
         for it in range(self.max_iterations):
             if it:
                 self._restore(states)
@@ -243,15 +335,60 @@ class EventLocatingAlgorithm:
             change = max((abs(end[i] - guess[i]) / scale[i] for i in checked), default=0.0)
             if change <= self.iteration_tol:
                 return end, pred
-            guess = end
+            if not self.accelerate or not checked:
+                guess = end
+                continue
+            g = [guess[i] for i in checked]
+            e = [end[i] for i in checked]
+            if solver is None:
+                solver = _Secant(len(checked))
+            if last is not None:
+                solver = solver.updated(np.subtract(g, last[0]), np.subtract(e, last[1]))
+                self._learnt = key, solver
+            last = g, e
+            step = solver.correction([b - a for a, b in zip(g, e, strict=True)])
+            guess = list(end)
+            for k, i in enumerate(checked):
+                guess[i] = g[k] + step[k]
         return None
 
-    def _error(self, u1, pred):
-        """~ the error of a line through the step: |u1 - linear prediction| / 8, relative.
-        The first step has no prediction and is taken as it is."""
+    def _error(self, u1, pred, h_ns):
+        """The coupling error of the step, relative to each signal's scale and to the
+        tolerance that applies to it (:meth:`_step_tolerance`), so the step is accepted
+        below 1; the first step has no history and is taken as it is.
+
+        * A line input: ~ the error of a line through the step, ``|u1 - linear
+          prediction| / 8`` (``u'' h^2 / 8``).
+        * A Hermite pair (a value and its derivative into one unit,
+          :attr:`Coupling.hermite`): the cubic's error ``|u^(4)| h^4 / 384``, with
+          ``u^(4)`` the divided difference of the third derivatives of this step's cubic
+          and the last one's; after an event (no last cubic on this side of it)
+          ``|u'''| / h``, which assumes the third derivative changes by its own size
+          within one step.
+        """
         if self.slope is None or self.c.n == 0:
             return 0.0
-        return max(abs(a - b) / s for a, b, s in zip(u1, pred, self.scale, strict=True)) / 8.0
+        scale = self.scale
+        err = max((abs(u1[i] - pred[i]) / scale[i] for i in self.c.line), default=0.0) / 8.0
+        err /= self._step_tolerance()
+        if self.c.hermite:
+            h = h_ns / NS
+            last = self._third
+            for i, d3 in self._thirds(u1, h).items():
+                if last is None:
+                    d4 = abs(d3) / h
+                else:
+                    d4 = abs(d3 - last[i]) / (0.5 * (h + self.last_h))
+                err = max(err, d4 * h**4 / 384.0 / scale[i] / self.tolerance)
+        return err
+
+    def _thirds(self, u1, h):
+        """The third derivative of each Hermite pair's cubic over the step."""
+        u0 = self.u
+        return {
+            i: 6.0 * (2.0 * (u0[i] - u1[i]) / h + u0[j] + u1[j]) / (h * h)
+            for i, j in self.c.hermite
+        }
 
     # -- the step --------------------------------------------------------------------------
     def step(self, limit_ns: int):
@@ -274,12 +411,11 @@ class EventLocatingAlgorithm:
                     self.h_ns = max(self.min_ns, h_ns // 2)
                     continue
                 u1, pred = result
-                err = self._error(u1, pred)
-                tol = self._step_tolerance()
-                if err > tol and h_ns > self.min_ns:
+                err = self._error(u1, pred, h_ns)
+                if err > 1.0 and h_ns > self.min_ns:
                     self.stats.rejected_error += 1
                     self._restore(states)
-                    self.h_ns = max(self.min_ns, self.CONTROL.rejected(h_ns, tol, err))
+                    self.h_ns = max(self.min_ns, self.CONTROL.rejected(h_ns, 1.0, err))
                     continue
                 gap = self.c.gap_values()
                 crossed = _crossed(gap, self.gap)
@@ -314,18 +450,33 @@ class EventLocatingAlgorithm:
         return step
 
     def _locate(self, states, h_ns, u_hi, gap_hi, crossed):
-        """Illinois on the step length for the earliest crossing; the units end at the step
-        that lands just past it. Returns that step, its end values and gaps."""
+        """The earliest crossing, located on the step length; the units end at the step
+        that lands just past it. Returns that step, its end values and gaps.
+
+        Where the indicator has its rate, each trial is the root of the cubic through the
+        indicator's values and rates at the bracket's ends, aimed ``time_tol / 2`` past it,
+        and a trial that has crossed with ``|gap| <= |rate| time_tol`` ends the search (the
+        crossing lies within ``time_tol`` before it): mostly one or two trials. Without a
+        rate, Illinois on the values."""
         j = crossed[0]
         lo, hi = 0, h_ns
-        gap_lo = self.gap
+        gap_lo, rate_lo, rate_hi = self.gap, self.rates, self.c.gap_rates()
         best, last = (h_ns, u_hi, gap_hi), h_ns
         side = 0
         f_lo, f_hi = gap_lo[j], gap_hi[j]
-        while hi - lo > self.time_tol_ns:
-            x = int(round(hi - f_hi * (hi - lo) / (f_hi - f_lo))) if f_hi != f_lo else 0
-            if not lo < x < hi:
-                x = (lo + hi) // 2
+        tol_ns, tol = self.time_tol_ns, self.time_tol_ns / NS
+        while hi - lo > tol_ns:
+            x = None
+            if math.isfinite(rate_lo[j]) and math.isfinite(rate_hi[j]):
+                span = (hi - lo) / NS
+                s = _hermite_root(gap_lo[j], rate_lo[j] * span, gap_hi[j], rate_hi[j] * span)
+                x = lo + int(round(s * (hi - lo))) + tol_ns // 2
+                if not lo < x < hi:
+                    x = None
+            if x is None:  # Illinois
+                x = int(round(hi - f_hi * (hi - lo) / (f_hi - f_lo))) if f_hi != f_lo else 0
+                if not lo < x < hi:
+                    x = (lo + hi) // 2
             self._restore(states)
             result = self._try(states, x)
             if result is None:
@@ -337,18 +488,20 @@ class EventLocatingAlgorithm:
                     "a unit discarded a step while locating an event",
                 )
             last = x
-            gap = self.c.gap_values()
+            gap, rates = self.c.gap_values(), self.c.gap_rates()
             now = _crossed(gap, self.gap)
             if now:  # the earliest crossing is before x
                 if j not in now:
                     j = now[0]
                     f_lo = gap_lo[j]
-                hi, f_hi, best = x, gap[j], (x, result[0], gap)
+                hi, f_hi, rate_hi, gap_hi, best = x, gap[j], rates, gap, (x, result[0], gap)
                 if side == -1:
                     f_lo *= 0.5
                 side = -1
+                if abs(gap[j]) <= abs(rates[j]) * tol:  # NaN (no rate): never
+                    break
             else:
-                lo, gap_lo, f_lo = x, gap, gap[j]
+                lo, gap_lo, f_lo, rate_lo = x, gap, gap[j], rates
                 if side == 1:
                     f_hi *= 0.5
                 side = 1
@@ -373,17 +526,29 @@ class EventLocatingAlgorithm:
             self.curvature = [(a - b) / w for a, b in zip(slope, self.slope, strict=True)]
         else:  # a kink at an event: no curvature across it
             self.curvature = None
+        if self._learnt is not None:  # what the accepted step taught the secant model
+            self._secants[self._learnt[0]] = self._learnt[1]
+            self._learnt = None
         self._after_event = bool(events)
+        # the cubic's third derivatives are compared from step to step, not across an event
+        self._third = None if events or not self.c.hermite else self._thirds(u1, h)
+        if self._third is not None:  # each cubic's second and third derivative at the end
+            u0 = self.u
+            self._ends = [
+                ((6.0 * (u0[i] - u1[i]) / h + 2.0 * u0[j] + 4.0 * u1[j]) / h, self._third[i])
+                for i, j in self.c.hermite
+            ]
         self.slope, self.last_h = slope, h
         self.u = list(u1)
         self.scale = [max(s, abs(a)) for s, a in zip(self.scale, u1, strict=True)]
         self.gap = gap
+        self.rates = self.c.gap_rates()
         self.stats.steps.append((self.t_ns, h_ns))
         self.t_ns += h_ns
         self.stats.accepted += 1
         # the controller's proposal evolves from its own value: a step cut short by an event
         # or a recording point says nothing about the step the error allows
-        grow = self.CONTROL.growth(self._step_tolerance(), err, self._err_prev)
+        grow = self.CONTROL.growth(1.0, err, self._err_prev)
         self._err_prev = err
         self.h_ns = max(self.min_ns, min(self.max_ns, int(self.h_ns * grow)))
 

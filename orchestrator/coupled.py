@@ -49,7 +49,8 @@ _SYSTEMS = {
         [
             ("Barge", "z", "Deck", "z_barge"),
             ("Barge", "v", "Deck", "v_barge"),
-            ("Deck", "F_dsu", "Barge", "F_deck"),
+            ("Deck", "F_dsu", "Barge", "F_hermite"),
+            ("Deck", "F_dsu_rate", "Barge", "F_hermite_rate"),
         ],
     ),
     "two_body_mooring": (
@@ -61,7 +62,8 @@ _SYSTEMS = {
         [
             ("Barge", "z", "Deck", "z_barge"),
             ("Barge", "v", "Deck", "v_barge"),
-            ("Deck", "F_dsu", "Barge", "F_deck"),
+            ("Deck", "F_dsu", "Barge", "F_hermite"),
+            ("Deck", "F_dsu_rate", "Barge", "F_hermite_rate"),
             ("Barge", "z", "Mooring", "z"),
             ("Barge", "v", "Mooring", "v"),
             ("Mooring", "F_mooring", "Barge", "F_mooring"),
@@ -82,20 +84,23 @@ def system_definition(name) -> tuple[list, list]:
     return [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps], list(conns)
 
 
-def write_systems(out) -> dict:
+def write_systems(out, positioned=True) -> dict:
     """Write the shipped ``.ssd`` files into ``out``; return their paths by name: the heave
-    systems, and the heave-roll-pitch ones of the default layout (four legs, six DSUs;
-    :mod:`orchestrator.positioned` writes them for any layout)."""
-    from orchestrator.positioned import system_definition as positioned
-
+    systems, and (``positioned``) the heave-roll-pitch ones of the default layout (four
+    legs, six DSUs; :mod:`orchestrator.positioned` writes them for any layout). Those read
+    the 3-DOF database and its radiation fit, which a heave run does not need."""
     out = Path(out)
     paths = {
         name: write_ssd(out / f"{name}.ssd", name, *system_definition(name))
         for name in SYSTEM_NAMES
     }
+    if not positioned:
+        return paths
+    from orchestrator.positioned import system_definition as positioned_definition
+
     for system in ("one_body", "two_body"):
         sc = Scenario(system, dofs="heave_roll_pitch", wave_height=1.5, wave_period=10.0)
-        name, components, conns, _ = positioned(sc)
+        name, components, conns, _ = positioned_definition(sc)
         paths[name] = write_ssd(out / f"{name}.ssd", name, components, conns)
     return paths
 
@@ -118,12 +123,13 @@ def floatover_fmus() -> Path:
     return ensure_fmus(fmu_dir())
 
 
-def system_files(directory=None) -> dict:
-    """Built FMUs and the shipped systems in one folder (built when missing or stale)."""
+def system_files(directory=None, positioned=True) -> dict:
+    """Built FMUs and the shipped systems in one folder (built when missing or stale);
+    ``positioned``: the heave-roll-pitch systems too (see :func:`write_systems`)."""
     from floatover_fmu.build import ensure_fmus
 
     directory = ensure_fmus(directory or fmu_dir())
-    return write_systems(directory)
+    return write_systems(directory, positioned)
 
 
 def sea_parameters(sc) -> dict:
@@ -252,7 +258,9 @@ def run_coupled(
     sc = Scenario.from_row(scenario)
     name, params = scenario_parameters(sc)
     # a user's system file plays the same roles, whatever its units are called
-    system = read_ssd(sc.ssd) if sc.ssd else read_ssd(system_files(directory)[name])
+    system = (
+        read_ssd(sc.ssd) if sc.ssd else read_ssd(system_files(directory, positioned=False)[name])
+    )
     period = sc.period
     if records_per_period is None:
         records_per_period = 256

@@ -100,6 +100,16 @@ class Coupling:
                     f"connection {a}.{x} -> {b}.{y}: String connections are not supported "
                     "(the master's coupling signals are numbers)"
                 )
+        # Hermite pairs: (value link, derivative link) into inputs a unit declares it takes
+        # as a cubic Hermite (orchestrator.slave.hermite_inputs); every other link is a line
+        into = {(b, y): i for i, (_, _, b, y) in enumerate(self.links)}
+        self.hermite = [
+            (i, into[(b, d)])
+            for i, (_, _, b, y) in enumerate(self.links)
+            if (d := getattr(slaves[b], "hermite", {}).get(y)) is not None and (b, d) in into
+        ]
+        paired = {i for pair in self.hermite for i in pair}
+        self.line = [i for i in range(self.n) if i not in paired]
         # every event indicator: (unit, indicator, its rate or None), see event_indicators
         self.gaps = [
             (name, indicator, rate)

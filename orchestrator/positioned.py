@@ -157,7 +157,9 @@ def system_definition(sc):
         }
         comps = [("Barge", "BargeHRP", barge), ("Deck", "DeckHRP", deck)]
         conns = [("Barge", m, "Deck", f"{m}_barge") for m in MOTION]
-        conns += [("Deck", f, "Barge", f"{f}_1") for f in FORCES]
+        # the DSUs' forces come with their derivatives: the barge's Hermite port
+        conns += [("Deck", f, "Barge", f"{f}_hermite") for f in FORCES]
+        conns += [("Deck", f"{f}_rate", "Barge", f"{f}_hermite_rate") for f in FORCES]
         params = {"Barge": barge, "Deck": deck}
         name = "two_body_hrp"
     components = [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps]

@@ -39,6 +39,29 @@ _CALLS = {  # FMI type -> (get, set, ctypes element type)
 }
 
 
+def hermite_inputs(path, variables) -> dict:
+    """``{value input: derivative input}`` a unit declares it takes as cubic Hermites:
+    ``<HermiteInputs><Input name="..." derivative="..."/>...</HermiteInputs>`` under
+    ``VendorAnnotations/Tool name="floatover"`` of its model description (see
+    ``fmus/README.md``). Pairs naming anything but two Real inputs are ignored: the master
+    then treats the inputs as lines, which is always safe."""
+    from xml.etree import ElementTree
+
+    found = {}
+    root = ElementTree.parse(path).getroot()
+    for tool in root.iterfind("VendorAnnotations/Tool"):
+        if tool.get("name") != "floatover":
+            continue
+        for item in tool.iterfind("HermiteInputs/Input"):
+            pair = item.get("name"), item.get("derivative")
+            if all(
+                n in variables and variables[n].causality == "input" and variables[n].type == "Real"
+                for n in pair
+            ):
+                found[pair[0]] = pair[1]
+    return found
+
+
 def _ctype(kind):
     from ctypes import c_char_p, c_double, c_int
 
@@ -204,6 +227,7 @@ class Slave:
         # the extracted files go with the instance, or at exit for one never closed
         weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
         unzipped = extract(self.path, self._tmp)
+        self.hermite = hermite_inputs(Path(unzipped) / "modelDescription.xml", self.variables)
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)

@@ -10,6 +10,11 @@ state is advanced by one matrix exponential of the augmented system
 with ``p = u`` and ``q = du``. So a unit's accuracy over a step does not depend on
 the step length, only on how well the inputs are described by a line.
 
+Inputs that come with their time derivative (the barge's heave motion into the deck,
+the force of a ``F_hermite`` port into the barge) are taken as the cubic Hermite
+through their values and derivatives at both ends of the step instead
+(:class:`_ChainStepper`): its error is ``O(h^4)``, not the line's ``O(h^2)``.
+
 A unit's whole mutable state is one numpy vector and one time (``state`` and
 ``time``), so saving and restoring it is a copy.
 """
@@ -69,7 +74,8 @@ class _ChainStepper:
     Each cubic is carried by a chain of four states (q_i and its first three derivatives,
     each the derivative of the previous, the last constant), so one matrix exponential of
     the augmented system is exact for it. Cached by step length: one matrix that maps the
-    state and the chains' start values to ``X(h)``.
+    state and the cubics' ends ``[q0, v0, q1, v1]`` (k values each) to ``X(h)``, the
+    chains' start values being linear in the ends.
     """
 
     def __init__(self, m, e, k):
@@ -84,18 +90,44 @@ class _ChainStepper:
         n, k = self.n_aug, self.k
         big = np.zeros((n + 4 * k, n + 4 * k))
         big[:n, :n] = self.m
+        # a chain's start values (q and its first three derivatives) from the cubic's ends
+        hermite = np.array(
+            [
+                [1.0, 0.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0, 0.0],
+                [-6.0 / h**2, -4.0 / h, 6.0 / h**2, -2.0 / h],
+                [12.0 / h**3, 6.0 / h**2, -12.0 / h**3, 6.0 / h**2],
+            ]
+        )
+        ends = np.zeros((4 * k, 4 * k))
         for i in range(k):
             c = n + 4 * i
             big[:n, c] = self.e[:, i]
             big[:n, c + 1] = self.e[:, k + i]
             big[c, c + 1] = big[c + 1, c + 2] = big[c + 2, c + 3] = 1.0
-        return expm(big * h)[:n].copy()
+            ends[4 * i : 4 * i + 4, i::k] = hermite
+        top = expm(big * h)[:n]
+        return np.hstack([top[:, :n], top[:, n:] @ ends])
 
-    def step(self, x, h, q0, v0, q1, v1):
-        a2 = (3.0 * (q1 - q0) / h - 2.0 * v0 - v1) / h
-        a3 = (2.0 * (q0 - q1) / h + v0 + v1) / h**2
-        chain = np.stack([q0, v0, 2.0 * a2, 6.0 * a3], axis=1).ravel()
-        return self.matrices(h) @ np.concatenate([x, chain])
+    def step(self, x, h, ends):
+        """``X(h)`` from ``X(0) = x`` and the cubics' ends ``[q0, v0, q1, v1]`` (k each)."""
+        return self.matrices(h) @ np.concatenate((x, ends))
+
+
+def force_ends(h, u0, du, hermite=(), n=1):
+    """The ends ``[q0, v0, q1, v1]`` (``n`` values each) of the cubic per DOF that sums a
+    unit's force inputs over a step of ``h``: line inputs ``u0 + du * tau`` (port after
+    port, ``n`` values each) and Hermite inputs ``(value, its rate over the step,
+    derivative, its rate)``, each of ``n`` values. A line is the cubic with its own rate
+    at both ends."""
+    u0 = np.asarray(u0, float).reshape(-1, n).sum(axis=0) if len(u0) else np.zeros(n)
+    du = np.asarray(du, float).reshape(-1, n).sum(axis=0) if len(du) else np.zeros(n)
+    q0, v0, q1, v1 = u0, du, u0 + du * h, du
+    for value, d_value, rate, d_rate in hermite:
+        value, rate = np.asarray(value, float), np.asarray(rate, float)
+        q0, q1 = q0 + value, q1 + value + np.asarray(d_value, float) * h
+        v0, v1 = v0 + rate, v1 + rate + np.asarray(d_rate, float) * h
+    return np.concatenate((q0, v0, q1, v1))
 
 
 class BargeUnit:
@@ -137,9 +169,10 @@ class BargeUnit:
         else:
             m = augment(a, np.zeros(n), e_force, excitation)
             self._force_row = excitation.coefficients()
-        e = np.zeros((m.shape[0], self.n_inputs))
-        e[1, :] = 1.0 / body.inertia
-        self.stepper = _LinearStepper(m, e)
+        # every force input, lines and Hermite ports alike, sums into one cubic
+        e = np.zeros((m.shape[0], 2))
+        e[1, 0] = 1.0 / body.inertia
+        self.stepper = _ChainStepper(m, e, 1)
         self.state = np.zeros(m.shape[0])
         self.state[0], self.state[1] = z0, v0
         if not self.superposed:
@@ -154,13 +187,24 @@ class BargeUnit:
     def restore(self, snap):
         self.state, self.time = snap[0].copy(), snap[1]
 
-    def step(self, h, u0, du):
-        """Advance by ``h`` [s] with inputs ``u0 + du * tau`` [N], [N/s]."""
+    def step(self, h, u0, du, hermite=None):
+        """Advance by ``h`` [s] with line inputs ``u0 + du * tau`` [N], [N/s] and, when
+        given, ``hermite = (F0, dF, R0, dR)``: a force that is the cubic through ``F0``
+        with derivative ``R0`` at the start and ``F0 + dF h`` with ``R0 + dR h`` at the
+        end [N], [N/s], [N/s], [N/s^2]."""
+        f0, rate = sum(u0), sum(du)  # heave: one cubic, in plain floats
+        ends = [f0, rate, f0 + rate * h, rate]
+        if hermite is not None:
+            value, d_value, derivative, d_derivative = hermite
+            ends[0] += value
+            ends[1] += derivative
+            ends[2] += value + d_value * h
+            ends[3] += derivative + d_derivative * h
         if self.superposed:
             x = self.state - self._particular(self.time)
-            self.state = self.stepper.step(x, h, u0, du) + self._particular(self.time + h)
+            self.state = self.stepper.step(x, h, ends) + self._particular(self.time + h)
         else:
-            self.state = self.stepper.step(self.state, h, u0, du)
+            self.state = self.stepper.step(self.state, h, ends)
         self.time += h
 
     @property
@@ -214,14 +258,19 @@ class DeckUnit:
         contact_mode = augment(a_c, b_c, np.zeros(2), calm)
         self.steppers = (_LinearStepper(free, e), _LinearStepper(contact_mode, e))
         self.hermite = (_ChainStepper(free, e, 1), _ChainStepper(contact_mode, e, 1))
+        # the deck's acceleration: its row of each mode's equations (own state, carrier)
+        self._accelerations = [(m[1].copy(), e[1].tolist()) for m in (free, contact_mode)]
         self.time = float(t0)
         self.state = np.r_[z0, v0, calm.states(t0)]
+        self._carrier_acceleration = 0.0  # the barge's at the end of the last step
 
     def snapshot(self):
-        return self.state.copy(), self.time
+        """The state with the barge's last acceleration after it, and the time."""
+        return np.concatenate((self.state, (self._carrier_acceleration,))), self.time
 
     def restore(self, snap):
-        self.state, self.time = snap[0].copy(), snap[1]
+        self.state, self.time = snap[0][:-1].copy(), snap[1]
+        self._carrier_acceleration = float(snap[0][-1])
 
     @property
     def in_contact(self) -> bool:
@@ -232,16 +281,28 @@ class DeckUnit:
         (z0, v0), (dz, dv) = u0, du
         if dz == 0.0 and dv == 0.0:
             self.state = self.steppers[mode].step(self.state, h, np.array([z0, v0]), np.zeros(2))
+            self._carrier_acceleration = 0.0
         else:
-            q0, q1 = np.array([z0]), np.array([z0 + dz * h])
-            self.state = self.hermite[mode].step(
-                self.state, h, q0, np.array([v0]), q1, np.array([v0 + dv * h])
-            )
+            z1, v1 = z0 + dz * h, v0 + dv * h
+            self.state = self.hermite[mode].step(self.state, h, (z0, v0, z1, v1))
+            # the cubic's second derivative at the end: 2 a2 + 6 a3 h
+            self._carrier_acceleration = (6.0 * (z0 - z1) / h + 2.0 * v0 + 4.0 * v1) / h
         self.time += h
 
     def dsu_force(self, z3, v3) -> float:
         """Force of the DSUs on a barge at heave z3 [m], velocity v3 [m/s], eq. (16) [N]."""
         return float(self.deck.force_on_barge(z3, v3, self.state[0], self.state[1]))
+
+    def dsu_force_rate(self, z3, v3) -> float:
+        """Time derivative of :meth:`dsu_force` [N/s] at the end of the last step: eq. (16)
+        of the velocities and accelerations. The deck's acceleration is its own equation
+        of motion's; the barge's is the second derivative of the cubic it moved on over
+        the step (held motion: 0)."""
+        own, carrier = self._accelerations[1 if self.in_contact else 0]
+        a_deck = float(own @ self.state) + carrier[0] * z3 + carrier[1] * v3
+        return float(
+            self.deck.force_on_barge(v3, self._carrier_acceleration, self.state[1], a_deck)
+        )
 
     @property
     def lmu_force(self) -> float:
@@ -288,11 +349,11 @@ class RigidBargeUnit:
         else:
             m = np.array(gen)
             self._force_rows = np.array([excitation.coefficients(d) for d in range(n)])
-        # the ports' forces are summed before they enter: one input per DOF, so the
-        # exponential of a step is of the state and 2 n inputs, whatever the ports
-        e = np.zeros((m.shape[0], n))
-        e[:n_phys] = system.force_input
-        self.stepper = _LinearStepper(m, e)
+        # the ports' forces (lines, and the Hermite port's cubics) are summed before they
+        # enter: one cubic per DOF, whatever the ports
+        e = np.zeros((m.shape[0], 2 * n))
+        e[:n_phys, :n] = system.force_input
+        self.stepper = _ChainStepper(m, e, n)
         self.state = np.zeros(m.shape[0])
         if q0 is not None:
             self.state[: 2 * n] = q0
@@ -309,16 +370,16 @@ class RigidBargeUnit:
     def restore(self, snap):
         self.state, self.time = snap[0].copy(), snap[1]
 
-    def step(self, h, u0, du):
-        """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau`` (port after port)."""
-        n = self.n_dofs
-        u0 = np.asarray(u0, float).reshape(-1, n).sum(axis=0) if len(u0) else np.zeros(n)
-        du = np.asarray(du, float).reshape(-1, n).sum(axis=0) if len(du) else np.zeros(n)
+    def step(self, h, u0, du, hermite=()):
+        """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau`` (port after port)
+        and Hermite ports ``(values, their rates over the step, derivatives, their
+        rates)`` (see :func:`force_ends`)."""
+        ends = force_ends(h, u0, du, hermite, self.n_dofs)
         if self.superposed:
             x = self.state - self._particular(self.time)
-            self.state = self.stepper.step(x, h, u0, du) + self._particular(self.time + h)
+            self.state = self.stepper.step(x, h, ends) + self._particular(self.time + h)
         else:
-            self.state = self.stepper.step(self.state, h, u0, du)
+            self.state = self.stepper.step(self.state, h, ends)
         self.time += h
 
     def excitation_force(self, dof) -> float:
@@ -362,6 +423,8 @@ class RigidDeckUnit:
         self.state[-1] = 1.0
         if q0 is not None:
             self.state[: 2 * n] = q0
+        self._carrier_acceleration = np.zeros(n)  # the barge's at the end of the last step
+        self._k_dsu = np.array([s.k_dsu for s in supports])
 
     def _mode(self, mask):
         found = self._modes.get(mask)
@@ -383,10 +446,13 @@ class RigidDeckUnit:
         return found
 
     def snapshot(self):
-        return self.state.copy(), self.time
+        """The state with the barge's last accelerations after it, and the time."""
+        return np.concatenate((self.state, self._carrier_acceleration)), self.time
 
     def restore(self, snap):
-        self.state, self.time = snap[0].copy(), snap[1]
+        n = self.n
+        self.state, self.time = snap[0][:-n].copy(), snap[1]
+        self._carrier_acceleration = snap[0][-n:].copy()
 
     @property
     def leg_gaps(self):
@@ -411,9 +477,13 @@ class RigidDeckUnit:
         linear, hermite = self._mode(self.mask)
         if not du.any():
             self.state = linear.step(self.state, h, u0, np.zeros(2 * n))
+            self._carrier_acceleration = np.zeros(n)
         else:
             q0, v0 = u0[:n], u0[n:]
-            self.state = hermite.step(self.state, h, q0, v0, q0 + du[:n] * h, v0 + du[n:] * h)
+            q1, v1 = q0 + du[:n] * h, v0 + du[n:] * h
+            self.state = hermite.step(self.state, h, np.concatenate((q0, v0, q1, v1)))
+            # each cubic's second derivative at the end: 2 a2 + 6 a3 h
+            self._carrier_acceleration = (6.0 * (q0 - q1) / h + 2.0 * v0 + 4.0 * v1) / h
         self.time += h
 
     def dsu_forces(self, q, v):
@@ -428,6 +498,43 @@ class RigidDeckUnit:
         n = self.n
         return self.k_mat @ (self.state[:n] - q) + self.b_mat @ (self.state[n : 2 * n] - v)
 
+    def generalised_dsu_force_rate(self, q, v):
+        """Time derivative of :meth:`generalised_dsu_force` at the end of the last step:
+        the deck's accelerations from its own equations of motion in the current contact
+        set, the barge's from the cubics it moved on over the step (held motion: 0)."""
+        n = self.n
+        linear, _ = self._mode(self.mask)
+        a_deck = (linear.m[n : 2 * n] @ self.state) + linear.e[n : 2 * n] @ np.concatenate((q, v))
+        rel_rate = self.state[n : 2 * n] - v
+        return self.k_mat @ rel_rate + self.b_mat @ (a_deck - self._carrier_acceleration)
+
     def leg_forces(self):
         g, r = self.leg_gaps, self.leg_rates
         return np.where(self._closed(g, r), -self.k_leg * g - self.b_leg * r, 0.0)
+
+    def outputs(self, q, v) -> dict:
+        """Everything a read of the unit asks for, at the barge's motion (q, v), each
+        shared piece computed once: the legs' gaps, rates and forces, each DSU's force on
+        the barge, and the DSUs' generalised force on the barge with its time derivative
+        (as :meth:`leg_forces`, :meth:`dsu_forces`, :meth:`generalised_dsu_force` and
+        :meth:`generalised_dsu_force_rate`), as lists."""
+        n, state = self.n, self.state
+        g = self.rows_leg @ state[:n] + self.gaps
+        r = self.rows_leg @ state[n : 2 * n]
+        closed = self._closed(g, r)
+        mask = sum(1 << i for i, c in enumerate(closed.tolist()) if c)
+        rel, rel_rate = state[:n] - q, state[n : 2 * n] - v
+        linear, _ = self._mode(mask)
+        a_deck = linear.m[n : 2 * n] @ state + linear.e[n : 2 * n] @ np.concatenate((q, v))
+        return {
+            "gap": g.tolist(),
+            "rate": r.tolist(),
+            "force": np.where(closed, -self.k_leg * g - self.b_leg * r, 0.0).tolist(),
+            "dsu": (
+                self._k_dsu * (self.rows_dsu @ rel) + self.b_dsu * (self.rows_dsu @ rel_rate)
+            ).tolist(),
+            "generalised": (self.k_mat @ rel + self.b_mat @ rel_rate).tolist(),
+            "generalised_rate": (
+                self.k_mat @ rel_rate + self.b_mat @ (a_deck - self._carrier_acceleration)
+            ).tolist(),
+        }

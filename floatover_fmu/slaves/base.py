@@ -43,6 +43,8 @@ except ImportError:  # the installed package: a development build
 PACKAGE = __name__.split(".")[0]
 STATE_MAGIC = b"floatover-fmu-state\n"
 STATE_VERSION = 1
+#: the VendorAnnotations tool under which a unit declares its Hermite inputs
+HERMITE_TOOL = "floatover"
 #: generationDateAndTime of every build: fixed, so that builds are reproducible
 GENERATION_DATE = "1980-01-01T00:00:00Z"
 
@@ -87,6 +89,7 @@ class UnitSlave(Fmi2Slave):
         self._units = {}
         self._state_names = None
         self._getters = self._setters = None
+        self._hermite = []  # (value input, its derivative input)
 
     # -- registration -------------------------------------------------------------------
     def _register(self, kind, name, description, **kwargs):
@@ -143,6 +146,14 @@ class UnitSlave(Fmi2Slave):
             variability=Fmi2Variability.continuous,
             start=start,
         )
+
+    def hermite(self, value, derivative):
+        """Declare that this unit takes the input ``value`` over a step as the cubic
+        Hermite through its values and those of the input ``derivative`` (its time
+        derivative) at both ends, written into the model description's
+        ``VendorAnnotations`` (tool ``floatover``): a master then measures that input's
+        coupling error with the cubic's order (see ``fmus/README.md``)."""
+        self._hermite.append((value, derivative))
 
     def output(self, name, description, getter, depends=None):
         """An output computed on every read from the unit and the current inputs, so
@@ -228,6 +239,14 @@ class UnitSlave(Fmi2Slave):
         initial = SubElement(structure, "InitialUnknowns")
         for unknown in outputs.iter("Unknown"):
             SubElement(initial, "Unknown", {"index": unknown.get("index")})
+        if self._hermite:
+            annotations = Element("VendorAnnotations")
+            tool = SubElement(annotations, "Tool", {"name": HERMITE_TOOL})
+            # the schema allows one element under a Tool: the pairs go inside it
+            hermite = SubElement(tool, "HermiteInputs")
+            for value, derivative in self._hermite:
+                SubElement(hermite, "Input", {"name": value, "derivative": derivative})
+            root.insert(list(root).index(root.find("ModelVariables")), annotations)
         return root
 
     # -- variable access: pythonfmu's, with the lookups made once -------------------------
@@ -272,9 +291,11 @@ class UnitSlave(Fmi2Slave):
             names = self._state_names
             if names is not None and variables.keys() != set(names):
                 raise StateFormatError("FMU state: its variables are not this FMU's")
-            if snap is not None and self.unit is not None and len(snap[0]) != len(self.unit.state):
+            own = None if self.unit is None else self.unit.snapshot()
+            size = None if own is None else len(own[0])
+            if snap is not None and size is not None and len(snap[0]) != size:
                 raise StateFormatError(
-                    f"FMU state has {len(snap[0])} unit values, this unit {len(self.unit.state)}"
+                    f"FMU state has {len(snap[0])} unit values, this unit {size}"
                 )
         self.__dict__.update(variables)
         if snap is not None and self.unit is not None:

@@ -35,6 +35,11 @@ class Barge(UnitSlave):
         self.input("F_mooring", 0.0, "heave force from moorings [N]")
         self.input("dF_deck", 0.0, "rate of F_deck over the coming step [N/s]; 0 holds it")
         self.input("dF_mooring", 0.0, "rate of F_mooring over the coming step [N/s]")
+        self.input("F_hermite", 0.0, "heave force that comes with its derivative [N]")
+        self.input("F_hermite_rate", 0.0, "time derivative of F_hermite [N/s]")
+        self.input("dF_hermite", 0.0, "rate of F_hermite over the coming step [N/s]")
+        self.input("dF_hermite_rate", 0.0, "rate of F_hermite_rate over the coming step [N/s^2]")
+        self.hermite("F_hermite", "F_hermite_rate")
         self.output("z", "heave displacement, positive up [m]", lambda: self.unit.z, ())
         self.output("v", "heave velocity [m/s]", lambda: self.unit.v, ())
         self.output(
@@ -93,5 +98,10 @@ class Barge(UnitSlave):
         return float(self._elevation.elevation(self.unit.time))
 
     def do_step(self, current_time, step_size):
-        self.unit.step(step_size, (self.F_deck, self.F_mooring), (self.dF_deck, self.dF_mooring))
+        self.unit.step(
+            step_size,
+            (self.F_deck, self.F_mooring),
+            (self.dF_deck, self.dF_mooring),
+            (self.F_hermite, self.dF_hermite, self.F_hermite_rate, self.dF_hermite_rate),
+        )
         return True

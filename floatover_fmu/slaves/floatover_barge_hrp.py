@@ -74,6 +74,20 @@ class BargeHRP(UnitSlave):
                     0.0,
                     f"rate of {name}_{k} over the coming step [{unit}/s]; 0 holds it",
                 )
+        # the Hermite port: generalised forces that come with their time derivatives
+        for name, text in FORCES:
+            unit = text.rsplit("[", 1)[1].rstrip("]")
+            self.input(f"{name}_hermite", 0.0, f"{text} that comes with its derivative")
+            self.input(f"{name}_hermite_rate", 0.0, f"time derivative of {name}_hermite [{unit}/s]")
+            self.input(
+                f"d{name}_hermite", 0.0, f"rate of {name}_hermite over the coming step [{unit}/s]"
+            )
+            self.input(
+                f"d{name}_hermite_rate",
+                0.0,
+                f"rate of {name}_hermite_rate over the coming step [{unit}/s^2]",
+            )
+            self.hermite(f"{name}_hermite", f"{name}_hermite_rate")
         for i, (name, text) in enumerate(MOTION):
             self.output(name, text, lambda i=i: float(self.unit.state[i]), ())
         self.output("eta", "wave elevation at the database's origin [m]", self._eta, ())
@@ -120,6 +134,7 @@ class BargeHRP(UnitSlave):
                 v.value_reference: int(v.name.rsplit("_", 1)[1])
                 for v in self.vars.values()
                 if v.name.rsplit("_", 1)[0].lstrip("d") in dict(FORCES)
+                and v.name.rsplit("_", 1)[1].isdigit()
             }
         for vr in vrs:
             port = self._port_of.get(vr)
@@ -130,5 +145,9 @@ class BargeHRP(UnitSlave):
     def do_step(self, current_time, step_size):
         u0 = [getattr(self, a) for a, _ in self._names]
         du = [getattr(self, b) for _, b in self._names]
-        self.unit.step(step_size, u0, du)
+        hermite = [
+            [getattr(self, f"{prefix}{n}_hermite{suffix}") for n, _ in FORCES]
+            for prefix, suffix in (("", ""), ("d", ""), ("", "_rate"), ("d", "_rate"))
+        ]
+        self.unit.step(step_size, u0, du, [hermite])
         return True

@@ -33,10 +33,17 @@ class Deck(UnitSlave):
         self.input("v_barge", 0.0, "barge heave velocity [m/s]")
         self.input("dz_barge", 0.0, "rate of z_barge over the coming step [m/s]; 0 holds it")
         self.input("dv_barge", 0.0, "rate of v_barge over the coming step [m/s^2]")
+        self.hermite("z_barge", "v_barge")
         self.output(
             "F_dsu",
             "force of the DSUs on the barge, eq. (16) [N]",
             lambda: self.unit.dsu_force(self.z_barge, self.v_barge),
+            ("z_barge", "v_barge"),
+        )
+        self.output(
+            "F_dsu_rate",
+            "time derivative of F_dsu at the end of the step [N/s]",
+            lambda: self.unit.dsu_force_rate(self.z_barge, self.v_barge),
             ("z_barge", "v_barge"),
         )
         self.output("z_deck", "deck heave [m]", lambda: float(self.unit.state[0]), ())

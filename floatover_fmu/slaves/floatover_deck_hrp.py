@@ -1,5 +1,6 @@
 """DeckHRP: the deck in heave, roll and pitch on M DSUs with N LMUs below it."""
 
+import numpy as np
 from pythonfmu import Fmi2Causality
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -88,6 +89,8 @@ class DeckHRP(UnitSlave):
                 f"rate of {name}_barge over the coming step [{rate}]; 0 holds it",
             )
         inputs = tuple(f"{n}_barge" for n in BARGE)
+        for i in range(3):  # each position with its rate: the cubic per DOF
+            self.hermite(f"{BARGE[i]}_barge", f"{BARGE[i + 3]}_barge")
         for i, (name, text) in enumerate(
             (
                 ("F_heave", "heave force [N]"),
@@ -99,6 +102,19 @@ class DeckHRP(UnitSlave):
                 name,
                 f"the DSUs' {text} on the barge, eq. (16) at each DSU",
                 lambda i=i: float(self._generalised()[i]),
+                inputs,
+            )
+        for i, (name, text) in enumerate(
+            (
+                ("F_heave_rate", "heave force [N/s]"),
+                ("M_roll_rate", "roll moment [N m/s]"),
+                ("M_pitch_rate", "pitch moment [N m/s]"),
+            )
+        ):
+            self.output(
+                name,
+                f"time derivative of the DSUs' {text} on the barge at the end of the step",
+                lambda i=i: float(self._values()["generalised_rate"][i]),
                 inputs,
             )
         for i, (name, unit) in enumerate(
@@ -148,14 +164,7 @@ class DeckHRP(UnitSlave):
         if self._frozen is not None:
             return self._frozen
         q, v = self._barge()
-        unit = self.unit
-        return {
-            "gap": unit.leg_gaps.tolist(),
-            "rate": unit.leg_rates.tolist(),
-            "force": unit.leg_forces().tolist(),
-            "dsu": unit.dsu_forces(q, v).tolist(),
-            "generalised": unit.generalised_dsu_force(q, v).tolist(),
-        }
+        return self.unit.outputs(np.array(q), np.array(v))
 
     def get_real(self, vrs):
         # a read asks for many outputs of one state: compute them once, as arrays, and
@@ -190,6 +199,11 @@ class DeckHRP(UnitSlave):
                 slots[v.value_reference] = (
                     "generalised",
                     ("F_heave", "M_roll", "M_pitch").index(name),
+                )
+            elif name in ("F_heave_rate", "M_roll_rate", "M_pitch_rate"):
+                slots[v.value_reference] = (
+                    "generalised_rate",
+                    ("F_heave_rate", "M_roll_rate", "M_pitch_rate").index(name),
                 )
             elif name.endswith("_deck"):
                 slots[v.value_reference] = ("state", DECK_MOTION.index(name))

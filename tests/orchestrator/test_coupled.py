@@ -127,7 +127,7 @@ class Replay(EventLocatingAlgorithm):
             gap = self.c.gap_values()
             crossed = _crossed(gap, self.gap)
             events = self._events(crossed, gap, h_ns) if crossed else []
-            self._accept(h_ns, u1, gap, self._error(u1, pred), events)
+            self._accept(h_ns, u1, gap, self._error(u1, pred, h_ns), events)
         finally:
             self._free(states)
         return events

@@ -1,0 +1,220 @@
+"""Inputs that come with their derivatives: the units' cubic Hermite steps, the force
+rates the decks output, the master's reading of the declarations, its error estimate and
+its secant-accelerated iteration, and the event location on the indicator's cubic."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from floatover_fmu.models.defaults import DSUS, LEGS, MASS_3DOF, TABLE1
+from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
+from floatover_fmu.models.systems import Contact, Deck
+from floatover_fmu.models.units import DeckUnit, RigidDeckUnit, _ChainStepper
+from orchestrator.algorithm import _hermite_root, _Secant
+from orchestrator.coupled import system_files
+from orchestrator.coupling import Coupling
+from orchestrator.slave import Slave, hermite_inputs
+from orchestrator.system import read_ssd
+
+
+def _cubic(q0, v0, q1, v1, h):
+    """The cubic Hermite on [0, h] and its first two derivatives, as functions of tau."""
+    a2 = (3 * (q1 - q0) / h - 2 * v0 - v1) / h
+    a3 = (2 * (q0 - q1) / h + v0 + v1) / h**2
+    return (
+        lambda t: q0 + v0 * t + a2 * t**2 + a3 * t**3,
+        lambda t: v0 + 2 * a2 * t + 3 * a3 * t**2,
+        lambda t: 2 * a2 + 6 * a3 * t,
+    )
+
+
+def test_chain_stepper_is_exact_for_cubic_inputs():
+    """One step of X' = M X + E [q, q'] with each q the cubic through its ends equals an
+    independent integration of the same equation (DOP853, rtol 1e-12) to 1e-9 of the state:
+    the matrix exponential of the chain-augmented system is exact for cubic inputs. Two
+    inputs, a stable 4-state M, a step long enough (h = 0.7 s) for the cubic to bend."""
+    rng = np.random.default_rng(3)
+    m = rng.normal(size=(4, 4)) - 3 * np.eye(4)
+    e = rng.normal(size=(4, 4))
+    x0 = rng.normal(size=4)
+    h = 0.7
+    ends = np.array([0.3, -1.1, 2.0, 0.4, -0.5, 1.3, 0.8, -2.2])  # q0 (2), v0, q1, v1
+    q0, v0, q1, v1 = ends.reshape(4, 2)
+    curves = [_cubic(q0[i], v0[i], q1[i], v1[i], h) for i in range(2)]
+
+    def rhs(t, x):
+        q = np.array([c[0](t) for c in curves])
+        v = np.array([c[1](t) for c in curves])
+        return m @ x + e @ np.r_[q, v]
+
+    ref = solve_ivp(rhs, (0, h), x0, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+    got = _ChainStepper(m, e, 2).step(x0, h, ends)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+
+
+def _deck_unit():
+    return DeckUnit(
+        Deck(TABLE1["m_deck"], TABLE1["k_dsu"], TABLE1["dsu_damping_ratio"]),
+        Contact(TABLE1["k_lmu"], 0.0, 0.05),
+        z0=0.01,
+        v0=-0.02,
+    )
+
+
+def test_deck_force_rate_is_the_derivative_of_its_force():
+    """After a step on a cubic barge motion, the Deck's F_dsu_rate equals the time
+    derivative of F_dsu at the end of the step, by central differences of two steps
+    1e-5 s shorter and longer on the same cubic (truncation ~1e-10 of the rate; asserted
+    to 1e-6). The barge's acceleration in it is the cubic's own, exact for a cubic."""
+    h, d = 0.08, 1e-5
+    z, v, _ = _cubic(0.02, 0.15, 0.035, 0.2, h)
+
+    def force_after(length):
+        unit = _deck_unit()
+        unit.step(length, (z(0), v(0)), ((z(length) - z(0)) / length, (v(length) - v(0)) / length))
+        return unit, unit.dsu_force(z(length), v(length))
+
+    unit, _ = force_after(h)
+    rate = unit.dsu_force_rate(z(h), v(h))
+    fd = (force_after(h + d)[1] - force_after(h - d)[1]) / (2 * d)
+    assert rate == pytest.approx(fd, rel=1e-6)
+
+
+def _rigid_deck():
+    dofs = DOF_SETS["heave_roll_pitch"]
+    deck = MassBody(
+        TABLE1["m_deck"],
+        (MASS_3DOF["x_cog_deck"], MASS_3DOF["y_cog_deck"], MASS_3DOF["z_cog_deck"]),
+        MASS_3DOF["r_roll_deck"],
+        MASS_3DOF["r_pitch_deck"],
+    )
+    # the legs 0.5 m clear, so the contact set stays as it starts (a step holds it)
+    legs = [Leg(name, x, y, 0.5, k, b) for name, x, y, _, k, b in LEGS]
+    return RigidDeckUnit(deck, [Support(*row) for row in DSUS], legs, dofs)
+
+
+def test_rigid_deck_outputs_and_their_rates():
+    """The DeckHRP's one-call outputs equal the unit's separate methods (to round-off), and
+    the generalised force's rate equals the derivative of the generalised force at the end
+    of a step on cubic barge motions (central differences as above, 1e-6)."""
+    h, d = 0.08, 1e-5
+    q0, v0 = np.array([0.02, 0.004, -0.001]), np.array([0.15, -0.01, 0.003])
+    q1, v1 = np.array([0.035, 0.003, -0.0008]), np.array([0.2, -0.012, 0.002])
+    curves = [_cubic(q0[i], v0[i], q1[i], v1[i], h) for i in range(3)]
+
+    def motion(t):
+        return np.array([c[0](t) for c in curves]), np.array([c[1](t) for c in curves])
+
+    def after(length):
+        unit = _rigid_deck()
+        q, v = motion(length)
+        unit.step(length, np.r_[q0, v0], np.r_[(q - q0) / length, (v - v0) / length])
+        return unit, q, v
+
+    unit, q, v = after(h)
+    out = unit.outputs(q, v)
+    np.testing.assert_allclose(out["generalised"], unit.generalised_dsu_force(q, v), rtol=1e-12)
+    np.testing.assert_allclose(out["dsu"], unit.dsu_forces(q, v), rtol=1e-12)
+    np.testing.assert_allclose(out["force"], unit.leg_forces(), rtol=1e-12)
+    np.testing.assert_allclose(
+        out["generalised_rate"], unit.generalised_dsu_force_rate(q, v), rtol=1e-12
+    )
+    plus, minus = after(h + d), after(h - d)
+    fd = (
+        plus[0].generalised_dsu_force(plus[1], plus[2])
+        - minus[0].generalised_dsu_force(minus[1], minus[2])
+    ) / (2 * d)
+    np.testing.assert_allclose(out["generalised_rate"], fd, rtol=1e-6)
+
+
+def test_hermite_root():
+    """The root of a cubic from its end values and slopes, to 1e-12: p(s) = (s - 0.3)
+    (s^2 + 1) and a root near an end, p(s) = (s - 0.999)(2 - s)."""
+    for p, dp, root in (
+        (lambda s: (s - 0.3) * (s * s + 1), lambda s: 3 * s * s - 0.6 * s + 1, 0.3),
+        (lambda s: (s - 0.999) * (2 - s), lambda s: 2.999 - 2 * s, 0.999),
+    ):
+        assert _hermite_root(p(0), dp(0), p(1), dp(1)) == pytest.approx(root, abs=1e-12)
+
+
+def test_secant_model_finds_the_fixed_point_of_an_affine_pass():
+    """A pass that is affine, G(g) = J g + c, as a Gauss-Seidel pass of linear units is
+    (here a contraction of spectral radius 0.61): iterated with the secant model, the guess
+    reaches the fixed point to 1e-10 within 8 passes, where plain iteration is still 1e-3
+    off (0.61^8 = 0.02 of the start)."""
+    jac = np.array([[0.6, 0.25], [-0.3, 0.5]])
+    c = np.array([1.0, -2.0])
+    fixed = np.linalg.solve(np.eye(2) - jac, c)
+
+    def run(accelerate, passes=8):
+        model, g, last = _Secant(2), np.zeros(2), None
+        for _ in range(passes):
+            e = jac @ g + c
+            if not accelerate:
+                g = e
+                continue
+            if last is not None:
+                model = model.updated(g - last[0], e - last[1])
+            last = g, e
+            g = g + np.array(model.correction(list(e - g)))
+        return np.max(np.abs(g - fixed)) / np.max(np.abs(fixed))
+
+    assert run(True) < 1e-10
+    assert run(False) > 1e-3
+
+
+def test_master_reads_the_hermite_pairs(fmu_dir):
+    """The shipped two-body systems couple the barge's motion into the deck and the DSUs'
+    force into the barge as Hermite pairs (every link is in a pair); the one-body system's
+    LMU force is a line."""
+    files = system_files(fmu_dir)
+    for name, pairs in (
+        ("two_body", {("z", "z_barge"): ("v", "v_barge"), ("F_dsu", "F_hermite"): None}),
+        ("two_body_hrp", {("z", "z_barge"): ("v", "v_barge")}),
+        ("one_body", {}),
+    ):
+        system = read_ssd(files[name])
+        slaves = {c.name: Slave(c.source, f"{name}_{c.name}") for c in system.components.values()}
+        try:
+            coupling = Coupling(system, slaves)
+            found = {
+                (coupling.links[i][1], coupling.links[i][3]): (
+                    coupling.links[j][1],
+                    coupling.links[j][3],
+                )
+                for i, j in coupling.hermite
+            }
+        finally:
+            for s in slaves.values():
+                s.close()
+        for key, rate in pairs.items():
+            assert key in found, (name, key)
+            if rate is not None:
+                assert found[key] == rate
+        if name == "one_body":
+            assert found == {} and len(coupling.line) == coupling.n
+        if name == "two_body":
+            assert found[("F_dsu", "F_hermite")] == ("F_dsu_rate", "F_hermite_rate")
+            assert coupling.line == []
+        if name == "two_body_hrp":
+            assert len(found) == 6 and coupling.line == []
+
+
+def test_declarations_naming_no_input_are_ignored(tmp_path):
+    """A pair is taken only when both names are Real inputs of the unit."""
+
+    class V:
+        def __init__(self, causality, type_="Real"):
+            self.causality, self.type = causality, type_
+
+    variables = {"x": V("input"), "y": V("input"), "z": V("output"), "n": V("input", "Integer")}
+    xml = tmp_path / "modelDescription.xml"
+    xml.write_text(
+        '<fmiModelDescription><VendorAnnotations><Tool name="floatover"><HermiteInputs>'
+        '<Input name="x" derivative="y"/><Input name="y" derivative="z"/>'
+        '<Input name="x" derivative="n"/><Input name="w" derivative="x"/>'
+        '</HermiteInputs></Tool><Tool name="other"><HermiteInputs>'
+        '<Input name="y" derivative="x"/></HermiteInputs></Tool></VendorAnnotations>'
+        "</fmiModelDescription>"
+    )
+    assert hermite_inputs(xml, variables) == {"x": "y"}
