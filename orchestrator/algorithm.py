@@ -9,16 +9,22 @@ transaction over the whole co-simulation:
    are lines over the step from their start values to their end values (value inputs
    plus their ``d<name>`` rate inputs where a unit has them): the end values of units
    already stepped in this pass, a prediction for the others (the parabola through the
-   last three accepted points). The step is redone from the saved states until the
-   predicted end values change by less than ``iteration_tol`` (relative to each
-   signal's scale). With the barge first, the deck sees the barge's own motion and only
-   the DSU force is predicted: two passes per step, mostly;
+   last three accepted points; for a Hermite pair, below, the last step's cubic
+   continued). The step is redone from the saved states until the predicted end values
+   change by less than ``iteration_tol`` (relative to each signal's scale); each pass
+   after the first starts from the root of a secant model of the pass
+   (:class:`_Secant`), learnt per step length and contact state. With the barge first,
+   the deck sees the barge's own motion and only the DSU force is predicted: two passes
+   per step, mostly;
 3. the coupling error is estimated by how far the converged end values lie from the
    line through the previous step (``~ u'' h^2 / 8``, the error of a line over the
-   step); above ``tolerance`` the step is rejected and retried shorter, below it a PI
-   controller sets the next one;
+   step), or, for a value and its derivative that a unit declares it takes as a cubic
+   Hermite (``VendorAnnotations``, :func:`orchestrator.slave.hermite_inputs`), by the
+   cubic's ``|u^(4)| h^4 / 384``; above the tolerance the step is rejected and retried
+   shorter, below it a PI controller sets the next one;
 4. a sign change of any unit's ``gap_indicator`` rejects the step; the crossing is
-   located by the Illinois method on the step length to ``time_tol`` and the step
+   located on the step length to ``time_tol`` (on the cubic through the indicator's
+   values and rates where it has a rate, else by the Illinois method) and the step
    lands just past it; the event (time, unit, direction, ``gap_rate``) is recorded.
 
 Steps never pass a recording time; the way to it is split into equal steps, so step

@@ -493,7 +493,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--tolerance",
         type=_positive_float,
-        help=f"coupling error per step, relative (coupled mode; default {DEFAULT_TOLERANCE:g})",
+        help=(
+            f"coupling error per step, relative (coupled mode; default {DEFAULT_TOLERANCE:g}; "
+            "at most 1e-5 for a deck on undamped DSUs)"
+        ),
     )
     sim.add_argument(
         "--lyapunov",
@@ -529,7 +532,10 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument(
         "--tolerance",
         type=_positive_float,
-        help=f"coupling tolerance (coupled mode; default {DEFAULT_TOLERANCE:g})",
+        help=(
+            f"coupling tolerance (coupled mode; default {DEFAULT_TOLERANCE:g}; at most 1e-5 "
+            "for a deck on undamped DSUs)"
+        ),
     )
     batch.add_argument("--no-plot", action="store_true", help="no figures")
     batch.add_argument(

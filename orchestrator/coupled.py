@@ -31,6 +31,22 @@ from orchestrator.system import SystemFileError, read_ssd, write_ssd
 #: the coupling tolerance in contact, relative to the tolerance elsewhere
 CONTACT_FACTOR = 0.3
 
+#: the largest coupling tolerance of a deck on undamped DSUs
+UNDAMPED_TOLERANCE = 1e-5
+
+
+def coupling_tolerance(tolerance, damping_ratios) -> float:
+    """The tolerance a run uses: the one asked for, but no more than
+    ``UNDAMPED_TOLERANCE`` when a DSU has no damping (``damping_ratios``: the DSUs' mu,
+    empty without a deck). The deck's mode on undamped DSUs is neutral: each step's
+    coupling error shifts its phase and nothing damps it out, so the errors add up over
+    the run (Fig. 15 with mu = 0 at 1e-3: peaks 6 % and 21 % off after 230 periods; at
+    1e-5, 0.04 % and 0.13 %, in 2.5 times the time)."""
+    if any(mu == 0 for mu in damping_ratios):
+        return min(tolerance, UNDAMPED_TOLERANCE)
+    return tolerance
+
+
 #: the shipped systems: units as (name, FMU, parameters), and connections
 _SYSTEMS = {
     "one_body": (
@@ -288,6 +304,9 @@ def run_coupled(
     z_nom = force / k33
     by_unit = {"m": z_nom, "m/s": z_nom * 2 * np.pi / period, "N": force}
     nominal = {key: by_unit.get(unit, 1.0) for key, unit in signal_units.items()}
+    tolerance = coupling_tolerance(
+        tolerance, [sc.dsu_damping_ratio] if sc.system == "two_body" else []
+    )
     algorithm = EventLocatingAlgorithm(
         tolerance,
         contact_tolerance=tolerance * CONTACT_FACTOR,

@@ -227,6 +227,10 @@ def run_positioned(
         )
         for c in system.connections
     }
+    if sc.system == "two_body":
+        from orchestrator.coupled import coupling_tolerance
+
+        tolerance = coupling_tolerance(tolerance, [s.damping_ratio for s in lay.supports])
     algorithm = EventLocatingAlgorithm(
         tolerance,
         contact_tolerance=tolerance * CONTACT_FACTOR_POSITIONED,

@@ -64,15 +64,18 @@ def test_coupled_equals_monolithic(sid, fmu_dir):
     [
         ("two_T22_soft_dsu", DEFAULT_TOLERANCE),
         ("two_T22_stiff_lmu", DEFAULT_TOLERANCE),
-        ("two_T22_no_dsu_damping", 1e-4),
+        ("two_T22_no_dsu_damping", DEFAULT_TOLERANCE),
     ],
 )
 def test_coupled_equals_monolithic_fig15(sid, tolerance, fmu_dir):
-    """The three Fig. 15 variants (the stiff LMU needs short steps). With mu = 0
-    the DSU mode (~14.6 rad/s) is undamped: a coupling error in its phase is never damped
-    out but carried to every later impact, so the peaks need a tighter tolerance (at 1e-3
-    the LMU peak differs by 1.5 %, at 1e-4 by 0.09 % and the DSU peak by 0.4 %)."""
-    _check(*_compare(sid, fmu_dir, tolerance))
+    """The three Fig. 15 variants at the default tolerance. With mu = 0 the DSU mode
+    (~14.6 rad/s) is undamped: a coupling error in its phase is never damped out but
+    carried to every later impact, so the runner tightens the tolerance to 1e-5 by itself
+    (at 1e-3 the DSU peak of this short run differs by 1 %)."""
+    _, _, co, _, _ = result = _compare(sid, fmu_dir, tolerance)
+    expected = 1e-5 if sid == "two_T22_no_dsu_damping" else tolerance
+    assert co.meta["tolerance"] == expected
+    _check(*result)
 
 
 def test_convergence_to_monolithic(fmu_dir):

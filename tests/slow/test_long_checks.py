@@ -47,10 +47,13 @@ def test_fig10_sweep_coupled_equals_monolithic(row):
     assert np.max(np.abs(tm - tc)) < 1e-3 * row["wave_period"]
 
 
-@pytest.mark.parametrize("sid", ["fig14", "fig15_soft_dsu", "fig15_stiff_lmu"])
+@pytest.mark.parametrize(
+    "sid", ["fig14", "fig15_soft_dsu", "fig15_stiff_lmu", "fig15_no_dsu_damping"]
+)
 def test_fig14_15_at_the_default_tolerance(sid):
-    """The periodic Fig. 14/15 cases as shipped, at the default tolerance: labels equal, peak
-    LMU and DSU forces within 0.5 %."""
+    """The Fig. 14/15 cases as shipped, at the default tolerance: labels equal, peak LMU
+    and DSU forces within 0.5 %. The undamped DSU case is non-periodic and its mode neutral:
+    the runner takes it at 1e-5 (``orchestrator.coupled.coupling_tolerance``)."""
     rows = read_scenarios(ROOT / "scenarios" / "fig14_15_two_body.csv")
     row = next(r for r in rows if r["scenario_id"] == sid)
     mono, co = _both(row, 1e-3)
