@@ -3,10 +3,12 @@
     python benchmarks/bench_coupled.py [--periods 50] [--tolerance 1e-3]
     python benchmarks/bench_coupled.py --against OTHER_TREE [--repeat 5]
 
-With ``--against``, only the two-body case at T = 22 s over ``--periods`` periods, run by
-this tree and by another one (a ``git worktree`` of an earlier commit) in separate
-processes, interleaved ``--repeat`` times after one warm-up each (FMUs built, radiation
-fit cached); prints the minima, their ratio and each tree's steps. Otherwise prints one
+With ``--against``, only the two-body case at T = 22 s over ``--periods`` periods, timed as
+``two_body_T22`` below times it (the monolithic run first, then the whole coupled run:
+loading the FMUs, stepping, recording), by this tree and by another one (a ``git
+worktree`` of an earlier commit) in separate processes, interleaved ``--repeat`` times
+after one warm-up each (FMUs built, radiation fit cached); prints the minima, their ratio
+and each tree's steps. Otherwise prints one
 JSON object:
 * ``two_body_T22``: the two-body system (Table 1, h = 1.5 m, T = 22 s) over ``--periods``
   wave periods (the last 10 analysed) co-simulated by the event-locating master at the
@@ -191,9 +193,11 @@ def convergence():
 
 _SPEED = """
 import json, sys, time
+from floatover_fmu.models.reference import run_reference
 from orchestrator.coupled import run_coupled
 row = dict(scenario_id="bench", system="two_body", wave_period=22.0, wave_height=1.5,
            n_periods=10, transient_periods=int(sys.argv[1]) - 10)
+run_reference(row, steps_per_period=512)  # as speed() does: the libraries loaded first
 t0 = time.perf_counter()
 co = run_coupled(row)
 print(json.dumps({"wall_s": time.perf_counter() - t0, "steps": co.meta["accepted_steps"],
