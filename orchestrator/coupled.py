@@ -42,8 +42,16 @@ def coupling_tolerance(tolerance, damping_ratios) -> float:
     coupling error shifts its phase and nothing damps it out, so the errors add up over
     the run (Fig. 15 with mu = 0 at 1e-3: peaks 6 % and 21 % off after 230 periods; at
     1e-5, 0.04 % and 0.13 %, in 2.5 times the time)."""
-    if any(mu == 0 for mu in damping_ratios):
-        return min(tolerance, UNDAMPED_TOLERANCE)
+    if any(mu == 0 for mu in damping_ratios) and tolerance > UNDAMPED_TOLERANCE:
+        import warnings
+
+        warnings.warn(
+            f"a DSU is undamped (dsu_damping_ratio = 0): coupled at a tolerance of "
+            f"{UNDAMPED_TOLERANCE:g}, not {tolerance:g} (its neutral mode adds up the "
+            "coupling errors)",
+            stacklevel=3,
+        )
+        return UNDAMPED_TOLERANCE
     return tolerance
 
 
