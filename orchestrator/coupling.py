@@ -110,6 +110,17 @@ class Coupling:
         ]
         paired = {i for pair in self.hermite for i in pair}
         self.line = [i for i in range(self.n) if i not in paired]
+        for b, y in into:
+            d = getattr(slaves[b], "hermite", {}).get(y)
+            if d is not None and (b, d) not in into:
+                import warnings
+
+                warnings.warn(
+                    f"{b}.{y} is connected but its derivative {b}.{d} is not: the unit takes "
+                    f"{y} as the cubic with derivative {d} = 0 at both ends of every step "
+                    "(connect a line input instead, or the derivative too)",
+                    stacklevel=2,
+                )
         # every event indicator: (unit, indicator, its rate or None), see event_indicators
         self.gaps = [
             (name, indicator, rate)

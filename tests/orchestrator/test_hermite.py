@@ -218,3 +218,28 @@ def test_declarations_naming_no_input_are_ignored(tmp_path):
         "</fmiModelDescription>"
     )
     assert hermite_inputs(xml, variables) == {"x": "y"}
+
+
+def test_a_hermite_value_without_its_derivative_is_flagged(tmp_path, fmu_dir):
+    """Connecting the Barge's F_hermite without F_hermite_rate is a one-line warning naming
+    both inputs (the unit would take the force's derivative as 0)."""
+    from orchestrator.system import write_ssd
+
+    files = system_files(fmu_dir)
+    system = read_ssd(files["two_body"])
+    comps = [(c.name, str(c.source), [], c.parameters) for c in system.components.values()]
+    conns = [
+        (c.start_element, c.start_connector, c.end_element, c.end_connector)
+        for c in system.connections
+        if c.end_connector != "F_hermite_rate"
+    ]
+    path = write_ssd(tmp_path / "no_rate.ssd", "no_rate", comps, conns)
+    system = read_ssd(path)
+    slaves = {c.name: Slave(c.source, f"norate_{c.name}") for c in system.components.values()}
+    try:
+        with pytest.warns(UserWarning, match=r"Barge\.F_hermite is connected but its derivative"):
+            coupling = Coupling(system, slaves)
+        assert coupling.hermite == [(0, 1)]  # the barge's motion into the deck still pairs
+    finally:
+        for s in slaves.values():
+            s.close()
