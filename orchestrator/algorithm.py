@@ -283,6 +283,7 @@ class EventLocatingAlgorithm:
         self._err_prev = 0.0
         self._plan = None  # (recording time, step): the split of the way to it
         self.gap = coupling.gap_values()
+        self._contact = tuple(g < 0 for g in self.gap)  # which indicators are in contact
         self.rates = coupling.gap_rates()  # the indicators' rates (NaN: none)
         self._checked = self.c.predicted.tolist()
 
@@ -291,7 +292,7 @@ class EventLocatingAlgorithm:
         unit is in contact (an event indicator below zero), where the coupling forces
         change fastest and the ``O(h^2)`` error of a line moves the impact, else
         ``tolerance``. Hermite pairs (``O(h^4)``) are held to ``tolerance`` throughout."""
-        if self.contact_tolerance is not None and any(g < 0 for g in self.gap):
+        if self.contact_tolerance is not None and any(self._contact):
             return self.contact_tolerance
         return self.tolerance
 
@@ -326,7 +327,7 @@ class EventLocatingAlgorithm:
             for (i, j), (a, d3) in zip(self.c.hermite, self._ends, strict=True):
                 guess[i] = u0[i] + h * (u0[j] + h * (0.5 * a + h * d3 / 6.0))
                 guess[j] = u0[j] + h * (a + 0.5 * h * d3)
-        key = (h_ns, tuple(g < 0 for g in self.gap))
+        key = (h_ns, self._contact)
         solver = self._secants.get(key) if self.accelerate else None
         self._learnt = None
         last = None  # (guess, end) of the last pass
@@ -548,6 +549,7 @@ class EventLocatingAlgorithm:
         self.u = list(u1)
         self.scale = [max(s, abs(a)) for s, a in zip(self.scale, u1, strict=True)]
         self.gap = gap
+        self._contact = tuple(g < 0 for g in gap)
         self.rates = self.c.gap_rates()
         self.stats.steps.append((self.t_ns, h_ns))
         self.t_ns += h_ns

@@ -32,13 +32,13 @@ _CACHE_SIZE = 64
 
 
 def _cached(cache, h, build):
-    """``build(h)``, kept in ``cache`` by step length; the least recently used goes first."""
-    found = cache.pop(h, None)
+    """``build(h)``, kept in ``cache`` by step length; the oldest entry goes first."""
+    found = cache.get(h)
     if found is None:
         found = build(h)
         if len(cache) >= _CACHE_SIZE:
             cache.pop(next(iter(cache)))
-    cache[h] = found
+        cache[h] = found
     return found
 
 
@@ -303,6 +303,25 @@ class DeckUnit:
         return float(
             self.deck.force_on_barge(v3, self._carrier_acceleration, self.state[1], a_deck)
         )
+
+    def outputs(self, z3, v3) -> list:
+        """Every output at once, as floats, at the barge's motion (z3, v3): ``[F_dsu,
+        F_dsu_rate, z_deck, v_deck, F_lmu, gap_indicator, gap_rate]`` (as
+        :meth:`dsu_force`, :meth:`dsu_force_rate` and :attr:`lmu_force`)."""
+        state = self.state
+        z, v = state[:2].tolist()
+        contact, deck = self.contact, self.deck
+        own, carrier = self._accelerations[1 if contact.in_contact(z, v) else 0]
+        a_deck = float(own @ state) + carrier[0] * z3 + carrier[1] * v3
+        return [
+            deck.force_on_barge(z3, v3, z, v),
+            deck.force_on_barge(v3, self._carrier_acceleration, v, a_deck),
+            z,
+            v,
+            contact.force(z, v),
+            z + contact.gap,
+            v,
+        ]
 
     @property
     def lmu_force(self) -> float:

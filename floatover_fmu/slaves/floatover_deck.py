@@ -17,6 +17,7 @@ class Deck(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self._fast = None
         self.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
         self.parameter("k_dsu", TABLE1["k_dsu"], "DSU stiffness K_DSU [N/m]", positive=True)
         self.parameter(
@@ -61,6 +62,22 @@ class Deck(UnitSlave):
             lambda: float(self.unit.state[1]),
             (),
         )
+
+    #: the outputs :meth:`get_real` answers from one evaluation (DeckUnit.outputs' order)
+    OUTPUTS = ("F_dsu", "F_dsu_rate", "z_deck", "v_deck", "F_lmu", "gap_indicator", "gap_rate")
+
+    def get_real(self, vrs):
+        # a read asks for several outputs of one state: computed once; anything else (a
+        # parameter, an input) as every slave answers it
+        if self.unit is not None:
+            if self._fast is None:
+                where = {v.name: v.value_reference for v in self.vars.values()}
+                self._fast = {where[name]: i for i, name in enumerate(self.OUTPUTS)}
+            fast = self._fast
+            if all(vr in fast for vr in vrs):
+                values = self.unit.outputs(self.z_barge, self.v_barge)
+                return [values[fast[vr]] for vr in vrs]
+        return super().get_real(vrs)
 
     def build_unit(self, t0):
         deck = DeckBody(self.m_deck, self.k_dsu, self.dsu_damping_ratio)
