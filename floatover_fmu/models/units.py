@@ -119,12 +119,17 @@ def force_ends(h, u0, du, hermite=(), n=1):
     unit's force inputs over a step of ``h``: line inputs ``u0 + du * tau`` (port after
     port, ``n`` values each) and Hermite inputs ``(value, its rate over the step,
     derivative, its rate)``, each of ``n`` values. A line is the cubic with its own rate
-    at both ends."""
+    at both ends. A Hermite input whose two rates over the step are all zero is held, as
+    a host that sets values at communication points only means it."""
     u0 = np.asarray(u0, float).reshape(-1, n).sum(axis=0) if len(u0) else np.zeros(n)
     du = np.asarray(du, float).reshape(-1, n).sum(axis=0) if len(du) else np.zeros(n)
     q0, v0, q1, v1 = u0, du, u0 + du * h, du
     for value, d_value, rate, d_rate in hermite:
-        value, rate = np.asarray(value, float), np.asarray(rate, float)
+        value = np.asarray(value, float)
+        if not (np.any(d_value) or np.any(d_rate)):  # held
+            q0, q1 = q0 + value, q1 + value
+            continue
+        rate = np.asarray(rate, float)
         q0, q1 = q0 + value, q1 + value + np.asarray(d_value, float) * h
         v0, v1 = v0 + rate, v1 + rate + np.asarray(d_rate, float) * h
     return np.concatenate((q0, v0, q1, v1))
@@ -197,9 +202,10 @@ class BargeUnit:
         if hermite is not None:
             value, d_value, derivative, d_derivative = hermite
             ends[0] += value
-            ends[1] += derivative
             ends[2] += value + d_value * h
-            ends[3] += derivative + d_derivative * h
+            if d_value != 0.0 or d_derivative != 0.0:  # both rates zero: a held value
+                ends[1] += derivative
+                ends[3] += derivative + d_derivative * h
         if self.superposed:
             x = self.state - self._particular(self.time)
             self.state = self.stepper.step(x, h, ends) + self._particular(self.time + h)

@@ -243,3 +243,21 @@ def test_a_hermite_value_without_its_derivative_is_flagged(tmp_path, fmu_dir):
     finally:
         for s in slaves.values():
             s.close()
+
+
+def test_a_hermite_port_without_rates_is_held():
+    """A host that sets values at communication points only (the d... rates left at 0)
+    gets the Hermite port's force held over the step, whatever its derivative input says:
+    the same state as the force held on the line port F_deck, bit for bit."""
+    from floatover_fmu.slaves.floatover_barge import Barge
+
+    units = []
+    for port in ("F_hermite", "F_deck"):
+        slave = Barge(instance_name=f"held_{port}", resources=None)
+        slave.exit_initialization_mode()
+        setattr(slave, port, 3.0e6)
+        slave.F_hermite_rate = 4.0e7  # ignored while the rates are 0
+        for _ in range(5):
+            slave.do_step(0.0, 0.05)
+        units.append(slave.unit.state)
+    np.testing.assert_array_equal(units[0], units[1])
