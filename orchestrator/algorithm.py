@@ -113,9 +113,10 @@ class Event:
 class _Secant:
     """The interface Jacobian of a Gauss-Seidel pass, learnt by Broyden's update.
 
-    A pass maps the predicted end values ``g`` to what the units return, ``G(g)``. The units are linear and time-invariant between events, so
-    for one step length and one contact state ``G`` is affine, ``G(g) = J g + c``, with
-    the same ``J`` at every step: the master keeps one per (step length, contact state).
+    A pass maps the predicted end values ``g`` to what the units return, ``G(g)``. The
+    units are linear and time-invariant between events, so for one step length and one
+    contact state ``G`` is affine, ``G(g) = J g + c``, with the same ``J`` at every step:
+    the master keeps one per (step length, contact state).
     The next guess is the root of the secant model, ``g + (I - J)^-1 (G(g) - g)``; with
     ``J = 0`` that is the plain Gauss-Seidel pass. Once ``J`` is learnt a step converges
     in two passes. Reference: C. G. Broyden, A class of methods for solving nonlinear
