@@ -14,6 +14,7 @@ import functools
 import os
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -33,6 +34,78 @@ CONTACT_FACTOR = 0.3
 
 #: the largest coupling tolerance of a deck on undamped DSUs
 UNDAMPED_TOLERANCE = 1e-5
+
+
+class Executed(NamedTuple):
+    """A co-simulation's record from the end of the transient on: the recording, the
+    events, the values after every accepted step, and its run figures (``fmu_sha256``,
+    the tolerance used, steps, rejections, passes)."""
+
+    frame: pd.DataFrame
+    events: pd.DataFrame
+    steps: pd.DataFrame
+    meta: dict
+
+
+def execute(
+    system,
+    sc,
+    params,
+    nominal,
+    columns,
+    fine,
+    *,
+    tolerance,
+    contact_factor,
+    damping_ratios,
+    time_tol,
+    records_per_period,
+    progress=None,
+) -> Executed:
+    """Run ``system`` over scenario ``sc``'s transient and record with the event-locating
+    master: ``columns`` recorded at ``records_per_period`` points per period, ``fine``
+    after every accepted step (for the peaks). The tolerance is ``coupling_tolerance`` of
+    the one asked for and the DSUs' ``damping_ratios``, ``contact_factor`` times it in
+    contact."""
+    period = sc.period
+    transient_time, record_time = sc.record_time
+    tolerance = coupling_tolerance(tolerance, damping_ratios)
+    algorithm = EventLocatingAlgorithm(
+        tolerance,
+        contact_tolerance=tolerance * contact_factor,
+        max_step=period / 16,
+        min_step=1e-7,
+        initial_step=period / 1000,
+        time_tol=time_tol,
+    )
+    recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
+    with Execution(
+        system, algorithm, [recorder, events, steps], parameters=params, nominal=nominal
+    ) as ex:
+        # one record grid over the transient and the analysed periods: a change of step
+        # pattern between them kicks the orbit's slowly decaying modes (at T = 25 s a
+        # Floquet multiplier near -0.93 kept alternating Poincare points in the record)
+        ex.simulate_until(
+            transient_time + record_time, period / records_per_period, progress=progress
+        )
+        loaded = ex.fmu_sha256
+    stats = algorithm.stats
+    start = transient_time - 1e-9
+    frame, ev, at_steps = recorder.frame(), events.frame(), steps.frame()
+    meta = {
+        "fmu_sha256": loaded,
+        "tolerance": tolerance,
+        "accepted_steps": stats.accepted,
+        "rejected_error": stats.rejected_error,
+        "rejected_event": stats.rejected_event,
+        "iterations": stats.iterations,
+    }
+    return Executed(
+        frame[frame.index >= start],
+        ev[ev["t"] >= start].reset_index(drop=True),
+        at_steps[at_steps.index >= start],
+        meta,
+    )
 
 
 def coupling_tolerance(tolerance, damping_ratios) -> float:
@@ -312,17 +385,6 @@ def run_coupled(
     z_nom = force / k33
     by_unit = {"m": z_nom, "m/s": z_nom * 2 * np.pi / period, "N": force}
     nominal = {key: by_unit.get(unit, 1.0) for key, unit in signal_units.items()}
-    tolerance = coupling_tolerance(
-        tolerance, [sc.dsu_damping_ratio] if sc.system == "two_body" else []
-    )
-    algorithm = EventLocatingAlgorithm(
-        tolerance,
-        contact_tolerance=tolerance * CONTACT_FACTOR,
-        max_step=period / 16,
-        min_step=1e-7,
-        initial_step=period / 1000,
-        time_tol=time_tol,
-    )
     has_deck = "F_dsu" in described[impact]
     columns = [
         (carrier, "z"),
@@ -338,20 +400,21 @@ def run_coupled(
     fine = [(impact, "F_lmu"), (impact, "gap_indicator")]
     if has_deck:
         fine.append((impact, "F_dsu"))
-    recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
-    observers = [recorder, events, steps]
-    with Execution(system, algorithm, observers, parameters=params, nominal=nominal) as ex:
-        # one record grid over the transient and the analysed periods: a change of step
-        # pattern between them kicks the orbit's slowly decaying modes (at T = 25 s a
-        # Floquet multiplier near -0.93 kept alternating Poincare points in the record)
-        ex.simulate_until(
-            transient_time + record_time, period / records_per_period, progress=progress
-        )
-        stats = algorithm.stats
-        loaded = ex.fmu_sha256
-    start = transient_time - 1e-9
-    frame = recorder.frame()
-    frame = frame[frame.index >= start]
+    run = execute(
+        system,
+        sc,
+        params,
+        nominal,
+        columns,
+        fine,
+        tolerance=tolerance,
+        contact_factor=CONTACT_FACTOR,
+        damping_ratios=[sc.dsu_damping_ratio] if sc.system == "two_body" else [],
+        time_tol=time_tol,
+        records_per_period=records_per_period,
+        progress=progress,
+    )
+    frame = run.frame
     series = pd.DataFrame(index=frame.index)
     series["z"], series["v"] = frame[f"{carrier}.z"], frame[f"{carrier}.v"]
     gap = sc.gap
@@ -369,11 +432,8 @@ def run_coupled(
     series["lmu_force"] = frame[f"{impact}.F_lmu"]
     series["contact"] = series["lmu_force"] != 0
     series["penetration"] = np.where(series["contact"], -(series["z_impact"] + gap), 0.0)
-    ev = events.frame()
-    ev = ev[ev["t"] >= start].reset_index(drop=True)
+    ev, at_steps = run.events, run.steps
     ev = pd.DataFrame({"t": ev["t"], "kind": ev["kind"], "z": -gap, "v": ev["v"]})
-    at_steps = steps.frame()
-    at_steps = at_steps[at_steps.index >= start]
     ev["peak_force"], ev["peak_penetration"] = _contact_peaks(
         ev, at_steps[f"{impact}.F_lmu"], -at_steps[f"{impact}.gap_indicator"]
     )
@@ -386,12 +446,7 @@ def run_coupled(
         "scenario": sc.as_row(),
         "mode": "coupled",
         "hydro": db.source,
-        "fmu_sha256": loaded,
-        "tolerance": tolerance,
-        "accepted_steps": stats.accepted,
-        "rejected_error": stats.rejected_error,
-        "rejected_event": stats.rejected_event,
-        "iterations": stats.iterations,
+        **run.meta,
         "peaks": peaks,
         "wall_time_s": time.perf_counter() - t_wall,
     }

@@ -27,9 +27,7 @@ from floatover_fmu.models import layout
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
 from floatover_fmu.recording import Recording
-from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm
-from orchestrator.execution import Execution
-from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
+from orchestrator.algorithm import DEFAULT_TOLERANCE
 from orchestrator.results import refined_max
 from orchestrator.system import read_ssd, write_ssd
 
@@ -85,6 +83,19 @@ def _wave_parameters(sc) -> dict:
     return out
 
 
+def _body_parameters(body, mass="mass") -> dict:
+    """A rigid body's parameters of the BargeHRP or DeckHRP unit (its mass under ``mass``)."""
+    x, y, z = body.cog
+    return {
+        mass: body.mass,
+        "x_cog": x,
+        "y_cog": y,
+        "z_cog": z,
+        "r_roll": body.r_roll,
+        "r_pitch": body.r_pitch,
+    }
+
+
 def system_definition(sc):
     """``(name, components, connections, parameters)`` of a positioned scenario's system."""
     from floatover_fmu.build import ports
@@ -103,17 +114,7 @@ def system_definition(sc):
     if sc.system == "one_body":
         if len(legs) > PORTS:
             raise ParameterError(f"{len(legs)} legs: the BargeHRP unit has {PORTS} force ports")
-        body = equivalent_body(sc)
-        barge.update(
-            mass=body.mass,
-            x_cog=body.cog[0],
-            y_cog=body.cog[1],
-            z_cog=body.cog[2],
-            r_roll=body.r_roll,
-            r_pitch=body.r_pitch,
-            z0=float(sc.z0),
-            v0=float(sc.v0),
-        )
+        barge.update(_body_parameters(equivalent_body(sc)), z0=float(sc.z0), v0=float(sc.v0))
         comps = [("Barge", "BargeHRP", barge)]
         conns, params = [], {"Barge": barge}
         for k, leg in enumerate(legs, 1):
@@ -132,21 +133,9 @@ def system_definition(sc):
                 f"LMU and {DSU_SLOTS} DSU slots"
             )
         b, d = layout.bodies(sc)
-        barge.update(
-            mass=b.mass,
-            x_cog=b.cog[0],
-            y_cog=b.cog[1],
-            z_cog=b.cog[2],
-            r_roll=b.r_roll,
-            r_pitch=b.r_pitch,
-        )
+        barge.update(_body_parameters(b))
         deck = {
-            "m_deck": d.mass,
-            "x_cog": d.cog[0],
-            "y_cog": d.cog[1],
-            "z_cog": d.cog[2],
-            "r_roll": d.r_roll,
-            "r_pitch": d.r_pitch,
+            **_body_parameters(d, "m_deck"),
             "legs": ";".join(
                 f"{leg.name},{leg.x!r},{leg.y!r},{leg.gap!r},{leg.k_lmu!r},{leg.b_lmu!r}"
                 for leg in legs
@@ -179,7 +168,7 @@ def run_positioned(
     from floatover_fmu.build import ensure_fmus
     from floatover_fmu.files import atomic_write
     from floatover_fmu.models.reference import build_system
-    from orchestrator.coupled import fmu_dir
+    from orchestrator.coupled import execute, fmu_dir
 
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)
@@ -189,7 +178,6 @@ def run_positioned(
     atomic_write(path, lambda tmp: write_ssd(tmp, name, components, conns))
     system = read_ssd(path)
     period = sc.period
-    transient_time, record_time = sc.record_time
     mono, _, derived = build_system(sc)  # the layout (checked) and the wave's size
     lay = mono.layout
     exc = mono.excitation
@@ -227,18 +215,6 @@ def run_positioned(
         )
         for c in system.connections
     }
-    if sc.system == "two_body":
-        from orchestrator.coupled import coupling_tolerance
-
-        tolerance = coupling_tolerance(tolerance, [s.damping_ratio for s in lay.supports])
-    algorithm = EventLocatingAlgorithm(
-        tolerance,
-        contact_tolerance=tolerance * CONTACT_FACTOR_POSITIONED,
-        max_step=period / 16,
-        min_step=1e-7,
-        initial_step=period / 1000,
-        time_tol=time_tol,
-    )
     two = sc.system == "two_body"
     legs = lay.legs
     if two:
@@ -262,18 +238,21 @@ def run_positioned(
     if sc.irregular:
         columns.append(("Barge", "eta"))
     fine = [c for cols in leg_cols for c in cols[:2]] + dsu_cols
-    recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
-    with Execution(
-        system, algorithm, [recorder, events, steps], parameters=params, nominal=nominal
-    ) as ex:
-        ex.simulate_until(
-            transient_time + record_time, period / records_per_period, progress=progress
-        )
-        stats = algorithm.stats
-        loaded = ex.fmu_sha256
-    start = transient_time - 1e-9
-    frame = recorder.frame()
-    frame = frame[frame.index >= start]
+    run = execute(
+        system,
+        sc,
+        params,
+        nominal,
+        columns,
+        fine,
+        tolerance=tolerance,
+        contact_factor=CONTACT_FACTOR_POSITIONED,
+        damping_ratios=[s.damping_ratio for s in lay.supports] if two else [],
+        time_tol=time_tol,
+        records_per_period=records_per_period,
+        progress=progress,
+    )
+    frame = run.frame
     series = pd.DataFrame(index=frame.index)
     for name_, state in zip(MOTION, mono.names[:6], strict=True):
         series[state] = frame[f"Barge.{name_}"]
@@ -305,8 +284,7 @@ def run_positioned(
         for s, (u, v) in zip(lay.supports, dsu_cols, strict=True):
             series[f"dsu_force_{s.name}"] = frame[f"{u}.{v}"]
         series["dsu_force"] = series[[f"dsu_force_{s.name}" for s in lay.supports]].sum(axis=1)
-    ev = events.frame()
-    ev = ev[ev["t"] >= start].reset_index(drop=True)
+    ev = run.events
     if two:
         leg_of = {("Deck", f"gap_indicator_{k}"): legs[k - 1] for k in range(1, len(legs) + 1)}
     else:
@@ -321,8 +299,7 @@ def run_positioned(
             "leg": [leg.name for leg in which],
         }
     )
-    at_steps = steps.frame()
-    at_steps = at_steps[at_steps.index >= start]
+    at_steps = run.steps
     out["peak_force"], out["peak_penetration"] = np.nan, np.nan
     t_steps = at_steps.index.to_numpy()
     for leg, (f, g, _) in zip(legs, leg_cols, strict=True):
@@ -343,12 +320,7 @@ def run_positioned(
         "scenario": sc.as_row(),
         "mode": "coupled",
         "hydro": derived.get("hydro"),
-        "fmu_sha256": loaded,
-        "tolerance": tolerance,
-        "accepted_steps": stats.accepted,
-        "rejected_error": stats.rejected_error,
-        "rejected_event": stats.rejected_event,
-        "iterations": stats.iterations,
+        **run.meta,
         **layout.tables(lay),
         "wall_time_s": time.perf_counter() - t_wall,
     }

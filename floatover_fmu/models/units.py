@@ -135,7 +135,28 @@ def force_ends(h, u0, du, hermite=(), n=1):
     return np.concatenate((q0, v0, q1, v1))
 
 
-class BargeUnit:
+class _ForcedHull:
+    """What the two barge units share: their whole state is ``state`` and ``time``, and a
+    step maps the state through the cached transition with the forces' cubic ends; with
+    many wave components the state is the deviation from the wave's particular solution
+    (``_particular``) over the step."""
+
+    def snapshot(self):
+        return self.state.copy(), self.time
+
+    def restore(self, snap):
+        self.state, self.time = snap[0].copy(), snap[1]
+
+    def _advance(self, h, ends):
+        if self.superposed:
+            x = self.state - self._particular(self.time)
+            self.state = self.stepper.step(x, h, ends) + self._particular(self.time + h)
+        else:
+            self.state = self.stepper.step(self.state, h, ends)
+        self.time += h
+
+
+class BargeUnit(_ForcedHull):
     """Cummins heave (eq. 15) of a :class:`~floatover_fmu.models.systems.Floating` body with
     its radiation state-space model, under a wave excitation.
 
@@ -186,12 +207,6 @@ class BargeUnit:
     def _particular(self, t):
         return self._wave.particular(np.exp(1j * self.excitation.omega * t))
 
-    def snapshot(self):
-        return self.state.copy(), self.time
-
-    def restore(self, snap):
-        self.state, self.time = snap[0].copy(), snap[1]
-
     def step(self, h, u0, du, hermite=None):
         """Advance by ``h`` [s] with line inputs ``u0 + du * tau`` [N], [N/s] and, when
         given, ``hermite = (F0, dF, R0, dR)``: a force that is the cubic through ``F0``
@@ -206,12 +221,7 @@ class BargeUnit:
             if d_value != 0.0 or d_derivative != 0.0:  # both rates zero: a held value
                 ends[1] += derivative
                 ends[3] += derivative + d_derivative * h
-        if self.superposed:
-            x = self.state - self._particular(self.time)
-            self.state = self.stepper.step(x, h, ends) + self._particular(self.time + h)
-        else:
-            self.state = self.stepper.step(self.state, h, ends)
-        self.time += h
+        self._advance(h, ends)
 
     @property
     def z(self) -> float:
@@ -336,7 +346,7 @@ class DeckUnit:
 
 
 # -- heave, roll and pitch ---------------------------------------------------------------
-class RigidBargeUnit:
+class RigidBargeUnit(_ForcedHull):
     """The Cummins equation in heave, roll and pitch (or a subset) of a hull carrying rigid
     masses (:func:`floatover_fmu.models.rigid.one_body` without legs), under a wave.
 
@@ -389,23 +399,11 @@ class RigidBargeUnit:
         rotor = np.exp(1j * self.excitation.omega * t)
         return sum(w.particular(rotor) for w in self._waves)
 
-    def snapshot(self):
-        return self.state.copy(), self.time
-
-    def restore(self, snap):
-        self.state, self.time = snap[0].copy(), snap[1]
-
     def step(self, h, u0, du, hermite=()):
         """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau`` (port after port)
         and Hermite ports ``(values, their rates over the step, derivatives, their
         rates)`` (see :func:`force_ends`)."""
-        ends = force_ends(h, u0, du, hermite, self.n_dofs)
-        if self.superposed:
-            x = self.state - self._particular(self.time)
-            self.state = self.stepper.step(x, h, ends) + self._particular(self.time + h)
-        else:
-            self.state = self.stepper.step(self.state, h, ends)
-        self.time += h
+        self._advance(h, force_ends(h, u0, du, hermite, self.n_dofs))
 
     def excitation_force(self, dof) -> float:
         if self.superposed:
