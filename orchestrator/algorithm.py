@@ -151,6 +151,61 @@ class _Secant:
         return [sum(a * r for a, r in zip(row, residual, strict=True)) for row in self._rows]
 
 
+class _Defects:
+    """The misses of the first guess (converged end value less the extrapolated guess)
+    over the last steps of one length with no event between them, each predicted signal
+    fitted as a linear recurrence of order two, ``m[n+1] = a m[n] + b m[n-1]``.
+
+    The extrapolation's miss on a lightly damped mode that the steps do not resolve (the
+    DSU ringing turns ~1.2 rad per step at T/256) is itself a damped sinusoid of the step
+    number, which such a recurrence carries exactly; so the miss of the coming step is
+    predicted from the ones before it and added to the guess. A signal's prediction is
+    used only while the one before it (made before its miss was known) came closer to
+    that miss than no correction. Only the first guess changes: the convergence test,
+    and so the accuracy, are the same."""
+
+    WINDOW = 6  # misses kept: four equations for the two coefficients
+
+    def __init__(self, h_ns, n):
+        self.h_ns = h_ns
+        self.history = [[] for _ in range(n)]  # per predicted signal, oldest first
+        self.predicted = [0.0] * n  # the coming step's miss, per signal
+        self.trusted = [False] * n  # whether the last prediction came closer than none
+
+    def add(self, misses):
+        """The misses of the step just accepted; predicts the next step's."""
+        for k, miss in enumerate(misses):
+            m = self.history[k]
+            m.append(miss)
+            if len(m) > self.WINDOW:
+                del m[0]
+            self.trusted[k] = abs(miss - self.predicted[k]) < abs(miss)
+            self.predicted[k] = 0.0
+            if len(m) < 4:
+                self.trusted[k] = False
+                continue
+            s11 = s12 = s22 = r1 = r2 = 0.0
+            x2, x1 = m[0], m[1]
+            for y in m[2:]:
+                s11 += x1 * x1
+                s12 += x1 * x2
+                s22 += x2 * x2
+                r1 += x1 * y
+                r2 += x2 * y
+                x2, x1 = x1, y
+            det = s11 * s22 - s12 * s12
+            if det > 1e-12 * s11 * s22:
+                a, b = (r1 * s22 - r2 * s12) / det, (s11 * r2 - s12 * r1) / det
+                self.predicted[k] = a * m[-1] + b * m[-2]
+
+    def corrected(self, guess, checked):
+        guess = list(guess)
+        for k, i in enumerate(checked):
+            if self.trusted[k]:
+                guess[i] += self.predicted[k]
+        return guess
+
+
 def _hermite_root(g0, d0, g1, d1) -> float:
     """The root in (0, 1) of the cubic with values ``g0``, ``g1`` and slopes ``d0``, ``d1``
     (per unit of s) at s = 0 and 1, where ``g0`` and ``g1`` have opposite signs:
@@ -281,12 +336,15 @@ class EventLocatingAlgorithm:
         self.last_h = None
         self._after_event = False
         self._third = None  # the last step's cubics, per Hermite pair (see _error)
+        self._step_thirds = None  # this step's, as _error measured them
         self._err_prev = 0.0
         self._plan = None  # (recording time, step): the split of the way to it
         self.gap = coupling.gap_values()
         self._contact = tuple(g < 0 for g in self.gap)  # which indicators are in contact
         self.rates = coupling.gap_rates()  # the indicators' rates (NaN: none)
         self._checked = self.c.predicted.tolist()
+        self._defects = None  # the first guess's recent misses (_Defects)
+        self._plain = None
 
     def _step_tolerance(self):
         """The tolerance of the coming step's line inputs: ``contact_tolerance`` while any
@@ -313,7 +371,7 @@ class EventLocatingAlgorithm:
         """An iterated step of h from the saved states; returns (u_end, prediction) or
         None when a unit discards it."""
         t, h = self.t_ns / NS, h_ns / NS
-        u0, scale, checked = self.u, self.scale, self._checked
+        u0, checked = self.u, self._checked
         if self.slope is None:
             pred = list(u0)
         else:
@@ -328,6 +386,9 @@ class EventLocatingAlgorithm:
             for (i, j), (a, d3) in zip(self.c.hermite, self._ends, strict=True):
                 guess[i] = u0[i] + h * (u0[j] + h * (0.5 * a + h * d3 / 6.0))
                 guess[j] = u0[j] + h * (a + 0.5 * h * d3)
+        self._plain = (h_ns, guess)
+        if self._defects is not None and self._defects.h_ns == h_ns:
+            guess = self._defects.corrected(guess, self._checked)
         key = (h_ns, self._contact)
         solver = self._secants.get(key) if self.accelerate else None
         self._learnt = None
@@ -340,8 +401,7 @@ class EventLocatingAlgorithm:
                 self.stats.discarded += 1
                 return None
             self.stats.iterations += 1
-            change = max((abs(end[i] - guess[i]) / scale[i] for i in checked), default=0.0)
-            if change <= self.iteration_tol:
+            if self._converged(guess, end):
                 return end, pred
             if not self.accelerate or not checked:
                 guess = end
@@ -360,6 +420,15 @@ class EventLocatingAlgorithm:
                 guess[i] = g[k] + step[k]
         return None
 
+    def _converged(self, guess, end):
+        """Whether a pass moved every predicted input by no more than ``iteration_tol``
+        (relative to each signal's scale)."""
+        scale, tol = self.scale, self.iteration_tol
+        for i in self._checked:
+            if abs(end[i] - guess[i]) > tol * scale[i]:
+                return False
+        return True
+
     def _error(self, u1, pred, h_ns):
         """The coupling error of the step, relative to each signal's scale and to the
         tolerance that applies to it (:meth:`_step_tolerance`), so the step is accepted
@@ -374,6 +443,7 @@ class EventLocatingAlgorithm:
           ``|u'''| / h``, which assumes the third derivative changes by its own size
           within one step.
         """
+        self._step_thirds = None
         if self.slope is None or self.c.n == 0:
             return 0.0
         scale = self.scale
@@ -382,7 +452,8 @@ class EventLocatingAlgorithm:
         if self.c.hermite:
             h = h_ns / NS
             last = self._third
-            for i, d3 in self._thirds(u1, h).items():
+            self._step_thirds = thirds = self._thirds(u1, h)
+            for i, d3 in thirds.items():
                 if last is None:
                     d4 = abs(d3) / h
                 else:
@@ -538,8 +609,19 @@ class EventLocatingAlgorithm:
             self._secants[self._learnt[0]] = self._learnt[1]
             self._learnt = None
         self._after_event = bool(events)
+        if self.accelerate and self._checked:
+            plain_h, plain = self._plain
+            if events or plain_h != h_ns:
+                self._defects = None
+            else:
+                if self._defects is None or self._defects.h_ns != h_ns:
+                    self._defects = _Defects(h_ns, len(self._checked))
+                self._defects.add([u1[i] - plain[i] for i in self._checked])
         # the cubic's third derivatives are compared from step to step, not across an event
-        self._third = None if events or not self.c.hermite else self._thirds(u1, h)
+        if events or not self.c.hermite:
+            self._third = None
+        else:  # as _error found them: without an event the step is the one it measured
+            self._third = self._step_thirds or self._thirds(u1, h)
         if self._third is not None:  # each cubic's second and third derivative at the end
             u0 = self.u
             self._ends = [

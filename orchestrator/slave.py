@@ -130,6 +130,7 @@ class Port:
             _, _, self._vrs, _, self._array, self._buffer, self._get, self._set = self._groups[0][
                 :8
             ]
+            self._in = self._array()
 
     def get(self):
         component = self.slave.fmu.component
@@ -150,7 +151,9 @@ class Port:
     def set(self, values):
         component = self.slave.fmu.component
         if self._real:
-            status = self._set(component, self._vrs, self.n, self._array(*values))
+            buffer = self._in
+            buffer[:] = values  # the unit copies them in the call
+            status = self._set(component, self._vrs, self.n, buffer)
             if status > 1:
                 self.slave.fail("fmi2SetReal", status)
             return
@@ -203,6 +206,7 @@ class Slave:
             fmi2CallbackFreeMemoryTYPE,
             fmi2CallbackFunctions,
             fmi2CallbackLoggerTYPE,
+            fmi2FMUstate,
         )
 
         self.name, self.path = name, str(path)
@@ -257,6 +261,7 @@ class Slave:
         functions = self.fmu._functions
         self._do_step = functions["fmi2DoStep"]
         self._get_state = functions["fmi2GetFMUstate"]
+        self._state_type = fmi2FMUstate
         self._set_state = functions["fmi2SetFMUstate"]
         self._free_state = functions["fmi2FreeFMUstate"]
 
@@ -382,17 +387,17 @@ class Slave:
 
     # -- state (raw calls: the master saves and restores at every step) --------------------
     def get_state(self):
-        from fmpy.fmi2 import fmi2FMUstate
-
-        self._usable("fmi2GetFMUstate")
-        state = fmi2FMUstate()
+        if Slave.fatal:
+            self._usable("fmi2GetFMUstate")
+        state = self._state_type()
         status = self._get_state(self.fmu.component, byref(state))
         if status > 1:
             self.fail("fmi2GetFMUstate", status)
         return state
 
     def set_state(self, state):
-        self._usable("fmi2SetFMUstate")
+        if Slave.fatal:
+            self._usable("fmi2SetFMUstate")
         status = self._set_state(self.fmu.component, state)
         if status > 1:
             self.fail("fmi2SetFMUstate", status)
