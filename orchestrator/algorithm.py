@@ -10,12 +10,13 @@ transaction over the whole co-simulation:
    plus their ``d<name>`` rate inputs where a unit has them): the end values of units
    already stepped in this pass, a prediction for the others (the parabola through the
    last three accepted points; for a Hermite pair, below, the last step's cubic
-   continued). The step is redone from the saved states until the predicted end values
-   change by less than ``iteration_tol`` (relative to each signal's scale); each pass
-   after the first starts from the root of a secant model of the pass
-   (:class:`_Secant`), learnt per step length and contact state. With the barge first,
-   the deck sees the barge's own motion and only the DSU force is predicted: two passes
-   per step, mostly;
+   continued; plus the miss of that extrapolation that a recurrence fitted to the last
+   steps' misses predicts, :class:`_Defects`). The step is redone from the saved states
+   until the predicted end values change by less than ``iteration_tol`` (relative to
+   each signal's scale); each pass after the first starts from the root of a secant
+   model of the pass (:class:`_Secant`), learnt per step length and contact state. With
+   the barge first, the deck sees the barge's own motion and only the DSU force is
+   predicted: one pass per step in free flight, mostly, two in contact;
 3. the coupling error is estimated by how far the converged end values lie from the
    line through the previous step (``~ u'' h^2 / 8``, the error of a line over the
    step), or, for a value and its derivative that a unit declares it takes as a cubic
@@ -275,6 +276,9 @@ class EventLocatingAlgorithm:
     accelerate : bool
         Passes after the first move to the root of a secant model of the pass
         (:class:`_Secant`) rather than to the pass's own output (plain Gauss-Seidel).
+    predict_misses : bool
+        The first guess adds the miss that a recurrence fitted to the last steps' misses
+        predicts (:class:`_Defects`); False: the extrapolation alone.
     """
 
     #: the step-size controller
@@ -293,6 +297,7 @@ class EventLocatingAlgorithm:
         interpolate=True,
         contact_tolerance=None,
         accelerate=True,
+        predict_misses=True,
     ):
         self.tolerance = tolerance
         self.contact_tolerance = contact_tolerance
@@ -303,6 +308,7 @@ class EventLocatingAlgorithm:
         self.max_iterations = max_iterations
         self.interpolate = interpolate
         self.accelerate = accelerate
+        self.predict_misses = predict_misses
         self._secants = {}  # (step [ns], contact state) -> _Secant
         self._learnt = None  # (key, _Secant) of the last trial step
         self.stats = Statistics()
@@ -609,7 +615,7 @@ class EventLocatingAlgorithm:
             self._secants[self._learnt[0]] = self._learnt[1]
             self._learnt = None
         self._after_event = bool(events)
-        if self.accelerate and self._checked:
+        if self.predict_misses and self._checked:
             plain_h, plain = self._plain
             if events or plain_h != h_ns:
                 self._defects = None

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import warnings
 from dataclasses import asdict
 from pathlib import Path
@@ -60,7 +61,9 @@ def code_hash() -> str:
     the FMUs and the installed package share entries when their code is the same."""
     global _code_hash
     if _code_hash is None:
-        here = Path(__file__).resolve().parent
+        # this package's folder as the import system now has it: in an FMU, the live
+        # instance's copy (a module's __file__ may name a freed instance's folder)
+        here = Path(sys.modules[__package__].__path__[0]).resolve()
         package = __name__.split(".")[0].encode()
         digest = hashlib.sha256()
         for p in [here / name for name in _CODE] + [here.parent / "statespace.py"]:

@@ -21,7 +21,9 @@ the GUID and the version written into the model description.
 from __future__ import annotations
 
 import json
+import os
 import struct
+import sys
 import uuid
 from pathlib import Path
 
@@ -80,6 +82,7 @@ class UnitSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _rebase(self.resources)
         self.guid = uuid.UUID(_identity()[1])
         self.version = "development" if BUILD is None else BUILD.VERSION
         self.unit = None
@@ -355,6 +358,28 @@ class UnitSlave(Fmi2Slave):
             )
         values = np.frombuffer(payload, dtype="<f8").astype(float)
         return {"unit": (values, float(unit["time"])), "vars": variables, "serialized": True}
+
+
+def _rebase(resources):
+    """Point the embedded package's (and its imported subpackages') search paths at this
+    instance's resources folder first.
+
+    Every instance of one FMU shares its modules (same name): the first instance imported
+    them from its own folder, which goes when that instance is freed (a host extracts
+    each instance, or each run, to a folder of its own). A module imported later, inside
+    a function (the fitting code on a cache miss), is then found in a folder that
+    exists."""
+    if resources is None:
+        return
+    root = Path(resources) / PACKAGE
+    if not root.is_dir():
+        return
+    for name, module in list(sys.modules.items()):
+        path = getattr(module, "__path__", None)
+        if path is None or not (name == PACKAGE or name.startswith(PACKAGE + ".")):
+            continue
+        here = str(root.joinpath(*name.split(".")[1:]))
+        path[:] = [here] + [p for p in path if p != here and os.path.isdir(p)]
 
 
 def _identity() -> tuple[str, str]:

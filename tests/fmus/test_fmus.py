@@ -1,6 +1,7 @@
 """The FMUs as other tools see them: validation, simulation, rollback, instances, errors."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -176,6 +177,28 @@ def test_many_instances_in_one_process(fmu_dir):
     finally:
         for s in slaves:
             s.close()
+
+
+def test_an_instance_after_a_freed_one(fmu_dir, tmp_path):
+    """A host frees an instance before it initialized (its folder is removed with it),
+    then runs a new one: the new instance imports, inside its initialization, modules the
+    first never imported (the radiation fit's), and finds them in its own folder. In a
+    fresh process, so that nothing was imported before, with an empty fit cache, so that the
+    fitting code is imported too."""
+    code = (
+        "from orchestrator.slave import Slave\n"
+        f"path = {str(fmu_dir / 'Barge.fmu')!r}\n"
+        "Slave(path, 'first').close()\n"
+        "s = Slave(path, 'second')\n"
+        "s.initialize()\n"
+        "s.do_step(0.0, 0.5)\n"
+        "print(s.get(['z'])['z'])\n"
+        "s.close()\n"
+    )
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert proc.returncode == 0, proc.stderr + proc.stdout
+    assert np.isfinite(float(proc.stdout.split()[-1]))
 
 
 BAD = [

@@ -1,6 +1,9 @@
 """Inputs that come with their derivatives: the units' cubic Hermite steps, the force
 rates the decks output, the master's reading of the declarations, its error estimate and
-its secant-accelerated iteration, and the event location on the indicator's cubic."""
+its secant-accelerated iteration, the recurrence that predicts the first guess's miss, and
+the event location on the indicator's cubic."""
+
+import math
 
 import numpy as np
 import pytest
@@ -10,9 +13,11 @@ from floatover_fmu.models.defaults import DSUS, LEGS, MASS_3DOF, TABLE1
 from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
 from floatover_fmu.models.systems import Contact, Deck
 from floatover_fmu.models.units import DeckUnit, RigidDeckUnit, _ChainStepper
-from orchestrator.algorithm import _hermite_root, _Secant
-from orchestrator.coupled import system_files
+from orchestrator.algorithm import EventLocatingAlgorithm, _Defects, _hermite_root, _Secant
+from orchestrator.coupled import scenario_parameters, system_files
 from orchestrator.coupling import Coupling
+from orchestrator.execution import Execution
+from orchestrator.observers import EventRecorder, TimeSeriesRecorder
 from orchestrator.slave import Slave, hermite_inputs
 from orchestrator.system import read_ssd
 
@@ -261,3 +266,71 @@ def test_a_hermite_port_without_rates_is_held():
             slave.do_step(0.0, 0.05)
         units.append(slave.unit.state)
     np.testing.assert_array_equal(units[0], units[1])
+
+
+def test_recurrence_predicts_a_damped_sinusoid():
+    """The misses of a step-by-step extrapolation on a mode the steps do not resolve are a
+    damped sinusoid of the step number, ``r^n cos(theta n + phi)``, which obeys
+    ``m[n+1] = 2 r cos(theta) m[n] - r^2 m[n-1]``: after five misses (four to fit, one to
+    test the first prediction on) the next one is predicted to 1e-12 of its size, and
+    trusted. Here theta = 1.2 rad per step (the DSU mode at T/256) and r = 0.97."""
+    r, theta, phi = 0.97, 1.2, 0.4
+
+    def miss(n):
+        return [1e5 * r**n * math.cos(theta * n + phi), -3e6 * r**n * math.sin(theta * n)]
+
+    d = _Defects(85_937_500, 2)
+    for n in range(5):
+        d.add(miss(n))
+    assert d.trusted == [True, True]
+    for k in range(2):
+        assert d.predicted[k] == pytest.approx(miss(5)[k], rel=1e-12)
+    assert d.corrected([1.0, 2.0, 3.0], [0, 2]) == [
+        1.0 + d.predicted[0],
+        2.0,
+        3.0 + d.predicted[1],
+    ]
+
+
+def test_recurrence_is_not_used_once_it_misses():
+    """A prediction that comes no closer to the miss than no correction is not trusted: the
+    next guess is the extrapolation alone, and the recurrence is fitted again (a sinusoid
+    whose misses then stop, as an unresolved mode that has died out)."""
+    d = _Defects(1, 1)
+    for n in range(5):
+        d.add([math.cos(1.2 * n)])
+    assert d.trusted == [True]
+    d.add([0.0])  # predicted cos(6.0) = 0.96: farther from 0 than 0 is
+    assert d.trusted == [False]
+    assert d.corrected([5.0], [0]) == [5.0]
+
+
+def test_predicted_misses_save_passes_and_keep_the_result(fmu_dir):
+    """Two bodies, T = 22 s, 8 periods from rest at the default tolerance, with and
+    without the predicted misses in the first guess: the same steps, at least 20 % fewer
+    passes with them (measured: 25 %; 35 % over 50 periods, where the start counts less),
+    and the same solution within what the iteration leaves: each run's accepted iterates
+    are within iteration_tol (3e-4 of each signal's scale) of converged, so the peak
+    forces agree within 3e-4 (measured 1.5e-6) and the Poincare points (barge heave and
+    velocity at each wave period) within the classifier's 1e-3 of their range (measured
+    1.3e-4)."""
+    row = {"system": "two_body", "wave_period": 22.0, "wave_height": 1.5}
+    name, params = scenario_parameters(row)
+    system = read_ssd(system_files(fmu_dir)[name])
+    results = []
+    for predict in (True, False):
+        algorithm = EventLocatingAlgorithm(predict_misses=predict)
+        rec, ev = TimeSeriesRecorder(), EventRecorder()
+        with Execution(system, algorithm, [rec, ev], parameters=params) as ex:
+            ex.simulate_until(8 * 22.0, 22.0 / 256)
+        results.append((rec.frame(), ev.frame(), algorithm.stats))
+    (fa, ea, sa), (fb, eb, sb) = results
+    assert sa.accepted == sb.accepted
+    assert sa.iterations <= 0.8 * sb.iterations
+    assert len(ea) == len(eb) > 0
+    at_periods = np.arange(1, 9) * 22.0
+    for column in ("Barge.z", "Barge.v"):
+        pa, pb = fa[column].reindex(at_periods), fb[column].reindex(at_periods)
+        assert np.max(np.abs(pa - pb)) <= 1e-3 * np.ptp(pb)
+    for column in ("Deck.F_lmu", "Deck.F_dsu"):
+        assert fa[column].abs().max() == pytest.approx(fb[column].abs().max(), rel=3e-4)
