@@ -507,6 +507,7 @@ class EventLocatingAlgorithm:
                 if crossed:
                     self.stats.rejected_event += 1
                     h_ns, u1, gap = self._locate(states, h_ns, u1, gap, crossed)
+                    self._step_thirds = None  # _error measured the longer step
                     events = self._events(crossed, gap, h_ns)
                 else:
                     events = []
