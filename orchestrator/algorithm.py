@@ -383,12 +383,11 @@ class EventLocatingAlgorithm:
         else:
             pred = [a + s * h for a, s in zip(u0, self.slope, strict=True)]
         if self.curvature is None:
-            guess = pred
+            guess = list(pred)
         else:  # the first guess: the parabola through the last three accepted points
             w = h * (h + self.last_h)
             guess = [p + c * w for p, c in zip(pred, self.curvature, strict=True)]
         if self._third is not None:  # a Hermite pair: the last step's cubic, continued
-            guess = list(guess)
             for (i, j), (a, d3) in zip(self.c.hermite, self._ends, strict=True):
                 guess[i] = u0[i] + h * (u0[j] + h * (0.5 * a + h * d3 / 6.0))
                 guess[j] = u0[j] + h * (a + 0.5 * h * d3)
@@ -639,7 +638,7 @@ class EventLocatingAlgorithm:
         self.u = list(u1)
         self.scale = [max(s, abs(a)) for s, a in zip(self.scale, u1, strict=True)]
         self.gap = gap
-        self._contact = tuple(g < 0 for g in gap)
+        self._contact = tuple([g < 0 for g in gap])
         self.rates = self.c.gap_rates()
         self.stats.steps.append((self.t_ns, h_ns))
         self.t_ns += h_ns
