@@ -113,7 +113,8 @@ def run_one(
         result["warnings"] = sorted({str(w.message) for w in caught})
         write_recording(out / "runs" / f"{sid}.nc", rec, row, mode)
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
-        result.update({k: summary[k] for k in ("lmu", "dsu") if k in summary})  # per leg
+        # per leg, and the first run of a label run again to confirm it
+        result.update({k: summary[k] for k in ("lmu", "dsu", "confirmed") if k in summary})
     except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash
         result.update(status="failed", error=" ".join(f"{type(exc).__name__}: {exc}".split()))
     result["wall_time_s"] = round(time.perf_counter() - t0, 3)
@@ -147,7 +148,9 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
 
     options = {"mode": mode, "steps_per_period": 64, "version": __version__}
     if mode == "coupled":
-        options["tolerance"] = float(tolerance)
+        # a marginal label is run again (orchestrator.run.run_scenario): results made
+        # before that was so are not reused
+        options.update(tolerance=float(tolerance), confirm=True)
     files = {}
     if row.get("system") in ("one_body", "two_body", "free_decay"):
         try:

@@ -70,8 +70,16 @@ def _peak(series, events, column, event_column, extra=None):
     return sampled if extra is None else max(sampled, float(extra))
 
 
-def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict:
-    """The keys of ``floatover simulate --json`` (see the README)."""
+def marginal(margin) -> bool:
+    """Whether a coupled run's label is within 10x of its coupling error either way (a
+    label margin between 0.1 and 10): a periodic label whose Poincare points barely repeat,
+    or a non-periodic one that barely misses a period."""
+    return margin is not None and 0.1 < margin < 10
+
+
+def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75, warn_margin=True):
+    """The keys of ``floatover simulate --json`` (see the README). A coupled run with a
+    :func:`marginal` label warns, unless ``warn_margin`` is False."""
     series, events, period = recording.series, recording.events, recording.period
     scenario = recording.meta.get("scenario", {})
     if (scenario.get("sea") or "regular") != "regular":
@@ -79,7 +87,7 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75) -> dict
     motion = classify(series, events, period, lyapunov=lyapunov, phase=phase)
     m = motion.period_m or 1
     margin = label_margin(motion)
-    if recording.meta.get("mode") == "coupled" and margin is not None and 0.1 < margin < 10:
+    if warn_margin and recording.meta.get("mode") == "coupled" and marginal(margin):
         import warnings
 
         warnings.warn(

@@ -7,6 +7,11 @@ import numpy as np
 from floatover_fmu.models.scenario import Scenario
 from orchestrator.defaults import DEFAULT_TOLERANCE
 
+#: a coupled run whose label is marginal (orchestrator.results.marginal) is run again at
+#: this factor times its tolerance, not below CONFIRM_FLOOR
+CONFIRM_FACTOR = 0.01
+CONFIRM_FLOOR = 1e-6
+
 
 def run_scenario(
     scenario,
@@ -16,14 +21,24 @@ def run_scenario(
     lyapunov=False,
     steps_per_period=64,
     progress=False,
+    confirm=True,
 ):
     """Run a scenario (a :class:`~floatover_fmu.models.scenario.Scenario` or a validated CSV
     row) with the exact monolithic solver or as a co-simulation of the FMUs; return the
     Recording and its summary (:func:`orchestrator.results.summarize`).
 
     ``lyapunov`` adds the largest Lyapunov exponent (monolithic only); ``progress`` shows a
-    bar over the simulated time for long runs."""
-    from orchestrator.results import summarize
+    bar over the simulated time for long runs.
+
+    ``confirm``: a co-simulation whose label is within 10x of its coupling error (label
+    margin between 0.1 and 10) is run again at ``CONFIRM_FACTOR`` times the tolerance it
+    ran at, and that run is returned, its summary saying so under ``confirmed``
+    (``tolerance``, ``motion``, ``label_margin`` of the first run). Near a bifurcation
+    the coupling error can settle the coupled run on a nearby orbit (the Fig. 15 stiff-LMU
+    case: Poincare points repeating to 2e-4 of their range at tolerances of 1e-3 to 1e-4,
+    to 1e-8 at 3e-5 and below), so a marginal label says little until a tighter run
+    confirms or changes it."""
+    from orchestrator.results import marginal, summarize
 
     sc = Scenario.from_row(scenario)
     if lyapunov and sc.irregular:
@@ -40,24 +55,46 @@ def run_scenario(
         if sc.positioned:
             from orchestrator.positioned import run_positioned as run_coupled
 
-        bar = None
-        if progress:
-            from tqdm import tqdm
+        def run(tol, what="simulated"):
+            bar = None
+            if progress:
+                from tqdm import tqdm
 
-            t_end = sum(sc.record_time)
-            bar = tqdm(
-                total=round(t_end), unit="s", desc=f"{sc.scenario_id or sc.system} simulated"
+                t_end = sum(sc.record_time)
+                bar = tqdm(
+                    total=round(t_end), unit="s", desc=f"{sc.scenario_id or sc.system} {what}"
+                )
+            try:
+                return run_coupled(
+                    sc,
+                    tolerance=tol,
+                    progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
+                )
+            finally:
+                if bar is not None:
+                    bar.close()
+
+        rec = run(tolerance)
+        summary = summarize(rec, sc.scenario_id, warn_margin=not confirm)
+        used, margin = rec.meta["tolerance"], summary.get("label_margin")
+        if confirm and marginal(margin):
+            tighter = max(used * CONFIRM_FACTOR, CONFIRM_FLOOR)
+            if tighter >= used:  # at the floor already: say so as the summary would have
+                return rec, summarize(rec, sc.scenario_id)
+            import warnings
+
+            warnings.warn(
+                f"{sc.scenario_id or 'coupled run'}: the label {summary['motion']} is within "
+                f"10x of the coupling error at a tolerance of {used:g} (label margin "
+                f"{margin:.3g}): run again at {tighter:g} to confirm it",
+                stacklevel=2,
             )
-        try:
-            rec = run_coupled(
-                sc,
-                tolerance=tolerance,
-                progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
-            )
-        finally:
-            if bar is not None:
-                bar.close()
-        return rec, summarize(rec, sc.scenario_id)
+            first = {"tolerance": used, "motion": summary["motion"], "label_margin": margin}
+            rec = run(tighter, "confirmed")
+            summary = summarize(rec, sc.scenario_id)
+            summary["confirmed"] = first
+            rec.meta["confirmed"] = first
+        return rec, summary
     from floatover_fmu.models.reference import build_system, run_reference
 
     rec = run_reference(sc, steps_per_period=steps_per_period, progress=progress)

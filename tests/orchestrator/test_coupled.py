@@ -257,3 +257,27 @@ def test_units_without_dependency_information(tmp_path, fmu_dir, systems):
     assert len(ev_a) >= 2
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     pd.testing.assert_frame_equal(ev_a, ev_b, check_exact=True)
+
+
+def test_a_marginal_label_is_confirmed_at_a_tighter_tolerance():
+    """The stiff-LMU case (P2-I8) at a tolerance of 3e-4: the coupled Poincare points repeat
+    to only ~1e-3 of their range (label margin ~1.3: the coupling error settles the run on
+    an orbit near the P2 one), so the runner says so and runs it again at 3e-6, where they
+    repeat to ~1e-8 (margin 3e5); that run is returned, with the monolithic label, a margin
+    of 10 or more and the first run under ``confirmed``. With ``confirm=False`` the first
+    run is returned, with the warning that its label is marginal."""
+    from orchestrator.run import run_scenario
+
+    row = find(read_scenarios(CHECKS), "two_T22_stiff_lmu")
+    _, mono = run_scenario(row)
+    with pytest.warns(UserWarning, match="run again at 3e-06 to confirm it"):
+        rec, co = run_scenario(row, mode="coupled", tolerance=3e-4)
+    first = co["confirmed"]
+    assert first["tolerance"] == 3e-4 and 0.1 < first["label_margin"] < 10
+    assert rec.meta["tolerance"] == pytest.approx(3e-6)
+    assert co["motion"] == mono["motion"] == "P2-I8"
+    assert co["label_margin"] >= 10
+    with pytest.warns(UserWarning, match="within 10x of the coupling error"):
+        rec, raw = run_scenario(row, mode="coupled", tolerance=3e-4, confirm=False)
+    assert "confirmed" not in raw and rec.meta["tolerance"] == 3e-4
+    assert raw["label_margin"] == pytest.approx(first["label_margin"], rel=1e-12)
