@@ -231,6 +231,24 @@ class BargeUnit(_ForcedHull):
     def v(self) -> float:
         return float(self.state[1])
 
+    def output_rows(self, elevation=False):
+        """The rows that map the state to ``[z, v, radiation force, excitation force, wave
+        elevation]`` (each linear in it: the forcing states are the waves' cosines and
+        sines), so one product gives all five; None when the state does not hold the
+        waves (``superposed``). ``elevation``: whether the waves' amplitudes are
+        elevations (a force given directly has none: that row is zero)."""
+        if self.superposed:
+            return None
+        n, rad, wave = self.n, self.body.radiation, self.excitation
+        rows = np.zeros((5, self.state.size))
+        rows[0, 0] = rows[1, 1] = 1.0
+        rows[2, 1] = -rad.D.item()
+        rows[2, 2:n] = -rad.C.ravel()
+        rows[3, n:] = self._force_row
+        if elevation:
+            rows[4, n:-1:2] = wave.amplitude  # eta = sum a_k cos(omega_k t + p_k)
+        return rows
+
     @property
     def radiation_force(self) -> float:
         """``-(C xi + D v)`` [N]."""

@@ -23,6 +23,7 @@ class Barge(UnitSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._elevation = None
+        self._rows = self._fast = None  # the outputs' rows (get_real), once initialized
         self.string_parameter("hydro", HYDRO, "hydro database: shipped name or path (.nc, .1)")
         self.parameter("mass", TABLE1["m_barge"], "rigid mass moving in heave [kg]", positive=True)
         self.parameter("added_mass_inf", -1.0, "A33(inf) [kg]; < 0: the database's")
@@ -45,13 +46,52 @@ class Barge(UnitSlave):
         self.output(
             "F_radiation",
             "radiation force -(C xi + D v) [N]",
-            lambda: self.unit.radiation_force,
+            lambda: self._row(2, lambda: self.unit.radiation_force),
             (),
         )
         self.output(
-            "F_excitation", "wave excitation force [N]", lambda: self.unit.excitation_force, ()
+            "F_excitation",
+            "wave excitation force [N]",
+            lambda: self._row(3, lambda: self.unit.excitation_force),
+            (),
         )
-        self.output("eta", "wave elevation at the database's origin [m]", self._eta, ())
+        self.output(
+            "eta",
+            "wave elevation at the database's origin [m]",
+            lambda: self._row(4, self._eta),
+            (),
+        )
+
+    def _row(self, k, otherwise):
+        """Output k of OUTPUTS as get_real gives it with the others (the same float)."""
+        if self._rows is None:
+            return otherwise()
+        return float(self._rows[k] @ self.unit.state)
+
+    #: the outputs :meth:`get_real` answers at once (BargeUnit.output_rows' order): the
+    #: forces and the elevation from one product
+    OUTPUTS = ("z", "v", "F_radiation", "F_excitation", "eta")
+
+    def get_real(self, vrs):
+        # the outputs are linear in the state: one product for a read of several
+        if self.unit is not None and self._rows is not None:
+            if self._fast is None:
+                where = {v.name: v.value_reference for v in self.vars.values()}
+                self._fast = {where[name]: i for i, name in enumerate(self.OUTPUTS)}
+            fast = self._fast
+            if all(vr in fast for vr in vrs):
+                unit = self.unit
+                if all(fast[vr] < 2 for vr in vrs):  # z and v alone: no product
+                    values = [unit.z, unit.v]
+                else:
+                    values = (self._rows @ unit.state).tolist()
+                    values[0], values[1] = unit.z, unit.v
+                return [values[fast[vr]] for vr in vrs]
+        return super().get_real(vrs)
+
+    def exit_initialization_mode(self):
+        super().exit_initialization_mode()
+        self._rows = self.unit.output_rows(elevation=self._elevation is not None)
 
     def build_unit(self, t0):
         hydro = self.hydro

@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from orchestrator.slave import Slave, UnitError
+
+ROOT = Path(__file__).resolve().parents[2]
 
 UNITS = ["Barge", "Deck", "LMUContact", "Mooring", "BargeHRP", "DeckHRP", "LegContact"]
 ONE_BODY_MASS = 4.59e7 + 2.02e7
@@ -247,3 +250,34 @@ def test_readme_documents_every_variable(fmu_dir):
         section = text.split(f"## {name}\n", 1)[1].split("\n## ", 1)[0]
         for v in entry["variables"]:
             assert f"| `{v['name']}` | {v['causality']} |" in section, (name, v["name"])
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{}, {"force_amplitude": 1e6}, {"wave_components": "0.5,1.0,0.3;0.7,0.5,1.0"}],
+    ids=["regular", "force", "components"],
+)
+def test_barge_outputs_in_one_read_equal_each_alone(params):
+    """The Barge answers a read of its outputs with one product of the state (the radiation
+    and wave forces and the elevation are linear in it): each value equals the output read
+    alone and the unit's own formula (-(C xi + D v), the forcing row, sum a_k cos(omega_k t
+    + p_k)) to 1e-14 of its size, after steps that moved the state."""
+    from floatover_fmu.slaves.floatover_barge import Barge
+
+    barge = Barge(instance_name="b", resources=str(ROOT), visible=False)
+    for name, value in params.items():
+        setattr(barge, name, value)
+    barge.setup_experiment(0.0, None, None)
+    barge.exit_initialization_mode()
+    for _ in range(5):
+        barge.do_step(0.0, 0.37)
+    vr = {v.name: v.value_reference for v in barge.vars.values()}
+    together = barge.get_real([vr[n] for n in Barge.OUTPUTS])
+    alone = [barge.get_real([vr[n]])[0] for n in Barge.OUTPUTS]
+    unit = barge.unit
+    eta = barge._elevation.elevation(unit.time) if barge._elevation is not None else 0.0
+    own = [unit.z, unit.v, unit.radiation_force, unit.excitation_force, float(eta)]
+    assert together == alone
+    force = max(abs(x) for x in own[2:4])  # the size of a force here; of eta: 1 m
+    for k, (got, want) in enumerate(zip(together, own, strict=True)):
+        assert abs(got - want) <= 1e-14 * max(abs(want), 1.0 if k == 4 else force), k
