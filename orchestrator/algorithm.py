@@ -32,7 +32,8 @@ Steps never pass a recording time; the way to it is split into equal steps, so s
 lengths repeat and the units reuse their transition matrices. Each unit is read once
 after each step, in one call, for everything the master and its observers need; units
 whose outputs feed inputs through (declared in the model description) have their
-inputs set to the end values first. Time is kept in integer nanoseconds, so the grid
+inputs set to the end values first, but for Hermite inputs the unit declares it moves to
+their end values itself (``advanced="true"``, :func:`orchestrator.slave.advanced_inputs`). Time is kept in integer nanoseconds, so the grid
 never drifts.
 
 :class:`FixedStepAlgorithm` is the plain alternative for comparison: fixed step,

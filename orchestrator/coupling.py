@@ -47,11 +47,14 @@ class Read(NamedTuple):
 
 
 class SweepStep(NamedTuple):
-    """One unit's part of a Gauss-Seidel pass: write its inputs, step, read it."""
+    """One unit's part of a Gauss-Seidel pass: write its inputs, step, set the end values
+    of inputs its outputs depend on (``end_values``; after a step with rates, the inputs
+    the unit does not advance itself: ``after_rates``), read it."""
 
     slave: Slave
     write: Write | None
     end_values: EndValues | None
+    after_rates: EndValues | None
     read: Read | None
 
 
@@ -135,13 +138,26 @@ class Coupling:
             rate = "d" + var
             rate_vr = dest.key(rate) if rate in dest.variables else None
             dst.setdefault(b, []).append((i, dest.key(var), rate_vr))
-        self._writes, self._values = {}, {}
+        self._writes, self._values, self._moved = {}, {}, {}
         for name, items in dst.items():
             idx = np.array([i for i, _, _ in items], dtype=int)
             ridx = np.array([i for i, _, r in items if r is not None], dtype=int)
             vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
             self._writes[name] = Write(idx, ridx, slaves[name].port(vrs))
             self._values[name] = EndValues(idx, slaves[name].port([vr for _, vr, _ in items]))
+            # after a step with rates a unit's advanced inputs are at their end values
+            # already (orchestrator.slave.advanced_inputs): only the others are set then
+            moved = getattr(slaves[name], "advanced", set())
+            if moved:
+                rest = [(i, vr) for i, vr, _ in items if self.links[i][3] not in moved]
+                self._moved[name] = (
+                    EndValues(
+                        np.array([i for i, _ in rest], dtype=int),
+                        slaves[name].port([vr for _, vr in rest]),
+                    )
+                    if rest
+                    else None
+                )
         self._written = {
             name: {vr for _, vr, _ in items} | {r for _, _, r in items if r is not None}
             for name, items in dst.items()
@@ -234,14 +250,17 @@ class Coupling:
             if write is not None:
                 write = Write(write.values.tolist(), write.rates.tolist(), write.port)
             values = self._values.get(name) if name in self._through else None
+            after = self._moved.get(name, values) if name in self._through else None
             if values is not None:
                 values = EndValues(values.links.tolist(), values.port)
+            if after is not None:
+                after = EndValues(after.links.tolist(), after.port)
             read = self._reads.get(name)
             if read is not None:
                 lo, hi = read.lo, read.hi
                 out = [(i, int(k) - lo) for i, k in enumerate(self._link_y) if lo <= k < hi]
                 read = Read(lo, hi, read.port, out)
-            self._sweep.append(SweepStep(self.slaves[name], write, values, read))
+            self._sweep.append(SweepStep(self.slaves[name], write, values, after, read))
 
     def _feedthrough_plan(self, through):
         """``(free units, feedthrough units in order)``, or None for a cycle."""
@@ -317,7 +336,7 @@ class Coupling:
         and ``end`` are lists (plain floats: quicker than numpy at this size); ``end`` is
         updated in place. Returns False when a unit discards the step."""
         y = self._y
-        for slave, write, values, read in self._sweep:
+        for slave, write, values, after, read in self._sweep:
             if write is not None:
                 vidx, ridx, port = write
                 if interpolate:
@@ -326,6 +345,8 @@ class Coupling:
                     port.set([u0[i] for i in vidx] + [0.0] * len(ridx))
             if slave.do_step(t, h) is StepResult.DISCARDED:
                 return False
+            if interpolate:  # a unit's advanced inputs have moved to the end themselves
+                values = after
             if values is not None:  # outputs that feed inputs through: inputs at the end
                 values[1].set([end[i] for i in values[0]])
             if read is not None:

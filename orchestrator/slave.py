@@ -45,21 +45,37 @@ def hermite_inputs(path, variables) -> dict:
     ``VendorAnnotations/Tool name="floatover"`` of its model description (see
     ``fmus/README.md``). Pairs naming anything but two Real inputs are ignored: the master
     then treats the inputs as lines, which is always safe."""
+    return _hermite_declarations(path, variables)[0]
+
+
+def advanced_inputs(path, variables) -> set:
+    """The Hermite inputs (values and derivatives) that the unit moves along their rate
+    inputs ``d<name>`` over a step, so that its outputs after a step are those at the
+    step's end with no input set: the pairs of a ``HermiteInputs`` element with
+    ``advanced="true"`` whose rate inputs exist (Real inputs)."""
+    return _hermite_declarations(path, variables)[1]
+
+
+def _hermite_declarations(path, variables):
     from xml.etree import ElementTree
 
-    found = {}
+    def real_input(n):
+        return n in variables and variables[n].causality == "input" and variables[n].type == "Real"
+
+    found, advanced = {}, set()
     root = ElementTree.parse(path).getroot()
     for tool in root.iterfind("VendorAnnotations/Tool"):
         if tool.get("name") != "floatover":
             continue
-        for item in tool.iterfind("HermiteInputs/Input"):
-            pair = item.get("name"), item.get("derivative")
-            if all(
-                n in variables and variables[n].causality == "input" and variables[n].type == "Real"
-                for n in pair
-            ):
+        for block in tool.iterfind("HermiteInputs"):
+            for item in block.iterfind("Input"):
+                pair = item.get("name"), item.get("derivative")
+                if not all(real_input(n) for n in pair):
+                    continue
                 found[pair[0]] = pair[1]
-    return found
+                if block.get("advanced") == "true" and all(real_input("d" + n) for n in pair):
+                    advanced.update(pair)
+    return found, advanced
 
 
 def _ctype(kind):
@@ -231,7 +247,9 @@ class Slave:
         # the extracted files go with the instance, or at exit for one never closed
         weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
         unzipped = extract(self.path, self._tmp)
-        self.hermite = hermite_inputs(Path(unzipped) / "modelDescription.xml", self.variables)
+        described = Path(unzipped) / "modelDescription.xml"
+        self.hermite = hermite_inputs(described, self.variables)
+        self.advanced = advanced_inputs(described, self.variables)
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)

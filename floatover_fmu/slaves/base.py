@@ -155,8 +155,21 @@ class UnitSlave(Fmi2Slave):
         Hermite through its values and those of the input ``derivative`` (its time
         derivative) at both ends, written into the model description's
         ``VendorAnnotations`` (tool ``floatover``): a master then measures that input's
-        coupling error with the cubic's order (see ``fmus/README.md``)."""
+        coupling error with the cubic's order (see ``fmus/README.md``). Both inputs move
+        along their rate inputs (``d<name>``) over a step (:meth:`advance_hermite`)."""
         self._hermite.append((value, derivative))
+
+    def advance_hermite(self, h):
+        """After a step of ``h``: each Hermite input moved along its rate input to the
+        step's end (``z_barge += dz_barge h``), so the outputs that depend on it are those
+        at the end, as the model description declares (``advanced="true"``): a master need
+        not set the end values to read them. A host that sets the inputs anew at every
+        communication point, rates or not, sees no difference."""
+        for pair in self._hermite:
+            for name in pair:
+                rate = getattr(self, "d" + name)
+                if rate:
+                    setattr(self, name, getattr(self, name) + rate * h)
 
     def output(self, name, description, getter, depends=None):
         """An output computed on every read from the unit and the current inputs, so
@@ -246,7 +259,7 @@ class UnitSlave(Fmi2Slave):
             annotations = Element("VendorAnnotations")
             tool = SubElement(annotations, "Tool", {"name": HERMITE_TOOL})
             # the schema allows one element under a Tool: the pairs go inside it
-            hermite = SubElement(tool, "HermiteInputs")
+            hermite = SubElement(tool, "HermiteInputs", {"advanced": "true"})
             for value, derivative in self._hermite:
                 SubElement(hermite, "Input", {"name": value, "derivative": derivative})
             root.insert(list(root).index(root.find("ModelVariables")), annotations)

@@ -86,4 +86,5 @@ class Deck(UnitSlave):
 
     def do_step(self, current_time, step_size):
         self.unit.step(step_size, (self.z_barge, self.v_barge), (self.dz_barge, self.dv_barge))
+        self.advance_hermite(step_size)
         return True

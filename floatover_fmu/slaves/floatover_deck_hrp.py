@@ -249,4 +249,5 @@ class DeckHRP(UnitSlave):
         u0 = [getattr(self, f"{n}_barge") for n in BARGE]
         du = [getattr(self, f"d{n}_barge") for n in BARGE]
         self.unit.step(step_size, u0, du)
+        self.advance_hermite(step_size)
         return True

@@ -334,3 +334,45 @@ def test_predicted_misses_save_passes_and_keep_the_result(fmu_dir):
         assert np.max(np.abs(pa - pb)) <= 1e-3 * np.ptp(pb)
     for column in ("Deck.F_lmu", "Deck.F_dsu"):
         assert fa[column].abs().max() == pytest.approx(fb[column].abs().max(), rel=3e-4)
+
+
+def test_advanced_hermite_inputs_hold_their_end_values(fmu_dir):
+    """A Deck stepped with rates on its Hermite inputs holds them at the step's end
+    afterwards (z_barge + dz_barge h, its model description says advanced="true"), so its
+    F_dsu and F_dsu_rate then equal those read after setting the end values explicitly (to
+    1e-13: the end value the unit reaches, z0 + ((z1 - z0) / h) h, is z1 to round-off);
+    the master reads the declaration and sets the end values of no Deck input after a pass
+    of the two-body system, while the Barge's are still written before its step."""
+    path = fmu_dir / "Deck.fmu"
+    z0, v0, z1, v1, h = 0.012, -0.03, 0.015, 0.02, 0.35
+    outputs = ["F_dsu", "F_dsu_rate"]
+    read = []
+    for explicit in (False, True):
+        deck = Slave(path, f"deck_{explicit}")
+        try:
+            deck.initialize()
+            deck.set({"z_barge": z0, "v_barge": v0})
+            deck.set({"dz_barge": (z1 - z0) / h, "dv_barge": (v1 - v0) / h})
+            deck.do_step(0.0, h)
+            if explicit:
+                deck.set({"z_barge": z1, "v_barge": v1})
+            got = deck.get(["z_barge", "v_barge", *outputs])
+            read.append(got)
+        finally:
+            deck.close()
+    advanced, explicit = read
+    assert advanced["z_barge"] == pytest.approx(z1, rel=1e-14)
+    assert advanced["v_barge"] == pytest.approx(v1, rel=1e-14)
+    for name in outputs:
+        assert advanced[name] == pytest.approx(explicit[name], rel=1e-13)
+    system = read_ssd(system_files(fmu_dir)["two_body"])
+    slaves = {c.name: Slave(c.source, f"adv_{c.name}") for c in system.components.values()}
+    try:
+        assert slaves["Deck"].advanced == {"z_barge", "v_barge"}
+        coupling = Coupling(system, slaves)
+        steps = {step.slave.name: step for step in coupling._sweep}
+        assert steps["adv_Deck"].end_values is not None  # held inputs: set after the step
+        assert steps["adv_Deck"].after_rates is None  # with rates: nothing to set
+    finally:
+        for s in slaves.values():
+            s.close()
