@@ -93,6 +93,7 @@ class UnitSlave(Fmi2Slave):
         self._state_names = None
         self._getters = self._setters = None
         self._hermite = []  # (value input, its derivative input)
+        self._advanced = None  # (input, its rate input) of each Hermite input
 
     # -- registration -------------------------------------------------------------------
     def _register(self, kind, name, description, **kwargs):
@@ -155,9 +156,14 @@ class UnitSlave(Fmi2Slave):
         Hermite through its values and those of the input ``derivative`` (its time
         derivative) at both ends, written into the model description's
         ``VendorAnnotations`` (tool ``floatover``): a master then measures that input's
-        coupling error with the cubic's order (see ``fmus/README.md``). Both inputs move
-        along their rate inputs (``d<name>``) over a step (:meth:`advance_hermite`)."""
+        coupling error with the cubic's order (see ``fmus/README.md``). A unit whose outputs
+        depend on them moves both along their rate inputs (``d<name>``) over a step
+        (:attr:`advances_hermite`)."""
         self._hermite.append((value, derivative))
+
+    #: whether :meth:`do_step` moves the Hermite inputs to the step's end
+    #: (:meth:`advance_hermite`): units whose outputs depend on them
+    advances_hermite = False
 
     def advance_hermite(self, h):
         """After a step of ``h``: each Hermite input moved along its rate input to the
@@ -165,11 +171,12 @@ class UnitSlave(Fmi2Slave):
         at the end, as the model description declares (``advanced="true"``): a master need
         not set the end values to read them. A host that sets the inputs anew at every
         communication point, rates or not, sees no difference."""
-        for pair in self._hermite:
-            for name in pair:
-                rate = getattr(self, "d" + name)
-                if rate:
-                    setattr(self, name, getattr(self, name) + rate * h)
+        if self._advanced is None:
+            self._advanced = [(n, "d" + n) for pair in self._hermite for n in pair]
+        attrs = self.__dict__
+        for name, rate in self._advanced:
+            if attrs[rate]:
+                attrs[name] += attrs[rate] * h
 
     def output(self, name, description, getter, depends=None):
         """An output computed on every read from the unit and the current inputs, so
@@ -259,7 +266,9 @@ class UnitSlave(Fmi2Slave):
             annotations = Element("VendorAnnotations")
             tool = SubElement(annotations, "Tool", {"name": HERMITE_TOOL})
             # the schema allows one element under a Tool: the pairs go inside it
-            hermite = SubElement(tool, "HermiteInputs", {"advanced": "true"})
+            hermite = SubElement(
+                tool, "HermiteInputs", {"advanced": "true"} if self.advances_hermite else {}
+            )
             for value, derivative in self._hermite:
                 SubElement(hermite, "Input", {"name": value, "derivative": derivative})
             root.insert(list(root).index(root.find("ModelVariables")), annotations)

@@ -144,5 +144,4 @@ class Barge(UnitSlave):
             (self.dF_deck, self.dF_mooring),
             (self.F_hermite, self.dF_hermite, self.F_hermite_rate, self.dF_hermite_rate),
         )
-        self.advance_hermite(step_size)
         return True

@@ -150,5 +150,4 @@ class BargeHRP(UnitSlave):
             for prefix, suffix in (("", ""), ("d", ""), ("", "_rate"), ("d", "_rate"))
         ]
         self.unit.step(step_size, u0, du, [hermite])
-        self.advance_hermite(step_size)
         return True

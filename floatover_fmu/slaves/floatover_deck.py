@@ -12,6 +12,8 @@ from floatover_fmu.slaves.base import UnitSlave
 class Deck(UnitSlave):
     """Eqs. (12)-(14); inputs are the barge's heave and velocity."""
 
+    advances_hermite = True  # its outputs depend on the barge's motion
+
     description = "floatover Deck: deck on DSUs with LMU contact (gap indicator for events)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.001)
 

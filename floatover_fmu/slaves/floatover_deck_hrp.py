@@ -44,6 +44,8 @@ def parse_layout(text, fields, what):
 class DeckHRP(UnitSlave):
     """The deck on DSUs with LMUs, in heave, roll and pitch; inputs are the barge's motion."""
 
+    advances_hermite = True  # its outputs depend on the barge's motion
+
     description = (
         "floatover DeckHRP: deck in heave, roll and pitch on DSUs at their positions, with "
         "LMUs at theirs (one gap indicator per leg for events)"
