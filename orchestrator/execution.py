@@ -78,8 +78,9 @@ class Execution:
 
     def step(self, limit_ns):
         events = self.algorithm.step(limit_ns)
-        for o in self.observers:
-            o.events(events)
+        if events:
+            for o in self.observers:
+                o.events(events)
         if self._step_observers:
             t = self.time
             for o in self._step_observers:

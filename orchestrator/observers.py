@@ -1,8 +1,8 @@
 """Observers: they read the units after accepted steps and never step anything.
 
 An observer has ``start(execution)``, ``record(t, execution)`` (at every recording time)
-and ``events(list)``; one with a ``step(t, execution)`` method is also called after every
-accepted step."""
+and ``events(list)`` (after a step that found events); one with a ``step(t, execution)``
+method is also called after every accepted step."""
 
 from __future__ import annotations
 

@@ -20,6 +20,7 @@ class Deck(UnitSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._fast = None
+        self._picks = {}  # a read's value references -> positions in OUTPUTS (or False)
         self.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
         self.parameter("k_dsu", TABLE1["k_dsu"], "DSU stiffness K_DSU [N/m]", positive=True)
         self.parameter(
@@ -75,10 +76,15 @@ class Deck(UnitSlave):
             if self._fast is None:
                 where = {v.name: v.value_reference for v in self.vars.values()}
                 self._fast = {where[name]: i for i, name in enumerate(self.OUTPUTS)}
-            fast = self._fast
-            if all(vr in fast for vr in vrs):
+            key = tuple(vrs)
+            picks = self._picks.get(key)
+            if picks is None:  # the positions of a read, once per list of references
+                fast = self._fast
+                picks = [fast[vr] for vr in vrs] if all(vr in fast for vr in vrs) else False
+                self._picks[key] = picks
+            if picks:
                 values = self.unit.outputs(self.z_barge, self.v_barge)
-                return [values[fast[vr]] for vr in vrs]
+                return [values[k] for k in picks]
         return super().get_real(vrs)
 
     def build_unit(self, t0):
