@@ -43,7 +43,9 @@ inputs held over the step, one pass (Jacobi) with no rollback and no events.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
+from itertools import islice
 
 import numpy as np
 
@@ -170,7 +172,8 @@ class _Defects:
 
     def __init__(self, h_ns, n):
         self.h_ns = h_ns
-        self.history = [[] for _ in range(n)]  # per predicted signal, oldest first
+        # per predicted signal, oldest first
+        self.history = [deque(maxlen=self.WINDOW) for _ in range(n)]
         self.predicted = [0.0] * n  # the coming step's miss, per signal
         self.trusted = [False] * n  # whether the last prediction came closer than none
 
@@ -178,9 +181,7 @@ class _Defects:
         """The misses of the step just accepted; predicts the next step's."""
         for k, miss in enumerate(misses):
             m = self.history[k]
-            m.append(miss)
-            if len(m) > self.WINDOW:
-                del m[0]
+            m.append(miss)  # the oldest goes beyond WINDOW
             self.trusted[k] = abs(miss - self.predicted[k]) < abs(miss)
             self.predicted[k] = 0.0
             if len(m) < 4:
@@ -188,7 +189,7 @@ class _Defects:
                 continue
             s11 = s12 = s22 = r1 = r2 = 0.0
             x2, x1 = m[0], m[1]
-            for y in m[2:]:
+            for y in islice(m, 2, None):
                 s11 += x1 * x1
                 s12 += x1 * x2
                 s22 += x2 * x2
@@ -453,8 +454,10 @@ class EventLocatingAlgorithm:
         if self.slope is None or self.c.n == 0:
             return 0.0
         scale = self.scale
-        err = max((abs(u1[i] - pred[i]) / scale[i] for i in self.c.line), default=0.0) / 8.0
-        err /= self._step_tolerance()
+        err = 0.0
+        if self.c.line:
+            err = max(abs(u1[i] - pred[i]) / scale[i] for i in self.c.line) / 8.0
+            err /= self._step_tolerance()
         if self.c.hermite:
             h = h_ns / NS
             last = self._third
