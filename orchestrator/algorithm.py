@@ -33,8 +33,8 @@ lengths repeat and the units reuse their transition matrices. Each unit is read 
 after each step, in one call, for everything the master and its observers need; units
 whose outputs feed inputs through (declared in the model description) have their
 inputs set to the end values first, but for Hermite inputs the unit declares it moves to
-their end values itself (``advanced="true"``, :func:`orchestrator.slave.advanced_inputs`). Time is kept in integer nanoseconds, so the grid
-never drifts.
+their end values itself (``advanced="true"``, :func:`orchestrator.slave.advanced_inputs`).
+Time is kept in integer nanoseconds, so the grid never drifts.
 
 :class:`FixedStepAlgorithm` is the plain alternative for comparison: fixed step,
 inputs held over the step, one pass (Jacobi) with no rollback and no events.

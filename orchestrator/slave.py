@@ -57,6 +57,7 @@ def advanced_inputs(path, variables) -> set:
 
 
 def _hermite_declarations(path, variables):
+    """``(hermite_inputs, advanced_inputs)`` from one reading of the model description."""
     from xml.etree import ElementTree
 
     def real_input(n):
@@ -247,9 +248,9 @@ class Slave:
         # the extracted files go with the instance, or at exit for one never closed
         weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
         unzipped = extract(self.path, self._tmp)
-        described = Path(unzipped) / "modelDescription.xml"
-        self.hermite = hermite_inputs(described, self.variables)
-        self.advanced = advanced_inputs(described, self.variables)
+        self.hermite, self.advanced = _hermite_declarations(
+            Path(unzipped) / "modelDescription.xml", self.variables
+        )
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)

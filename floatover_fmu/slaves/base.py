@@ -92,6 +92,7 @@ class UnitSlave(Fmi2Slave):
         self._units = {}
         self._state_names = None
         self._getters = self._setters = None
+        self._positions = None  # see _output_positions
         self._hermite = []  # (value input, its derivative input)
         self._advanced = None  # (input, its rate input) of each Hermite input
 
@@ -282,6 +283,14 @@ class UnitSlave(Fmi2Slave):
                 self._getters[vr] = v.getter
                 if v.setter is not None:
                     self._setters[vr] = v.setter
+
+    def _output_positions(self) -> dict:
+        """``{value reference: position in OUTPUTS}`` of a slave whose ``get_real``
+        answers the outputs it lists in ``OUTPUTS`` from one evaluation."""
+        if self._positions is None:
+            where = {v.name: v.value_reference for v in self.vars.values()}
+            self._positions = {where[name]: i for i, name in enumerate(self.OUTPUTS)}
+        return self._positions
 
     def get_real(self, vrs):
         if self._getters is None:

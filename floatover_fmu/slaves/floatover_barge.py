@@ -23,7 +23,7 @@ class Barge(UnitSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._elevation = None
-        self._rows = self._fast = None  # the outputs' rows (get_real), once initialized
+        self._rows = None  # the outputs' rows (get_real), once initialized
         self.string_parameter("hydro", HYDRO, "hydro database: shipped name or path (.nc, .1)")
         self.parameter("mass", TABLE1["m_barge"], "rigid mass moving in heave [kg]", positive=True)
         self.parameter("added_mass_inf", -1.0, "A33(inf) [kg]; < 0: the database's")
@@ -75,10 +75,7 @@ class Barge(UnitSlave):
     def get_real(self, vrs):
         # the outputs are linear in the state: one product for a read of several
         if self.unit is not None and self._rows is not None:
-            if self._fast is None:
-                where = {v.name: v.value_reference for v in self.vars.values()}
-                self._fast = {where[name]: i for i, name in enumerate(self.OUTPUTS)}
-            fast = self._fast
+            fast = self._output_positions()
             if all(vr in fast for vr in vrs):
                 unit = self.unit
                 if all(fast[vr] < 2 for vr in vrs):  # z and v alone: no product

@@ -19,7 +19,6 @@ class Deck(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._fast = None
         self._picks = {}  # a read's value references -> positions in OUTPUTS (or False)
         self.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
         self.parameter("k_dsu", TABLE1["k_dsu"], "DSU stiffness K_DSU [N/m]", positive=True)
@@ -73,13 +72,10 @@ class Deck(UnitSlave):
         # a read asks for several outputs of one state: computed once; anything else (a
         # parameter, an input) as every slave answers it
         if self.unit is not None:
-            if self._fast is None:
-                where = {v.name: v.value_reference for v in self.vars.values()}
-                self._fast = {where[name]: i for i, name in enumerate(self.OUTPUTS)}
             key = tuple(vrs)
             picks = self._picks.get(key)
             if picks is None:  # the positions of a read, once per list of references
-                fast = self._fast
+                fast = self._output_positions()
                 picks = [fast[vr] for vr in vrs] if all(vr in fast for vr in vrs) else False
                 self._picks[key] = picks
             if picks:
