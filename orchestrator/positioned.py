@@ -43,28 +43,11 @@ FORCES = ("F_heave", "M_roll", "M_pitch")
 
 
 def equivalent_body(sc):
-    """The one-body system's barge and deck as one MassBody (the BargeHRP unit holds one):
-    total mass, combined centre of gravity and the radii of gyration that give the same
-    mass matrix about the origin. ParameterError when no single body does (both centres
-    off the centreline and off midships, with different products of inertia)."""
-    from floatover_fmu.models.rigid import DOF_SETS, MassBody
+    """The one-body system's barge and deck as the one MassBody the BargeHRP unit holds:
+    their rigid assembly (:func:`floatover_fmu.models.rigid.assembly`)."""
+    from floatover_fmu.models.rigid import assembly
 
-    dofs = DOF_SETS["heave_roll_pitch"]
-    barge, deck = layout.bodies(sc)
-    m = barge.mass + deck.mass
-    cog = tuple(
-        (barge.mass * a + deck.mass * b) / m for a, b in zip(barge.cog, deck.cog, strict=True)
-    )
-    mm = barge.mass_matrix(dofs) + deck.mass_matrix(dofs)
-    r_roll = np.sqrt(max(mm[1, 1] / m - cog[1] ** 2, 0.0))
-    r_pitch = np.sqrt(max(mm[2, 2] / m - cog[0] ** 2, 0.0))
-    body = MassBody(m, cog, r_roll, r_pitch)
-    if not np.allclose(body.mass_matrix(dofs), mm, rtol=1e-12, atol=1e-9 * np.abs(mm).max()):
-        raise ParameterError(
-            "the co-simulated one-body system holds barge and deck as one rigid body: their "
-            "centres of gravity must not both be off the centreline and off midships"
-        )
-    return body
+    return assembly(layout.bodies(sc))
 
 
 def _wave_parameters(sc) -> dict:
@@ -93,6 +76,7 @@ def _body_parameters(body, mass="mass") -> dict:
         "z_cog": z,
         "r_roll": body.r_roll,
         "r_pitch": body.r_pitch,
+        "product_xy": body.product_xy,
     }
 
 

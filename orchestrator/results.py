@@ -124,8 +124,8 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75, warn_ma
 
 def per_leg(recording) -> dict:
     """A positioned run's (several LMUs and DSUs) figures per leg and per DSU: ``lmu`` and
-    ``dsu`` lists of ``name, x, y`` with the leg's ``max_force`` [N] (its exact per-contact
-    peaks), ``impact_count`` and ``max_impact_velocity`` [m/s], the DSU's largest dynamic
+    ``dsu`` lists of ``name, x, y`` with the leg's ``max_force`` [N] (the largest of the
+    exact per-contact peaks of its impacts in the record), ``impact_count`` and ``max_impact_velocity`` [m/s], the DSU's largest dynamic
     |force| ``max_force`` [N] (about the static preload, as every force here); and the maxima over legs and DSUs with where
     they occur (``max_lmu_force``, ``max_lmu_leg``, ``max_dsu_force``, ``max_dsu_name``).
     Empty for a lumped run."""
@@ -139,9 +139,14 @@ def per_leg(recording) -> dict:
         mine = events[events["leg"] == name] if len(events) else events
         hits = mine[mine["kind"] == "penetration"] if len(mine) else mine
         force = series[f"lmu_force_{name}"].to_numpy()
-        peak = refined_max(t, force) if force.size else 0.0
+        # the per-contact peaks of the impacts in the record, where the events carry them
+        # (what impact_count counts: a closure that began in the transient is the
+        # transient's; and a parabola through samples overshoots where another leg's
+        # closing puts a kink in this leg's force)
         if len(hits) and hits["peak_force"].notna().any():
-            peak = max(peak, float(hits["peak_force"].max()))
+            peak = float(hits["peak_force"].max())
+        else:
+            peak = refined_max(t, force) if force.size else 0.0
         legs.append(
             {
                 "name": name,

@@ -224,9 +224,11 @@ def hull(sc):
         a_inf[0, 0] = float(sc.added_mass_inf)
     if sc.k_hydrostatic is not None:
         buoyancy[0, 0] = float(sc.k_hydrostatic)
-    barge, deck = bodies(sc)
-    mass = barge.mass_matrix(dofs) + deck.mass_matrix(dofs)
-    restoring = buoyancy + barge.gravity_stiffness(dofs, db.g) + deck.gravity_stiffness(dofs, db.g)
+    # the roll mode of barge and deck together (the one-body system's body; the two-body
+    # system's DSUs are stiff enough to move the deck with the barge in roll)
+    whole = rigid.assembly(bodies(sc))
+    mass = whole.mass_matrix(dofs)
+    restoring = buoyancy + whole.gravity_stiffness(dofs, db.g)
     r = dofs.index("Roll")
     b44 = rigid.roll_damping(
         sc.roll_damping_ratio,
@@ -236,7 +238,7 @@ def hull(sc):
     )
     viscous = np.zeros((3, 3))
     viscous[r, r] = b44
-    total = barge.mass + deck.mass
+    total = whole.mass
     derived = {
         "ssm_order": fit.report.order,
         "radiation_fit_worst_error": fit.report.worst,

@@ -11,14 +11,18 @@ linear law on w and its rate, so the systems stay piecewise linear: the contact 
 the set of closed LMUs (:class:`~floatover_fmu.models.multicontact.MultiContactSystem`).
 
 Surge, sway and yaw are not modelled: no horizontal force acts on a body, so its centre
-of gravity does not move horizontally, and a body's rotational inertia is its own about
-its centre of gravity plus the vertical-lever terms of that centre's offset in plan
-(``I_xx + m y_G^2``, ``I_yy + m x_G^2``, ``-m x_G y_G``). Gravity adds ``-m g z_G`` to
-the roll and pitch restoring of each body (the buoyancy and waterplane terms are the
-database's). A subset of the DOFs (``heave`` alone) drops the others' rows and columns:
-the locked DOFs.
+of gravity does not move horizontally and the body rotates about horizontal axes through
+it. Its rotational inertia is its own about its centre of gravity plus the vertical-lever
+terms of that centre's offset in plan (``I_xx + m y_G^2``, ``I_yy + m x_G^2``,
+``-m x_G y_G``). Bodies joined rigidly (the one-body system's barge and deck) are one
+body, :func:`assembly`: their common centre of gravity stays put, so each part's inertia
+counts about it, the parallel-axis terms ``m_i (z_i - z_G)^2`` of the parts' heights
+included. Gravity adds ``-m g z_G`` to the roll and pitch restoring of each body (the
+buoyancy and waterplane terms are the database's). A subset of the DOFs (``heave`` alone)
+drops the others' rows and columns: the locked DOFs.
 
-* :class:`MassBody`: mass, centre of gravity and radii of gyration;
+* :class:`MassBody`: mass, centre of gravity, radii of gyration and product of inertia;
+  :func:`assembly`: rigidly joined bodies as one;
 * :class:`Leg`: an LMU on a jacket leg, eq. (11) at (x, y); :class:`Support`: a DSU,
   eq. (16) at (x, y), with the damping of eq. (14) shared by stiffness;
 * :class:`Hull`: the hydrodynamics (A(inf), buoyancy restoring, the radiation model of
@@ -56,13 +60,16 @@ def state_names(dofs, suffix="") -> list:
 
 @dataclass(frozen=True)
 class MassBody:
-    """A rigid mass: ``mass`` [kg], centre of gravity ``cog`` (x, y, z) [m] and radii of
-    gyration about it, ``r_roll`` (about x) and ``r_pitch`` (about y) [m]."""
+    """A rigid mass: ``mass`` [kg], centre of gravity ``cog`` (x, y, z) [m], radii of
+    gyration about it, ``r_roll`` (about x) and ``r_pitch`` (about y) [m], and the product
+    of inertia about it ``product_xy`` = integral of (x - x_G)(y - y_G) dm [kg m^2] (0 for a
+    body symmetric about either vertical plane through its centre of gravity)."""
 
     mass: float
     cog: tuple = (0.0, 0.0, 0.0)
     r_roll: float = 0.0
     r_pitch: float = 0.0
+    product_xy: float = 0.0
 
     def __post_init__(self):
         check_value("mass", self.mass, positive=True)
@@ -70,14 +77,17 @@ class MassBody:
             check_value(name, value)
         check_value("r_roll", self.r_roll, nonnegative=True)
         check_value("r_pitch", self.r_pitch, nonnegative=True)
+        check_value("product_xy", self.product_xy)
 
     def mass_matrix(self, dofs) -> np.ndarray:
+        """The mass matrix over ``dofs`` for heave at the origin's vertical and rotations
+        about horizontal axes through the centre of gravity [kg, kg m, kg m^2]."""
         m, (x, y, _) = self.mass, self.cog
         full = np.array(
             [
                 [m, m * y, -m * x],
-                [m * y, m * (self.r_roll**2 + y * y), -m * x * y],
-                [-m * x, -m * x * y, m * (self.r_pitch**2 + x * x)],
+                [m * y, m * (self.r_roll**2 + y * y), -m * x * y - self.product_xy],
+                [-m * x, -m * x * y - self.product_xy, m * (self.r_pitch**2 + x * x)],
             ]
         )
         return _select(full, dofs)
@@ -86,6 +96,41 @@ class MassBody:
         """``-m g z_G`` on roll and pitch: the weight's moment when the body rotates."""
         w = -self.mass * g * self.cog[2]
         return _select(np.diag([0.0, w, w]), dofs)
+
+
+def assembly(bodies) -> MassBody:
+    """Rigidly joined ``bodies`` as one MassBody: the total mass, the common centre of
+    gravity r_G, and the radii of gyration and product of inertia about r_G by the parallel
+    axis theorem,
+
+        m r_roll^2  = sum_i m_i (r_roll,i^2 + (y_i - y_G)^2 + (z_i - z_G)^2),
+        m r_pitch^2 = sum_i m_i (r_pitch,i^2 + (x_i - x_G)^2 + (z_i - z_G)^2),
+        product_xy  = sum_i (P_i + m_i (x_i - x_G)(y_i - y_G)).
+
+    With surge and sway free and no horizontal force, r_G does not move horizontally: the
+    assembly rolls and pitches about horizontal axes through it, and the parts' heights
+    above or below it count (the deck 27 m above the barge for the shipped system). One
+    body is returned as it is."""
+    bodies = [bodies] if isinstance(bodies, MassBody) else list(bodies)
+    if len(bodies) == 1:
+        return bodies[0]
+    m = sum(b.mass for b in bodies)
+    cog = np.sum([b.mass * np.asarray(b.cog, float) for b in bodies], axis=0) / m
+    d = [np.asarray(b.cog, float) - cog for b in bodies]
+    i_roll = sum(
+        b.mass * (b.r_roll**2 + r[1] ** 2 + r[2] ** 2) for b, r in zip(bodies, d, strict=True)
+    )
+    i_pitch = sum(
+        b.mass * (b.r_pitch**2 + r[0] ** 2 + r[2] ** 2) for b, r in zip(bodies, d, strict=True)
+    )
+    product = sum(b.product_xy + b.mass * r[0] * r[1] for b, r in zip(bodies, d, strict=True))
+    return MassBody(
+        float(m),
+        tuple(float(c) for c in cog),
+        float(np.sqrt(i_roll / m)),
+        float(np.sqrt(i_pitch / m)),
+        float(product),
+    )
 
 
 def _select(full, dofs):
@@ -205,17 +250,17 @@ def _check_excitation(excitation, n):
 
 def one_body(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81):
     """Barge and deck (``bodies``, one MassBody or several) as one rigid body in the hull's
-    DOFs, with an LMU per leg.
+    DOFs (:func:`assembly`), with an LMU per leg.
 
     State ``[q, q', xi]``; leg i is closed while ``J_i q + gap_i < 0``."""
     dofs, n, rad = hull.dofs, hull.n, hull.radiation
     _check_excitation(excitation, n)
-    bodies = [bodies] if isinstance(bodies, MassBody) else list(bodies)
+    body = assembly(bodies)
     r, k = rad.order, excitation.n_states
     size = 2 * n + r
-    inertia = sum(b.mass_matrix(dofs) for b in bodies) + hull.added_mass_inf
+    inertia = body.mass_matrix(dofs) + hull.added_mass_inf
     inv = np.linalg.inv(inertia)
-    stiffness = hull.buoyancy + sum(b.gravity_stiffness(dofs, g) for b in bodies)
+    stiffness = hull.buoyancy + body.gravity_stiffness(dofs, g)
     forcing = _excitation_columns(excitation, inv, n)
     q, qd, xi = slice(0, n), slice(n, 2 * n), slice(2 * n, size)
 

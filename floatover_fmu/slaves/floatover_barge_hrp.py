@@ -60,6 +60,9 @@ class BargeHRP(UnitSlave):
         self.parameter(
             "r_pitch", MASS_3DOF["r_pitch_barge"], "pitch radius of gyration [m]", nonnegative=True
         )
+        self.parameter(
+            "product_xy", 0.0, "product of inertia about the centre of gravity [kg m^2]"
+        )
         self.parameter("roll_damping", -1.0, "viscous roll damping [N m s/rad]; < 0: none")
         self.parameter("ssm_order", 0.0, "radiation model order; 0: automatic", nonnegative=True)
         wave_parameters(self)
@@ -104,7 +107,11 @@ class BargeHRP(UnitSlave):
         viscous[1, 1] = max(self.roll_damping, 0.0)
         hull = rigid.Hull(DOFS, db.added_mass_inf, db.hydrostatic_stiffness, fit.model, viscous)
         body = rigid.MassBody(
-            self.mass, (self.x_cog, self.y_cog, self.z_cog), self.r_roll, self.r_pitch
+            self.mass,
+            (self.x_cog, self.y_cog, self.z_cog),
+            self.r_roll,
+            self.r_pitch,
+            self.product_xy,
         )
         sc = sea_scenario(
             self,

@@ -70,6 +70,9 @@ class DeckHRP(UnitSlave):
             "deck pitch radius of gyration [m]",
             nonnegative=True,
         )
+        self.parameter(
+            "product_xy", 0.0, "deck product of inertia about its centre of gravity [kg m^2]"
+        )
         self.parameter("g", 9.81, "gravity [m/s^2]", positive=True)
         self.string_parameter(
             "legs",
@@ -243,7 +246,11 @@ class DeckHRP(UnitSlave):
         if not 3 <= len(dsus) <= DSU_SLOTS:
             raise ValueError(f"parameter dsus: {len(dsus)} DSUs; expected 3 to {DSU_SLOTS}")
         deck = MassBody(
-            self.m_deck, (self.x_cog, self.y_cog, self.z_cog), self.r_roll, self.r_pitch
+            self.m_deck,
+            (self.x_cog, self.y_cog, self.z_cog),
+            self.r_roll,
+            self.r_pitch,
+            self.product_xy,
         )
         return RigidDeckUnit(deck, dsus, legs, DOFS, None, t0, g=self.g)
 

@@ -123,11 +123,12 @@ def _fitted_rao(system, omega):
 
 def _database_rao(db, sc, omega, heading):
     """(-w^2 (M + A(w)) - i w (B(w) + B_visc) + K)^-1 X(w) on the database's frequencies
-    (capytaine's exp(-i w t) convention)."""
+    (capytaine's exp(-i w t) convention), M the rigid assembly's mass matrix (the unit test
+    of rigid.assembly checks it by hand)."""
     hull, _, _, _ = layout.hull(sc)
-    barge, deck = layout.bodies(sc)
-    mass = barge.mass_matrix(DOF3) + deck.mass_matrix(DOF3)
-    k = hull.buoyancy + barge.gravity_stiffness(DOF3, db.g) + deck.gravity_stiffness(DOF3, db.g)
+    whole = rigid.assembly(layout.bodies(sc))
+    mass = whole.mass_matrix(DOF3)
+    k = hull.buoyancy + whole.gravity_stiffness(DOF3, db.g)
     i = int(np.argmin(np.abs(db.omega - omega)))
     assert db.omega[i] == pytest.approx(omega)
     x = db.excitation_force[i, db.heading_index(heading)]
@@ -199,10 +200,10 @@ def test_fitted_raos_equal_the_database_raos():
 def test_roll_free_decay_period_equals_the_hydrostatic_one():
     """From phi = 0.02 rad in calm water, the roll zero-crossing period equals
     2 pi / w_n with K44 = w_n^2 (I44 + A44(w_n)) within 1 %, the hull's potential damping
-    alone (zeta = 0.05 here; it lengthens the period by 1/sqrt(1 - zeta^2) and the memory
-    of the radiation force by some more: 0.65 % in all). With the default viscous damping
-    on top (zeta = 0.11 in all) the decay's period is 2 % longer than the undamped one, so
-    the viscous part is off here."""
+    alone (zeta = 0.028 here; it lengthens the period by 1/sqrt(1 - zeta^2) and the memory
+    of the radiation force by some more: 0.26 % in all). With the default viscous damping
+    on top (zeta = 0.078 in all) the decay's period is 1.2 % longer than the undamped one,
+    so the viscous part is off here."""
     sc = dataclasses.replace(_free_scenario(180.0, 10.0), roll_damping_ratio=0.0)
     hull, db, _, derived = layout.hull(sc)
     bodies = list(layout.bodies(sc))
