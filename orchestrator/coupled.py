@@ -29,7 +29,10 @@ from orchestrator.observers import EventRecorder, StepRecorder, TimeSeriesRecord
 from orchestrator.results import refined_max
 from orchestrator.system import SystemFileError, read_ssd, write_ssd
 
-#: the coupling tolerance in contact, relative to the tolerance elsewhere
+#: the coupling tolerance in contact, relative to the tolerance elsewhere, for every
+#: system: the heave systems' labels near a period doubling need it, and so does the
+#: one-body heave-roll-pitch system at 150 deg, whose co-simulation at the plain tolerance
+#: settles on a periodic orbit of the same label with per-leg peaks 40 % off
 CONTACT_FACTOR = 0.3
 
 #: the largest coupling tolerance of a deck on undamped DSUs

@@ -31,13 +31,6 @@ from orchestrator.algorithm import DEFAULT_TOLERANCE
 from orchestrator.results import refined_max
 from orchestrator.system import read_ssd, write_ssd
 
-#: the coupling tolerance in contact, relative to the tolerance elsewhere. The heave
-#: systems tighten it (orchestrator.coupled.CONTACT_FACTOR: their labels near a period
-#: doubling need it); with several legs some leg is in contact most of the time (69 % of
-#: the record of the two-body system at 135 deg), and at the plain tolerance the labels
-#: and label margins equal the monolithic ones and the per-leg peaks agree to 3e-4, for
-#: 36 % fewer steps
-CONTACT_FACTOR_POSITIONED = 1.0
 MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
 FORCES = ("F_heave", "M_roll", "M_pitch")
 
@@ -152,7 +145,7 @@ def run_positioned(
     from floatover_fmu.build import ensure_fmus
     from floatover_fmu.files import atomic_write
     from floatover_fmu.models.reference import build_system
-    from orchestrator.coupled import execute, fmu_dir
+    from orchestrator.coupled import CONTACT_FACTOR, execute, fmu_dir
 
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)
@@ -230,7 +223,7 @@ def run_positioned(
         columns,
         fine,
         tolerance=tolerance,
-        contact_factor=CONTACT_FACTOR_POSITIONED,
+        contact_factor=CONTACT_FACTOR,
         damping_ratios=[s.damping_ratio for s in lay.supports] if two else [],
         time_tol=time_tol,
         records_per_period=records_per_period,

@@ -31,7 +31,7 @@ def test_event_indicators_pair_each_indicator_with_its_rate():
 
 @pytest.mark.parametrize(
     "system, heading",
-    [("two_body", 135.0), ("one_body", 180.0)],
+    [("two_body", 135.0), ("one_body", 180.0), ("one_body", 150.0)],
 )
 def test_four_legs_coupled_equal_monolithic(fmu_dir, system, heading):
     """Four LMUs (and six DSUs), T = 10 s, H = 1.5 m, 40 periods of transient and 10
@@ -39,7 +39,9 @@ def test_four_legs_coupled_equal_monolithic(fmu_dir, system, heading):
     per-leg peak LMU forces and per-DSU peak forces within 0.5 % and impact instants within
     1e-3 T (the acceptance of the coupled-equals-monolithic issue, per leg). In head seas
     the port and starboard legs close at the same instants: two event indicators crossing
-    in one step."""
+    in one step. At 150 deg the one-body system has a second periodic orbit of the same
+    label that a co-simulation at the plain tolerance in contact settled on (per-leg peaks
+    40 % off): the contact factor keeps it on the exact solution's."""
     sc = Scenario(
         system=system,
         dofs="heave_roll_pitch",
