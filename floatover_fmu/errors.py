@@ -23,6 +23,24 @@ class ProblemsError(FloatoverError, ValueError):
             super().__init__(head + "".join(f"\n  {p}" for p in self.problems))
 
 
+class ParameterError(FloatoverError, ValueError):
+    """A parameter (a scenario column, a model's or an FMU's parameter) is out of its range;
+    ``column`` names the scenario column it belongs to, or None. Callers read the column
+    from this field, never from the message."""
+
+    def __init__(self, message, column=None, *, detail=None):
+        super().__init__(message)
+        self.column = column
+        #: the message without the leading ``column=``, for callers that name the column
+        #: themselves (a CSV row's column, an FMU's parameter)
+        self.detail = message if detail is None else detail
+
+    @classmethod
+    def of(cls, column, detail):
+        """``column=detail``: a value of ``column`` and what is wrong with it."""
+        return cls(f"{column}={detail}", column, detail=detail)
+
+
 class DatabaseError(FloatoverError, ValueError):
     """A hydrodynamic database is missing, malformed or inconsistent."""
 

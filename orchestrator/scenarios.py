@@ -10,99 +10,20 @@ from __future__ import annotations
 import csv
 import math
 import re
-from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
 from floatover_fmu.errors import ProblemsError
-from floatover_fmu.models.scenario import SYSTEMS
+from floatover_fmu.models.parameters import BY_NAME, SYSTEMS, parse
 
 
 class ScenarioError(ProblemsError):
     """A scenario file has problems; ``problems`` lists every one of them."""
 
 
-@dataclass(frozen=True)
-class Column:
-    """One scenario column: kind (``str``, ``float``, ``int``), bounds, strictness, unit."""
-
-    kind: str = "float"
-    minimum: float | None = None
-    strict: bool = False
-    required_for: tuple = ()
-    unit: str = ""
-    maximum: float | None = None  # a bound past which a value is a mistake, not a case
-
-
-NUM = Column
-COLUMNS = {
-    "scenario_id": Column("str", required_for=SYSTEMS),
-    "system": Column("str", required_for=SYSTEMS),
-    "hydro": Column("str"),
-    "wave_height": NUM(minimum=0.0, unit="m", maximum=50.0),
-    "wave_period": NUM(minimum=0.0, strict=True, unit="s"),
-    "wave_phase": NUM(unit="rad"),
-    "force_amplitude": NUM(minimum=0.0, required_for=("andreaus",), unit="N", maximum=1e12),
-    "added_mass_inf": NUM(minimum=0.0, unit="kg", maximum=1e12),
-    "m_barge": NUM(minimum=0.0, strict=True, unit="kg", maximum=1e12),
-    "m_deck": NUM(minimum=0.0, strict=True, unit="kg", maximum=1e12),
-    "k_hydrostatic": NUM(minimum=0.0, unit="N/m", maximum=1e15),
-    "k_lmu": NUM(minimum=0.0, unit="N/m", maximum=1e15),
-    "b_lmu": NUM(minimum=0.0, unit="N s/m", maximum=1e15),
-    "gap": NUM(minimum=0.0, unit="m", maximum=100.0),
-    "k_dsu": NUM(minimum=0.0, strict=True, unit="N/m", maximum=1e15),
-    "dsu_damping_ratio": NUM(minimum=0.0, unit="-", maximum=10.0),
-    "k_mooring": NUM(minimum=0.0, unit="N/m", maximum=1e15),
-    "c_mooring": NUM(minimum=0.0, unit="N s/m", maximum=1e15),
-    "z0": NUM(unit="m", minimum=-100.0, maximum=100.0),
-    "v0": NUM(unit="m/s", minimum=-100.0, maximum=100.0),
-    "n_periods": Column("int", minimum=1, unit="-"),
-    "transient_periods": Column("int", minimum=0, unit="-"),
-    "ssm_order": Column("int", minimum=1, unit="-", maximum=40),
-    "ssd": Column("str"),
-    "cutoff": NUM(minimum=0.0, strict=True, unit="rad/s"),
-    "mass": NUM(minimum=0.0, strict=True, unit="kg", maximum=1e12),
-    "k1": NUM(minimum=0.0, unit="N/m"),
-    "k2": NUM(minimum=0.0, unit="N/m"),
-    "b1": NUM(minimum=0.0, unit="N s/m"),
-    "b2": NUM(minimum=0.0, unit="N s/m"),
-    "delta": NUM(unit="m"),
-    "omega": NUM(minimum=0.0, strict=True, required_for=("andreaus",), unit="rad/s"),
-    # irregular seas (floatover_fmu.models.sea, docs/irregular_seas.md)
-    "sea": Column("str"),
-    "hs": NUM(minimum=0.0, unit="m", maximum=30.0),
-    "tp": NUM(minimum=0.0, strict=True, unit="s", maximum=100.0),
-    "gamma": NUM(minimum=1.0, unit="-", maximum=20.0),
-    "seed": Column("int", minimum=0, unit="-"),
-    "n_components": Column("int", minimum=1, unit="-", maximum=100000),
-    "omega_min": NUM(minimum=0.0, strict=True, unit="rad/s"),
-    "omega_max": NUM(minimum=0.0, strict=True, unit="rad/s"),
-    "wave_file": Column("str"),
-    "hs_swell": NUM(minimum=0.0, unit="m", maximum=30.0),
-    "tp_swell": NUM(minimum=0.0, strict=True, unit="s", maximum=100.0),
-    "gamma_swell": NUM(minimum=1.0, unit="-", maximum=20.0),
-    "wave_heading": NUM(minimum=-360.0, maximum=360.0, unit="deg"),
-    "duration": NUM(minimum=0.0, strict=True, unit="s"),
-    "transient": NUM(minimum=0.0, unit="s"),
-    # heave, roll and pitch; LMUs and DSUs at their positions (docs/heave_roll_pitch.md)
-    "dofs": Column("str"),
-    "legs_file": Column("str"),
-    "dsu_file": Column("str"),
-    "roll_damping_ratio": NUM(minimum=0.0, unit="-", maximum=1.0),
-    "deck_length": NUM(minimum=0.0, strict=True, unit="m", maximum=1000.0),
-    "deck_width": NUM(minimum=0.0, strict=True, unit="m", maximum=1000.0),
-    **{
-        f"{axis}_cog_{body}": NUM(unit="m", minimum=-500.0, maximum=500.0)
-        for body in ("barge", "deck")
-        for axis in ("x", "y", "z")
-    },
-    **{
-        f"r_{dof}_{body}": NUM(minimum=0.0, unit="m", maximum=500.0)
-        for body in ("barge", "deck")
-        for dof in ("roll", "pitch")
-    },
-}
+#: the scenario columns: the parameter table (floatover_fmu.models.parameters), by name
+COLUMNS = BY_NAME
 #: the columns of a positioned scenario (several LMUs and DSUs)
 LAYOUT_COLUMNS = ("dofs", "legs_file", "dsu_file")
 FLOATING = ("one_body", "two_body")
@@ -126,31 +47,6 @@ def id_problem(sid: str) -> str | None:
 
 def _empty(value) -> bool:
     return value is None or (isinstance(value, float) and math.isnan(value)) or value == ""
-
-
-def _check_value(name, spec, raw):
-    """(value, problem) for one cell."""
-    if spec.kind == "str":
-        return str(raw).strip(), None
-    try:
-        value = float(raw)
-    except (TypeError, ValueError):
-        return None, f"{raw!r} is not a number"
-    if not math.isfinite(value):
-        return None, f"{raw!r} must be finite"
-    if spec.kind == "int":
-        if value != int(value):
-            return None, f"{raw!r} must be a whole number"
-        value = int(value)
-    unit = f" {spec.unit}" if spec.unit and spec.unit != "-" else ""
-    if spec.minimum is not None:
-        if spec.strict and not value > spec.minimum:
-            return None, f"{raw!r} must be > {spec.minimum:g}{unit}"
-        if not spec.strict and value < spec.minimum:
-            return None, f"{raw!r} must be >= {spec.minimum:g}{unit}"
-    if spec.maximum is not None and value > spec.maximum:
-        return None, f"{raw!r} must be <= {spec.maximum:g}{unit}"
-    return value, None
 
 
 def validate(frame: pd.DataFrame, path="<scenarios>"):
@@ -188,7 +84,7 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
             if name not in COLUMNS or _empty(raw):
                 row[name] = None
                 continue
-            value, issue = _check_value(name, COLUMNS[name], raw)
+            value, issue = parse(COLUMNS[name], raw)
             if issue:
                 problem(i, f"{where}, column {name!r}: {issue}")
                 value = raw  # kept as given, for the record of an invalid row
@@ -198,9 +94,7 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
             if issue:
                 problem(i, f"{where}, column 'scenario_id': {issue}")
         system = row.get("system")
-        if system is not None and system not in SYSTEMS:
-            problem(i, f"{where}, column 'system': {system!r} is not one of {', '.join(SYSTEMS)}")
-        elif system is not None:
+        if system in SYSTEMS:  # an unknown system is the cell's problem, found above
             for name, spec in COLUMNS.items():
                 if system in spec.required_for and _empty(record.get(name)):
                     missing = "" if name in frame.columns else " (column missing)"
@@ -228,8 +122,7 @@ def _sea_problems(row, system, path):
     from floatover_fmu.models.sea import FILE_SEAS, SEAS
 
     sea = row.get("sea") or "regular"
-    if sea not in SEAS:
-        yield f"column 'sea': {sea!r} is not one of {', '.join(SEAS)}"
+    if sea not in SEAS:  # the cell's problem, found with the other cells'
         return
     if sea == "regular":
         if system in FLOATING:
@@ -282,8 +175,8 @@ def _layout_problems(row, system, path):
     from floatover_fmu.models.rigid import DOF_SETS
 
     dofs = row.get("dofs") or "heave"
-    if dofs not in DOF_SETS:
-        yield f"column 'dofs': {dofs!r} is not one of {', '.join(DOF_SETS)}"
+    if dofs not in DOF_SETS:  # the cell's problem, found with the other cells'
+        return
     positioned = dofs != "heave" or any(row.get(c) is not None for c in LAYOUT_COLUMNS[1:])
     if positioned and system not in FLOATING:
         yield f"columns {', '.join(LAYOUT_COLUMNS)}: for one_body and two_body, not {system}"
@@ -306,16 +199,16 @@ def _check_layout(row):
     wave's range): the problem, or None."""
     import warnings
 
-    from floatover_fmu.errors import FloatoverError
-    from floatover_fmu.models.layout import LayoutError, check
+    from floatover_fmu.errors import FloatoverError, ParameterError
+    from floatover_fmu.models.layout import check
     from floatover_fmu.models.scenario import Scenario
 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             check(Scenario.from_row(row))
-    except LayoutError as exc:
-        return f"column {exc.column or 'legs_file'!r}: {exc}"
+    except ParameterError as exc:
+        return f"column {exc.column or 'legs_file'!r}: {exc.detail}"
     except FloatoverError as exc:
         return f"column 'sea': {exc}"
     return None
@@ -325,7 +218,7 @@ def _check_waves(rows, wheres, flagged, problem):
     """A regular wave's frequency must lie in its hydro database's range (the excitation is
     never extrapolated). Reads each database and fit a row uses, as its run will."""
     from floatover_fmu.errors import FloatoverError
-    from floatover_fmu.models.assembly import radiation
+    from floatover_fmu.models.assembly import heading_problem, radiation
     from floatover_fmu.models.defaults import HYDRO
 
     for i, row in enumerate(rows):
@@ -356,6 +249,11 @@ def _check_waves(rows, wheres, flagged, problem):
             if issue:
                 problem(i, f"{wheres[i]}, {issue}")
             continue
+        heading = row.get("wave_heading")
+        problem_text = heading_problem(db, 180.0 if heading is None else heading)
+        if problem_text:
+            problem(i, f"{wheres[i]}, column 'wave_heading': {problem_text}")
+            continue
         period = row["wave_period"]
         lo, hi = float(db.omega[0]), float(db.omega[-1])
         if not lo * (1 - 1e-12) <= 2 * math.pi / period <= hi * (1 + 1e-12):
@@ -381,18 +279,8 @@ def _sea_realisation_problem(db, row):
             warnings.simplefilter("ignore")
             sea_state(db, Scenario.from_row(row))
     except FloatoverError as exc:
-        text = str(exc)
-        column = next(
-            (
-                c
-                for c in ("wave_heading", "wave_file", "n_components", "omega_min")
-                if text.startswith(c)
-            ),
-            "sea",
-        )
-        if text.startswith(column):
-            return f"column {column!r}: {text[len(column) :].lstrip('=: ')}"
-        return f"column 'sea': {text}"
+        column = getattr(exc, "column", None) or "sea"
+        return f"column {column!r}: {getattr(exc, 'detail', exc)}"
     return None
 
 

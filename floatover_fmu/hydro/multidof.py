@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from floatover_fmu.errors import DatabaseError
+from floatover_fmu.errors import DatabaseError, ParameterError
 from floatover_fmu.hydro.database import DATA_DIR, open_capytaine
 
 #: the DOFs of a heave-roll-pitch model, in capytaine's names and in this order
@@ -87,9 +87,10 @@ class MultiDofDatabase:
         diff = np.abs((self.headings - float(heading) + 180.0) % 360.0 - 180.0)
         i = int(np.argmin(diff)) if diff.size else -1
         if i < 0 or diff[i] > 1e-6:
-            raise DatabaseError(
-                f"wave_heading={float(heading):g} deg: {Path(self.source).name} holds the "
-                f"excitation at {', '.join(f'{h:g}' for h in self.headings)} deg only"
+            raise ParameterError.of(
+                "wave_heading",
+                f"{float(heading):g} deg: {Path(self.source).name} holds the excitation at "
+                f"{', '.join(f'{h:g}' for h in self.headings)} deg only",
             )
         return i
 

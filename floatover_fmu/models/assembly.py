@@ -66,8 +66,21 @@ def heading_problem(db, heading) -> str | None:
     )
 
 
+def check_heading(db, heading):
+    """SeaError for the column ``wave_heading`` when the database lacks ``heading`` [deg]."""
+    from floatover_fmu.models.sea import SeaError
+
+    problem = heading_problem(db, heading)
+    if problem:
+        raise SeaError.of("wave_heading", problem)
+
+
 def scenario_wave(db, sc, omega):
-    """The regular wave (or the components) of a scenario at ``omega`` [rad/s]."""
+    """The regular wave (or the components) of a scenario at ``omega`` [rad/s]; a wave
+    read from the database takes the excitation of the scenario's heading, SeaError (for
+    the column ``wave_heading``) naming the headings it holds when it lacks it."""
+    if sc.force_amplitude is None and (sc.wave_height or sc.components):
+        check_heading(db, sc.wave_heading)
     return wave(
         db,
         omega=omega,
@@ -81,10 +94,8 @@ def scenario_wave(db, sc, omega):
 def sea_state(db, sc):
     """``(excitation, realisation)`` of a scenario's irregular sea on the database's body
     (:mod:`floatover_fmu.models.sea`)."""
-    from floatover_fmu.models.sea import SeaError, realisation
+    from floatover_fmu.models.sea import realisation
 
-    problem = heading_problem(db, sc.wave_heading)
-    if problem:
-        raise SeaError(f"wave_heading={problem}")
+    check_heading(db, sc.wave_heading)
     real = realisation(sc, (float(db.omega[0]), float(db.omega[-1])))
     return WaveExcitation.from_database(db, real.omega, real.amplitude, real.phase), real

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from floatover_fmu.errors import FloatoverError
+from floatover_fmu.errors import FloatoverError, ParameterError
 from floatover_fmu.models import rigid
 from floatover_fmu.models.defaults import DSUS, HYDRO, HYDRO_3DOF, LEGS, TABLE1
 from floatover_fmu.models.excitation import WaveExcitation
@@ -46,13 +46,9 @@ _BOUNDS = {
 }
 
 
-class LayoutError(FloatoverError, ValueError):
+class LayoutError(ParameterError):
     """A legs or DSU file, or the layout they make, is wrong (the message names the file,
     row, column and value); ``column`` is the scenario column it belongs to."""
-
-    def __init__(self, message, column=None):
-        super().__init__(message)
-        self.column = column
 
 
 def hydro_name(sc) -> str:
@@ -262,19 +258,13 @@ def excitation(sc, db, dofs, omega):
     heave (``|X3| H/2 sin(omega t + wave_phase)``), and roll and pitch their phases relative
     to heave; an irregular sea is realised as in the heave path, each component with its
     excitation at the scenario's heading."""
-    from floatover_fmu.models.assembly import heading_problem, scenario_wave, sea_state
+    from floatover_fmu.models.assembly import scenario_wave, sea_state
 
-    if dofs == ("Heave",):
-        problem = heading_problem(db, sc.wave_heading)
-        if problem:
-            raise LayoutError(problem, "wave_heading")
+    if dofs == ("Heave",):  # both check the heading (the column wave_heading)
         if sc.irregular:
             return sea_state(db, sc)
         return scenario_wave(db, sc, omega), None
-    try:
-        db.heading_index(sc.wave_heading)
-    except FloatoverError as exc:
-        raise LayoutError(str(exc).split(": ", 1)[1], "wave_heading") from None
+    db.heading_index(sc.wave_heading)  # ParameterError for the column wave_heading
     if sc.irregular:
         from floatover_fmu.models.sea import realisation
 
@@ -329,9 +319,9 @@ def check(sc):
         raise LayoutError("required for a regular wave", "wave_period")
     try:
         excitation(sc, db, dofs, 2 * np.pi / sc.wave_period)
-    except LayoutError:
+    except ParameterError:
         raise
-    except FloatoverError as exc:
+    except FloatoverError as exc:  # the excitation outside the database's frequencies
         raise LayoutError(str(exc), "wave_period") from None
 
 

@@ -25,17 +25,11 @@ from floatover_fmu.models.defaults import (
     ROLL_DAMPING_RATIO,
     TABLE1,
 )
+from floatover_fmu.models.sea import SEAS
 
 SYSTEMS = ("one_body", "two_body", "andreaus", "free_decay")
-DOFS = ("heave", "heave_roll_pitch")
-_SEAS = (
-    "regular",
-    "jonswap",
-    "pierson_moskowitz",
-    "spectrum_file",
-    "components_file",
-    "elevation_file",
-)
+#: scenario ``dofs`` values and the DOFs they keep
+DOF_SETS = {"heave": ("Heave",), "heave_roll_pitch": ("Heave", "Roll", "Pitch")}
 
 
 @dataclass(frozen=True)
@@ -62,17 +56,6 @@ class Parameter:
     systems: str = ""
     default_text: str | None = None
 
-    @property
-    def expected(self) -> str:
-        """What a value must be, in words (for messages)."""
-        unit = f" {self.unit}" if self.unit != "-" else ""
-        parts = []
-        if self.minimum is not None:
-            parts.append(f"{'>' if self.strict else '>='} {self.minimum:g}{unit}")
-        if self.maximum is not None:
-            parts.append(f"<= {self.maximum:g}{unit}")
-        return " and ".join(parts)
-
 
 def _p(name, kind, unit, default, description, group, **kw):
     return Parameter(name, kind, unit, default, description, group, **kw)
@@ -84,160 +67,623 @@ _BARGE = "barge systems"
 
 PARAMETERS: tuple[Parameter, ...] = (
     # -- the run and the regular wave ----------------------------------------------------
-    _p("scenario_id", _STR, "-", None, "unique name of the run", "main", required_for=SYSTEMS,
-       systems="all", default_text="required"),
-    _p("system", _STR, "-", None,
-       "`one_body` (eqs. 10-11), `two_body` (eqs. 12-16), `andreaus` (eqs. 7-9), "
-       "`free_decay` (section 4.1)", "main", required_for=SYSTEMS, choices=SYSTEMS,
-       systems="all", default_text="required"),
-    _p("hydro", _STR, "-", HYDRO,
-       "shipped database name or path (capytaine `.nc`, WAMIT `.1`)", "main",
-       systems=_BARGE, default_text="`barge`"),
-    _p("wave_height", _FLOAT, "m", 0.0,
-       "H; the force amplitude is abs(F_exc(omega)) H / 2 (give this or `force_amplitude`)",
-       "main", minimum=0.0, maximum=50.0, systems=_FLOATING, default_text="-"),
-    _p("wave_period", _FLOAT, "s", None, "T; omega = 2 pi / T", "main", minimum=0.0,
-       strict=True, systems=_FLOATING, default_text="required"),
-    _p("wave_phase", _FLOAT, "rad", 0.0,
-       "theta of the force f sin(omega t + theta); phases of sections are measured from t = 0",
-       "main", systems="all"),
-    _p("force_amplitude", _FLOAT, "N", None,
-       "f, overrides the wave height (Fig. 13 holds it fixed); required for `andreaus`",
-       "main", minimum=0.0, maximum=1e12, required_for=("andreaus",), systems="all",
-       default_text="from `wave_height`"),
-    _p("added_mass_inf", _FLOAT, "kg", None,
-       "A33(inf); Table 1 prints 1.95e7 (see docs/paper_reproduction.md)", "main",
-       minimum=0.0, maximum=1e12, systems=_BARGE,
-       default_text="database (1.94e8 for the barge)"),
-    _p("m_barge", _FLOAT, "kg", TABLE1["m_barge"], "MB", "main", minimum=0.0, strict=True,
-       maximum=1e12, systems=_BARGE),
-    _p("m_deck", _FLOAT, "kg", TABLE1["m_deck"], "MD (the one-body mass is MB + MD)", "main",
-       minimum=0.0, strict=True, maximum=1e12, systems=_BARGE),
-    _p("mass", _FLOAT, "kg", None,
-       "the oscillator's mass, or a single floating body's mass", "main", minimum=0.0,
-       strict=True, maximum=1e12, systems="`andreaus`, `one_body`, `free_decay`",
-       default_text="1 (Andreaus) / MB + MD"),
-    _p("k_hydrostatic", _FLOAT, "N/m", None, "K33 (Table 1: 9.37e7)", "main", minimum=0.0,
-       maximum=1e15, systems=_BARGE, default_text="database (9.28e7 for the barge)"),
-    _p("k_lmu", _FLOAT, "N/m", TABLE1["k_lmu"], "KLMU; 0 gives the linear barge of Fig. 9",
-       "main", minimum=0.0, maximum=1e15, systems=_FLOATING),
-    _p("b_lmu", _FLOAT, "N s/m", TABLE1["b_lmu"], "BLMU", "main", minimum=0.0, maximum=1e15,
-       systems=_FLOATING),
-    _p("gap", _FLOAT, "m", TABLE1["gap"], "g; contact while heave <= -g", "main", minimum=0.0,
-       maximum=100.0, systems=_FLOATING),
-    _p("k_dsu", _FLOAT, "N/m", TABLE1["k_dsu"], "KDSU", "main", minimum=0.0, strict=True,
-       maximum=1e15, systems="`two_body`"),
-    _p("dsu_damping_ratio", _FLOAT, "-", TABLE1["dsu_damping_ratio"], "mu of eq. (14)", "main",
-       minimum=0.0, maximum=10.0, systems="`two_body`"),
-    _p("z0", _FLOAT, "m", 0.0,
-       "initial displacement (of x for Andreaus, of the barge otherwise)", "main",
-       minimum=-100.0, maximum=100.0, systems="all"),
-    _p("v0", _FLOAT, "m/s", 0.0, "initial velocity (of x for Andreaus, of the barge otherwise)",
-       "main", minimum=-100.0, maximum=100.0, systems="all"),
-    _p("n_periods", _INT, "-", 50, "wave periods recorded (and analysed)", "main", minimum=1,
-       systems="all"),
-    _p("transient_periods", _INT, "-", 0, "wave periods simulated and discarded first", "main",
-       minimum=0, systems="all"),
-    _p("ssm_order", _INT, "-", None, "radiation state-space order", "main", minimum=1,
-       maximum=40, systems=_BARGE, default_text="automatic"),
-    _p("cutoff", _FLOAT, "rad/s", None, "cut-off of eq. (5)", "main", minimum=0.0, strict=True,
-       systems=_BARGE, default_text="database's"),
-    _p("k1", _FLOAT, "N/m", ANDREAUS["k1"], "spring always active", "main", minimum=0.0,
-       systems="`andreaus`"),
-    _p("k2", _FLOAT, "N/m", ANDREAUS["k2"], "contact spring", "main", minimum=0.0,
-       systems="`andreaus`"),
-    _p("b1", _FLOAT, "N s/m", ANDREAUS["b1"], "damper of k1", "main", minimum=0.0,
-       systems="`andreaus`"),
-    _p("b2", _FLOAT, "N s/m", ANDREAUS["b2"], "damper of k2", "main", minimum=0.0,
-       systems="`andreaus`"),
-    _p("delta", _FLOAT, "m", ANDREAUS["delta"], "obstacle position; contact while x >= delta",
-       "main", systems="`andreaus`"),
-    _p("omega", _FLOAT, "rad/s", None, "forcing frequency", "main", minimum=0.0, strict=True,
-       required_for=("andreaus",), systems="`andreaus`", default_text="required"),
+    _p(
+        "scenario_id",
+        _STR,
+        "-",
+        None,
+        "unique name of the run",
+        "main",
+        required_for=SYSTEMS,
+        systems="all",
+        default_text="required",
+    ),
+    _p(
+        "system",
+        _STR,
+        "-",
+        None,
+        "`one_body` (eqs. 10-11), `two_body` (eqs. 12-16), `andreaus` (eqs. 7-9), "
+        "`free_decay` (section 4.1)",
+        "main",
+        required_for=SYSTEMS,
+        choices=SYSTEMS,
+        systems="all",
+        default_text="required",
+    ),
+    _p(
+        "hydro",
+        _STR,
+        "-",
+        HYDRO,
+        "shipped database name or path (capytaine `.nc`, WAMIT `.1`)",
+        "main",
+        systems=_BARGE,
+        default_text="`barge`",
+    ),
+    _p(
+        "wave_height",
+        _FLOAT,
+        "m",
+        0.0,
+        "H; the force amplitude is abs(F_exc(omega)) H / 2 (give this or `force_amplitude`)",
+        "main",
+        minimum=0.0,
+        maximum=50.0,
+        systems=_FLOATING,
+        default_text="-",
+    ),
+    _p(
+        "wave_period",
+        _FLOAT,
+        "s",
+        None,
+        "T; omega = 2 pi / T",
+        "main",
+        minimum=0.0,
+        strict=True,
+        systems=_FLOATING,
+        default_text="required",
+    ),
+    _p(
+        "wave_phase",
+        _FLOAT,
+        "rad",
+        0.0,
+        "theta of the force f sin(omega t + theta); phases of sections are measured from t = 0",
+        "main",
+        systems="all",
+    ),
+    _p(
+        "force_amplitude",
+        _FLOAT,
+        "N",
+        None,
+        "f, overrides the wave height (Fig. 13 holds it fixed); required for `andreaus`",
+        "main",
+        minimum=0.0,
+        maximum=1e12,
+        required_for=("andreaus",),
+        systems="all",
+        default_text="from `wave_height`",
+    ),
+    _p(
+        "added_mass_inf",
+        _FLOAT,
+        "kg",
+        None,
+        "A33(inf); Table 1 prints 1.95e7 (see docs/paper_reproduction.md)",
+        "main",
+        minimum=0.0,
+        maximum=1e12,
+        systems=_BARGE,
+        default_text="database (1.94e8 for the barge)",
+    ),
+    _p(
+        "m_barge",
+        _FLOAT,
+        "kg",
+        TABLE1["m_barge"],
+        "MB",
+        "main",
+        minimum=0.0,
+        strict=True,
+        maximum=1e12,
+        systems=_BARGE,
+    ),
+    _p(
+        "m_deck",
+        _FLOAT,
+        "kg",
+        TABLE1["m_deck"],
+        "MD (the one-body mass is MB + MD)",
+        "main",
+        minimum=0.0,
+        strict=True,
+        maximum=1e12,
+        systems=_BARGE,
+    ),
+    _p(
+        "mass",
+        _FLOAT,
+        "kg",
+        None,
+        "the oscillator's mass, or a single floating body's mass",
+        "main",
+        minimum=0.0,
+        strict=True,
+        maximum=1e12,
+        systems="`andreaus`, `one_body`, `free_decay`",
+        default_text="1 (Andreaus) / MB + MD",
+    ),
+    _p(
+        "k_hydrostatic",
+        _FLOAT,
+        "N/m",
+        None,
+        "K33 (Table 1: 9.37e7)",
+        "main",
+        minimum=0.0,
+        maximum=1e15,
+        systems=_BARGE,
+        default_text="database (9.28e7 for the barge)",
+    ),
+    _p(
+        "k_lmu",
+        _FLOAT,
+        "N/m",
+        TABLE1["k_lmu"],
+        "KLMU; 0 gives the linear barge of Fig. 9",
+        "main",
+        minimum=0.0,
+        maximum=1e15,
+        systems=_FLOATING,
+    ),
+    _p(
+        "b_lmu",
+        _FLOAT,
+        "N s/m",
+        TABLE1["b_lmu"],
+        "BLMU",
+        "main",
+        minimum=0.0,
+        maximum=1e15,
+        systems=_FLOATING,
+    ),
+    _p(
+        "gap",
+        _FLOAT,
+        "m",
+        TABLE1["gap"],
+        "g; contact while heave <= -g",
+        "main",
+        minimum=0.0,
+        maximum=100.0,
+        systems=_FLOATING,
+    ),
+    _p(
+        "k_dsu",
+        _FLOAT,
+        "N/m",
+        TABLE1["k_dsu"],
+        "KDSU",
+        "main",
+        minimum=0.0,
+        strict=True,
+        maximum=1e15,
+        systems="`two_body`",
+    ),
+    _p(
+        "dsu_damping_ratio",
+        _FLOAT,
+        "-",
+        TABLE1["dsu_damping_ratio"],
+        "mu of eq. (14)",
+        "main",
+        minimum=0.0,
+        maximum=10.0,
+        systems="`two_body`",
+    ),
+    _p(
+        "z0",
+        _FLOAT,
+        "m",
+        0.0,
+        "initial displacement (of x for Andreaus, of the barge otherwise)",
+        "main",
+        minimum=-100.0,
+        maximum=100.0,
+        systems="all",
+    ),
+    _p(
+        "v0",
+        _FLOAT,
+        "m/s",
+        0.0,
+        "initial velocity (of x for Andreaus, of the barge otherwise)",
+        "main",
+        minimum=-100.0,
+        maximum=100.0,
+        systems="all",
+    ),
+    _p(
+        "n_periods",
+        _INT,
+        "-",
+        50,
+        "wave periods recorded (and analysed)",
+        "main",
+        minimum=1,
+        systems="all",
+    ),
+    _p(
+        "transient_periods",
+        _INT,
+        "-",
+        0,
+        "wave periods simulated and discarded first",
+        "main",
+        minimum=0,
+        systems="all",
+    ),
+    _p(
+        "ssm_order",
+        _INT,
+        "-",
+        None,
+        "radiation state-space order",
+        "main",
+        minimum=1,
+        maximum=40,
+        systems=_BARGE,
+        default_text="automatic",
+    ),
+    _p(
+        "cutoff",
+        _FLOAT,
+        "rad/s",
+        None,
+        "cut-off of eq. (5)",
+        "main",
+        minimum=0.0,
+        strict=True,
+        systems=_BARGE,
+        default_text="database's",
+    ),
+    _p(
+        "k1",
+        _FLOAT,
+        "N/m",
+        ANDREAUS["k1"],
+        "spring always active",
+        "main",
+        minimum=0.0,
+        systems="`andreaus`",
+    ),
+    _p(
+        "k2",
+        _FLOAT,
+        "N/m",
+        ANDREAUS["k2"],
+        "contact spring",
+        "main",
+        minimum=0.0,
+        systems="`andreaus`",
+    ),
+    _p(
+        "b1",
+        _FLOAT,
+        "N s/m",
+        ANDREAUS["b1"],
+        "damper of k1",
+        "main",
+        minimum=0.0,
+        systems="`andreaus`",
+    ),
+    _p(
+        "b2",
+        _FLOAT,
+        "N s/m",
+        ANDREAUS["b2"],
+        "damper of k2",
+        "main",
+        minimum=0.0,
+        systems="`andreaus`",
+    ),
+    _p(
+        "delta",
+        _FLOAT,
+        "m",
+        ANDREAUS["delta"],
+        "obstacle position; contact while x >= delta",
+        "main",
+        systems="`andreaus`",
+    ),
+    _p(
+        "omega",
+        _FLOAT,
+        "rad/s",
+        None,
+        "forcing frequency",
+        "main",
+        minimum=0.0,
+        strict=True,
+        required_for=("andreaus",),
+        systems="`andreaus`",
+        default_text="required",
+    ),
     # -- irregular seas (floatover_fmu.models.sea, docs/irregular_seas.md) ---------------
-    _p("sea", _STR, "-", "regular",
-       "`regular` (the columns above), `jonswap`, `pierson_moskowitz`, `spectrum_file`, "
-       "`components_file` or `elevation_file`", "sea", choices=_SEAS, default_text="`regular`"),
-    _p("hs", _FLOAT, "m", None, "significant wave height Hs (m0 = Hs² / 16)", "sea",
-       minimum=0.0, maximum=30.0, default_text="required for spectra"),
-    _p("tp", _FLOAT, "s", None, "peak period Tp; the grid step is Tp / 64 (or finer)", "sea",
-       minimum=0.0, strict=True, maximum=100.0, default_text="required for spectra"),
-    _p("gamma", _FLOAT, "-", 3.3, "JONSWAP peak enhancement (>= 1; sigma 0.07 / 0.09)", "sea",
-       minimum=1.0, maximum=20.0),
-    _p("seed", _INT, "-", 0, "seed of the realisation (frequencies in their bins, then phases)",
-       "sea", minimum=0),
-    _p("n_components", _INT, "-", 200, "number of wave components (equal bins)", "sea",
-       minimum=1, maximum=100000),
-    _p("omega_min", _FLOAT, "rad/s", None,
-       "lower end of the realised band; must lie inside the database's range", "sea",
-       minimum=0.0, strict=True, default_text="the 99.9 % band, clipped to the database"),
-    _p("omega_max", _FLOAT, "rad/s", None,
-       "upper end of the realised band; must lie inside the database's range", "sea",
-       minimum=0.0, strict=True, default_text="the 99.9 % band, clipped to the database"),
-    _p("wave_file", _STR, "-", None,
-       "CSV relative to the scenario file: `omega,S` (spectrum_file), "
-       "`omega,amplitude,phase` (components_file) or `t,eta` (elevation_file)", "sea",
-       default_text="required for file seas"),
-    _p("hs_swell", _FLOAT, "m", None, "Hs of a JONSWAP swell added to a spectral sea", "sea",
-       minimum=0.0, maximum=30.0, default_text="no swell"),
-    _p("tp_swell", _FLOAT, "s", None, "Tp of the swell", "sea", minimum=0.0, strict=True,
-       maximum=100.0, default_text="no swell"),
-    _p("gamma_swell", _FLOAT, "-", 3.3, "the swell's peak enhancement", "sea", minimum=1.0,
-       maximum=20.0),
-    _p("wave_heading", _FLOAT, "deg", 180.0,
-       "capytaine's wave direction; the heave database `barge` holds 180 only, `barge_3dof` "
-       "(with `dofs=heave_roll_pitch`) 90 to 180 every 15", "sea", minimum=-360.0,
-       maximum=360.0),
-    _p("duration", _FLOAT, "s", None, "recorded and analysed time (at least 10 tp)", "sea",
-       minimum=0.0, strict=True, default_text="3600"),
-    _p("transient", _FLOAT, "s", None, "simulated first and discarded", "sea", minimum=0.0,
-       default_text="0"),
+    _p(
+        "sea",
+        _STR,
+        "-",
+        "regular",
+        "`regular` (the columns above), `jonswap`, `pierson_moskowitz`, `spectrum_file`, "
+        "`components_file` or `elevation_file`",
+        "sea",
+        choices=SEAS,
+        default_text="`regular`",
+    ),
+    _p(
+        "hs",
+        _FLOAT,
+        "m",
+        None,
+        "significant wave height Hs (m0 = Hs² / 16)",
+        "sea",
+        minimum=0.0,
+        maximum=30.0,
+        default_text="required for spectra",
+    ),
+    _p(
+        "tp",
+        _FLOAT,
+        "s",
+        None,
+        "peak period Tp; the grid step is Tp / 64 (or finer)",
+        "sea",
+        minimum=0.0,
+        strict=True,
+        maximum=100.0,
+        default_text="required for spectra",
+    ),
+    _p(
+        "gamma",
+        _FLOAT,
+        "-",
+        3.3,
+        "JONSWAP peak enhancement (>= 1; sigma 0.07 / 0.09)",
+        "sea",
+        minimum=1.0,
+        maximum=20.0,
+    ),
+    _p(
+        "seed",
+        _INT,
+        "-",
+        0,
+        "seed of the realisation (frequencies in their bins, then phases)",
+        "sea",
+        minimum=0,
+    ),
+    _p(
+        "n_components",
+        _INT,
+        "-",
+        200,
+        "number of wave components (equal bins)",
+        "sea",
+        minimum=1,
+        maximum=100000,
+    ),
+    _p(
+        "omega_min",
+        _FLOAT,
+        "rad/s",
+        None,
+        "lower end of the realised band; must lie inside the database's range",
+        "sea",
+        minimum=0.0,
+        strict=True,
+        default_text="the 99.9 % band, clipped to the database",
+    ),
+    _p(
+        "omega_max",
+        _FLOAT,
+        "rad/s",
+        None,
+        "upper end of the realised band; must lie inside the database's range",
+        "sea",
+        minimum=0.0,
+        strict=True,
+        default_text="the 99.9 % band, clipped to the database",
+    ),
+    _p(
+        "wave_file",
+        _STR,
+        "-",
+        None,
+        "CSV relative to the scenario file: `omega,S` (spectrum_file), "
+        "`omega,amplitude,phase` (components_file) or `t,eta` (elevation_file)",
+        "sea",
+        default_text="required for file seas",
+    ),
+    _p(
+        "hs_swell",
+        _FLOAT,
+        "m",
+        None,
+        "Hs of a JONSWAP swell added to a spectral sea",
+        "sea",
+        minimum=0.0,
+        maximum=30.0,
+        default_text="no swell",
+    ),
+    _p(
+        "tp_swell",
+        _FLOAT,
+        "s",
+        None,
+        "Tp of the swell",
+        "sea",
+        minimum=0.0,
+        strict=True,
+        maximum=100.0,
+        default_text="no swell",
+    ),
+    _p(
+        "gamma_swell",
+        _FLOAT,
+        "-",
+        3.3,
+        "the swell's peak enhancement",
+        "sea",
+        minimum=1.0,
+        maximum=20.0,
+    ),
+    _p(
+        "wave_heading",
+        _FLOAT,
+        "deg",
+        180.0,
+        "capytaine's wave direction; the heave database `barge` holds 180 only, `barge_3dof` "
+        "(with `dofs=heave_roll_pitch`) 90 to 180 every 15",
+        "sea",
+        minimum=-360.0,
+        maximum=360.0,
+    ),
+    _p(
+        "duration",
+        _FLOAT,
+        "s",
+        None,
+        "recorded and analysed time (at least 10 tp)",
+        "sea",
+        minimum=0.0,
+        strict=True,
+        default_text="3600",
+    ),
+    _p(
+        "transient",
+        _FLOAT,
+        "s",
+        None,
+        "simulated first and discarded",
+        "sea",
+        minimum=0.0,
+        default_text="0",
+    ),
     # -- heave, roll and pitch; LMUs and DSUs at their positions -------------------------
-    _p("dofs", _STR, "-", "heave",
-       "`heave` (the paper's model; roll and pitch locked) or `heave_roll_pitch` (hydro "
-       "`barge_3dof` for the shipped barge)", "layout", choices=DOFS, default_text="`heave`"),
-    _p("legs_file", _STR, "-", None,
-       "CSV `name,x,y,gap,k_lmu,b_lmu` [-, m, m, m, N/m, N s/m]", "layout",
-       default_text="4 legs at x = ±30, y = ±30 m, a quarter of `k_lmu` and `b_lmu` each, "
-       "the row's `gap`"),
-    _p("dsu_file", _STR, "-", None,
-       "CSV `name,x,y,k_dsu,dsu_damping_ratio` [-, m, m, N/m, -] (`two_body`)", "layout",
-       default_text="6 DSUs at x = 0, ±30, y = ±18 m, a sixth of `k_dsu` each, the row's "
-       "`dsu_damping_ratio`"),
-    _p("roll_damping_ratio", _FLOAT, "-", ROLL_DAMPING_RATIO,
-       "linear viscous roll damping of the hull, as a fraction of critical (of the roll mode "
-       "of barge and deck together)", "layout", minimum=0.0, maximum=1.0),
-    _p("deck_length", _FLOAT, "m", DECK_PLAN["deck_length"],
-       "the deck's plan along x, a rectangle centred on the origin (legs and DSUs must lie "
-       "in it)", "layout", minimum=0.0, strict=True, maximum=1000.0),
-    _p("deck_width", _FLOAT, "m", DECK_PLAN["deck_width"], "the deck's plan along y", "layout",
-       minimum=0.0, strict=True, maximum=1000.0),
+    _p(
+        "dofs",
+        _STR,
+        "-",
+        "heave",
+        "`heave` (the paper's model; roll and pitch locked) or `heave_roll_pitch` (hydro "
+        "`barge_3dof` for the shipped barge)",
+        "layout",
+        choices=tuple(DOF_SETS),
+        default_text="`heave`",
+    ),
+    _p(
+        "legs_file",
+        _STR,
+        "-",
+        None,
+        "CSV `name,x,y,gap,k_lmu,b_lmu` [-, m, m, m, N/m, N s/m]",
+        "layout",
+        default_text="4 legs at x = ±30, y = ±30 m, a quarter of `k_lmu` and `b_lmu` each, "
+        "the row's `gap`",
+    ),
+    _p(
+        "dsu_file",
+        _STR,
+        "-",
+        None,
+        "CSV `name,x,y,k_dsu,dsu_damping_ratio` [-, m, m, N/m, -] (`two_body`)",
+        "layout",
+        default_text="6 DSUs at x = 0, ±30, y = ±18 m, a sixth of `k_dsu` each, the row's "
+        "`dsu_damping_ratio`",
+    ),
+    _p(
+        "roll_damping_ratio",
+        _FLOAT,
+        "-",
+        ROLL_DAMPING_RATIO,
+        "linear viscous roll damping of the hull, as a fraction of critical (of the roll mode "
+        "of barge and deck together)",
+        "layout",
+        minimum=0.0,
+        maximum=1.0,
+    ),
+    _p(
+        "deck_length",
+        _FLOAT,
+        "m",
+        DECK_PLAN["deck_length"],
+        "the deck's plan along x, a rectangle centred on the origin (legs and DSUs must lie in it)",
+        "layout",
+        minimum=0.0,
+        strict=True,
+        maximum=1000.0,
+    ),
+    _p(
+        "deck_width",
+        _FLOAT,
+        "m",
+        DECK_PLAN["deck_width"],
+        "the deck's plan along y",
+        "layout",
+        minimum=0.0,
+        strict=True,
+        maximum=1000.0,
+    ),
     *(
-        _p(f"{axis}_cog_{body}", _FLOAT, "m", MASS_3DOF[f"{axis}_cog_{body}"],
-           f"the {text} centre of gravity, {axis} from the origin on the waterline", "layout",
-           minimum=-500.0, maximum=500.0)
+        _p(
+            f"{axis}_cog_{body}",
+            _FLOAT,
+            "m",
+            MASS_3DOF[f"{axis}_cog_{body}"],
+            f"the {text} centre of gravity, {axis} from the origin on the waterline",
+            "layout",
+            minimum=-500.0,
+            maximum=500.0,
+        )
         for body, text in (("barge", "barge's (with ballast)"), ("deck", "deck's"))
         for axis in "xyz"
     ),
     *(
-        _p(f"r_{dof}_{body}", _FLOAT, "m", MASS_3DOF[f"r_{dof}_{body}"],
-           f"the {body}'s {dof} radius of gyration about its centre of gravity", "layout",
-           minimum=0.0, maximum=500.0)
+        _p(
+            f"r_{dof}_{body}",
+            _FLOAT,
+            "m",
+            MASS_3DOF[f"r_{dof}_{body}"],
+            f"the {body}'s {dof} radius of gyration about its centre of gravity",
+            "layout",
+            minimum=0.0,
+            maximum=500.0,
+        )
         for body in ("barge", "deck")
         for dof in ("roll", "pitch")
     ),
     # -- co-simulation and interop ---------------------------------------------------------
-    _p("k_mooring", _FLOAT, "N/m", None,
-       "a linear heave mooring on the barge (the coupled mode adds the Mooring unit)",
-       "cosim", minimum=0.0, maximum=1e15, systems="`two_body`", default_text="none"),
-    _p("c_mooring", _FLOAT, "N s/m", None, "the mooring's damping", "cosim", minimum=0.0,
-       maximum=1e15, systems="`two_body`", default_text="none"),
-    _p("ssd", _STR, "-", None,
-       "a system file of your own, for example with another vendor's deck: the impacting "
-       "unit is the one with a `gap_indicator` output, its carrier the unit that feeds its "
-       "inputs (outputs `z`, `v`); the scenario's parameters go to the units named Barge, "
-       "Deck or LMU, Mooring", "cosim", systems="one/two body, coupled mode",
-       default_text="the shipped system"),
+    _p(
+        "k_mooring",
+        _FLOAT,
+        "N/m",
+        None,
+        "a linear heave mooring on the barge (the coupled mode adds the Mooring unit)",
+        "cosim",
+        minimum=0.0,
+        maximum=1e15,
+        systems="`two_body`",
+        default_text="none",
+    ),
+    _p(
+        "c_mooring",
+        _FLOAT,
+        "N s/m",
+        None,
+        "the mooring's damping",
+        "cosim",
+        minimum=0.0,
+        maximum=1e15,
+        systems="`two_body`",
+        default_text="none",
+    ),
+    _p(
+        "ssd",
+        _STR,
+        "-",
+        None,
+        "a system file of your own, for example with another vendor's deck: the impacting "
+        "unit is the one with a `gap_indicator` output, its carrier the unit that feeds its "
+        "inputs (outputs `z`, `v`); the scenario's parameters go to the units named Barge, "
+        "Deck or LMU, Mooring",
+        "cosim",
+        systems="one/two body, coupled mode",
+        default_text="the shipped system",
+    ),
 )
 
 #: the parameters by name
@@ -253,23 +699,22 @@ def problem(p: Parameter, value) -> str | None:
         if p.choices and value not in p.choices:
             return f"{value!r} is not one of {', '.join(p.choices)}"
         return None
-    if isinstance(value, bool) or not isinstance(value, int | float) and not hasattr(
-        value, "__float__"
-    ):
+    if isinstance(value, bool | str) or not hasattr(value, "__float__"):
         return f"{value!r} is not a number"
     number = float(value)
+    shown = repr(value) if type(value) in (int, float) else repr(number)
     if not math.isfinite(number):
-        return f"{value!r} must be finite"
+        return f"{shown} must be finite"
     if p.kind == _INT and number != int(number):
-        return f"{value!r} must be a whole number"
+        return f"{shown} must be a whole number"
     unit = f" {p.unit}" if p.unit != "-" else ""
     if p.minimum is not None:
         if p.strict and not number > p.minimum:
-            return f"{value!r} must be > {p.minimum:g}{unit}"
+            return f"{shown} must be > {p.minimum:g}{unit}"
         if not p.strict and number < p.minimum:
-            return f"{value!r} must be >= {p.minimum:g}{unit}"
+            return f"{shown} must be >= {p.minimum:g}{unit}"
     if p.maximum is not None and number > p.maximum:
-        return f"{value!r} must be <= {p.maximum:g}{unit}"
+        return f"{shown} must be <= {p.maximum:g}{unit}"
     return None
 
 
@@ -277,7 +722,7 @@ def parse(p: Parameter, raw):
     """``(value, problem)`` of a CSV cell: the text as a number of ``p``'s kind, checked."""
     if p.kind == _STR:
         value = str(raw).strip()
-        return value, None
+        return value, problem(p, value)
     try:
         value = float(raw)
     except (TypeError, ValueError):
@@ -296,25 +741,42 @@ def check(name: str, value) -> None:
         return
     issue = problem(BY_NAME[name], value)
     if issue:
-        raise ParameterError(f"{name}={issue}", column=name)
+        raise ParameterError.of(name, issue)
 
 
 # -- the column tables of scenarios/README.md ----------------------------------------------
 _HEADERS = {
-    "main": ("column", "unit", "systems", "default", "meaning"),
-    "sea": ("column", "unit", "default", "meaning"),
-    "layout": ("column", "unit", "default", "meaning"),
-    "cosim": ("column", "unit", "systems", "default", "meaning"),
+    "main": ("column", "unit", "range", "systems", "default", "meaning"),
+    "sea": ("column", "unit", "range", "default", "meaning"),
+    "layout": ("column", "unit", "range", "default", "meaning"),
+    "cosim": ("column", "unit", "range", "systems", "default", "meaning"),
 }
+
+
+def _number(value) -> str:
+    text = f"{value:g}"
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        text = f"{mantissa}e{int(exponent)}"
+    return text
 
 
 def _default_text(p: Parameter) -> str:
     if p.default_text is not None:
         return p.default_text
-    value = p.default
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
+    return _number(p.default) if isinstance(p.default, float) else str(p.default)
+
+
+def _range_text(p: Parameter) -> str:
+    if p.kind == _STR:
+        return "text"
+    parts = []
+    if p.minimum is not None:
+        parts.append(f"{'>' if p.strict else '>='} {_number(p.minimum)}")
+    if p.maximum is not None:
+        parts.append(f"<= {_number(p.maximum)}")
+    kind = "whole number" if p.kind == _INT else "number"
+    return ", ".join(parts) if parts else kind
 
 
 def markdown_tables() -> dict[str, str]:
@@ -326,6 +788,7 @@ def markdown_tables() -> dict[str, str]:
             cells = {
                 "column": f"`{p.name}`",
                 "unit": p.unit,
+                "range": _range_text(p),
                 "systems": p.systems,
                 "default": _default_text(p),
                 "meaning": p.description,

@@ -39,11 +39,10 @@ import numpy as np
 
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.multicontact import MultiContactSystem
+from floatover_fmu.models.parameters import DOF_SETS  # noqa: F401 - the systems' DOF sets
 from floatover_fmu.models.systems import ParameterError, check_value
 from floatover_fmu.statespace import StateSpace
 
-#: scenario ``dofs`` values and the DOFs they keep
-DOF_SETS = {"heave": ("Heave",), "heave_roll_pitch": ("Heave", "Roll", "Pitch")}
 _POSITION = {"Heave": "z", "Roll": "phi", "Pitch": "theta"}
 _RATE = {"Heave": "v", "Roll": "phi_rate", "Pitch": "theta_rate"}
 

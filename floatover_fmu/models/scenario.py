@@ -1,12 +1,14 @@
 """One run's inputs as a typed, frozen object: a scenario.
 
 A scenario CSV row (``scenarios/README.md``; validated as a whole file by
-``orchestrator.scenarios``) is parsed once into a :class:`Scenario`. Empty cells take the
-defaults of :mod:`floatover_fmu.models.defaults`, or stay ``None`` where the value comes
-from elsewhere: A33(inf) and K33 from the hydro database, the wave force from its
-excitation, the radiation model's order and cut-off from the automatic fit, a mooring
-that is not there. Everything that runs a scenario reads this object: the monolithic run,
-the co-simulation (and through it the FMUs' parameters), the batch and the command line.
+``orchestrator.scenarios``) is parsed once into a :class:`Scenario`. Its fields are the
+parameters of :data:`floatover_fmu.models.parameters.PARAMETERS`, each with its default, or
+``None`` where the value comes from elsewhere: A33(inf) and K33 from the hydro database, the
+wave force from its excitation, the radiation model's order and cut-off from the automatic
+fit, a mooring that is not there. A Scenario checks its own values when built (the same
+one-line messages as the CSV, the field in ``ParameterError.column``). Everything that runs a
+scenario reads this object: the monolithic run, the co-simulation (and through it the FMUs'
+parameters), the batch and the command line.
 
 The wave is either the paper's regular wave (``wave_height``, ``wave_period``,
 ``wave_phase``, or a ``force_amplitude`` given directly) or, through the Python API, a list
@@ -20,102 +22,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
 
-from floatover_fmu.models.defaults import (
-    ANDREAUS,
-    DECK_PLAN,
-    HYDRO,
-    MASS_3DOF,
-    ROLL_DAMPING_RATIO,
-    TABLE1,
-)
+from floatover_fmu.models.defaults import ANDREAUS
+from floatover_fmu.models.parameters import PARAMETERS, SYSTEMS, check
 
-SYSTEMS = ("one_body", "two_body", "andreaus", "free_decay")
+__all__ = ["SYSTEMS", "Scenario"]
+
+_TYPES = {"float": float, "int": int, "str": str}
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """The inputs of one run; units in ``scenarios/README.md``. ``None``: from the hydro
-    database, automatic, or absent (see the module docstring)."""
-
-    system: str
-    scenario_id: str | None = None
-    hydro: str = HYDRO
-    # the wave
-    wave_height: float = 0.0
-    wave_period: float | None = None
-    wave_phase: float = 0.0
-    force_amplitude: float | None = None
-    components: tuple = ()
-    # an irregular sea (floatover_fmu.models.sea; durations in seconds)
-    sea: str = "regular"
-    hs: float | None = None
-    tp: float | None = None
-    gamma: float = 3.3
-    seed: int = 0
-    n_components: int = 200
-    omega_min: float | None = None
-    omega_max: float | None = None
-    wave_file: str | None = None
-    hs_swell: float | None = None
-    tp_swell: float | None = None
-    gamma_swell: float = 3.3
-    wave_heading: float = 180.0
-    duration: float | None = None
-    transient: float | None = None
-    # the barge
-    mass: float | None = None  # a single body's mass (the hemisphere) instead of MB + MD
-    m_barge: float = TABLE1["m_barge"]
-    added_mass_inf: float | None = None
-    k_hydrostatic: float | None = None
-    ssm_order: int | None = None
-    cutoff: float | None = None
-    # the deck, its DSUs and the LMU
-    m_deck: float = TABLE1["m_deck"]
-    k_dsu: float = TABLE1["k_dsu"]
-    dsu_damping_ratio: float = TABLE1["dsu_damping_ratio"]
-    k_lmu: float = TABLE1["k_lmu"]
-    b_lmu: float = TABLE1["b_lmu"]
-    gap: float = TABLE1["gap"]
-    # heave, roll and pitch; LMUs and DSUs at their positions (floatover_fmu.models.rigid)
-    dofs: str = "heave"
-    legs_file: str | None = None
-    dsu_file: str | None = None
-    roll_damping_ratio: float = ROLL_DAMPING_RATIO
-    deck_length: float = DECK_PLAN["deck_length"]
-    deck_width: float = DECK_PLAN["deck_width"]
-    x_cog_barge: float = MASS_3DOF["x_cog_barge"]
-    y_cog_barge: float = MASS_3DOF["y_cog_barge"]
-    z_cog_barge: float = MASS_3DOF["z_cog_barge"]
-    r_roll_barge: float = MASS_3DOF["r_roll_barge"]
-    r_pitch_barge: float = MASS_3DOF["r_pitch_barge"]
-    x_cog_deck: float = MASS_3DOF["x_cog_deck"]
-    y_cog_deck: float = MASS_3DOF["y_cog_deck"]
-    z_cog_deck: float = MASS_3DOF["z_cog_deck"]
-    r_roll_deck: float = MASS_3DOF["r_roll_deck"]
-    r_pitch_deck: float = MASS_3DOF["r_pitch_deck"]
-    # a heave mooring (absent unless one of them is given)
-    k_mooring: float | None = None
-    c_mooring: float | None = None
-    # the Andreaus oscillator
-    omega: float | None = None
-    k1: float = ANDREAUS["k1"]
-    k2: float = ANDREAUS["k2"]
-    b1: float = ANDREAUS["b1"]
-    b2: float = ANDREAUS["b2"]
-    delta: float = ANDREAUS["delta"]
-    # the run
-    z0: float = 0.0
-    v0: float = 0.0
-    n_periods: int = 50
-    transient_periods: int = 0
-    ssd: str | None = None
-    extra: dict = field(default_factory=dict, compare=False)
+class _ScenarioMethods:
+    """What a Scenario does beyond its fields (the fields come from the parameter table)."""
 
     def __post_init__(self):
-        if self.system not in SYSTEMS:
-            raise ValueError(f"system={self.system!r} is not one of {', '.join(SYSTEMS)}")
+        for p in PARAMETERS:
+            if p.name != "scenario_id":  # checked as a file name by the CSV reader
+                check(p.name, getattr(self, p.name))
         object.__setattr__(
             self, "components", tuple(tuple(float(x) for x in c) for c in self.components)
         )
@@ -198,3 +120,32 @@ class Scenario:
     @property
     def has_mooring(self) -> bool:
         return self.k_mooring is not None or self.c_mooring is not None
+
+
+def _fields():
+    """The dataclass fields: ``system`` first (positional), then the table's parameters in
+    its order, then the Python-only ``components`` and ``extra``."""
+    out = [("system", str)]
+    for p in PARAMETERS:
+        if p.name == "system":
+            continue
+        kind = _TYPES[p.kind]
+        out.append((p.name, kind | None if p.default is None else kind, p.default))
+    out.append(("components", tuple, ()))
+    out.append(("extra", dict, dataclasses.field(default_factory=dict, compare=False)))
+    return out
+
+
+#: the inputs of one run; units in ``scenarios/README.md``; ``None``: from the hydro
+#: database, automatic, or absent (see the module docstring)
+Scenario = dataclasses.make_dataclass(
+    "Scenario",
+    _fields(),
+    bases=(_ScenarioMethods,),
+    frozen=True,
+)
+Scenario.__module__ = __name__
+Scenario.__doc__ = (
+    "The inputs of one run (fields: floatover_fmu.models.parameters.PARAMETERS; units in "
+    "scenarios/README.md). None: from the hydro database, automatic, or absent."
+)

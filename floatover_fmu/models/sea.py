@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from floatover_fmu.errors import FloatoverError
+from floatover_fmu.errors import ParameterError
 
 SEAS = (
     "regular",
@@ -47,8 +47,12 @@ MAX_LOST_ENERGY = 0.01
 _GAUSS = np.polynomial.legendre.leggauss(24)
 
 
-class SeaError(FloatoverError, ValueError):
-    """A sea state cannot be realised (the message names the parameter or file)."""
+class SeaError(ParameterError):
+    """A sea state cannot be realised (the message names the parameter or file; ``column``
+    the scenario column: ``sea`` unless another is named)."""
+
+    def __init__(self, message, column="sea", *, detail=None):
+        super().__init__(message, column, detail=detail)
 
 
 # -- spectra -----------------------------------------------------------------------------
@@ -246,7 +250,7 @@ def realise(spectrum, n_components, seed, band, limits, name="sea") -> Realisati
     ``limits``, the database's frequency range [rad/s])."""
     n = int(n_components)
     if n < 1:
-        raise SeaError(f"n_components={n_components!r} must be >= 1")
+        raise SeaError(f"n_components={n_components!r} must be >= 1", "n_components")
     lo_db, hi_db = limits
     if band is None:
         lo, hi = spectrum.band()
@@ -260,12 +264,14 @@ def realise(spectrum, n_components, seed, band, limits, name="sea") -> Realisati
         lo, hi = (float(b) for b in band)
         if not 0 < lo < hi:
             raise SeaError(
-                f"omega_min={lo!r}, omega_max={hi!r}: expected 0 < omega_min < omega_max"
+                f"omega_min={lo!r}, omega_max={hi!r}: expected 0 < omega_min < omega_max",
+                "omega_min",
             )
         if lo < lo_db * (1 - 1e-12) or hi > hi_db * (1 + 1e-12):
             raise SeaError(
                 f"omega_min={lo:g}, omega_max={hi:g} rad/s: the band must lie inside the hydro "
-                f"database's range {lo_db:g} to {hi_db:g} rad/s"
+                f"database's range {lo_db:g} to {hi_db:g} rad/s",
+                "omega_min",
             )
     edges = np.linspace(lo, hi, n + 1)
     energy = bin_integrals(spectrum, edges)
@@ -353,7 +359,17 @@ def read_table(path, columns, source):
 
 def realisation(sc, limits) -> Realisation:
     """The realised components of a scenario's irregular sea (``sc.sea`` != regular);
-    ``limits`` is the database's frequency range [rad/s]."""
+    ``limits`` is the database's frequency range [rad/s]. SeaError with its ``column``: a
+    file sea's problem that names no other column is its ``wave_file``'s."""
+    try:
+        return _realisation(sc, limits)
+    except SeaError as exc:
+        if exc.column == "sea" and sc.sea in FILE_SEAS:
+            exc.column = "wave_file"
+        raise
+
+
+def _realisation(sc, limits) -> Realisation:
     kind = sc.sea
     band = (
         None

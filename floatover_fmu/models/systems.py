@@ -27,15 +27,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from floatover_fmu.errors import FloatoverError
+from floatover_fmu.errors import ParameterError  # noqa: F401 - re-exported
 from floatover_fmu.models.defaults import ANDREAUS, TABLE1
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.piecewise import PiecewiseLinearSystem, SuperposedSystem, augment
 from floatover_fmu.statespace import StateSpace
-
-
-class ParameterError(FloatoverError, ValueError):
-    """A model parameter is out of its range."""
 
 
 def check_value(name, value, *, positive=False, nonnegative=False):

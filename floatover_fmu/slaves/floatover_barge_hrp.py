@@ -60,9 +60,7 @@ class BargeHRP(UnitSlave):
         self.parameter(
             "r_pitch", MASS_3DOF["r_pitch_barge"], "pitch radius of gyration [m]", nonnegative=True
         )
-        self.parameter(
-            "product_xy", 0.0, "product of inertia about the centre of gravity [kg m^2]"
-        )
+        self.parameter("product_xy", 0.0, "product of inertia about the centre of gravity [kg m^2]")
         self.parameter("roll_damping", -1.0, "viscous roll damping [N m s/rad]; < 0: none")
         self.parameter("ssm_order", 0.0, "radiation model order; 0: automatic", nonnegative=True)
         wave_parameters(self)
@@ -125,7 +123,9 @@ class BargeHRP(UnitSlave):
         except ValueError as exc:
             column = getattr(exc, "column", None) or "sea"
             value = getattr(self, column, self.sea)
-            raise ValueError(f"parameter {column}={value!r}: {exc}") from None
+            raise ValueError(
+                f"parameter {column}={value!r}: {getattr(exc, 'detail', exc)}"
+            ) from None
         self._elevation = excitation
         q0 = [getattr(self, f"{name}0") for name, _ in MOTION]
         return RigidBargeUnit(hull, [body], excitation, PORTS, q0, t0, g=db.g)

@@ -214,7 +214,11 @@ BAD = [
         {"dsus": "D1,0,0,1e9,0.05;D2,10,0,1e9,0.05"},
         "parameter dsus: 2 DSUs; expected 3 to 8",
     ),
-    ("BargeHRP", {"wave_heading": 100.0}, "parameter wave_heading=100.0: barge_3dof.nc holds"),
+    (
+        "BargeHRP",
+        {"wave_heading": 100.0},
+        "parameter wave_heading=100.0: 100 deg: barge_3dof.nc holds",
+    ),
 ]
 
 
