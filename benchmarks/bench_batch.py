@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from orchestrator.batch import run_batch
+from orchestrator.study.batch import run_batch
 
 CAMPAIGN = (
     Path(__file__).resolve().parents[1]

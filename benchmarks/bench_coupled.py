@@ -29,8 +29,8 @@ import time
 import numpy as np
 
 from floatover_fmu.models.reference import run_reference
-from orchestrator.coupled import DEFAULT_TOLERANCE, run_coupled
-from orchestrator.results import summarize
+from orchestrator.scenario.coupled import DEFAULT_TOLERANCE, run_coupled
+from orchestrator.scenario.results import summarize
 
 
 def speed(periods, tolerance, analysed=10):
@@ -107,7 +107,7 @@ def profile_breakdown(periods=20):
 
     out = {"accepted_steps": steps, "profiled_s": round(total, 2)}
     for name in ("do_step", "set", "get", "get_state", "set_state", "free_state"):
-        t, n = cum("orchestrator/slave.py", name)
+        t, n = cum("orchestrator/master/slave.py", name)
         out[f"fmi_{name}"] = {"s": round(t, 2), "calls_per_step": round(n / steps, 2)}
     units = sum(
         v[3] for (f, _, n), v in stats.items() if f.endswith("models/units.py") and n == "step"
@@ -116,12 +116,12 @@ def profile_breakdown(periods=20):
     master = sum(
         v[2]
         for (f, _, _), v in stats.items()
-        if "orchestrator/algorithm.py" in f or "orchestrator/coupling.py" in f
+        if "orchestrator/master/algorithm.py" in f or "orchestrator/master/coupling.py" in f
     )
     out["master_own_s"] = round(master, 2)
     # the floor: one fmi2GetReal of one variable
-    from orchestrator.coupled import system_files
-    from orchestrator.slave import Slave
+    from orchestrator.master.slave import Slave
+    from orchestrator.scenario.coupled import system_files
 
     slave = Slave(system_files()["two_body"].parent / "Barge.fmu", "floor")
     slave.initialize(0.0)
@@ -194,7 +194,7 @@ def convergence():
 _SPEED = """
 import json, sys, time
 from floatover_fmu.models.reference import run_reference
-from orchestrator.coupled import run_coupled
+from orchestrator.scenario.coupled import run_coupled
 row = dict(scenario_id="bench", system="two_body", wave_period=22.0, wave_height=1.5,
            n_periods=10, transient_periods=int(sys.argv[1]) - 10)
 run_reference(row, steps_per_period=512)  # as speed() does: the libraries loaded first

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from floatover_fmu.build import build_fmus
-from orchestrator.slave import Slave
+from orchestrator.master.slave import Slave
 
 IO = {
     "Barge": (["F_deck", "F_mooring"], ["z", "v"]),

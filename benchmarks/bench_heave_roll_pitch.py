@@ -47,8 +47,8 @@ def main(argv=None):
     parser.add_argument("--periods", type=int, default=50)
     parser.add_argument("--coupled-periods", type=int, default=20)
     args = parser.parse_args(argv)
-    from orchestrator.coupled import run_coupled
-    from orchestrator.positioned import run_positioned
+    from orchestrator.scenario.coupled import run_coupled
+    from orchestrator.scenario.positioned import run_positioned
 
     mono = {k: _case("one_body", k, args.periods) for k in ("heave", "hrp")}
     co = {k: _case("two_body", k, args.coupled_periods) for k in ("heave", "hrp")}

@@ -25,7 +25,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from floatover_fmu.models.reference import run_reference  # noqa: E402
-from orchestrator.coupled import run_coupled  # noqa: E402
+from orchestrator.scenario.coupled import run_coupled  # noqa: E402
 
 REGULAR = {"wave_height": 1.5, "wave_period": 12.0}
 

@@ -45,7 +45,7 @@ def one_body(repeat=5):
 
 
 def _sweep_case(period):
-    from orchestrator.analysis import classify
+    from orchestrator.scenario.motion import classify
 
     rec = run_reference(
         {

@@ -40,7 +40,7 @@ FIT_CACHE = """
 import json, sys, tempfile
 from floatover_fmu.hydro import cache
 from floatover_fmu.models import assembly
-from orchestrator.batch import run_batch
+from orchestrator.study.batch import run_batch
 from orchestrator.cli import DEFAULT_CAMPAIGN
 from pathlib import Path
 csv = Path(sys.argv[1]) / "orchestrator" / "campaigns" / DEFAULT_CAMPAIGN

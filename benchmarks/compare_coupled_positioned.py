@@ -25,7 +25,7 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     sys.path.insert(0, str(ROOT))
     from orchestrator.cli import _run_row
-    from orchestrator.scenarios import read_scenarios
+    from orchestrator.scenario.schema import read_scenarios
 
     csv = Path(argv[0]) if argv else ROOT / "scenarios" / "heave_roll_pitch.csv"
     rows, worst = {}, {"periodic": 0.0, "all": 0.0}

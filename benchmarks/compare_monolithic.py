@@ -24,7 +24,7 @@ HERE = Path(__file__).resolve().parents[1]
 RUN = """
 import glob, pickle, sys
 from floatover_fmu.models.reference import run_reference
-from orchestrator.scenarios import read_scenarios
+from orchestrator.scenario.schema import read_scenarios
 out = {}
 for csv in sorted(glob.glob(sys.argv[1] + "/scenarios/*.csv")):
     try:

@@ -18,7 +18,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from floatover_fmu.models.reference import run_reference
-from orchestrator.coupled import run_coupled, system_files
+from orchestrator.scenario.coupled import run_coupled, system_files
 
 
 def libcosim_run(ssd, step, stop):

@@ -47,3 +47,7 @@ class DatabaseError(FloatoverError, ValueError):
 
 class IdentificationError(FloatoverError, ValueError):
     """The impulse response or the radiation state-space model cannot be built."""
+
+
+class ExcitationError(FloatoverError, ValueError):
+    """A wave excitation is malformed (the message names the value)."""

@@ -102,6 +102,11 @@ VARIABLES = {
     "wave_phase": ("rad", "elevation phase of a realised wave component"),
     "wave_force_amplitude_heave": ("N", "heave force amplitude of a realised wave component"),
     "wave_force_phase_heave": ("rad", "heave force phase of a realised wave component"),
+    "wave_target_spectrum": ("m2 s rad-1", "target wave spectrum at a component's frequency"),
+    "wave_heave_rao": (
+        "1",
+        "heave RAO of the free (no-contact) mode at a component's frequency, metres per metre of wave amplitude",
+    ),
 }
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from floatover_fmu.errors import FloatoverError
 from floatover_fmu.files import atomic_write, check_writable
-from orchestrator.defaults import DEFAULT_TOLERANCE
+from orchestrator.master.defaults import DEFAULT_TOLERANCE
 
 
 def _hydro_fit_matrix(args) -> int:
@@ -112,7 +112,7 @@ def _run_row(
     tolerance=DEFAULT_TOLERANCE,
     progress=False,
 ):
-    from orchestrator.run import run_scenario
+    from orchestrator.scenario.run import run_scenario
 
     return run_scenario(
         row,
@@ -127,7 +127,7 @@ def _run_row(
 def _simulate(args) -> int:
     from pathlib import Path
 
-    from orchestrator.scenarios import find, read_scenarios
+    from orchestrator.scenario.schema import find, read_scenarios
 
     if args.plot:
         check_writable(args.plot, "--plot", folder=True)
@@ -149,7 +149,7 @@ def _simulate(args) -> int:
         raise KeyboardInterrupt(_joined(exc, "nothing was written")) from None
     summary["mode"] = args.mode
     if args.plot:
-        from orchestrator.plotting import plot_run
+        from orchestrator.study.plotting import plot_run
 
         summary["plot"] = str(plot_run(rec, summary, Path(args.plot)))
     if args.json:
@@ -180,7 +180,7 @@ def _waves(args) -> int:
     from floatover_fmu.models.assembly import radiation, sea_state
     from floatover_fmu.models.reference import components_table
     from floatover_fmu.models.scenario import Scenario
-    from orchestrator.scenarios import ScenarioError, find, read_scenarios
+    from orchestrator.scenario.schema import ScenarioError, find, read_scenarios
 
     check_writable(args.out, "--out", folder=False)
     sc = Scenario.from_row(find(read_scenarios(args.csv), args.id, args.csv))
@@ -199,7 +199,7 @@ def _waves(args) -> int:
 
 
 def _stats(args) -> int:
-    from orchestrator.stats import batch_statistics, parse_limits
+    from orchestrator.study.stats import batch_statistics, parse_limits
 
     limits = parse_limits(args.limit)
     group_by = [c.strip() for c in args.group_by.split(",") if c.strip()]
@@ -218,7 +218,7 @@ def _stats(args) -> int:
 
 
 def _operability(args) -> int:
-    from orchestrator.operability import DEFAULT_STUDY, read_study, run_study
+    from orchestrator.study.operability import DEFAULT_STUDY, read_study, run_study
 
     path = Path(args.study) if args.study else DEFAULT_STUDY
     out = Path(args.out) if args.out else Path("results") / path.stem
@@ -249,8 +249,8 @@ def _operability(args) -> int:
 def _bifurcation(args) -> int:
     from tqdm import tqdm
 
-    from orchestrator.plotting import plot_bifurcation
-    from orchestrator.scenarios import ScenarioError, read_scenarios
+    from orchestrator.scenario.schema import ScenarioError, read_scenarios
+    from orchestrator.study.plotting import plot_bifurcation
 
     rows = read_scenarios(args.csv)
     if any(row.get(args.sweep) is None for row in rows):
@@ -279,11 +279,11 @@ def _bifurcation(args) -> int:
 def _cosim(args) -> int:
     from tqdm import tqdm
 
-    from orchestrator.algorithm import EventLocatingAlgorithm, FixedStepAlgorithm
-    from orchestrator.coupled import floatover_fmus
-    from orchestrator.execution import Execution
-    from orchestrator.observers import EventRecorder, TimeSeriesRecorder
-    from orchestrator.system import read_system
+    from orchestrator.master.algorithm import EventLocatingAlgorithm, FixedStepAlgorithm
+    from orchestrator.master.execution import Execution
+    from orchestrator.master.observers import EventRecorder, TimeSeriesRecorder
+    from orchestrator.master.system import read_system
+    from orchestrator.scenario.cosim import floatover_fmus
 
     system = read_system(args.system, fmus=floatover_fmus)
     if args.out:
@@ -325,8 +325,8 @@ def _cosim(args) -> int:
 def _export_ssp(args) -> int:
     from pathlib import Path
 
-    from orchestrator.coupled import floatover_fmus
-    from orchestrator.system import export_ssp
+    from orchestrator.master.system import export_ssp
+    from orchestrator.scenario.cosim import floatover_fmus
 
     out = Path(args.out or Path(args.system).with_suffix(".ssp"))
     check_writable(out, "--out", folder=False)
@@ -341,11 +341,11 @@ DEFAULT_CAMPAIGN = "fig10_one_body_period_sweep.csv"
 def _batch(args) -> int:
     from pathlib import Path
 
-    from orchestrator.batch import plot_batch, run_batch
+    from orchestrator.study.batch import plot_batch, run_batch
 
     csv = args.csv
     if csv is None:  # the embedded default: the paper's Fig. 10 barge campaign
-        csv = Path(__file__).resolve().parent / "campaigns" / DEFAULT_CAMPAIGN
+        csv = Path(__file__).resolve().parent / "study" / "campaigns" / DEFAULT_CAMPAIGN
     out = Path(args.out or Path("results") / Path(csv).stem)
     if args.mode == "monolithic" and args.tolerance is not None:
         _warn("--tolerance is the coupling tolerance; a monolithic batch is exact and ignores it")
@@ -393,7 +393,7 @@ def _warn(message):
 
 
 def _plot(args) -> int:
-    from orchestrator.batch import plot_batch
+    from orchestrator.study.batch import plot_batch
 
     figures = plot_batch(args.dir, sweep=args.sweep, panels=not args.no_panels, jobs=args.jobs)
     for f in figures:
@@ -664,7 +664,7 @@ def main(argv=None) -> int:
         if debug:
             raise
         print(f"floatover: error: {exc}", file=sys.stderr)
-        from orchestrator.slave import Slave
+        from orchestrator.master.slave import Slave
 
         if Slave.fatal:  # an FMU said Fatal: leave without running its libraries' teardown
             sys.stdout.flush()

@@ -420,7 +420,7 @@ def test_interrupted_figure_never_shows_half_a_file(tmp_path):
     """The figure writer renames a whole file into place; a failure mid-write leaves the
     old figure (or none), never a truncated one."""
     from floatover_fmu.files import save_figure
-    from orchestrator.plotting import _plt
+    from orchestrator.study.plotting import _plt
 
     plt = _plt()
     fig = plt.figure()

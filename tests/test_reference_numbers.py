@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from orchestrator.cli import _run_row
-from orchestrator.scenarios import read_scenarios
+from orchestrator.scenario.schema import read_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = json.loads((ROOT / "tests" / "fixtures" / "reference_numbers.json").read_text())

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.scenarios import ScenarioError, read_scenarios
+from orchestrator.scenario.schema import ScenarioError, read_scenarios
 
 BAD = """scenario_id,system,wave_height,wave_period,colour
 ok1,one_body,1.5,22,

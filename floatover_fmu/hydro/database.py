@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from floatover_fmu.errors import DatabaseError
+from floatover_fmu.errors import DatabaseError, ExcitationError, ParameterError
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 SHIPPED = {"hemisphere": DATA_DIR / "hemisphere.nc", "barge": DATA_DIR / "barge.nc"}
@@ -320,3 +320,107 @@ def _finite(ds, keep):
     """The coefficient variables at the kept (finite, > 0) frequencies, with their dims."""
     names = [v for v in ("added_mass", "radiation_damping", "excitation_force") if v in ds]
     return ds[names].isel(omega=np.flatnonzero(keep))
+
+
+@dataclass(frozen=True)
+class MultiDofDatabase:
+    """Frequency-domain coefficients of one body in several DOFs.
+
+    Attributes
+    ----------
+    omega : (W,) ndarray
+        Finite frequencies [rad/s], increasing.
+    dofs : tuple of str
+        DOF names, in the order of every matrix.
+    added_mass, radiation_damping : (W, n, n) ndarray
+        A_ij(omega), B_ij(omega) [kg, kg m, kg m^2 / rad ...]; i influenced, j radiating.
+    added_mass_inf : (n, n) ndarray
+    excitation_force : (W, H, n) complex ndarray or None
+        Per unit wave amplitude, capytaine's exp(-i omega t) convention.
+    headings : (H,) ndarray
+        Wave headings [deg].
+    hydrostatic_stiffness : (n, n) ndarray
+        Buoyancy and waterplane restoring about the origin (gravity excluded).
+    disp_volume : float
+        [m^3].
+    center_of_buoyancy : (3,) ndarray
+        [m].
+    """
+
+    omega: np.ndarray
+    dofs: tuple
+    added_mass: np.ndarray
+    radiation_damping: np.ndarray
+    added_mass_inf: np.ndarray
+    excitation_force: np.ndarray | None
+    headings: np.ndarray
+    hydrostatic_stiffness: np.ndarray
+    disp_volume: float
+    center_of_buoyancy: np.ndarray
+    rho: float = 1025.0
+    g: float = 9.81
+    source: str = "<memory>"
+    recommended_cutoff: float | None = None
+    attrs: dict = field(default_factory=dict)
+
+    @property
+    def n_dofs(self) -> int:
+        return len(self.dofs)
+
+    @property
+    def default_cutoff(self) -> float:
+        if self.recommended_cutoff is not None:
+            return min(float(self.recommended_cutoff), float(self.omega[-1]))
+        return float(self.omega[-1])
+
+    def index(self, dof) -> int:
+        return self.dofs.index(dof)
+
+    def heading_index(self, heading) -> int:
+        """The index of ``heading`` [deg]; DatabaseError naming the headings it holds."""
+        diff = np.abs((self.headings - float(heading) + 180.0) % 360.0 - 180.0)
+        i = int(np.argmin(diff)) if diff.size else -1
+        if i < 0 or diff[i] > 1e-6:
+            raise ParameterError.of(
+                "wave_heading",
+                f"{float(heading):g} deg: {Path(self.source).name} holds the excitation at "
+                f"{', '.join(f'{h:g}' for h in self.headings)} deg only",
+            )
+        return i
+
+    def excitation(self, omega, heading) -> np.ndarray:
+        """X_i(omega) per unit amplitude at ``heading`` [deg], (len(omega), n) complex:
+        magnitude and unwrapped phase interpolated linearly in omega (never extrapolated)."""
+
+        if self.excitation_force is None:
+            raise ExcitationError(f"{self.source} has no excitation_force")
+        omega = np.atleast_1d(np.asarray(omega, float))
+        lo, hi = float(self.omega[0]), float(self.omega[-1])
+        out = omega[(omega < lo * (1 - 1e-12)) | (omega > hi * (1 + 1e-12))]
+        if out.size:
+            w = float(out[0])
+            raise ExcitationError(
+                f"wave frequency omega = {w:.6g} rad/s (T = {2 * np.pi / w:.6g} s) is outside "
+                f"{self.source}'s range {lo:g} to {hi:g} rad/s"
+            )
+        x = self.excitation_force[:, self.heading_index(heading), :]
+        mag = np.stack(
+            [np.interp(omega, self.omega, np.abs(x[:, i])) for i in range(self.n_dofs)], 1
+        )
+        ph = np.stack(
+            [
+                np.interp(omega, self.omega, np.unwrap(np.angle(x[:, i])))
+                for i in range(self.n_dofs)
+            ],
+            1,
+        )
+        return mag * np.exp(1j * ph)
+
+    def added_mass_at(self, omega) -> np.ndarray:
+        """A(omega) (n, n) interpolated linearly [SI]."""
+        return np.stack(
+            [
+                [np.interp(omega, self.omega, self.added_mass[:, i, j]) for j in range(self.n_dofs)]
+                for i in range(self.n_dofs)
+            ]
+        )

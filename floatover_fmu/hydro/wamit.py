@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from floatover_fmu.errors import DatabaseError
-from floatover_fmu.hydro.database import HydroDatabase
+from floatover_fmu.hydro.database import HydroDatabase, MultiDofDatabase
 
 HEAVE = 3
 
@@ -201,8 +201,6 @@ def read_wamit_dofs(
     alone, as this package's databases hold it: WAMIT run with the centre of gravity at the
     origin (the gravity terms of the mass distribution are added by the scenario's bodies).
     """
-    from floatover_fmu.hydro.multidof import MultiDofDatabase
-
     path_1 = Path(path_1)
     if not path_1.exists():
         raise DatabaseError(f"{path_1}: no such WAMIT .1 file")

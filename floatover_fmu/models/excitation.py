@@ -28,11 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from floatover_fmu.errors import FloatoverError
-
-
-class ExcitationError(FloatoverError, ValueError):
-    """A wave excitation is malformed (the message names the value)."""
+from floatover_fmu.errors import ExcitationError, FloatoverError  # noqa: F401 - re-exported
 
 
 def excitation_per_unit_amplitude(db, omega) -> tuple[np.ndarray, np.ndarray]:

@@ -2,7 +2,7 @@
 
 Every other description of a scenario's inputs is made from :data:`PARAMETERS`:
 
-* the scenario CSV schema and its cell checks (``orchestrator.scenarios``);
+* the scenario CSV schema and its cell checks (``orchestrator.scenario.schema``);
 * the fields of :class:`~floatover_fmu.models.scenario.Scenario`, which checks its own
   values with :func:`check` when built, so a Python user gets the CSV's one-line messages;
 * the column tables of ``scenarios/README.md`` (:func:`markdown_tables`; a test compares).

@@ -159,7 +159,7 @@ def run_reference(
             bar.close()
     real = derived.pop("realisation", None)
     meta = {"scenario": sc.as_row(), **derived, "step": h, "record_step": h * every}
-    waves = None if real is None else components_table(real, system.excitation)
+    waves = None if real is None else components_table(real, system.excitation, sc, system)
     if sc.positioned:
         from floatover_fmu.models.layout import record
 
@@ -199,20 +199,34 @@ def run_reference(
     return Recording(series=series, events=events, period=period, meta=meta, waves=waves)
 
 
-def components_table(real, excitation) -> pd.DataFrame:
+def components_table(real, excitation, sc=None, system=None) -> pd.DataFrame:
     """The realised components: ``omega`` [rad/s], ``amplitude`` [m], ``phase`` [rad], and
     the heave force's ``force_amplitude_heave`` [N] and ``force_phase_heave`` [rad], so that
-    ``F(t) = sum force_amplitude cos(omega t + force_phase)``."""
+    ``F(t) = sum force_amplitude cos(omega t + force_phase)``. With the scenario ``sc``, the
+    target spectrum at each component's frequency, ``target_spectrum`` [m^2 s/rad] (NaN for
+    a sea given by components or an elevation); with the run's ``system``, the heave RAO of
+    its free (no-contact) mode there, ``heave_rao`` [m/m]: what a figure of the response
+    spectrum draws, stored with the run so that figures never rebuild the model."""
+    from floatover_fmu.models.sea import target_spectrum
+
     x = excitation.X[:, 0]
-    return pd.DataFrame(
-        {
-            "omega": real.omega,
-            "amplitude": real.amplitude,
-            "phase": real.phase,
-            "force_amplitude_heave": real.amplitude * np.abs(x),
-            "force_phase_heave": np.mod(real.phase - np.angle(x), 2 * np.pi),
-        }
-    )
+    table = {
+        "omega": real.omega,
+        "amplitude": real.amplitude,
+        "phase": real.phase,
+        "force_amplitude_heave": real.amplitude * np.abs(x),
+        "force_phase_heave": np.mod(real.phase - np.angle(x), 2 * np.pi),
+    }
+    if sc is not None:
+        spectrum = target_spectrum(sc)
+        table["target_spectrum"] = (
+            np.full(len(real.omega), np.nan) if spectrum is None else spectrum(real.omega)
+        )
+    if system is not None:
+        row = np.zeros(system.n)
+        row[0] = 1.0
+        table["heave_rao"] = np.abs(systems.transfer(system, real.omega, row)) * np.abs(x)
+    return pd.DataFrame(table)
 
 
 def _contact_peaks(law, system, traj, z_index, t_end):

@@ -1,7 +1,7 @@
 """One run's inputs as a typed, frozen object: a scenario.
 
 A scenario CSV row (``scenarios/README.md``; validated as a whole file by
-``orchestrator.scenarios``) is parsed once into a :class:`Scenario`. Its fields are the
+``orchestrator.scenario.schema``) is parsed once into a :class:`Scenario`. Its fields are the
 parameters of :data:`floatover_fmu.models.parameters.PARAMETERS`, each with its default, or
 ``None`` where the value comes from elsewhere: A33(inf) and K33 from the hydro database, the
 wave force from its excitation, the radiation model's order and cut-off from the automatic

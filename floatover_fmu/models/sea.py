@@ -428,3 +428,15 @@ def _realisation(sc, limits) -> Realisation:
             f"{limits[0]:g} to {limits[1]:g} rad/s; at most {100 * MAX_LOST_ENERGY:g} % may be lost)"
         )
     return real
+
+
+def target_spectrum(sc):
+    """The target spectrum of a scenario's sea (a Spectrum), or None (components or an
+    elevation give no spectrum)."""
+    if sc.sea in ("jonswap", "pierson_moskowitz"):
+        swell = None if sc.hs_swell is None else (sc.hs_swell, sc.tp_swell, sc.gamma_swell)
+        return spectral_sea(sc.sea, sc.hs, sc.tp, sc.gamma, swell)
+    if sc.sea == "spectrum_file":
+        w, s = read_table(sc.wave_file, ("omega", "S"), "wave_file")
+        return tabulated_spectrum(w, s, sc.wave_file)
+    return None

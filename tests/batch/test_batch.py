@@ -12,9 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.batch import read_recording, run_batch
 from orchestrator.cli import main
-from orchestrator.scenarios import ScenarioError
+from orchestrator.scenario.schema import ScenarioError
+from orchestrator.study.batch import read_recording, run_batch
 
 HEADER = "scenario_id,system,wave_height,wave_period,n_periods,transient_periods\n"
 GOOD = ["a,one_body,1.5,13,3,30", "b,one_body,1.5,22,3,30", "c,two_body,1.5,22,3,20"]
@@ -76,8 +76,8 @@ def test_failing_unit_is_recorded(tmp_path, fmu_dir, monkeypatch):
     message; the other scenarios are 'ok'."""
     from pythonfmu import FmuBuilder
 
-    from orchestrator.coupled import system_definition
-    from orchestrator.system import write_ssd
+    from orchestrator.master.system import write_ssd
+    from orchestrator.scenario.coupled import system_definition
 
     monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
     faulty = Path(__file__).resolve().parents[1] / "orchestrator" / "faulty_mooring.py"
@@ -169,7 +169,7 @@ def test_existing_results_need_resume(tmp_path):
 def test_embedded_campaign_is_the_shipped_one():
     repo = Path(__file__).resolve().parents[2]
     assert (
-        repo / "orchestrator" / "campaigns" / "fig10_one_body_period_sweep.csv"
+        repo / "orchestrator" / "study" / "campaigns" / "fig10_one_body_period_sweep.csv"
     ).read_text() == (repo / "scenarios" / "fig10_one_body_period_sweep.csv").read_text()
 
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.stats import gumbel_r, weibull_min
 
-from orchestrator.analysis.extremes import fit_gumbel, fit_weibull_tail, gumbel_mle
-from orchestrator.batch import read_recording, run_batch
 from orchestrator.cli import main
-from orchestrator.scenarios import ScenarioError, read_scenarios
+from orchestrator.scenario.schema import ScenarioError, read_scenarios
+from orchestrator.study.batch import read_recording, run_batch
+from orchestrator.study.extremes import fit_gumbel, fit_weibull_tail, gumbel_mle
 
 HEADER = "scenario_id,system,sea,hs,tp,gamma,seed,n_components,duration,transient,wave_file\n"
 
@@ -71,7 +71,7 @@ def test_files_give_their_sea(tmp_path):
     (tmp_path / "waves.csv").write_text("omega,amplitude,phase\n0.5,0.5,0.0\n0.6,0.3,1.0\n")
     path = _csv(tmp_path, "c,one_body,components_file,,,,,,600,0,waves.csv")
     (row,) = read_scenarios(path)
-    from orchestrator.run import run_scenario
+    from orchestrator.scenario.run import run_scenario
 
     rec, summary = run_scenario(row)
     assert summary["motion"] == "irregular"

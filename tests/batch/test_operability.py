@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.operability import (
+from orchestrator.study.operability import (
     StudyError,
     allowable,
     cell_statistics,
@@ -296,7 +296,7 @@ def test_dask_cells_equal_local_cells(tmp_path):
 
 def test_the_default_study_validates():
     """The embedded study reads, and scales exactly (Table 1 has no gap)."""
-    from orchestrator.operability import DEFAULT_STUDY, scenario_rows
+    from orchestrator.study.operability import DEFAULT_STUDY, scenario_rows
 
     study = read_study(DEFAULT_STUDY)
     assert study.exact_scaling and study.base["system"] == "two_body"
@@ -312,7 +312,7 @@ def test_the_default_study_is_installed_with_the_package():
 
     text = (Path(__file__).resolve().parents[2] / "pyproject.toml").read_text()
     data = tomllib.loads(text)["tool"]["setuptools"]["package-data"]
-    assert "*.toml" in data["orchestrator.campaigns"]
+    assert "*.toml" in data["orchestrator.study.campaigns"]
 
 
 def test_a_one_cell_study_runs_and_plots(tmp_path):

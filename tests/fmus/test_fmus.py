@@ -11,7 +11,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from orchestrator.slave import Slave, UnitError
+from orchestrator.master.slave import Slave, UnitError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -189,7 +189,7 @@ def test_an_instance_after_a_freed_one(fmu_dir, tmp_path):
     fresh process, so that nothing was imported before, with an empty fit cache, so that the
     fitting code is imported too."""
     code = (
-        "from orchestrator.slave import Slave\n"
+        "from orchestrator.master.slave import Slave\n"
         f"path = {str(fmu_dir / 'Barge.fmu')!r}\n"
         "Slave(path, 'first').close()\n"
         "s = Slave(path, 'second')\n"
@@ -229,7 +229,7 @@ def test_bad_parameter_fails_initialization(fmu_dir, fmu, params, message):
     as fmi2Fatal; after a Fatal no other call may be made, so each case runs in a fresh
     process.)"""
     code = (
-        "import sys\nfrom math import nan\nfrom orchestrator.slave import Slave, UnitError\n"
+        "import sys\nfrom math import nan\nfrom orchestrator.master.slave import Slave, UnitError\n"
         f"s = Slave({str(fmu_dir / f'{fmu}.fmu')!r}, 'bad', {params!r})\n"
         "try:\n    s.initialize()\nexcept UnitError as e:\n    print(e)\n    sys.exit(3)\n"
     )

@@ -349,7 +349,7 @@ def c_fmus(tmp_path_factory):
 
 
 def _ssd(path, components, connections=()):
-    from orchestrator.system import write_ssd
+    from orchestrator.master.system import write_ssd
 
     comps = [
         (
@@ -454,9 +454,9 @@ def test_fixed_step_only_unit_keeps_its_step(c_fmus, tmp_path):
     """A unit that cannot vary its step is never given a shorter one: a recording interval
     off its grid is a clear error, not a silent short step."""
     from floatover_fmu.errors import FloatoverError
-    from orchestrator.algorithm import FixedStepAlgorithm
-    from orchestrator.execution import Execution
-    from orchestrator.system import read_system
+    from orchestrator.master.algorithm import FixedStepAlgorithm
+    from orchestrator.master.execution import Execution
+    from orchestrator.master.system import read_system
 
     shutil.copy(c_fmus["Ticker"], tmp_path)
     ssd = _ssd(tmp_path / "tick.ssd", [("T", c_fmus["Ticker"], {})])
@@ -500,7 +500,7 @@ def test_no_call_after_fatal(tmp_path, algorithm):
 
 def test_provenance_names_the_fmus_loaded(fmu_dir):
     """A coupled run records the sha256 of each .fmu file it loaded."""
-    from orchestrator.coupled import run_coupled
+    from orchestrator.scenario.coupled import run_coupled
 
     rec = run_coupled(
         {"system": "one_body", "wave_period": 9.0, "wave_height": 1.0, "n_periods": 1},
@@ -513,7 +513,7 @@ def test_provenance_names_the_fmus_loaded(fmu_dir):
 
 def test_missing_fmu_is_one_line(tmp_path):
     from orchestrator.cli import main
-    from orchestrator.system import SystemFileError, read_system
+    from orchestrator.master.system import SystemFileError, read_system
 
     ssd = _ssd(tmp_path / "gone.ssd", [("A", tmp_path / "Gone.fmu", {})])
     with pytest.raises(SystemFileError, match="component 'A': FMU file .*Gone.fmu does not exist"):
@@ -545,7 +545,7 @@ def test_ssp_archive_runs_in_floatover_and_libcosim(fmu_dir, tmp_path, system, u
     (libcosim in its own process: it loads the pythonfmu units into its interpreter): the
     heave system and the heave-roll-pitch one with its per-leg event indicators."""
     from orchestrator.cli import main
-    from orchestrator.coupled import system_files
+    from orchestrator.scenario.coupled import system_files
 
     ssd = system_files(fmu_dir)[system]
     archive = tmp_path / f"{system}.ssp"
@@ -570,7 +570,7 @@ def test_ssp_archive_runs_in_ecospy(fmu_dir, tmp_path):
     """The same archive in ecos (ecospy), in its own process: runs to 2 s and the barge
     moves (ecospy needs Debian's libtbb12; .ci/run installs it)."""
     from orchestrator.cli import main
-    from orchestrator.coupled import system_files
+    from orchestrator.scenario.coupled import system_files
 
     archive = tmp_path / "two_body.ssp"
     assert main(["export-ssp", str(system_files(fmu_dir)["two_body"]), "--out", str(archive)]) == 0
@@ -629,7 +629,7 @@ def test_build_without_a_compiler_falls_back(tmp_path, monkeypatch):
 def test_libcosim_then_orchestrator_in_one_process_exits_cleanly(fmu_dir, tmp_path):
     """libcosim runs the FMUs, then the orchestrator runs them again in the same process:
     both run, on the FMUs' own code, and the process exits 0."""
-    from orchestrator.coupled import system_files
+    from orchestrator.scenario.coupled import system_files
 
     ssd = system_files(fmu_dir)["one_body"]
     script = (

@@ -56,7 +56,7 @@ def test_a_fit_read_back_is_the_fit(fresh_cache):
 
 
 def test_a_second_batch_makes_no_fit(fresh_cache):
-    from orchestrator.batch import run_batch
+    from orchestrator.study.batch import run_batch
 
     csv = fresh_cache / "two.csv"
     csv.write_text(

@@ -97,12 +97,12 @@ def test_two_components_coupled_equal_monolithic(fmu_dir):
     """The same two-component one-body case through the FMUs (the Barge's wave_components)
     in coupled mode: peak LMU force and penetration within 0.5 % of the monolithic run's,
     the same number of impacts."""
-    from orchestrator.coupled import run_coupled
-    from orchestrator.run import run_scenario
+    from orchestrator.scenario.coupled import run_coupled
+    from orchestrator.scenario.run import run_scenario
 
     sc = _scenario(COMPONENTS, n_periods=4, transient_periods=0)
     mono, mono_summary = run_scenario(sc)
-    from orchestrator.results import summarize
+    from orchestrator.scenario.results import summarize
 
     coupled = run_coupled(sc, directory=fmu_dir)
     summary = summarize(coupled, None)

@@ -13,7 +13,7 @@ from floatover_fmu.models import layout, rigid
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.reference import build_system, run_reference
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.results import summarize
+from orchestrator.scenario.results import summarize
 
 DOF3 = rigid.DOF_SETS["heave_roll_pitch"]
 
@@ -401,7 +401,7 @@ def test_bad_layouts_are_named_by_row_and_column(tmp_path, capsys):
 def test_batch_draws_each_legs_peak_over_the_sweep(tmp_path):
     """A positioned batch over the heading writes the per-run legs figures and the per-leg
     peaks over the heading."""
-    from orchestrator.batch import run_batch
+    from orchestrator.study.batch import run_batch
 
     csv = tmp_path / "h.csv"
     csv.write_text(
@@ -411,7 +411,7 @@ def test_batch_draws_each_legs_peak_over_the_sweep(tmp_path):
     summary = run_batch(csv, tmp_path / "out", plot=True, progress=False)
     # head seas: the bow legs, equal to round-off (either may be named); beam seas: B1
     assert summary["max_lmu_leg"].iloc[0] in ("A1", "A2") and summary["max_lmu_leg"].iloc[1] == "B1"
-    from orchestrator.batch import plot_batch
+    from orchestrator.study.batch import plot_batch
 
     written = plot_batch(tmp_path / "out")
     peaks = tmp_path / "out" / "leg_peaks_wave_heading.png"

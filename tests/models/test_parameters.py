@@ -9,7 +9,7 @@ import pytest
 from floatover_fmu.errors import ParameterError
 from floatover_fmu.models.parameters import BY_NAME, PARAMETERS, replace_tables
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.scenarios import COLUMNS, ScenarioError, read_scenarios
+from orchestrator.scenario.schema import COLUMNS, ScenarioError, read_scenarios
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -77,7 +77,7 @@ def test_a_regular_heave_row_with_a_heading_the_database_lacks_is_refused(tmp_pa
     assert len(err.value.problems) == 1
     assert "scenario_id=beam), column 'wave_heading'" in err.value.problems[0]
     assert "holds the excitation at 180 deg only" in err.value.problems[0]
-    from orchestrator.run import run_scenario
+    from orchestrator.scenario.run import run_scenario
 
     with pytest.raises(ParameterError) as err:
         run_scenario(Scenario("one_body", wave_height=1.5, wave_period=10.0, wave_heading=90.0))

@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 
 from floatover_fmu.models import layout, rigid
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.results import summarize
+from orchestrator.scenario.results import summarize
 
 DOF3 = rigid.DOF_SETS["heave_roll_pitch"]
 

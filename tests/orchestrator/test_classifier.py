@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.analysis import classify
-from orchestrator.run import run_scenario
+from orchestrator.scenario.motion import classify
+from orchestrator.scenario.run import run_scenario
 
 NO_EVENTS = pd.DataFrame({"t": [], "kind": [], "z": [], "v": []})
 

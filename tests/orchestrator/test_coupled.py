@@ -8,19 +8,19 @@ import pandas as pd
 import pytest
 
 from floatover_fmu.models.reference import run_reference
-from orchestrator.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm, _crossed
-from orchestrator.coupled import (
+from orchestrator.master.algorithm import DEFAULT_TOLERANCE, EventLocatingAlgorithm, _crossed
+from orchestrator.master.execution import Execution
+from orchestrator.master.observers import EventRecorder, TimeSeriesRecorder
+from orchestrator.master.system import read_ssd
+from orchestrator.scenario.coupled import (
     run_coupled,
     scenario_parameters,
     system_definition,
     system_files,
     write_systems,
 )
-from orchestrator.execution import Execution
-from orchestrator.observers import EventRecorder, TimeSeriesRecorder
-from orchestrator.results import summarize
-from orchestrator.scenarios import find, read_scenarios
-from orchestrator.system import read_ssd
+from orchestrator.scenario.results import summarize
+from orchestrator.scenario.schema import find, read_scenarios
 
 CHECKS = "scenarios/coupled_checks.csv"
 
@@ -160,7 +160,7 @@ def test_unit_error_names_unit_time_and_step(tmp_path, fmu_dir):
     the step; `floatover cosim` exits 1."""
     from pythonfmu import FmuBuilder
 
-    from orchestrator.system import write_ssd
+    from orchestrator.master.system import write_ssd
 
     FmuBuilder.build_FMU(
         __file__.replace("test_coupled.py", "faulty_mooring.py"),
@@ -235,7 +235,7 @@ def test_units_without_dependency_information(tmp_path, fmu_dir, systems):
     read, and the setup resolves the resulting loop by passing values until they settle.
     As our outputs do not in fact feed through where they say so, the run is the same to
     the last bit as with the declared dependencies."""
-    from orchestrator.system import write_ssd
+    from orchestrator.master.system import write_ssd
 
     for fmu in ("Barge.fmu", "Deck.fmu"):
         _without_dependencies(fmu_dir / fmu, tmp_path / fmu)
@@ -266,7 +266,7 @@ def test_a_marginal_label_is_confirmed_at_a_tighter_tolerance():
     repeat to ~1e-8 (margin 3e5); that run is returned, with the monolithic label, a margin
     of 10 or more and the first run under ``confirmed``. With ``confirm=False`` the first
     run is returned, with the warning that its label is marginal."""
-    from orchestrator.run import run_scenario
+    from orchestrator.scenario.run import run_scenario
 
     row = find(read_scenarios(CHECKS), "two_T22_stiff_lmu")
     _, mono = run_scenario(row)

@@ -8,7 +8,7 @@ from fmpy import simulate_fmu
 from floatover_fmu.models.assembly import radiation, sea_state
 from floatover_fmu.models.reference import run_reference
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.run import run_scenario
+from orchestrator.scenario.run import run_scenario
 
 SEA = {"sea": "jonswap", "hs": 1.5, "tp": 12.0, "seed": 4, "duration": 1200.0, "transient": 100.0}
 

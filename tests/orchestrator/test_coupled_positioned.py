@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.coupling import event_indicators
-from orchestrator.positioned import equivalent_body, run_positioned, system_definition
-from orchestrator.results import summarize
-from orchestrator.run import run_scenario
+from orchestrator.master.coupling import event_indicators
+from orchestrator.scenario.positioned import equivalent_body, run_positioned, system_definition
+from orchestrator.scenario.results import summarize
+from orchestrator.scenario.run import run_scenario
 
 
 def test_event_indicators_pair_each_indicator_with_its_rate():

@@ -13,13 +13,13 @@ from floatover_fmu.models.defaults import DSUS, LEGS, MASS_3DOF, TABLE1
 from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
 from floatover_fmu.models.systems import Contact, Deck
 from floatover_fmu.models.units import DeckUnit, RigidDeckUnit, _ChainStepper
-from orchestrator.algorithm import EventLocatingAlgorithm, _Defects, _hermite_root, _Secant
-from orchestrator.coupled import scenario_parameters, system_files
-from orchestrator.coupling import Coupling
-from orchestrator.execution import Execution
-from orchestrator.observers import EventRecorder, TimeSeriesRecorder
-from orchestrator.slave import Slave, hermite_inputs
-from orchestrator.system import read_ssd
+from orchestrator.master.algorithm import EventLocatingAlgorithm, _Defects, _hermite_root, _Secant
+from orchestrator.master.coupling import Coupling
+from orchestrator.master.execution import Execution
+from orchestrator.master.observers import EventRecorder, TimeSeriesRecorder
+from orchestrator.master.slave import Slave, hermite_inputs
+from orchestrator.master.system import read_ssd
+from orchestrator.scenario.coupled import scenario_parameters, system_files
 
 
 def _cubic(q0, v0, q1, v1, h):
@@ -228,7 +228,7 @@ def test_declarations_naming_no_input_are_ignored(tmp_path):
 def test_a_hermite_value_without_its_derivative_is_flagged(tmp_path, fmu_dir):
     """Connecting the Barge's F_hermite without F_hermite_rate is a one-line warning naming
     both inputs (the unit would take the force's derivative as 0)."""
-    from orchestrator.system import write_ssd
+    from orchestrator.master.system import write_ssd
 
     files = system_files(fmu_dir)
     system = read_ssd(files["two_body"])

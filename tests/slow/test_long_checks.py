@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.run import run_scenario
-from orchestrator.scenarios import read_scenarios
+from orchestrator.scenario.run import run_scenario
+from orchestrator.scenario.schema import read_scenarios
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
@@ -53,9 +53,9 @@ def test_fig10_sweep_coupled_equals_monolithic(row):
 def test_fig14_15_at_the_default_tolerance(sid):
     """The Fig. 14/15 cases as shipped, at the default tolerance: labels equal, peak LMU
     and DSU forces within 0.5 %. The undamped DSU case is non-periodic and its mode neutral:
-    the runner takes it at 1e-5 (``orchestrator.coupled.coupling_tolerance``). The stiff-LMU
+    the runner takes it at 1e-5 (``orchestrator.scenario.cosim.coupling_tolerance``). The stiff-LMU
     label is within 10x of the coupling error at 1e-3 (label margin 7.4), so the runner
-    confirms it at 1e-5 (``orchestrator.run.run_scenario``: margin 3e5)."""
+    confirms it at 1e-5 (``orchestrator.scenario.run.run_scenario``: margin 3e5)."""
     rows = read_scenarios(ROOT / "scenarios" / "fig14_15_two_body.csv")
     row = next(r for r in rows if r["scenario_id"] == sid)
     mono, co = _both(row, 1e-3)

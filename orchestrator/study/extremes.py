@@ -236,3 +236,11 @@ def realisation_peaks(recording) -> dict:
         peaks = [np.abs(seg).max() for seg in np.split(f, crossings + 1) if seg.size]
         out["dsu_force"] = np.array(peaks)
     return out
+
+
+def parse_allowable(text) -> tuple[float, str]:
+    """``("> 3")`` -> ``(3.0, ">")``; ``"2.41"`` -> ``(2.41, "")``."""
+    text = str(text).strip()
+    if text[:1] in "<>":
+        return float(text[1:]), text[0]
+    return float(text), ""

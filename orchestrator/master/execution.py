@@ -7,10 +7,10 @@ import math
 import signal
 import threading
 
-from orchestrator.algorithm import NS, EventLocatingAlgorithm
-from orchestrator.coupling import Coupling
-from orchestrator.slave import Slave, UnitError
-from orchestrator.system import System
+from orchestrator.master.algorithm import NS, EventLocatingAlgorithm
+from orchestrator.master.coupling import Coupling
+from orchestrator.master.slave import Slave, UnitError
+from orchestrator.master.system import System
 
 
 class Execution:
@@ -19,7 +19,7 @@ class Execution:
     Parameters
     ----------
     system : System
-        From :func:`orchestrator.system.read_ssd`.
+        From :func:`orchestrator.master.system.read_ssd`.
     algorithm : EventLocatingAlgorithm or FixedStepAlgorithm
     observers : list
         Objects with ``start(execution)``, ``record(t, execution)`` and ``events(list)``,

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.analysis import classify, poincare
-from orchestrator.analysis.motion import PERIOD_RTOL
+from orchestrator.scenario.motion import PERIOD_RTOL, classify, poincare
 
 
 def label_margin(motion, rtol=PERIOD_RTOL):

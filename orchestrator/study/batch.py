@@ -25,8 +25,8 @@ import pandas as pd
 from floatover_fmu.errors import FloatoverError
 from floatover_fmu.files import atomic_write, check_writable
 from floatover_fmu.recording import read_recording
-from orchestrator.defaults import DEFAULT_TOLERANCE
-from orchestrator.scenarios import ScenarioError, read_frame, validate_rows
+from orchestrator.master.defaults import DEFAULT_TOLERANCE
+from orchestrator.scenario.schema import ScenarioError, read_frame, validate_rows
 
 RESULT_COLUMNS = [
     "status",
@@ -104,7 +104,7 @@ def run_one(
     try:
         import warnings
 
-        from orchestrator.run import run_scenario
+        from orchestrator.scenario.run import run_scenario
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -120,7 +120,7 @@ def run_one(
     result["wall_time_s"] = round(time.perf_counter() - t0, 3)
     if plot and result["status"] == "ok":
         try:
-            from orchestrator.plotting import plot_run
+            from orchestrator.study.plotting import plot_run
 
             plot_run(rec, summary, out / "figures")
         except Exception:  # noqa: BLE001, S110 - the figure is drawn again by plot_batch
@@ -148,7 +148,7 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
 
     options = {"mode": mode, "steps_per_period": 64, "version": __version__}
     if mode == "coupled":
-        # a marginal label is run again (orchestrator.run.run_scenario): results made
+        # a marginal label is run again (orchestrator.scenario.run.run_scenario): results made
         # before that was so are not reused
         options.update(tolerance=float(tolerance), confirm=True)
     files = {}
@@ -212,7 +212,7 @@ def _reusable(runs: Path, key: str, expected: str) -> str:
 def write_summary(out: Path, rows: list[dict], keys: list[str]):
     """summary.csv: every input column, then the result columns, one row per CSV row
     (``keys`` name each row's result file)."""
-    from orchestrator.scenarios import COLUMNS
+    from orchestrator.scenario.schema import COLUMNS
 
     records = []
     for key in keys:
@@ -287,7 +287,7 @@ def _warm(rows, plot=False):
     import xarray  # noqa: F401
 
     if plot:
-        from orchestrator.plotting import _plt
+        from orchestrator.study.plotting import _plt
 
         _plt()
     from floatover_fmu.models.reference import warm_radiation
@@ -340,7 +340,7 @@ def run_batch(
     if mode == "monolithic" and not scheduler:
         _warm([r for i, r in enumerate(rows) if i not in bad], plot)
     elif mode == "coupled" and not scheduler:
-        from orchestrator.coupled import system_files
+        from orchestrator.scenario.coupled import system_files
 
         system_files()  # build the FMUs once here rather than in every worker
     executor = _executor(jobs, scheduler, mode)  # a bad address fails before anything is written
@@ -488,8 +488,8 @@ def sweep_column(summary: pd.DataFrame) -> str | None:
 
 def _draw_panel(nc_path, fig_dir) -> Path:
     """The panels figure of one recorded run (a worker's task)."""
-    from orchestrator.plotting import plot_run
-    from orchestrator.results import summarize
+    from orchestrator.scenario.results import summarize
+    from orchestrator.study.plotting import plot_run
 
     rec = read_recording(nc_path)
     return plot_run(rec, summarize(rec, rec.meta["scenario"]["scenario_id"]), fig_dir)
@@ -501,7 +501,7 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
     Returns every figure of the folder. Panels are drawn on ``jobs`` processes; without
     ``redraw``, only those missing or older than their run (the workers of a batch draw
     theirs as they finish)."""
-    from orchestrator.plotting import plot_bifurcation
+    from orchestrator.study.plotting import plot_bifurcation
 
     out = Path(out)
     summary_path = out / "summary.csv"
@@ -559,7 +559,7 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
                 continue
         records = [r for r in records if r.get("lmu") and r.get(sweep) is not None]
         if records:
-            from orchestrator.plotting import plot_leg_peaks
+            from orchestrator.study.plotting import plot_leg_peaks
 
             written.insert(1, plot_leg_peaks(records, sweep, out / f"leg_peaks_{sweep}.png"))
     return written

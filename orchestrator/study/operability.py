@@ -4,8 +4,8 @@ A study (a TOML file, ``docs/operability.md``) names a base scenario, a grid of 
 (Hs by Tp, and optionally gamma, heading and a swell), the seeds and duration of each
 realisation, the exposure (the reference period TR = TPOP + TC of DNV-ST-N001) and the
 limits. Every realisation is a row of an ordinary batch (``DIR/scenarios.csv``, run by
-:func:`orchestrator.batch.run_batch` on local processes or Dask, resumable); each cell's
-most probable maximum over TR comes from :mod:`orchestrator.analysis.extremes`; the
+:func:`orchestrator.study.batch.run_batch` on local processes or Dask, resumable); each cell's
+most probable maximum over TR comes from :mod:`orchestrator.study.extremes`; the
 allowable Hs of a Tp column is the largest Hs whose every criterion's MPM is within its
 limit, interpolated between grid points.
 
@@ -32,8 +32,8 @@ import pandas as pd
 
 from floatover_fmu.errors import FloatoverError, ProblemsError
 from floatover_fmu.files import atomic_write
-from orchestrator.analysis.extremes import QUANTITIES, group_statistics
-from orchestrator.stats import MAXIMUM_COLUMN
+from orchestrator.study.extremes import QUANTITIES, group_statistics, parse_allowable
+from orchestrator.study.stats import MAXIMUM_COLUMN
 
 DEFAULT_STUDY = Path(__file__).resolve().parent / "campaigns" / "two_body_operability.toml"
 #: optional grid keys beside hs and tp, in the order they name a column
@@ -248,7 +248,7 @@ def _positive(table, key, default, problems, *, where="", zero=False):
 
 def _base(raw, path, problems) -> dict:
     """The base scenario: inline keys, or a row of a scenario CSV (``scenarios``, ``id``)."""
-    from orchestrator.scenarios import COLUMNS, find, read_scenarios
+    from orchestrator.scenario.schema import COLUMNS, find, read_scenarios
 
     if raw is None:
         problems.append("[base]: missing (inline scenario columns, or scenarios and id)")
@@ -325,7 +325,7 @@ def _scatter(raw, path, problems):
 def _check_rows(path, base, grid, duration, transient) -> list[str]:
     """Validate the study's scenarios as a scenario file would be (the base at the grid's
     corners: each Tp with the largest Hs), naming the study."""
-    from orchestrator.scenarios import validate_rows
+    from orchestrator.scenario.schema import validate_rows
 
     rows = []
     for column in _product(grid):
@@ -542,14 +542,6 @@ def _fmt(value, bound=""):
     return f"{bound} {text}" if bound else text
 
 
-def parse_allowable(text) -> tuple[float, str]:
-    """``("> 3")`` -> ``(3.0, ">")``; ``"2.41"`` -> ``(2.41, "")``."""
-    text = str(text).strip()
-    if text[:1] in "<>":
-        return float(text[1:]), text[0]
-    return float(text), ""
-
-
 def scatter_operability(study: Study, table: pd.DataFrame) -> tuple[float, pd.DataFrame]:
     """The percentage of the scatter diagram's occurrence that is operable: a bin is
     operable when its Hs is at most the allowable Hs at its Tp (linear in Tp between the
@@ -577,7 +569,7 @@ def run_study(
 ) -> dict:
     """Run a study into ``out``: the realisations as a batch, then cells.csv,
     operability.csv, the figure and study.json. Returns study.json's content."""
-    from orchestrator.batch import run_batch
+    from orchestrator.study.batch import run_batch
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -604,7 +596,7 @@ def run_study(
         atomic_write(out / "scatter_operability.csv", lambda tmp: bins.to_csv(tmp, index=False))
         result["operable_percent"] = percent
     if plot:
-        from orchestrator.plotting import plot_operability
+        from orchestrator.study.plotting import plot_operability
 
         result["figure"] = str(plot_operability(study, cells, table, out / "operability.png"))
     atomic_write(out / "study.json", lambda tmp: Path(tmp).write_text(json.dumps(result, indent=2)))

@@ -1,7 +1,7 @@
 """Resolved connections of a co-simulation: where each coupling signal comes from and goes
 to, and the reads and writes that move them, as plans with names.
 
-The master algorithms (:mod:`orchestrator.algorithm`) step the units; this module only
+The master algorithms (:mod:`orchestrator.master.algorithm`) step the units; this module only
 reads, writes and orders them. No physics.
 """
 
@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from floatover_fmu.errors import FloatoverError
-from orchestrator.slave import Port, Slave, StepResult
+from orchestrator.master.slave import Port, Slave, StepResult
 
 
 class CapabilityError(FloatoverError, ValueError):
@@ -104,7 +104,7 @@ class Coupling:
                     "(the master's coupling signals are numbers)"
                 )
         # Hermite pairs: (value link, derivative link) into inputs a unit declares it takes
-        # as a cubic Hermite (orchestrator.slave.hermite_inputs); every other link is a line
+        # as a cubic Hermite (orchestrator.master.slave.hermite_inputs); every other link is a line
         into = {(b, y): i for i, (_, _, b, y) in enumerate(self.links)}
         self.hermite = [
             (i, into[(b, d)])
@@ -146,7 +146,7 @@ class Coupling:
             self._writes[name] = Write(idx, ridx, slaves[name].port(vrs))
             self._values[name] = EndValues(idx, slaves[name].port([vr for _, vr, _ in items]))
             # after a step with rates a unit's advanced inputs are at their end values
-            # already (orchestrator.slave.advanced_inputs): only the others are set then
+            # already (orchestrator.master.slave.advanced_inputs): only the others are set then
             moved = getattr(slaves[name], "advanced", set())
             if moved:
                 rest = [(i, vr) for i, vr, _ in items if self.links[i][3] not in moved]

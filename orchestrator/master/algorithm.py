@@ -20,7 +20,7 @@ transaction over the whole co-simulation:
 3. the coupling error is estimated by how far the converged end values lie from the
    line through the previous step (``~ u'' h^2 / 8``, the error of a line over the
    step), or, for a value and its derivative that a unit declares it takes as a cubic
-   Hermite (``VendorAnnotations``, :func:`orchestrator.slave.hermite_inputs`), by the
+   Hermite (``VendorAnnotations``, :func:`orchestrator.master.slave.hermite_inputs`), by the
    cubic's ``|u^(4)| h^4 / 384``; above the tolerance the step is rejected and retried
    shorter, below it a PI controller sets the next one;
 4. a sign change of any unit's ``gap_indicator`` rejects the step; the crossing is
@@ -33,7 +33,7 @@ lengths repeat and the units reuse their transition matrices. Each unit is read 
 after each step, in one call, for everything the master and its observers need; units
 whose outputs feed inputs through (declared in the model description) have their
 inputs set to the end values first, but for Hermite inputs the unit declares it moves to
-their end values itself (``advanced="true"``, :func:`orchestrator.slave.advanced_inputs`).
+their end values itself (``advanced="true"``, :func:`orchestrator.master.slave.advanced_inputs`).
 Time is kept in integer nanoseconds, so the grid never drifts.
 
 :class:`FixedStepAlgorithm` is the plain alternative for comparison: fixed step,
@@ -49,9 +49,9 @@ from itertools import islice
 
 import numpy as np
 
-from orchestrator.coupling import CapabilityError, Coupling
-from orchestrator.defaults import DEFAULT_TOLERANCE
-from orchestrator.slave import StepResult, UnitError
+from orchestrator.master.coupling import CapabilityError, Coupling
+from orchestrator.master.defaults import DEFAULT_TOLERANCE
+from orchestrator.master.slave import StepResult, UnitError
 
 NS = 1_000_000_000
 

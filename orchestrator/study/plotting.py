@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from floatover_fmu.files import save_figure
-from orchestrator.analysis import impact_map, poincare
+from orchestrator.scenario.motion import impact_map, poincare
 
 
 def _plt():
@@ -190,51 +190,41 @@ def plot_irregular(recording, summary: dict, out_dir, *, window: float = 300.0) 
     the heave response spectrum against |RAO|^2 S, a time history around the largest
     impact with the impacts marked, and the exceedance probability of the contact peaks
     with their Weibull tail fit."""
-    import warnings
-
-    from floatover_fmu.models import systems
-    from floatover_fmu.models.assembly import radiation
-    from floatover_fmu.models.excitation import excitation_per_unit_amplitude
-    from floatover_fmu.models.reference import build_system
-    from floatover_fmu.models.scenario import Scenario
-    from orchestrator.analysis.extremes import fit_weibull_tail
+    from orchestrator.study.extremes import fit_weibull_tail
 
     plt = _plt()
     s, events = recording.series, recording.events
     step = float(np.median(np.diff(s.index.to_numpy())))
-    sc = Scenario.from_row(recording.meta["scenario"])
-    with warnings.catch_warnings():  # the run has said what the sea loses
-        warnings.simplefilter("ignore")
-        system, _, _ = build_system(sc)
+    sc = recording.meta["scenario"]
     fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
     fig.subplots_adjust(left=0.085, right=0.985, bottom=0.07, top=0.91, wspace=0.24, hspace=0.3)
+    tp = sc.get("tp")
     fig.suptitle(
-        f"{summary['scenario_id']}: {sc.sea}, Hs = {summary['hs']:.3g} m"
-        + (f", Tp = {sc.tp:g} s" if sc.tp else "")
-        + f", seed {sc.seed}, {summary['duration']:.0f} s"
+        f"{summary['scenario_id']}: {sc.get('sea')}, Hs = {summary['hs']:.3g} m"
+        + (f", Tp = {tp:g} s" if tp else "")
+        + f", seed {sc.get('seed', 0)}, {summary['duration']:.0f} s"
     )
-    waves = recording.waves
+    # the run's components with the target spectrum and the free mode's heave RAO at each
+    # (floatover_fmu.models.reference.components_table): nothing is rebuilt here
+    waves = recording.waves.sort_values("omega")
     omega = waves["omega"].to_numpy()
+    target = waves["target_spectrum"].to_numpy() if "target_spectrum" in waves else None
+    if target is not None and not np.isfinite(target).any():
+        target = None
     w_eta, p_eta = _welch(s, "eta", step)
     band = (w_eta >= 0.5 * omega.min()) & (w_eta <= 1.2 * omega.max())
     a = ax[0, 0]
     a.plot(w_eta[band], p_eta[band], lw=1, label="realised (Welch of eta)")
-    spectrum = _target_spectrum(sc)
-    grid = np.linspace(omega.min(), omega.max(), 400)
-    if spectrum is not None:
-        a.plot(grid, spectrum(grid), "k--", lw=1, label="target S(omega)")
+    if target is not None:
+        a.plot(omega, target, "k--", lw=1, label="target S(omega)")
     a.set(xlabel="omega [rad/s]", ylabel="S [m^2 s/rad]", title="wave spectrum")
     # the heave response: Welch of z against the linear |RAO|^2 S of the free mode
-    z_row = np.zeros(system.n)
-    z_row[0] = 1.0
     a = ax[0, 1]
     w_z, p_z = _welch(s, "z", step)
     a.plot(w_z[band], p_z[band], lw=1, label="heave response (Welch)")
-    if spectrum is not None:
-        db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
-        x, _ = excitation_per_unit_amplitude(db, grid)
-        rao = np.abs(systems.transfer(system, grid, z_row)) * x
-        a.plot(grid, rao**2 * spectrum(grid), "k--", lw=1, label="|RAO|^2 S, no contact")
+    if target is not None and "heave_rao" in waves:
+        rao = waves["heave_rao"].to_numpy()
+        a.plot(omega, rao**2 * target, "k--", lw=1, label="|RAO|^2 S, no contact")
     a.set(xlabel="omega [rad/s]", ylabel="S_z [m^2 s/rad]", title="barge heave spectrum")
     # a time history around the largest impact
     hits = events[events["kind"] == "penetration"] if len(events) else events
@@ -291,10 +281,10 @@ def plot_extremes(
 ) -> Path:
     """The extremes of one sea state: the exceedance probability of every contact peak with
     its Weibull tail fit, and of the per-realisation maxima with their Gumbel fit, the MPM
-    over the exposure marked (``orchestrator.analysis.extremes``)."""
+    over the exposure marked (``orchestrator.study.extremes``)."""
     from scipy.stats import gumbel_r
 
-    from orchestrator.analysis.extremes import fit_gumbel, fit_weibull_tail
+    from orchestrator.study.extremes import fit_gumbel, fit_weibull_tail
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 5.5))
@@ -354,19 +344,6 @@ def plot_extremes(
     return path
 
 
-def _target_spectrum(sc):
-    """The target spectrum of a scenario's sea, or None (components or an elevation)."""
-    from floatover_fmu.models import sea
-
-    if sc.sea in ("jonswap", "pierson_moskowitz"):
-        swell = None if sc.hs_swell is None else (sc.hs_swell, sc.tp_swell, sc.gamma_swell)
-        return sea.spectral_sea(sc.sea, sc.hs, sc.tp, sc.gamma, swell)
-    if sc.sea == "spectrum_file":
-        w, s = sea.read_table(sc.wave_file, ("omega", "S"), "wave_file")
-        return sea.tabulated_spectrum(w, s, sc.wave_file)
-    return None
-
-
 #: how a swept scenario column reads on an axis (its unit is the column's)
 NAMES = {
     "wave_period": "wave period T",
@@ -384,7 +361,7 @@ NAMES = {
 
 def axis_label(column: str) -> str:
     """``"wave period T [s]"`` for ``wave_period``: a name and the column's unit."""
-    from orchestrator.scenarios import COLUMNS
+    from orchestrator.scenario.schema import COLUMNS
 
     unit = COLUMNS[column].unit if column in COLUMNS else ""
     name = NAMES.get(column, column.replace("_", " "))
@@ -433,7 +410,7 @@ _CRITERIA = {
 def plot_operability(study, cells, table, path) -> Path:
     """The allowable Hs against Tp, with its bounds and the governing criterion marked, beside
     a heat map of the largest utilisation (MPM / limit) over the grid."""
-    from orchestrator.operability import parse_allowable
+    from orchestrator.study.extremes import parse_allowable
 
     plt = _plt()
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5.5))

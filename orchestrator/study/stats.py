@@ -10,7 +10,7 @@ import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
 from floatover_fmu.files import atomic_write
-from orchestrator.analysis.extremes import QUANTITIES, group_statistics, realisation_peaks
+from orchestrator.study.extremes import QUANTITIES, group_statistics, realisation_peaks
 
 #: summary.csv column holding each quantity's per-realisation maximum
 MAXIMUM_COLUMN = {
@@ -26,7 +26,7 @@ class StatsError(FloatoverError, ValueError):
 
 
 def _label(column, value) -> str:
-    from orchestrator.scenarios import COLUMNS
+    from orchestrator.scenario.schema import COLUMNS
 
     unit = COLUMNS[column].unit if column in COLUMNS else ""
     unit = "" if unit in ("", "-") else f" {unit}"
@@ -55,7 +55,7 @@ def batch_statistics(
 ) -> pd.DataFrame:
     """``DIR/stats.csv``: for each group of realisations (rows of ``DIR/summary.csv`` with
     status ok sharing the ``group_by`` columns) the statistics of each quantity
-    (:func:`orchestrator.analysis.extremes.group_statistics`) over an exposure [s]."""
+    (:func:`orchestrator.study.extremes.group_statistics`) over an exposure [s]."""
     from floatover_fmu.recording import read_recording
 
     directory = Path(directory)
@@ -113,7 +113,7 @@ def batch_statistics(
                 )
                 record.update({f"{q}_{k}": v for k, v in stats.items()})
                 if plot and q == "lmu_force" and not stats["flag"]:
-                    from orchestrator.plotting import plot_extremes
+                    from orchestrator.study.plotting import plot_extremes
 
                     name = "_".join(
                         f"{c}{v:g}" if isinstance(v, float) else f"{c}{v}"

@@ -12,7 +12,7 @@ The systems are written per layout next to the built FMUs:
   generalised force.
 
 The master locates events on every event indicator of every unit
-(:func:`orchestrator.coupling.event_indicators`). :func:`run_positioned` returns a
+(:func:`orchestrator.master.coupling.event_indicators`). :func:`run_positioned` returns a
 Recording with the monolithic run's columns (:func:`floatover_fmu.models.layout.record`).
 """
 
@@ -27,9 +27,9 @@ from floatover_fmu.models import layout
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
 from floatover_fmu.recording import Recording
-from orchestrator.algorithm import DEFAULT_TOLERANCE
-from orchestrator.results import refined_max
-from orchestrator.system import read_ssd, write_ssd
+from orchestrator.master.algorithm import DEFAULT_TOLERANCE
+from orchestrator.master.system import read_ssd, write_ssd
+from orchestrator.scenario.results import refined_max
 
 MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
 FORCES = ("F_heave", "M_roll", "M_pitch")
@@ -53,7 +53,7 @@ def _wave_parameters(sc) -> dict:
         "ssm_order": float(sc.ssm_order or 0),
     }
     if sc.irregular:
-        from orchestrator.coupled import sea_parameters
+        from orchestrator.scenario.cosim import sea_parameters
 
         out.update(sea_parameters(sc))
     return out
@@ -141,11 +141,11 @@ def run_positioned(
     directory=None,
     progress=None,
 ):
-    """Co-simulate a positioned scenario (as :func:`orchestrator.coupled.run_coupled`)."""
+    """Co-simulate a positioned scenario (as :func:`orchestrator.scenario.coupled.run_coupled`)."""
     from floatover_fmu.build import ensure_fmus
     from floatover_fmu.files import atomic_write
     from floatover_fmu.models.reference import build_system
-    from orchestrator.coupled import CONTACT_FACTOR, execute, fmu_dir
+    from orchestrator.scenario.cosim import CONTACT_FACTOR, execute, fmu_dir
 
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)

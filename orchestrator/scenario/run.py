@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.defaults import DEFAULT_TOLERANCE
+from orchestrator.master.defaults import DEFAULT_TOLERANCE
 
-#: a coupled run whose label is marginal (orchestrator.results.marginal) is run again at
+#: a coupled run whose label is marginal (orchestrator.scenario.results.marginal) is run again at
 #: this factor times its tolerance, not below CONFIRM_FLOOR
 CONFIRM_FACTOR = 0.01
 CONFIRM_FLOOR = 1e-6
@@ -25,7 +25,7 @@ def run_scenario(
 ):
     """Run a scenario (a :class:`~floatover_fmu.models.scenario.Scenario` or a validated CSV
     row) with the exact monolithic solver or as a co-simulation of the FMUs; return the
-    Recording and its summary (:func:`orchestrator.results.summarize`).
+    Recording and its summary (:func:`orchestrator.scenario.results.summarize`).
 
     ``lyapunov`` adds the largest Lyapunov exponent (monolithic only); ``progress`` shows a
     bar over the simulated time for long runs.
@@ -38,7 +38,7 @@ def run_scenario(
     case: Poincare points repeating to 2e-4 of their range at tolerances of 1e-3 to 1e-4,
     to 1e-8 at 3e-5 and below), so a marginal label says little until a tighter run
     confirms or changes it."""
-    from orchestrator.results import marginal, summarize
+    from orchestrator.scenario.results import marginal, summarize
 
     sc = Scenario.from_row(scenario)
     if lyapunov and sc.irregular:
@@ -50,10 +50,10 @@ def run_scenario(
         )
         lyapunov = False
     if mode == "coupled":
-        from orchestrator.coupled import run_coupled
+        from orchestrator.scenario.coupled import run_coupled
 
         if sc.positioned:
-            from orchestrator.positioned import run_positioned as run_coupled
+            from orchestrator.scenario.positioned import run_positioned as run_coupled
 
         def run(tol, what="simulated"):
             bar = None

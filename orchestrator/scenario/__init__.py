@@ -1,0 +1,1 @@
+"""The scenario layer: the scenario schema, one scenario run monolithic or coupled, and its results."""

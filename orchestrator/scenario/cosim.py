@@ -1,0 +1,158 @@
+"""One scenario's co-simulation, for every system: where the FMUs are built, the runner
+(:func:`execute`: tolerance, master, observers, the record from the transient's end) and
+the sea's parameters of a barge unit. :mod:`orchestrator.scenario.coupled` (the heave
+systems) and :mod:`orchestrator.scenario.positioned` (heave, roll and pitch) run through it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import NamedTuple
+
+import pandas as pd
+
+from orchestrator.master.algorithm import EventLocatingAlgorithm
+from orchestrator.master.execution import Execution
+from orchestrator.master.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
+
+#: the coupling tolerance in contact, relative to the tolerance elsewhere, for every
+#: system: the heave systems' labels near a period doubling need it, and so does the
+#: one-body heave-roll-pitch system at 150 deg, whose co-simulation at the plain tolerance
+#: settles on a periodic orbit of the same label with per-leg peaks 40 % off
+CONTACT_FACTOR = 0.3
+
+#: the largest coupling tolerance of a deck on undamped DSUs
+UNDAMPED_TOLERANCE = 1e-5
+
+
+class Executed(NamedTuple):
+    """A co-simulation's record from the end of the transient on: the recording, the
+    events, the values after every accepted step, and its run figures (``fmu_sha256``,
+    the tolerance used, steps, rejections, passes)."""
+
+    frame: pd.DataFrame
+    events: pd.DataFrame
+    steps: pd.DataFrame
+    meta: dict
+
+
+def execute(
+    system,
+    sc,
+    params,
+    nominal,
+    columns,
+    fine,
+    *,
+    tolerance,
+    contact_factor,
+    damping_ratios,
+    time_tol,
+    records_per_period,
+    progress=None,
+) -> Executed:
+    """Run ``system`` over scenario ``sc``'s transient and record with the event-locating
+    master: ``columns`` recorded at ``records_per_period`` points per period, ``fine``
+    after every accepted step (for the peaks). The tolerance is ``coupling_tolerance`` of
+    the one asked for and the DSUs' ``damping_ratios``, ``contact_factor`` times it in
+    contact."""
+    period = sc.period
+    transient_time, record_time = sc.record_time
+    tolerance = coupling_tolerance(tolerance, damping_ratios)
+    algorithm = EventLocatingAlgorithm(
+        tolerance,
+        contact_tolerance=tolerance * contact_factor,
+        max_step=period / 16,
+        min_step=1e-7,
+        initial_step=period / 1000,
+        time_tol=time_tol,
+    )
+    recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
+    with Execution(
+        system, algorithm, [recorder, events, steps], parameters=params, nominal=nominal
+    ) as ex:
+        # one record grid over the transient and the analysed periods: a change of step
+        # pattern between them kicks the orbit's slowly decaying modes (at T = 25 s a
+        # Floquet multiplier near -0.93 kept alternating Poincare points in the record)
+        ex.simulate_until(
+            transient_time + record_time, period / records_per_period, progress=progress
+        )
+        loaded = ex.fmu_sha256
+    stats = algorithm.stats
+    start = transient_time - 1e-9
+    frame, ev, at_steps = recorder.frame(), events.frame(), steps.frame()
+    meta = {
+        "fmu_sha256": loaded,
+        "tolerance": tolerance,
+        "accepted_steps": stats.accepted,
+        "rejected_error": stats.rejected_error,
+        "rejected_event": stats.rejected_event,
+        "iterations": stats.iterations,
+    }
+    return Executed(
+        frame[frame.index >= start],
+        ev[ev["t"] >= start].reset_index(drop=True),
+        at_steps[at_steps.index >= start],
+        meta,
+    )
+
+
+def coupling_tolerance(tolerance, damping_ratios) -> float:
+    """The tolerance a run uses: the one asked for, but no more than
+    ``UNDAMPED_TOLERANCE`` when a DSU has no damping (``damping_ratios``: the DSUs' mu,
+    empty without a deck). The deck's mode on undamped DSUs is neutral: each step's
+    coupling error shifts its phase and nothing damps it out, so the errors add up over
+    the run (Fig. 15 with mu = 0 at 1e-3: peaks 6 % and 21 % off after 230 periods; at
+    1e-5, 0.04 % and 0.13 %, in 2.5 times the time)."""
+    if any(mu == 0 for mu in damping_ratios) and tolerance > UNDAMPED_TOLERANCE:
+        import warnings
+
+        warnings.warn(
+            f"a DSU is undamped (dsu_damping_ratio = 0): coupled at a tolerance of "
+            f"{UNDAMPED_TOLERANCE:g}, not {tolerance:g} (its neutral mode adds up the "
+            "coupling errors)",
+            stacklevel=3,
+        )
+        return UNDAMPED_TOLERANCE
+    return tolerance
+
+
+#: the shipped systems: units as (name, FMU, parameters), and connections
+def fmu_dir() -> Path:
+    """Where FMUs are built on demand: ``$FLOATOVER_FMU_DIR`` or a per-user cache."""
+    env = os.environ.get("FLOATOVER_FMU_DIR")
+    if env:
+        return Path(env)
+    from floatover_fmu.hydro.cache import cache_dir
+    from orchestrator import __version__
+
+    return cache_dir() / f"fmus-{__version__}"
+
+
+def floatover_fmus() -> Path:
+    """The folder of floatover's own FMUs, built there first when missing or stale."""
+    from floatover_fmu.build import ensure_fmus
+
+    return ensure_fmus(fmu_dir())
+
+
+def sea_parameters(sc) -> dict:
+    """A Barge unit's parameters of a scenario's irregular sea (the FMU contract: -1 for
+    "the band's own", 0 for "none"; the wave file's path made absolute)."""
+    return {
+        "sea": sc.sea,
+        "hs": float(sc.hs or 0.0),
+        "tp": float(sc.tp or 10.0),
+        "gamma": float(sc.gamma),
+        "seed": int(sc.seed),
+        "n_components": int(sc.n_components),
+        "omega_min": -1.0 if sc.omega_min is None else float(sc.omega_min),
+        "omega_max": -1.0 if sc.omega_max is None else float(sc.omega_max),
+        "wave_file": str(Path(sc.wave_file).resolve()) if sc.wave_file else "",
+        "hs_swell": float(sc.hs_swell or 0.0),
+        "tp_swell": float(sc.tp_swell or 16.0),
+        "gamma_swell": float(sc.gamma_swell),
+        "wave_heading": float(sc.wave_heading),
+        "wave_height": 0.0,
+    }

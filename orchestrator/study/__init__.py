@@ -1,0 +1,1 @@
+"""The study layer: batches, extreme statistics, operability studies and their figures."""
