@@ -197,7 +197,7 @@ def ports(name: str) -> list[tuple]:
     in registration order, from its slave's declarations (no build needed)."""
     import importlib
 
-    from floatover_fmu.units import unit_of
+    from floatover_fmu.si_units import unit_of
 
     module = importlib.import_module(f"floatover_fmu.slaves.{SLAVES[name].stem}")
     slave = getattr(module, name)(instance_name="ports")

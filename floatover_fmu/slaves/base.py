@@ -34,7 +34,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from floatover_fmu.models.defaults import WAVE
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError, check_value
-from floatover_fmu.units import UNITS, unit_of
+from floatover_fmu.si_units import UNITS, unit_of
 
 try:  # written by the FMU builder into each embedded copy
     from floatover_fmu import _build as BUILD

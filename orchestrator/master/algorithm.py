@@ -46,6 +46,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 from itertools import islice
+from typing import Protocol
 
 import numpy as np
 
@@ -65,6 +66,21 @@ def _require(coupling, flag, attribute, why):
 
 
 @dataclass(frozen=True)
+class Algorithm(Protocol):
+    """What the execution asks of a master algorithm (libcosim's ``algorithm``): it owns the
+    time, steps every unit, and decides rejection and retry inside :meth:`step`."""
+
+    t_ns: int  # the current time [ns]
+
+    def setup(self, coupling: Coupling, t0_ns: int, nominal=None) -> None:
+        """Take the coupled units at ``t0_ns`` [ns], with the nominal size of each coupling
+        signal (None: 1)."""
+
+    def step(self, limit_ns: int) -> list:
+        """Advance by one accepted step, ending at ``limit_ns`` [ns] at the latest; the
+        events found in it (a list, empty for none)."""
+
+
 class StepController:
     """The step-size controller of :class:`EventLocatingAlgorithm`.
 

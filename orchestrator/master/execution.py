@@ -9,6 +9,7 @@ import threading
 
 from orchestrator.master.algorithm import NS, EventLocatingAlgorithm
 from orchestrator.master.coupling import Coupling
+from orchestrator.master.observers import StepObserver
 from orchestrator.master.slave import Slave, UnitError
 from orchestrator.master.system import System
 
@@ -20,10 +21,13 @@ class Execution:
     ----------
     system : System
         From :func:`orchestrator.master.system.read_ssd`.
-    algorithm : EventLocatingAlgorithm or FixedStepAlgorithm
-    observers : list
-        Objects with ``start(execution)``, ``record(t, execution)`` and ``events(list)``,
-        and optionally ``step(t, execution)`` (called after every accepted step).
+    algorithm : Algorithm
+        :class:`~orchestrator.master.algorithm.EventLocatingAlgorithm` by default, or
+        :class:`~orchestrator.master.algorithm.FixedStepAlgorithm`.
+    observers : list of Observer
+        :class:`~orchestrator.master.observers.Observer`; a
+        :class:`~orchestrator.master.observers.StepObserver` is also called after every
+        accepted step.
     parameters : dict, optional
         ``{unit: {name: value}}`` overriding the system file's parameter values.
     nominal : dict, optional
@@ -62,7 +66,7 @@ class Execution:
         except BaseException:
             self.close()
             raise
-        self._step_observers = [o for o in self.observers if hasattr(o, "step")]
+        self._step_observers = [o for o in self.observers if isinstance(o, StepObserver)]
         self._interrupted = lambda: False
         for o in self.observers:
             o.start(self)

@@ -6,7 +6,31 @@ method is also called after every accepted step."""
 
 from __future__ import annotations
 
+from typing import Protocol, runtime_checkable
+
 import pandas as pd
+
+
+class Observer(Protocol):
+    """What the execution calls on an observer (libcosim's ``observer``): it reads the
+    units and never steps them."""
+
+    def start(self, execution) -> None:
+        """Called once, after the units are initialised."""
+
+    def record(self, t: float, execution) -> None:
+        """Called at every recording time ``t`` [s]."""
+
+    def events(self, events: list) -> None:
+        """Called after a step that found events."""
+
+
+@runtime_checkable
+class StepObserver(Observer, Protocol):
+    """An observer that is also called after every accepted step."""
+
+    def step(self, t: float, execution) -> None:
+        """Called after every accepted step, at its end ``t`` [s]."""
 
 
 class TimeSeriesRecorder:

@@ -236,11 +236,11 @@ def write_ssd(path, name, components, connections, *, stop_time=None):
     components : list of (name, source, connectors, parameters)
         ``connectors`` is a list of (connector name, kind[, type[, unit]]) with kind
         ``input``, ``output`` or ``parameter``, type ``Real`` (default), ``Integer``,
-        ``Boolean`` or ``String`` and a unit of :data:`floatover_fmu.units.UNITS`;
+        ``Boolean`` or ``String`` and a unit of :data:`floatover_fmu.si_units.UNITS`;
         ``parameters`` a dict of name -> float, int, bool or str.
     connections : list of (start element, start connector, end element, end connector)
     """
-    from floatover_fmu.units import UNITS
+    from floatover_fmu.si_units import UNITS
 
     root = ET.Element(_q("ssd:SystemStructureDescription"), {"version": "1.0", "name": name})
     system = ET.SubElement(root, _q("ssd:System"), {"name": name})
