@@ -24,6 +24,8 @@ class ScenarioError(ProblemsError):
 
 #: the scenario columns: the parameter table (floatover_fmu.models.parameters), by name
 COLUMNS = BY_NAME
+#: the columns that name files, resolved relative to the scenario file
+FILE_COLUMNS = ("wave_file", "legs_file", "dsu_file")
 #: the columns of a positioned scenario (several LMUs and DSUs)
 LAYOUT_COLUMNS = ("dofs", "legs_file", "dsu_file")
 FLOATING = ("one_body", "two_body")
@@ -79,7 +81,7 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
         line = lines[i]
         sid = record.get("scenario_id")
         where = f"row {line} " + ("(no scenario_id)" if _empty(sid) else f"(scenario_id={sid})")
-        row = {}
+        row, invalid = {}, set()
         for name, raw in record.items():
             if name not in COLUMNS or _empty(raw):
                 row[name] = None
@@ -88,6 +90,7 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
             if issue:
                 problem(i, f"{where}, column {name!r}: {issue}")
                 value = raw  # kept as given, for the record of an invalid row
+                invalid.add(name)
             row[name] = value
         if not _empty(sid):
             issue = id_problem(str(sid))
@@ -99,10 +102,15 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
                 if system in spec.required_for and _empty(record.get(name)):
                     missing = "" if name in frame.columns else " (column missing)"
                     problem(i, f"{where}, column {name!r}: required for system={system}{missing}")
-            for issue in _sea_problems(row, system, path):
+            # the checks across columns read the valid cells only (an invalid one is
+            # reported above, and absent here); they resolve the files' paths in place
+            valid = {k: (None if k in invalid else v) for k, v in row.items()}
+            given = {k for k, v in row.items() if v is not None}
+            for issue in _sea_problems(valid, system, path, given):
                 problem(i, f"{where}, {issue}")
-            for issue in _layout_problems(row, system, path):
+            for issue in _layout_problems(valid, system, path):
                 problem(i, f"{where}, {issue}")
+            row.update({k: valid[k] for k in FILE_COLUMNS if valid.get(k) is not None})
         if sid is not None and not _empty(sid):
             if sid in seen:
                 problem(i, f"{where}, column 'scenario_id': duplicate of row {seen[sid]}")
@@ -116,9 +124,11 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
     return rows, problems
 
 
-def _sea_problems(row, system, path):
+def _sea_problems(row, system, path, given=None):
     """What is wrong with a row's wave: a regular wave's columns, or an irregular sea's
-    (its file resolved relative to the scenario file, in place)."""
+    (its file resolved relative to the scenario file, in place). ``given``: the columns
+    whose cells are not empty (a column is required only where its cell is empty)."""
+    given = {k for k, v in row.items() if v is not None} if given is None else given
     from floatover_fmu.models.sea import FILE_SEAS, SEAS
 
     sea = row.get("sea") or "regular"
@@ -126,9 +136,9 @@ def _sea_problems(row, system, path):
         return
     if sea == "regular":
         if system in FLOATING:
-            if row.get("wave_period") is None:
+            if "wave_period" not in given:
                 yield "column 'wave_period': required for system=" + system
-            if row.get("wave_height") is None and row.get("force_amplitude") is None:
+            if "wave_height" not in given and "force_amplitude" not in given:
                 yield "give wave_height or force_amplitude"
         return
     if system not in FLOATING:
@@ -139,10 +149,10 @@ def _sea_problems(row, system, path):
             yield f"column {name!r}: a regular-wave column; sea={sea} takes hs, tp (and the sea's columns)"
     if sea in ("jonswap", "pierson_moskowitz"):
         for name in ("hs", "tp"):
-            if row.get(name) is None:
+            if name not in given:
                 yield f"column {name!r}: required for sea={sea}"
     if sea in FILE_SEAS:
-        if row.get("wave_file") is None:
+        if "wave_file" not in given:
             yield f"column 'wave_file': required for sea={sea}"
         else:
             wave_file = Path(row["wave_file"])
@@ -153,7 +163,7 @@ def _sea_problems(row, system, path):
                 yield f"column 'wave_file': {wave_file}: no such file"
     elif row.get("wave_file") is not None:
         yield f"column 'wave_file': only for sea={', '.join(FILE_SEAS)}"
-    if (row.get("hs_swell") is None) != (row.get("tp_swell") is None):
+    if ("hs_swell" in given) != ("tp_swell" in given):
         yield "columns 'hs_swell', 'tp_swell': a swell needs both"
     elif row.get("hs_swell") is not None and sea not in (
         "jonswap",

@@ -82,3 +82,28 @@ def test_a_regular_heave_row_with_a_heading_the_database_lacks_is_refused(tmp_pa
     with pytest.raises(ParameterError) as err:
         run_scenario(Scenario("one_body", wave_height=1.5, wave_period=10.0, wave_heading=90.0))
     assert err.value.column == "wave_heading"
+
+
+@pytest.mark.parametrize(
+    "cells, expected",
+    [
+        ({"tp": "abc"}, "column 'tp': 'abc' is not a number"),
+        ({"tp": "314"}, "column 'tp': '314' must be <= 100 s"),
+        ({"tp": "0"}, "column 'tp': '0' must be > 0 s"),
+        ({"duration": "0"}, "column 'duration': '0' must be > 0 s"),
+        ({"omega_min": "-1"}, "column 'omega_min': '-1' must be > 0 rad/s"),
+        ({"omega_min": "abc"}, "column 'omega_min': 'abc' is not a number"),
+        ({"hs": "abc"}, "column 'hs': 'abc' is not a number"),
+    ],
+)
+def test_a_bad_cell_of_an_irregular_row_is_one_problem(tmp_path, cells, expected):
+    """An invalid cell is reported once, as the cell's problem: the checks across columns
+    (the duration against tp, a spectrum's required hs) read the valid cells only, so they
+    neither fail on the text nor report the cell again as missing."""
+    row = {"scenario_id": "r", "system": "one_body", "sea": "jonswap", "hs": "1.5", "tp": "12"}
+    row.update(cells)
+    csv = tmp_path / "s.csv"
+    csv.write_text(",".join(row) + "\n" + ",".join(row.values()) + "\n")
+    with pytest.raises(ScenarioError) as err:
+        read_scenarios(csv)
+    assert err.value.problems == [f"row 2 (scenario_id=r), {expected}"]
