@@ -4,7 +4,7 @@ A fit (eq. 5 plus Kung's realization and balanced truncation) costs far more tha
 that uses it, and a batch or a study uses the same few models many times. A cached entry
 is keyed by
 
-* the sha256 of the database's content (the file, and a WAMIT ``.3`` sibling),
+* the sha256 of the database's content (the file, and a WAMIT ``.3`` and ``.hst`` sibling),
 * every fit option (order, cut-off, and the fixed options of :func:`fit_radiation`),
 * the sha256 of the fitting code itself, so a changed algorithm never reads an old fit.
 
@@ -46,8 +46,8 @@ def cache_dir() -> Path:
 
 def _sha256(paths) -> str:
     digest = hashlib.sha256()
-    for p in paths:
-        digest.update(Path(p).read_bytes())
+    for p in paths:  # each file's suffix with its content: which siblings there are counts
+        digest.update(Path(p).suffix.encode() + b"\0" + Path(p).read_bytes())
     return digest.hexdigest()
 
 
@@ -73,11 +73,12 @@ def code_hash() -> str:
 
 
 def database_files(path: Path) -> list[Path]:
-    """The files a database's content comes from (a WAMIT ``.1`` file and the ``.3``
-    sibling that :func:`~floatover_fmu.hydro.wamit.read_wamit` reads with it)."""
+    """The files a database's content comes from (a WAMIT ``.1`` file and the ``.3`` and
+    ``.hst`` siblings that :func:`~floatover_fmu.hydro.wamit.read_wamit` reads with it)."""
     path = Path(path)
-    sibling = path.with_suffix(".3")
-    return [path, sibling] if path.suffix.lower() == ".1" and sibling.exists() else [path]
+    if path.suffix.lower() != ".1":
+        return [path]
+    return [path] + [s for s in (path.with_suffix(".3"), path.with_suffix(".hst")) if s.exists()]
 
 
 def database_sha256(path) -> str:

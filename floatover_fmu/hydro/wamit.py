@@ -29,6 +29,17 @@ from floatover_fmu.hydro.database import HydroDatabase, MultiDofDatabase
 HEAVE = 3
 
 
+def _unique(seen: dict, key, number: int, path: Path, what: str):
+    """DatabaseError when ``key`` was read before (a period given twice would otherwise
+    keep its last value silently)."""
+    if key in seen:
+        raise DatabaseError(
+            f"{path}: line {number}: {what} is given again (first on line {seen[key]}); "
+            "expected each once"
+        )
+    seen[key] = number
+
+
 def _rows(path: Path, n_fields: int, optional_fields: int, names: str):
     """Yield (line number, floats) of a whitespace table; DatabaseError on a bad line."""
     try:
@@ -70,7 +81,9 @@ def read_wamit(
         The ``.1`` file.
     path_3 : path, optional
         The ``.3`` file; by default the ``.1`` file's sibling with suffix ``.3``
-        when it exists. Only the first wave heading is read.
+        when it exists. Only the first wave heading is read. The heave restoring K33 is
+        read from the ``.hst`` sibling when it exists (``I J Cbar``, ``C = rho g L^2 Cbar``).
+        A period given twice in a file is refused.
     rho : float
         Water density used to dimensionalise [kg/m^3].
     g : float
@@ -83,10 +96,11 @@ def read_wamit(
         raise DatabaseError(f"{path_1}: no such WAMIT .1 file")
     if path_3 is None and path_1.with_suffix(".3").exists():
         path_3 = path_1.with_suffix(".3")
-    radiation, a_inf = {}, None
+    radiation, a_inf, seen = {}, None, {}
     for number, (per, i, j, *coef) in _rows(path_1, 5, 1, "PER I J Abar Bbar"):
         if (int(i), int(j)) != (HEAVE, HEAVE):
             continue
+        _unique(seen, (per,), number, path_1, f"period {per:g} s of heave (3, 3)")
         if per == 0.0:
             a_inf = rho * ulen**3 * coef[0]
         elif per > 0:
@@ -107,12 +121,19 @@ def read_wamit(
     excitation = None
     if path_3 is not None:
         excitation = _read_3(Path(path_3), omega, rho, g, ulen)
+    k33 = None
+    path_hst = path_1.with_suffix(".hst")
+    if path_hst.exists():
+        for _, (i, j, c) in _rows(path_hst, 3, 0, "I J Cbar"):
+            if (int(i), int(j)) == (HEAVE, HEAVE):
+                k33 = rho * g * ulen**2 * c
     return HydroDatabase(
         omega=omega,
         added_mass=added,
         radiation_damping=damping,
         excitation_force=excitation,
         added_mass_inf=a_inf,
+        hydrostatic_stiffness=k33,
         rho=rho,
         g=g,
         name=name or path_1.stem,
@@ -121,10 +142,11 @@ def read_wamit(
 
 
 def _read_3(path, omega, rho, g, ulen):
-    force, beta0 = {}, None
-    for _, (per, beta, i, _mod, _pha, re, im) in _rows(path, 7, 0, "PER BETA I Mod Pha Re Im"):
+    force, beta0, seen = {}, None, {}
+    for number, (per, beta, i, _mod, _pha, re, im) in _rows(path, 7, 0, "PER BETA I Mod Pha Re Im"):
         if int(i) != HEAVE or per <= 0:
             continue
+        _unique(seen, (per, beta), number, path, f"period {per:g} s at heading {beta:g} deg")
         beta0 = beta if beta0 is None else beta0
         if beta == beta0:
             force[2 * np.pi / per] = rho * g * ulen**2 * (re - 1j * im)
@@ -139,24 +161,25 @@ def _read_3(path, omega, rho, g, ulen):
 
 
 def write_wamit(db: HydroDatabase, stem: str | Path, *, ulen: float = 1.0) -> tuple[Path, Path]:
-    """Write ``stem.1`` and ``stem.3`` in WAMIT's format (heave only); return their paths.
+    """Write ``stem.1`` and ``stem.3`` in WAMIT's format (heave only), and ``stem.hst``
+    beside them when the database has its K33; return the paths of the ``.1`` and ``.3``.
+    Numbers have 17 significant digits, so that a database written and read back is the
+    same to round-off.
 
     The inverse of :func:`read_wamit`, for exchanging data with WAMIT users.
     """
     stem = Path(stem)
-    p1, p3 = stem.with_suffix(".1"), stem.with_suffix(".3")
+    p1, p3, ph = stem.with_suffix(".1"), stem.with_suffix(".3"), stem.with_suffix(".hst")
+    scale = db.rho * ulen**3
     lines = []
     if db.added_mass_inf is not None:
-        lines.append(
-            f"{0.0:14.6E} {HEAVE:5d} {HEAVE:5d} {db.added_mass_inf / (db.rho * ulen**3):14.6E}"
-        )
+        lines.append(f"{0.0:24.16E} {HEAVE:5d} {HEAVE:5d} {db.added_mass_inf / scale:24.16E}")
     for w, a, b in sorted(
         zip(db.omega, db.added_mass, db.radiation_damping, strict=False), reverse=True
     ):
         per = 2 * np.pi / w
         lines.append(
-            f"{per:14.6E} {HEAVE:5d} {HEAVE:5d} {a / (db.rho * ulen**3):14.6E} "
-            f"{b / (db.rho * ulen**3 * w):14.6E}"
+            f"{per:24.16E} {HEAVE:5d} {HEAVE:5d} {a / scale:24.16E} {b / (scale * w):24.16E}"
         )
     p1.write_text("\n".join(lines) + "\n")
     lines = []
@@ -164,10 +187,13 @@ def write_wamit(db: HydroDatabase, stem: str | Path, *, ulen: float = 1.0) -> tu
         for w, x in sorted(zip(db.omega, db.excitation_force, strict=False), reverse=True):
             xbar = np.conj(x) / (db.rho * db.g * ulen**2)
             lines.append(
-                f"{2 * np.pi / w:14.6E} {0.0:14.6E} {HEAVE:5d} {abs(xbar):14.6E} "
-                f"{np.degrees(np.angle(xbar)):14.6E} {xbar.real:14.6E} {xbar.imag:14.6E}"
+                f"{2 * np.pi / w:24.16E} {0.0:24.16E} {HEAVE:5d} {abs(xbar):24.16E} "
+                f"{np.degrees(np.angle(xbar)):24.16E} {xbar.real:24.16E} {xbar.imag:24.16E}"
             )
     p3.write_text("\n".join(lines) + "\n")
+    if db.hydrostatic_stiffness is not None:
+        c = float(db.hydrostatic_stiffness) / (db.rho * db.g * ulen**2)
+        ph.write_text(f"{HEAVE:5d} {HEAVE:5d} {c:24.16E}\n")
     return p1, p3
 
 
@@ -213,10 +239,12 @@ def read_wamit_dofs(
     index = {m: i for i, m in enumerate(modes)}
     n = len(modes)
     added, damping, a_inf = {}, {}, np.full((n, n), np.nan)
+    seen = {}
     for number, (per, i, j, *coef) in _rows(path_1, 5, 1, "PER I J Abar Bbar"):
         i, j = int(i), int(j)
         if i not in index or j not in index:
             continue
+        _unique(seen, (per, i, j), number, path_1, f"period {per:g} s of modes ({i}, {j})")
         scale = rho * ulen ** (3 + _rotational(i, j))
         if per == 0.0:
             a_inf[index[i], index[j]] = scale * coef[0]
@@ -236,11 +264,20 @@ def read_wamit_dofs(
             f"{path_1}: has no zero-period (A(inf)) rows for every pair of {list(dofs)}"
         )
     omega = np.array(sorted(added))
-    force = {}
-    for _, (per, beta, i, _mod, _pha, re, im) in _rows(path_3, 7, 0, "PER BETA I Mod Pha Re Im"):
+    force, seen = {}, {}
+    for number, (per, beta, i, _mod, _pha, re, im) in _rows(
+        path_3, 7, 0, "PER BETA I Mod Pha Re Im"
+    ):
         i = int(i)
         if i not in index or per <= 0:
             continue
+        _unique(
+            seen,
+            (per, beta, i),
+            number,
+            path_3,
+            f"period {per:g} s, heading {beta:g} deg, mode {i}",
+        )
         w = 2 * np.pi / per
         scale = rho * g * ulen ** (2 + _rotational(i))
         force.setdefault(beta, {}).setdefault(w, np.zeros(n, complex))[index[i]] = scale * (
@@ -290,15 +327,15 @@ def write_wamit_dofs(db, stem, *, ulen: float = 1.0):
     for a, ma in enumerate(modes):
         for b, mb in enumerate(modes):
             s = rho * ulen ** (3 + _rotational(ma, mb))
-            lines.append(f"{0.0:14.6E} {ma:5d} {mb:5d} {db.added_mass_inf[a, b] / s:20.12E}")
+            lines.append(f"{0.0:24.16E} {ma:5d} {mb:5d} {db.added_mass_inf[a, b] / s:24.16E}")
     for k in np.argsort(db.omega)[::-1]:
         w = db.omega[k]
         for a, ma in enumerate(modes):
             for b, mb in enumerate(modes):
                 s = rho * ulen ** (3 + _rotational(ma, mb))
                 lines.append(
-                    f"{2 * np.pi / w:20.12E} {ma:5d} {mb:5d} {db.added_mass[k, a, b] / s:20.12E} "
-                    f"{db.radiation_damping[k, a, b] / (s * w):20.12E}"
+                    f"{2 * np.pi / w:24.16E} {ma:5d} {mb:5d} {db.added_mass[k, a, b] / s:24.16E} "
+                    f"{db.radiation_damping[k, a, b] / (s * w):24.16E}"
                 )
     p1 = stem.with_suffix(".1")
     p1.write_text("\n".join(lines) + "\n")
@@ -310,8 +347,8 @@ def write_wamit_dofs(db, stem, *, ulen: float = 1.0):
                     rho * g * ulen ** (2 + _rotational(ma))
                 )
                 lines.append(
-                    f"{2 * np.pi / db.omega[k]:20.12E} {beta:14.6E} {ma:5d} {abs(x):20.12E} "
-                    f"{np.degrees(np.angle(x)):20.12E} {x.real:20.12E} {x.imag:20.12E}"
+                    f"{2 * np.pi / db.omega[k]:24.16E} {beta:24.16E} {ma:5d} {abs(x):24.16E} "
+                    f"{np.degrees(np.angle(x)):24.16E} {x.real:24.16E} {x.imag:24.16E}"
                 )
     p3 = stem.with_suffix(".3")
     p3.write_text("\n".join(lines) + "\n")
@@ -319,7 +356,7 @@ def write_wamit_dofs(db, stem, *, ulen: float = 1.0):
     for a, ma in enumerate(modes):
         for b, mb in enumerate(modes):
             c = db.hydrostatic_stiffness[a, b] / (rho * g * ulen ** (2 + _rotational(ma, mb)))
-            lines.append(f"{ma:5d} {mb:5d} {c:20.12E}")
+            lines.append(f"{ma:5d} {mb:5d} {c:24.16E}")
     ph = stem.with_suffix(".hst")
     ph.write_text("\n".join(lines) + "\n")
     return p1, p3, ph

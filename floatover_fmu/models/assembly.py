@@ -23,11 +23,27 @@ def radiation(hydro, order=None, cutoff=None):
     return cached_fit(hydro, order, cutoff)
 
 
+def hydrostatic_stiffness(db, k_hydrostatic=None) -> float:
+    """K33 [N/m]: ``k_hydrostatic`` when given, else the database's; ParameterError for the
+    column ``k_hydrostatic`` when neither is there (a WAMIT ``.1`` without its ``.hst``)."""
+    if k_hydrostatic is not None:
+        return float(k_hydrostatic)
+    if db.hydrostatic_stiffness is None:
+        from floatover_fmu.errors import ParameterError
+
+        detail = (
+            f"required: {db.source} holds no hydrostatic stiffness (a WAMIT .1 without its "
+            ".hst sibling); give K33 [N/m]"
+        )
+        raise ParameterError(f"k_hydrostatic {detail}", column="k_hydrostatic", detail=detail)
+    return float(db.hydrostatic_stiffness)
+
+
 def floating(db, fit, mass, added_mass_inf=None, k_hydrostatic=None) -> Floating:
     """The floating body: A33(inf) and K33 from the fit and the database unless given."""
     a_inf = fit.report.A_inf if added_mass_inf is None else float(added_mass_inf)
-    k33 = db.hydrostatic_stiffness if k_hydrostatic is None else float(k_hydrostatic)
-    return Floating(float(mass), float(a_inf), float(k33), fit.model)
+    k33 = hydrostatic_stiffness(db, k_hydrostatic)
+    return Floating(float(mass), float(a_inf), k33, fit.model)
 
 
 def wave(db, *, omega, wave_height=0.0, wave_phase=0.0, force_amplitude=None, components=()):

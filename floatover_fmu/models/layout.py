@@ -197,13 +197,13 @@ def hull(sc):
     """``(Hull, database, fit, derived)``: heave alone from the heave database and its fit
     (the paper's), heave-roll-pitch from a several-DOF database and its matrix fit, with
     the viscous roll damping."""
-    from floatover_fmu.models.assembly import radiation
+    from floatover_fmu.models.assembly import hydrostatic_stiffness, radiation
 
     dofs = _dofs(sc)
     if dofs == ("Heave",):
         db, fit = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
         a_inf = fit.report.A_inf if sc.added_mass_inf is None else float(sc.added_mass_inf)
-        k33 = db.hydrostatic_stiffness if sc.k_hydrostatic is None else float(sc.k_hydrostatic)
+        k33 = hydrostatic_stiffness(db, sc.k_hydrostatic)
         h = rigid.Hull(dofs, np.array([[a_inf]]), np.array([[k33]]), fit.model, np.zeros((1, 1)))
         return (
             h,

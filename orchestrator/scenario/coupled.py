@@ -211,7 +211,12 @@ def run_coupled(
     at every accepted step, not from the record (the steps are short where the forces
     change fast: the DSU mode rings at ~14 rad/s).
     """
-    from floatover_fmu.models.assembly import radiation, scenario_wave, sea_state
+    from floatover_fmu.models.assembly import (
+        hydrostatic_stiffness,
+        radiation,
+        scenario_wave,
+        sea_state,
+    )
     from floatover_fmu.recording import check_memory
 
     t_wall = time.perf_counter()
@@ -244,7 +249,7 @@ def run_coupled(
         real = None
         excitation = scenario_wave(db, sc, 2 * np.pi / period)
         force = max(excitation.nominal_force(), 1.0)
-    k33 = sc.k_hydrostatic if sc.k_hydrostatic is not None else db.hydrostatic_stiffness
+    k33 = hydrostatic_stiffness(db, sc.k_hydrostatic)
     z_nom = force / k33
     by_unit = {"m": z_nom, "m/s": z_nom * 2 * np.pi / period, "N": force}
     nominal = {key: by_unit.get(unit, 1.0) for key, unit in signal_units.items()}

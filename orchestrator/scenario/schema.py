@@ -244,15 +244,32 @@ def _check_waves(rows, wheres, flagged, problem):
             if (row.get("dofs") or "heave") != "heave":
                 continue
         irregular = (row.get("sea") or "regular") != "regular"
-        if not irregular and (
-            row.get("force_amplitude") is not None or row.get("wave_period") is None
-        ):
-            continue
         hydro = row.get("hydro") or HYDRO
         try:
             db, _ = radiation(hydro, row.get("ssm_order"), row.get("cutoff"))
         except FloatoverError as exc:
             problem(i, f"{wheres[i]}, column 'hydro': {exc}")
+            continue
+        if row.get("k_hydrostatic") is None and db.hydrostatic_stiffness is None:
+            problem(
+                i,
+                f"{wheres[i]}, column 'k_hydrostatic': required: {db.source} holds no "
+                "hydrostatic stiffness (a WAMIT .1 without its .hst sibling)",
+            )
+            continue
+        reads_force = irregular or (
+            row.get("force_amplitude") is None and bool(row.get("wave_height"))
+        )
+        if reads_force and db.excitation_force is None:
+            problem(
+                i,
+                f"{wheres[i]}, column 'hydro': {db.source} holds no wave excitation (a WAMIT .1 "
+                "without its .3 sibling): put the .3 beside it, or give force_amplitude",
+            )
+            continue
+        if not irregular and (
+            row.get("force_amplitude") is not None or row.get("wave_period") is None
+        ):
             continue
         if irregular:
             issue = _sea_realisation_problem(db, row)
