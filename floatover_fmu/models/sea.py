@@ -440,3 +440,15 @@ def target_spectrum(sc):
         w, s = read_table(sc.wave_file, ("omega", "S"), "wave_file")
         return tabulated_spectrum(w, s, sc.wave_file)
     return None
+
+
+def dnv_gamma(hs, tp) -> float:
+    """The JONSWAP peak enhancement of DNV-RP-C205, 3.5.5.5, from ``Tp / sqrt(Hs)`` (Tp in
+    s, Hs in m): 5 up to 3.6, ``exp(5.75 - 1.15 Tp / sqrt(Hs))`` between 3.6 and 5, 1 from
+    5 on."""
+    ratio = float(tp) / math.sqrt(float(hs))
+    if ratio <= 3.6:
+        return 5.0
+    if ratio >= 5.0:
+        return 1.0
+    return math.exp(5.75 - 1.15 * ratio)

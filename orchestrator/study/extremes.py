@@ -10,8 +10,14 @@
   above their 80th percentile (the likelihood of a Weibull law truncated at that threshold),
   and takes the level that the expected number of peaks in E exceeds once:
   ``N_E P(X > x) = 1``, with ``P(X > x) = 0.2 S(x) / S(threshold)``.
-* When fewer than half of the realisations have any contact, no law is fitted: the
-  empirical maximum is reported and the group flagged.
+* Realisations without any contact are a mixture (DESIGN.md section 7): with p0 the
+  fraction of realisations without contact and G the Gumbel law of the contact maxima,
+  ``P(max_D <= x) = p0 + (1 - p0) G(x)`` and over k durations
+  ``P(max_E <= x) = (p0 + (1 - p0) G(x))^k``. The MPM is the mode of that law, a level
+  q the x with that probability q, and ``p_exceed`` is ``1 - P(max_E <= L)``: over the
+  exposure in every case. With fewer than two distinct contact maxima no law is fitted:
+  the group is flagged ``few_contacts`` and the empirical values are given (the largest
+  maximum, and ``1 - (1 - f)^k`` with f the fraction of realisations above the limit).
 """
 
 from __future__ import annotations
@@ -33,7 +39,9 @@ TAIL_QUANTILE = 0.8
 
 @dataclass(frozen=True)
 class GumbelFit:
-    """A Gumbel law of per-realisation maxima and its MPM over an exposure of k durations."""
+    """A Gumbel law of the contact maxima of realisations, with ``p0`` the fraction of
+    realisations without contact, and its MPM over an exposure of k durations (the mode of
+    ``(p0 + (1 - p0) G)^k``; ``u + b ln k`` when every realisation has a contact)."""
 
     location: float
     scale: float
@@ -41,15 +49,30 @@ class GumbelFit:
     mpm: float
     mpm_lo: float
     mpm_hi: float
+    p0: float = 0.0
 
     def p_exceed(self, limit) -> float:
         """Probability that the maximum over the exposure exceeds ``limit``."""
         if self.scale <= 0:  # equal maxima: a step at the location
-            return float(limit < self.location)
-        # log F(L) = -exp(-(L - u) / b), so 1 - F^k = -expm1(-k exp(-(L - u) / b)),
+            return float(-np.expm1(self.k * math.log1p(-(1 - self.p0) * (limit < self.location))))
+        # log G(L) = -exp(-(L - u) / b); for p0 = 0, 1 - G^k = -expm1(-k exp(-(L - u) / b)),
         # without the overflow of exp for a limit far below the law
         z = min(-(limit - self.location) / self.scale, 700.0)
-        return float(-np.expm1(-self.k * np.exp(z)))
+        if self.p0 == 0.0:
+            return float(-np.expm1(-self.k * np.exp(z)))
+        h = self.p0 + (1.0 - self.p0) * math.exp(-math.exp(z))
+        return float(-np.expm1(self.k * math.log(h))) if h > 0 else 1.0
+
+    def level(self, q) -> float:
+        """The x that the maximum over the exposure stays below with probability ``q``
+        (0 where the probability of no contact over the exposure, p0^k, is q or more)."""
+        h = q ** (1.0 / self.k)
+        if h <= self.p0:
+            return 0.0
+        g = (h - self.p0) / (1.0 - self.p0)
+        if self.scale <= 0:
+            return self.location
+        return float(self.location - self.scale * math.log(-math.log(g)))
 
 
 def fit_gumbel(maxima, k, *, confidence=0.9, n_boot=1000, seed=0) -> GumbelFit:
@@ -69,6 +92,49 @@ def fit_gumbel(maxima, k, *, confidence=0.9, n_boot=1000, seed=0) -> GumbelFit:
     tail = (1.0 - confidence) / 2.0
     lo, hi = np.quantile(boot, [tail, 1.0 - tail])
     return GumbelFit(float(u), float(b), float(k), float(mpm), float(lo), float(hi))
+
+
+def mixture_mode(u, b, p0, k) -> float:
+    """The mode of ``(p0 + (1 - p0) G(x))^k`` for a Gumbel G (location u, scale b): the
+    root of ``(k - 1)(1 - p0) g / H + (e^-z - 1) / b`` in z = (x - u) / b, H = p0 + (1 -
+    p0) G, g = G' (``u + b ln k`` for p0 = 0). Where the density falls from the start of
+    the law (k (1 - p0) small), the mode is at the smallest z of the bracket, ln k."""
+    from scipy.optimize import brentq
+
+    if p0 <= 0.0:
+        return u + b * math.log(k)
+
+    def slope(z):
+        g_over = math.exp(-z) * math.exp(-math.exp(-z))  # b g(x)
+        h = p0 + (1.0 - p0) * math.exp(-math.exp(-z))
+        return (k - 1.0) * (1.0 - p0) * g_over / h + math.exp(-z) - 1.0
+
+    lo, hi = -5.0, max(math.log(k), 0.0) + 40.0
+    if slope(lo) <= 0:
+        return u + b * lo
+    return u + b * brentq(slope, lo, hi, xtol=1e-14)
+
+
+def fit_mixture(maxima, k, *, confidence=0.9, n_boot=1000, seed=0) -> GumbelFit:
+    """The Gumbel fit of the contact maxima (those > 0) with ``p0`` the fraction of zeros,
+    and the MPM over ``k`` durations as the mode of the mixture; the bounds from a
+    parametric bootstrap of the Gumbel part at the estimated p0 (the uncertainty of p0
+    itself is left out)."""
+    x = np.asarray(maxima, float)
+    contact = x[x > 0]
+    p0 = 1.0 - contact.size / x.size
+    if p0 == 0.0:
+        return fit_gumbel(x, k, confidence=confidence, n_boot=n_boot, seed=seed)
+    from scipy.stats import gumbel_r
+
+    u, b = (float(v[0]) for v in gumbel_mle(contact))
+    rng = np.random.default_rng(seed)
+    ub, bb = gumbel_mle(gumbel_r.rvs(u, b, size=(n_boot, contact.size), random_state=rng))
+    boot = [mixture_mode(a, c, p0, k) for a, c in zip(ub, bb, strict=True)]
+    tail = (1.0 - confidence) / 2.0
+    lo, hi = np.quantile(boot, [tail, 1.0 - tail])
+    mpm = mixture_mode(u, b, p0, k)
+    return GumbelFit(u, b, float(k), float(mpm), float(lo), float(hi), float(p0))
 
 
 def gumbel_mle(samples):
@@ -173,14 +239,16 @@ def fit_weibull_tail(peaks, quantile=TAIL_QUANTILE) -> WeibullTail | None:
     return WeibullTail(c, s, c * se_log[0], s * se_log[1], u, x.size / peaks.size)
 
 
-def group_statistics(maxima, peaks, durations, exposure, *, limit=None, confidence=0.9):
+def group_statistics(maxima, peaks, durations, exposure, *, limit=None, confidence=0.9, level=None):
     """The statistics of one quantity over the realisations of one sea state.
 
     ``maxima`` (one per realisation; 0 where a realisation has no contact), ``peaks``
     (every contact's peak, all realisations together), ``durations`` [s] of the
     realisations, ``exposure`` [s]. Returns a dict of ``mean_max``, ``std_max``, ``mpm``,
-    ``mpm_lo``, ``mpm_hi``, ``mpm_weibull``, ``p_exceed`` (with a limit) and ``flag``
-    (``""``, or ``few_contacts`` when fewer than half the realisations have one)."""
+    ``mpm_lo``, ``mpm_hi``, ``mpm_weibull``, ``p_no_contact`` (p0), ``p_exceed`` over the
+    exposure (with a limit), ``level_value`` (with a non-exceedance probability
+    ``level``) and ``flag`` (``""``, or ``few_contacts`` with fewer than two distinct
+    contact maxima: then the values are empirical)."""
     maxima = np.asarray(maxima, float)
     durations = np.asarray(durations, float)
     duration = float(np.mean(durations))
@@ -195,18 +263,26 @@ def group_statistics(maxima, peaks, durations, exposure, *, limit=None, confiden
     }
     if limit is not None:
         out["p_exceed"] = math.nan
-    with_contact = int(np.count_nonzero(maxima > 0))
-    if with_contact < maxima.size / 2.0:
+    if level is not None:
+        out["level_value"] = math.nan
+    k = exposure / duration
+    contact = maxima[maxima > 0]
+    out["p_no_contact"] = 1.0 - contact.size / maxima.size if maxima.size else math.nan
+    if np.unique(contact).size < 2:
         out["flag"] = "few_contacts"
         out["mpm"] = float(np.max(maxima)) if maxima.size else math.nan
-        if limit is not None:
-            out["p_exceed"] = float(np.mean(maxima > limit))
+        if limit is not None and maxima.size:
+            # the empirical probability per duration, over the exposure's k durations
+            out["p_exceed"] = float(-np.expm1(k * math.log1p(-float(np.mean(maxima > limit)))))
+        if level is not None and maxima.size:
+            out["level_value"] = float(np.quantile(maxima, min(level ** (1.0 / k), 1.0)))
         return out
-    k = exposure / duration
-    fit = fit_gumbel(maxima, k, confidence=confidence)
+    fit = fit_mixture(maxima, k, confidence=confidence)
     out.update(mpm=fit.mpm, mpm_lo=fit.mpm_lo, mpm_hi=fit.mpm_hi)
     if limit is not None:
         out["p_exceed"] = fit.p_exceed(limit)
+    if level is not None:
+        out["level_value"] = fit.level(level)
     tail = fit_weibull_tail(peaks)
     if tail is not None:
         n_peaks = len(peaks) / float(np.sum(durations)) * exposure

@@ -38,6 +38,8 @@ from orchestrator.study.stats import MAXIMUM_COLUMN
 DEFAULT_STUDY = Path(__file__).resolve().parent / "campaigns" / "two_body_operability.toml"
 #: optional grid keys beside hs and tp, in the order they name a column
 COLUMN_KEYS = ("tp", "gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swell")
+#: ``gamma = "dnv"``: each cell's JONSWAP gamma from its Hs and Tp (DNV-RP-C205 3.5.5.5)
+DNV = "dnv"
 UNITS = {"lmu_force": "N", "dsu_force": "N", "impact_velocity": "m/s", "penetration": "m"}
 
 
@@ -73,6 +75,7 @@ class Study:
         b = self.base
         return (
             self.scaling
+            and b.get("gamma") != DNV  # gamma changes with Hs: the sea's shape does too
             and float(b.get("gap") or 0.0) == 0.0
             and _legs_without_gap(b)
             and "hs_swell" not in self.grid
@@ -170,10 +173,23 @@ def read_study(path) -> Study:
         problems.append("[exposure]: expected a table with tpop and tc [h]")
     else:
         for key in exposure:
-            if key not in ("tpop", "tc", "alpha"):
-                problems.append(f"[exposure] {key}: unknown key (expected tpop, tc, alpha)")
+            if key not in ("tpop", "tc", "tc_reason", "alpha"):
+                problems.append(
+                    f"[exposure] {key}: unknown key (expected tpop, tc, tc_reason, alpha)"
+                )
         tpop = _positive(exposure, "tpop", 2.0, problems, where="[exposure] ")
-        tc = _positive(exposure, "tc", 1.0, problems, where="[exposure] ", zero=True)
+        # TR = TPOP + TC with a contingency: tc = 0 only with the reason written down
+        reason = exposure.get("tc_reason")
+        if reason is not None and (not isinstance(reason, str) or not reason.strip()):
+            problems.append("[exposure] tc_reason: expected a text (why there is no contingency)")
+        if exposure.get("tc", 1.0) == 0 and not reason:
+            problems.append(
+                "[exposure] tc: 0 h leaves TR = TPOP with no contingency; expected tc > 0 [h], "
+                'or tc_reason = "..." saying why there is none'
+            )
+            tc = None
+        else:
+            tc = _positive(exposure, "tc", 1.0, problems, where="[exposure] ", zero=True)
         if tpop is not None and tc is not None:
             reference = 3600.0 * (tpop + tc)
         if "alpha" in exposure:
@@ -274,6 +290,8 @@ def _base(raw, path, problems) -> dict:
             problems.append(f"[base] {key}: not a scenario column (see scenarios/README.md)")
             continue
         out[key] = value
+    if isinstance(out.get("gamma"), str) and out["gamma"] != DNV:
+        problems.append(f'[base] gamma: {out["gamma"]!r}: expected a number >= 1 or "{DNV}"')
     if "wave_file" in out:
         f = Path(out["wave_file"])
         out["wave_file"] = str(f if f.is_absolute() else path.parent / f)
@@ -355,6 +373,10 @@ def _row(base, cell, seed, duration, transient) -> dict:
         "duration": duration,
         "transient": transient,
     }
+    if row.get("gamma") == DNV:  # DNV-RP-C205's gamma of the cell's Hs and Tp
+        from floatover_fmu.models.sea import dnv_gamma
+
+        row["gamma"] = dnv_gamma(row["hs"], row["tp"])
     row["scenario_id"] = cell_id(cell) + f"_s{seed}"
     for key in ("wave_height", "wave_period", "n_periods", "transient_periods"):
         row.pop(key, None)

@@ -284,7 +284,7 @@ def plot_extremes(
     over the exposure marked (``orchestrator.study.extremes``)."""
     from scipy.stats import gumbel_r
 
-    from orchestrator.study.extremes import fit_gumbel, fit_weibull_tail
+    from orchestrator.study.extremes import fit_mixture, fit_weibull_tail
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 5.5))
@@ -315,14 +315,17 @@ def plot_extremes(
             color="C1",
             label=f"maxima of {maxima.size} realisations of {duration:.0f} s",
         )
-        fit = fit_gumbel(maxima, k)
-        xs = np.linspace(maxima.min() * 0.9, maxima.max() * 1.2, 200)
+        fit = fit_mixture(maxima, k)
+        contact = maxima[maxima > 0]
+        xs = np.linspace(contact.min() * 0.9, maxima.max() * 1.2, 200)
+        mixture = f", {100 * fit.p0:.0f} % without contact" if fit.p0 else ""
         ax.semilogy(
             xs * scale,
-            gumbel_r.sf(xs, fit.location, fit.scale),
+            (1.0 - fit.p0) * gumbel_r.sf(xs, fit.location, fit.scale),
             "-",
             color="C1",
-            label=f"Gumbel fit (u {fit.location * scale:.3g}, b {fit.scale * scale:.3g} {unit})",
+            label=f"Gumbel fit (u {fit.location * scale:.3g}, b {fit.scale * scale:.3g} {unit}"
+            f"{mixture})",
         )
         ax.axvline(
             fit.mpm * scale,

@@ -1,6 +1,7 @@
 """Operability studies: exact scaling against the whole grid, the gap that breaks it, cells
 without contact, bad study files, interruption and Dask, scatter diagrams."""
 
+import math
 import os
 import signal
 import subprocess
@@ -325,3 +326,60 @@ def test_a_one_cell_study_runs_and_plots(tmp_path):
     result = run_study(read_study(path), tmp_path / "o", progress=False)
     assert Path(result["figure"]).stat().st_size > 10_000
     assert len(pd.read_csv(tmp_path / "o" / "operability.csv")) == 1
+
+
+@pytest.mark.parametrize(
+    "hs, tp, gamma",
+    [
+        (4.0, 6.0, 5.0),  # Tp / sqrt(Hs) = 3 <= 3.6
+        (1.0, 3.6, 5.0),  # the boundary
+        (1.0, 4.2, math.exp(5.75 - 1.15 * 4.2)),  # between 3.6 and 5
+        (1.0, 5.0, 1.0),
+        (0.5, 12.0, 1.0),  # 17, the shipped study's range
+    ],
+)
+def test_dnv_gamma(hs, tp, gamma):
+    """DNV-RP-C205 3.5.5.5: 5, exp(5.75 - 1.15 Tp / sqrt(Hs)), 1; continuous at 3.6 and 5
+    to the formula's rounding (exp(1.61) = 5.003, exp(0) = 1)."""
+    from floatover_fmu.models.sea import dnv_gamma
+
+    assert dnv_gamma(hs, tp) == pytest.approx(gamma, rel=1e-15)
+
+
+def test_a_study_with_dnv_gamma_simulates_every_cell_with_its_gamma(tmp_path):
+    """gamma = "dnv": each realisation's gamma is that of its Hs and Tp, so the sea's shape
+    changes with Hs and exact scaling is off (the whole grid is simulated)."""
+    from floatover_fmu.models.sea import dnv_gamma
+    from orchestrator.study.operability import read_study, scenario_rows
+
+    path = _study(tmp_path)
+    path.write_text(
+        path.read_text().replace('system = "one_body"', 'system = "one_body"\ngamma = "dnv"')
+    )
+    study = read_study(path)
+    assert not study.exact_scaling
+    rows = scenario_rows(study)
+    assert len(rows) == 2 * 4 * 3
+    for row in rows:
+        assert row["gamma"] == dnv_gamma(row["hs"], row["tp"])
+    path.write_text(path.read_text().replace('gamma = "dnv"', 'gamma = "dvn"'))
+    with pytest.raises(
+        StudyError, match=r'\[base\] gamma: \'dvn\': expected a number >= 1 or "dnv"'
+    ):
+        read_study(path)
+
+
+def test_no_contingency_needs_a_reason(tmp_path):
+    """TR = TPOP + TC: tc = 0 is refused unless tc_reason says why."""
+    from orchestrator.study.operability import read_study
+
+    path = _study(tmp_path)
+    path.write_text(path.read_text().replace("tc = 0.5", "tc = 0.0"))
+    with pytest.raises(StudyError, match="tc: 0 h leaves TR = TPOP with no contingency"):
+        read_study(path)
+    path.write_text(
+        path.read_text().replace(
+            "tc = 0.0", 'tc = 0.0\ntc_reason = "weather-routed, TR covered by the window"'
+        )
+    )
+    assert read_study(path).reference_period == 3600.0
