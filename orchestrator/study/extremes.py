@@ -23,7 +23,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,6 +50,22 @@ class GumbelFit:
     mpm_lo: float
     mpm_hi: float
     p0: float = 0.0
+    #: the bootstrap's (locations, scales), for the bounds of other figures of the law
+    boot: tuple = field(default=(), repr=False, compare=False)
+
+    def level_bounds(self, q, confidence=0.9) -> tuple[float, float]:
+        """``confidence`` bounds of :meth:`level` from the same parametric bootstrap as
+        the MPM's."""
+        if not self.boot:
+            value = self.level(q)
+            return value, value
+        values = [
+            GumbelFit(u, b, self.k, 0.0, 0.0, 0.0, self.p0).level(q)
+            for u, b in zip(*self.boot, strict=True)
+        ]
+        tail = (1.0 - confidence) / 2.0
+        lo, hi = np.quantile(values, [tail, 1.0 - tail])
+        return float(lo), float(hi)
 
     def p_exceed(self, limit) -> float:
         """Probability that the maximum over the exposure exceeds ``limit``."""
@@ -91,7 +107,7 @@ def fit_gumbel(maxima, k, *, confidence=0.9, n_boot=1000, seed=0) -> GumbelFit:
     boot = ub + bb * math.log(k)
     tail = (1.0 - confidence) / 2.0
     lo, hi = np.quantile(boot, [tail, 1.0 - tail])
-    return GumbelFit(float(u), float(b), float(k), float(mpm), float(lo), float(hi))
+    return GumbelFit(float(u), float(b), float(k), float(mpm), float(lo), float(hi), boot=(ub, bb))
 
 
 def mixture_mode(u, b, p0, k) -> float:
@@ -134,7 +150,7 @@ def fit_mixture(maxima, k, *, confidence=0.9, n_boot=1000, seed=0) -> GumbelFit:
     tail = (1.0 - confidence) / 2.0
     lo, hi = np.quantile(boot, [tail, 1.0 - tail])
     mpm = mixture_mode(u, b, p0, k)
-    return GumbelFit(u, b, float(k), float(mpm), float(lo), float(hi), float(p0))
+    return GumbelFit(u, b, float(k), float(mpm), float(lo), float(hi), float(p0), boot=(ub, bb))
 
 
 def gumbel_mle(samples):
@@ -264,7 +280,7 @@ def group_statistics(maxima, peaks, durations, exposure, *, limit=None, confiden
     if limit is not None:
         out["p_exceed"] = math.nan
     if level is not None:
-        out["level_value"] = math.nan
+        out.update(level_value=math.nan, level_lo=math.nan, level_hi=math.nan)
     k = exposure / duration
     contact = maxima[maxima > 0]
     out["p_no_contact"] = 1.0 - contact.size / maxima.size if maxima.size else math.nan
@@ -275,7 +291,8 @@ def group_statistics(maxima, peaks, durations, exposure, *, limit=None, confiden
             # the empirical probability per duration, over the exposure's k durations
             out["p_exceed"] = float(-np.expm1(k * math.log1p(-float(np.mean(maxima > limit)))))
         if level is not None and maxima.size:
-            out["level_value"] = float(np.quantile(maxima, min(level ** (1.0 / k), 1.0)))
+            value = float(np.quantile(maxima, min(level ** (1.0 / k), 1.0)))
+            out.update(level_value=value, level_lo=value, level_hi=value)
         return out
     fit = fit_mixture(maxima, k, confidence=confidence)
     out.update(mpm=fit.mpm, mpm_lo=fit.mpm_lo, mpm_hi=fit.mpm_hi)
@@ -283,6 +300,7 @@ def group_statistics(maxima, peaks, durations, exposure, *, limit=None, confiden
         out["p_exceed"] = fit.p_exceed(limit)
     if level is not None:
         out["level_value"] = fit.level(level)
+        out["level_lo"], out["level_hi"] = fit.level_bounds(level, confidence)
     tail = fit_weibull_tail(peaks)
     if tail is not None:
         n_peaks = len(peaks) / float(np.sum(durations)) * exposure

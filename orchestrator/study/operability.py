@@ -63,6 +63,9 @@ class Study:
     first_seed: int = 1
     scatter: pd.DataFrame | None = None
     scaling: bool = True
+    #: the value checked against each limit: None for the MPM, or a probability of
+    #: non-exceedance in the reference period (0.9: the level exceeded with 10 %)
+    level: float | None = None
 
     @property
     def columns(self) -> list[dict]:
@@ -138,6 +141,7 @@ def read_study(path) -> Study:
         "limits",
         "scatter",
         "scaling",
+        "level",
     }
     for key in data:
         if key not in known:
@@ -223,6 +227,16 @@ def read_study(path) -> Study:
             '[limits] dsu_force: the one-body system has no DSU (use system = "two_body")'
         )
     scatter = _scatter(data.get("scatter"), path, problems)
+    level = data.get("level", "mpm")
+    if level == "mpm":
+        level = None
+    elif isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
+        problems.append(
+            f'level: {level!r}: expected "mpm" or a probability of non-exceedance in (0, 1)'
+        )
+        level = None
+    else:
+        level = float(level)
     scaling = data.get("scaling", True)
     if not isinstance(scaling, bool):
         problems.append(f"scaling: {scaling!r} must be true or false")
@@ -248,6 +262,7 @@ def read_study(path) -> Study:
         first_seed,
         scatter,
         scaling,
+        level,
     )
 
 
@@ -424,7 +439,8 @@ def write_scenarios(study: Study, path) -> Path:
 # -- cells and the allowable Hs ---------------------------------------------------------
 def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
     """cells.csv: per grid cell and criterion the MPM over TR with its bounds, the
-    probability of exceeding the limit and the utilisation MPM / limit."""
+    probability of exceeding the limit, the value checked (the MPM, or the study's level of
+    non-exceedance probability) and the utilisation value / limit with its bounds."""
     ok = summary[summary["status"] == "ok"]
     failed = summary[summary["status"] != "ok"]
     if len(failed):
@@ -452,6 +468,12 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
                     rows["duration"].to_numpy(float),
                     study.reference_period,
                     limit=limit,
+                    level=study.level,
+                )
+                value, lo, hi = (
+                    (stats["mpm"], stats["mpm_lo"], stats["mpm_hi"])
+                    if study.level is None
+                    else (stats["level_value"], stats["level_lo"], stats["level_hi"])
                 )
                 records.append(
                     {
@@ -464,10 +486,12 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
                         "mpm_lo": stats["mpm_lo"],
                         "mpm_hi": stats["mpm_hi"],
                         "limit": limit,
+                        "level": "mpm" if study.level is None else study.level,
+                        "value": value,
                         "p_exceed": stats["p_exceed"],
-                        "utilisation": stats["mpm"] / limit,
-                        "utilisation_lo": stats["mpm_lo"] / limit,
-                        "utilisation_hi": stats["mpm_hi"] / limit,
+                        "utilisation": value / limit,
+                        "utilisation_lo": lo / limit,
+                        "utilisation_hi": hi / limit,
                         "flag": stats["flag"],
                         "method": method,
                     }

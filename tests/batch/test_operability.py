@@ -383,3 +383,29 @@ def test_no_contingency_needs_a_reason(tmp_path):
         )
     )
     assert read_study(path).reference_period == 3600.0
+
+
+def test_a_level_of_non_exceedance_is_checked_instead_of_the_mpm(tmp_path):
+    """level = 0.9: each cell's value is the level its maximum over TR stays below with
+    probability 0.9, above the MPM (exceeded with 0.63 for a Gumbel law), so the
+    utilisation is higher and the allowable Hs lower; cells.csv says which level."""
+    import pandas as pd
+
+    base = _study(tmp_path, "mpm.toml", seeds=4)
+    out_mpm = tmp_path / "mpm"
+    run_study(read_study(base), out_mpm, progress=False, plot=False)
+    level = tmp_path / "level.toml"
+    level.write_text("level = 0.9\n" + base.read_text())
+    out_level = tmp_path / "level"
+    run_study(read_study(level), out_level, progress=False, plot=False)
+    a = pd.read_csv(out_mpm / "cells.csv")
+    b = pd.read_csv(out_level / "cells.csv")
+    assert (a["level"] == "mpm").all() and (b["level"].astype(float) == 0.9).all()
+    contact = a["n_with_contact"] > 1
+    assert contact.any()
+    assert (b["value"][contact] > a["value"][contact]).all()
+    assert (b["utilisation"][contact] > a["utilisation"][contact]).all()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("level = 1.5\n" + base.read_text())
+    with pytest.raises(StudyError, match=r'level: 1.5: expected "mpm" or a probability'):
+        read_study(bad)
