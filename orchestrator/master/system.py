@@ -119,9 +119,25 @@ def _read_archive(path: Path) -> System:
     return system
 
 
+#: the name of every component's parameter set: hosts that apply one named set (ecos applies
+#: the set named in its ``init()``, "initial" by default) apply every component's
+PARAMETER_SET = "initial"
+#: the time stamp of every member of an exported archive (the zip format's earliest), so
+#: that an archive of the same files is the same bytes whenever it is written
+ARCHIVE_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+def _write_member(z, arcname, data: bytes):
+    info = zipfile.ZipInfo(arcname, date_time=ARCHIVE_TIME)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = 0o644 << 16
+    z.writestr(info, data)
+
+
 def export_ssp(ssd, out, *, fmus=None) -> Path:
     """Write an SSP archive of a system: ``SystemStructure.ssd`` with every component's
-    source rewritten to ``resources/<file>.fmu``, and those FMUs. Written atomically."""
+    source rewritten to ``resources/<file>.fmu``, and those FMUs, each member with the
+    fixed time stamp :data:`ARCHIVE_TIME`. Written atomically."""
     system = read_system(ssd, fmus=fmus)
     root = ET.parse(ssd).getroot()
     sources = {}
@@ -138,9 +154,9 @@ def export_ssp(ssd, out, *, fmus=None) -> Path:
     ET.indent(tree)
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(ARCHIVE_SSD, ET.tostring(root, encoding="utf-8", xml_declaration=True))
+            _write_member(z, ARCHIVE_SSD, ET.tostring(root, encoding="utf-8", xml_declaration=True))
             for arcname, source in sorted(sources.items()):
-                z.write(source, arcname)
+                _write_member(z, arcname, Path(source).read_bytes())
         tmp.replace(out)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
@@ -267,7 +283,7 @@ def write_ssd(path, name, components, connections, *, stop_time=None):
             pset = ET.SubElement(
                 values,
                 _q("ssv:ParameterSet"),
-                {"version": "1.0", "name": f"{comp_name}_parameters"},
+                {"version": "1.0", "name": PARAMETER_SET},
             )
             plist = ET.SubElement(pset, _q("ssv:Parameters"))
             for pname, value in params.items():

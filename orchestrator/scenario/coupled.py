@@ -24,7 +24,6 @@ from floatover_fmu.recording import Recording
 from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import SystemFileError, read_ssd, write_ssd
 from orchestrator.scenario.cosim import (
-    CONTACT_FACTOR,
     execute,
     fmu_dir,
     sea_parameters,
@@ -276,7 +275,6 @@ def run_coupled(
         columns,
         fine,
         tolerance=tolerance,
-        contact_factor=CONTACT_FACTOR,
         damping_ratios=[sc.dsu_damping_ratio] if sc.system == "two_body" else [],
         time_tol=time_tol,
         records_per_period=records_per_period,

@@ -145,7 +145,7 @@ def run_positioned(
     from floatover_fmu.build import ensure_fmus
     from floatover_fmu.files import atomic_write
     from floatover_fmu.models.reference import build_system
-    from orchestrator.scenario.cosim import CONTACT_FACTOR, execute, fmu_dir
+    from orchestrator.scenario.cosim import execute, fmu_dir
 
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)
@@ -223,7 +223,6 @@ def run_positioned(
         columns,
         fine,
         tolerance=tolerance,
-        contact_factor=CONTACT_FACTOR,
         damping_ratios=[s.damping_ratio for s in lay.supports] if two else [],
         time_tol=time_tol,
         records_per_period=records_per_period,

@@ -566,21 +566,52 @@ def test_ssp_archive_runs_in_floatover_and_libcosim(fmu_dir, tmp_path, system, u
     assert done.returncode == 0 and "ok" in done.stdout.splitlines(), done.stderr[-2000:]
 
 
-def test_ssp_archive_runs_in_ecospy(fmu_dir, tmp_path):
-    """The same archive in ecos (ecospy), in its own process: runs to 2 s and the barge
-    moves (ecospy needs Debian's libtbb12; .ci/run installs it)."""
+@pytest.mark.parametrize("system", ["two_body", "two_body_hrp"])
+def test_ssp_archive_runs_in_ecospy_with_its_parameters(fmu_dir, tmp_path, system):
+    """The same archive in ecos (ecospy), in its own process, with the one parameter set
+    every component's bindings are named by ("initial"): the barge's heave after 2 s at a
+    fixed step of 0.01 s is floatover's fixed-step run's within 5 %. Without the
+    parameters (the heave-roll-pitch barge's mass, centre of gravity and roll damping at
+    their defaults) ecos gave 6.5 times floatover's heave; what is left (1.4 %) is how the
+    hosts treat the units' rate inputs over a step (ecos holds them). ecospy needs
+    Debian's libtbb12; .ci/run installs it."""
     from orchestrator.cli import main
+    from orchestrator.master.system import PARAMETER_SET
     from orchestrator.scenario.coupled import system_files
 
-    archive = tmp_path / "two_body.ssp"
-    assert main(["export-ssp", str(system_files(fmu_dir)["two_body"]), "--out", str(archive)]) == 0
+    archive = tmp_path / f"{system}.ssp"
+    assert main(["export-ssp", str(system_files(fmu_dir)[system]), "--out", str(archive)]) == 0
+    run = tmp_path / "run.csv"
+    assert (
+        main(
+            [
+                "cosim",
+                str(archive),
+                "--stop-time",
+                "2",
+                "--algorithm",
+                "fixed",
+                "--step",
+                "0.01",
+                "--interval",
+                "0.01",
+                "--out",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    import pandas as pd
+
+    ours = float(pd.read_csv(run)["Barge.z"].iloc[-1])
     script = (
         "import sys\n"
         "from ecospy import EcosSimulation\n"
         "sim = EcosSimulation(ssp_path=sys.argv[1], step_size=0.01)\n"
-        "sim.init()\n"
+        f"sim.init(parameter_set={PARAMETER_SET!r})\n"
         "sim.step_until(2.0)\n"
-        "print('z', sim.get_real('Barge::z'))\n"
+        "print('z', repr(sim.get_real('Barge::z')))\n"
         "sim.terminate()\n"
     )
     done = subprocess.run(
@@ -590,7 +621,27 @@ def test_ssp_archive_runs_in_ecospy(fmu_dir, tmp_path):
         pytest.skip("ecospy needs libtbb.so.12 (apt-get install libtbb12)")
     assert done.returncode == 0, done.stderr[-2000:]
     z = float(next(line for line in done.stdout.splitlines() if line.startswith("z ")).split()[1])
-    assert 0 < abs(z) < 1.0
+    assert z == pytest.approx(ours, rel=0.05)
+
+
+def test_exported_archives_are_the_same_bytes_whenever_written(fmu_dir, tmp_path):
+    """Every member of an exported archive has the same fixed time stamp: two exports of
+    one system a second apart are identical files."""
+    import hashlib
+    import time
+
+    from orchestrator.cli import main
+    from orchestrator.scenario.coupled import system_files
+
+    ssd = str(system_files(fmu_dir)["one_body"])
+    digests = []
+    for name in ("a.ssp", "b.ssp"):
+        assert main(["export-ssp", ssd, "--out", str(tmp_path / name)]) == 0
+        digests.append(hashlib.sha256((tmp_path / name).read_bytes()).hexdigest())
+        time.sleep(1.1)
+    assert digests[0] == digests[1]
+    with zipfile.ZipFile(tmp_path / "a.ssp") as z:
+        assert {i.date_time for i in z.infolist()} == {(1980, 1, 1, 0, 0, 0)}
 
 
 def test_ssp_mistakes_are_one_line(tmp_path, capsys):
