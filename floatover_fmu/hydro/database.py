@@ -194,6 +194,14 @@ def resolve(name_or_path: str | Path) -> Path:
             f"{path}: no such hydrodynamic database (expected a file, or one of "
             f"the shipped names {sorted(SHIPPED)})"
         )
+    return regular_file(path)
+
+
+def regular_file(path: Path) -> Path:
+    """``path`` when it is a regular file; DatabaseError for a folder, a device, a FIFO or a
+    socket (reading ``/dev/zero`` would fill the memory, a FIFO would wait for ever)."""
+    if not path.is_file():
+        raise DatabaseError(f"{path}: is not a regular file (expected a hydrodynamic database)")
     return path
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from floatover_fmu.errors import DatabaseError
-from floatover_fmu.hydro.database import DATA_DIR, MultiDofDatabase, open_capytaine
+from floatover_fmu.hydro.database import DATA_DIR, MultiDofDatabase, open_capytaine, regular_file
 
 #: the DOFs of a heave-roll-pitch model, in capytaine's names and in this order
 DOFS = ("Heave", "Roll", "Pitch")
@@ -35,7 +35,7 @@ def resolve_multidof(name_or_path) -> Path:
             f"{path}: no such hydrodynamic database (expected a file, or the shipped "
             f"{sorted(SHIPPED_MULTIDOF)})"
         )
-    return path
+    return regular_file(path)
 
 
 def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:

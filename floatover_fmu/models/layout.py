@@ -62,10 +62,12 @@ def read_table(path, columns, what, column=None):
     """The rows of a legs or DSU file as dicts, checked: the header, a name per row (unique)
     and finite numbers within bounds. LayoutError naming file, row and column."""
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise LayoutError(f"{path}: is not a regular file (expected a {what} CSV file)", column)
     try:
         with open(path, newline="", encoding="utf-8-sig") as f:
             lines = [r for r in csv.reader(f)]
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise LayoutError(f"{path}: cannot be read as a {what} file ({exc})", column) from None
     lines = [r for r in lines if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
     if not lines:

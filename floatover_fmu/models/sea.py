@@ -22,6 +22,7 @@ m0 outside the realised band. Above 1 % a sea is refused.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -325,6 +326,8 @@ def read_table(path, columns, source):
     import csv
 
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise SeaError(f"{source} {path}: is not a regular file (expected a CSV file)")
     try:
         with path.open(newline="") as f:
             rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
@@ -332,14 +335,20 @@ def read_table(path, columns, source):
         raise SeaError(f"{source} {path}: cannot be read ({exc.strerror or exc})") from None
     except UnicodeDecodeError:
         raise SeaError(f"{source} {path}: not a text CSV file") from None
+    except csv.Error as exc:  # a field past the csv module's limit (128 KiB), a NUL byte
+        raise SeaError(f"{source} {path}: cannot be read as CSV ({exc})") from None
     if not rows:
         raise SeaError(f"{source} {path}: empty; expected columns {', '.join(columns)}")
     header = [h.strip() for h in rows[0]]
     missing = [c for c in columns if c not in header]
     if missing:
+        # the header is quoted only where it reads as column names, never a line of
+        # some other file's content
+        names = all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_ .\-\[\]/]{0,39}", h) for h in header)
+        found = f"found {', '.join(header)}; " if names and len(header) <= 20 else ""
         raise SeaError(
-            f"{source} {path}: no column {', '.join(missing)} (found {', '.join(header)}; "
-            f"expected {', '.join(columns)})"
+            f"{source} {path}: no column {', '.join(missing)} ({found}expected "
+            f"{', '.join(columns)} in a header line)"
         )
     index = [header.index(c) for c in columns]
     out = np.empty((len(rows) - 1, len(columns)))

@@ -11,6 +11,7 @@ Reference: Modelica Association, System Structure and Parameterization 1.0 (2019
 
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 import weakref
@@ -40,6 +41,7 @@ class Component:
     source: Path
     parameters: dict = field(default_factory=dict)
     connectors: dict = field(default_factory=dict)  # name -> kind
+    raw_source: str | None = None  # as the system file writes it
 
 
 @dataclass(frozen=True)
@@ -76,16 +78,25 @@ def read_system(path, *, fmus=None) -> System:
     shipped ``.ssd`` files run without a build step of their own. A source missing
     otherwise is an error naming the component and the file."""
     path = Path(path)
-    if path.suffix.lower() == ".ssp":
+    archive = path.suffix.lower() == ".ssp"
+    if archive:
         if not path.exists():
             raise SystemFileError(f"{path}: no such file (expected a .ssd or .ssp system)")
+        if not path.is_file():
+            raise SystemFileError(f"{path}: is not a regular file (expected an SSP archive)")
         system = _read_archive(path)
     else:
         system = read_ssd(path)
     for comp in system.components.values():
         if comp.source.exists():
+            if not comp.source.is_file():
+                raise SystemFileError(
+                    f"{path}: component {comp.name!r}: {comp.source} is not a regular file "
+                    "(expected an FMU)"
+                )
             continue
-        if fmus is not None and (Path(fmus()) / comp.source.name).exists():
+        # an archive brings its own units: a missing one is not replaced by floatover's
+        if not archive and fmus is not None and (Path(fmus()) / comp.source.name).exists():
             comp.source = Path(fmus()) / comp.source.name
             continue
         raise SystemFileError(
@@ -94,26 +105,65 @@ def read_system(path, *, fmus=None) -> System:
     return system
 
 
+#: the most an SSP archive may extract to [bytes], and the largest ratio of a member's size
+#: to its compressed size (an FMU deflates by 2 to 10; a zip bomb by a thousand)
+MAX_ARCHIVE_BYTES = 2**30
+MAX_COMPRESSION_RATIO = 200
+
+
+def _check_members(path: Path, z: zipfile.ZipFile, tmp: str):
+    total = 0
+    for info in z.infolist():
+        target = (Path(tmp) / info.filename).resolve()
+        if not target.is_relative_to(Path(tmp).resolve()):
+            raise SystemFileError(f"{path}: entry {info.filename!r} points outside the archive")
+        total += info.file_size
+        if info.file_size > MAX_COMPRESSION_RATIO * max(info.compress_size, 1) + 2**20:
+            raise SystemFileError(
+                f"{path}: entry {info.filename!r} expands {info.file_size} bytes from "
+                f"{info.compress_size}: more than {MAX_COMPRESSION_RATIO} times (not an SSP "
+                "archive's FMU)"
+            )
+    if total > MAX_ARCHIVE_BYTES:
+        raise SystemFileError(
+            f"{path}: extracts to {total} bytes, more than the {MAX_ARCHIVE_BYTES} accepted"
+        )
+
+
 def _read_archive(path: Path) -> System:
     tmp = tempfile.mkdtemp(prefix="floatover_ssp_")
     try:
         with zipfile.ZipFile(path) as z:
-            for name in z.namelist():
-                target = (Path(tmp) / name).resolve()
-                if not target.is_relative_to(Path(tmp).resolve()):
-                    raise SystemFileError(f"{path}: entry {name!r} points outside the archive")
+            _check_members(path, z, tmp)
             z.extractall(tmp)
     except (OSError, zipfile.BadZipFile) as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         raise SystemFileError(f"{path}: cannot be read as an SSP archive ({exc})") from None
-    except SystemFileError:
+    except BaseException:  # SystemFileError, or Ctrl-C during the extraction: leave nothing
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     ssd = Path(tmp) / ARCHIVE_SSD
     if not ssd.exists():
         shutil.rmtree(tmp, ignore_errors=True)
         raise SystemFileError(f"{path}: an SSP archive holds {ARCHIVE_SSD}; this one does not")
-    system = read_ssd(ssd)
+    try:
+        system = read_ssd(ssd)
+        for comp in system.components.values():  # the units are files inside the archive
+            if comp.raw_source and (
+                "://" in comp.raw_source or Path(comp.raw_source).is_absolute()
+            ):
+                raise SystemFileError(
+                    f"{path}: component {comp.name!r}: source {comp.raw_source!r} is not a "
+                    "file inside the archive"
+                )
+            if not comp.source.is_relative_to(Path(tmp).resolve()):
+                raise SystemFileError(
+                    f"{path}: component {comp.name!r}: source {comp.raw_source!r} points "
+                    "outside the archive"
+                )
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     system.path = path
     weakref.finalize(system, shutil.rmtree, tmp, True)
     return system
@@ -215,7 +265,9 @@ def read_ssd(path) -> System:
             if value is None:
                 continue
             params[p.get("name")] = _parameter(path, name, p.get("name"), value)
-        components[name] = Component(name, (path.parent / source).resolve(), params, connectors)
+        components[name] = Component(
+            name, (path.parent / source).resolve(), params, connectors, source
+        )
     connections = []
     for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
         conn = Connection(
@@ -240,8 +292,19 @@ def read_ssd(path) -> System:
     if experiment is not None:
         for ann in experiment.iter():
             if ann.get("stepSize"):
-                step = float(ann.get("stepSize"))
+                step = _positive_number(path, "stepSize", ann.get("stepSize"))
     return System(system.get("name", path.stem), components, connections, path, step)
+
+
+def _positive_number(path, attribute, raw) -> float:
+    """A finite number > 0 from an attribute of a system file; SystemFileError otherwise."""
+    try:
+        value = float(raw)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value <= 0:
+        raise SystemFileError(f"{path}: {attribute}={raw!r}: expected a number > 0 [s]")
+    return value
 
 
 def write_ssd(path, name, components, connections, *, stop_time=None):

@@ -124,6 +124,14 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
     return rows, problems
 
 
+def _file_problem(file: Path) -> str:
+    """Why a named file cannot be read: missing, or not a regular file (a folder, a device
+    or a FIFO, which would be read without end or wait for ever)."""
+    if file.exists():
+        return f"{file}: is not a regular file (expected a CSV file)"
+    return f"{file}: no such file"
+
+
 def _sea_problems(row, system, path, given=None):
     """What is wrong with a row's wave: a regular wave's columns, or an irregular sea's
     (its file resolved relative to the scenario file, in place). ``given``: the columns
@@ -160,7 +168,7 @@ def _sea_problems(row, system, path, given=None):
                 wave_file = Path(path).parent / wave_file
             row["wave_file"] = str(wave_file)
             if not wave_file.is_file():
-                yield f"column 'wave_file': {wave_file}: no such file"
+                yield f"column 'wave_file': {_file_problem(wave_file)}"
     elif row.get("wave_file") is not None:
         yield f"column 'wave_file': only for sea={', '.join(FILE_SEAS)}"
     if ("hs_swell" in given) != ("tp_swell" in given):
@@ -201,7 +209,7 @@ def _layout_problems(row, system, path):
             file = Path(path).parent / file
         row[column] = str(file)
         if not file.is_file():
-            yield f"column {column!r}: {file}: no such file"
+            yield f"column {column!r}: {_file_problem(file)}"
 
 
 def _check_layout(row):

@@ -26,7 +26,7 @@ from floatover_fmu.errors import FloatoverError
 from floatover_fmu.files import atomic_write, check_writable
 from floatover_fmu.recording import read_recording
 from orchestrator.master.defaults import DEFAULT_TOLERANCE
-from orchestrator.scenario.schema import ScenarioError, read_frame, validate_rows
+from orchestrator.scenario.schema import ScenarioError, id_problem, read_frame, validate_rows
 
 RESULT_COLUMNS = [
     "status",
@@ -492,7 +492,8 @@ def _draw_panel(nc_path, fig_dir) -> Path:
     from orchestrator.study.plotting import plot_run
 
     rec = read_recording(nc_path)
-    return plot_run(rec, summarize(rec, rec.meta["scenario"]["scenario_id"]), fig_dir)
+    # named by its file (a safe id the batch wrote), never by the id the file carries
+    return plot_run(rec, summarize(rec, Path(nc_path).stem), fig_dir)
 
 
 def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Path]:
@@ -510,6 +511,10 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
     _remove_partial_files(out)
     summary = pd.read_csv(summary_path, dtype={"scenario_id": str})
     ok = summary[summary["status"] == "ok"]
+    for sid in ok["scenario_id"].astype(str):
+        issue = id_problem(sid)
+        if issue:  # an edited summary must not name files outside the folder
+            raise BatchError(f"{summary_path}: column 'scenario_id': {issue}")
     runs = [out / "runs" / f"{sid}.nc" for sid in ok["scenario_id"].astype(str)]
     runs = [p for p in runs if p.exists()]
     if not runs:
