@@ -652,14 +652,27 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.debug = debug
+    terminated = []
+
+    def on_sigterm(signum, frame):  # stop as Ctrl-C does: keep what is done, say so
+        terminated.append(signum)
+        raise KeyboardInterrupt
+
+    import signal
+    import threading
+
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, on_sigterm)
     try:
         return args.run(args)
     except KeyboardInterrupt as exc:
         if debug:
             raise
         detail = str(exc).strip()
-        print("floatover: interrupted" + (f": {detail}" if detail else ""), file=sys.stderr)
-        return 130
+        what = "terminated" if terminated else "interrupted"
+        print(f"floatover: {what}" + (f": {detail}" if detail else ""), file=sys.stderr)
+        return 143 if terminated else 130
     except FloatoverError as exc:
         if debug:
             raise
@@ -681,6 +694,9 @@ def main(argv=None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"floatover: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

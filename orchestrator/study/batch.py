@@ -101,6 +101,10 @@ def run_one(
     sid = str(row["scenario_id"])
     t0 = time.perf_counter()
     result = {"status": "ok", "error": ""}
+    # in flight: a worker that dies leaves this behind, and only the scenarios it names are
+    # charged with the death (the others of the pool had not started)
+    running = out / "runs" / RUNNING.format(sid)
+    running.write_text(str(os.getpid()))
     try:
         import warnings
 
@@ -111,10 +115,16 @@ def run_one(
             rec, summary = run_scenario(row, mode=mode, tolerance=tolerance)
         # said once by the batch for all its scenarios, not once per worker
         result["warnings"] = sorted({str(w.message) for w in caught})
-        write_recording(out / "runs" / f"{sid}.nc", rec, row, mode)
+        nc = out / "runs" / f"{sid}.nc"
+        try:
+            write_recording(nc, rec, row, mode)
+        except Exception as exc:  # noqa: BLE001 - a full disk, a quota: the run is rerun
+            raise _WriteFailure(f"{nc}: cannot be written ({exc})") from None
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
         # per leg, and the first run of a label run again to confirm it
         result.update({k: summary[k] for k in ("lmu", "dsu", "confirmed") if k in summary})
+    except _WriteFailure as exc:
+        result.update(status="failed", error=str(exc), retry=True)
     except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash
         result.update(status="failed", error=" ".join(f"{type(exc).__name__}: {exc}".split()))
     result["wall_time_s"] = round(time.perf_counter() - t0, 3)
@@ -127,7 +137,16 @@ def run_one(
             pass
     record = {**row, **result, "input_hash": input_hash}
     _write_record(out / "runs" / f"{sid}.json", record)
+    running.unlink(missing_ok=True)
     return record
+
+
+class _WriteFailure(Exception):
+    """A result that could not be written: the scenario is run again on ``--resume``."""
+
+
+#: the marker of a scenario a worker is running (removed when its result is written)
+RUNNING = ".{}.running"
 
 
 def _write_record(path, record):
@@ -175,6 +194,16 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
             files["ssd"] = hashlib.sha256(Path(row["ssd"]).read_bytes()).hexdigest()
         except OSError:
             files["ssd"] = "<unreadable>"
+        # and the units it names beside it (an edited vendor FMU is a new result)
+        from orchestrator.master.system import SystemFileError, read_ssd
+
+        try:
+            sources = [c.source for c in read_ssd(row["ssd"]).components.values()]
+        except SystemFileError:
+            sources = []  # the run reports it
+        for source in sources:
+            if source.is_file():
+                files[f"fmu:{source.name}"] = hashlib.sha256(source.read_bytes()).hexdigest()
     text = json.dumps([row, options, files], sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -204,6 +233,8 @@ def _reusable(runs: Path, key: str, expected: str) -> str:
         return "unreadable"
     if record.get("input_hash") != expected:
         return "changed"
+    if record.get("retry"):  # failed for want of a worker or of disk space, not by itself
+        return "unreadable"
     if record["status"] == "ok" and not _readable_recording(runs / f"{key}.nc"):
         return "unreadable"
     return "reuse"
@@ -241,8 +272,10 @@ def _one_thread():
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
-    # Ctrl-C is the main process's: it stops the workers itself, and keeps what they wrote
+    # Ctrl-C is the main process's: it stops the workers itself, and keeps what they wrote;
+    # SIGTERM (how it stops them) ends a worker at once, whatever the command line installed
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _executor(jobs, scheduler, mode):
@@ -333,8 +366,9 @@ def run_batch(
         )
     # an invalid row's result is filed under its line number: its id may be missing or taken
     lines = frame.attrs.get("lines") or [i + 2 for i in range(len(rows))]
+    # "+" is in no scenario id (orchestrator.scenario.schema.ID_PATTERN): no collision
     keys = [
-        f"invalid_row{lines[i]}" if i in bad else str(r["scenario_id"]) for i, r in enumerate(rows)
+        f"invalid+row{lines[i]}" if i in bad else str(r["scenario_id"]) for i, r in enumerate(rows)
     ]
     hashes = ["" if i in bad else input_hash(r, mode, tolerance) for i, r in enumerate(rows)]
     if mode == "monolithic" and not scheduler:
@@ -345,6 +379,7 @@ def run_batch(
         system_files()  # build the FMUs once here rather than in every worker
     executor = _executor(jobs, scheduler, mode)  # a bad address fails before anything is written
     runs.mkdir(parents=True, exist_ok=True)
+    lock = _lock(out)  # held while this function runs (closed with its frame)
     _remove_partial_files(out)
     for i, messages in bad.items():
         record = {**rows[i], "status": "failed", "error": "invalid: " + "; ".join(messages)}
@@ -392,6 +427,7 @@ def run_batch(
 
         warnings.warn(f"{message} ({count} of {len(rows)} scenarios)", stacklevel=2)
     summary = write_summary(out, rows, keys)
+    lock.close()
     summary.attrs["resume"] = {
         "reused": state["reuse"],
         "rerun_changed": state["changed"],
@@ -401,11 +437,36 @@ def run_batch(
     return summary
 
 
+def _lock(out: Path):
+    """An exclusive lock on ``out/.lock`` (an open file; closing it releases the lock);
+    BatchError when another batch holds it: two batches on one folder would run every
+    scenario twice and take each other's temporary files for results."""
+    import fcntl
+
+    f = open(out / ".lock", "a+")  # noqa: SIM115 - held open: it is the lock
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.seek(0)
+        holder = f.read().strip() or "another process"
+        f.close()
+        raise BatchError(
+            f"--out {out}: another batch is writing here (pid {holder}); wait for it to "
+            "end or choose another --out"
+        ) from None
+    f.seek(0)
+    f.truncate()
+    f.write(str(os.getpid()))
+    f.flush()
+    return f
+
+
 def _remove_partial_files(out: Path):
     """Remove what a killed writer left: temporary files never renamed into place."""
     for folder in (out, out / "runs", out / "figures"):
-        for stale in folder.glob(".*.tmp"):
-            stale.unlink(missing_ok=True)
+        for pattern in (".*.tmp", RUNNING.format("*")):
+            for stale in folder.glob(pattern):
+                stale.unlink(missing_ok=True)
 
 
 class BatchInterrupted(KeyboardInterrupt):
@@ -422,6 +483,7 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
     executor, client = executor
     runs = Path(out) / "runs"
     interrupted = False
+    workers = {}  # pid -> process, seen when the pool broke
     try:
         futures = {
             executor.submit(run_one, row, mode, str(out), *options, h): row for row, h in todo
@@ -430,6 +492,7 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
             try:
                 record = fut.result()
             except BrokenProcessPool:
+                workers = dict(getattr(executor, "_processes", None) or {})
                 break
             deaths[None] = deaths.get(None, 0) + (record["status"] != "ok")
             for message in record.get("warnings", ()):
@@ -454,7 +517,11 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
             executor.shutdown(wait=not interrupted, cancel_futures=True)
     hashes = {r["scenario_id"]: h for r, h in todo}
     left = [r for r, _ in todo if not (runs / f"{r['scenario_id']}.json").exists()]
+    in_flight = _culprits(runs, [r["scenario_id"] for r in left], workers)
+    _remove_partial_files(Path(out))  # the dead workers' temporary files and markers
     for row in left:
+        if row["scenario_id"] not in in_flight:
+            continue  # not started when the pool broke: run again, uncharged
         deaths[row["scenario_id"]] = deaths.get(row["scenario_id"], 0) + 1
         if deaths[row["scenario_id"]] >= 2:
             record = {
@@ -462,13 +529,33 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
                 "status": "failed",
                 "error": "the worker process died while running this scenario",
                 "input_hash": hashes[row["scenario_id"]],
+                "retry": True,
             }
             _write_record(runs / f"{row['scenario_id']}.json", record)
             deaths[None] = deaths.get(None, 0) + 1
             bar.set_postfix(failed=deaths[None])
             bar.update(1)
             on_result()
-    return [(r, hashes[r["scenario_id"]]) for r in left if deaths[r["scenario_id"]] < 2]
+    return [(r, hashes[r["scenario_id"]]) for r in left if deaths.get(r["scenario_id"], 0) < 2]
+
+
+def _culprits(runs: Path, ids, workers) -> set:
+    """The scenarios a broken pool's dead worker was running: those whose marker names a
+    process that ended by itself (the pool then stops the others with SIGTERM); every
+    scenario in flight when that cannot be told (no process ended otherwise, or a Dask
+    worker)."""
+    import signal
+
+    running = {}
+    for sid in ids:
+        marker = runs / RUNNING.format(sid)
+        try:
+            running[sid] = int(marker.read_text().strip() or 0)
+        except (OSError, ValueError):
+            continue
+    ended = {pid for pid, proc in workers.items() if proc.exitcode not in (None, -signal.SIGTERM)}
+    culprits = {sid for sid, pid in running.items() if pid in ended}
+    return culprits or set(running)
 
 
 def sweep_column(summary: pd.DataFrame) -> str | None:

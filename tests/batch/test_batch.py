@@ -175,3 +175,85 @@ def test_embedded_campaign_is_the_shipped_one():
 
 def test_scenario_error_type():
     assert issubclass(ScenarioError, ValueError)
+
+
+def test_a_worker_death_is_charged_to_its_scenario_alone(tmp_path, fmu_dir, monkeypatch):
+    """A unit that ends its worker process, first of seven coupled rows on two workers: it
+    is recorded failed after its second death, and every other row runs (none is charged
+    with a death while it waited); the failure is not reused by --resume, which runs it
+    again and reuses the rest."""
+    from pythonfmu import FmuBuilder
+
+    from orchestrator.master.system import write_ssd
+    from orchestrator.scenario.coupled import system_definition
+
+    monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
+    crashing = Path(__file__).resolve().parents[1] / "orchestrator" / "crashing_mooring.py"
+    FmuBuilder.build_FMU(crashing, dest=tmp_path / "CrashingMooring.fmu", canGetAndSetFMUstate=True)
+    for fmu in ("Barge.fmu", "Deck.fmu"):
+        (tmp_path / fmu).write_bytes((fmu_dir / fmu).read_bytes())
+    comps, conns = system_definition("two_body_mooring")
+    comps = [(n, "CrashingMooring.fmu" if n == "Mooring" else s, io, p) for n, s, io, p in comps]
+    ssd = write_ssd(tmp_path / "crashing.ssd", "crashing", comps, conns)
+    csv = tmp_path / "c.csv"
+    rows = [f"crash,two_body,1.5,5,2,5e6,{ssd}"]
+    rows += [f"good{k},one_body,1.5,{5 + k},2,," for k in range(6)]
+    csv.write_text(
+        "scenario_id,system,wave_height,wave_period,n_periods,k_mooring,ssd\n"
+        + "\n".join(rows)
+        + "\n"
+    )
+    out = tmp_path / "out"
+    summary = run_batch(csv, out, mode="coupled", jobs=2, progress=False)
+    status = dict(zip(summary["scenario_id"], summary["status"], strict=True))
+    assert status == {"crash": "failed", **{f"good{k}": "ok" for k in range(6)}}
+    assert "worker process died" in summary.set_index("scenario_id").loc["crash", "error"]
+    assert not list((out / "runs").glob(".*"))  # no marker or temporary file left
+    again = run_batch(csv, out, mode="coupled", jobs=2, progress=False, resume=True)
+    assert again.attrs["resume"]["reused"] == 6 and again.attrs["resume"]["rerun_unreadable"] == 1
+
+
+def test_two_batches_on_one_folder_are_refused(tmp_path):
+    """While a batch holds its folder's lock, another batch on it is refused in one line."""
+    import fcntl
+
+    from orchestrator.study.batch import BatchError
+
+    csv = tmp_path / "s.csv"
+    csv.write_text(HEADER + GOOD[0] + "\n")
+    out = tmp_path / "out"
+    (out / "runs").mkdir(parents=True)
+    with open(out / ".lock", "w") as held:
+        held.write("4242")
+        held.flush()
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(BatchError, match=r"another batch is writing here \(pid 4242\)"):
+            run_batch(csv, out, progress=False)
+    assert (run_batch(csv, out, progress=False)["status"] == "ok").all()
+
+
+def test_sigterm_stops_a_batch_as_ctrl_c_does(tmp_path):
+    """SIGTERM: exit 143 with one line saying what was kept, summary.csv lists every result
+    written, and --resume completes the batch."""
+    csv = tmp_path / "many.csv"
+    csv.write_text(HEADER + "".join(f"s{k},one_body,1.5,{6 + k},3,400\n" for k in range(8)))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "orchestrator.cli", "batch", str(csv), "--out", str(out)]
+    proc = subprocess.Popen(
+        [*cmd, "--jobs", "2", "--no-plot", "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 2:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("floatover: terminated: kept "), err
+    summary = pd.read_csv(out / "summary.csv")
+    assert len(summary) == len(list((out / "runs").glob("*.json"))) >= 2
+    assert main(["batch", str(csv), "--out", str(out), "--resume", "--no-plot", "--quiet"]) == 0
+    assert (pd.read_csv(out / "summary.csv")["status"] == "ok").sum() == 8
