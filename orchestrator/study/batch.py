@@ -629,7 +629,13 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
         else:
             for p in todo:
                 _draw_panel(p, fig_dir)
-        written = figures
+        # each run's panels, and its legs figure where it has one (a positioned run)
+        written = [
+            f
+            for p in runs
+            for f in (fig_dir / f"{p.stem}.png", fig_dir / f"{p.stem}_legs.png")
+            if f.exists()
+        ]
     if sweep:
         motions = dict(zip(ok["scenario_id"].astype(str), ok["motion"], strict=True))
         results = []
