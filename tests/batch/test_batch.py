@@ -188,8 +188,13 @@ def test_a_worker_death_is_charged_to_its_scenario_alone(tmp_path, fmu_dir, monk
     from orchestrator.scenario.coupled import system_definition
 
     monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
-    crashing = Path(__file__).resolve().parents[1] / "orchestrator" / "crashing_mooring.py"
-    FmuBuilder.build_FMU(crashing, dest=tmp_path / "CrashingMooring.fmu", canGetAndSetFMUstate=True)
+    units = Path(__file__).resolve().parents[1] / "orchestrator"
+    FmuBuilder.build_FMU(
+        units / "crashing_mooring.py",
+        dest=tmp_path / "CrashingMooring.fmu",
+        project_files=[units / "faulty_mooring.py"],
+        canGetAndSetFMUstate=True,
+    )
     for fmu in ("Barge.fmu", "Deck.fmu"):
         (tmp_path / fmu).write_bytes((fmu_dir / fmu).read_bytes())
     comps, conns = system_definition("two_body_mooring")
