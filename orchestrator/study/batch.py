@@ -488,11 +488,14 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
         futures = {
             executor.submit(run_one, row, mode, str(out), *options, h): row for row, h in todo
         }
+        # the worker processes, seen now: a broken pool may clear its own list before its
+        # futures say so
+        workers = dict(getattr(executor, "_processes", None) or {})
         for fut in as_completed(futures):
             try:
                 record = fut.result()
             except BrokenProcessPool:
-                workers = dict(getattr(executor, "_processes", None) or {})
+                workers.update(getattr(executor, "_processes", None) or {})
                 break
             deaths[None] = deaths.get(None, 0) + (record["status"] != "ok")
             for message in record.get("warnings", ()):
@@ -553,6 +556,8 @@ def _culprits(runs: Path, ids, workers) -> set:
             running[sid] = int(marker.read_text().strip() or 0)
         except (OSError, ValueError):
             continue
+    for proc in workers.values():  # reaped, so that each exit code is known
+        proc.join(timeout=10)
     ended = {pid for pid, proc in workers.items() if proc.exitcode not in (None, -signal.SIGTERM)}
     culprits = {sid for sid, pid in running.items() if pid in ended}
     return culprits or set(running)
