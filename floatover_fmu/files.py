@@ -69,3 +69,59 @@ def atomic_write(path, write) -> Path:
 def save_figure(fig, path, **kwargs) -> Path:
     """``fig.savefig`` as a PNG, atomically."""
     return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", **kwargs))
+
+
+# -- tables a spreadsheet opens -----------------------------------------------------------
+#: a text cell starting with one of these is a formula to a spreadsheet (OWASP's list)
+_FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def spreadsheet_text(value):
+    """``value`` as a spreadsheet shows it as text: a text cell that starts with ``=``, ``+``,
+    ``-``, ``@``, a tab or a carriage return gets a leading ``'`` (OWASP's rule for CSV
+    injection); numbers, and text that reads as a number (``-1.5``), stay as they are."""
+    if isinstance(value, str) and value.startswith(_FORMULA_STARTS) and not _is_number(value):
+        return "'" + value
+    return value
+
+
+def plain_text(value):
+    """The inverse of :func:`spreadsheet_text`, for floatover's own reading of its tables."""
+    if isinstance(value, str) and value[:1] == "'" and value[1:].startswith(_FORMULA_STARTS):
+        return value[1:]
+    return value
+
+
+def write_csv(path, frame, **to_csv) -> Path:
+    """``frame.to_csv(path)`` atomically, its text cells written as text for spreadsheets
+    (:func:`spreadsheet_text`); OutputError naming the file when it cannot be written (a
+    full disk, a file size limit): the old file, if any, stays whole."""
+    frame = frame.copy()
+    for name in frame.columns:
+        if frame[name].dtype == object:
+            frame[name] = frame[name].map(spreadsheet_text)
+    if frame.index.dtype == object:
+        frame.index = frame.index.map(spreadsheet_text)
+    try:
+        return atomic_write(path, lambda tmp: frame.to_csv(tmp, **to_csv))
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+
+
+def read_csv(path, **read_csv_kw):
+    """A table written by :func:`write_csv`, its text cells as they were."""
+    import pandas as pd
+
+    frame = pd.read_csv(path, **read_csv_kw)
+    for name in frame.columns:
+        if frame[name].dtype == object:
+            frame[name] = frame[name].map(plain_text)
+    return frame

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from floatover_fmu.errors import FloatoverError
-from floatover_fmu.files import atomic_write, check_writable
+from floatover_fmu.files import check_writable, write_csv
 from orchestrator.master.defaults import DEFAULT_TOLERANCE
 
 
@@ -189,7 +189,7 @@ def _waves(args) -> int:
     db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
     excitation, real = sea_state(db, sc)
     table = components_table(real, excitation)
-    atomic_write(args.out, lambda tmp: table.to_csv(tmp, index=False, float_format="%.17g"))
+    write_csv(args.out, table, index=False, float_format="%.17g")
     print(
         f"wrote {args.out}: {len(table)} components, Hs {real.hs:.4g} m, band "
         f"{real.band[0]:.4g} to {real.band[1]:.4g} rad/s, lost energy "
@@ -309,9 +309,8 @@ def _cosim(args) -> int:
         from pathlib import Path
 
         out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        frame.to_csv(out)
-        table.to_csv(out.with_name(out.stem + "_events.csv"), index=False)
+        write_csv(out, frame)
+        write_csv(out.with_name(out.stem + "_events.csv"), table, index=False)
         print(f"wrote {out} ({len(frame)} rows) and {out.stem}_events.csv ({len(table)} events)")
     st = algorithm.stats
     print(
@@ -366,8 +365,9 @@ def _batch(args) -> int:
     if args.resume and resumed:
         print(
             f"resume: {resumed['reused']} reused, {resumed['rerun_changed']} rerun (inputs "
-            f"changed), {resumed['rerun_unreadable']} rerun (unreadable), {resumed['run']} "
-            "run for the first time"
+            f"changed), {resumed['rerun_unreadable']} rerun (unreadable), "
+            f"{resumed['rerun_environment']} rerun (failed by the environment: a worker's "
+            f"death, a full disk), {resumed['run']} run for the first time"
         )
     print(f"{ok} of {len(summary)} scenarios ok; wrote {out / 'summary.csv'}")
     for _, r in summary.iterrows():
@@ -692,6 +692,8 @@ def main(argv=None) -> int:
         if debug:
             raise
         where = f"{exc.filename}: " if exc.filename else ""
+        if exc.filename2:  # a copy or a rename: the second file is the one written
+            where = f"{exc.filename2} (from {exc.filename}): "
         print(f"floatover: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
     finally:

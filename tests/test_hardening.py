@@ -120,7 +120,8 @@ def test_empty_and_malformed_files(work):
 def test_bad_values_are_named(work):
     folder, _ = work
     cases = {
-        "T3000": ("A,one_body,1.5,3000,3,0\n", ["'wave_period': 3000 s is outside", "2.544"]),
+        "T500": ("A,one_body,1.5,500,3,0\n", ["'wave_period': 500 s is outside", "2.544"]),
+        "T3000": ("A,one_body,1.5,3000,3,0\n", ["'wave_period': '3000' must be <= 1000 s"]),
         "T1e-9": ("A,one_body,1.5,1e-9,3,0\n", ["'wave_period': 1e-09 s is outside"]),
         "huge": ("A,one_body,1e300,12,3,0\n", ["'wave_height': '1e300' must be <= 50 m"]),
         "id": ("../../etc/x,one_body,1.5,12,3,0\n", ["'../../etc/x' is not a safe name"]),
@@ -133,14 +134,7 @@ def test_bad_values_are_named(work):
         floatover(work, "batch", f"{name}.csv", "--out", "out", expect=expect)
     assert not (folder / "out").exists() and not (folder.parent / "etc").exists()
     _csv(folder, "big.csv", HEADER + "A,one_body,1.5,22,100000000,0\n")
-    floatover(
-        work,
-        "simulate",
-        "big.csv",
-        "--id",
-        "A",
-        expect=["n_periods=100000000", "GiB", "4 per period", "more than"],
-    )
+    floatover(work, "simulate", "big.csv", "--id", "A", expect=["'n_periods'", "must be <= 1e+06"])
 
 
 def test_a_valid_id_with_dots_runs(work):

@@ -3,14 +3,19 @@
 ``tests/fixtures/make_reference_numbers.py``).
 
 Tolerances: a periodic monolithic run keeps its label and its peaks and impact times to
-1e-9 relative (a periodic attractor does not amplify round-off, and the exact solver's
-arithmetic is deterministic); a non-periodic one (the chaotic Andreaus case, Fig. 15 with
+1e-9 relative on the platform that recorded the fixture (a periodic attractor does not
+amplify round-off, and the exact solver's arithmetic is deterministic there), and to 1e-7
+on another (numpy's SIMD exp, sin and cos and OpenBLAS's kernels round differently per
+CPU: between the fixture's machine and an AMD EPYC one, with AVX2 and OpenBLAS's Haswell
+kernels, the 121 rows kept their labels and differed by at most 1.8e-8; 1e-7 leaves five
+times that); a non-periodic one (the chaotic Andreaus case, Fig. 15 with
 mu = 0) keeps its label and its peaks over the record to 1 % (round-off grows there, the
 statistics do not move); a coupled run keeps its label and its peaks to 0.05 %, well under
 its coupling error at the default tolerance.
 """
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -20,6 +25,11 @@ from orchestrator.scenario.schema import read_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = json.loads((ROOT / "tests" / "fixtures" / "reference_numbers.json").read_text())
+sys.path.insert(0, str(ROOT / "tests" / "fixtures"))
+from make_reference_numbers import platform_fingerprint  # noqa: E402
+
+#: periodic rows' relative tolerance: this platform's own numbers, or another's
+PERIODIC = 1e-9 if REFERENCE.get("platform") == platform_fingerprint() else 1e-7
 PEAKS = ("max_lmu_force", "max_dsu_force", "max_penetration")
 
 
@@ -47,7 +57,7 @@ def test_monolithic_numbers_are_kept(csv):
         want = REFERENCE["monolithic"][csv][row["scenario_id"]]
         got = _numbers(*_run_row(row))
         periodic = want["motion"] != "non-periodic"
-        _compare(got, want, 1e-9 if periodic else 0.01, times=periodic)
+        _compare(got, want, PERIODIC if periodic else 0.01, times=periodic)
 
 
 def test_coupled_numbers_are_kept():

@@ -10,10 +10,13 @@ is keyed by
 
 Entries live in memory within a process and on disk in ``cache_dir() / "fits"`` (beside
 the built FMUs, ``$XDG_CACHE_HOME/floatover``). An entry is one ``.npz`` file of plain
-arrays and a JSON header (no pickle: the FMUs' embedded copies of this package read the
-same entries), written to a temporary file and renamed into place, so a concurrent reader
-sees a whole entry or none. An entry that cannot be read (truncated, corrupt) is refitted
-with a warning and replaced.
+arrays, a JSON header and the sha256 of both (no pickle: the FMUs' embedded copies of this
+package read the same entries), written to a temporary file and renamed into place, so a
+concurrent reader sees a whole entry or none. A fit entry holds the fit alone (model,
+impulse response, reports); the database always comes from its file, or from the reader's
+own entry of that file's content in ``databases/`` (:func:`cached_database`). An entry
+that cannot be read (truncated, corrupt, or edited in place so that its content no longer
+matches its sha256) is refitted with a warning and replaced.
 """
 
 from __future__ import annotations
@@ -115,25 +118,54 @@ def cached_fit(hydro, order=None, cutoff=None):
     if key in _memory:
         STATS["memory"] += 1
         return _memory[key]
+    db = cached_database(path)
     entry = cache_dir() / "fits" / f"{key}.npz"
-    result = _read_or_none(entry, lambda: read_entry(entry, source=str(path)))
-    if result is None:
+    fit = _read_or_none(entry, lambda: read_entry(entry, db))
+    if fit is None:
         from floatover_fmu.hydro.identification import fit_radiation
-        from floatover_fmu.hydro.load import load_database
 
-        db = load_database(path)
         fit = fit_radiation(db, order=order, cutoff=cutoff, **FIXED_OPTIONS)
         STATS["fitted"] += 1
-        try:
-            write_entry(entry, db, fit)
-        except OSError as exc:  # a read-only cache costs speed, not results
-            warnings.warn(f"radiation-fit cache {entry.parent} not written ({exc})", stacklevel=2)
-        result = (fit.database, fit)
+        _store(entry, lambda tmp: write_entry(tmp, fit))
+    result = (db, fit)
     _memory[key] = result
     return result
 
 
-def _read_or_none(entry: Path, read):
+def cached_database(path: Path):
+    """The heave database of ``path`` as its reader gives it: from the disk cache when an
+    entry of the same content (and reader code) is there, else read and stored.
+
+    A run then needs neither xarray nor netCDF4 (about 2.4 s of a process's start): the
+    entry is the reader's arrays of that file, keyed by the file's sha256 and checked
+    against its own (:func:`read_database_entry`); it never stands for another file."""
+    key = hashlib.sha256(
+        json.dumps(
+            {"format": FORMAT, "database": database_sha256(path), "code": code_hash()},
+            sort_keys=True,
+        ).encode()
+    ).hexdigest()
+    entry = cache_dir() / "databases" / f"{key}.npz"
+    db = _read_or_none(entry, lambda: read_database_entry(entry, source=str(path)), count=False)
+    if db is None:
+        from floatover_fmu.hydro.load import load_database
+
+        db = load_database(path)
+        _store(entry, lambda tmp: write_database_entry(tmp, db))
+    return db
+
+
+def _store(entry: Path, write) -> None:
+    """Write a cache entry atomically; a read-only cache costs speed, not results."""
+    from floatover_fmu.files import atomic_write
+
+    try:
+        atomic_write(entry, write)
+    except OSError as exc:
+        warnings.warn(f"radiation-fit cache {entry.parent} not written ({exc})", stacklevel=3)
+
+
+def _read_or_none(entry: Path, read, *, count=True):
     """``read()`` of a cache entry, or None when there is none or it does not read (it is
     refitted then, with a warning)."""
     if not entry.exists():
@@ -148,8 +180,39 @@ def _read_or_none(entry: Path, read):
         )
         STATS["refitted_corrupt"] += 1
         return None
-    STATS["disk"] += 1
+    if count:
+        STATS["disk"] += 1
     return result
+
+
+def _content_sha256(arrays: dict) -> str:
+    """sha256 of an entry's arrays: each one's name, dtype, shape and bytes, in name order."""
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        digest.update(f"{name}\0{a.dtype.str}\0{a.shape}\0".encode())
+        digest.update(a.tobytes())
+    return digest.hexdigest()
+
+
+def _save(path, arrays: dict) -> None:
+    """An entry: its arrays and the sha256 of their content."""
+    with open(path, "wb") as f:
+        np.savez(f, sha256=np.array(_content_sha256(arrays)), **arrays)
+
+
+def _load(path) -> dict:
+    """An entry's arrays, after checking them against its sha256 (an entry edited in place,
+    or damaged, raises ValueError and is refitted)."""
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    stored = str(arrays.pop("sha256", ""))
+    if stored != _content_sha256(arrays):
+        raise ValueError("its content does not match its sha256 (edited or damaged)")
+    header = json.loads(str(arrays["header"]))
+    if header.get("format") != FORMAT:
+        raise ValueError(f"format {header.get('format')!r}, expected {FORMAT}")
+    return arrays, header
 
 
 def _report_dict(report) -> dict:
@@ -166,8 +229,52 @@ def _report(d):
     return FitReport(**d)
 
 
-def write_entry(path: Path, db, fit) -> None:
-    """One fit as a ``.npz`` of arrays plus a JSON header, written atomically."""
+def write_entry(path: Path, fit) -> None:
+    """One fit (the model, the impulse response and the reports; no database arrays) as a
+    ``.npz`` of arrays, a JSON header and their sha256, written to ``path``."""
+    header = {
+        "format": FORMAT,
+        "tail": {
+            "cutoff": fit.irf.tail.cutoff,
+            "beta": fit.irf.tail.beta,
+            "p": fit.irf.tail.p,
+            "fit_band": list(fit.irf.tail.fit_band),
+        },
+        "report": _report_dict(fit.report),
+        "table": [_report_dict(r) for r in fit.table],
+    }
+    _save(
+        path,
+        {
+            "header": np.array(json.dumps(header)),
+            "A": fit.model.A,
+            "B": fit.model.B,
+            "C": fit.model.C,
+            "D": fit.model.D,
+            "irf_t": fit.irf.t,
+            "irf_h": fit.irf.h,
+        },
+    )
+
+
+def read_entry(path: Path, db):
+    """The fit of an entry, for the database ``db`` it was keyed by."""
+    from floatover_fmu.hydro.identification import RadiationFit
+    from floatover_fmu.hydro.irf import ImpulseResponse, Tail
+    from floatover_fmu.statespace import StateSpace
+
+    arrays, header = _load(path)
+    t = header["tail"]
+    irf = ImpulseResponse(
+        arrays["irf_t"], arrays["irf_h"], Tail(t["cutoff"], t["beta"], t["p"], tuple(t["fit_band"]))
+    )
+    model = StateSpace(arrays["A"], arrays["B"], arrays["C"], arrays["D"])
+    table = [_report(r) for r in header["table"]]
+    return RadiationFit(model, irf, _report(header["report"]), table, db)
+
+
+def write_database_entry(path: Path, db) -> None:
+    """The reader's arrays and scalars of a heave database, with their sha256."""
     header = {
         "format": FORMAT,
         "database": {
@@ -180,53 +287,28 @@ def write_entry(path: Path, db, fit) -> None:
             "attrs": json.loads(json.dumps(db.attrs, default=str)),
             "has_excitation": db.excitation_force is not None,
         },
-        "tail": {
-            "cutoff": fit.irf.tail.cutoff,
-            "beta": fit.irf.tail.beta,
-            "p": fit.irf.tail.p,
-            "fit_band": list(fit.irf.tail.fit_band),
+    }
+    _save(
+        path,
+        {
+            "header": np.array(json.dumps(header)),
+            "omega": db.omega,
+            "added_mass": db.added_mass,
+            "radiation_damping": db.radiation_damping,
+            "excitation_force": (
+                np.zeros(0, complex) if db.excitation_force is None else db.excitation_force
+            ),
         },
-        "report": _report_dict(fit.report),
-        "table": [_report_dict(r) for r in fit.table],
-    }
-    arrays = {
-        "header": np.array(json.dumps(header)),
-        "omega": db.omega,
-        "added_mass": db.added_mass,
-        "radiation_damping": db.radiation_damping,
-        "excitation_force": (
-            np.zeros(0, complex) if db.excitation_force is None else db.excitation_force
-        ),
-        "A": fit.model.A,
-        "B": fit.model.B,
-        "C": fit.model.C,
-        "D": fit.model.D,
-        "irf_t": fit.irf.t,
-        "irf_h": fit.irf.h,
-    }
-    from floatover_fmu.files import atomic_write
-
-    def write(tmp):
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-
-    atomic_write(path, write)
+    )
 
 
-def read_entry(path: Path, source: str):
-    """``(database, fit)`` from an entry; ``source`` names the database in messages."""
+def read_database_entry(path: Path, source: str):
+    """The heave database of an entry; ``source`` names the file it was read from."""
     from floatover_fmu.hydro.database import HydroDatabase
-    from floatover_fmu.hydro.identification import RadiationFit
-    from floatover_fmu.hydro.irf import ImpulseResponse, Tail
-    from floatover_fmu.statespace import StateSpace
 
-    with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    header = json.loads(str(arrays["header"]))
-    if header.get("format") != FORMAT:
-        raise ValueError(f"format {header.get('format')!r}, expected {FORMAT}")
+    arrays, header = _load(path)
     d = header["database"]
-    db = HydroDatabase(
+    return HydroDatabase(
         omega=arrays["omega"],
         added_mass=arrays["added_mass"],
         radiation_damping=arrays["radiation_damping"],
@@ -240,13 +322,6 @@ def read_entry(path: Path, source: str):
         recommended_cutoff=d["recommended_cutoff"],
         attrs=d["attrs"],
     )
-    t = header["tail"]
-    irf = ImpulseResponse(
-        arrays["irf_t"], arrays["irf_h"], Tail(t["cutoff"], t["beta"], t["p"], tuple(t["fit_band"]))
-    )
-    model = StateSpace(arrays["A"], arrays["B"], arrays["C"], arrays["D"])
-    table = [_report(r) for r in header["table"]]
-    return db, RadiationFit(model, irf, _report(header["report"]), table, db)
 
 
 # -- radiation models of several DOFs ------------------------------------------------------
@@ -283,16 +358,7 @@ def cached_matrix_fit(hydro, order=None, cutoff=None):
             "t": fit.t,
             "h": fit.h,
         }
-        from floatover_fmu.files import atomic_write
-
-        def write(tmp):
-            with open(tmp, "wb") as f:
-                np.savez(f, **arrays)
-
-        try:
-            atomic_write(entry, write)
-        except OSError as exc:
-            warnings.warn(f"radiation-fit cache {entry.parent} not written ({exc})", stacklevel=2)
+        _store(entry, lambda tmp: _save(tmp, arrays))
     _memory[key] = (db, fit)
     return db, fit
 
@@ -301,11 +367,7 @@ def _read_matrix_entry(path, db):
     from floatover_fmu.hydro.identification import MatrixFit, MatrixFitReport, PairFit
     from floatover_fmu.statespace import StateSpace
 
-    with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    header = json.loads(str(arrays["header"]))
-    if header.get("format") != FORMAT:
-        raise ValueError(f"format {header.get('format')!r}, expected {FORMAT}")
+    arrays, header = _load(path)
 
     def report(d):
         d = dict(d)

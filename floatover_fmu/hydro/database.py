@@ -10,6 +10,7 @@ file it came from, and every coefficient with capytaine's dimensions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -71,6 +72,13 @@ class HydroDatabase:
         validate_arrays(
             self.omega, self.added_mass, self.radiation_damping, self.excitation_force, self.source
         )
+        check_constants(self, self.source)
+        for label, value in (
+            ("added_mass_inf", self.added_mass_inf),
+            ("hydrostatic_stiffness", self.hydrostatic_stiffness),
+        ):
+            if value is not None:
+                check_magnitude(label, np.asarray(value, float), 0, self.source)
 
     @property
     def coefficients(self):
@@ -136,8 +144,67 @@ def coefficient_dataset(omega, added_mass, damping, excitation, *, dof=DOF, head
     return xr.Dataset(data, coords=coords)
 
 
+#: the largest magnitude a coefficient may have [SI], by the number of rotational DOFs among
+#: its two indices (kg, kg m, kg m^2 and the like): a thousand times the largest ships'
+#: (a VLCC displaces 5e8 kg); past it a file is wrong (a unit or a factor slipped), and a
+#: fit and a solver on it would not end
+COEFFICIENT_LIMIT = (1e13, 1e16, 1e19)
+#: the water's density [kg/m^3] and gravity [m/s^2] a database may state
+RHO_RANGE = (500.0, 2000.0)
+G_RANGE = (1.0, 30.0)
+
+
+def check_magnitude(label, arr, rotations, source) -> None:
+    """DatabaseError when a coefficient is not finite or is beyond
+    :data:`COEFFICIENT_LIMIT` (``rotations``: 0, 1 or 2 rotational indices, or an array of
+    them broadcast against ``arr``'s last two axes)."""
+    arr = np.abs(np.asarray(arr))
+    if not np.all(np.isfinite(arr)):
+        raise DatabaseError(f"{source}: variable '{label}' is not finite everywhere")
+    limit = np.asarray(COEFFICIENT_LIMIT)[np.asarray(rotations, int)]
+    over = arr > limit
+    if np.any(over):
+        worst = float(np.max(np.where(over, arr, 0.0)))
+        raise DatabaseError(
+            f"{source}: variable '{label}' reaches {worst:.3g} (SI), beyond the "
+            f"{float(np.max(np.where(over, limit, 0))):.0e} a floating body can have "
+            "(a unit or a factor is wrong)"
+        )
+
+
+def check_constants(db, source) -> None:
+    """DatabaseError when rho, g or the recommended cut-off is not a plausible number."""
+    for label, value, (low, high), unit in (
+        ("rho", db.rho, RHO_RANGE, "kg/m^3"),
+        ("g", db.g, G_RANGE, "m/s^2"),
+    ):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+            raise DatabaseError(f"{source}: {label}={value!r}: expected {low:g} to {high:g} {unit}")
+    cut = db.recommended_cutoff
+    if cut is not None and not (isinstance(cut, (int, float)) and math.isfinite(cut) and cut > 0):
+        raise DatabaseError(
+            f"{source}: attribute recommended_cutoff={cut!r}: expected a frequency > 0 rad/s"
+        )
+
+
+def number_attribute(ds, key, default, source):
+    """A number of a dataset (coordinate, variable or attribute ``key``), ``default`` when
+    absent; DatabaseError naming it when it is not a number."""
+    if key in ds.coords or key in ds.data_vars:
+        raw = np.asarray(ds[key].values).ravel()
+        raw = raw[0] if raw.size else None
+    else:
+        raw = ds.attrs.get(key, default)
+    if raw is None:
+        return None
+    try:
+        return float(raw)
+    except (TypeError, ValueError):
+        raise DatabaseError(f"{source}: {key}={raw!r} is not a number") from None
+
+
 def validate_arrays(omega, added_mass, damping, excitation, source):
-    """Check shapes, finiteness and monotone frequencies; raise DatabaseError."""
+    """Check shapes, finiteness, magnitudes and monotone frequencies; raise DatabaseError."""
     omega = np.asarray(omega)
     if omega.ndim != 1 or omega.size < 4:
         raise DatabaseError(
@@ -171,6 +238,7 @@ def validate_arrays(omega, added_mass, damping, excitation, source):
             raise DatabaseError(
                 f"{source}: variable '{label}' is not finite at omega={omega[i]:g} rad/s"
             )
+        check_magnitude(label, arr, 0, source)
 
 
 def negative_damping(omega, damping, below=np.inf):
@@ -223,7 +291,8 @@ def _heave(da, source, name):
             f"{source}: variable '{name}' has unexpected dimensions {extra}; "
             "expected a single body, depth, rho and g"
         )
-    return da.squeeze(drop=True)
+    # one frequency stays an array (validate_arrays then names the count)
+    return da.squeeze([d for d in da.dims if d != "omega" and da.sizes[d] == 1], drop=True)
 
 
 def open_capytaine(path: Path):
@@ -296,14 +365,17 @@ def read_capytaine(path: str | Path) -> HydroDatabase:
         if k.size == 1:
             stiffness = float(k[0])
         else:  # a dof x dof matrix
-            stiffness = float(
-                _heave(ds["hydrostatic_stiffness"], path, "hydrostatic_stiffness").values
-            )
+            k = np.asarray(_heave(ds["hydrostatic_stiffness"], path, "hydrostatic_stiffness"))
+            if k.size != 1:
+                raise DatabaseError(
+                    f"{path}: variable 'hydrostatic_stiffness' has dimensions "
+                    f"{ds['hydrostatic_stiffness'].dims}; expected one value or a DOF x DOF "
+                    "matrix (no omega)"
+                )
+            stiffness = float(k.ravel()[0])
 
     def scalar(key, default):
-        if key in ds.coords or key in ds.data_vars:
-            return float(np.asarray(ds[key].values).ravel()[0])
-        return float(ds.attrs.get(key, default))
+        return number_attribute(ds, key, default, path)
 
     return HydroDatabase(
         omega=omega_all[keep],
@@ -316,9 +388,7 @@ def read_capytaine(path: str | Path) -> HydroDatabase:
         g=scalar("g", 9.81),
         name=str(ds.attrs.get("body_name", path.stem)),
         source=str(path),
-        recommended_cutoff=(
-            float(ds.attrs["recommended_cutoff"]) if "recommended_cutoff" in ds.attrs else None
-        ),
+        recommended_cutoff=number_attribute(ds, "recommended_cutoff", None, path),
         attrs={k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
         dataset=_finite(ds, keep),
     )
@@ -370,6 +440,26 @@ class MultiDofDatabase:
     source: str = "<memory>"
     recommended_cutoff: float | None = None
     attrs: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        omega = np.asarray(self.omega)
+        if omega.ndim != 1 or omega.size < 4 or not np.all(np.isfinite(omega)):
+            raise DatabaseError(
+                f"{self.source}: variable 'omega' must be 1-D with at least 4 finite "
+                f"frequencies, got {omega.size}"
+            )
+        check_constants(self, self.source)
+        rot = np.array([d in ("Roll", "Pitch", "Yaw") for d in self.dofs], int)
+        pair = rot[:, None] + rot[None, :]
+        for label, arr, rotations in (
+            ("added_mass", self.added_mass, pair),
+            ("radiation_damping", self.radiation_damping, pair),
+            ("added_mass", self.added_mass_inf, pair),
+            ("hydrostatic_stiffness", self.hydrostatic_stiffness, pair),
+            ("excitation_force", self.excitation_force, rot),
+        ):
+            if arr is not None:
+                check_magnitude(label, arr, rotations, self.source)
 
     @property
     def n_dofs(self) -> int:

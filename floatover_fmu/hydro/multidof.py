@@ -20,7 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from floatover_fmu.errors import DatabaseError
-from floatover_fmu.hydro.database import DATA_DIR, MultiDofDatabase, open_capytaine, regular_file
+from floatover_fmu.hydro.database import (
+    DATA_DIR,
+    MultiDofDatabase,
+    number_attribute,
+    open_capytaine,
+    regular_file,
+)
 
 #: the DOFs of a heave-roll-pitch model, in capytaine's names and in this order
 DOFS = ("Heave", "Roll", "Pitch")
@@ -64,8 +70,17 @@ def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:
     keep = np.isfinite(omega_all) & (omega_all > 0)
     inf = np.isinf(omega_all)
 
+    def arranged(var, dims, **select):
+        """``var`` with exactly ``dims``, in that order; DatabaseError naming it otherwise."""
+        da = ds[var].sel(select)
+        if set(da.dims) != set(dims):
+            raise DatabaseError(
+                f"{path}: variable '{var}' has dimensions {da.dims}; expected {dims}"
+            )
+        return np.asarray(da.transpose(*dims))
+
     def matrix(var):
-        return np.asarray(ds[var].sel(sel).transpose("omega", "influenced_dof", "radiating_dof"))
+        return arranged(var, ("omega", "influenced_dof", "radiating_dof"), **sel)
 
     added, damping = matrix("added_mass"), matrix("radiation_damping")
     if not inf.any() or not np.all(np.isfinite(added[inf][0])):
@@ -75,10 +90,10 @@ def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:
             raise DatabaseError(f"{path}: variable '{name}' is not finite everywhere")
     excitation, headings = None, np.array([])
     if "excitation_force" in ds.data_vars:
-        ex = ds["excitation_force"].sel(influenced_dof=list(dofs))
-        excitation = np.asarray(ex.transpose("omega", "wave_direction", "influenced_dof"))[keep]
+        dims = ("omega", "wave_direction", "influenced_dof")
+        excitation = arranged("excitation_force", dims, influenced_dof=list(dofs))[keep]
         headings = np.degrees(np.asarray(ds["wave_direction"].values, float))
-    k = ds["hydrostatic_stiffness"].sel(sel).transpose("influenced_dof", "radiating_dof")
+    k = arranged("hydrostatic_stiffness", ("influenced_dof", "radiating_dof"), **sel)
     cob = (
         np.asarray(ds["center_of_buoyancy"].values, float)
         if "center_of_buoyancy" in ds
@@ -86,9 +101,7 @@ def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:
     )
 
     def scalar(key, default):
-        if key in ds.coords or key in ds.data_vars:
-            return float(np.asarray(ds[key].values).ravel()[0])
-        return float(ds.attrs.get(key, default))
+        return number_attribute(ds, key, default, path)
 
     return MultiDofDatabase(
         omega=omega_all[keep],
@@ -104,8 +117,6 @@ def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:
         rho=scalar("rho", 1025.0),
         g=scalar("g", 9.81),
         source=str(path),
-        recommended_cutoff=(
-            float(ds.attrs["recommended_cutoff"]) if "recommended_cutoff" in ds.attrs else None
-        ),
+        recommended_cutoff=number_attribute(ds, "recommended_cutoff", None, path),
         attrs={k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
     )

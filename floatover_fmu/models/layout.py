@@ -30,19 +30,21 @@ from floatover_fmu.errors import FloatoverError, ParameterError
 from floatover_fmu.models import rigid
 from floatover_fmu.models.defaults import DSUS, HYDRO, HYDRO_3DOF, LEGS, TABLE1
 from floatover_fmu.models.excitation import WaveExcitation
+from floatover_fmu.models.parameters import BY_NAME
 from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
 
 LEG_COLUMNS = ("name", "x", "y", "gap", "k_lmu", "b_lmu")
 DSU_COLUMNS = ("name", "x", "y", "k_dsu", "dsu_damping_ratio")
-#: the bounds of each file column: (minimum or None, strict)
+#: the bounds of each file column: (minimum, strict, maximum), the scenario column's of the
+#: parameter table (positions as the centres of gravity; a DSU's stiffness above 0)
 _BOUNDS = {
-    "x": (None, False),
-    "y": (None, False),
-    "gap": (0.0, False),
-    "k_lmu": (0.0, False),
-    "b_lmu": (0.0, False),
-    "k_dsu": (0.0, True),
-    "dsu_damping_ratio": (0.0, False),
+    "x": (-500.0, False, 500.0),
+    "y": (-500.0, False, 500.0),
+    **{
+        c: (BY_NAME[c].minimum, BY_NAME[c].strict, BY_NAME[c].maximum)
+        for c in ("gap", "k_lmu", "b_lmu", "dsu_damping_ratio")
+    },
+    "k_dsu": (0.0, True, BY_NAME["k_dsu"].maximum),
 }
 
 
@@ -106,13 +108,15 @@ def read_table(path, columns, what, column=None):
             except ValueError:
                 problems.append(f"row {number}, column {col!r}: {raw!r} is not a number")
                 continue
-            low, strict = _BOUNDS[col]
+            low, strict, high = _BOUNDS[col]
             if not math.isfinite(value):
                 problems.append(f"row {number}, column {col!r}: {raw} must be finite")
             elif low is not None and (value <= low if strict else value < low):
                 problems.append(
                     f"row {number}, column {col!r}: {raw} must be {'>' if strict else '>='} {low:g}"
                 )
+            elif high is not None and value > high:
+                problems.append(f"row {number}, column {col!r}: {raw} must be <= {high:g}")
             row[col] = value
         rows.append(row)
     if problems:

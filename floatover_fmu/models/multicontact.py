@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
+from floatover_fmu.errors import ParameterError
 from floatover_fmu.models.piecewise import (
     _QUARTERS,
     Event,
@@ -92,6 +93,31 @@ class _ContactMode:
         return expm(self.m * tau) @ x0
 
 
+#: bytes a contact mode holds per squared entry of the augmented state (its transition,
+#: probe rows and complex modal form, with expm's work; measured: 7.3 GB for 5,000 wave
+#: components, a state of 10,018, one-body heave-roll-pitch), and the modes a run builds
+#: at least (free and one contact)
+_BYTES_PER_ENTRY = 73
+_MIN_MODES = 2
+
+
+def _check_size(size, excitation) -> None:
+    """ParameterError naming n_components, before anything is built, when the modes of the
+    augmented state (2 states per wave component) cannot fit in the available memory."""
+    from floatover_fmu.recording import _size, available_memory
+
+    need = _BYTES_PER_ENTRY * _MIN_MODES * size**2 / 2
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        k = excitation.n_states // 2
+        raise ParameterError.of(
+            "n_components",
+            f"{k}: with several LMUs the exact solver carries 2 states per wave component "
+            f"({size:,} in all) and would need about {_size(need)}, more than the "
+            f"{_size(have)} available; use fewer components",
+        )
+
+
 class _Modes(dict):
     """The modes by contact mask, each built on first use."""
 
@@ -135,6 +161,7 @@ class MultiContactSystem(PiecewiseLinearSystem):
             raise ValueError("one contact name per gap row")
         if self.gap_rows.shape[0] > 30:
             raise SolverError(f"{self.gap_rows.shape[0]} contacts: at most 30 are supported")
+        _check_size(self.gap_rows.shape[1], excitation)
         self._modes, self._h = _Modes(self, None), None
         free = generator(0)
         self.generators = (free,)  # the free mode, for physical(0) and transfer functions

@@ -121,6 +121,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "T; omega = 2 pi / T",
         "main",
         minimum=0.0,
+        maximum=1000.0,
         strict=True,
         systems=_FLOATING,
         default_text="required",
@@ -132,6 +133,8 @@ PARAMETERS: tuple[Parameter, ...] = (
         0.0,
         "theta of the force f sin(omega t + theta); phases of sections are measured from t = 0",
         "main",
+        minimum=-1000.0,
+        maximum=1000.0,
         systems="all",
     ),
     _p(
@@ -294,6 +297,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "wave periods recorded (and analysed)",
         "main",
         minimum=1,
+        maximum=1_000_000,
         systems="all",
     ),
     _p(
@@ -304,6 +308,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "wave periods simulated and discarded first",
         "main",
         minimum=0,
+        maximum=1_000_000,
         systems="all",
     ),
     _p(
@@ -326,6 +331,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "cut-off of eq. (5)",
         "main",
         minimum=0.0,
+        maximum=100.0,
         strict=True,
         systems=_BARGE,
         default_text="database's",
@@ -338,6 +344,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "spring always active",
         "main",
         minimum=0.0,
+        maximum=1e15,
         systems="`andreaus`",
     ),
     _p(
@@ -348,6 +355,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "contact spring",
         "main",
         minimum=0.0,
+        maximum=1e15,
         systems="`andreaus`",
     ),
     _p(
@@ -358,6 +366,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "damper of k1",
         "main",
         minimum=0.0,
+        maximum=1e15,
         systems="`andreaus`",
     ),
     _p(
@@ -368,6 +377,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "damper of k2",
         "main",
         minimum=0.0,
+        maximum=1e15,
         systems="`andreaus`",
     ),
     _p(
@@ -377,6 +387,8 @@ PARAMETERS: tuple[Parameter, ...] = (
         ANDREAUS["delta"],
         "obstacle position; contact while x >= delta",
         "main",
+        minimum=-100.0,
+        maximum=100.0,
         systems="`andreaus`",
     ),
     _p(
@@ -387,6 +399,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "forcing frequency",
         "main",
         minimum=0.0,
+        maximum=1e4,
         strict=True,
         required_for=("andreaus",),
         systems="`andreaus`",
@@ -445,6 +458,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "seed of the realisation (frequencies in their bins, then phases)",
         "sea",
         minimum=0,
+        maximum=2**63 - 1,
     ),
     _p(
         "n_components",
@@ -464,6 +478,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "lower end of the realised band; must lie inside the database's range",
         "sea",
         minimum=0.0,
+        maximum=100.0,
         strict=True,
         default_text="the 99.9 % band, clipped to the database",
     ),
@@ -475,6 +490,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "upper end of the realised band; must lie inside the database's range",
         "sea",
         minimum=0.0,
+        maximum=100.0,
         strict=True,
         default_text="the 99.9 % band, clipped to the database",
     ),
@@ -540,6 +556,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "recorded and analysed time (at least 10 tp)",
         "sea",
         minimum=0.0,
+        maximum=1e7,
         strict=True,
         default_text="3600",
     ),
@@ -551,6 +568,7 @@ PARAMETERS: tuple[Parameter, ...] = (
         "simulated first and discarded",
         "sea",
         minimum=0.0,
+        maximum=1e6,
         default_text="0",
     ),
     # -- heave, roll and pitch; LMUs and DSUs at their positions -------------------------

@@ -538,6 +538,10 @@ class SuperposedSystem:
 
     def __init__(self, modes, e_force, gap_row, gap_offset, excitation, names=None):
         self.excitation = excitation
+        # the rotation tables hold about 160 bytes per step of a block and component: past
+        # 8,192 components the block shortens so that they stay near 330 MB (a block only
+        # groups the steps: the solution is the same)
+        self.block = int(np.clip((1 << 21) // max(excitation.omega.size, 1), 16, 256))
         self.gap_row = np.asarray(gap_row, float)
         self.gap_offset = float(gap_offset)
         self.e_force = np.asarray(e_force, float)

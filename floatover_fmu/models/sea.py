@@ -236,6 +236,9 @@ def elevation(omega, amplitude, phase, t, *, block=512):
             out += np.cos(np.multiply.outer(t, omega[sl]) + phase[sl]) @ amplitude[sl]
         return out
     dt = (t[-1] - t[0]) / (t.size - 1)
+    # the table holds 32 bytes per time of a block and component: past 4,096 components
+    # the block shortens so that it stays near 64 MB
+    block = int(np.clip((1 << 21) // max(omega.size, 1), 16, block))
     rot = np.exp(1j * np.multiply.outer(np.arange(block) * dt, omega))  # (B, K)
     table = np.hstack([rot.real, -rot.imag])
     out = np.empty(t.size)
@@ -378,6 +381,30 @@ def realisation(sc, limits) -> Realisation:
         raise
 
 
+#: the most components a sea may have, and the largest significant wave height of any sea
+#: [m]: the parameter table's bounds of n_components and hs, for file seas too
+MAX_COMPONENTS = 100_000
+MAX_HS = 30.0
+
+
+def _check_size(real, kind, wave_file) -> None:
+    """SeaError when a realisation has more components than a run may hold (an elevation
+    record of millions of samples) or a significant wave height no sea has (a file in the
+    wrong units): the work and the memory of a run grow with the components."""
+    where = f"wave_file {wave_file}" if kind in FILE_SEAS else f"sea={kind}"
+    if real.omega.size > MAX_COMPONENTS:
+        raise SeaError(
+            f"{where}: {real.omega.size:,} wave components inside the database's range, more "
+            f"than the {MAX_COMPONENTS:,} a run may hold (shorten or resample the record)"
+        )
+    hs = 4.0 * math.sqrt(max(real.m0_target, 0.0))
+    if not math.isfinite(hs) or hs > MAX_HS:
+        raise SeaError(
+            f"{where}: significant wave height 4 sqrt(m0) = {hs:.3g} m, expected at most "
+            f"{MAX_HS:g} m (are the units m and m^2 s/rad?)"
+        )
+
+
 def _realisation(sc, limits) -> Realisation:
     kind = sc.sea
     band = (
@@ -420,6 +447,7 @@ def _realisation(sc, limits) -> Realisation:
         real = components_from_elevation(t, eta, limits, f"wave_file {sc.wave_file}")
     else:
         raise SeaError(f"sea={kind!r} is not one of {', '.join(SEAS)}")
+    _check_size(real, kind, sc.wave_file)
     clipped = real.lost_energy_fraction > (1.0 - BAND_ENERGY) * 1.05
     if clipped and real.lost_energy_fraction <= MAX_LOST_ENERGY:
         import warnings

@@ -247,7 +247,16 @@ class Slave:
         self._tmp = tempfile.mkdtemp(prefix=f"floatover_{name}_")
         # the extracted files go with the instance, or at exit for one never closed
         weakref.finalize(self, shutil.rmtree, self._tmp, ignore_errors=True)
-        unzipped = extract(self.path, self._tmp)
+        try:
+            unzipped = extract(self.path, self._tmp)
+        except OSError as exc:  # a full disk or a file size limit: name the unit and where
+            raise UnitError(
+                name,
+                "load",
+                0.0,
+                None,
+                f"{self.path}: cannot be extracted to {self._tmp} ({exc.strerror or exc})",
+            ) from None
         self.hermite, self.advanced = _hermite_declarations(
             Path(unzipped) / "modelDescription.xml", self.variables
         )

@@ -347,8 +347,8 @@ def read_frame(path) -> pd.DataFrame:
         raise ScenarioError(
             path, ["is empty; expected a header line of column names (see scenarios/README.md)"]
         )
-    try:
-        table = list(csv.reader([line for _, line in numbered], skipinitialspace=True))
+    try:  # line by line: a cell holds no line break (a quote left open ends with its line)
+        table = [next(csv.reader([line], skipinitialspace=True)) for _, line in numbered]
     except csv.Error as exc:
         raise ScenarioError(path, [f"cannot be read as CSV ({exc})"]) from None
     header = [name.strip() for name in table[0]]

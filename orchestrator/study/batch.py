@@ -23,7 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
-from floatover_fmu.files import atomic_write, check_writable
+from floatover_fmu.files import atomic_write, check_writable, read_csv, write_csv
 from floatover_fmu.recording import read_recording
 from orchestrator.master.defaults import DEFAULT_TOLERANCE
 from orchestrator.scenario.schema import ScenarioError, id_problem, read_frame, validate_rows
@@ -119,7 +119,8 @@ def run_one(
         try:
             write_recording(nc, rec, row, mode)
         except Exception as exc:  # noqa: BLE001 - a full disk, a quota: the run is rerun
-            raise _WriteFailure(f"{nc}: cannot be written ({exc})") from None
+            hint = "" if isinstance(exc, OSError) else "; is the disk full, or a file size limit met?"
+            raise _WriteFailure(f"{nc}: cannot be written ({exc}{hint})") from None
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
         # per leg, and the first run of a label run again to confirm it
         result.update({k: summary[k] for k in ("lmu", "dsu", "confirmed") if k in summary})
@@ -234,7 +235,7 @@ def _reusable(runs: Path, key: str, expected: str) -> str:
     if record.get("input_hash") != expected:
         return "changed"
     if record.get("retry"):  # failed for want of a worker or of disk space, not by itself
-        return "unreadable"
+        return "retry"
     if record["status"] == "ok" and not _readable_recording(runs / f"{key}.nc"):
         return "unreadable"
     return "reuse"
@@ -260,7 +261,7 @@ def write_summary(out: Path, rows: list[dict], keys: list[str]):
         whole = as_int.isna() | (as_int == as_int.round())
         if whole.all() and frame[c].isna().equals(as_int.isna()):
             frame[c] = as_int.astype("Int64")  # whole numbers stay whole, with empty cells
-    atomic_write(out / "summary.csv", lambda tmp: frame.to_csv(tmp, index=False))
+    write_csv(out / "summary.csv", frame, index=False)
     return frame
 
 
@@ -384,7 +385,7 @@ def run_batch(
     for i, messages in bad.items():
         record = {**rows[i], "status": "failed", "error": "invalid: " + "; ".join(messages)}
         _write_record(runs / f"{keys[i]}.json", record)
-    state = {"reuse": 0, "missing": 0, "unreadable": 0, "changed": 0}
+    state = {"reuse": 0, "missing": 0, "unreadable": 0, "changed": 0, "retry": 0}
     todo = []
     for i, r in enumerate(rows):
         if i in bad:
@@ -432,6 +433,7 @@ def run_batch(
         "reused": state["reuse"],
         "rerun_changed": state["changed"],
         "rerun_unreadable": state["unreadable"],
+        "rerun_environment": state["retry"],
         "run": state["missing"],
     }
     return summary
@@ -601,7 +603,7 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
     if not summary_path.exists():
         raise BatchError(f"{summary_path}: no batch summary here")
     _remove_partial_files(out)
-    summary = pd.read_csv(summary_path, dtype={"scenario_id": str})
+    summary = read_csv(summary_path, dtype={"scenario_id": str})
     ok = summary[summary["status"] == "ok"]
     for sid in ok["scenario_id"].astype(str):
         issue = id_problem(sid)

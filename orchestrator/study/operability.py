@@ -31,12 +31,16 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError, ProblemsError
-from floatover_fmu.files import atomic_write
+from floatover_fmu.files import atomic_write, write_csv
 from orchestrator.study.extremes import QUANTITIES, group_statistics, parse_allowable
 from orchestrator.study.stats import MAXIMUM_COLUMN
 
 DEFAULT_STUDY = Path(__file__).resolve().parent / "campaigns" / "two_body_operability.toml"
 #: optional grid keys beside hs and tp, in the order they name a column
+#: the most seeds per cell, and realisations per study (each is a row held in memory and a
+#: run of minutes: beyond them a study file is a mistake, or several studies)
+MAX_SEEDS = 100_000
+MAX_RUNS = 1_000_000
 COLUMN_KEYS = ("tp", "gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swell")
 #: ``gamma = "dnv"``: each cell's JONSWAP gamma from its Hs and Tp (DNV-RP-C205 3.5.5.5)
 DNV = "dnv"
@@ -164,8 +168,8 @@ def read_study(path) -> Study:
             if key in ("hs", *COLUMN_KEYS):
                 grid[key] = _number_list(value, key, problems, positive=key != "wave_heading")
     seeds = data.get("seeds", 10)
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        problems.append(f"seeds: {seeds!r} must be a whole number >= 1")
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
+        problems.append(f"seeds: {seeds!r} must be a whole number from 1 to {MAX_SEEDS:,}")
     first_seed = data.get("first_seed", 1)
     if isinstance(first_seed, bool) or not isinstance(first_seed, int) or first_seed < 0:
         problems.append(f"first_seed: {first_seed!r} must be a whole number >= 0")
@@ -240,6 +244,16 @@ def read_study(path) -> Study:
     scaling = data.get("scaling", True)
     if not isinstance(scaling, bool):
         problems.append(f"scaling: {scaling!r} must be true or false")
+    if not problems:
+        # the realisations are listed before any runs: bound them (and the study's time)
+        count = seeds * len(grid["hs"])  # at most (exact scaling runs one Hs per column)
+        for key in COLUMN_KEYS:
+            count *= len(grid.get(key, [0]))
+        if count > MAX_RUNS:
+            problems.append(
+                f"[grid] and seeds: up to {count:,} realisations, more than the {MAX_RUNS:,} a study "
+                "may hold; split it into several studies"
+            )
     if not problems and duration is not None:
         if duration < 10 * max(grid["tp"]):
             problems.append(
@@ -622,11 +636,9 @@ def run_study(
     csv = write_scenarios(study, out / "scenarios.csv")
     summary = run_batch(csv, out, jobs=jobs, scheduler=scheduler, resume=resume, progress=progress)
     cells = cell_statistics(study, summary)
-    atomic_write(out / "cells.csv", lambda tmp: cells.to_csv(tmp, index=False))
+    write_csv(out / "cells.csv", cells, index=False)
     table = allowable(study, cells)
-    atomic_write(
-        out / "operability.csv", lambda tmp: table.drop(columns="_value").to_csv(tmp, index=False)
-    )
+    write_csv(out / "operability.csv", table.drop(columns="_value"), index=False)
     result = {
         "study": str(study.path),
         "realisations": len(summary),
@@ -639,7 +651,7 @@ def run_study(
     }
     if study.scatter is not None:
         percent, bins = scatter_operability(study, table)
-        atomic_write(out / "scatter_operability.csv", lambda tmp: bins.to_csv(tmp, index=False))
+        write_csv(out / "scatter_operability.csv", bins, index=False)
         result["operable_percent"] = percent
     if plot:
         from orchestrator.study.plotting import plot_operability

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
-from floatover_fmu.files import atomic_write
+from floatover_fmu.files import read_csv, write_csv
 from orchestrator.study.extremes import QUANTITIES, group_statistics, realisation_peaks
 
 #: summary.csv column holding each quantity's per-realisation maximum
@@ -62,7 +62,7 @@ def batch_statistics(
     path = directory / "summary.csv"
     if not path.is_file():
         raise StatsError(f"{path}: no such file (expected a folder written by floatover batch)")
-    summary = pd.read_csv(path)
+    summary = read_csv(path)
     missing = [c for c in group_by if c not in summary.columns]
     if missing:
         raise StatsError(
@@ -133,5 +133,5 @@ def batch_statistics(
             bar.close()
     frame = pd.DataFrame(records)
     frame.attrs["exposure"] = exposure
-    atomic_write(directory / "stats.csv", lambda tmp: frame.to_csv(tmp, index=False))
+    write_csv(directory / "stats.csv", frame, index=False)
     return frame

@@ -215,7 +215,7 @@ def test_a_worker_death_is_charged_to_its_scenario_alone(tmp_path, fmu_dir, monk
     assert "worker process died" in summary.set_index("scenario_id").loc["crash", "error"]
     assert not list((out / "runs").glob(".*"))  # no marker or temporary file left
     again = run_batch(csv, out, mode="coupled", jobs=2, progress=False, resume=True)
-    assert again.attrs["resume"]["reused"] == 6 and again.attrs["resume"]["rerun_unreadable"] == 1
+    assert again.attrs["resume"]["reused"] == 6 and again.attrs["resume"]["rerun_environment"] == 1
 
 
 def test_two_batches_on_one_folder_are_refused(tmp_path):

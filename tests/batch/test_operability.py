@@ -154,7 +154,7 @@ BAD = {
         "[limits] lmu_force: -30000000.0 must be a number > 0",
     ),
     "empty grid": ("[grid]\ntp = []\nhs = [1.0]", "[grid] tp: the list is empty"),
-    "no seeds": ("seeds = 0", "seeds: 0 must be a whole number >= 1"),
+    "no seeds": ("seeds = 0", "seeds: 0 must be a whole number from 1 to 100,000"),
     "bad base": (
         '[base]\nsystem = "one_body"\ngamma = 0.5',
         "[base] with the grid: column 'gamma': 0.5 must be >= 1",

@@ -107,6 +107,45 @@ def test_a_truncated_entry_is_refitted_with_a_warning(fresh_cache):
     assert cache.STATS["disk"] == 1
 
 
+def _edit(entry, name, factor):
+    """Multiply one array of an entry by ``factor`` and write it back as the same ``.npz``
+    (its stored sha256 untouched): an entry edited in place."""
+    with np.load(entry, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays[name] = arrays[name] * factor
+    with open(entry, "wb") as f:
+        np.savez(f, **arrays)
+
+
+def test_an_entry_edited_in_place_is_refitted(fresh_cache):
+    """A fit entry whose output matrix was scaled by 4 (LMU force x4 downstream) does not
+    match its sha256: it is refitted with a warning, and the fit is the true one."""
+    _, fit = cache.cached_fit("barge")
+    (entry,) = _entries()
+    _edit(entry, "C", 4.0)
+    _forget()
+    with pytest.warns(UserWarning, match="does not match its sha256"):
+        _, again = cache.cached_fit("barge")
+    assert cache.STATS["refitted_corrupt"] == 1 and cache.STATS["fitted"] == 2
+    np.testing.assert_array_equal(again.model.C, fit.model.C)
+
+
+def test_a_fit_entry_holds_no_database_and_the_database_entry_is_checked(fresh_cache):
+    """The fit entry carries the fit alone; the database's parsed copy (kept so that a run
+    need not import xarray) is checked against its sha256 and read again from the file when
+    it was edited: the excitation is the file's."""
+    db, _ = cache.cached_fit("barge")
+    (entry,) = _entries()
+    with np.load(entry) as z:
+        assert not {"omega", "added_mass", "radiation_damping", "excitation_force"} & set(z.files)
+    (copy,) = sorted((cache.cache_dir() / "databases").glob("*.npz"))
+    _edit(copy, "excitation_force", 4.0)
+    _forget()
+    with pytest.warns(UserWarning, match="does not match its sha256"):
+        db2, _ = cache.cached_fit("barge")
+    np.testing.assert_array_equal(db2.excitation_force, db.excitation_force)
+
+
 WRITER = """
 import sys
 from floatover_fmu.hydro import cache
@@ -115,16 +154,18 @@ from floatover_fmu.hydro.load import load_database
 db = load_database("barge")
 fit = fit_radiation(db, **cache.FIXED_OPTIONS)
 for _ in range(int(sys.argv[2])):
-    cache.write_entry(cache.Path(sys.argv[1]), db, fit)
+    cache._store(cache.Path(sys.argv[1]), lambda tmp: cache.write_entry(tmp, fit))
 """
 
 READER = """
 import sys, os
 from floatover_fmu.hydro import cache
+from floatover_fmu.hydro.load import load_database
+database = load_database("barge")
 path, reads = cache.Path(sys.argv[1]), 0
 while not os.path.exists(sys.argv[2]) or reads == 0:
     if path.exists():
-        db, fit = cache.read_entry(path, source="barge")  # raises on a partial entry
+        fit = cache.read_entry(path, database)  # raises on a partial entry
         assert fit.model.order == fit.report.order
         reads += 1
 print(reads)

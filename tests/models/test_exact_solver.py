@@ -235,3 +235,7 @@ def test_a_decimated_record_is_the_same_solution(monkeypatch):
     assert len(small.series) == (len(whole.series) - 1) // 4 + 1
     np.testing.assert_array_equal(small.series["z"], whole.series["z"].to_numpy()[::4])
     np.testing.assert_array_equal(small.events["peak_force"], whole.events["peak_force"])
+    # four points per period that do not fit either: refused before the run, with the figure
+    monkeypatch.setattr(recording, "available_memory", lambda: int(need / 64))
+    with pytest.raises(recording.RecordingTooLarge, match=r"n_periods=.*4 per period.*more than"):
+        run_reference(row)
