@@ -302,8 +302,11 @@ def _cosim(args) -> int:
             tqdm(total=args.stop_time, unit="s", desc=system.name, disable=args.quiet) as bar,
         ):
             ex.simulate_until(args.stop_time, interval, progress=lambda t: bar.update(t - bar.n))
+            ended, end_time = ex.terminated, ex.time
     except KeyboardInterrupt as exc:
         raise KeyboardInterrupt(_joined(exc, "nothing was written")) from None
+    if ended is not None:  # a unit's normal end before --stop-time: said once, results kept
+        print(f"floatover: {ended}; the run ends there", file=sys.stderr)
     frame, table = series.frame(), events.frame()
     if args.out:
         from pathlib import Path
@@ -314,7 +317,7 @@ def _cosim(args) -> int:
         print(f"wrote {out} ({len(frame)} rows) and {out.stem}_events.csv ({len(table)} events)")
     st = algorithm.stats
     print(
-        f"{system.name}: t = {args.stop_time:g} s, {st.accepted} steps accepted, "
+        f"{system.name}: t = {end_time:g} s, {st.accepted} steps accepted, "
         f"{st.rejected_error} rejected for error, {st.rejected_event} for events, "
         f"{len(table)} events"
     )

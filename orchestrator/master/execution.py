@@ -10,7 +10,7 @@ import threading
 from orchestrator.master.algorithm import NS, EventLocatingAlgorithm
 from orchestrator.master.coupling import Coupling
 from orchestrator.master.observers import StepObserver
-from orchestrator.master.slave import Slave, UnitError
+from orchestrator.master.slave import Slave, UnitError, UnitTerminated
 from orchestrator.master.system import System
 
 
@@ -67,6 +67,9 @@ class Execution:
             self.close()
             raise
         self._step_observers = [o for o in self.observers if isinstance(o, StepObserver)]
+        #: the UnitTerminated that ended the run early, or None
+        self.terminated = None
+        self._recorded_ns = None
         self._interrupted = lambda: False
         for o in self.observers:
             o.start(self)
@@ -114,13 +117,22 @@ class Execution:
             while self.algorithm.t_ns < target:
                 if self._interrupted():
                     raise Interrupted(f"interrupted at t = {self.time:g} s of {stop_time:g} s")
-                self.step(target)
+                try:
+                    self.step(target)
+                except UnitTerminated as exc:
+                    # a unit's normal end: the run stops at the last accepted step, its
+                    # results kept (recorded there, if it is not a recording time)
+                    self.terminated = exc
+                    if self.algorithm.t_ns != self._recorded_ns:
+                        self._record()
+                    return
             self._record()
             k += 1
             if progress is not None:
                 progress(self.algorithm.t_ns / NS)
 
     def _record(self):
+        self._recorded_ns = self.algorithm.t_ns
         t = self.algorithm.t_ns / NS
         for o in self.observers:
             o.record(t, self)

@@ -180,6 +180,15 @@ class Port:
                 self.slave.fail(name, status)
 
 
+class UnitTerminated(FloatoverError):
+    """A unit ended its simulation (fmi2Discard from fmi2DoStep, then fmi2Terminated): the
+    run ends there normally, at ``time`` [s], its last successful time."""
+
+    def __init__(self, name, time):
+        super().__init__(f"unit {name!r} ended its simulation at t = {time:g} s (fmi2Terminated)")
+        self.name, self.time = name, float(time)
+
+
 class StepResult(enum.Enum):
     OK = 0
     DISCARDED = 2
@@ -214,6 +223,8 @@ class Slave:
     fatal = False
     #: live instances by name, to file each log message under the instance it names
     _instances = weakref.WeakValueDictionary()
+    #: the instance holding each FMU (by guid) that can be instantiated only once per process
+    _once = weakref.WeakValueDictionary()
 
     def __init__(self, path, name, parameters=None):
         from fmpy import calloc, extract, free, read_model_description
@@ -240,6 +251,19 @@ class Slave:
         cs = self.description.coSimulation
         if cs is None:
             raise UnitError(name, "load", 0.0, None, f"{self.path} is not a co-simulation FMU")
+        if cs.canBeInstantiatedOnlyOncePerProcess:
+            holder = Slave._once.get(self.description.guid)
+            if holder is not None and holder._alive:
+                raise UnitError(
+                    name,
+                    "load",
+                    0.0,
+                    None,
+                    f"{self.path} can be instantiated only once per process "
+                    f"(canBeInstantiatedOnlyOncePerProcess) and unit {holder.name!r} holds it; "
+                    "run one instance per process, or another FMU",
+                )
+            Slave._once[self.description.guid] = self
         self.can_save_state = bool(cs.canGetAndSetFMUstate)
         self.variable_step = bool(cs.canHandleVariableCommunicationStepSize)
         self.variables = {v.name: v for v in self.description.modelVariables}
@@ -367,6 +391,10 @@ class Slave:
         if not values:
             return
         keys = [self.key(k) for k in values]
+        values = {
+            name: self._item(name, kind, v)
+            for (kind, _), (name, v) in zip(keys, values.items(), strict=True)
+        }
         for (kind, _), (name, value) in zip(keys, values.items(), strict=True):
             try:
                 _to_fmi(kind, value)
@@ -377,6 +405,24 @@ class Slave:
         port = self.port(keys)
         self._usable("set")
         port.set(list(values.values()))
+
+    def _item(self, name, kind, value):
+        """An Enumeration value given by its item's name, as the item's value; UnitError
+        listing the items for a name the type does not have."""
+        if kind != "Enumeration" or not isinstance(value, str):
+            return value
+        declared = getattr(self.variables[name], "declaredType", None)
+        items = {i.name: int(i.value) for i in getattr(declared, "items", None) or []}
+        if value not in items:
+            raise UnitError(
+                self.name,
+                "set",
+                self.time,
+                None,
+                f"{name}={value!r} is not an item of its Enumeration (items: "
+                f"{', '.join(f'{k} = {v}' for k, v in items.items()) or 'none declared'})",
+            )
+        return items[value]
 
     def get(self, names) -> dict:
         """Values of variables of any type by name (floats; str for String)."""
@@ -408,10 +454,30 @@ class Slave:
             self._usable("fmi2DoStep", step)
         status = self._do_step(self.fmu.component, time, step, 1)
         if status == 2:
+            ended = self._terminated()
+            if ended is not None:
+                raise UnitTerminated(self.name, ended)
             return StepResult.DISCARDED
         if status > 1:
             self.fail("fmi2DoStep", status, step)
         return StepResult.OK
+
+    def _terminated(self):
+        """After a discarded step: the last successful time if the unit says it terminated
+        (fmi2GetBooleanStatus(fmi2Terminated)), else None (a unit that cannot tell has not)."""
+        from fmpy.fmi2 import fmi2Terminated
+
+        try:
+            if not self.fmu.getBooleanStatus(fmi2Terminated):
+                return None
+        except Exception:  # noqa: BLE001 - the status is optional in FMI 2.0
+            return None
+        try:
+            from fmpy.fmi2 import fmi2LastSuccessfulTime
+
+            return float(self.fmu.getRealStatus(fmi2LastSuccessfulTime))
+        except Exception:  # noqa: BLE001
+            return self.time
 
     # -- state (raw calls: the master saves and restores at every step) --------------------
     def get_state(self):

@@ -220,8 +220,15 @@ def _parameter(path, component, name, element):
     try:
         if tag == "Real":
             return float(raw)
-        if tag in ("Integer", "Enumeration"):
+        if tag == "Integer":
             return int(raw)
+        if tag == "Enumeration":  # an item's name (SSP), or its value
+            try:
+                return int(raw)
+            except ValueError:
+                if raw.strip():
+                    return raw.strip()
+                raise
         if tag == "Boolean":
             return {"true": True, "false": False, "1": True, "0": False}[raw.strip()]
         if tag == "String":

@@ -119,7 +119,9 @@ def run_one(
         try:
             write_recording(nc, rec, row, mode)
         except Exception as exc:  # noqa: BLE001 - a full disk, a quota: the run is rerun
-            hint = "" if isinstance(exc, OSError) else "; is the disk full, or a file size limit met?"
+            hint = (
+                "" if isinstance(exc, OSError) else "; is the disk full, or a file size limit met?"
+            )
             raise _WriteFailure(f"{nc}: cannot be written ({exc}{hint})") from None
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
         # per leg, and the first run of a label run again to confirm it

@@ -264,7 +264,12 @@ _MD = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="{model}" guid="{{{guid}}}"
   generationTool="floatover tests (C)" variableNamingConvention="structured">
   <CoSimulation modelIdentifier="{model}" canHandleVariableCommunicationStepSize="{variable}"
-    canGetAndSetFMUstate="{state}" canNotUseMemoryManagementFunctions="true"/>
+    canGetAndSetFMUstate="{state}" canNotUseMemoryManagementFunctions="true"
+    canBeInstantiatedOnlyOncePerProcess="{once}"/>
+  <TypeDefinitions>
+    <SimpleType name="Gear"><Enumeration>
+      <Item name="Slow" value="1"/><Item name="Fast" value="2"/></Enumeration></SimpleType>
+  </TypeDefinitions>
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
   <ModelVariables>
     <ScalarVariable name="omega" valueReference="0" causality="parameter" variability="fixed">
@@ -289,6 +294,8 @@ _MD = """<?xml version="1.0" encoding="UTF-8"?>
       variability="fixed"><String start=""/></ScalarVariable>
     <ScalarVariable name="tag" valueReference="1" causality="output"
       variability="discrete"><String/></ScalarVariable>
+    <ScalarVariable name="gear" valueReference="3" causality="parameter"
+      variability="fixed"><Enumeration declaredType="Gear" start="1"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -305,9 +312,19 @@ _MD = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def _c_fmu(out: Path, model: str, *, state: bool, variable: bool, fatal_at=None) -> Path:
+def _c_fmu(
+    out: Path,
+    model: str,
+    *,
+    state: bool,
+    variable: bool,
+    fatal_at=None,
+    terminate_at=None,
+    once=False,
+) -> Path:
     lib = out / f"{model}.so"
     extra = [] if fatal_at is None else [f"-DFATAL_AT={fatal_at!r}"]
+    extra += [] if terminate_at is None else [f"-DTERMINATE_AT={terminate_at!r}"]
     subprocess.run(
         [
             _cc(),
@@ -333,6 +350,7 @@ def _c_fmu(out: Path, model: str, *, state: bool, variable: bool, fatal_at=None)
                 guid=f"00000000-0000-0000-0000-00000000000{int(state)}",
                 variable=str(variable).lower(),
                 state=str(state).lower(),
+                once=str(once).lower(),
             ),
         )
         z.write(lib, f"binaries/linux64/{model}.so")
@@ -697,3 +715,72 @@ def test_libcosim_then_orchestrator_in_one_process_exits_cleanly(fmu_dir, tmp_pa
     )
     assert done.returncode == 0, done.stderr[-2000:]
     assert "both ran" in done.stdout
+
+
+@pytest.mark.parametrize("algorithm", ["event", "fixed"])
+def test_a_unit_that_terminates_ends_the_run_there(tmp_path, algorithm):
+    """A C unit that ends its simulation as the Reference FMU Stair does (fmi2Discard past
+    t = 4 s, then fmi2Terminated): the run ends normally at 4 s with its results written,
+    one line says so, and the rows equal fmpy's, which also stops there."""
+    fmu = _c_fmu(tmp_path, "Stairs", state=True, variable=True, terminate_at=4.0)
+    ssd = _ssd(tmp_path / "stairs.ssd", [("S", fmu, {"omega": 2.0})])
+    out = tmp_path / "stairs.csv"
+    done = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "cosim", str(ssd), "--stop-time", "10"]
+        + ["--quiet", "--algorithm", algorithm, "--step", "0.1", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "unit 'S' ended its simulation at t = 4 s" in lines[0], lines
+    assert "t = 4 s" in done.stdout
+    got = pd.read_csv(out, index_col="t")
+    ref = simulate_fmu(
+        str(fmu), stop_time=10.0, step_size=0.1, output_interval=0.1, start_values={"omega": 2.0}
+    )
+    assert got.index[-1] == pytest.approx(4.0) and ref["time"][-1] == pytest.approx(4.0)
+    # fmpy repeats its last row at the time the unit terminated: one row per time here
+    _, first = np.unique(ref["time"], return_index=True)
+    np.testing.assert_allclose(got["S.x"].to_numpy(), ref["x"][first], rtol=0, atol=1e-12)
+
+
+def test_a_once_per_process_unit_is_instantiated_once(tmp_path, capsys):
+    """canBeInstantiatedOnlyOncePerProcess="true" with two instances in one system: one
+    line naming the second unit and the one holding the FMU; one instance runs."""
+    fmu = _c_fmu(tmp_path, "Single", state=True, variable=True, once=True)
+    two = _ssd(tmp_path / "two.ssd", [("A", fmu, {}), ("B", fmu, {})])
+    assert _cosim(two, tmp_path / "two.csv") == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unit 'B'" in err[0] and "only once per process" in err[0], err
+    assert "unit 'A' holds it" in err[0]
+    one = _ssd(tmp_path / "one.ssd", [("A", fmu, {})])
+    assert _cosim(one, tmp_path / "one.csv") == 0
+    assert _cosim(one, tmp_path / "again.csv") == 0  # freed with its run: loads again
+
+
+def test_an_enumeration_binds_by_item_name(tmp_path, capsys):
+    """``<ssv:Enumeration value="Fast"/>`` sets the C unit's Enumeration parameter to its
+    item Fast (= 2, twice the frequency): the run equals the one at twice omega; an item the
+    type does not have is one line listing the items."""
+    fmu = _c_fmu(tmp_path, "Geared", state=True, variable=True)
+
+    def system(name, gear, omega):
+        path = _ssd(tmp_path / f"{name}.ssd", [("G", fmu, {"gear": gear, "omega": omega})])
+        text = path.read_text().replace(
+            f'<ssv:String value="{gear}" />', f'<ssv:Enumeration value="{gear}" />'
+        )
+        assert "ssv:Enumeration" in text
+        path.write_text(text)
+        return path
+
+    assert _cosim(system("fast", "Fast", 1.0), tmp_path / "fast.csv") == 0
+    assert _cosim(system("slow", "Slow", 2.0), tmp_path / "slow.csv") == 0
+    fast, slow = (pd.read_csv(tmp_path / f"{n}.csv", index_col="t") for n in ("fast", "slow"))
+    np.testing.assert_allclose(fast["G.x"], slow["G.x"], rtol=0, atol=1e-12)
+    capsys.readouterr()
+    assert _cosim(system("bad", "Medium", 1.0), tmp_path / "bad.csv") == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "gear='Medium' is not an item" in err[0], err
+    assert "Slow = 1, Fast = 2" in err[0]

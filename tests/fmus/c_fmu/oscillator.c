@@ -5,13 +5,17 @@
  *
  *   Real    0 omega (parameter)  1 x0 (parameter)  2 u (input)  3 x  4 v (outputs)
  *   Integer 0 crossings (sign changes of x at communication points, from first_count)
- *           1 steps  2 first_count (parameter)
+ *           1 steps  2 first_count (parameter)  3 gear (Enumeration parameter: the
+ *           frequency is gear x omega; items Slow = 1, Fast = 2)
  *   Boolean 0 positive (x > 0, or x <= 0 when invert)  1 invert (parameter)
  *   String  0 label (parameter)  1 tag (output: the label)
  *
  * Compiled with -DWITH_STATE=1 it can get and set its state; with 0 it cannot, and
  * those calls return fmi2Error. Compiled with -DFATAL_AT=T, fmi2DoStep returns fmi2Fatal
  * once t >= T, and any FMI call after that aborts the process (FMI 2.0 allows none).
+ * Compiled with -DTERMINATE_AT=T it ends its simulation as the Reference FMU Stair does: a
+ * step past T returns fmi2Discard, after which fmi2GetBooleanStatus(fmi2Terminated) is
+ * true and fmi2GetRealStatus(fmi2LastSuccessfulTime) is the step's start.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -29,7 +33,8 @@ static int fatal = 0;
 
 typedef struct {
     double omega, x0, u, x, v;
-    int crossings, steps, first, invert;
+    int crossings, steps, first, invert, terminated, gear;
+    double last_time;
     char label[64];
 } Data;
 
@@ -50,6 +55,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     m->cb = *cb;
     strncpy(m->name, name ? name : "", sizeof m->name - 1);
     m->d.omega = 1.0;
+    m->d.gear = 1;
     m->d.x0 = 1.0;
     return m;
 }
@@ -125,6 +131,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
         if (vr[i] == 0) v[i] = d->crossings;
         else if (vr[i] == 1) v[i] = d->steps;
         else if (vr[i] == 2) v[i] = d->first;
+        else if (vr[i] == 3) v[i] = d->gear;
         else return fmi2Error;
     }
     return fmi2OK;
@@ -134,8 +141,9 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     GUARD
     Data *d = &((Instance *)c)->d;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != 2) return fmi2Error;
-        d->first = v[i];
+        if (vr[i] == 2) d->first = v[i];
+        else if (vr[i] == 3 && (v[i] == 1 || v[i] == 2)) d->gear = v[i];
+        else return fmi2Error;
     }
     return fmi2OK;
 }
@@ -191,7 +199,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     }
 #endif
     Data *d = &((Instance *)c)->d;
-    double w = d->omega, rest = d->u / (w * w), y = d->x - rest;
+#ifdef TERMINATE_AT
+    if (d->terminated) return fmi2Error;
+    if (t + h > TERMINATE_AT + 1e-9) {
+        d->terminated = 1;
+        d->last_time = t;
+        return fmi2Discard;
+    }
+#endif
+    double w = d->omega * d->gear, rest = d->u / (w * w), y = d->x - rest;
     double cs = cos(w * h), sn = sin(w * h);
     double x = rest + y * cs + d->v / w * sn;
     double v = -y * w * sn + d->v * cs;
@@ -272,7 +288,10 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
     GUARD
-    return fmi2Error;
+    Data *d = &((Instance *)c)->d;
+    if (k != fmi2LastSuccessfulTime || !d->terminated) return fmi2Error;
+    *v = d->last_time;
+    return fmi2OK;
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
     GUARD
@@ -280,7 +299,9 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Int
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
     GUARD
-    return fmi2Error;
+    if (k != fmi2Terminated) return fmi2Error;
+    *v = ((Instance *)c)->d.terminated ? fmi2True : fmi2False;
+    return fmi2OK;
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     GUARD
