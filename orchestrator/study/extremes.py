@@ -333,8 +333,11 @@ def realisation_peaks(recording) -> dict:
 
 
 def parse_allowable(text) -> tuple[float, str]:
-    """``("> 3")`` -> ``(3.0, ">")``; ``"2.41"`` -> ``(2.41, "")``."""
+    """``("> 3")`` -> ``(3.0, ">")``; ``"2.41"`` -> ``(2.41, "")``; an empty cell (a bound
+    too few contacts leave unknown) -> ``(nan, "")``."""
     text = str(text).strip()
-    if text[:1] in "<>":
+    if not text or text == "nan":
+        return math.nan, ""
+    if text[0] in "<>":
         return float(text[1:]), text[0]
     return float(text), ""

@@ -552,6 +552,9 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
                 ("utilisation_lo", "_hi"),
             ):
                 u = at[col]
+                if u.isna().all():  # a bound with too few contacts (one seed): unknown
+                    values[name] = (math.nan, "")
+                    continue
                 worst = u.idxmax()
                 values[name] = (ref / u[worst] if u[worst] > 0 else math.inf, worst)
             value, governing = values[""]
@@ -596,6 +599,8 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
 
 
 def _fmt(value, bound=""):
+    if math.isnan(value):
+        return ""
     if math.isinf(value):
         return "inf"
     text = f"{value:.4g}"

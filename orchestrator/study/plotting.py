@@ -425,6 +425,7 @@ def plot_operability(study, cells, table, path) -> Path:
     ]
     groups = table.groupby(keys, sort=True) if keys else [((), table)]
     shown = set()
+    tops = [max(study.grid["hs"])]  # the axis shows the grid and every finite allowable Hs
     for g, (key, rows) in enumerate(groups):
         rows = rows.sort_values("tp")
         tp = rows["tp"].to_numpy(float)
@@ -453,6 +454,9 @@ def plot_operability(study, cells, table, path) -> Path:
             label=f"90 % bounds{suffix}" if g == 0 or keys else None,
         )
         left.plot(tp, value, "-", color="0.3", lw=1, label=f"allowable Hs{suffix}")
+        finite = np.concatenate([value, hi])
+        finite = finite[np.isfinite(finite)]
+        tops += [float(finite.max())] if finite.size else []
         for t, v, (_, bound), crit in zip(tp, value, parsed, rows["governing"], strict=True):
             name, marker, color = _CRITERIA[crit]
             label = f"governed by {name}" if crit not in shown else None
@@ -472,13 +476,12 @@ def plot_operability(study, cells, table, path) -> Path:
             left.plot(
                 tp, fl, "--", color="0.5", lw=1, label=f"forecast limit (alpha = {study.alpha:g})"
             )
-    hs = sorted(study.grid["hs"])
     left.set(
         xlabel="peak period Tp [s]",
         ylabel="allowable significant wave height Hs [m]",
         title=f"allowable Hs: MPM over TR = {study.reference_period / 3600:g} h within every limit",
     )
-    left.set_ylim(0, max(hs) * 1.25)
+    left.set_ylim(0, max(tops) * 1.25)
     left.legend(fontsize=8, loc="upper left")
     first = table.iloc[0]
     sel = np.ones(len(cells), bool)

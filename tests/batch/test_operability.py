@@ -409,3 +409,21 @@ def test_a_level_of_non_exceedance_is_checked_instead_of_the_mpm(tmp_path):
     bad.write_text("level = 1.5\n" + base.read_text())
     with pytest.raises(StudyError, match=r'level: 1.5: expected "mpm" or a probability'):
         read_study(bad)
+
+
+def test_a_study_of_one_seed_has_no_bounds_but_a_value(tmp_path):
+    """One seed per cell (a valid study the fuzz test found failing with a traceback): the
+    allowable Hs is given, its bounds are unknown (empty cells), the figure is drawn."""
+    from orchestrator.cli import main
+
+    study = tmp_path / "one.toml"
+    study.write_text(
+        'seeds = 1\n[base]\nsystem = "one_body"\nsea = "jonswap"\n[grid]\ntp = [8.0]\n'
+        "hs = [1.0]\n[limits]\nlmu_force = 3.0e7\n"
+    )
+    out = tmp_path / "out"
+    assert main(["operability", str(study), "--out", str(out), "--jobs", "1", "--quiet"]) == 0
+    table = pd.read_csv(out / "operability.csv")
+    assert table["allowable_hs"].iloc[0] > 1.0  # the utilisation at Hs 1 m is below 1
+    assert table[["allowable_hs_lo", "allowable_hs_hi"]].isna().all(axis=None)
+    assert (out / "operability.png").stat().st_size > 0
