@@ -23,6 +23,21 @@ ANDREAUS = {"mass": 1.0, "k1": 1.0, "k2": 1e3, "b1": 6.2e-4, "b2": 6.2, "delta":
 #: the regular wave of a unit that is given none: the paper's Fig. 11 T = 22 s case [m, s]
 WAVE = {"wave_height": 1.5, "wave_period": 22.0}
 
+#: what the shipped barge databases give, as the FMUs' real defaults of the values a unit
+#: takes from its database unless told otherwise (``*_from_database`` and the like): A33(inf)
+#: [kg] and K33 [N/m] of ``barge``, its automatic radiation model order, its frequency range
+#: [rad/s], the automatic order of ``barge_3dof``'s fit, and the wave force |F_exc| H / 2 [N]
+#: of the default wave (a test checks each against the databases)
+BARGE_DATABASE = {
+    "added_mass_inf": 193940725.4072243,
+    "k_hydrostatic": 92837508.88500002,
+    "ssm_order": 9,
+    "omega_min": 0.02,
+    "omega_max": 2.47,
+    "ssm_order_3dof": 30,
+    "force_amplitude": 4.316728e7,
+}
+
 #: the heave mooring of the shipped system two_body_mooring.ssd [N/m, N s/m, m]
 MOORING = {"k_mooring": 5e6, "c_mooring": 0.0, "slack": 0.0}
 

@@ -28,10 +28,10 @@ import uuid
 from pathlib import Path
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from floatover_fmu.models.defaults import WAVE
+from floatover_fmu.models.defaults import BARGE_DATABASE, WAVE
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError, check_value
 from floatover_fmu.si_units import UNITS, unit_of
@@ -125,6 +125,18 @@ class UnitSlave(Fmi2Slave):
             causality=Fmi2Causality.parameter,
             variability=Fmi2Variability.fixed,
             start=start,
+        )
+
+    def boolean_parameter(self, name, start, description):
+        """A Boolean parameter, applied at initialization (so ``fixed``)."""
+        setattr(self, name, bool(start))
+        self._register(
+            Boolean,
+            name,
+            description,
+            causality=Fmi2Causality.parameter,
+            variability=Fmi2Variability.fixed,
+            start=bool(start),
         )
 
     def integer_parameter(self, name, start, description, *, minimum=None):
@@ -420,6 +432,22 @@ def _identity() -> tuple[str, str]:
     return BUILD.FMU, BUILD.GUID
 
 
+def order_parameters(slave, automatic_order):
+    """The radiation model's order and the switch to its automatic choice; ``ssm_order``'s
+    start is the order the automatic choice makes for the shipped database."""
+    slave.parameter(
+        "ssm_order",
+        float(automatic_order),
+        "radiation model order, used when ssm_order_automatic is false",
+        positive=True,
+    )
+    slave.boolean_parameter(
+        "ssm_order_automatic",
+        True,
+        "the radiation model order chosen by the fit (the lowest that meets its targets)",
+    )
+
+
 def wave_parameters(slave):
     """The wave's parameters of a barge slave: the regular wave, components, an irregular
     sea (:mod:`floatover_fmu.models.sea`: the same realisation as a monolithic run) and the
@@ -429,7 +457,15 @@ def wave_parameters(slave):
     )
     slave.parameter("wave_period", WAVE["wave_period"], "wave period T [s]", positive=True)
     slave.parameter("wave_phase", 0.0, "phase theta of f sin(omega t + theta) [rad]")
-    slave.parameter("force_amplitude", -1.0, "wave force f [N]; < 0: |F_exc(omega)| H / 2")
+    slave.parameter(
+        "force_amplitude",
+        BARGE_DATABASE["force_amplitude"],
+        "wave force f [N], used when force_from_wave is false",
+        nonnegative=True,
+    )
+    slave.boolean_parameter(
+        "force_from_wave", True, "the wave force from the database: |F_exc(omega)| H / 2"
+    )
     slave.string_parameter(
         "wave_components",
         "",
@@ -448,8 +484,23 @@ def wave_parameters(slave):
     slave.parameter("gamma", 3.3, "JONSWAP peak enhancement factor [-]", positive=True)
     slave.integer_parameter("seed", 0, "seed of the realisation", minimum=0)
     slave.integer_parameter("n_components", 200, "wave components", minimum=1)
-    slave.parameter("omega_min", -1.0, "lowest frequency [rad/s]; <= 0: the 99.9 % band's")
-    slave.parameter("omega_max", -1.0, "highest frequency [rad/s]; <= 0: the 99.9 % band's")
+    slave.parameter(
+        "omega_min",
+        BARGE_DATABASE["omega_min"],
+        "lowest frequency [rad/s], used when band_from_spectrum is false",
+        positive=True,
+    )
+    slave.parameter(
+        "omega_max",
+        BARGE_DATABASE["omega_max"],
+        "highest frequency [rad/s], used when band_from_spectrum is false",
+        positive=True,
+    )
+    slave.boolean_parameter(
+        "band_from_spectrum",
+        True,
+        "the realised band from the spectrum: its 99.9 % band clipped to the database",
+    )
     slave.string_parameter("wave_file", "", "spectrum, components or elevation CSV (path)")
     slave.parameter("hs_swell", 0.0, "swell Hs [m]; 0: no swell", nonnegative=True)
     slave.parameter("tp_swell", 16.0, "swell Tp [s]", positive=True)
@@ -468,8 +519,8 @@ def sea_scenario(slave, system="one_body", **extra):
         gamma=slave.gamma,
         seed=int(slave.seed),
         n_components=int(slave.n_components),
-        omega_min=slave.omega_min if slave.omega_min > 0 else None,
-        omega_max=slave.omega_max if slave.omega_max > 0 else None,
+        omega_min=None if slave.band_from_spectrum else slave.omega_min,
+        omega_max=None if slave.band_from_spectrum else slave.omega_max,
         wave_file=slave.wave_file or None,
         hs_swell=slave.hs_swell if swell else None,
         tp_swell=slave.tp_swell if swell else None,

@@ -7,11 +7,16 @@ from pythonfmu.default_experiment import DefaultExperiment
 # every module a unit needs is imported with the slave, while this FMU's folder exists
 from floatover_fmu.hydro.database import SHIPPED
 from floatover_fmu.models.assembly import floating, radiation, sea_state, wave
-from floatover_fmu.models.defaults import HYDRO, TABLE1
+from floatover_fmu.models.defaults import BARGE_DATABASE, HYDRO, TABLE1
 from floatover_fmu.models.excitation import parse_components
 from floatover_fmu.models.sea import realisation  # noqa: F401 - imported with the slave
 from floatover_fmu.models.units import BargeUnit
-from floatover_fmu.slaves.base import UnitSlave, sea_scenario, wave_parameters
+from floatover_fmu.slaves.base import (
+    UnitSlave,
+    order_parameters,
+    sea_scenario,
+    wave_parameters,
+)
 
 
 class Barge(UnitSlave):
@@ -26,9 +31,18 @@ class Barge(UnitSlave):
         self._rows = None  # the outputs' rows (get_real), once initialized
         self.string_parameter("hydro", HYDRO, "hydro database: shipped name or path (.nc, .1)")
         self.parameter("mass", TABLE1["m_barge"], "rigid mass moving in heave [kg]", positive=True)
-        self.parameter("added_mass_inf", -1.0, "A33(inf) [kg]; < 0: the database's")
-        self.parameter("k_hydrostatic", -1.0, "K33 [N/m]; < 0: the database's")
-        self.parameter("ssm_order", 0.0, "radiation model order; 0: automatic", nonnegative=True)
+        for name, text, unit in (
+            ("added_mass_inf", "A33(inf)", "kg"),
+            ("k_hydrostatic", "K33", "N/m"),
+        ):
+            self.parameter(
+                name,
+                BARGE_DATABASE[name],
+                f"{text} [{unit}], used when {name}_from_database is false",
+                nonnegative=True,
+            )
+            self.boolean_parameter(f"{name}_from_database", True, f"{text} from the database")
+        order_parameters(self, BARGE_DATABASE["ssm_order"])
         wave_parameters(self)
         self.parameter("z0", 0.0, "initial heave [m]")
         self.parameter("v0", 0.0, "initial heave velocity [m/s]")
@@ -95,15 +109,15 @@ class Barge(UnitSlave):
         if hydro in SHIPPED:
             hydro = str(self.shipped_file(SHIPPED[hydro]))
         try:
-            db, fit = radiation(hydro, int(round(self.ssm_order)) or None)
+            db, fit = radiation(hydro, None if self.ssm_order_automatic else int(self.ssm_order))
         except ValueError as exc:
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
         body = floating(
             db,
             fit,
             self.mass,
-            None if self.added_mass_inf < 0 else self.added_mass_inf,
-            None if self.k_hydrostatic < 0 else self.k_hydrostatic,
+            None if self.added_mass_inf_from_database else self.added_mass_inf,
+            None if self.k_hydrostatic_from_database else self.k_hydrostatic,
         )
         if self.sea != "regular":
             try:
@@ -121,12 +135,12 @@ class Barge(UnitSlave):
                 omega=2 * np.pi / self.wave_period,
                 wave_height=self.wave_height,
                 wave_phase=self.wave_phase,
-                force_amplitude=None if self.force_amplitude < 0 else self.force_amplitude,
+                force_amplitude=None if self.force_from_wave else self.force_amplitude,
                 components=components,
             )
         except ValueError as exc:
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
-        self._elevation = None if self.force_amplitude >= 0 else excitation
+        self._elevation = excitation if self.force_from_wave else None
         return BargeUnit(body, excitation, self.z0, self.v0, t0)
 
     def _eta(self):

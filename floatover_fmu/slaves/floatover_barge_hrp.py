@@ -10,9 +10,14 @@ from floatover_fmu.hydro import identification, load, multidof, wamit  # noqa: F
 from floatover_fmu.hydro.cache import cached_matrix_fit
 from floatover_fmu.hydro.multidof import SHIPPED_MULTIDOF
 from floatover_fmu.models import assembly, layout, rigid, sea  # noqa: F401  # noqa: F401 - imported with the slave
-from floatover_fmu.models.defaults import HYDRO_3DOF, MASS_3DOF, TABLE1
+from floatover_fmu.models.defaults import BARGE_DATABASE, HYDRO_3DOF, MASS_3DOF, TABLE1
 from floatover_fmu.models.units import RigidBargeUnit
-from floatover_fmu.slaves.base import UnitSlave, sea_scenario, wave_parameters
+from floatover_fmu.slaves.base import (
+    UnitSlave,
+    order_parameters,
+    sea_scenario,
+    wave_parameters,
+)
 
 #: the generalised-force input ports (one per LMU or deck unit connected)
 PORTS = 8
@@ -61,8 +66,8 @@ class BargeHRP(UnitSlave):
             "r_pitch", MASS_3DOF["r_pitch_barge"], "pitch radius of gyration [m]", nonnegative=True
         )
         self.parameter("product_xy", 0.0, "product of inertia about the centre of gravity [kg m^2]")
-        self.parameter("roll_damping", -1.0, "viscous roll damping [N m s/rad]; < 0: none")
-        self.parameter("ssm_order", 0.0, "radiation model order; 0: automatic", nonnegative=True)
+        self.parameter("roll_damping", 0.0, "viscous roll damping [N m s/rad]", nonnegative=True)
+        order_parameters(self, BARGE_DATABASE["ssm_order_3dof"])
         wave_parameters(self)
         for name, text in MOTION:
             self.parameter(f"{name}0", 0.0, f"initial {text}")
@@ -98,11 +103,12 @@ class BargeHRP(UnitSlave):
         if hydro in SHIPPED_MULTIDOF:  # this instance's own copy (another's may be gone)
             hydro = str(self.shipped_file(SHIPPED_MULTIDOF[hydro]))
         try:
-            db, fit = cached_matrix_fit(hydro, int(round(self.ssm_order)) or None)
+            order = None if self.ssm_order_automatic else int(self.ssm_order)
+            db, fit = cached_matrix_fit(hydro, order)
         except ValueError as exc:
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
         viscous = np.zeros((3, 3))
-        viscous[1, 1] = max(self.roll_damping, 0.0)
+        viscous[1, 1] = self.roll_damping
         hull = rigid.Hull(DOFS, db.added_mass_inf, db.hydrostatic_stiffness, fit.model, viscous)
         body = rigid.MassBody(
             self.mass,

@@ -137,9 +137,27 @@ def floatover_fmus() -> Path:
     return ensure_fmus(fmu_dir())
 
 
+def switched(name, value, switch) -> dict:
+    """A unit's value and its Boolean switch: ``{switch: True}`` for a Scenario's None
+    (from the database, automatic, the band's own), else the value with the switch off."""
+    if value is None:
+        return {switch: True}
+    return {name: float(value), switch: False}
+
+
+def _band(sc) -> dict:
+    if sc.omega_min is None and sc.omega_max is None:
+        return {"band_from_spectrum": True}
+    return {
+        **switched("omega_min", sc.omega_min, "band_from_spectrum"),
+        **switched("omega_max", sc.omega_max, "band_from_spectrum"),
+    }
+
+
 def sea_parameters(sc) -> dict:
-    """A Barge unit's parameters of a scenario's irregular sea (the FMU contract: -1 for
-    "the band's own", 0 for "none"; the wave file's path made absolute)."""
+    """A Barge unit's parameters of a scenario's irregular sea (no swell is hs_swell 0; the
+    wave file's path made absolute)."""
+
     return {
         "sea": sc.sea,
         "hs": float(sc.hs or 0.0),
@@ -147,8 +165,7 @@ def sea_parameters(sc) -> dict:
         "gamma": float(sc.gamma),
         "seed": int(sc.seed),
         "n_components": int(sc.n_components),
-        "omega_min": -1.0 if sc.omega_min is None else float(sc.omega_min),
-        "omega_max": -1.0 if sc.omega_max is None else float(sc.omega_max),
+        **_band(sc),
         "wave_file": str(Path(sc.wave_file).resolve()) if sc.wave_file else "",
         "hs_swell": float(sc.hs_swell or 0.0),
         "tp_swell": float(sc.tp_swell or 16.0),

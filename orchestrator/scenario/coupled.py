@@ -27,6 +27,7 @@ from orchestrator.scenario.cosim import (
     execute,
     fmu_dir,
     sea_parameters,
+    switched,
 )
 from orchestrator.scenario.results import refined_max
 
@@ -114,8 +115,8 @@ def system_files(directory=None, positioned=True) -> dict:
 
 def scenario_parameters(scenario) -> tuple[str, dict]:
     """The shipped system's name and ``{unit: {parameter: value}}`` of a scenario: the FMUs'
-    parameter sets (their -1 / 0 mean "from the database" / "automatic", the FMU contract
-    for what the Scenario holds as None)."""
+    parameter sets: what the Scenario holds as None (from the database, automatic) is the
+    unit's Boolean switch beside the value)."""
     sc = Scenario.from_row(scenario)
     if sc.system not in ("one_body", "two_body"):
         from floatover_fmu.models.systems import ParameterError
@@ -127,10 +128,10 @@ def scenario_parameters(scenario) -> tuple[str, dict]:
         "wave_height": float(sc.wave_height),
         "wave_period": sc.period,
         "wave_phase": float(sc.wave_phase),
-        "force_amplitude": -1.0 if sc.force_amplitude is None else float(sc.force_amplitude),
-        "added_mass_inf": -1.0 if sc.added_mass_inf is None else float(sc.added_mass_inf),
-        "k_hydrostatic": -1.0 if sc.k_hydrostatic is None else float(sc.k_hydrostatic),
-        "ssm_order": float(sc.ssm_order or 0),
+        **switched("force_amplitude", sc.force_amplitude, "force_from_wave"),
+        **switched("added_mass_inf", sc.added_mass_inf, "added_mass_inf_from_database"),
+        **switched("k_hydrostatic", sc.k_hydrostatic, "k_hydrostatic_from_database"),
+        **switched("ssm_order", sc.ssm_order, "ssm_order_automatic"),
         "z0": float(sc.z0),
         "v0": float(sc.v0),
     }

@@ -29,6 +29,7 @@ from floatover_fmu.models.systems import ParameterError
 from floatover_fmu.recording import Recording
 from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import read_ssd, write_ssd
+from orchestrator.scenario.cosim import switched
 from orchestrator.scenario.results import refined_max
 
 MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
@@ -50,7 +51,7 @@ def _wave_parameters(sc) -> dict:
         "wave_period": float(sc.period),
         "wave_phase": float(sc.wave_phase),
         "wave_heading": float(sc.wave_heading),
-        "ssm_order": float(sc.ssm_order or 0),
+        **switched("ssm_order", sc.ssm_order, "ssm_order_automatic"),
     }
     if sc.irregular:
         from orchestrator.scenario.cosim import sea_parameters

@@ -258,7 +258,11 @@ def test_readme_documents_every_variable(fmu_dir):
 
 @pytest.mark.parametrize(
     "params",
-    [{}, {"force_amplitude": 1e6}, {"wave_components": "0.5,1.0,0.3;0.7,0.5,1.0"}],
+    [
+        {},
+        {"force_amplitude": 1e6, "force_from_wave": False},
+        {"wave_components": "0.5,1.0,0.3;0.7,0.5,1.0"},
+    ],
     ids=["regular", "force", "components"],
 )
 def test_barge_outputs_in_one_read_equal_each_alone(params):
@@ -285,3 +289,72 @@ def test_barge_outputs_in_one_read_equal_each_alone(params):
     force = max(abs(x) for x in own[2:4])  # the size of a force here; of eta: 1 m
     for k, (got, want) in enumerate(zip(together, own, strict=True)):
         assert abs(got - want) <= 1e-14 * max(abs(want), 1.0 if k == 4 else force), k
+
+
+def test_the_units_defaults_are_the_shipped_databases():
+    """The FMUs' real defaults of the values taken from the database unless switched off
+    (no -1 or 0 stands for "the database's" or "automatic"): each equals what the shipped
+    database and its fit give (the force: |F_exc| H / 2 of the default wave, to the 7
+    digits it is written with)."""
+    from floatover_fmu.hydro.cache import cached_fit, cached_matrix_fit
+    from floatover_fmu.models.defaults import BARGE_DATABASE, WAVE
+
+    db, fit = cached_fit("barge")
+    assert BARGE_DATABASE["added_mass_inf"] == db.added_mass_inf
+    assert BARGE_DATABASE["k_hydrostatic"] == db.hydrostatic_stiffness
+    assert BARGE_DATABASE["ssm_order"] == fit.report.order
+    assert (BARGE_DATABASE["omega_min"], BARGE_DATABASE["omega_max"]) == (
+        db.omega[0],
+        db.omega[-1],
+    )
+    from floatover_fmu.models.assembly import wave
+
+    omega = 2 * np.pi / WAVE["wave_period"]
+    excitation = wave(db, omega=omega, wave_height=WAVE["wave_height"], wave_phase=0.0)
+    force = float(np.abs(excitation.phasors())[0])
+    assert BARGE_DATABASE["force_amplitude"] == pytest.approx(force, rel=5e-7)
+    assert BARGE_DATABASE["ssm_order_3dof"] == cached_matrix_fit("barge_3dof")[1].report.order
+
+
+def test_no_parameter_is_a_sentinel(fmu_dir):
+    """Every Real parameter of every unit starts inside the range it accepts: a negative
+    start (the old "-1: from the database") or a zero order is gone, each replaced by its
+    real default and a Boolean switch."""
+    from fmpy import read_model_description
+
+    for fmu in sorted(fmu_dir.glob("*.fmu")):
+        md = read_model_description(str(fmu))
+        names = {v.name for v in md.modelVariables}
+        for v in md.modelVariables:
+            if v.causality != "parameter" or v.type != "Real":
+                continue
+            assert not (v.name.endswith("order") and float(v.start) == 0.0), (fmu.name, v.name)
+            negative_ok = (
+                v.name in {"wave_phase", "wave_heading", "z0", "v0"}
+                or any(
+                    v.name.startswith(p) for p in ("x_", "y_", "z_", "product", "roll0", "pitch0")
+                )
+                or v.name.endswith(("_cog", "0"))
+            )
+            assert negative_ok or float(v.start) >= 0.0, (fmu.name, v.name, v.start)
+        for switch in ("added_mass_inf_from_database", "k_hydrostatic_from_database"):
+            if "added_mass_inf" in names:
+                assert switch in names, (fmu.name, switch)
+
+
+def test_a_switched_off_database_value_is_used(tmp_path):
+    """added_mass_inf given in a scenario (the unit's switch off): the coupled run equals the
+    monolithic one with that A33(inf), and differs from the database's."""
+    from orchestrator.cli import _run_row
+    from orchestrator.scenario.schema import read_scenarios
+
+    csv = tmp_path / "a.csv"
+    csv.write_text(
+        "scenario_id,system,wave_height,wave_period,n_periods,transient_periods,added_mass_inf\n"
+        "given,one_body,1.5,10,3,20,5e7\ndatabase,one_body,1.5,10,3,20,\n"
+    )
+    rows = {r["scenario_id"]: r for r in read_scenarios(csv)}
+    mono = {k: _run_row(r)[1]["max_lmu_force"] for k, r in rows.items()}
+    coupled = _run_row(rows["given"], mode="coupled")[1]["max_lmu_force"]
+    assert coupled == pytest.approx(mono["given"], rel=5e-4)  # the coupling's error
+    assert abs(mono["given"] / mono["database"] - 1) > 1e-2
