@@ -424,6 +424,21 @@ def _positive_int(text):
     return value
 
 
+#: the longest time the master takes [s]: its clock counts nanoseconds in 64 bits (9.2e9 s)
+MAX_TIME = 1e9
+
+
+def _time(text):
+    """A time option [s]: a finite number > 0, at most :data:`MAX_TIME`."""
+    value = _positive_float(text)
+    if value > MAX_TIME:
+        raise argparse.ArgumentTypeError(
+            f"expected at most {MAX_TIME:g} s (the master counts nanoseconds in 64 bits), "
+            f"got {text}"
+        )
+    return value
+
+
 def _positive_float(text):
     try:
         value = float(text)
@@ -556,7 +571,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     cosim = commands.add_parser("cosim", help="run an SSP system of FMUs")
     cosim.add_argument("system", help="system structure file (.ssd) or SSP archive (.ssp)")
-    cosim.add_argument("--stop-time", type=_positive_float, required=True, help="[s]")
+    cosim.add_argument("--stop-time", type=_time, required=True, help="[s]")
     cosim.add_argument(
         "--algorithm",
         choices=["event", "fixed"],
@@ -565,7 +580,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cosim.add_argument(
         "--step",
-        type=_positive_float,
+        type=_time,
         default=0.1,
         help="fixed step, or the largest step of the event algorithm [s]",
     )
@@ -575,10 +590,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_TOLERANCE,
         help="coupling error per step (event algorithm)",
     )
-    cosim.add_argument(
-        "--time-tol", type=_positive_float, default=1e-6, help="event location tolerance [s]"
-    )
-    cosim.add_argument("--interval", type=_positive_float, help="recording interval [s]")
+    cosim.add_argument("--time-tol", type=_time, default=1e-6, help="event location tolerance [s]")
+    cosim.add_argument("--interval", type=_time, help="recording interval [s]")
     cosim.add_argument("--out", help="CSV of every output (events beside it)")
     cosim.add_argument("--quiet", action="store_true", help="no progress bar")
     cosim.set_defaults(run=_cosim)

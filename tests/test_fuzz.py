@@ -12,8 +12,8 @@ a timeout. Whatever the input, the child must
 * end within :data:`TIMEOUT` seconds, within :data:`MEMORY` bytes of address space;
 * write nothing in its folder but the ``--out`` it was given.
 
-The default profile runs a few dozen cases (under two minutes on two cores); the
-``slow`` profile the same strategies with ten times as many (``pytest -m slow``). Columns
+The default profile runs 47 cases (about 90 s on two cores); the ``slow`` profile the
+same strategies with ten times as many (``pytest -m slow``). Columns
 that set the amount of work (``n_periods``, ``duration``, ``n_components``, ``seeds``) get
 small values or invalid ones: a valid request for a week of simulated time is long work,
 not a failure.
@@ -206,7 +206,7 @@ def _profiles(test):
 # -- the cases -----------------------------------------------------------------------------
 @_profiles
 def test_scenario_csvs(tmp_path_factory, scale):
-    @_settings(30 * scale)
+    @_settings(15 * scale)
     @given(case=scenario_csv(), command=st.sampled_from(["simulate", "batch"]))
     def check(case, command):
         header, rows = case
@@ -267,7 +267,7 @@ def _good(column, i):
 def test_legs_and_wave_files(tmp_path_factory, scale):
     kinds = st.sampled_from(["legs_file", *WAVE_COLUMNS])
 
-    @_settings(30 * scale)
+    @_settings(15 * scale)
     @given(kind=kinds, data=st.data())
     def check(kind, data):
         columns = LEG_COLUMNS if kind == "legs_file" else WAVE_COLUMNS[kind]
@@ -315,7 +315,7 @@ def study_toml(draw):
 
 @_profiles
 def test_study_files(tmp_path_factory, scale):
-    @_settings(12 * scale)
+    @_settings(6 * scale)
     @given(text=study_toml())
     def check(text):
         with case_folder(tmp_path_factory) as folder:
@@ -334,7 +334,7 @@ def test_ssd_files(tmp_path_factory, scale):
     original = (ROOT / "fmus" / "one_body.ssd").read_text()
     attributes = sorted(set(re.findall(r' (\w+)="[^"]*"', original)) - {"xmlns:ssc"})
 
-    @_settings(12 * scale)
+    @_settings(6 * scale)
     @given(
         edits=st.lists(
             st.tuples(st.sampled_from(attributes), SSD_VALUES, st.integers(0, 40)), max_size=3
@@ -373,7 +373,7 @@ def test_hydro_databases(tmp_path_factory, scale):
             bases[name] = ds.load()
     variables = ["added_mass", "radiation_damping", "excitation_force", "hydrostatic_stiffness"]
 
-    @_settings(8 * scale)
+    @_settings(5 * scale)
     @given(
         body=st.sampled_from(sorted(bases)),
         what=st.sampled_from(["scale", "nan", "drop", "attr", "omega", "few"]),

@@ -309,8 +309,10 @@ def _positive_number(path, attribute, raw) -> float:
         value = float(raw)
     except ValueError:
         value = math.nan
-    if not math.isfinite(value) or value <= 0:
-        raise SystemFileError(f"{path}: {attribute}={raw!r}: expected a number > 0 [s]")
+    if not math.isfinite(value) or value <= 0 or value > 1e9:
+        raise SystemFileError(
+            f"{path}: {attribute}={raw!r}: expected a number > 0 [s], at most 1e9 s"
+        )
     return value
 
 
