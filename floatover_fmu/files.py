@@ -106,9 +106,9 @@ def write_csv(path, frame, **to_csv) -> Path:
     full disk, a file size limit): the old file, if any, stays whole."""
     frame = frame.copy()
     for name in frame.columns:
-        if frame[name].dtype == object:
+        if _text(frame[name].dtype):
             frame[name] = frame[name].map(spreadsheet_text)
-    if frame.index.dtype == object:
+    if _text(frame.index.dtype):
         frame.index = frame.index.map(spreadsheet_text)
     try:
         return atomic_write(path, lambda tmp: frame.to_csv(tmp, **to_csv))
@@ -122,6 +122,13 @@ def read_csv(path, **read_csv_kw):
 
     frame = pd.read_csv(path, **read_csv_kw)
     for name in frame.columns:
-        if frame[name].dtype == object:
+        if _text(frame[name].dtype):
             frame[name] = frame[name].map(plain_text)
     return frame
+
+
+def _text(dtype) -> bool:
+    """Whether a column holds text: object (pandas 2) or the string dtype (pandas 3)."""
+    import pandas as pd
+
+    return dtype == object or pd.api.types.is_string_dtype(dtype)
