@@ -131,4 +131,4 @@ def _text(dtype) -> bool:
     """Whether a column holds text: object (pandas 2) or the string dtype (pandas 3)."""
     import pandas as pd
 
-    return dtype == object or pd.api.types.is_string_dtype(dtype)
+    return pd.api.types.is_object_dtype(dtype) or pd.api.types.is_string_dtype(dtype)
