@@ -89,8 +89,9 @@ def database_sha256(path) -> str:
     return _sha256(database_files(Path(path)))
 
 
-def fit_key(path: Path, order=None, cutoff=None) -> str:
-    """The cache key of a database file and fit options."""
+def fit_key(path: Path, order=None, cutoff=None, *, digest=None) -> str:
+    """The cache key of a database file and fit options (``digest``: the file's
+    :func:`database_sha256`, when the caller has it)."""
     options = {
         "order": None if order is None else int(order),
         "cutoff": None if cutoff is None else float(cutoff),
@@ -99,7 +100,7 @@ def fit_key(path: Path, order=None, cutoff=None) -> str:
     text = json.dumps(
         {
             "format": FORMAT,
-            "database": database_sha256(path),
+            "database": digest or database_sha256(path),
             "options": options,
             "code": code_hash(),
         },
@@ -114,11 +115,12 @@ def cached_fit(hydro, order=None, cutoff=None):
     from floatover_fmu.hydro.database import resolve
 
     path = resolve(hydro)
-    key = fit_key(path, order, cutoff)
+    digest = database_sha256(path)  # the file read once for both keys
+    key = fit_key(path, order, cutoff, digest=digest)
     if key in _memory:
         STATS["memory"] += 1
         return _memory[key]
-    db = cached_database(path)
+    db = cached_database(path, digest)
     entry = cache_dir() / "fits" / f"{key}.npz"
     fit = _read_or_none(entry, lambda: read_entry(entry, db))
     if fit is None:
@@ -132,7 +134,7 @@ def cached_fit(hydro, order=None, cutoff=None):
     return result
 
 
-def cached_database(path: Path):
+def cached_database(path: Path, digest=None):
     """The heave database of ``path`` as its reader gives it: from the disk cache when an
     entry of the same content (and reader code) is there, else read and stored.
 
@@ -141,7 +143,7 @@ def cached_database(path: Path):
     against its own (:func:`read_database_entry`); it never stands for another file."""
     key = hashlib.sha256(
         json.dumps(
-            {"format": FORMAT, "database": database_sha256(path), "code": code_hash()},
+            {"format": FORMAT, "database": digest or database_sha256(path), "code": code_hash()},
             sort_keys=True,
         ).encode()
     ).hexdigest()

@@ -103,53 +103,32 @@ class UnitSlave(Fmi2Slave):
             self._units[name] = unit
         self.register_variable(kind(name, description=description, **kwargs))
 
-    def parameter(self, name, start, description, *, positive=False, nonnegative=False):
-        """A Real parameter, applied at initialization (so ``fixed``)."""
+    def _fixed(self, kind, name, start, description):
+        """A parameter of ``kind``, applied at initialization (so ``fixed``)."""
         setattr(self, name, start)
         self._register(
-            Real,
+            kind,
             name,
             description,
             causality=Fmi2Causality.parameter,
             variability=Fmi2Variability.fixed,
             start=start,
         )
+
+    def parameter(self, name, start, description, *, positive=False, nonnegative=False):
+        """A Real parameter, applied at initialization (so ``fixed``)."""
+        self._fixed(Real, name, start, description)
         self._checks.append((name, positive, nonnegative))
 
     def string_parameter(self, name, start, description):
-        setattr(self, name, start)
-        self._register(
-            String,
-            name,
-            description,
-            causality=Fmi2Causality.parameter,
-            variability=Fmi2Variability.fixed,
-            start=start,
-        )
+        self._fixed(String, name, start, description)
 
     def boolean_parameter(self, name, start, description):
-        """A Boolean parameter, applied at initialization (so ``fixed``)."""
-        setattr(self, name, bool(start))
-        self._register(
-            Boolean,
-            name,
-            description,
-            causality=Fmi2Causality.parameter,
-            variability=Fmi2Variability.fixed,
-            start=bool(start),
-        )
+        self._fixed(Boolean, name, bool(start), description)
 
     def integer_parameter(self, name, start, description, *, minimum=None):
         """An Integer parameter (``minimum``: the smallest value accepted)."""
-        setattr(self, name, int(start))
-        self._register(
-            Integer,
-            name,
-            description,
-            causality=Fmi2Causality.parameter,
-            variability=Fmi2Variability.fixed,
-            start=int(start),
-        )
+        self._fixed(Integer, name, int(start), description)
         if minimum is not None:
             self._integer_checks.append((name, minimum))
 
