@@ -540,11 +540,13 @@ class EventLocatingAlgorithm:
         into equal steps no longer than the controller allows. The split is kept for the
         rest of the way once chosen (while the controller allows its step), so the step
         lengths of an interval are the same few values every time: the units reuse their
-        transition matrices."""
+        transition matrices. A split made for a step less than half what the controller now
+        allows is made again: the short steps after an impact would otherwise last until
+        the limit (200,000 steps of 1 us over 0.2 s of a contact)."""
         rest = limit_ns - self.t_ns
         h = max(self.min_ns, min(self.h_ns, self.max_ns))
         plan = self._plan
-        if plan is not None and plan[0] == limit_ns and plan[1] <= h:
+        if plan is not None and plan[0] == limit_ns and plan[1] <= h < 2 * plan[1]:
             return min(plan[1], rest)
         if h >= rest:
             self._plan = None

@@ -67,15 +67,30 @@ def test_coupled_equals_monolithic(sid, fmu_dir):
         ("two_T22_no_dsu_damping", DEFAULT_TOLERANCE),
     ],
 )
-def test_coupled_equals_monolithic_fig15(sid, tolerance, fmu_dir):
-    """The three Fig. 15 variants at the default tolerance. With mu = 0 the DSU mode
-    (~14.6 rad/s) is undamped: a coupling error in its phase is never damped out but
-    carried to every later impact, so the runner tightens the tolerance to 1e-5 by itself
-    (at 1e-3 the DSU peak of this short run differs by 1 %)."""
-    _, _, co, _, _ = result = _compare(sid, fmu_dir, tolerance)
+def test_coupled_equals_monolithic_fig15(sid, tolerance):
+    """The three Fig. 15 variants at the default tolerance, as the runner gives them. With
+    mu = 0 the DSU mode (~14.6 rad/s) is undamped: a coupling error in its phase is never
+    damped out but carried to every later impact, so the runner tightens the tolerance to
+    1e-5 by itself (at 1e-3 the DSU peak of this short run differs by 1 %). The stiff-LMU
+    case lies near a bifurcation: at 1e-3 its Poincare points repeat to only ~1e-3 of their
+    range (label margin 0.87), so the runner confirms its label at CONFIRM_FACTOR times the
+    tolerance, where the points repeat to 1e-9 (margin 3.6e6)."""
+    import warnings
+
+    from orchestrator.scenario.run import CONFIRM_FACTOR, CONFIRM_FLOOR, run_scenario
+
+    row = find(read_scenarios(CHECKS), sid)
+    mono = run_reference(row, steps_per_period=512)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # the marginal label, said once
+        co, sc = run_scenario(row, mode="coupled", tolerance=tolerance)
     expected = 1e-5 if sid == "two_T22_no_dsu_damping" else tolerance
-    assert co.meta["tolerance"] == expected
-    _check(*result)
+    if "confirmed" in sc:
+        assert sc["confirmed"]["tolerance"] == expected
+        assert 0.1 < sc["confirmed"]["label_margin"] < 10
+        expected = max(expected * CONFIRM_FACTOR, CONFIRM_FLOOR)
+    assert co.meta["tolerance"] == pytest.approx(expected, rel=1e-12)
+    _check(row, mono, co, summarize(mono, sid), sc)
 
 
 def test_convergence_to_monolithic(fmu_dir):
