@@ -57,8 +57,16 @@ SLAVES = {
 }
 LOADER = PACKAGE / "loader" / "fmi2_loader.c"
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, "needsExecutionTool": True}
-#: not embedded: the builder itself, the loader's source and the database generator
-_NOT_EMBEDDED = ("__pycache__", "*.pyc", "build.py", "loader", "make_databases.py", "_build.py")
+#: not embedded: the builder itself, the loader's source and the database generators
+_NOT_EMBEDDED = (
+    "__pycache__",
+    "*.pyc",
+    "build.py",
+    "loader",
+    "make_databases.py",
+    "make.py",
+    "_build.py",
+)
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _NAME = re.compile(r"\bfloatover_fmu\b")
 

@@ -104,6 +104,50 @@ def _hydro_fit(args) -> int:
     return 0
 
 
+def _hydro_make(args) -> int:
+    from floatover_fmu.hydro.make import MakeOptions, make_database
+
+    check_writable(args.out, "--out", folder=False)
+    headings = args.headings
+    if headings is None:
+        headings = (180.0,) if args.dofs == "heave" else tuple(range(90, 181, 15))
+    options = MakeOptions(
+        dofs=args.dofs,
+        headings=tuple(float(h) for h in headings),
+        omega=tuple(args.omega),
+        water_depth=args.water_depth,
+        rho=args.rho,
+        g=args.g,
+        rotation_center=tuple(args.rotation_center),
+        lid=not args.no_lid,
+        lid_z=args.lid_z,
+        symmetry=args.symmetry,
+        mass=args.mass,
+        center_of_mass=None if args.center_of_mass is None else tuple(args.center_of_mass),
+        cutoff=args.cutoff,
+        file_format=args.file_format,
+    )
+    summary = make_database(args.mesh, args.out, options, progress=not args.json)
+    if args.mass is not None and abs(args.mass / summary["displacement"] - 1) > 0.01:
+        _warn(
+            f"--mass {args.mass:.6g} kg differs from the displacement rho V = "
+            f"{summary['displacement']:.6g} kg by {100 * (args.mass / summary['displacement'] - 1):+.1f} %: "
+            "the hull would not float at the mesh's draft"
+        )
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    resumed = f", {summary['resumed']} resumed" if summary["resumed"] else ""
+    print(
+        f"wrote {summary['database']}: {', '.join(summary['dofs'])} at "
+        f"{summary['frequencies']} frequencies and {len(summary['headings'])} heading(s) "
+        f"({summary['solved']} solved{resumed}, A(inf) included); "
+        f"{summary['wetted_panels']} wetted panels, displacement {summary['displacement']:.6g} kg, "
+        f"recommended cut-off {summary['recommended_cutoff']:.3g} rad/s"
+    )
+    return 0
+
+
 def _run_row(
     row,
     lyapunov=False,
@@ -439,6 +483,52 @@ def _time(text):
     return value
 
 
+def _numbers(what, count=None):
+    """An argparse type: comma-separated finite numbers (``count`` of them when given)."""
+
+    def parse(text):
+        try:
+            values = tuple(float(p) for p in text.split(","))
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected {what}, comma-separated, got {text!r}"
+            ) from None
+        if not all(math.isfinite(v) for v in values) or (count and len(values) != count):
+            n = f"{count} " if count else ""
+            raise argparse.ArgumentTypeError(f"expected {n}finite {what}, got {text!r}")
+        return values
+
+    return parse
+
+
+def _grid(text):
+    """``START:STOP:STEP`` (STOP included) or a comma-separated list [rad/s]."""
+    if ":" not in text:
+        return _numbers("frequencies [rad/s]")(text)
+    try:
+        start, stop, step = (float(p) for p in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected START:STOP:STEP [rad/s], got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) for v in (start, stop, step)) or step <= 0 or stop < start:
+        raise argparse.ArgumentTypeError(
+            f"expected finite START <= STOP and STEP > 0 [rad/s], got {text!r}"
+        )
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if count > 10_000:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} gives {count} frequencies; expected at most 10000"
+        )
+    return tuple(round(start + i * step, 12) for i in range(count))
+
+
+def _depth(text):
+    if text.strip().lower() == "inf":
+        return math.inf
+    return _positive_float(text)
+
+
 def _positive_float(text):
     try:
         value = float(text)
@@ -503,6 +593,82 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.add_argument("--plot", metavar="FILE.png", help="write the comparison figure")
     fit.set_defaults(run=_hydro_fit)
+    make = hydro_commands.add_parser(
+        "make",
+        help="a database of a hull mesh with capytaine (pip install 'floatover[bem]')",
+        description="Solve the radiation and diffraction problems of a hull mesh with "
+        "capytaine and write a database every command reads (docs/hydrodynamics.md). "
+        "Solutions are kept per frequency in OUT.parts/: an interrupted run goes on.",
+    )
+    make.add_argument(
+        "mesh", help="hull mesh: .stl, .msh and other meshio formats, WAMIT .gdf, NEMOH .dat"
+    )
+    make.add_argument("--out", required=True, metavar="DB.nc", help="the database to write")
+    make.add_argument(
+        "--dofs",
+        choices=("heave", "heave_roll_pitch", "six"),
+        default="heave",
+        help="rigid-body DOFs (default heave)",
+    )
+    make.add_argument(
+        "--headings",
+        type=_numbers("angles [deg]"),
+        help="wave directions [deg], comma-separated (180: head seas on a bow at +x; "
+        "default 180, or 90 to 180 every 15 with more than heave)",
+    )
+    make.add_argument(
+        "--omega",
+        type=_grid,
+        default=_grid("0.02:2.47:0.05"),
+        metavar="START:STOP:STEP",
+        help="frequencies [rad/s], a range or a comma-separated list (default 0.02:2.47:0.05)",
+    )
+    make.add_argument(
+        "--water-depth",
+        type=_depth,
+        default=math.inf,
+        help="water depth [m] (default inf: deep water)",
+    )
+    make.add_argument("--rho", type=_positive_float, default=1025.0, help="[kg/m^3] (1025)")
+    make.add_argument("--g", type=_positive_float, default=9.81, help="[m/s^2] (9.81)")
+    make.add_argument(
+        "--rotation-center",
+        type=_numbers("x,y,z [m]", 3),
+        default=(0.0, 0.0, 0.0),
+        metavar="X,Y,Z",
+        help="the point rotations are about [m] (default 0,0,0: midships on the waterline)",
+    )
+    lid = make.add_mutually_exclusive_group()
+    lid.add_argument(
+        "--lid-z",
+        type=float,
+        help="height of the irregular-frequency lid [m] (default 5 %% of the draft below z = 0)",
+    )
+    lid.add_argument("--no-lid", action="store_true", help="no irregular-frequency lid")
+    make.add_argument(
+        "--symmetry",
+        choices=("none", "xOz", "yOz", "xOz,yOz"),
+        help="the mesh is the part y >= 0 (xOz), x >= 0 (yOz) or both of a symmetric hull "
+        "(default: as the file declares; a GDF's ISX and ISY)",
+    )
+    make.add_argument("--format", dest="file_format", help="mesh format, when not its suffix's")
+    make.add_argument(
+        "--mass", type=_positive_float, help="hull mass [kg] (default: the displacement rho V)"
+    )
+    make.add_argument(
+        "--center-of-mass",
+        type=_numbers("x,y,z [m]", 3),
+        metavar="X,Y,Z",
+        help="recorded with the mass [m] (the stiffness excludes gravity terms either way)",
+    )
+    make.add_argument(
+        "--cutoff",
+        type=_positive_float,
+        help="recommended cut-off of the radiation fit [rad/s] (default: a wavelength of "
+        "six panels)",
+    )
+    make.add_argument("--json", action="store_true", help="print one JSON object")
+    make.set_defaults(run=_hydro_make)
 
     sim = commands.add_parser("simulate", help="run one scenario of a CSV file")
     sim.add_argument("csv", help="scenario CSV (see scenarios/README.md)")
@@ -656,11 +822,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     # the solver's matrices are tiny: BLAS threads only spin and compete with the solver
     # (set before numpy is first imported; a value the user set is kept)
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv  # accepted anywhere on the line
     argv = [a for a in argv if a != "--debug"]
+    if argv[:2] != ["hydro", "make"]:  # the BEM solver's dense matrices do use threads
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
     if not debug:  # a warning is one line, as an error is
         import warnings
 

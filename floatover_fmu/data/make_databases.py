@@ -2,8 +2,12 @@
 
 Run from anywhere with capytaine installed (``pip install floatover[bem]``)::
 
-    python -m floatover_fmu.data.make_databases            # both databases
-    python -m floatover_fmu.data.make_databases hemisphere  # one of them
+    python -m floatover_fmu.data.make_databases --out floatover_fmu/data  # all three
+    python -m floatover_fmu.data.make_databases hemisphere                # one, here
+
+The solutions come from :func:`floatover_fmu.hydro.make.solve`, the solver of
+``floatover hydro make`` (a database of a user's hull mesh); this script holds the meshes
+of the shipped bodies.
 
 Each database is a capytaine dataset written with
 ``capytaine.export_dataset(..., format="netcdf")`` so that complex values are
@@ -41,7 +45,6 @@ import numpy as np
 
 RHO = 1025.0
 G = 9.81
-HERE = Path(__file__).resolve().parent
 
 
 def _half_prism_mesh(length, width_stern, width_bow, draft, nx, ny, nz):
@@ -159,41 +162,29 @@ HEADINGS_3 = tuple(range(90, 181, 15))
 BODIES = {"hemisphere": hemisphere_body, "barge": barge_body, "barge_3dof": barge_3dof_body}
 
 
-def compute(name: str, out_dir: Path = HERE) -> Path:
+def compute(name: str, out_dir: Path) -> Path:
     """Solve the heave radiation and diffraction problems and write ``NAME.nc``."""
     import capytaine as cpt
     import xarray as xr
+    from tqdm import tqdm
+
+    from floatover_fmu.hydro.make import DOF_SETS, MakeOptions, solve
 
     body, omega, cutoff = BODIES[name]()
     dofs = list(body.dofs)
-    headings = np.radians(HEADINGS_3) if len(dofs) > 1 else np.array([np.pi])
-    solver = cpt.BEMSolver(method="direct")
+    options = MakeOptions(
+        dofs=next(k for k, v in DOF_SETS.items() if list(v) == dofs),
+        headings=HEADINGS_3 if len(dofs) > 1 else (180.0,),
+        omega=tuple(omega),
+        rho=RHO,
+        g=G,
+    )
     t0 = time.perf_counter()
-    test_matrix = xr.Dataset(
-        coords={
-            "omega": omega,
-            "radiating_dof": dofs,
-            "wave_direction": headings,
-            "water_depth": [np.inf],
-            "rho": [RHO],
-            "g": [G],
-        }
-    )
-    ds = solver.fill_dataset(test_matrix, body, hydrostatics=False, progress_bar=True)
-    inf_matrix = xr.Dataset(
-        coords={
-            "omega": [np.inf],
-            "radiating_dof": dofs,
-            "water_depth": [np.inf],
-            "rho": [RHO],
-            "g": [G],
-        }
-    )
     # at omega = inf the free surface is phi = 0, where a lid's Green function vanishes; the
     # irregular frequencies are a finite-frequency effect, so the lid is not needed there
     no_lid = cpt.FloatingBody(mesh=body.mesh, dofs=body.dofs, center_of_mass=body.center_of_mass)
-    ds_inf = solver.fill_dataset(inf_matrix, no_lid, hydrostatics=False, progress_bar=False)
-    ds = ds.combine_first(ds_inf[["added_mass", "radiation_damping"]])
+    with tqdm(total=len(omega) + 1, unit="frequency", desc=name) as bar:
+        ds = solve(body, no_lid, options, progress=lambda k: bar.update(k - bar.n))
     hull_body = body.immersed_part()
     stiffness = hull_body.compute_hydrostatic_stiffness(rho=RHO, g=G)
     if len(dofs) == 1:
@@ -231,7 +222,9 @@ def compute(name: str, out_dir: Path = HERE) -> Path:
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", default=list(BODIES), choices=list(BODIES))
-    parser.add_argument("--out", type=Path, default=HERE)
+    parser.add_argument(
+        "--out", type=Path, default=Path.cwd(), help="folder to write NAME.nc in (default: here)"
+    )
     args = parser.parse_args(argv)
     for name in args.names:
         path = compute(name, args.out)
