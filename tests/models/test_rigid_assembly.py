@@ -185,7 +185,7 @@ def _dop853_peaks(sc, t_start, t_end):
     return count, peak
 
 
-@pytest.mark.parametrize("heading", [135.0, 120.0])
+@pytest.mark.parametrize("heading", [135.0, pytest.param(120.0, marks=pytest.mark.slow)])
 def test_one_body_rows_equal_an_independent_integration(heading):
     """The fixture rows one_h135 (P2-I8) and one_h120 (P2-I11) (H = 1.5 m, T = 10 s, 40
     periods of transient and 20 analysed; the periodic ones of the quartering headings, since

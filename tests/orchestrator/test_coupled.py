@@ -274,6 +274,7 @@ def test_units_without_dependency_information(tmp_path, fmu_dir, systems):
     pd.testing.assert_frame_equal(ev_a, ev_b, check_exact=True)
 
 
+@pytest.mark.slow  # 50 s; the Fig. 15 check confirms the same case's label at 1e-3
 def test_a_marginal_label_is_confirmed_at_a_tighter_tolerance():
     """The stiff-LMU case (P2-I8) at a tolerance of 3e-4: the coupled Poincare points repeat
     to only ~1e-3 of their range (label margin ~1.3: the coupling error settles the run on

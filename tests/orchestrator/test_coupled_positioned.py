@@ -31,7 +31,11 @@ def test_event_indicators_pair_each_indicator_with_its_rate():
 
 @pytest.mark.parametrize(
     "system, heading",
-    [("two_body", 135.0), ("one_body", 180.0), ("one_body", 150.0)],
+    [
+        ("two_body", 135.0),
+        ("one_body", 180.0),
+        pytest.param("one_body", 150.0, marks=pytest.mark.slow),  # 26 s; 180 deg is kept
+    ],
 )
 def test_four_legs_coupled_equal_monolithic(fmu_dir, system, heading):
     """Four LMUs (and six DSUs), T = 10 s, H = 1.5 m, 40 periods of transient and 10
