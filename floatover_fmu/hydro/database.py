@@ -487,8 +487,10 @@ class MultiDofDatabase:
         return i
 
     def excitation(self, omega, heading) -> np.ndarray:
-        """X_i(omega) per unit amplitude at ``heading`` [deg], (len(omega), n) complex:
-        magnitude and unwrapped phase interpolated linearly in omega (never extrapolated)."""
+        """X_i(omega) per unit amplitude at ``heading`` [deg], (len(omega), n) complex,
+        interpolated between the database's frequencies with the travel phase removed
+        (:func:`floatover_fmu.hydro.interpolation.interpolate`; never extrapolated)."""
+        from floatover_fmu.hydro.interpolation import interpolate
 
         if self.excitation_force is None:
             raise ExcitationError(f"{self.source} has no excitation_force")
@@ -502,17 +504,7 @@ class MultiDofDatabase:
                 f"{self.source}'s range {lo:g} to {hi:g} rad/s"
             )
         x = self.excitation_force[:, self.heading_index(heading), :]
-        mag = np.stack(
-            [np.interp(omega, self.omega, np.abs(x[:, i])) for i in range(self.n_dofs)], 1
-        )
-        ph = np.stack(
-            [
-                np.interp(omega, self.omega, np.unwrap(np.angle(x[:, i])))
-                for i in range(self.n_dofs)
-            ],
-            1,
-        )
-        return mag * np.exp(1j * ph)
+        return interpolate(self.omega, x, omega, self.g)
 
     def added_mass_at(self, omega) -> np.ndarray:
         """A(omega) (n, n) interpolated linearly [SI]."""

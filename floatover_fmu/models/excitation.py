@@ -35,10 +35,13 @@ def excitation_per_unit_amplitude(db, omega) -> tuple[np.ndarray, np.ndarray]:
     """|X(omega)| [N/m] and arg X(omega) [rad] of the database's heave excitation per unit
     wave amplitude, in capytaine's exp(-i omega t) convention: the one place X is read.
 
-    Magnitude and (unwrapped) phase are interpolated linearly in omega; the magnitude is
-    what the paper's regular wave takes (``f = |X| H / 2``). An ExcitationError names the
-    database when it holds no excitation.
+    Between the database's frequencies X is interpolated with the travel phase removed
+    (:func:`floatover_fmu.hydro.interpolation.interpolate`); the magnitude is what the
+    paper's regular wave takes (``f = |X| H / 2``). An ExcitationError names the database
+    when it holds no excitation.
     """
+    from floatover_fmu.hydro.interpolation import interpolate
+
     if db.excitation_force is None:
         raise ExcitationError(f"{db.source} has no excitation_force; give force_amplitude")
     omega = np.asarray(omega, float)
@@ -51,10 +54,8 @@ def excitation_per_unit_amplitude(db, omega) -> tuple[np.ndarray, np.ndarray]:
             f"{db.source}'s range {lo:g} to {hi:g} rad/s (T = {2 * np.pi / hi:.4g} to "
             f"{2 * np.pi / lo:.4g} s)"
         )
-    x = np.asarray(db.excitation_force)
-    magnitude = np.interp(omega, db.omega, np.abs(x))
-    phase = np.interp(omega, db.omega, np.unwrap(np.angle(x)))
-    return magnitude, phase
+    x = interpolate(db.omega, np.asarray(db.excitation_force), omega, db.g).reshape(omega.shape)
+    return np.abs(x), np.angle(x)
 
 
 @dataclass(frozen=True)

@@ -196,6 +196,54 @@ def test_fitted_raos_equal_the_database_raos():
                     assert f == pytest.approx(d, rel=0.05 if steep else 0.02), (omega, heading, j)
 
 
+def test_fitted_raos_equal_direct_solves_between_frequencies():
+    """Between the database's frequencies: the fitted model's RAOs (the time-domain model's
+    steady response, the test above) against the frequency-domain RAOs of direct capytaine
+    solves there (A, B and X at the exact frequency: tests/fixtures/offgrid_excitation.json,
+    the six of its frequencies half-way between the database's below the radiation fit's
+    cut-off, 1.3 rad/s: T = 5.7 to 14 s; above it the fitted model is not meant to follow
+    A and B), with the bounds of the test above (2 %, 5 % within 5 % of a natural period,
+    1 % of the largest over the headings where an RAO is small)."""
+    import json
+    from pathlib import Path
+
+    fixture = json.loads(
+        (Path(__file__).resolve().parents[1] / "fixtures" / "offgrid_excitation.json").read_text()
+    )
+    derived = layout.hull(_free_scenario(180.0, 10.0))[3]
+    natural = [derived["roll_natural_period"], derived["pitch_natural_period"]]
+    headings = fixture["headings"]
+    cutoff = cached_matrix_fit("barge_3dof")[0].recommended_cutoff
+    for omega, solved in zip(fixture["omega"], fixture["solutions"], strict=True):
+        if omega > cutoff:
+            continue
+        x = np.array(solved["excitation_re"]) + 1j * np.array(solved["excitation_im"])
+        added, damping = np.array(solved["added_mass"]), np.array(solved["radiation_damping"])
+        fitted, direct = {}, {}
+        for h, heading in enumerate(headings):
+            sc = _free_scenario(heading, 2 * np.pi / omega)
+            system, _, _ = build_system(sc)
+            fitted[heading] = np.abs(_fitted_rao(system, omega))
+            hull, _, _, _ = layout.hull(sc)
+            whole = rigid.assembly(layout.bodies(sc))
+            k = hull.buoyancy + whole.gravity_stiffness(DOF3, 9.81)
+            lhs = (
+                -(omega**2) * (whole.mass_matrix(DOF3) + added)
+                - 1j * omega * (damping + hull.viscous)
+                + k
+            )
+            direct[heading] = np.abs(np.linalg.solve(lhs, x[h]))
+        largest = np.max([direct[h] for h in headings], axis=0)
+        steep = any(abs(2 * np.pi / omega / tn - 1) <= 0.05 for tn in natural)
+        for heading in headings:
+            for j in range(3):
+                f, d = fitted[heading][j], direct[heading][j]
+                if d < 0.01 * largest[j]:
+                    assert abs(f - d) < 0.01 * largest[j], (omega, heading, j)
+                else:
+                    assert f == pytest.approx(d, rel=0.05 if steep else 0.02), (omega, heading, j)
+
+
 # -- free decay ----------------------------------------------------------------------------
 def test_roll_free_decay_period_equals_the_hydrostatic_one():
     """From phi = 0.02 rad in calm water, the roll zero-crossing period equals
