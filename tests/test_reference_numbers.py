@@ -60,6 +60,8 @@ def test_monolithic_numbers_are_kept(csv):
         _compare(got, want, PERIODIC if periodic else 0.01, times=periodic)
 
 
+@pytest.mark.slow  # 50-80 s: tests/orchestrator/test_coupled.py runs the same rows against
+# the monolithic solver (0.5 %) in the default run; this holds them to 5e-4 of the fixture
 def test_coupled_numbers_are_kept():
     for row in read_scenarios(ROOT / "scenarios" / "coupled_checks.csv"):
         want = REFERENCE["coupled"][row["scenario_id"]]

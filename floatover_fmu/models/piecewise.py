@@ -36,6 +36,31 @@ _QUARTERS = np.array([0.25, 0.5, 0.75, 1.0])
 _add = np.add.reduce  # ndarray.sum without its Python-level wrapper (the same reduction)
 
 
+#: sampled local maxima refined per interval: the best sample's neighbourhood need not hold
+#: the maximum when two peaks are close in value (a stiff contact mode's oscillation on a
+#: closure: the best of 64 samples led Newton to a peak 1.4e-4 below the highest)
+_CANDIDATES = 3
+
+
+def _candidates(values):
+    """(N, C) sample indices to refine from in each row of ``values`` (N, S, -inf where a
+    row has no sample): the best sample first (its inner neighbour when it is an end
+    sample: a maximum just inside the end lies between them), then the best sampled local
+    maxima; rows with fewer repeat the first."""
+    best = np.argmax(values, axis=1)
+    last = np.sum(values > -np.inf, axis=1) - 1
+    best = np.clip(best, 1, np.maximum(last - 1, 1))
+    inner = np.full(values.shape, -np.inf)
+    peak = (values[:, 1:-1] >= values[:, :-2]) & (values[:, 1:-1] >= values[:, 2:])
+    inner[:, 1:-1] = np.where(peak, values[:, 1:-1], -np.inf)
+    count = min(_CANDIDATES, values.shape[1])
+    order = np.argsort(-inner, axis=1)[:, :count]
+    found = np.take_along_axis(inner, order, axis=1) > -np.inf
+    order = np.where(found, order, best[:, None])
+    order[:, 0] = best
+    return order
+
+
 def _newton_maxima(tau, lo, hi, scale, derivatives):
     """Newton's method on f' = 0 for many maxima at once, from their best samples ``tau``,
     kept inside ``[lo, hi]`` (the neighbouring samples); ``derivatives(a, tau_a)`` gives
@@ -398,11 +423,12 @@ class PiecewiseLinearSystem:
             for r in range(rows.shape[0]):
                 c = coefs[r]
                 values = all_values[:, :, r]
-                i = np.argmax(values, axis=1)
-                idx = np.arange(len(i))
-                best = values[idx, i]
-                inner = (i > 0) & (i < samples - 1)
-                if inner.any():
+                cands = _candidates(values)
+                best = values.max(axis=1)
+                for i in cands.T:  # Newton from each of the best sampled peaks
+                    inner = (i > 0) & (i < samples - 1)
+                    if not inner.any():
+                        continue
                     k = np.flatnonzero(inner)
                     ck, ik = c[k], i[k]
                     tau = taus[k, ik]
@@ -813,16 +839,19 @@ class SuperposedSystem:
                 cp = py[:, r] * rotor  # (N, K)
                 values = (eh @ ch.T).real + (ep @ cp.T).real  # (J, N)
                 values[~inside] = -np.inf
-                i = np.argmax(values, axis=0)
-                best = values[i, np.arange(len(sel))]
+                cands = _candidates(values.T)
+                best = values.max(axis=0)
                 # the end points are exact values too
                 end_e = ch * np.exp(np.multiply.outer(dur, m.lam))
                 end_p = cp * np.exp(1j * np.multiply.outer(dur, w))
                 best = np.maximum(best, end_e.sum(axis=1).real + end_p.sum(axis=1).real)
-                nxt = taus[np.minimum(i + 1, len(taus) - 1)]
-                interior = (i > 0) & (i < len(taus) - 1) & (nxt <= dur + 1e-12)
-                k = np.flatnonzero(interior)
-                if k.size:  # Newton on f' from the best sample, inside its neighbours
+                for i in cands.T:
+                    nxt = taus[np.minimum(i + 1, len(taus) - 1)]
+                    interior = (i > 0) & (i < len(taus) - 1) & (nxt <= dur + 1e-12)
+                    k = np.flatnonzero(interior)
+                    if not k.size:
+                        continue
+                    # Newton on f' from a best sampled peak, inside its neighbours
                     ck, pk, ik = ch[k], cp[k], i[k]
                     tau, lo_b, hi_b = taus[ik], taus[ik - 1], taus[ik + 1]
                     scale = 1e-12 * np.maximum(dur[k], 1.0)

@@ -126,11 +126,14 @@ def test_provenance(box_3dof, box_stl):
     options = json.loads(attrs["options"])
     assert options["dofs"] == "heave_roll_pitch" and options["omega"] == list(OMEGA)
     assert options["rho"] == RHO and options["water_depth"] == "inf"
-    # a wavelength of six panels (twice capytaine's mean face radius)
+    # a wavelength of six panels (twice capytaine's mean face radius), at most the grid's top
     wet = cpt.load_mesh(str(box_stl)).immersed_part()
     cutoff = math.sqrt(G * 2 * math.pi / (6 * 2 * wet.faces_radiuses.mean()))
-    assert attrs["recommended_cutoff"] == pytest.approx(cutoff, rel=1e-12)
-    assert 0.5 < cutoff < OMEGA[-1]
+    assert cutoff > OMEGA[-1]  # 1.48 rad/s on these 4 m panels: the grid's top is taken
+    assert attrs["recommended_cutoff"] == OMEGA[-1]
+    fine = make.MakeOptions(omega=(0.5, 1.0, 1.5, 2.0))
+    summary = make.HullSummary(1, 1.0, (0.0, 0.0, 0.0), 1.0, 2 * wet.faces_radiuses.mean())
+    assert make.default_cutoff(fine, summary) == pytest.approx(cutoff, rel=1e-12)
     assert not box_stl.with_name("box_3dof.nc.parts").exists()  # removed once written
 
 
