@@ -42,10 +42,13 @@ def _amplitude(result, period, periods=5):
 def test_barge_rao_in_fmpy(fmu_dir, period):
     """The Barge alone in regular waves (no deck force) run by fmpy.simulate_fmu reaches the
     monolithic model's steady amplitude, which is within 1 % of the RAO (Fig. 9 test);
-    here it is compared to the RAO directly at the same 1 %."""
+    here it is compared to the RAO directly at the same 1 %, with the force the unit reads
+    (the force between the database's frequencies has its own test against direct solves,
+    tests/hydro/test_offgrid.py)."""
     from scipy.interpolate import CubicSpline
 
     from floatover_fmu.hydro import load_database
+    from floatover_fmu.models.excitation import excitation_per_unit_amplitude
 
     res = simulate_fmu(
         str(fmu_dir / "Barge.fmu"),
@@ -61,7 +64,7 @@ def test_barge_rao_in_fmpy(fmu_dir, period):
         CubicSpline(db.omega, db.added_mass)(w),
         CubicSpline(db.omega, db.radiation_damping)(w),
     )
-    force = np.interp(w, db.omega, np.abs(db.excitation_force)) * 0.5
+    force = excitation_per_unit_amplitude(db, w)[0] * 0.5
     rao = force / abs(db.hydrostatic_stiffness - w**2 * (ONE_BODY_MASS + a_w) + 1j * w * b_w)
     assert _amplitude(res, period) == pytest.approx(rao, rel=0.01)
 
