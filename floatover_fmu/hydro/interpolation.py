@@ -11,9 +11,14 @@ magnitude and phase it was off by up to 8 % half-way between them.
 ``s`` [m] that makes ``Y(omega) = X(omega) exp(-i k(omega) s)`` turn least between the
 database's frequencies (the sum of ``|Y_j+1 - Y_j|^2``, over shifts whose phase step stays
 under pi at the top frequency), with the deep-water wave number ``k = omega^2 / g``; then
-interpolates ``Y`` by a cubic spline of its real and imaginary parts (smooth where the
-magnitude and phase are not: through a minimum of the magnitude the phase jumps), and puts
-the travel phase back. At the database's frequencies it returns the data.
+interpolates ``Y`` by a cubic spline (not-a-knot ends, as scipy's ``CubicSpline``), in its
+real and imaginary parts (smooth where the magnitude and phase are not: through a minimum
+of the magnitude the phase jumps), and puts the travel phase back. At the database's
+frequencies it returns the data. The spline is written here (a few lines of numpy: one
+small linear solve) rather than taken from ``scipy.interpolate``, whose import would cost
+every run that reads a cached fit; it equals ``CubicSpline`` to round-off (a test holds
+it there). The cubic through the four nearest frequencies alone was worse: 1.6 % off in
+heave at T = 6 s, against the spline's 0.5 %.
 """
 
 from __future__ import annotations
@@ -42,12 +47,36 @@ def travel_shift(omega, x, g) -> float:
     return float(shifts[int(np.argmin(turned))])
 
 
+def spline(grid, y, omega):
+    """The not-a-knot cubic spline of the (complex) values ``y`` at ``grid`` (at least 4
+    strictly increasing points), at ``omega``: the second derivatives M solve the
+    tridiagonal continuity equations, with the third derivative continuous at the second
+    and the last-but-one points."""
+    n = grid.size
+    h = np.diff(grid)
+    a = np.zeros((n, n))
+    rhs = np.zeros(n, complex)
+    slope = np.diff(y) / h
+    for i in range(1, n - 1):
+        a[i, i - 1 : i + 2] = h[i - 1], 2.0 * (h[i - 1] + h[i]), h[i]
+        rhs[i] = 6.0 * (slope[i] - slope[i - 1])
+    a[0, :3] = h[1], -(h[0] + h[1]), h[0]
+    a[-1, -3:] = h[-1], -(h[-2] + h[-1]), h[-2]
+    m = np.linalg.solve(a, rhs)
+    i = np.clip(np.searchsorted(grid, omega, side="right") - 1, 0, n - 2)
+    hi, left, right = h[i], omega - grid[i], grid[i + 1] - omega
+    return (
+        m[i] * right**3 / (6 * hi)
+        + m[i + 1] * left**3 / (6 * hi)
+        + (y[i] / hi - m[i] * hi / 6) * right
+        + (y[i + 1] / hi - m[i + 1] * hi / 6) * left
+    )
+
+
 def interpolate(omega_grid, x_grid, omega, g) -> np.ndarray:
     """``X(omega)`` from ``x_grid`` (n_omega, ...) complex at ``omega_grid`` [rad/s]: each
     column (a DOF, a heading) with its own travel shift (:func:`travel_shift`). ``omega``
     must lie within the grid (the callers refuse anything else)."""
-    from scipy.interpolate import CubicSpline
-
     grid = np.asarray(omega_grid, float)
     data = np.asarray(x_grid, complex)
     omega = np.atleast_1d(np.asarray(omega, float))
@@ -58,7 +87,7 @@ def interpolate(omega_grid, x_grid, omega, g) -> np.ndarray:
         s = travel_shift(grid, flat[:, j], g)
         y = flat[:, j] * np.exp(-1j * k_grid * s)
         if grid.size >= 4:
-            value = CubicSpline(grid, y.real)(omega) + 1j * CubicSpline(grid, y.imag)(omega)
+            value = spline(grid, y, omega)
         else:
             value = np.interp(omega, grid, y.real) + 1j * np.interp(omega, grid, y.imag)
         out[:, j] = value * np.exp(1j * k * s)

@@ -35,7 +35,7 @@ BARGE_DATABASE = {
     "omega_min": 0.02,
     "omega_max": 2.47,
     "ssm_order_3dof": 30,
-    "force_amplitude": 4.316728e7,
+    "force_amplitude": 4.319313e7,
 }
 
 #: the heave mooring of the shipped system two_body_mooring.ssd [N/m, N s/m, m]

@@ -84,3 +84,21 @@ def test_the_data_at_the_database_frequencies(heading):
     db = read_multidof("barge_3dof")
     x = db.excitation_force[:, list(db.headings).index(heading), :]
     assert np.array_equal(db.excitation(db.omega, heading), x)
+
+
+def test_the_spline_is_scipys():
+    """The spline written in floatover_fmu.hydro.interpolation equals scipy's not-a-knot
+    CubicSpline to round-off (1e-12 of the data), on the barge's excitation and on four
+    unevenly spaced points (where it is the one cubic through them)."""
+    from scipy.interpolate import CubicSpline
+
+    from floatover_fmu.hydro.interpolation import spline
+
+    db = read_multidof("barge_3dof")
+    for grid, y in (
+        (db.omega, db.excitation_force[:, 3, 0]),
+        (np.array([0.1, 0.3, 0.4, 0.9]), np.array([1.0, 2j, -1.0, 3.0])),
+    ):
+        w = np.linspace(grid[0], grid[-1], 997)
+        ref = CubicSpline(grid, y.real)(w) + 1j * CubicSpline(grid, y.imag)(w)
+        assert np.abs(spline(grid, y, w) - ref).max() <= 1e-12 * np.abs(y).max()
