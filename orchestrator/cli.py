@@ -104,6 +104,31 @@ def _hydro_fit(args) -> int:
     return 0
 
 
+def _hydro_convert(args) -> int:
+    from floatover_fmu.hydro.convert import wamit_to_netcdf
+
+    check_writable(args.out, "--out", folder=False)
+    summary = wamit_to_netcdf(
+        args.wamit,
+        args.out,
+        dofs=args.dofs,
+        ulen=args.ulen,
+        rho=args.rho,
+        g=args.g,
+        cutoff=args.cutoff,
+    )
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(
+            f"{summary['out']}: {', '.join(summary['dofs'])} at {summary['frequencies']} "
+            f"frequencies ({summary['omega'][0]:.4g} to {summary['omega'][1]:.4g} rad/s), "
+            f"{len(summary['headings'])} heading(s), ULEN {args.ulen:g} m, rho {args.rho:g} "
+            f"kg/m^3, g {args.g:g} m/s^2"
+        )
+    return 0
+
+
 def _hydro_make(args) -> int:
     from floatover_fmu.hydro.make import MakeOptions, make_database
 
@@ -121,6 +146,7 @@ def _hydro_make(args) -> int:
         rotation_center=tuple(args.rotation_center),
         lid=not args.no_lid,
         lid_z=args.lid_z,
+        lid_mesh=args.lid_mesh,
         symmetry=args.symmetry,
         mass=args.mass,
         center_of_mass=None if args.center_of_mass is None else tuple(args.center_of_mass),
@@ -645,6 +671,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="height of the irregular-frequency lid [m] (default 5 %% of the draft below z = 0)",
     )
     lid.add_argument("--no-lid", action="store_true", help="no irregular-frequency lid")
+    lid.add_argument(
+        "--lid-mesh",
+        metavar="FILE",
+        help="the lid's panels from a mesh file (read with --symmetry, as the hull)",
+    )
     make.add_argument(
         "--symmetry",
         choices=("none", "xOz", "yOz", "xOz,yOz"),
@@ -669,6 +700,35 @@ def build_parser() -> argparse.ArgumentParser:
     )
     make.add_argument("--json", action="store_true", help="print one JSON object")
     make.set_defaults(run=_hydro_make)
+    convert = hydro_commands.add_parser(
+        "convert",
+        help="WAMIT .1/.3/.hst made dimensional with ULEN, rho and g, written as a database",
+        description="Read WAMIT's non-dimensional .1 file with its .3 and .hst siblings, "
+        "dimensional with the run's ULEN, rho and g (WAMIT User Manual, section 4), and write "
+        "a NetCDF database every command reads; the WAMIT files' sha256 and the scale are "
+        "recorded in it (docs/hydrodynamics.md).",
+    )
+    convert.add_argument("wamit", metavar="FILE.1", help="WAMIT .1 file (.3 and .hst beside it)")
+    convert.add_argument("--out", required=True, metavar="DB.nc", help="the database to write")
+    convert.add_argument(
+        "--dofs",
+        choices=("heave", "heave_roll_pitch"),
+        default="heave",
+        help="DOFs to keep (default heave)",
+    )
+    convert.add_argument(
+        "--ulen", type=_positive_float, default=1.0, help="WAMIT's length scale ULEN [m] (1)"
+    )
+    convert.add_argument("--rho", type=_positive_float, default=1025.0, help="[kg/m^3] (1025)")
+    convert.add_argument("--g", type=_positive_float, default=9.81, help="[m/s^2] (9.81)")
+    convert.add_argument(
+        "--cutoff",
+        type=_positive_float,
+        help="cut-off frequency of eq. (5) recorded as the database's [rad/s] (default none: "
+        "scenarios give it)",
+    )
+    convert.add_argument("--json", action="store_true", help="print one JSON object")
+    convert.set_defaults(run=_hydro_convert)
 
     sim = commands.add_parser("simulate", help="run one scenario of a CSV file")
     sim.add_argument("csv", help="scenario CSV (see scenarios/README.md)")

@@ -19,6 +19,18 @@ small linear solve) rather than taken from ``scipy.interpolate``, whose import w
 every run that reads a cached fit; it equals ``CubicSpline`` to round-off (a test holds
 it there). The cubic through the four nearest frequencies alone was worse: 1.6 % off in
 heave at T = 6 s, against the spline's 0.5 %.
+
+:func:`interpolation_error` estimates what the spline misses, from the data alone: the
+spline through every second frequency, at the frequencies it skips, is off by ``E``; the
+spline's error goes as the fourth power of the step, so at the database's own step it is
+about ``E / 16``. Between two frequencies the estimate is the larger of theirs. With the
+shipped barge's grid halved (0.1 rad/s), against direct capytaine solves half-way between
+its frequencies (the test fixture), it flags 34 of the 37 errors above 1 % and its median
+over the error found is 0.98. It assumes the data resolved: where the phase turns by much of
+a cycle per step (T = 3.5 s on the shipped grid: 4.5 % found, 0.65 % estimated) it reads
+low. :func:`check_resolution` warns, in one
+line naming the period and the heading, when it is above 1 % of the force (or of a tenth of
+the DOF's largest force, where the force is small).
 """
 
 from __future__ import annotations
@@ -73,6 +85,12 @@ def spline(grid, y, omega):
     )
 
 
+def _shifted(grid, column, g):
+    """``(s, Y)``: the travel shift of a column and the column with it removed."""
+    s = travel_shift(grid, column, g)
+    return s, column * np.exp(-1j * grid**2 / g * s)
+
+
 def interpolate(omega_grid, x_grid, omega, g) -> np.ndarray:
     """``X(omega)`` from ``x_grid`` (n_omega, ...) complex at ``omega_grid`` [rad/s]: each
     column (a DOF, a heading) with its own travel shift (:func:`travel_shift`). ``omega``
@@ -82,10 +100,9 @@ def interpolate(omega_grid, x_grid, omega, g) -> np.ndarray:
     omega = np.atleast_1d(np.asarray(omega, float))
     flat = data.reshape(grid.size, -1)
     out = np.empty((omega.size, flat.shape[1]), complex)
-    k_grid, k = grid**2 / g, omega**2 / g
+    k = omega**2 / g
     for j in range(flat.shape[1]):
-        s = travel_shift(grid, flat[:, j], g)
-        y = flat[:, j] * np.exp(-1j * k_grid * s)
+        s, y = _shifted(grid, flat[:, j], g)
         if grid.size >= 4:
             value = spline(grid, y, omega)
         else:
@@ -98,3 +115,79 @@ def interpolate(omega_grid, x_grid, omega, g) -> np.ndarray:
     )
     out[exact] = flat[at[exact]]
     return out.reshape((omega.size, *data.shape[1:]))
+
+
+#: the estimated interpolation error above which a run warns (a fraction of the force)
+RESOLUTION_LIMIT = 0.01
+
+
+def _at_grid(grid, y) -> np.ndarray:
+    """The spline's error at each of ``grid``'s points, estimated (see the module)."""
+    n = grid.size
+    e = np.full(n, np.nan)
+    for start in (0, 1):
+        keep = np.arange(start, n, 2)
+        if keep.size < 4:
+            return np.zeros(n)  # too few points to tell: no estimate
+        skipped = np.arange(keep[0] + 1, keep[-1], 2)
+        e[skipped] = np.abs(spline(grid[keep], y[keep], grid[skipped]) - y[skipped]) / 16.0
+    e[0], e[-1] = e[1], e[-2]  # the ends are never skipped: their neighbours' estimates
+    return e
+
+
+def interpolation_error(omega_grid, x_grid, omega, g) -> np.ndarray:
+    """The estimated error |X - X_true| of :func:`interpolate` at ``omega``, in the force's
+    units, per column (same shape as :func:`interpolate`'s result); zero at the database's
+    own frequencies."""
+    grid = np.asarray(omega_grid, float)
+    data = np.asarray(x_grid, complex)
+    omega = np.atleast_1d(np.asarray(omega, float))
+    flat = data.reshape(grid.size, -1)
+    i = np.clip(np.searchsorted(grid, omega, side="right") - 1, 0, grid.size - 2)
+    on_grid = np.isclose(grid[i], omega, rtol=0, atol=1e-12) | np.isclose(
+        grid[i + 1], omega, rtol=0, atol=1e-12
+    )
+    out = np.zeros((omega.size, flat.shape[1]))
+    for j in range(flat.shape[1]):
+        e = _at_grid(grid, _shifted(grid, flat[:, j], g)[1])
+        out[:, j] = np.where(on_grid, 0.0, np.maximum(e[i], e[i + 1]))
+    return out.reshape((omega.size, *data.shape[1:]))
+
+
+def check_resolution(
+    source, omega_grid, x_grid, omega, g, *, heading, dofs=("Heave",), amplitude=None, scale=None
+) -> float:
+    """Warn in one line when the excitation interpolated at ``omega`` [rad/s] is estimated
+    more than :data:`RESOLUTION_LIMIT` off, naming the period, the heading [deg] and the
+    DOF; returns the largest relative estimate.
+
+    ``x_grid`` is the excitation at the heading, (n_omega,) or (n_omega, n_dof); the error is
+    relative to the force at ``omega`` or to a tenth of ``scale`` (the DOF's largest force,
+    over the headings; default: over this heading), whichever is larger. With ``amplitude``
+    (the components' wave amplitudes) the components below a tenth of the largest are not
+    checked: they carry less than 1 % of the sea's energy each."""
+    import warnings
+    from pathlib import Path
+
+    omega = np.atleast_1d(np.asarray(omega, float))
+    data = np.asarray(x_grid, complex).reshape(len(omega_grid), -1)
+    if amplitude is not None:
+        amplitude = np.abs(np.atleast_1d(np.asarray(amplitude, float)))
+        omega = omega[amplitude >= 0.1 * amplitude.max()] if amplitude.size else omega[:0]
+    if omega.size == 0:
+        return 0.0
+    error = interpolation_error(omega_grid, data, omega, g)
+    force = np.abs(interpolate(omega_grid, data, omega, g))
+    scale = np.abs(data).max(axis=0) if scale is None else np.asarray(scale, float)
+    relative = error / np.maximum(np.maximum(force, 0.1 * scale), np.finfo(float).tiny)
+    k, j = np.unravel_index(int(np.argmax(relative)), relative.shape)
+    worst = float(relative[k, j])
+    if worst > RESOLUTION_LIMIT:
+        warnings.warn(
+            f"{Path(str(source)).name}: the wave force between its frequencies is estimated "
+            f"{100 * worst:.2g} % off at T = {2 * np.pi / omega[k]:.4g} s, heading "
+            f"{float(heading):g} deg ({dofs[j]}); a database with more frequencies there "
+            "(floatover hydro make --omega) brings it down",
+            stacklevel=2,  # the caller's line: said once however often it is reached
+        )
+    return worst

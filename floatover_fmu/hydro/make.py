@@ -76,7 +76,8 @@ class MakeOptions:
     rho, g : water density [kg/m^3] and gravity [m/s^2];
     rotation_center : (x, y, z) [m] the rotations are about;
     lid_z : the lid's height [m] (None: 5 % of the draft below the waterline); ``lid``
-        False for none;
+        False for none; ``lid_mesh`` a mesh file of the lid's own panels instead (read with
+        the hull's symmetry; its sha256 is recorded);
     symmetry : a key of :data:`SYMMETRIES`, or None for what the file says;
     mass, center_of_mass : the hull's mass properties [kg, m] when given (recorded; the mass
         is checked against the displacement); None: the displacement rho V and the centre of
@@ -93,6 +94,7 @@ class MakeOptions:
     rotation_center: tuple = (0.0, 0.0, 0.0)
     lid: bool = True
     lid_z: float | None = None
+    lid_mesh: str | None = None
     symmetry: str | None = None
     mass: float | None = None
     center_of_mass: tuple | None = None
@@ -121,6 +123,8 @@ class MakeOptions:
             raise MeshError(f"water_depth={self.water_depth!r}: expected > 0 m or inf")
         if self.mass is not None and not (math.isfinite(self.mass) and self.mass > 0):
             raise MeshError(f"mass={self.mass!r}: expected a finite number > 0 [kg]")
+        if self.lid_mesh is not None and (not self.lid or self.lid_z is not None):
+            raise MeshError("lid_mesh: a lid mesh file excludes lid=False and lid_z")
         if self.cutoff is not None and not (math.isfinite(self.cutoff) and self.cutoff > 0):
             raise MeshError(f"cutoff={self.cutoff!r}: expected a finite number > 0 [rad/s]")
 
@@ -131,6 +135,8 @@ class MakeOptions:
         out["headings"] = [float(h) for h in self.headings]
         out["omega"] = [float(w) for w in self.omega]
         out["water_depth"] = "inf" if math.isinf(self.water_depth) else float(self.water_depth)
+        if self.lid_mesh is not None:  # the file's name; its content is in lid_mesh_sha256
+            out["lid_mesh"] = Path(self.lid_mesh).name
         return out
 
 
@@ -366,9 +372,24 @@ def _complex(ds):
     return ds.drop_vars("complex", errors="ignore")
 
 
-def bodies(mesh, options: MakeOptions, hull: HullSummary):
+def _read_lid(path, options: MakeOptions, hull: HullSummary):
+    """The lid mesh in ``path`` with the hull's symmetry; MeshError naming the file when
+    it is not a lid of this hull (a lid lies inside the hull, on or below the waterline)."""
+    lid = read_hull(path, symmetry=options.symmetry)
+    z = lid.merged().vertices[:, 2]
+    if lid.nb_faces == 0 or z.max() > 1e-6 or z.min() < -hull.draft:
+        raise MeshError(
+            f"{path}: {lid.nb_faces} lid panels at z = {z.min() if z.size else 0:.4g} to "
+            f"{z.max() if z.size else 0:.4g} m; expected panels between the keel "
+            f"({-hull.draft:.4g} m) and the waterline (0 m)"
+        )
+    return lid
+
+
+def bodies(mesh, options: MakeOptions, hull: HullSummary, lid=None):
     """``(body, body_without_lid)``: the capytaine bodies of the finite frequencies (with
-    the lid) and of ``omega = inf``."""
+    the lid: ``lid``, a mesh read from a file, or one generated at ``options.lid_z``) and of
+    ``omega = inf``."""
     cpt = _capytaine()
     dofs = cpt.rigid_body_dofs(
         only=list(DOF_SETS[options.dofs]), rotation_center=tuple(options.rotation_center)
@@ -377,8 +398,7 @@ def bodies(mesh, options: MakeOptions, hull: HullSummary):
     # waterplane terms only (the scenario's masses add their gravity terms)
     com = tuple(options.rotation_center)
     hull_mesh = mesh.immersed_part()
-    lid = None
-    if options.lid:
+    if lid is None and options.lid:
         z = -0.05 * hull.draft if options.lid_z is None else float(options.lid_z)
         lid = mesh.generate_lid(z=z)
     body = cpt.FloatingBody(mesh=hull_mesh, lid_mesh=lid, dofs=dofs, center_of_mass=com)
@@ -408,6 +428,22 @@ def solve_frequency(solver, body, omega, options: MakeOptions):
     return ds
 
 
+def _release_matrices():
+    """Drop the influence matrices capytaine keeps past their frequency: in capytaine 3.0,
+    ``NestedBlockCirculantMatrix.to_BlockCirculantMatrix`` (the matrices of a mesh with two
+    symmetry planes) is an ``lru_cache`` holding every frequency's expanded S and K, about
+    0.55 GB a frequency for the 4,800 panels of the hemisphere and its lid (measured: 51
+    frequencies filled 24 GB). The solver keeps its own last matrices; nothing else reads
+    these."""
+    try:
+        from capytaine.tools.block_circulant_matrices import NestedBlockCirculantMatrix
+    except ImportError:  # another capytaine: nothing of this kind to release
+        return
+    clear = getattr(NestedBlockCirculantMatrix.to_BlockCirculantMatrix, "cache_clear", None)
+    if clear is not None:
+        clear()
+
+
 def solve(body, bare, options: MakeOptions, *, parts=None, progress=None):
     """The database's coefficients as one capytaine dataset: the finite frequencies of
     ``options`` on ``body`` (each loaded from ``parts`` when it holds it, else solved and
@@ -423,6 +459,7 @@ def solve(body, bare, options: MakeOptions, *, parts=None, progress=None):
         ds = parts.load(index) if parts is not None else None
         if ds is None:
             ds = solve_frequency(solver, bare if math.isinf(omega) else body, omega, options)
+            _release_matrices()
             if parts is not None:
                 parts.save(index, ds)
         done.append(ds)
@@ -444,8 +481,13 @@ def make_database(mesh_path, out, options: MakeOptions = MakeOptions(), *, progr
     mesh = read_hull(mesh_path, file_format=options.file_format, symmetry=options.symmetry)
     hull = check_hull(mesh, mesh_path)
     sha = _sha256(mesh_path)
+    lid, lid_sha = None, None
+    if options.lid_mesh is not None:
+        lid = _read_lid(options.lid_mesh, options, hull)
+        lid_sha = _sha256(options.lid_mesh)
     provenance = {
         "mesh_sha256": sha,
+        "lid_mesh_sha256": lid_sha,
         "capytaine_version": cpt.__version__,
         "options": options.key(),
         "format": _PARTS_FORMAT,
@@ -459,7 +501,7 @@ def make_database(mesh_path, out, options: MakeOptions = MakeOptions(), *, progr
         from tqdm import tqdm
 
         bar = tqdm(total=n, initial=0, unit="frequency", desc=f"{mesh_path.name} BEM")
-    body, bare = bodies(mesh, options, hull)
+    body, bare = bodies(mesh, options, hull, lid)
     try:
         ds = solve(
             body,
@@ -499,6 +541,7 @@ def make_database(mesh_path, out, options: MakeOptions = MakeOptions(), *, progr
             "generator": f"floatover {floatover_fmu.__version__} hydro make",
             "mesh_file": mesh_path.name,
             "mesh_sha256": sha,
+            **({"lid_mesh_sha256": lid_sha} if lid_sha is not None else {}),
             "capytaine_version": cpt.__version__,
             "options": json.dumps(options.key(), sort_keys=True),
             "method": "direct" + (", irregular-frequency lid" if options.lid else ""),

@@ -234,7 +234,9 @@ def read_wamit_dofs(
     path_hst = Path(path_hst) if path_hst else path_1.with_suffix(".hst")
     for p, what in ((path_3, ".3"), (path_hst, ".hst")):
         if not p.exists():
-            raise DatabaseError(f"{p}: no such WAMIT {what} file (heave, roll and pitch need it)")
+            names = [d.lower() for d in dofs]
+            names = " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 1 else names)
+            raise DatabaseError(f"{p}: no such WAMIT {what} file ({names} need it)")
     modes = [MODES[d] for d in dofs]
     index = {m: i for i, m in enumerate(modes)}
     n = len(modes)

@@ -91,12 +91,38 @@ def check_heading(db, heading):
         raise SeaError.of("wave_heading", problem)
 
 
+def _check_resolution(db, heading, omega, amplitude):
+    """Warn when the heave excitation at ``omega`` is interpolated more than 1 % off
+    (:func:`floatover_fmu.hydro.interpolation.check_resolution`); frequencies outside the
+    database are left to the read, which refuses them."""
+    from floatover_fmu.hydro.interpolation import check_resolution
+
+    if db.excitation_force is None:
+        return
+    omega = np.asarray(omega, float)
+    inside = (omega >= db.omega[0]) & (omega <= db.omega[-1])
+    check_resolution(
+        db.source,
+        db.omega,
+        np.asarray(db.excitation_force),
+        omega[inside],
+        db.g,
+        heading=heading,
+        amplitude=None if amplitude is None else np.asarray(amplitude, float)[inside],
+    )
+
+
 def scenario_wave(db, sc, omega):
     """The regular wave (or the components) of a scenario at ``omega`` [rad/s]; a wave
     read from the database takes the excitation of the scenario's heading, SeaError (for
     the column ``wave_heading``) naming the headings it holds when it lacks it."""
     if sc.force_amplitude is None and (sc.wave_height or sc.components):
         check_heading(db, sc.wave_heading)
+        if sc.components:
+            w, a = (np.array(c, float) for c in list(zip(*sc.components, strict=True))[:2])
+        else:
+            w, a = np.array([omega], float), None
+        _check_resolution(db, sc.wave_heading, w, a)
     return wave(
         db,
         omega=omega,
@@ -114,4 +140,5 @@ def sea_state(db, sc):
 
     check_heading(db, sc.wave_heading)
     real = realisation(sc, (float(db.omega[0]), float(db.omega[-1])))
+    _check_resolution(db, sc.wave_heading, real.omega, real.amplitude)
     return WaveExcitation.from_database(db, real.omega, real.amplitude, real.phase), real

@@ -259,6 +259,25 @@ def hull(sc):
     return rigid.Hull(dofs, a_inf, buoyancy, fit.model, viscous), db, fit, derived
 
 
+def _check_resolution(db, heading, omega, amplitude):
+    """Warn when the excitation at ``omega`` is interpolated more than 1 % off, relative to
+    each DOF's largest force over the database's headings
+    (:func:`floatover_fmu.hydro.interpolation.check_resolution`)."""
+    from floatover_fmu.hydro.interpolation import check_resolution
+
+    check_resolution(
+        db.source,
+        db.omega,
+        db.excitation_force[:, db.heading_index(heading), :],
+        omega,
+        db.g,
+        heading=heading,
+        dofs=db.dofs,
+        amplitude=amplitude,
+        scale=np.abs(db.excitation_force).max(axis=(0, 1)),
+    )
+
+
 def excitation(sc, db, dofs, omega):
     """``(excitation, realisation or None)``. A regular wave keeps the paper's convention for
     heave (``|X3| H/2 sin(omega t + wave_phase)``), and roll and pitch their phases relative
@@ -276,6 +295,7 @@ def excitation(sc, db, dofs, omega):
 
         real = realisation(sc, (float(db.omega[0]), float(db.omega[-1])))
         x = db.excitation(real.omega, sc.wave_heading)
+        _check_resolution(db, sc.wave_heading, real.omega, real.amplitude)
         return WaveExcitation(real.omega, real.amplitude, real.phase, x), real
     if sc.force_amplitude is not None or sc.components:
         raise LayoutError(
@@ -284,6 +304,7 @@ def excitation(sc, db, dofs, omega):
             "force_amplitude",
         )
     x = db.excitation([omega], sc.wave_heading)
+    _check_resolution(db, sc.wave_heading, [omega], None)
     x = x * (1j * np.exp(-1j * np.angle(x[0, 0])))
     return WaveExcitation([omega], [sc.wave_height / 2.0], [sc.wave_phase], x), None
 

@@ -7,6 +7,7 @@ triangles of an STL), solved at four frequencies: a few seconds a solve.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -290,3 +291,68 @@ def test_bad_options_are_one_line(args, expected, box_stl, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc in (1, 2) and len(err.splitlines()) == 1
     assert expected in err, err
+
+
+def test_a_lid_mesh_above_the_waterline_is_one_line(box_stl, tmp_path, capsys):
+    """The hull's own mesh given as its lid reaches z = +2 m: refused before any solve."""
+    rc = main(
+        ["hydro", "make", str(box_stl), "--out", str(tmp_path / "db.nc"), "--omega",
+         "0.3:1.2:0.3", "--lid-mesh", str(box_stl)]
+    )  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert rc == 1 and len(err.splitlines()) == 1
+    assert f"{box_stl}: 384 lid panels at z = -6 to 2 m; expected panels between" in err, err
+    assert not (tmp_path / "db.nc").exists()
+
+
+HULLS = Path(__file__).resolve().parents[2] / "examples" / "hulls"
+
+
+@pytest.mark.slow
+def test_hydro_make_reproduces_the_shipped_hemisphere(tmp_path):
+    """The shipped hemisphere's panels as files (a quarter of the hull and of the lid,
+    ``examples/hulls/make_hemisphere.py``) with their two symmetry planes: ``hydro make``
+    solves what ``make_databases`` solves with axial symmetry, so the database is the
+    shipped one to round-off: 1e-12 of each coefficient's largest value (measured 6e-16; the
+    two symmetric solvers differ in the order of their sums, the file holds the mesh to 16
+    digits). About 3 minutes."""
+    out = tmp_path / "hemisphere.nc"
+    rc = main(
+        ["hydro", "make", str(HULLS / "hemisphere.msh"), "--symmetry", "xOz,yOz",
+         "--lid-mesh", str(HULLS / "hemisphere_lid.msh"), "--omega", "0.02:5.02:0.1",
+         "--out", str(out), "--json"]
+    )  # fmt: skip
+    assert rc == 0
+    got = read_capytaine(out)
+    ref = read_capytaine(Path(make.__file__).resolve().parents[1] / "data" / "hemisphere.nc")
+    # the grid parsed from the command line is np.arange's to round-off (2e-16)
+    np.testing.assert_allclose(got.omega, ref.omega, rtol=1e-15)
+    for name in ("added_mass", "radiation_damping", "excitation_force"):
+        a, b = np.asarray(getattr(got, name)), np.asarray(getattr(ref, name))
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max(), name
+    assert abs(got.added_mass_inf / ref.added_mass_inf - 1) < 1e-12
+    assert abs(got.hydrostatic_stiffness / ref.hydrostatic_stiffness - 1) < 1e-12
+
+
+def test_two_symmetry_planes_and_no_matrices_kept(tmp_path):
+    """The quarter x >= 0, y >= 0 of the box with the planes xOz and yOz declared gives the
+    whole box's coefficients (1e-8 relative, as one plane does above), and no frequency's
+    influence matrices outlive it: capytaine 3.0 caches the expanded matrices of a mesh with
+    two planes per frequency (0.55 GB each on the hemisphere), which the solve releases."""
+    from capytaine.tools.block_circulant_matrices import NestedBlockCirculantMatrix
+
+    box = _quad_box()
+    faces = np.asarray(box.faces)
+    centres = box.vertices[faces].mean(axis=1)
+    keep = (centres[:, 0] > 0) & (centres[:, 1] > 0)
+    quarter, whole = tmp_path / "quarter.msh", tmp_path / "whole.msh"
+    for path, f in ((quarter, faces[keep]), (whole, faces)):
+        meshio.write(path, meshio.Mesh(box.vertices, [("quad", f)]), file_format="gmsh")
+    sym = make.MakeOptions(omega=OMEGA, lid=False, symmetry="xOz,yOz")
+    make.make_database(quarter, tmp_path / "quarter.nc", sym, progress=False)
+    assert NestedBlockCirculantMatrix.to_BlockCirculantMatrix.cache_info().currsize == 0
+    make.make_database(whole, tmp_path / "whole.nc", make.MakeOptions(omega=OMEGA, lid=False))
+    a, b = read_capytaine(tmp_path / "quarter.nc"), read_capytaine(tmp_path / "whole.nc")
+    assert np.allclose(a.added_mass, b.added_mass, rtol=1e-8)
+    assert np.allclose(a.radiation_damping, b.radiation_damping, rtol=1e-8)
+    assert np.allclose(a.excitation_force, b.excitation_force, rtol=1e-8)

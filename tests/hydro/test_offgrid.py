@@ -102,3 +102,90 @@ def test_the_spline_is_scipys():
         w = np.linspace(grid[0], grid[-1], 997)
         ref = CubicSpline(grid, y.real)(w) + 1j * CubicSpline(grid, y.imag)(w)
         assert np.abs(spline(grid, y, w) - ref).max() <= 1e-12 * np.abs(y).max()
+
+
+def _coarse_errors():
+    """(actual, estimated) relative errors of the excitation of the barge's database with
+    every second frequency (0.1 rad/s apart, each of the two halves) against the direct
+    solves, at the fixture's frequencies below 1.5 rad/s, relative to the force or to a
+    tenth of the DOF's largest force."""
+    from floatover_fmu.hydro.interpolation import interpolate, interpolation_error
+
+    db, ref = read_multidof("barge_3dof"), _direct()
+    big = np.abs(ref).max(axis=(0, 1))
+    actual, estimated = [], []
+    for start in (0, 1):
+        w = db.omega[start::2]
+        sel = (OMEGA > w[0]) & (OMEGA < w[-1]) & (OMEGA < 1.5)
+        for h, heading in enumerate(HEADINGS):
+            x = db.excitation_force[start::2, list(db.headings).index(heading), :]
+            scale = np.maximum(np.abs(ref[sel, h, :]), 0.1 * big)
+            got = interpolate(w, x, OMEGA[sel], db.g)
+            actual.append(np.abs(got - ref[sel, h, :]) / scale)
+            estimated.append(interpolation_error(w, x, OMEGA[sel], db.g) / scale)
+    return np.concatenate(actual).ravel(), np.concatenate(estimated).ravel()
+
+
+def test_the_resolution_estimate_on_a_coarser_grid():
+    """Halve the barge's grid and the interpolation errs by up to ~10 %: the estimate from
+    the data alone (the spline through every second frequency at the ones it skips, over
+    16) flags most errors above 1 % (34 of 37 measured; 85 % asked) and is neither biased
+    low nor high (median estimate over error 0.98 measured where the error is above 0.5 %;
+    0.5 to 2 asked: a wrong power of the step, 2^4 -> 2^2 or 2^6, leaves that band)."""
+    actual, estimated = _coarse_errors()
+    above = actual > 0.01
+    assert above.sum() >= 20  # the halved grid does err
+    assert np.mean(estimated[above] > 0.01) >= 0.85
+    sized = actual > 0.005
+    assert 0.5 < np.median(estimated[sized] / actual[sized]) < 2.0
+
+
+def test_a_coarse_grid_warns_in_one_line(recwarn):
+    """The run's check names the database, the period, the heading and the DOF; on the
+    shipped grid the same wave is quiet."""
+    from floatover_fmu.hydro.interpolation import check_resolution
+
+    db = read_multidof("barge_3dof")
+    h = list(db.headings).index(135.0)
+    omega = 2 * np.pi / 6.0
+    worst = check_resolution(
+        "barge_3dof.nc",
+        db.omega,
+        db.excitation_force[:, h],
+        [omega],
+        db.g,
+        heading=135.0,
+        dofs=db.dofs,
+    )
+    assert worst < 0.01 and not recwarn.list
+    worst = check_resolution(
+        "coarse.nc",
+        db.omega[::2],
+        db.excitation_force[::2, h],
+        [omega],
+        db.g,
+        heading=135.0,
+        dofs=db.dofs,
+    )
+    assert worst > 0.01 and len(recwarn.list) == 1
+    line = str(recwarn.list[0].message)
+    assert (
+        "\n" not in line and line.startswith("coarse.nc: ") and "T = 6 s, heading 135 deg" in line
+    )
+
+
+def test_an_irregular_sea_checks_its_energetic_components(recwarn):
+    """Components below a tenth of the largest amplitude are not checked: a coarse grid
+    that errs at short periods warns for a sea whose energy lies there, not for one whose
+    short-period tail is small."""
+    from floatover_fmu.hydro.interpolation import check_resolution
+
+    db = read_multidof("barge_3dof")
+    h = list(db.headings).index(135.0)
+    w, x = db.omega[::2], db.excitation_force[::2, h]
+    omega = np.linspace(0.4, 1.1, 40)
+    swell = np.exp(-(((omega - 0.45) / 0.03) ** 2))  # energy at 14 s only
+    check_resolution("coarse.nc", w, x, omega, db.g, heading=135.0, dofs=db.dofs, amplitude=swell)
+    assert not recwarn.list
+    check_resolution("coarse.nc", w, x, omega, db.g, heading=135.0, dofs=db.dofs)
+    assert len(recwarn.list) == 1

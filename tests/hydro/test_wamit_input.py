@@ -101,3 +101,79 @@ def test_heave_roll_pitch_files_refuse_a_repeated_period(tmp_path):
     paths[0].write_text("\n".join(lines + [lines[20]]) + "\n")
     with pytest.raises(DatabaseError, match="given again"):
         read_wamit_dofs(paths[0])
+
+
+# -- ULEN, rho and g: floatover hydro convert -----------------------------------------------
+
+
+def test_convert_applies_wamit_non_dimensionalisation(tmp_path):
+    """Files written with ULEN = 1 m, rho = 1025 and g = 9.81, converted with ULEN = 2 m,
+    rho = 1000 and g = 9.80665: every coefficient scales as the WAMIT manual's section 4
+    says, A and B by rho L^(3+k), X by rho g L^(2+k_i), C by rho g L^(2+k) (k the rotational
+    modes among the indices), to the 17 digits the files hold (1e-14 relative)."""
+    from floatover_fmu.hydro.convert import wamit_to_netcdf
+    from floatover_fmu.hydro.multidof import read_multidof
+
+    db = read_multidof("barge_3dof")
+    write_wamit_dofs(db, tmp_path / "b3")
+    wamit_to_netcdf(
+        tmp_path / "b3.1", tmp_path / "b3.nc", dofs="heave_roll_pitch", ulen=2.0, rho=1000.0,
+        g=9.80665,
+    )  # fmt: skip
+    got = read_multidof(tmp_path / "b3.nc")
+    k = np.array([0, 1, 1])  # rotational: heave 0, roll 1, pitch 1
+    pair = k[:, None] + k[None, :]
+    radiation = 1000.0 / 1025.0 * 2.0 ** (3 + pair)
+    force = 1000.0 * 9.80665 / (1025.0 * 9.81) * 2.0 ** (2 + k)
+    restoring = 1000.0 * 9.80665 / (1025.0 * 9.81) * 2.0 ** (2 + pair)
+    np.testing.assert_allclose(got.omega, db.omega, rtol=1e-14)
+    for name, scale in (
+        ("added_mass", radiation),
+        ("radiation_damping", radiation),
+        ("added_mass_inf", radiation),
+        ("excitation_force", force),
+        ("hydrostatic_stiffness", restoring),
+    ):
+        a, b = getattr(got, name), scale * getattr(db, name)
+        assert np.abs(a - b).max() <= 1e-14 * np.abs(b).max(), name
+    assert (got.rho, got.g) == (1000.0, 9.80665)
+
+
+def test_convert_gives_the_database_back(tmp_path, capsys, barge_wamit):
+    """The shipped heave barge written as WAMIT files and converted (CLI) reads back as the
+    shipped database to the files' round-off (1e-15 of each coefficient's largest value),
+    with the same hydrostatics and, through --cutoff, a recommended cut-off."""
+    out = tmp_path / "barge.nc"
+    rc = main(["hydro", "convert", str(barge_wamit[0]), "--out", str(out), "--cutoff", "1.3"])
+    assert rc == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith(f"{out}: Heave at 50 frequencies") and "ULEN 1 m" in line, line
+    db, back = load_database("barge"), load_database(out)
+    for name in ("omega", "added_mass", "radiation_damping", "excitation_force"):
+        a, b = getattr(back, name), getattr(db, name)
+        assert np.abs(a - b).max() <= 1e-15 * np.abs(b).max(), name
+    assert back.added_mass_inf == db.added_mass_inf
+    assert back.hydrostatic_stiffness == pytest.approx(db.hydrostatic_stiffness, rel=1e-15)
+    assert back.recommended_cutoff == 1.3
+
+
+@pytest.mark.parametrize(
+    "remove, extra, expected",
+    [
+        (".hst", [], "no such WAMIT .hst file (heave need it)"),
+        (".3", [], "no such WAMIT .3 file"),
+        (None, ["--ulen", "-2"], "argument --ulen: expected a finite number > 0, got -2"),
+    ],
+)
+def test_convert_input_errors_are_one_line(tmp_path, capsys, barge_wamit, remove, extra, expected):
+    if remove:
+        barge_wamit[0].with_suffix(remove).unlink()
+    try:
+        rc = main(
+            ["hydro", "convert", str(barge_wamit[0]), "--out", str(tmp_path / "x.nc"), *extra]
+        )
+    except SystemExit as exc:  # a usage error, from argparse
+        rc = exc.code
+    err = capsys.readouterr().err.strip()
+    assert rc in (1, 2) and len(err.splitlines()) == 1 and expected in err, err
+    assert not (tmp_path / "x.nc").exists()
