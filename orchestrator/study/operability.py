@@ -6,16 +6,18 @@ realisation, the exposure (the reference period TR = TPOP + TC of DNV-ST-N001) a
 limits. Every realisation is a row of an ordinary batch (``DIR/scenarios.csv``, run by
 :func:`orchestrator.study.batch.run_batch` on local processes or Dask, resumable); each cell's
 most probable maximum over TR comes from :mod:`orchestrator.study.extremes`; the
-allowable Hs of a Tp column is the largest Hs whose every criterion's MPM is within its
-limit, interpolated between grid points.
+allowable Hs of a Tp column is the largest Hs whose every criterion's MPM (or level) is
+within its limit.
 
 Exact scaling: with no gap, linear contact laws, a sea of one spectral shape (no swell) and
 the system starting from rest, the system is positively homogeneous: every response scales
 with Hs at a fixed seed (the realisation's frequencies and phases do not depend on Hs, its
 amplitudes are proportional to it). Then one Hs per column is simulated and the others
 scaled; the allowable Hs is exact (utilisation is proportional to Hs), inside or outside
-the grid. Otherwise the whole grid is simulated and an allowable Hs outside it is written as
-a bound (``> 3``, ``< 0.5``).
+the grid. Otherwise the whole grid is simulated, then the crossing of utilisation 1 is
+searched in Hs between the grid values that bracket it (:func:`next_hs`, rounds of batches
+with the same seeds) until it is bracketed within ``hs_tolerance`` (1 % of Hs by default);
+an allowable Hs outside the grid is written as a bound (``> 3``, ``< 0.5``).
 """
 
 from __future__ import annotations
@@ -63,13 +65,22 @@ class Study:
     transient: float
     reference_period: float
     limits: dict
-    alpha: float | None = None
+    #: the forecast factor: a number, or ``((hs, alpha), ...)`` interpolated in Hs
+    alpha: float | tuple | None = None
     first_seed: int = 1
     scatter: pd.DataFrame | None = None
     scaling: bool = True
     #: the value checked against each limit: None for the MPM, or a probability of
     #: non-exceedance in the reference period (0.9: the level exceeded with 10 %)
     level: float | None = None
+    #: relative tolerance of the allowable Hs found by root-finding where the responses do
+    #: not scale with Hs (0: the grid, interpolated)
+    hs_tolerance: float = 0.01
+
+    @property
+    def root_finding(self) -> bool:
+        """Whether the allowable Hs is searched in Hs (see :func:`next_hs`)."""
+        return not self.exact_scaling and self.hs_tolerance > 0
 
     @property
     def columns(self) -> list[dict]:
@@ -105,7 +116,28 @@ def _legs_without_gap(base) -> bool:
         return False
 
 
+def _range(text, name, problems):
+    """``"START:STOP:STEP"``: the values from START to STOP (included) every STEP."""
+    try:
+        start, stop, step = (float(v) for v in text.split(":"))
+    except ValueError:
+        problems.append(f'[grid] {name}: {text!r}: expected a list or "START:STOP:STEP"')
+        return []
+    if not all(math.isfinite(v) for v in (start, stop, step)) or step <= 0 or stop < start:
+        problems.append(f"[grid] {name}: {text!r}: expected finite START <= STOP and STEP > 0")
+        return []
+    n = math.floor((stop - start) / step + 1e-9)
+    if n > MAX_RUNS:
+        problems.append(f"[grid] {name}: {text!r} holds {n + 1:,} values")
+        return []
+    return [round(start + i * step, 12) for i in range(n + 1)]
+
+
 def _number_list(value, name, problems, *, positive=True):
+    if isinstance(value, str):
+        value = _range(value, name, problems)
+        if not value:
+            return []
     values = value if isinstance(value, list) else [value]
     out = []
     for v in values:
@@ -146,6 +178,7 @@ def read_study(path) -> Study:
         "scatter",
         "scaling",
         "level",
+        "hs_tolerance",
     }
     for key in data:
         if key not in known:
@@ -201,12 +234,7 @@ def read_study(path) -> Study:
         if tpop is not None and tc is not None:
             reference = 3600.0 * (tpop + tc)
         if "alpha" in exposure:
-            alpha = exposure["alpha"]
-            if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha <= 1:
-                problems.append(f"[exposure] alpha: {alpha!r} must be a number in (0, 1]")
-                alpha = None
-            else:
-                alpha = float(alpha)
+            alpha = _alpha(exposure["alpha"], problems)
     limits = {}
     raw = data.get("limits")
     if not isinstance(raw, dict) or not raw:
@@ -241,6 +269,17 @@ def read_study(path) -> Study:
         level = None
     else:
         level = float(level)
+    hs_tolerance = data.get("hs_tolerance", 0.01)
+    if (
+        isinstance(hs_tolerance, bool)
+        or not isinstance(hs_tolerance, (int, float))
+        or not 0 <= hs_tolerance <= 0.5
+    ):
+        problems.append(
+            f"hs_tolerance: {hs_tolerance!r}: expected a fraction of Hs in [0, 0.5] (0: the "
+            "grid interpolated, no search)"
+        )
+        hs_tolerance = 0.01
     scaling = data.get("scaling", True)
     if not isinstance(scaling, bool):
         problems.append(f"scaling: {scaling!r} must be true or false")
@@ -277,7 +316,66 @@ def read_study(path) -> Study:
         scatter,
         scaling,
         level,
+        float(hs_tolerance),
     )
+
+
+def _alpha(value, problems):
+    """``alpha``: one number in (0, 1], or a table ``[[hs, alpha], ...]`` over Hs [m]
+    (increasing Hs; linear between its rows, the end values beyond them)."""
+
+    def fraction(v):
+        return not isinstance(v, bool) and isinstance(v, (int, float)) and 0 < v <= 1
+
+    if fraction(value):
+        return float(value)
+    if not isinstance(value, list) or not value:
+        problems.append(
+            f"[exposure] alpha: {value!r}: expected a number in (0, 1] or a table "
+            "[[hs, alpha], ...]"
+        )
+        return None
+    rows = []
+    for i, row in enumerate(value, start=1):
+        ok = (
+            isinstance(row, list)
+            and len(row) == 2
+            and not isinstance(row[0], bool)
+            and isinstance(row[0], (int, float))
+            and math.isfinite(row[0])
+            and row[0] > 0
+            and fraction(row[1])
+        )
+        if not ok:
+            problems.append(
+                f"[exposure] alpha row {i}: {row!r}: expected [hs > 0 m, alpha in (0, 1]]"
+            )
+            return None
+        if rows and row[0] <= rows[-1][0]:
+            problems.append(
+                f"[exposure] alpha row {i}: hs {row[0]!r} m does not follow {rows[-1][0]!r} m "
+                "(expected increasing hs)"
+            )
+            return None
+        rows.append((float(row[0]), float(row[1])))
+    return tuple(rows)
+
+
+def alpha_at(alpha, hs) -> float:
+    """The forecast factor at ``hs`` [m] of a study's ``alpha`` (a number or a table)."""
+    if isinstance(alpha, tuple):
+        h, a = np.array(alpha).T
+        return float(np.interp(hs, h, a))
+    return float(alpha)
+
+
+def alpha_label(alpha) -> str:
+    """``alpha = 0.8``, or ``alpha(Hs) from a table of N rows``."""
+    if isinstance(alpha, tuple):
+        lo = min(a for _, a in alpha)
+        hi = max(a for _, a in alpha)
+        return f"alpha(Hs) {lo:g} to {hi:g}, table"
+    return f"alpha = {alpha:g}"
 
 
 def _positive(table, key, default, problems, *, where="", zero=False):
@@ -444,7 +542,11 @@ def scenario_rows(study: Study) -> list[dict]:
 
 def write_scenarios(study: Study, path) -> Path:
     """The study's realisations as a scenario CSV (written atomically)."""
-    frame = pd.DataFrame(scenario_rows(study))
+    return _write_rows(scenario_rows(study), path)
+
+
+def _write_rows(rows, path) -> Path:
+    frame = pd.DataFrame(rows)
     cols = ["scenario_id"] + [c for c in frame.columns if c != "scenario_id"]
     atomic_write(path, lambda tmp: frame[cols].to_csv(tmp, index=False, float_format="%.17g"))
     return Path(path)
@@ -466,7 +568,8 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
         for key, value in column.items():
             mask &= np.isclose(pd.to_numeric(ok[key]).to_numpy(float), value)
         sims = ok[mask]
-        for hs in study.grid["hs"]:
+        simulated = sorted({round(float(h), 9) for h in pd.to_numeric(sims["hs"])})
+        for hs in study.grid["hs"] if study.exact_scaling else simulated:
             if study.exact_scaling:
                 ref = max(study.grid["hs"])
                 rows, factor, method = sims, hs / ref, f"scaled from hs = {ref:g} m"
@@ -567,7 +670,7 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
             )
             numeric = value
         else:
-            hs = sorted(study.grid["hs"])
+            hs = sorted(c["hs"].unique())
             result = {}
             for col in ("utilisation", "utilisation_hi", "utilisation_lo"):
                 table = c.pivot(index="hs", columns="criterion", values=col).reindex(hs)
@@ -583,7 +686,7 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
                 allowable_hs_lo=_fmt(*result["utilisation_hi"][:2]),
                 allowable_hs_hi=_fmt(*result["utilisation_lo"][:2]),
                 governing=governing,
-                method="grid interpolation",
+                method=_search_method(study, hs, table.max(axis=1).to_numpy()),
             )
         if study.alpha is not None:
             bound = (
@@ -591,11 +694,56 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
                 if record["allowable_hs"] != "inf"
                 else ""
             )
-            record["forecast_limit"] = _fmt(study.alpha * numeric, bound)
+            factor = alpha_at(study.alpha, numeric) if math.isfinite(numeric) else math.nan
+            record["alpha"] = factor
+            record["forecast_limit"] = _fmt(factor * numeric, bound)
         record["_value"] = numeric
         records.append(record)
     frame = pd.DataFrame(records)
     return frame[[*keys, *[c for c in frame.columns if c not in keys]]]
+
+
+#: the most rounds of the search in Hs (each one batch of every unfinished column's seeds)
+MAX_ROUNDS = 8
+
+
+def next_hs(hs, u, tolerance) -> list[float]:
+    """The Hs values to simulate next in one column: ``hs`` sorted, ``u`` the largest
+    utilisation at each (NaN: no estimate, taken as over). Empty when the crossing U = 1 is
+    bracketed within ``tolerance`` (relative to the lower end), or lies outside the values
+    (above or below the range searched, said as a bound).
+
+    The secant of the bracket's ends in log U over log Hs (in U where the lower end has no
+    contact) gives s; two points s -+ 0.45 tolerance s (kept inside
+    the bracket) are simulated together, so that a smooth utilisation brackets the root
+    within the tolerance in one round and any other shrinks the bracket."""
+    hs, u = np.asarray(hs, float), np.asarray(u, float)
+    u = np.where(np.isnan(u), np.inf, u)
+    over = np.flatnonzero(u > 1.0)
+    if not over.size or over[0] == 0:
+        return []
+    i = int(over[0])
+    h0, h1, u0, u1 = hs[i - 1], hs[i], u[i - 1], u[i]
+    if h1 - h0 <= tolerance * h0:
+        return []
+    if not np.isfinite(u1):
+        s = 0.5 * (h0 + h1)
+    elif u0 > 0:  # the secant in log U over log Hs: exact for a power law U = a Hs^p
+        s = h0 * (h1 / h0) ** (-math.log(u0) / math.log(u1 / u0))
+    else:  # no contact at h0: the secant in U
+        s = h0 + (1.0 - u0) / (u1 - u0) * (h1 - h0)
+    half = 0.45 * tolerance * s  # the pair spans 0.9 tolerance: a bracket within it
+    inner = 0.05 * (h1 - h0)
+    points = [min(max(p, h0 + inner), h1 - inner) for p in (s - half, s + half)]
+    return sorted({round(p, 4) for p in points} - {round(h, 4) for h in hs})
+
+
+def _search_method(study, hs, u) -> str:
+    if not study.root_finding:
+        return "grid interpolation"
+    if next_hs(hs, u, study.hs_tolerance):
+        return f"root-finding, not converged in {MAX_ROUNDS} rounds ({len(hs)} Hs)"
+    return f"root-finding to {100 * study.hs_tolerance:g} % ({len(hs)} Hs)"
 
 
 def _fmt(value, bound=""):
@@ -638,9 +786,36 @@ def run_study(
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    csv = write_scenarios(study, out / "scenarios.csv")
+    rows = scenario_rows(study)
+    csv = _write_rows(rows, out / "scenarios.csv")
     summary = run_batch(csv, out, jobs=jobs, scheduler=scheduler, resume=resume, progress=progress)
     cells = cell_statistics(study, summary)
+    for _ in range(MAX_ROUNDS if study.root_finding else 0):
+        added = []
+        for column in study.columns:
+            sel = np.ones(len(cells), bool)
+            for key, value in column.items():
+                sel &= np.isclose(cells[key].to_numpy(float), value)
+            worst = cells[sel].groupby("hs")["utilisation"].max()
+            for hs in next_hs(worst.index, worst.to_numpy(), study.hs_tolerance):
+                added += [
+                    _row(
+                        study.base,
+                        {**column, "hs": hs},
+                        study.first_seed + k,
+                        study.duration,
+                        study.transient,
+                    )
+                    for k in range(study.seeds)
+                ]
+        if not added:
+            break
+        rows += added  # the rounds are a function of the results: a resumed study repeats them
+        _write_rows(rows, csv)
+        summary = run_batch(
+            csv, out, jobs=jobs, scheduler=scheduler, resume=True, progress=progress
+        )
+        cells = cell_statistics(study, summary)
     write_csv(out / "cells.csv", cells, index=False)
     table = allowable(study, cells)
     write_csv(out / "operability.csv", table.drop(columns="_value"), index=False)

@@ -414,6 +414,7 @@ def plot_operability(study, cells, table, path) -> Path:
     """The allowable Hs against Tp, with its bounds and the governing criterion marked, beside
     a heat map of the largest utilisation (MPM / limit) over the grid."""
     from orchestrator.study.extremes import parse_allowable
+    from orchestrator.study.operability import alpha_label
 
     plt = _plt()
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5.5))
@@ -474,7 +475,12 @@ def plot_operability(study, cells, table, path) -> Path:
                 [parse_allowable(v)[0] if v != "inf" else np.nan for v in rows["forecast_limit"]]
             )
             left.plot(
-                tp, fl, "--", color="0.5", lw=1, label=f"forecast limit (alpha = {study.alpha:g})"
+                tp,
+                fl,
+                "--",
+                color="0.5",
+                lw=1,
+                label=f"forecast limit ({alpha_label(study.alpha)})",
             )
     left.set(
         xlabel="peak period Tp [s]",
@@ -487,6 +493,8 @@ def plot_operability(study, cells, table, path) -> Path:
     sel = np.ones(len(cells), bool)
     for k in keys:
         sel &= np.isclose(cells[k].to_numpy(float), first[k])
+    # the grid's Hs (a search in Hs adds values per column, which a map cannot hold)
+    sel &= np.isin(np.round(cells["hs"].to_numpy(float), 9), np.round(study.grid["hs"], 9))
     worst = cells[sel].groupby(["tp", "hs"])["utilisation"].max().unstack("hs")
     tps = worst.index.to_numpy(float)
     mesh = right.pcolormesh(

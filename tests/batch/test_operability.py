@@ -25,7 +25,7 @@ from orchestrator.study.operability import (
 
 pytestmark = pytest.mark.filterwarnings("ignore:sea=jonswap")
 
-STUDY = """
+STUDY = """{top}
 seeds = {seeds}
 duration = 600.0
 transient = 100.0
@@ -61,10 +61,12 @@ def _study(
     lmu=3.0e7,
     velocity=0.08,
     extra="",
+    top="",
 ):
     path = tmp_path / name
     path.write_text(
-        STUDY.format(seeds=seeds, scaling=scaling, gap=gap, lmu=lmu, velocity=velocity) + extra
+        STUDY.format(top=top, seeds=seeds, scaling=scaling, gap=gap, lmu=lmu, velocity=velocity)
+        + extra
     )
     return path
 
@@ -82,7 +84,7 @@ def test_exact_scaling_equals_the_whole_grid(tmp_path):
         read_study(_study(tmp_path, "a.toml")), tmp_path / "a", plot=False, progress=False
     )
     full = run_study(
-        read_study(_study(tmp_path, "b.toml", scaling="false")),
+        read_study(_study(tmp_path, "b.toml", scaling="false", top="hs_tolerance = 0")),
         tmp_path / "b",
         plot=False,
         progress=False,
@@ -109,8 +111,8 @@ def test_exact_scaling_equals_the_whole_grid(tmp_path):
 def test_a_gap_breaks_the_scaling_and_the_grid_is_used(tmp_path):
     """With a 0.1 m gap the response does not scale with Hs: the study simulates every cell,
     and its allowable Hs differs from what scaling one Hs would have given."""
-    study = read_study(_study(tmp_path, gap=0.1))
-    assert not study.exact_scaling
+    study = read_study(_study(tmp_path, gap=0.1, top="hs_tolerance = 0"))
+    assert not study.exact_scaling and not study.root_finding
     result = run_study(study, tmp_path / "g", plot=False, progress=False)
     assert result["realisations"] == 2 * 4 * 3
     table = pd.read_csv(tmp_path / "g" / "operability.csv")
@@ -164,7 +166,7 @@ BAD = {
 
 def _bad_study(tmp_path, replace):
     """The test study with one table or key replaced."""
-    text = STUDY.format(seeds=3, scaling="true", gap=0.0, lmu=3e7, velocity=0.08)
+    text = STUDY.format(top="", seeds=3, scaling="true", gap=0.0, lmu=3e7, velocity=0.08)
     head = replace.split("\n", 1)[0]
     if head.startswith("["):
         start = text.index(head)
@@ -301,9 +303,11 @@ def test_the_default_study_validates():
 
     study = read_study(DEFAULT_STUDY)
     assert study.exact_scaling and study.base["system"] == "two_body"
-    assert len(study.grid["tp"]) == 8 and len(study.grid["hs"]) == 6 and study.seeds == 10
+    assert study.grid["tp"] == [8.0 + 0.5 * k for k in range(29)]
+    assert len(study.grid["hs"]) == 6 and study.seeds == 10
     assert study.reference_period == 3 * 3600.0
-    assert len(scenario_rows(study)) == 8 * 10
+    assert len(scenario_rows(study)) == 29 * 10
+    assert study.alpha == ((1.0, 0.70), (2.0, 0.76), (4.0, 0.80))
 
 
 def test_the_default_study_is_installed_with_the_package():
@@ -427,3 +431,108 @@ def test_a_study_of_one_seed_has_no_bounds_but_a_value(tmp_path):
     assert table["allowable_hs"].iloc[0] > 1.0  # the utilisation at Hs 1 m is below 1
     assert table[["allowable_hs_lo", "allowable_hs_hi"]].isna().all(axis=None)
     assert (out / "operability.png").stat().st_size > 0
+
+
+# -- the allowable Hs searched in Hs ---------------------------------------------------------
+def _search(u_of_hs, hs, tolerance=0.01):
+    """Run next_hs to the end on a utilisation function; the rounds and the values."""
+    from orchestrator.study.operability import MAX_ROUNDS, next_hs
+
+    hs = list(hs)
+    for rounds in range(MAX_ROUNDS + 1):
+        new = next_hs(sorted(hs), [u_of_hs(h) for h in sorted(hs)], tolerance)
+        if not new:
+            return rounds, sorted(hs)
+        hs += new
+    raise AssertionError("no convergence")
+
+
+CURVES = {
+    # a power law: the log-log secant is exact, one round
+    "power": (lambda h: (h / 1.2345) ** 2.5, 1),
+    # a gap closed at 0.4 m: no contact below, then a power of the excess
+    "gap": (lambda h: max(h - 0.4, 0.0) ** 1.7 / (1.2345 - 0.4) ** 1.7, 2),
+    # a floor and a steep rise (a DSU's static share with an impact growing on it)
+    "floor": (lambda h: 0.3 + 0.7 * (h / 1.2345) ** 6, 2),
+    # concave, saturating
+    "saturating": (lambda h: math.tanh(h) / math.tanh(1.2345), 2),
+}
+
+
+@pytest.mark.parametrize("name", CURVES)
+def test_the_search_brackets_the_crossing_within_the_tolerance(name):
+    """Utilisation curves crossing 1 at Hs = 1.2345 m, of four shapes: from the study grid
+    0.5 to 3 m the search brackets the crossing within 1 % in the rounds given (one for a
+    power law), and the allowable Hs read inside the bracket is within 1 % of 1.2345 m."""
+    from orchestrator.study.operability import _crossing
+
+    u, most = CURVES[name]
+    rounds, hs = _search(u, [0.5, 1.0, 1.5, 2.0, 2.5, 3.0])
+    assert rounds <= most, (rounds, hs)
+    value, bound = _crossing(hs, [u(h) for h in hs])
+    assert bound == "" and abs(value / 1.2345 - 1) < 0.01
+    i = next(k for k, h in enumerate(hs) if u(h) > 1)
+    assert hs[i] - hs[i - 1] <= 0.01 * hs[i - 1]
+
+
+def test_the_search_leaves_a_crossing_outside_the_grid_as_a_bound():
+    from orchestrator.study.operability import next_hs
+
+    hs = [0.5, 1.0, 1.5]
+    assert next_hs(hs, [0.1, 0.2, 0.3], 0.01) == []  # above the range searched
+    assert next_hs(hs, [1.1, 2.0, 3.0], 0.01) == []  # below it
+    assert next_hs(hs, [0.5, np.nan, 2.0], 0.01) != []  # no estimate counts as over
+
+
+def test_a_study_with_a_gap_finds_its_allowable_hs_by_search(tmp_path):
+    """A 0.1 m gap: the grid's interpolation and the search differ, and the search's answer
+    lies in a bracket of simulated Hs within 1 % whose lower end is within every limit and
+    upper end is not (the same seeds at every Hs)."""
+    study = read_study(_study(tmp_path, gap=0.1))
+    assert study.root_finding
+    run_study(study, tmp_path / "s", plot=True, progress=False)
+    table = pd.read_csv(tmp_path / "s" / "operability.csv")
+    cells = pd.read_csv(tmp_path / "s" / "cells.csv")
+    assert all(m.startswith("root-finding to 1 %") for m in table["method"])
+    for _, row in table.iterrows():
+        worst = cells[cells["tp"] == row["tp"]].groupby("hs")["utilisation"].max()
+        value = _value(row["allowable_hs"])
+        below, above = worst[worst.index <= value], worst[worst.index > value]
+        assert below.iloc[-1] <= 1.0 < above.iloc[0]
+        assert above.index[0] - below.index[-1] <= 0.01 * below.index[-1]
+        assert cells[cells["hs"] == above.index[0]]["n_seeds"].min() == 3
+    assert (tmp_path / "s" / "operability.png").exists()
+
+
+def test_an_alpha_table_gives_the_forecast_limit_at_the_allowable_hs(tmp_path):
+    """alpha over Hs, linear between its rows and constant beyond them: the forecast limit
+    is alpha(Hs_allowable) x Hs_allowable, and a table out of order is one problem."""
+    from orchestrator.study.operability import alpha_at
+
+    table = ((1.0, 0.7), (2.0, 0.76), (4.0, 0.8))
+    assert alpha_at(table, 0.5) == 0.7 and alpha_at(table, 5.0) == 0.8
+    assert alpha_at(table, 1.5) == pytest.approx(0.73, abs=1e-15)
+    assert alpha_at(table, 3.0) == pytest.approx(0.78, abs=1e-15)
+    path = _study(tmp_path, seeds=2)
+    path.write_text(path.read_text().replace("alpha = 0.8", "alpha = [[1.0, 0.7], [2.0, 0.76]]"))
+    study = read_study(path)
+    run_study(study, tmp_path / "a", plot=False, progress=False)
+    rows = pd.read_csv(tmp_path / "a" / "operability.csv")
+    for _, row in rows.iterrows():
+        hs = _value(row["allowable_hs"])  # written to 4 digits: alpha(hs) to 0.06 x 5e-4 Hs
+        assert row["alpha"] == pytest.approx(alpha_at(study.alpha, hs), rel=1e-4)
+        assert _value(row["forecast_limit"]) == pytest.approx(row["alpha"] * hs, rel=1e-3)
+    path.write_text(
+        path.read_text().replace("[[1.0, 0.7], [2.0, 0.76]]", "[[2.0, 0.7], [1.0, 0.8]]")
+    )
+    with pytest.raises(StudyError, match=r"alpha row 2: hs 1.0 m does not follow 2.0 m"):
+        read_study(path)
+
+
+def test_a_tp_range_is_the_values_it_names(tmp_path):
+    path = _study(tmp_path)
+    path.write_text(path.read_text().replace("tp = [10.0, 12.0]", 'tp = "10:12:0.5"'))
+    assert read_study(path).grid["tp"] == [10.0, 10.5, 11.0, 11.5, 12.0]
+    path.write_text(path.read_text().replace('"10:12:0.5"', '"10:12:-1"'))
+    with pytest.raises(StudyError, match=r"\[grid\] tp: '10:12:-1': expected finite START"):
+        read_study(path)
