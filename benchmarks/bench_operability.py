@@ -3,11 +3,13 @@
     python benchmarks/bench_operability.py [--jobs 2]
 
 Prints one JSON object:
-* ``default_study``: the embedded two-body study (8 Tp x 6 Hs, 10 seeds of 1 hour, exact
-  scaling: 80 realisations) on ``--jobs`` local processes: wall time;
-* ``gap_0.05``: the same grid with a 0.05 m LMU gap, 5 seeds of 30 minutes, every cell
-  simulated (240 realisations, 432,000 simulated s): wall time on 1 and on ``--jobs``
-  processes, and the speed-up.
+* ``default_study``: the embedded two-body study (29 Tp x 6 Hs, 10 seeds of 1 hour at Tp =
+  8 s and longer in proportion to Tp, exact scaling: 290 realisations) on ``--jobs`` local
+  processes: wall time;
+* ``gap_0.05``: 8 Tp x 6 Hs with a 0.05 m LMU gap, 5 seeds of 30 minutes, every cell
+  simulated and the allowable Hs then searched in Hs to 1 % (the realisations and simulated
+  seconds are counted from the study's output): wall time on 1 and on ``--jobs`` processes,
+  and the speed-up.
 
 Each study runs from an empty output folder, with a warm radiation-fit cache, figures
 included.
@@ -66,7 +68,11 @@ def _run(args, out):
         stderr=subprocess.DEVNULL,
         env={**os.environ, "PYTHONPATH": str(HERE)},
     )
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    import pandas as pd
+
+    summary = pd.read_csv(out / "summary.csv")
+    return wall, len(summary), float(summary["duration"].sum() + summary["transient"].sum())
 
 
 def main():
@@ -76,21 +82,21 @@ def main():
     work = Path(tempfile.mkdtemp(prefix="bench_operability_"))
     study = work / "gap.toml"
     study.write_text(GAP_STUDY)
-    default = _run(["--jobs", str(args.jobs)], work / "default")
-    one = _run([str(study), "--jobs", "1"], work / "gap1")
-    many = _run([str(study), "--jobs", str(args.jobs)], work / f"gap{args.jobs}")
+    default, n_default, _ = _run(["--jobs", str(args.jobs)], work / "default")
+    one, n_gap, simulated = _run([str(study), "--jobs", "1"], work / "gap1")
+    many, _, _ = _run([str(study), "--jobs", str(args.jobs)], work / f"gap{args.jobs}")
     print(
         json.dumps(
             {
                 "default_study": {
-                    "realisations": 80,
+                    "realisations": n_default,
                     "jobs": args.jobs,
                     "wall_s": round(default, 1),
                     "target_wall_s": 600,
                 },
                 "gap_0.05": {
-                    "realisations": 240,
-                    "simulated_s": 240 * 1800,
+                    "realisations": n_gap,
+                    "simulated_s": simulated,
                     "wall_s_1_job": round(one, 1),
                     f"wall_s_{args.jobs}_jobs": round(many, 1),
                     "speed_up": round(one / many, 2),

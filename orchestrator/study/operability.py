@@ -46,6 +46,8 @@ MAX_RUNS = 1_000_000
 COLUMN_KEYS = ("tp", "gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swell")
 #: ``gamma = "dnv"``: each cell's JONSWAP gamma from its Hs and Tp (DNV-RP-C205 3.5.5.5)
 DNV = "dnv"
+#: the summary column naming where a criterion's maximum occurs (positioned systems)
+ELEMENT_COLUMN = {"lmu_force": "max_lmu_leg", "dsu_force": "max_dsu_name"}
 UNITS = {"lmu_force": "N", "dsu_force": "N", "impact_velocity": "m/s", "penetration": "m"}
 
 
@@ -76,6 +78,11 @@ class Study:
     #: relative tolerance of the allowable Hs found by root-finding where the responses do
     #: not scale with Hs (0: the grid, interpolated)
     hs_tolerance: float = 0.01
+    #: ``(lo, hi, tp_ref)``: the realised band as omega Tp [rad], the same at every Tp, and
+    #: the Tp [s] whose realisations last ``duration`` (the others in proportion to Tp): a
+    #: seed's sea at one Tp is then its sea at another stretched in time, the same waves;
+    #: None: each row's own band and the study's duration
+    stretched_band: tuple | None = None
 
     @property
     def root_finding(self) -> bool:
@@ -179,6 +186,7 @@ def read_study(path) -> Study:
         "scaling",
         "level",
         "hs_tolerance",
+        "common_tp",
     }
     for key in data:
         if key not in known:
@@ -298,8 +306,14 @@ def read_study(path) -> Study:
             problems.append(
                 f"duration: {duration:g} s is shorter than 10 tp = {10 * max(grid['tp']):g} s"
             )
+    common_tp = data.get("common_tp", True)
+    if not isinstance(common_tp, bool):
+        problems.append(f"common_tp: {common_tp!r} must be true or false")
+    band = None
+    if not problems and common_tp:
+        band = stretched_band(base, grid)
     if not problems:
-        problems += _check_rows(path, base, grid, duration, transient)
+        problems += _check_rows(path, base, grid, duration, transient, band)
     if problems:
         raise StudyError(path, problems)
     return Study(
@@ -317,6 +331,7 @@ def read_study(path) -> Study:
         scaling,
         level,
         float(hs_tolerance),
+        band,
     )
 
 
@@ -467,14 +482,14 @@ def _scatter(raw, path, problems):
     return frame
 
 
-def _check_rows(path, base, grid, duration, transient) -> list[str]:
+def _check_rows(path, base, grid, duration, transient, band=None) -> list[str]:
     """Validate the study's scenarios as a scenario file would be (the base at the grid's
     corners: each Tp with the largest Hs), naming the study."""
     from orchestrator.scenario.schema import validate_rows
 
     rows = []
     for column in _product(grid):
-        rows.append(_row(base, {**column, "hs": max(grid["hs"])}, 1, duration, transient))
+        rows.append(_row(base, {**column, "hs": max(grid["hs"])}, 1, duration, transient, band))
     frame = pd.DataFrame(rows, dtype=object)
     _, problems = validate_rows(frame, path)
     out = []
@@ -491,7 +506,57 @@ def _product(grid):
     return [dict(zip(keys, v, strict=True)) for v in itertools.product(*(grid[k] for k in keys))]
 
 
-def _row(base, cell, seed, duration, transient) -> dict:
+def _database_range(base) -> tuple[float, float]:
+    """The frequency range [rad/s] of the base scenario's hydro database."""
+    positioned = (base.get("dofs") or "heave") != "heave" or any(
+        base.get(k) for k in ("legs_file", "dsu_file")
+    )
+    if positioned:
+        from floatover_fmu.hydro.multidof import read_multidof
+        from floatover_fmu.models.layout import hydro_name
+
+        omega = read_multidof(hydro_name(base)).omega
+    else:
+        from floatover_fmu.hydro.load import load_database
+
+        omega = load_database(base.get("hydro") or "barge").omega
+    return float(omega[0]), float(omega[-1])
+
+
+def stretched_band(base, grid) -> tuple | None:
+    """The band ``(lo, hi)`` as omega Tp [rad] that every Tp of the grid realises, with the
+    grid's smallest Tp (whose realisations last the study's duration), or None
+    where it does not apply (a sea other than JONSWAP or Pierson-Moskowitz, a swell, a band
+    given in the base). It is the intersection over the grid's Tp of each Tp's own band (the
+    99.9 % band of the spectrum at the largest Hs, clipped to the database's range) in
+    omega Tp: a self-similar spectrum's band is one interval in omega Tp, so what is clipped
+    is the clipping of the grid's extreme Tp, the same fraction of the energy at every Tp."""
+    from floatover_fmu.models.sea import spectral_sea
+
+    sea = base.get("sea") or "jonswap"
+    if (
+        sea not in ("jonswap", "pierson_moskowitz")
+        or "hs_swell" in grid
+        or base.get("hs_swell") is not None
+        or base.get("omega_min") is not None
+        or base.get("omega_max") is not None
+    ):
+        return None
+    try:
+        db_lo, db_hi = _database_range(base)
+    except FloatoverError:
+        return None  # the study's validation names the database
+    lo, hi = 0.0, math.inf
+    gammas = grid.get("gamma", [base.get("gamma", 3.3)])
+    for tp in grid["tp"]:
+        for gamma in gammas:
+            g = 1.0 if gamma == DNV else float(gamma)  # a band of the widest shape
+            a, b = spectral_sea(sea, max(grid["hs"]), tp, g).band()
+            lo, hi = max(lo, max(a, db_lo) * tp), min(hi, min(b, db_hi) * tp)
+    return (lo, hi, min(grid["tp"])) if lo < hi else None
+
+
+def _row(base, cell, seed, duration, transient, band=None) -> dict:
     row = {
         "sea": "jonswap",
         **base,
@@ -500,6 +565,10 @@ def _row(base, cell, seed, duration, transient) -> dict:
         "duration": duration,
         "transient": transient,
     }
+    if band is not None:  # the same components in omega Tp, the same waves, at every Tp
+        row["omega_min"], row["omega_max"] = band[0] / row["tp"], band[1] / row["tp"]
+        stretch = row["tp"] / band[2]
+        row["duration"], row["transient"] = duration * stretch, transient * stretch
     if row.get("gamma") == DNV:  # DNV-RP-C205's gamma of the cell's Hs and Tp
         from floatover_fmu.models.sea import dnv_gamma
 
@@ -535,6 +604,7 @@ def scenario_rows(study: Study) -> list[dict]:
                         study.first_seed + k,
                         study.duration,
                         study.transient,
+                        study.stretched_band,
                     )
                 )
     return rows
@@ -597,6 +667,7 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
                         **column,
                         "hs": hs,
                         "criterion": q,
+                        "element": _element(rows, q, maxima),
                         "n_seeds": len(rows),
                         "n_with_contact": int(np.count_nonzero(maxima > 0)),
                         "mpm": stats["mpm"],
@@ -614,6 +685,17 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
                     }
                 )
     return pd.DataFrame(records)
+
+
+def _element(rows, criterion, maxima) -> str:
+    """The leg or DSU where the criterion's maximum occurs most often among the seeds with
+    a contact ("" for a lumped system, which has one of each)."""
+    column = ELEMENT_COLUMN.get(criterion)
+    if column is None or column not in rows:
+        return ""
+    names = rows[column][maxima > 0].dropna().astype(str)
+    names = names[names != ""]
+    return str(names.mode().sort_values().iloc[0]) if len(names) else ""
 
 
 def _crossing(hs, u):
@@ -666,6 +748,11 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
                 allowable_hs_lo=_fmt(values["_lo"][0]),
                 allowable_hs_hi=_fmt(values["_hi"][0]),
                 governing=governing,
+                governing_element=at["element"].get(governing, "") if governing else "",
+                **{
+                    f"allowable_hs_{q}": _fmt(ref / u if u > 0 else math.inf)
+                    for q, u in at["utilisation"].dropna().items()
+                },
                 method="exact scaling",
             )
             numeric = value
@@ -681,11 +768,15 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
             # the governing criterion: the highest utilisation at the allowable Hs
             at = {q: float(np.interp(value, hs, table[q].fillna(np.inf).to_numpy())) for q in table}
             governing = max(at, key=at.get)
+            mine = c[c["criterion"] == governing]
+            nearest = mine.iloc[int(np.argmin(np.abs(mine["hs"].to_numpy(float) - value)))]
             record.update(
                 allowable_hs=_fmt(value, bound),
                 allowable_hs_lo=_fmt(*result["utilisation_hi"][:2]),
                 allowable_hs_hi=_fmt(*result["utilisation_lo"][:2]),
                 governing=governing,
+                governing_element=nearest["element"],
+                **{f"allowable_hs_{q}": _fmt(*_crossing(hs, table[q].to_numpy())) for q in table},
                 method=_search_method(study, hs, table.max(axis=1).to_numpy()),
             )
         if study.alpha is not None:
@@ -755,21 +846,37 @@ def _fmt(value, bound=""):
     return f"{bound} {text}" if bound else text
 
 
+def _widths(values) -> float:
+    """A scatter axis's bin width: the smallest spacing of its centres (0 for one)."""
+    steps = np.diff(np.unique(np.asarray(values, float)))
+    return float(steps.min()) if steps.size else 0.0
+
+
 def scatter_operability(study: Study, table: pd.DataFrame) -> tuple[float, pd.DataFrame]:
-    """The percentage of the scatter diagram's occurrence that is operable: a bin is
-    operable when its Hs is at most the allowable Hs at its Tp (linear in Tp between the
-    grid's columns; a bound counts as its value, bins outside the Tp grid as not operable).
-    Uses the first column of each Tp when other grid keys vary."""
+    """The percentage of the scatter diagram's occurrence that is operable. The limit is
+    the forecast limit (alpha applied) where the study has an alpha, else the allowable Hs,
+    linear in Tp between the grid's columns (a bound counts as its value). A bin counts by
+    its full extent: its centres give the widths (the smallest spacing of each axis), and it
+    is operable when its Tp extent lies inside the grid's Tp range and its upper Hs edge is
+    at most the lowest limit over its Tp extent. Uses the first column of each Tp when other
+    grid keys vary."""
     scatter = study.scatter.copy()
     per_tp = table.drop_duplicates("tp").sort_values("tp")
     tps = per_tp["tp"].to_numpy(float)
-    limit = np.array(
-        [parse_allowable(v)[0] if v != "inf" else np.inf for v in per_tp["allowable_hs"]]
-    )
-    inside = (scatter["tp"] >= tps.min()) & (scatter["tp"] <= tps.max())
-    at = np.interp(scatter["tp"], tps, np.where(np.isinf(limit), 1e9, limit))
-    scatter["allowable_hs"] = np.where(inside, at, np.nan)
-    scatter["operable"] = inside & (scatter["hs"] <= scatter["allowable_hs"] + 1e-12)
+    column = "forecast_limit" if "forecast_limit" in per_tp else "allowable_hs"
+    limit = np.array([parse_allowable(v)[0] if v != "inf" else np.inf for v in per_tp[column]])
+    limit = np.where(np.isinf(limit), 1e9, limit)
+    dh, dtp = _widths(scatter["hs"]), _widths(scatter["tp"])
+    lo, hi = scatter["tp"] - dtp / 2, scatter["tp"] + dtp / 2
+    inside = (lo >= tps.min() - 1e-9) & (hi <= tps.max() + 1e-9)
+    lowest = []
+    for a, b in zip(lo, hi, strict=True):  # piecewise linear: its least at an end or a node
+        points = np.concatenate([[a, b], tps[(tps > a) & (tps < b)]])
+        lowest.append(float(np.interp(points, tps, limit).min()))
+    scatter["hs_upper"] = scatter["hs"] + dh / 2
+    scatter["limit_hs"] = np.where(inside, lowest, np.nan)
+    scatter["limit"] = column
+    scatter["operable"] = inside & (scatter["hs_upper"] <= scatter["limit_hs"] + 1e-12)
     percent = (
         100.0 * scatter.loc[scatter["operable"], "occurrence"].sum() / scatter["occurrence"].sum()
     )
@@ -805,6 +912,7 @@ def run_study(
                         study.first_seed + k,
                         study.duration,
                         study.transient,
+                        study.stretched_band,
                     )
                     for k in range(study.seeds)
                 ]

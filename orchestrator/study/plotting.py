@@ -277,7 +277,17 @@ def plot_irregular(recording, summary: dict, out_dir, *, window: float = 300.0) 
 
 
 def plot_extremes(
-    title, peaks, maxima, duration, exposure, path, *, quantity="LMU force", scale=1e-6, unit="MN"
+    title,
+    peaks,
+    maxima,
+    duration,
+    exposure,
+    path,
+    *,
+    quantity="LMU force",
+    scale=1e-6,
+    unit="MN",
+    limit=None,
 ) -> Path:
     """The extremes of one sea state: the exceedance probability of every contact peak with
     its Weibull tail fit, and of the per-realisation maxima with their Gumbel fit, the MPM
@@ -339,6 +349,10 @@ def plot_extremes(
             color="C3",
             alpha=0.15,
             label="90 % bounds (bootstrap)",
+        )
+    if limit is not None:
+        ax.axvline(
+            limit * scale, color="k", ls="--", lw=1.2, label=f"limit {limit * scale:.3g} {unit}"
         )
     ax.set(xlabel=f"peak {quantity} [{unit}]", ylabel="probability of exceedance [-]", title=title)
     ax.legend(fontsize=8, loc="lower left")
@@ -417,8 +431,8 @@ def plot_operability(study, cells, table, path) -> Path:
     from orchestrator.study.operability import alpha_label
 
     plt = _plt()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5.5))
-    fig.subplots_adjust(left=0.06, right=0.97, bottom=0.11, top=0.88, wspace=0.2)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6.2))
+    fig.subplots_adjust(left=0.06, right=0.97, bottom=0.17, top=0.88, wspace=0.2)
     keys = [
         k
         for k in table.columns
@@ -426,7 +440,17 @@ def plot_operability(study, cells, table, path) -> Path:
     ]
     groups = table.groupby(keys, sort=True) if keys else [((), table)]
     shown = set()
-    tops = [max(study.grid["hs"])]  # the axis shows the grid and every finite allowable Hs
+    tops = []  # the axis fits every finite allowable Hs and its upper bound
+    level = "MPM" if study.level is None else f"{100 * study.level:g} % non-exceedance level"
+
+    def numbers(column):
+        return np.array(
+            [
+                parse_allowable(v)[0] if isinstance(v, str) and v not in ("", "inf") else np.nan
+                for v in column
+            ]
+        )
+
     for g, (key, rows) in enumerate(groups):
         rows = rows.sort_values("tp")
         tp = rows["tp"].to_numpy(float)
@@ -452,9 +476,18 @@ def plot_operability(study, cells, table, path) -> Path:
             color=f"C{g}",
             alpha=0.15,
             lw=0,
-            label=f"90 % bounds{suffix}" if g == 0 or keys else None,
+            label=f"90 % bootstrap bounds of the fits to {study.seeds} seeds{suffix}"
+            if g == 0 or keys
+            else None,
         )
-        left.plot(tp, value, "-", color="0.3", lw=1, label=f"allowable Hs{suffix}")
+        for q in study.limits:  # each criterion alone; the envelope is their least
+            column = f"allowable_hs_{q}"
+            if column in rows and len(groups) == 1:
+                name, _, color = _CRITERIA[q]
+                left.plot(
+                    tp, numbers(rows[column]), ":", color=color, lw=1.5, label=f"{name} alone"
+                )
+        left.plot(tp, value, "-", color="0.2", lw=2, label=f"allowable Hs: the envelope{suffix}")
         finite = np.concatenate([value, hi])
         finite = finite[np.isfinite(finite)]
         tops += [float(finite.max())] if finite.size else []
@@ -485,9 +518,10 @@ def plot_operability(study, cells, table, path) -> Path:
     left.set(
         xlabel="peak period Tp [s]",
         ylabel="allowable significant wave height Hs [m]",
-        title=f"allowable Hs: MPM over TR = {study.reference_period / 3600:g} h within every limit",
+        title=f"allowable Hs: {level} over TR = {study.reference_period / 3600:g} h within "
+        "every limit",
     )
-    left.set_ylim(0, max(tops) * 1.25)
+    left.set_ylim(0, (max(tops) if tops else max(study.grid["hs"])) * 1.3)
     left.legend(fontsize=8, loc="upper left")
     first = table.iloc[0]
     sel = np.ones(len(cells), bool)
@@ -506,21 +540,58 @@ def plot_operability(study, cells, table, path) -> Path:
         vmax=2,
         shading="flat",
     )
+    saturated = bool(np.nanmax(worst.to_numpy()) > 2) if worst.size else False
     if worst.shape[0] > 1 and worst.shape[1] > 1:  # a contour needs a 2 x 2 grid at least
         right.contour(
             tps, worst.columns.to_numpy(float), worst.to_numpy().T, levels=[1.0], colors="k"
         )
-    fig.colorbar(mesh, ax=right, label="largest utilisation MPM / limit [-]")
+    fig.colorbar(
+        mesh,
+        ax=right,
+        extend="max" if saturated else "neither",
+        label=f"largest utilisation {level} / limit [-]"
+        + (" (above 2 drawn as 2)" if saturated else ""),
+    )
     right.set(
         xlabel="peak period Tp [s]",
         ylabel="significant wave height Hs [m]",
         title="utilisation over the grid (black: 1)",
     )
-    method = "exact scaling from one Hs per Tp" if study.exact_scaling else "every cell simulated"
+    method = (
+        "exact scaling from one Hs per Tp"
+        if study.exact_scaling
+        else f"the grid simulated, then searched in Hs to {100 * study.hs_tolerance:g} %"
+        if study.root_finding
+        else "every cell simulated"
+    )
     fig.suptitle(f"operability: {study.seeds} seeds of {study.duration:g} s per cell, {method}")
+    fig.text(0.06, 0.012, _basis(study, level), fontsize=7.5, family="monospace", va="bottom")
     path = save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _basis(study, level) -> str:
+    """The study's basis in two lines: what a reader of the chart needs to know."""
+    from orchestrator.study.operability import DEFAULT_STUDY, alpha_label
+
+    b = study.base
+    units = {"lmu_force": (1e-6, "MN"), "dsu_force": (1e-6, "MN"), "penetration": (1e3, "mm")}
+    limits = ", ".join(
+        f"{_CRITERIA[q][0]} {v * units.get(q, (1, 'm/s'))[0]:g} {units.get(q, (1, 'm/s'))[1]}"
+        for q, v in study.limits.items()
+    )
+    example = " (EXAMPLE limits, not design values)" if study.path == DEFAULT_STUDY else ""
+    gamma = study.grid.get("gamma", [b.get("gamma", 3.3)])
+    heading = study.grid.get("wave_heading", [b.get("wave_heading", 180.0)])
+    alpha = alpha_label(study.alpha) if study.alpha is not None else "no alpha"
+    return (
+        f"basis: {b.get('system')} ({b.get('dofs') or 'heave'}), {b.get('sea') or 'jonswap'} "
+        f"gamma {', '.join(str(g) for g in gamma)}, heading {', '.join(f'{h:g}' for h in heading)}"
+        f" deg; limits {limits}{example}\n"
+        f"checked: {level} over TR = {study.reference_period / 3600:g} h; {alpha}; "
+        f"{study.seeds} seeds x {study.duration:g} s per cell"
+    )
 
 
 def _edges(centres):

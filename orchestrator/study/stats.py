@@ -21,6 +21,15 @@ MAXIMUM_COLUMN = {
 }
 
 
+#: each quantity's figure unit: (factor from SI, name)
+PLOT_UNITS = {
+    "lmu_force": (1e-6, "MN"),
+    "dsu_force": (1e-6, "MN"),
+    "impact_velocity": (1.0, "m/s"),
+    "penetration": (1e3, "mm"),
+}
+
+
 class StatsError(FloatoverError, ValueError):
     """A batch folder cannot give statistics (the message names the file or option)."""
 
@@ -112,20 +121,25 @@ def batch_statistics(
                     confidence=confidence,
                 )
                 record.update({f"{q}_{k}": v for k, v in stats.items()})
-                if plot and q == "lmu_force" and not stats["flag"]:
+                if plot and not stats["flag"]:
                     from orchestrator.study.plotting import plot_extremes
 
                     name = "_".join(
                         f"{c}{v:g}" if isinstance(v, float) else f"{c}{v}"
                         for c, v in zip(group_by, key, strict=True)
                     )
+                    scale, unit = PLOT_UNITS[q]
                     plot_extremes(
                         ", ".join(_label(c, v) for c, v in zip(group_by, key, strict=True)),
-                        np.concatenate(peaks[q]),
+                        np.concatenate(peaks[q]) if peaks[q] else np.array([]),
                         maxima.fillna(0.0).to_numpy(),
                         float(rows["duration"].mean()),
                         exposure,
-                        directory / "stats" / f"{name}.png",
+                        directory / "stats" / f"{name}_{q}.png",
+                        quantity=q.replace("_", " ").replace("lmu", "LMU").replace("dsu", "DSU"),
+                        scale=scale,
+                        unit=unit,
+                        limit=limits.get(q),
                     )
             records.append(record)
     finally:

@@ -204,25 +204,33 @@ def test_every_problem_of_a_study_at_once(tmp_path):
 
 
 def test_scatter_diagram_percentage(tmp_path):
-    """Bins at most the allowable Hs at their Tp (linear between the grid's columns) count as
-    operable; the percentage is of the total occurrence."""
+    """Bins (Hs every 0.5 m, Tp every 0.5 s) count by their full extent against the
+    forecast limit (alpha 0.8 applied, linear between the grid's columns): operable when the
+    Tp extent is inside the grid and the upper Hs edge is within the lowest limit over it;
+    the percentage is of the total occurrence."""
     (tmp_path / "scatter.csv").write_text(
-        "hs,tp,occurrence\n0.25,10,10\n0.25,11,20\n0.75,12,30\n3.0,10,40\n0.25,30,5\n"
+        "hs,tp,occurrence\n0.25,10.5,10\n0.25,11,20\n0.75,11.5,30\n3.25,11,40\n0.25,10,7\n"
+        "0.25,30,5\n"
     )
     path = _study(tmp_path, extra='\n[scatter]\nfile = "scatter.csv"\n')
     result = run_study(read_study(path), tmp_path / "s", plot=False, progress=False)
     bins = pd.read_csv(tmp_path / "s" / "scatter_operability.csv")
     table = pd.read_csv(tmp_path / "s" / "operability.csv").set_index("tp")
-    limit = {tp: _value(v) for tp, v in table["allowable_hs"].items()}
+    limit = {tp: _value(v) for tp, v in table["forecast_limit"].items()}
+    assert all(
+        limit[tp] == pytest.approx(0.8 * _value(v), rel=1e-3)
+        for tp, v in table["allowable_hs"].items()
+    )
     expected = []
     for _, b in bins.iterrows():
-        if b["tp"] > 12:
-            expected.append(False)  # outside the Tp grid
+        if b["tp"] - 0.25 < 10 or b["tp"] + 0.25 > 12:
+            expected.append(False)  # the bin reaches outside the Tp grid
         else:
-            at = np.interp(b["tp"], [10, 12], [limit[10.0], limit[12.0]])
-            expected.append(b["hs"] <= at)
+            ends = np.interp([b["tp"] - 0.25, b["tp"] + 0.25], [10, 12], [limit[10.0], limit[12.0]])
+            expected.append(b["hs"] + 0.25 <= ends.min())
     assert list(bins["operable"]) == expected
-    total = 105
+    assert expected[:2] == [True, True] and not any(expected[2:])  # both kinds are met
+    total = 112
     share = sum(o for o, e in zip(bins["occurrence"], expected, strict=True) if e) / total
     assert result["operable_percent"] == pytest.approx(100 * share)
 
@@ -536,3 +544,50 @@ def test_a_tp_range_is_the_values_it_names(tmp_path):
     path.write_text(path.read_text().replace('"10:12:0.5"', '"10:12:-1"'))
     with pytest.raises(StudyError, match=r"\[grid\] tp: '10:12:-1': expected finite START"):
         read_study(path)
+
+
+HRP_STUDY = """
+seeds = 2
+duration = 400.0
+transient = 100.0
+
+[base]
+system = "one_body"
+dofs = "heave_roll_pitch"
+n_components = 60
+
+[grid]
+tp = [10.0]
+hs = [1.0, 2.0]
+wave_heading = [135.0, 150.0, 180.0]
+
+[exposure]
+tpop = 1.0
+tc = 0.5
+
+[limits]
+lmu_force = 2.0e7
+impact_velocity = 0.08
+"""
+
+
+def test_a_heave_roll_pitch_study_over_three_headings(tmp_path):
+    """Heave, roll and pitch with four LMUs at three headings: one allowable Hs per Tp and
+    heading, each with its governing criterion and, for the LMU force, the leg where it
+    occurs (one of the four default legs); the headings load the barge differently."""
+    path = tmp_path / "hrp.toml"
+    path.write_text(HRP_STUDY)
+    study = read_study(path)
+    assert study.exact_scaling
+    run_study(study, tmp_path / "h", plot=True, progress=False)
+    table = pd.read_csv(tmp_path / "h" / "operability.csv", keep_default_na=False)
+    assert list(table["wave_heading"]) == [135.0, 150.0, 180.0]
+    assert set(table["governing"]) <= {"lmu_force", "impact_velocity"}
+    legs = {"A1", "A2", "B1", "B2"}
+    for _, row in table.iterrows():
+        assert row["governing_element"] in legs or row["governing"] == "impact_velocity"
+    values = [_value(v) for v in table["allowable_hs"]]
+    assert max(values) / min(values) > 1.05
+    cells = pd.read_csv(tmp_path / "h" / "cells.csv", keep_default_na=False)
+    lmu = cells[cells["criterion"] == "lmu_force"]
+    assert set(lmu["element"]) <= legs and len(lmu) == 3 * 2
