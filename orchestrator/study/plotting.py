@@ -522,7 +522,7 @@ def plot_operability(study, cells, table, path) -> Path:
         "every limit",
     )
     left.set_ylim(0, (max(tops) if tops else max(study.grid["hs"])) * 1.3)
-    left.legend(fontsize=8, loc="upper left")
+    left.legend(fontsize=8, loc="upper right")
     first = table.iloc[0]
     sel = np.ones(len(cells), bool)
     for k in keys:
@@ -555,8 +555,14 @@ def plot_operability(study, cells, table, path) -> Path:
     right.set(
         xlabel="peak period Tp [s]",
         ylabel="significant wave height Hs [m]",
-        title="utilisation over the grid (black: 1)",
+        title="utilisation over the grid (black: 1; dashed: the allowable Hs)",
     )
+    envelope = table
+    for k in keys:
+        envelope = envelope[np.isclose(envelope[k].to_numpy(float), first[k])]
+    envelope = envelope.sort_values("tp")
+    right.plot(envelope["tp"], numbers(envelope["allowable_hs"]), "--", color="0.1", lw=1.2)
+    right.set_ylim(*_edges(np.asarray(study.grid["hs"], float))[[0, -1]])
     method = (
         "exact scaling from one Hs per Tp"
         if study.exact_scaling
@@ -564,7 +570,7 @@ def plot_operability(study, cells, table, path) -> Path:
         if study.root_finding
         else "every cell simulated"
     )
-    fig.suptitle(f"operability: {study.seeds} seeds of {study.duration:g} s per cell, {method}")
+    fig.suptitle(f"operability: {study.seeds} seeds per cell, {method}")
     fig.text(0.06, 0.012, _basis(study, level), fontsize=7.5, family="monospace", va="bottom")
     path = save_figure(fig, path, dpi=110)
     plt.close(fig)
@@ -585,12 +591,20 @@ def _basis(study, level) -> str:
     gamma = study.grid.get("gamma", [b.get("gamma", 3.3)])
     heading = study.grid.get("wave_heading", [b.get("wave_heading", 180.0)])
     alpha = alpha_label(study.alpha) if study.alpha is not None else "no alpha"
+    if study.alpha is not None and study.path == DEFAULT_STUDY:
+        alpha += " (EXAMPLE values)"
+    length = (
+        f"{study.duration:g} s at Tp = {study.stretched_band[2]:g} s, in proportion to Tp "
+        "(the same sea stretched)"
+        if study.stretched_band is not None
+        else f"{study.duration:g} s"
+    )
     return (
         f"basis: {b.get('system')} ({b.get('dofs') or 'heave'}), {b.get('sea') or 'jonswap'} "
         f"gamma {', '.join(str(g) for g in gamma)}, heading {', '.join(f'{h:g}' for h in heading)}"
         f" deg; limits {limits}{example}\n"
         f"checked: {level} over TR = {study.reference_period / 3600:g} h; {alpha}; "
-        f"{study.seeds} seeds x {study.duration:g} s per cell"
+        f"{study.seeds} seeds x {length} per cell"
     )
 
 

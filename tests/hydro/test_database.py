@@ -170,28 +170,29 @@ def test_coefficients_keep_capytaines_dimensions(barge, tmp_path):
 def test_wamit_heave_roll_pitch_round_trip(tmp_path):
     """barge_3dof through WAMIT's .1/.3/.hst format (ULEN = 3 m: every dimensional factor of
     a rotational mode used) and back: the same coefficients, excitation at every heading and
-    restoring, to the 12 digits written."""
+    restoring, to the round-off of the 17 digits written and of the period's 2 pi / omega
+    (1e-14 relative)."""
     from floatover_fmu.hydro.multidof import read_multidof
     from floatover_fmu.hydro.wamit import read_wamit_dofs, write_wamit_dofs
 
     db = read_multidof("barge_3dof")
     write_wamit_dofs(db, tmp_path / "barge", ulen=3.0)
     back = read_wamit_dofs(tmp_path / "barge.1", ulen=3.0)
-    np.testing.assert_allclose(back.omega, db.omega, rtol=1e-11)
+    np.testing.assert_allclose(back.omega, db.omega, rtol=1e-14)
     scale = np.abs(db.added_mass).max()
-    np.testing.assert_allclose(back.added_mass, db.added_mass, rtol=1e-10, atol=1e-12 * scale)
+    np.testing.assert_allclose(back.added_mass, db.added_mass, rtol=1e-14, atol=1e-15 * scale)
     np.testing.assert_allclose(
-        back.radiation_damping, db.radiation_damping, rtol=1e-10, atol=1e-12 * scale
+        back.radiation_damping, db.radiation_damping, rtol=1e-14, atol=1e-15 * scale
     )
     np.testing.assert_allclose(
-        back.added_mass_inf, db.added_mass_inf, rtol=1e-10, atol=1e-12 * scale
+        back.added_mass_inf, db.added_mass_inf, rtol=1e-14, atol=1e-15 * scale
     )
     x = np.abs(db.excitation_force).max()
     np.testing.assert_allclose(
-        back.excitation_force, db.excitation_force, rtol=1e-10, atol=1e-12 * x
+        back.excitation_force, db.excitation_force, rtol=1e-14, atol=1e-15 * x
     )
     np.testing.assert_allclose(back.headings, db.headings)
     k = np.abs(db.hydrostatic_stiffness).max()
-    np.testing.assert_allclose(back.hydrostatic_stiffness, db.hydrostatic_stiffness, atol=1e-11 * k)
+    np.testing.assert_allclose(back.hydrostatic_stiffness, db.hydrostatic_stiffness, atol=1e-15 * k)
     # a WAMIT database runs as the hydro of a scenario, through the same reader
     assert read_multidof(tmp_path / "barge.1").dofs == ("Heave", "Roll", "Pitch")
