@@ -85,6 +85,16 @@ class Study:
     stretched_band: tuple | None = None
 
     @property
+    def alpha_text(self) -> str:
+        """The forecast factor in words (:func:`alpha_label`), "no alpha" without one."""
+        return "no alpha" if self.alpha is None else alpha_label(self.alpha)
+
+    @property
+    def embedded(self) -> bool:
+        """Whether this is the embedded study (its limits and alpha are examples)."""
+        return Path(self.path).resolve() == DEFAULT_STUDY.resolve()
+
+    @property
     def root_finding(self) -> bool:
         """Whether the allowable Hs is searched in Hs (see :func:`next_hs`)."""
         return not self.exact_scaling and self.hs_tolerance > 0

@@ -428,7 +428,6 @@ def plot_operability(study, cells, table, path) -> Path:
     """The allowable Hs against Tp, with its bounds and the governing criterion marked, beside
     a heat map of the largest utilisation (MPM / limit) over the grid."""
     from orchestrator.study.extremes import parse_allowable
-    from orchestrator.study.operability import alpha_label
 
     plt = _plt()
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6.2))
@@ -513,7 +512,7 @@ def plot_operability(study, cells, table, path) -> Path:
                 "--",
                 color="0.5",
                 lw=1,
-                label=f"forecast limit ({alpha_label(study.alpha)})",
+                label=f"forecast limit ({study.alpha_text})",
             )
     left.set(
         xlabel="peak period Tp [s]",
@@ -579,19 +578,17 @@ def plot_operability(study, cells, table, path) -> Path:
 
 def _basis(study, level) -> str:
     """The study's basis in two lines: what a reader of the chart needs to know."""
-    from orchestrator.study.operability import DEFAULT_STUDY, alpha_label
-
     b = study.base
     units = {"lmu_force": (1e-6, "MN"), "dsu_force": (1e-6, "MN"), "penetration": (1e3, "mm")}
     limits = ", ".join(
         f"{_CRITERIA[q][0]} {v * units.get(q, (1, 'm/s'))[0]:g} {units.get(q, (1, 'm/s'))[1]}"
         for q, v in study.limits.items()
     )
-    example = " (EXAMPLE limits, not design values)" if study.path == DEFAULT_STUDY else ""
+    example = " (EXAMPLE limits, not design values)" if study.embedded else ""
     gamma = study.grid.get("gamma", [b.get("gamma", 3.3)])
     heading = study.grid.get("wave_heading", [b.get("wave_heading", 180.0)])
-    alpha = alpha_label(study.alpha) if study.alpha is not None else "no alpha"
-    if study.alpha is not None and study.path == DEFAULT_STUDY:
+    alpha = study.alpha_text
+    if study.alpha is not None and study.embedded:
         alpha += " (EXAMPLE values)"
     length = (
         f"{study.duration:g} s at Tp = {study.stretched_band[2]:g} s, in proportion to Tp "
