@@ -209,10 +209,10 @@ def against(other, periods, repeat):
     """This tree against ``other`` on the two-body T = 22 s case: minima of interleaved
     whole runs (each its own process, BLAS on one thread, FMUs in a folder per tree)."""
     import os
-    import subprocess
-    import sys
     import tempfile
     from pathlib import Path
+
+    from _processes import run_json
 
     here = Path(__file__).resolve().parents[1]
     work = Path(tempfile.mkdtemp(prefix="bench_coupled_"))
@@ -225,15 +225,7 @@ def against(other, periods, repeat):
             "OPENBLAS_NUM_THREADS": "1",
             "FLOATOVER_FMU_DIR": str(work / name),
         }
-        done = subprocess.run(
-            [sys.executable, "-c", _SPEED, str(periods)],
-            env=env,
-            cwd=work,
-            check=True,
-            capture_output=True,
-            text=True,
-        )
-        return json.loads(done.stdout.strip().splitlines()[-1])
+        return run_json(_SPEED, [periods], env=env, cwd=work)
 
     for name in trees:  # warm-up: FMUs built, radiation fit cached
         run(name)

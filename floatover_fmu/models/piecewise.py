@@ -64,9 +64,14 @@ def _candidates(values):
 def _newton_maxima(tau, lo, hi, scale, derivatives):
     """Newton's method on f' = 0 for many maxima at once, from their best samples ``tau``,
     kept inside ``[lo, hi]`` (the neighbouring samples); ``derivatives(a, tau_a)`` gives
-    f' and f'' of the intervals ``a`` at ``tau_a``. A point stops where f is not concave
-    or its step falls below ``scale``. ``tau`` is refined in place and returned."""
+    f' and f'' of the intervals ``a`` at ``tau_a``. A point stops where f is not concave,
+    where its step falls below ``scale``, where it no longer moves (held at a bound: the
+    maximum lies beyond the neighbouring sample) and where its step, already below 1e-8 of
+    its bracket, stops shrinking (the round-off of f' reached: Newton's steps shrink
+    quadratically until then). ``tau`` is
+    refined in place and returned."""
     active = np.ones(tau.size, bool)
+    previous = np.full(tau.size, np.inf)
     for _ in range(20):
         if not active.any():
             break
@@ -76,8 +81,13 @@ def _newton_maxima(tau, lo, hi, scale, derivatives):
         active[a[~concave]] = False
         a, d1, d2 = a[concave], d1[concave], d2[concave]
         step = d1 / d2
-        tau[a] = np.minimum(np.maximum(tau[a] - step, lo[a]), hi[a])
-        active[a[np.abs(step) < scale[a]]] = False
+        old = tau[a]
+        tau[a] = np.minimum(np.maximum(old - step, lo[a]), hi[a])
+        size = np.abs(step)
+        stalled = (size >= previous[a]) & (size < 1e-8 * (hi[a] - lo[a]))
+        done = (size < scale[a]) | (tau[a] == old) | stalled
+        previous[a] = size
+        active[a[done]] = False
     return tau
 
 
@@ -420,8 +430,12 @@ class PiecewiseLinearSystem:
             coefs = left[:, None, :] * w  # (R, N, n_modes)
             sampled = coefs[:, :, half] * weight
             all_values = np.matmul(expo, sampled.transpose(1, 2, 0)).real  # (N, S, R)
+            lam_h = m.lam[half]
+            lam_h2 = lam_h**2
             for r in range(rows.shape[0]):
-                c = coefs[r]
+                # one mode of each conjugate pair, weighted, as the samples above: the sums
+                # are real, and the exponentials half as many
+                c = sampled[r]
                 values = all_values[:, :, r]
                 cands = _candidates(values)
                 best = values.max(axis=1)
@@ -435,12 +449,12 @@ class PiecewiseLinearSystem:
                     lo_b, hi_b = taus[k, ik - 1], taus[k, ik + 1]
                     scale = 1e-12 * np.maximum(dur[k], 1.0)
 
-                    def derivatives(a, t, ck=ck):
-                        e = ck[a] * np.exp(np.multiply.outer(t, m.lam))
-                        return (e @ m.lam).real, (e @ m.lam**2).real
+                    def derivatives(a, t, ck=ck, lam_h=lam_h, lam_h2=lam_h2):
+                        e = ck[a] * np.exp(np.multiply.outer(t, lam_h))
+                        return (e @ lam_h).real, (e @ lam_h2).real
 
                     tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
-                    value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real
+                    value = (ck * np.exp(np.multiply.outer(tau, lam_h))).sum(axis=1).real
                     best[k] = np.where(value > best[k], value, best[k])
                 out[sl, r] = best
         return out
