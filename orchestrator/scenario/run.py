@@ -95,9 +95,16 @@ def run_scenario(
             summary["confirmed"] = first
             rec.meta["confirmed"] = first
         return rec, summary
+    from threadpoolctl import threadpool_limits
+
     from floatover_fmu.models.reference import build_system, run_reference
 
-    rec = run_reference(sc, steps_per_period=steps_per_period, progress=progress)
+    # BLAS on one thread, as the command line, the batch workers and the co-simulation run
+    # it: the solver's matrices are small, and the threads' order of summation would make an
+    # irregular sea's near-grazing contacts differ with the thread count (1.4e-4 on the
+    # largest LMU force of a three-hour heave-roll-pitch sea, 6,700 impacts against 6,693)
+    with threadpool_limits(limits=1, user_api="blas"):
+        rec = run_reference(sc, steps_per_period=steps_per_period, progress=progress)
     lam = None
     if lyapunov:
         from floatover_fmu.models.lyapunov import largest_lyapunov

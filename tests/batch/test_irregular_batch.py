@@ -125,7 +125,9 @@ def test_stats_command_writes_the_table(tmp_path):
     assert sea["lmu_force_mpm"] > sea["lmu_force_mean_max"]
     # an exceedance figure per quantity of the sea in contact (the calm one has none)
     figures = sorted(p.name for p in (out / "stats").glob("*.png"))
-    assert figures == [f"hs1.5_tp12_{q}.png" for q in ("impact_velocity", "lmu_force", "penetration")]
+    assert figures == [
+        f"hs1.5_tp12_{q}.png" for q in ("impact_velocity", "lmu_force", "penetration")
+    ]
     calm = stats.loc[0.05]  # a 5 cm sea never closes a 0.5 m gap: flagged, not fitted
     assert calm["lmu_force_flag"] == "few_contacts"
     assert calm["lmu_force_mpm"] == 0.0 and math.isnan(calm["lmu_force_mpm_lo"])

@@ -465,3 +465,33 @@ def test_batch_draws_each_legs_peak_over_the_sweep(tmp_path):
     peaks = tmp_path / "out" / "leg_peaks_wave_heading.png"
     assert peaks in written and peaks.read_bytes()[:4] == b"\x89PNG"
     assert (tmp_path / "out" / "figures" / "a_legs.png").stat().st_size > 10_000
+
+
+def test_a_run_does_not_depend_on_the_callers_blas_threads():
+    """A heave-roll-pitch run in an irregular sea (600 s, 200 components) gives the same
+    records bit for bit whatever BLAS thread count its caller set: run_scenario pins one
+    thread, as the command line and the batch workers do. Without the pin, one and two
+    threads differ by 4.9e-4 in the records (the threads' order of summation, amplified by
+    near-grazing contacts)."""
+    from threadpoolctl import threadpool_limits
+
+    from orchestrator.scenario.run import run_scenario
+
+    sc = Scenario(
+        system="one_body",
+        dofs="heave_roll_pitch",
+        sea="jonswap",
+        hs=1.5,
+        tp=12.0,
+        wave_heading=135.0,
+        n_components=200,
+        duration=600.0,
+        transient=100.0,
+        seed=1,
+        scenario_id="s",
+    )
+    records = []
+    for threads in (1, 2):
+        with threadpool_limits(limits=threads, user_api="blas"):
+            records.append(run_scenario(sc)[0].series.to_numpy())
+    np.testing.assert_array_equal(records[0], records[1])
