@@ -304,9 +304,8 @@ def _operability(args) -> int:
         plot=not args.no_plot,
         progress=not args.quiet,
     )
-    how = "exact scaling from one Hs per Tp" if result["exact_scaling"] else "every cell simulated"
     print(
-        f"{result['realisations']} realisations ({how}); wrote {out / 'operability.csv'}, "
+        f"{result['realisations']} realisations ({study.method_text}); wrote {out / 'operability.csv'}, "
         f"{out / 'cells.csv'}" + (f", {result['figure']}" if "figure" in result else "")
     )
     for tp, hs in result["allowable_hs"].items():

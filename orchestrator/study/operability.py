@@ -90,6 +90,15 @@ class Study:
         return "no alpha" if self.alpha is None else alpha_label(self.alpha)
 
     @property
+    def method_text(self) -> str:
+        """How the study finds its answers, in words."""
+        if self.exact_scaling:
+            return "exact scaling from one Hs per Tp"
+        if self.root_finding:
+            return f"the grid simulated, then searched in Hs to {100 * self.hs_tolerance:g} %"
+        return "every cell simulated"
+
+    @property
     def embedded(self) -> bool:
         """Whether this is the embedded study (its limits and alpha are examples)."""
         return Path(self.path).resolve() == DEFAULT_STUDY.resolve()
@@ -603,21 +612,32 @@ def scenario_rows(study: Study) -> list[dict]:
     """Every realisation the study simulates: with exact scaling one Hs per column (the
     largest), else the whole grid; the same seeds in every cell (common random numbers)."""
     hs_values = [max(study.grid["hs"])] if study.exact_scaling else study.grid["hs"]
-    rows = []
-    for column in study.columns:
-        for hs in hs_values:
-            for k in range(study.seeds):
-                rows.append(
-                    _row(
-                        study.base,
-                        {**column, "hs": hs},
-                        study.first_seed + k,
-                        study.duration,
-                        study.transient,
-                        study.stretched_band,
-                    )
-                )
-    return rows
+    return [
+        row for column in study.columns for hs in hs_values for row in _seed_rows(study, column, hs)
+    ]
+
+
+def _seed_rows(study: Study, column, hs) -> list[dict]:
+    """The rows of one cell: the column at ``hs`` with each of the study's seeds."""
+    return [
+        _row(
+            study.base,
+            {**column, "hs": hs},
+            study.first_seed + k,
+            study.duration,
+            study.transient,
+            study.stretched_band,
+        )
+        for k in range(study.seeds)
+    ]
+
+
+def _in_column(frame, column):
+    """The rows of ``frame`` (realisations or cells) in one grid column."""
+    sel = np.ones(len(frame), bool)
+    for key, value in column.items():
+        sel &= np.isclose(pd.to_numeric(frame[key]).to_numpy(float), value)
+    return frame[sel]
 
 
 def write_scenarios(study: Study, path) -> Path:
@@ -644,10 +664,7 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
         raise StudyError(study.path, [f"realisation {sid} failed: {failed['error'].iloc[0]}"])
     records = []
     for column in study.columns:
-        mask = np.ones(len(ok), bool)
-        for key, value in column.items():
-            mask &= np.isclose(pd.to_numeric(ok[key]).to_numpy(float), value)
-        sims = ok[mask]
+        sims = _in_column(ok, column)
         simulated = sorted({round(float(h), 9) for h in pd.to_numeric(sims["hs"])})
         for hs in study.grid["hs"] if study.exact_scaling else simulated:
             if study.exact_scaling:
@@ -731,10 +748,7 @@ def allowable(study: Study, cells: pd.DataFrame) -> pd.DataFrame:
     records = []
     keys = [k for k in COLUMN_KEYS if k in study.grid]
     for column in study.columns:
-        sel = np.ones(len(cells), bool)
-        for key, value in column.items():
-            sel &= np.isclose(cells[key].to_numpy(float), value)
-        c = cells[sel]
+        c = _in_column(cells, column)
         record = dict(column)
         if study.exact_scaling:
             # utilisation is proportional to Hs: U(hs) = u_ref hs / hs_ref, exactly
@@ -910,22 +924,9 @@ def run_study(
     for _ in range(MAX_ROUNDS if study.root_finding else 0):
         added = []
         for column in study.columns:
-            sel = np.ones(len(cells), bool)
-            for key, value in column.items():
-                sel &= np.isclose(cells[key].to_numpy(float), value)
-            worst = cells[sel].groupby("hs")["utilisation"].max()
+            worst = _in_column(cells, column).groupby("hs")["utilisation"].max()
             for hs in next_hs(worst.index, worst.to_numpy(), study.hs_tolerance):
-                added += [
-                    _row(
-                        study.base,
-                        {**column, "hs": hs},
-                        study.first_seed + k,
-                        study.duration,
-                        study.transient,
-                        study.stretched_band,
-                    )
-                    for k in range(study.seeds)
-                ]
+                added += _seed_rows(study, column, hs)
         if not added:
             break
         rows += added  # the rounds are a function of the results: a resumed study repeats them

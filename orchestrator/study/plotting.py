@@ -442,25 +442,15 @@ def plot_operability(study, cells, table, path) -> Path:
     tops = []  # the axis fits every finite allowable Hs and its upper bound
     level = "MPM" if study.level is None else f"{100 * study.level:g} % non-exceedance level"
 
-    def numbers(column):
-        return np.array(
-            [
-                parse_allowable(v)[0] if isinstance(v, str) and v not in ("", "inf") else np.nan
-                for v in column
-            ]
-        )
+    def numbers(column):  # an unbounded answer ("inf") has no point on the axis
+        return np.array([parse_allowable(v)[0] if v != "inf" else np.nan for v in column])
 
     for g, (key, rows) in enumerate(groups):
         rows = rows.sort_values("tp")
         tp = rows["tp"].to_numpy(float)
         parsed = [parse_allowable(v) if v != "inf" else (np.nan, ">") for v in rows["allowable_hs"]]
         value = np.array([v for v, _ in parsed])
-        lo = np.array(
-            [parse_allowable(v)[0] if v != "inf" else np.nan for v in rows["allowable_hs_lo"]]
-        )
-        hi = np.array(
-            [parse_allowable(v)[0] if v != "inf" else np.nan for v in rows["allowable_hs_hi"]]
-        )
+        lo, hi = numbers(rows["allowable_hs_lo"]), numbers(rows["allowable_hs_hi"])
         suffix = (
             ""
             if not keys
@@ -503,9 +493,7 @@ def plot_operability(study, cells, table, path) -> Path:
                     arrowprops={"arrowstyle": "->", "color": color},
                 )
         if study.alpha is not None and "forecast_limit" in rows:
-            fl = np.array(
-                [parse_allowable(v)[0] if v != "inf" else np.nan for v in rows["forecast_limit"]]
-            )
+            fl = numbers(rows["forecast_limit"])
             left.plot(
                 tp,
                 fl,
@@ -562,14 +550,7 @@ def plot_operability(study, cells, table, path) -> Path:
     envelope = envelope.sort_values("tp")
     right.plot(envelope["tp"], numbers(envelope["allowable_hs"]), "--", color="0.1", lw=1.2)
     right.set_ylim(*_edges(np.asarray(study.grid["hs"], float))[[0, -1]])
-    method = (
-        "exact scaling from one Hs per Tp"
-        if study.exact_scaling
-        else f"the grid simulated, then searched in Hs to {100 * study.hs_tolerance:g} %"
-        if study.root_finding
-        else "every cell simulated"
-    )
-    fig.suptitle(f"operability: {study.seeds} seeds per cell, {method}")
+    fig.suptitle(f"operability: {study.seeds} seeds per cell, {study.method_text}")
     fig.text(0.06, 0.012, _basis(study, level), fontsize=7.5, family="monospace", va="bottom")
     path = save_figure(fig, path, dpi=110)
     plt.close(fig)
