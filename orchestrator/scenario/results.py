@@ -45,15 +45,16 @@ def refined_max(t, y):
     the ~ (w dt)^2 of the bare sample)."""
     i = int(np.argmax(y))
     if 0 < i < len(y) - 1 and y[i - 1] > 0 and y[i + 1] > 0:
-        t0, t1, t2 = t[i - 1 : i + 2]
-        y0, y1, y2 = y[i - 1 : i + 2]
-        denom = (t0 - t1) * (t0 - t2) * (t1 - t2)
-        a = (t2 * (y1 - y0) + t1 * (y0 - y2) + t0 * (y2 - y1)) / denom
-        b = (t2**2 * (y0 - y1) + t1**2 * (y2 - y0) + t0**2 * (y1 - y2)) / denom
+        # y = y1 + b s + a s^2 in the time from the middle sample, s = t - t1 (in the
+        # absolute time the t^2 terms cancel: 1e-8 of the peak lost at t = 1,000 s)
+        s0, s2 = float(t[i - 1] - t[i]), float(t[i + 1] - t[i])
+        d0, d2 = float(y[i - 1] - y[i]), float(y[i + 1] - y[i])
+        a = (d0 / s0 - d2 / s2) / (s0 - s2)
+        b = d0 / s0 - a * s0
         if a < 0:
-            tv = -b / (2 * a)
-            if t0 <= tv <= t2:
-                return float(y1 + a * (tv - t1) ** 2 + b * (tv - t1) + 2 * a * t1 * (tv - t1))
+            sv = -b / (2 * a)
+            if s0 <= sv <= s2:
+                return float(y[i] - b * b / (4 * a))
     return float(y[i])
 
 
