@@ -35,16 +35,20 @@ def per_step(fn, steps):
 
 def unit_cost(name, steps):
     from floatover_fmu.models.assembly import floating, radiation
+    from floatover_fmu.models.defaults import TABLE1
     from floatover_fmu.models.excitation import WaveExcitation
-    from floatover_fmu.models.systems import Contact, Deck
-    from floatover_fmu.models.units import BargeUnit, DeckUnit
+    from floatover_fmu.models.rigid import Leg, MassBody, Support
+    from floatover_fmu.models.units import BargeUnit, RigidDeckUnit
 
     if name == "Barge":
         db, fit = radiation("barge")
         body = floating(db, fit, 4.59e7)
         unit = BargeUnit(body, WaveExcitation.harmonic_force(4e7, 2 * np.pi / 22))
     elif name == "Deck":
-        unit = DeckUnit(Deck(), Contact())
+        t = TABLE1
+        support = Support("DSU", 0.0, 0.0, t["k_dsu"], t["dsu_damping_ratio"])
+        leg = Leg("LMU", 0.0, 0.0, t["gap"], t["k_lmu"], t["b_lmu"])
+        unit = RigidDeckUnit(MassBody(t["m_deck"]), [support], [leg], ("Heave",))
     else:
         return None
     u, du = np.zeros(2), np.zeros(2)

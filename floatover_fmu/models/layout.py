@@ -124,8 +124,15 @@ def read_table(path, columns, what, column=None):
     return rows
 
 
+#: the names of the paper's one LMU and one DSU, at the reference point
+LUMPED_LEG, LUMPED_DSU = "LMU", "DSU"
+
+
 def legs(sc) -> tuple:
-    """The scenario's LMUs (:class:`~floatover_fmu.models.rigid.Leg`)."""
+    """The scenario's LMUs (:class:`~floatover_fmu.models.rigid.Leg`): the paper's one LMU
+    at the reference point for a scenario that is not positioned."""
+    if not sc.positioned:
+        return (Leg(LUMPED_LEG, 0.0, 0.0, sc.gap, sc.k_lmu, sc.b_lmu),)
     if sc.legs_file is None:
         scale = sc.k_lmu / TABLE1["k_lmu"] if TABLE1["k_lmu"] else 1.0
         return tuple(
@@ -138,7 +145,10 @@ def legs(sc) -> tuple:
 
 
 def supports(sc) -> tuple:
-    """The scenario's DSUs (:class:`~floatover_fmu.models.rigid.Support`)."""
+    """The scenario's DSUs (:class:`~floatover_fmu.models.rigid.Support`): the paper's one
+    DSU at the reference point for a scenario that is not positioned."""
+    if not sc.positioned:
+        return (Support(LUMPED_DSU, 0.0, 0.0, sc.k_dsu, sc.dsu_damping_ratio),)
     if sc.dsu_file is None:
         return tuple(
             Support(name, x, y, sc.k_dsu / len(DSUS), sc.dsu_damping_ratio)
@@ -353,13 +363,22 @@ def check(sc):
 
 
 def build(sc):
-    """The positioned system of a scenario, its period [s] and derived quantities."""
+    """The system of a one-body, two-body or free-decay scenario (the paper's lumped systems
+    and the positioned ones alike), its period [s] and derived quantities."""
     period = sc.period
     omega = 2 * np.pi / period
     dofs = _dofs(sc)
+    lumped = not sc.positioned
+    if sc.system == "free_decay" and lumped:
+        the_hull, db, _fit, derived = hull(sc)
+        derived.update(omega=omega, hydro=db.source, force_amplitude=0.0)
+        calm = WaveExcitation.none()
+        body = [MassBody(sc.body_mass)]
+        return rigid.one_body(the_hull, body, [], calm, g=db.g, lumped=True), period, derived
     if sc.system not in ("one_body", "two_body"):
         raise LayoutError(
-            f"dofs, legs_file and dsu_file are for one_body and two_body, not {sc.system}"
+            f"dofs, legs_file and dsu_file are for one_body and two_body, not {sc.system}",
+            "system",
         )
     the_legs = legs(sc)
     _check_plan(sc, the_legs, "leg", "legs_file")
@@ -379,7 +398,7 @@ def build(sc):
             body = [MassBody(sc.body_mass)]
         else:
             body = list(bodies(sc))
-        system = rigid.one_body(the_hull, body, the_legs, exc, g=g)
+        system = rigid.one_body(the_hull, body, the_legs, exc, g=g, lumped=lumped)
     else:
         the_supports = supports(sc)
         _check_plan(sc, the_supports, "DSU", "dsu_file")
@@ -397,16 +416,22 @@ def build(sc):
             k_mooring=sc.k_mooring or 0.0,
             c_mooring=sc.c_mooring or 0.0,
             g=g,
+            lumped=lumped,
         )
+        derived["b_dsu"] = float(system.layout.deck[1].sum())  # eq. (14), all DSUs together
     return system, period, derived
 
 
 def record(system, traj, t_end, real=None):
-    """``(series, events, tables)`` of a positioned run: the states, each leg's force and
-    penetration (``lmu_force_<name>``, ``penetration_<name>``), each DSU's force
-    (``dsu_force_<name>``), the totals ``lmu_force`` and ``dsu_force``, and the events with
-    their leg and exact peaks; ``tables`` lists the legs and DSUs with their positions."""
+    """``(series, events, tables)`` of a run: the states, each leg's force and penetration
+    (``lmu_force_<name>``, ``penetration_<name>``), each DSU's force (``dsu_force_<name>``),
+    the totals ``lmu_force`` and ``dsu_force``, and the events with their leg and exact
+    peaks; ``tables`` lists the legs and DSUs with their positions. A lumped system (the
+    paper's) has the totals only, and no tables."""
+    from floatover_fmu.models.piecewise import contact_peaks
+
     lay = system.layout
+    each = not lay.lumped
     x = traj.x
     # every column as an array first, then one frame (a column at a time costs more)
     data = {name: x[:, i] for i, name in enumerate(system.names)}
@@ -423,35 +448,39 @@ def record(system, traj, t_end, real=None):
     for i, leg in enumerate(lay.legs):
         w, rate = lay.leg_motion(x, i)
         closed = (mode >> i & 1).astype(bool)
-        force = np.where(closed, -leg.k_lmu * (w + leg.gap) - leg.b_lmu * rate, 0.0)
-        depth = np.where(closed, -(w + leg.gap), 0.0)
-        data[f"lmu_force_{leg.name}"], data[f"penetration_{leg.name}"] = force, depth
+        force = np.where(closed, leg.force(w, rate), 0.0)
+        depth = np.where(closed, leg.penetration(w), 0.0)
+        if each:
+            data[f"lmu_force_{leg.name}"], data[f"penetration_{leg.name}"] = force, depth
         total += force
         deepest = np.maximum(deepest, depth)
     data["lmu_force"] = total
     data["penetration"] = np.where(closed_any, deepest, 0.0)
     if lay.deck is not None:
         forces = lay.dsu_forces(x)
-        for j, s in enumerate(lay.supports):
+        for j, s in enumerate(lay.supports if each else ()):
             data[f"dsu_force_{s.name}"] = forces[:, j]
         data["dsu_force"] = forces.sum(axis=1)
     series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
     ev = traj.events
-    rows, offsets = zip(*(lay.leg_rows(system.n, i) for i in range(len(lay.legs))), strict=True)
-    peaks = system.contact_peaks(traj, rows, offsets, t_end)
+    if lay.legs:
+        pairs = [lay.leg_rows(system.n, i) for i in range(len(lay.legs))]
+        peaks = contact_peaks(system, traj, *zip(*pairs, strict=True), t_end)
+    else:  # a free decay
+        peaks = np.zeros((0, 2))
     leg_w = [lay.leg_motion(e.state, e.contact) for e in ev]
-    events = pd.DataFrame(
-        {
-            "t": [e.t for e in ev],
-            "kind": ["penetration" if e.direction > 0 else "separation" for e in ev],
-            "z": [w for w, _ in leg_w],
-            "v": [r for _, r in leg_w],
-            "leg": [lay.legs[e.contact].name for e in ev],
-            "peak_force": peaks[:, 0] if len(ev) else [],
-            "peak_penetration": peaks[:, 1] if len(ev) else [],
-        }
-    )
-    return series, events, tables(lay)
+    columns = {
+        "t": [e.t for e in ev],
+        "kind": ["penetration" if e.direction > 0 else "separation" for e in ev],
+        "z": [w for w, _ in leg_w],
+        "v": [r for _, r in leg_w],
+        "leg": [lay.legs[e.contact].name for e in ev],
+        "peak_force": peaks[:, 0] if len(ev) else [],
+        "peak_penetration": peaks[:, 1] if len(ev) else [],
+    }
+    if not each:
+        del columns["leg"]
+    return series, pd.DataFrame(columns), tables(lay) if each else {}
 
 
 def tables(lay) -> dict:

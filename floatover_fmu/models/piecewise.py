@@ -205,6 +205,8 @@ class PiecewiseLinearSystem:
 
     #: the record's mode type (a contact set as a bit mask in the several-contact systems)
     mode_dtype = np.int8
+    #: one switching surface
+    n_contacts = 1
 
     def __init__(self, free, contact, gap_row, excitation, names=None):
         self.generators = (np.asarray(free, float), np.asarray(contact, float))
@@ -501,6 +503,7 @@ class PiecewiseLinearSystem:
                         t=t_start + elapsed,
                         direction=+1 if mode == CONTACT else -1,
                         state=state[:n].copy(),
+                        mode=mode,
                     )
                 )
         raise SolverError(
@@ -575,6 +578,7 @@ class SuperposedSystem:
     """
 
     block = 256
+    n_contacts = 1
 
     def __init__(self, modes, e_force, gap_row, gap_offset, excitation, names=None):
         self.excitation = excitation
@@ -797,7 +801,10 @@ class SuperposedSystem:
             if events is not None:
                 events.append(
                     Event(
-                        t=t_start + elapsed, direction=+1 if mode == CONTACT else -1, state=x.copy()
+                        t=t_start + elapsed,
+                        direction=+1 if mode == CONTACT else -1,
+                        state=x.copy(),
+                        mode=mode,
                     )
                 )
         else:
@@ -908,3 +915,51 @@ def _find_root_of(g, lo, f_lo, hi, f_hi, tol):
             return min(hi, x_new + 0.5 * tol) if f_x >= 0 else x_new
         x = x_new
     return hi
+
+
+def contact_peaks(system, traj, rows, offsets, t_end):
+    """Exact peaks of each contact's linear functions over each of its closures, for every
+    exact solver (two modes or a mode per contact set: ``system.maxima`` over a mode).
+
+    ``rows[i]`` (R, n) and ``offsets[i]`` (R,) are contact i's functions (its force and
+    penetration); the result has one (R,) array per event, the maxima over the closure
+    that event opens (NaN for openings). A closure spans the segments between all
+    events until its own opening; each segment is one mode, solved exactly.
+    """
+    events = traj.events
+    n_rows = np.asarray(rows[0]).shape[0]
+    peaks = np.full((len(events), n_rows), np.nan)
+    if not events:
+        return peaks
+    # segments: from each distinct event time to the next (or t_end), in the mode after
+    times = [e.t for e in events]
+    seg_start = [k for k in range(len(events)) if k + 1 == len(events) or times[k + 1] != times[k]]
+    seg_t = np.array([times[k] for k in seg_start])
+    seg_end = np.r_[seg_t[1:], t_end]
+    seg_mode = np.array([events[k].mode for k in seg_start])
+    seg_state = np.array([events[k].state for k in seg_start])
+    all_rows = np.vstack([np.asarray(r, float) for r in rows])  # (N R, n)
+    seg_max = np.full((len(seg_start), all_rows.shape[0]), -np.inf)
+    for mask in np.unique(seg_mode).tolist():
+        sel = np.flatnonzero((seg_mode == mask) & (seg_end > seg_t))
+        if mask == 0 or not sel.size:
+            continue
+        active = [i for i in range(system.n_contacts) if mask >> i & 1]
+        cols = np.concatenate([np.arange(i * n_rows, (i + 1) * n_rows) for i in active])
+        seg_max[np.ix_(sel, cols)] = system.maxima(
+            seg_state[sel], seg_t[sel], seg_end[sel] - seg_t[sel], mask, all_rows[cols]
+        )
+    seg_of_time = {t: s for s, t in enumerate(seg_t.tolist())}
+    for k, e in enumerate(events):
+        if e.direction < 0:
+            continue
+        s0 = seg_of_time[e.t]
+        s1 = len(seg_t)
+        for later in range(k + 1, len(events)):
+            if events[later].contact == e.contact and events[later].direction < 0:
+                s1 = seg_of_time[events[later].t]
+                break
+        cols = np.arange(e.contact * n_rows, (e.contact + 1) * n_rows)
+        if s1 > s0:
+            peaks[k] = seg_max[s0:s1][:, cols].max(axis=0) + np.asarray(offsets[e.contact])
+    return peaks

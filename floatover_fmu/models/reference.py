@@ -15,10 +15,9 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.models import systems
-from floatover_fmu.models.assembly import floating, radiation, scenario_wave, sea_state
+from floatover_fmu.models.assembly import radiation
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.scenario import Scenario
-from floatover_fmu.models.systems import ParameterError
 from floatover_fmu.recording import Recording, check_memory, record_decimation
 
 __all__ = ["Recording", "build_system", "run_reference", "warm_radiation"]
@@ -38,58 +37,19 @@ def warm_radiation(scenario):
         radiation(sc.hydro, sc.ssm_order, sc.cutoff)
 
 
-def contact_law(sc: Scenario):
-    """The obstacle of the scenario's system: the Andreaus stop or the LMU."""
-    if sc.system == "andreaus":
-        return systems.Andreaus(sc.body_mass, sc.k1, sc.k2, sc.b1, sc.b2, sc.delta)
-    return systems.Contact(sc.k_lmu, sc.b_lmu, sc.gap)
-
-
 def build_system(scenario):
-    """The system, its period [s] and the derived quantities of a scenario."""
+    """The system, its period [s] and the derived quantities of a scenario: the Andreaus
+    oscillator here, every floating system by :func:`floatover_fmu.models.layout.build`."""
     sc = Scenario.from_row(scenario)
     period = sc.period
-    omega = 2 * np.pi / period
-    derived = {"omega": omega}
     if sc.system == "andreaus":
+        omega = 2 * np.pi / period
         excitation = WaveExcitation.harmonic_force(float(sc.force_amplitude), omega, sc.wave_phase)
-        return systems.andreaus(contact_law(sc), excitation), period, derived
-    if sc.positioned:
-        from floatover_fmu.models import layout
+        law = systems.Andreaus(sc.body_mass, sc.k1, sc.k2, sc.b1, sc.b2, sc.delta)
+        return systems.andreaus(law, excitation), period, {"omega": omega}
+    from floatover_fmu.models import layout
 
-        return layout.build(sc)
-    db, fit = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
-    if sc.irregular:
-        excitation, real = sea_state(db, sc)
-        derived.update(
-            realisation=real,
-            lost_energy_fraction=real.lost_energy_fraction,
-            n_components=excitation.n_components,
-            hs=real.hs,
-        )
-    else:
-        excitation = scenario_wave(db, sc, omega)
-    body = floating(db, fit, sc.body_mass, sc.added_mass_inf, sc.k_hydrostatic)
-    derived.update(
-        force_amplitude=excitation.nominal_force(),
-        added_mass_inf=body.added_mass_inf,
-        k_hydrostatic=body.stiffness,
-        ssm_order=fit.report.order,
-        hydro=db.source,
-    )
-    if sc.system == "two_body":
-        deck = systems.Deck(sc.m_deck, sc.k_dsu, sc.dsu_damping_ratio)
-        derived["b_dsu"] = deck.b_dsu
-        mooring = systems.Mooring(sc.k_mooring or 0.0, sc.c_mooring or 0.0)
-        system = systems.two_body(body, deck, contact_law(sc), excitation, mooring=mooring)
-        return system, period, derived
-    if sc.system == "free_decay":
-        return systems.free_body(body), period, derived
-    if sc.system == "one_body":
-        return systems.one_body(body, contact_law(sc), excitation), period, derived
-    raise ParameterError(
-        f"system={sc.system!r} is not one of one_body, two_body, andreaus, free_decay"
-    )
+    return layout.build(sc)
 
 
 def run_reference(
@@ -160,43 +120,45 @@ def run_reference(
     real = derived.pop("realisation", None)
     meta = {"scenario": sc.as_row(), **derived, "step": h, "record_step": h * every}
     waves = None if real is None else components_table(real, system.excitation, sc, system)
-    if sc.positioned:
+    if sc.system == "andreaus":
+        series, events = _record_andreaus(system, traj, float(traj.t[-1]))
+    else:
         from floatover_fmu.models.layout import record
 
         series, events, tables = record(system, traj, float(traj.t[-1]), real)
-        meta.update(tables, wall_time_s=time.perf_counter() - t_wall)
-        return Recording(series=series, events=events, period=period, meta=meta, waves=waves)
-    z_index = system.names.index("z_deck") if "z_deck" in system.names else 0
-    data = {name: traj.x[:, i] for i, name in enumerate(system.names)}
-    data["contact"] = traj.mode.astype(bool)
-    series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
-    if real is not None:
-        series["eta"] = real.elevation(traj.t)
-    series["z_impact"] = traj.x[:, z_index]
-    series["v_impact"] = traj.x[:, z_index + 1]
-    law = contact_law(sc)
-    contact = traj.mode.astype(bool)
-    z, v = series["z_impact"].to_numpy(), series["v_impact"].to_numpy()
-    series["lmu_force"] = law.force(z, v, contact)
-    series["penetration"] = np.where(contact, law.penetration(z), 0.0)
-    if sc.system == "two_body":
-        deck = systems.Deck(sc.m_deck, sc.k_dsu, sc.dsu_damping_ratio)
-        series["dsu_force"] = deck.force_on_barge(
-            series["z"], series["v"], series["z_deck"], series["v_deck"]
-        )
-    events = pd.DataFrame(
-        {
-            "t": [e.t for e in traj.events],
-            "kind": ["penetration" if e.direction > 0 else "separation" for e in traj.events],
-            "z": [e.state[z_index] for e in traj.events],
-            "v": [e.state[z_index + 1] for e in traj.events],
-        }
-    )
-    events["peak_force"], events["peak_penetration"] = _contact_peaks(
-        law, system, traj, z_index, float(series.index[-1])
-    )
+        meta.update(tables)
     meta["wall_time_s"] = time.perf_counter() - t_wall
     return Recording(series=series, events=events, period=period, meta=meta, waves=waves)
+
+
+def _record_andreaus(system, traj, t_end):
+    """The Andreaus oscillator's series and events: its obstacle's force and penetration,
+    and each contact's exact peaks."""
+    from floatover_fmu.models.piecewise import contact_peaks
+
+    law = system.law
+    data = {name: traj.x[:, i] for i, name in enumerate(system.names)}
+    contact = traj.mode.astype(bool)
+    data["contact"] = contact
+    x, v = traj.x[:, 0], traj.x[:, 1]
+    data["z_impact"], data["v_impact"] = x, v
+    data["lmu_force"] = law.force(x, v, contact)
+    data["penetration"] = np.where(contact, law.penetration(x), 0.0)
+    series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
+    force_row, depth_row, offsets = law.rows(system.n, 0)
+    peaks = contact_peaks(system, traj, [np.vstack([force_row, depth_row])], [offsets], t_end)
+    ev = traj.events
+    events = pd.DataFrame(
+        {
+            "t": [e.t for e in ev],
+            "kind": ["penetration" if e.direction > 0 else "separation" for e in ev],
+            "z": [e.state[0] for e in ev],
+            "v": [e.state[1] for e in ev],
+            "peak_force": peaks[:, 0] if len(ev) else [],
+            "peak_penetration": peaks[:, 1] if len(ev) else [],
+        }
+    )
+    return series, events
 
 
 def components_table(real, excitation, sc=None, system=None) -> pd.DataFrame:
@@ -227,25 +189,3 @@ def components_table(real, excitation, sc=None, system=None) -> pd.DataFrame:
         row[0] = 1.0
         table["heave_rao"] = np.abs(systems.transfer(system, real.omega, row)) * np.abs(x)
     return pd.DataFrame(table)
-
-
-def _contact_peaks(law, system, traj, z_index, t_end):
-    """Exact peak mating force [N] and penetration [m] of each contact, on its penetration
-    row (NaN on separations): the maxima of linear functions of the state over the contact,
-    from the contact mode's exact solution (not the recording grid)."""
-    force_row, depth_row, (f_off, d_off) = law.rows(system.n, z_index)
-    peaks_f = np.full(len(traj.events), np.nan)
-    peaks_d = np.full(len(traj.events), np.nan)
-    ends = [e.t for e in traj.events[1:]] + [t_end]
-    starts = [i for i, e in enumerate(traj.events) if e.direction > 0 and ends[i] - e.t > 0]
-    if starts:
-        peaks = system.maxima(
-            np.array([traj.events[i].state for i in starts]),
-            np.array([traj.events[i].t for i in starts]),
-            np.array([ends[i] - traj.events[i].t for i in starts]),
-            1,
-            np.vstack([force_row, depth_row]),
-        )
-        peaks_f[starts] = peaks[:, 0] + f_off
-        peaks_d[starts] = peaks[:, 1] + d_off
-    return peaks_f, peaks_d

@@ -40,7 +40,7 @@ import numpy as np
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.multicontact import MultiContactSystem
 from floatover_fmu.models.parameters import DOF_SETS  # noqa: F401 - the systems' DOF sets
-from floatover_fmu.models.systems import ParameterError, check_value
+from floatover_fmu.models.systems import ParameterError, check_value, piecewise
 from floatover_fmu.statespace import StateSpace
 
 _POSITION = {"Heave": "z", "Roll": "phi", "Pitch": "theta"}
@@ -156,6 +156,28 @@ class Leg:
         check_value(f"{self.name}.k_lmu", self.k_lmu, nonnegative=True)
         check_value(f"{self.name}.b_lmu", self.b_lmu, nonnegative=True)
 
+    def closed(self, w, rate):
+        """Whether the LMU is closed at the leg's vertical motion ``w`` [m] and rate [m/s]:
+        ``w + gap < 0``, or at 0 while closing (arrays or floats)."""
+        g = w + self.gap
+        return (g < 0) | ((g == 0) & (rate < 0))
+
+    def force(self, w, rate):
+        """Eq. (11) at the leg while closed: ``-k (w + gap) - b w'`` [N] (upwards on the
+        body above it)."""
+        return -self.k_lmu * (w + self.gap) - self.b_lmu * rate
+
+    def penetration(self, w):
+        """The depth below the LMU's top [m] (positive while closed)."""
+        return -(w + self.gap)
+
+    def contact_force(self, w, rate) -> float:
+        """The force at one state [N]: :meth:`force` while :meth:`closed`, else 0."""
+        g = w + self.gap
+        if g < 0 or (g == 0 and rate < 0):
+            return float(-self.k_lmu * g - self.b_lmu * rate)
+        return 0.0
+
 
 @dataclass(frozen=True)
 class Support:
@@ -177,7 +199,8 @@ class Support:
 
 
 def support_damping(supports, deck_mass) -> np.ndarray:
-    """Each DSU's damping [N s/m]."""
+    """Each DSU's damping [N s/m]: eq. (14), ``B_DSU = 2 mu M_D sqrt(K_DSU / M_D)``, for one
+    DSU; shared by stiffness among several."""
     total = sum(s.k_dsu for s in supports)
     return np.array([2 * s.damping_ratio * s.k_dsu * np.sqrt(deck_mass / total) for s in supports])
 
@@ -247,11 +270,67 @@ def _check_excitation(excitation, n):
         )
 
 
-def one_body(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81):
-    """Barge and deck (``bodies``, one MassBody or several) as one rigid body in the hull's
-    DOFs (:func:`assembly`), with an LMU per leg.
+@dataclass(frozen=True)
+class Model:
+    """A system's equations before the solver is chosen: ``generator(mask)`` the augmented
+    generator of the contact set ``mask`` (bit i: leg i closed), ``gaps`` the legs' gap
+    rows, the physical state's ``names``, the ``layout``, where the heave wave force
+    enters (``e_force``) and where external generalised forces enter (``force_input``,
+    None for the two-body system)."""
 
-    State ``[q, q', xi]``; leg i is closed while ``J_i q + gap_i < 0``."""
+    generator: object
+    gaps: np.ndarray
+    names: list
+    layout: Layout
+    e_force: np.ndarray
+    force_input: np.ndarray | None = None
+
+
+def solver(model: Model, excitation: WaveExcitation, *, superposed=None):
+    """The exact solver of a model: two modes (free and closed: a
+    :class:`~floatover_fmu.models.piecewise.PiecewiseLinearSystem`, or a
+    :class:`~floatover_fmu.models.piecewise.SuperposedSystem` for many wave components,
+    :func:`~floatover_fmu.models.systems.piecewise`) when heave alone meets at most one
+    LMU (the paper's systems); else a mode per contact set
+    (:class:`~floatover_fmu.models.multicontact.MultiContactSystem`). The system carries
+    its ``layout`` and ``e_force``. ``superposed`` forces the two-mode form (default: by
+    the number of wave components)."""
+    lay = model.layout
+    if lay.dofs == ("Heave",) and len(lay.legs) <= 1:
+        n = len(model.names)
+        free = model.generator(0)
+        modes = [(free[:n, :n], free[:n, -1])]
+        if lay.legs:
+            closed = model.generator(1)
+            modes.append((closed[:n, :n], closed[:n, -1]))
+            gap = (lay.impact, 1.0, lay.legs[0].gap)
+        else:  # a free decay: g = 1 > 0, never closed
+            modes.append(modes[0])
+            gap = (0, 0.0, 1.0)
+        system = piecewise(
+            modes[0], modes[1], model.e_force, gap, excitation, model.names, superposed=superposed
+        )
+    else:
+        names = [leg.name for leg in lay.legs]
+        system = MultiContactSystem(model.generator, model.gaps, excitation, model.names, names)
+    system.layout = lay
+    system.e_force = model.e_force
+    if model.force_input is not None:
+        system.force_input = model.force_input
+    return system
+
+
+def one_body(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81, lumped=False):
+    """Barge and deck (``bodies``, one MassBody or several) as one rigid body in the hull's
+    DOFs (:func:`assembly`), with an LMU per leg, solved exactly (:func:`solver`).
+    ``lumped``: the paper's system (heave, one LMU at the reference point), recorded
+    without per-leg columns."""
+    return solver(one_body_model(hull, bodies, legs, excitation, g=g, lumped=lumped), excitation)
+
+
+def one_body_model(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81, lumped=False):
+    """:func:`one_body`'s :class:`Model`. State ``[q, q', xi]``; leg i is closed while
+    ``J_i q + gap_i < 0``."""
     dofs, n, rad = hull.dofs, hull.n, hull.radiation
     _check_excitation(excitation, n)
     body = assembly(bodies)
@@ -284,12 +363,15 @@ def one_body(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81):
         gaps[i, q] = point_row(dofs, leg.x, leg.y)
         gaps[i, -1] = leg.gap
     names = state_names(dofs) + [f"xi{i}" for i in range(r)]
-    system = MultiContactSystem(generator, gaps, excitation, names, [leg.name for leg in legs])
-    system.layout = Layout(dofs, tuple(legs), (), impact=0, deck=None)
-    system.e_force = np.r_[np.zeros(n), inv[:, 0], np.zeros(r)]
-    # where external generalised forces (heave force, roll and pitch moments) enter
-    system.force_input = np.vstack([np.zeros((n, n)), inv, np.zeros((r, n))])
-    return system
+    return Model(
+        generator,
+        gaps,
+        names,
+        Layout(dofs, tuple(legs), (), impact=0, deck=None, lumped=lumped),
+        np.r_[np.zeros(n), inv[:, 0], np.zeros(r)],
+        # where external generalised forces (heave force, roll and pitch moments) enter
+        np.vstack([np.zeros((n, n)), inv, np.zeros((r, n))]),
+    )
 
 
 def two_body(
@@ -303,10 +385,14 @@ def two_body(
     k_mooring=0.0,
     c_mooring=0.0,
     g=9.81,
+    lumped=False,
 ):
-    """The deck as a second rigid body on the DSUs, the LMUs on the deck.
+    """The deck as a second rigid body on the DSUs, the LMUs on the deck, solved exactly
+    (:func:`solver`); a linear heave mooring ``-k z - c v`` on the barge.
 
-    State ``[q, q', xi, q_D, q_D']``; leg i is closed while ``J_i q_D + gap_i < 0``."""
+    State ``[q, q', xi, q_D, q_D']``; leg i is closed while ``J_i q_D + gap_i < 0``.
+    ``lumped``: the paper's system (heave, one DSU and one LMU at the reference point),
+    recorded without per-leg and per-DSU columns."""
     dofs, n, rad = hull.dofs, hull.n, hull.radiation
     _check_excitation(excitation, n)
     if not supports:
@@ -360,10 +446,14 @@ def two_body(
         gaps[i, qD] = point_row(dofs, leg.x, leg.y)
         gaps[i, -1] = leg.gap
     names = state_names(dofs) + [f"xi{i}" for i in range(r)] + state_names(dofs, "_deck")
-    system = MultiContactSystem(generator, gaps, excitation, names, [leg.name for leg in legs])
-    system.layout = Layout(dofs, tuple(legs), tuple(supports), impact=nb, deck=(nb, b_j))
-    system.e_force = np.r_[np.zeros(n), inv_b[:, 0], np.zeros(r + 2 * n)]
-    return system
+    model = Model(
+        generator,
+        gaps,
+        names,
+        Layout(dofs, tuple(legs), tuple(supports), impact=nb, deck=(nb, b_j), lumped=lumped),
+        np.r_[np.zeros(n), inv_b[:, 0], np.zeros(r + 2 * n)],
+    )
+    return solver(model, excitation)
 
 
 @dataclass(frozen=True)
@@ -376,6 +466,9 @@ class Layout:
     supports: tuple
     impact: int
     deck: tuple | None
+    #: the paper's lumped system: one LMU (and one DSU) at the reference point, recorded
+    #: as totals only
+    lumped: bool = False
 
     def leg_motion(self, x, i):
         """Vertical position and rate of leg i's point [m, m/s] from states ``x`` (..., n)."""

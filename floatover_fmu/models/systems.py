@@ -1,21 +1,20 @@
-"""The physics as objects: bodies, connections, contacts and loads, each law written once,
-and the paper's systems assembled from them as piecewise-linear state-space models.
+"""The heave body, the Andreaus oscillator, the heave mooring, and the exact solver's
+two-mode form.
 
 Heave z is positive up and measured from static equilibrium; forces are positive up. The
 wave force comes from a :class:`~floatover_fmu.models.excitation.WaveExcitation`.
 
 * :class:`Floating`: a floating body and its Cummins equation (eq. 15) with the radiation
-  state-space model (eq. 6), :meth:`Floating.cummins`;
-* :class:`Deck`: the deck mass on the DSU spring-damper, eqs. (12), (14), (16);
-* :class:`Contact`: the LMU law, eq. (11); :class:`Andreaus` the oscillator's obstacle,
-  eqs. (7)-(9);
+  state-space model (eq. 6), :meth:`Floating.cummins` (the Barge unit's);
+* :class:`Andreaus`: the oscillator and its obstacle, eqs. (7)-(9), and :func:`andreaus`
+  (contact while ``x >= delta``);
 * :class:`Mooring`: a heave spring-damper on the barge (linear, or with a slack band in the
-  co-simulation unit).
+  co-simulation unit);
+* :func:`piecewise`: a system of two modes (free and in contact) on one switching
+  surface, in the exact solver's augmented or superposed form.
 
-Systems: :func:`andreaus` (contact while ``x >= delta``), :func:`one_body` (barge and deck
-as one rigid body, eqs. 10-11; contact while ``z <= -gap``), :func:`two_body` (eqs. 12-16;
-contact while ``z_D <= -gap``) and :func:`free_body` (Fig. 6's transient decay). The
-co-simulation units (:mod:`floatover_fmu.models.units`) are built from the same objects.
+The paper's one-body and two-body systems (eqs. 10-16) are the heave case of
+:mod:`floatover_fmu.models.rigid`: one LMU and one DSU at the reference point.
 
 The radiation convolution ``mu = int h(t - s) v(s) ds`` is the state-space model
 ``xi' = A xi + B v``, ``mu = C xi + D v`` (eq. 6), so the radiation force is ``-mu``.
@@ -23,12 +22,12 @@ The radiation convolution ``mu = int h(t - s) v(s) ds`` is the state-space model
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from floatover_fmu.errors import ParameterError  # noqa: F401 - re-exported
-from floatover_fmu.models.defaults import ANDREAUS, TABLE1
+from floatover_fmu.models.defaults import ANDREAUS
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.piecewise import PiecewiseLinearSystem, SuperposedSystem, augment
 from floatover_fmu.statespace import StateSpace
@@ -97,89 +96,7 @@ class Floating:
         return float(-(rad.C.ravel() @ xi) - rad.D.item() * v)
 
 
-def dsu_damping(mass, k_dsu, damping_ratio) -> float:
-    """Eq. (14): ``B_DSU = 2 mu M_D sqrt(K_DSU / M_D)`` [N s/m]."""
-    return 2.0 * damping_ratio * mass * np.sqrt(k_dsu / mass)
-
-
-@dataclass(frozen=True)
-class Deck:
-    """Deck on the DSUs, eqs. (12)-(14): mass [kg], k_dsu [N/m], damping ratio mu [-]."""
-
-    mass: float = TABLE1["m_deck"]
-    k_dsu: float = TABLE1["k_dsu"]
-    damping_ratio: float = TABLE1["dsu_damping_ratio"]
-    #: B_DSU of eq. (14) [N s/m], from the three above
-    b_dsu: float = field(init=False, repr=False)
-
-    def __post_init__(self):
-        check_value("m_deck", self.mass, positive=True)
-        check_value("k_dsu", self.k_dsu, positive=True)
-        check_value("dsu_damping_ratio", self.damping_ratio, nonnegative=True)
-        object.__setattr__(self, "b_dsu", dsu_damping(self.mass, self.k_dsu, self.damping_ratio))
-
-    def force_on_barge(self, z, v, z_deck, v_deck):
-        """Eq. (16): ``F_D = -K (z - z_D) - B (v - v_D)`` [N] (arrays or floats)."""
-        return -self.k_dsu * (z - z_deck) - self.b_dsu * (v - v_deck)
-
-    def force_row(self) -> np.ndarray:
-        """Eq. (16) as coefficients of ``(z, v, z_D, v_D)`` [N/m, N s/m]."""
-        k, c = self.k_dsu, self.b_dsu
-        return np.array([-k, -c, k, c])
-
-    def motion(self):
-        """Eq. (12) as ``[z_D, v_D]' = own @ [z_D, v_D] + carrier @ [z, v]``: the two
-        (2, 2) matrices (the LMU comes on top in contact)."""
-        k, c, md = self.k_dsu, self.b_dsu, self.mass
-        own = np.array([[0.0, 1.0], [-k / md, -c / md]])
-        carrier = np.array([[0.0, 0.0], [k / md, c / md]])
-        return own, carrier
-
-
 # -- contacts ----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Contact:
-    """LMU law of eq. (11): stiffness [N/m], damping [N s/m], initial gap [m].
-
-    Contact while ``z + gap < 0`` (or at 0 while closing); the mating force on the impacting
-    body is then ``-k (z + gap) - b v``, zero otherwise.
-    """
-
-    k_lmu: float = TABLE1["k_lmu"]
-    b_lmu: float = TABLE1["b_lmu"]
-    gap: float = TABLE1["gap"]
-
-    def __post_init__(self):
-        check_value("k_lmu", self.k_lmu, nonnegative=True)
-        check_value("b_lmu", self.b_lmu, nonnegative=True)
-        check_value("gap", self.gap, nonnegative=True)
-
-    def in_contact(self, z, v) -> bool:
-        g = z + self.gap
-        return bool(g < 0 or (g == 0 and v < 0))
-
-    def penetration(self, z):
-        """Depth below the receptor [m] (positive in contact)."""
-        return -(z + self.gap)
-
-    def force(self, z, v, contact=None):
-        """Eq. (11) [N]; ``contact`` (a bool array) says where it acts (default: from z, v)."""
-        if contact is None:  # one state (a co-simulation unit, on every read)
-            g = z + self.gap
-            if g < 0 or (g == 0 and v < 0):
-                return float(-self.k_lmu * g - self.b_lmu * v)
-            return 0.0
-        return np.where(contact, self.k_lmu * self.penetration(z) - self.b_lmu * v, 0.0)
-
-    def rows(self, n, z_index):
-        """The force and the penetration as ``row . x + offset`` of an n-state (for the
-        exact per-contact maxima): ``(force_row, depth_row, (force_offset, depth_offset))``."""
-        force, depth = np.zeros(n), np.zeros(n)
-        depth[z_index] = -1.0
-        force[z_index], force[z_index + 1] = -self.k_lmu, -self.b_lmu
-        return force, depth, (-self.k_lmu * self.gap, -self.gap)
-
-
 @dataclass(frozen=True)
 class Andreaus:
     """Eqs. (7)-(9): mass [kg], stiffnesses [N/m], dampings [N s/m], obstacle delta [m].
@@ -290,7 +207,7 @@ def andreaus(p: Andreaus, excitation: WaveExcitation) -> PiecewiseLinearSystem:
     free = np.array([[0.0, 1.0], [-p.k1 / m, -p.b1 / m]])
     contact = np.array([[0.0, 1.0], [-(p.k1 + p.k2) / m, -(p.b1 + p.b2) / m]])
     e = np.array([0.0, 1.0 / m])
-    return piecewise(
+    system = piecewise(
         (free, np.zeros(2)),
         (contact, np.array([0.0, p.k2 * p.delta / m])),
         e,
@@ -298,86 +215,5 @@ def andreaus(p: Andreaus, excitation: WaveExcitation) -> PiecewiseLinearSystem:
         excitation,
         ["x", "v"],
     )
-
-
-def _names(body_states):
-    return ["z", "v"] + [f"xi{i}" for i in range(body_states - 2)]
-
-
-def free_body(body: Floating) -> PiecewiseLinearSystem:
-    """State ``[z, v, xi]``, no forcing and no contact (both modes are the same)."""
-    a = body.cummins()
-    n = a.shape[0]
-    calm = WaveExcitation.none()
-    gen = augment(a, np.zeros(n), np.zeros(n), calm)
-    gap_row = _gap_row(n, calm, 0, 0.0, 1.0)  # g = 1 > 0: never in contact
-    return PiecewiseLinearSystem(gen, gen, gap_row, calm, names=_names(n))
-
-
-def with_contact(a, row, contact: Contact, mass):
-    """A mode matrix and constant with the LMU acting on the body whose velocity row is
-    ``row`` (its heave is ``row - 1``), eq. (11) / eq. (13)."""
-    n = a.shape[0]
-    a_c = a.copy()
-    a_c[row, row - 1] -= contact.k_lmu / mass
-    a_c[row, row] -= contact.b_lmu / mass
-    b_c = np.zeros(n)
-    b_c[row] = -contact.k_lmu * contact.gap / mass
-    return a_c, b_c
-
-
-def one_body(body: Floating, contact: Contact, excitation: WaveExcitation) -> PiecewiseLinearSystem:
-    """Eqs. (10)-(11): state ``[z, v, xi]``; contact while ``z <= -gap``."""
-    a = body.cummins()
-    n = a.shape[0]
-    e = np.zeros(n)
-    e[1] = 1.0 / body.inertia
-    a_c, b_c = with_contact(a, 1, contact, body.inertia)
-    return piecewise((a, np.zeros(n)), (a_c, b_c), e, (0, 1.0, contact.gap), excitation, _names(n))
-
-
-def two_body(
-    barge: Floating,
-    deck: Deck,
-    contact: Contact,
-    excitation: WaveExcitation,
-    *,
-    mooring: Mooring | None = None,
-) -> PiecewiseLinearSystem:
-    """Eqs. (12)-(16): state ``[z, v, xi, z_D, v_D]``; contact while ``z_D <= -gap``.
-
-    A linear ``mooring`` adds ``-k z - c v`` on the barge.
-    """
-    a_b = barge.cummins()
-    inertia = barge.inertia
-    nb = a_b.shape[0]
-    n = nb + 2
-    iz, iv = nb, nb + 1
-    mooring = mooring or Mooring()
-    if mooring.slack:
-        raise ParameterError("a slack mooring has no monolithic model; use the Mooring unit")
-    a = np.zeros((n, n))
-    a[:nb, :nb] = a_b
-    # barge: the DSU force of eq. (16) and the mooring
-    dz, dv, dzd, dvd = deck.force_row() / inertia
-    a[1, 0] += dz
-    a[1, 1] += dv
-    a[1, iz] += dzd
-    a[1, iv] += dvd
-    a[1, 0] -= mooring.stiffness / inertia
-    a[1, 1] -= mooring.damping / inertia
-    # deck, eq. (12)
-    own, carrier = deck.motion()
-    a[iz:, iz:] = own
-    a[iz:, :2] = carrier
-    a_c, b_c = with_contact(a, iv, contact, deck.mass)  # eq. (13)
-    e = np.zeros(n)
-    e[1] = 1.0 / inertia
-    return piecewise(
-        (a, np.zeros(n)),
-        (a_c, b_c),
-        e,
-        (iz, 1.0, contact.gap),
-        excitation,
-        _names(nb) + ["z_deck", "v_deck"],
-    )
+    system.law = p
+    return system

@@ -24,9 +24,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.piecewise import _SuperposedMode, augment
-from floatover_fmu.models.systems import AUGMENTED_MAX_COMPONENTS, with_contact
+from floatover_fmu.models.systems import AUGMENTED_MAX_COMPONENTS
 
 _CACHE_SIZE = 64
 
@@ -261,106 +260,6 @@ class BargeUnit(_ForcedHull):
             rotor = np.exp(1j * self.excitation.omega * self.time)
             return float((self._phasors * rotor).real.sum())
         return float(self._force_row @ self.state[self.n :])
-
-
-class DeckUnit:
-    """Deck on the DSU spring-damper with the LMU below it, eqs. (12)-(14), from the
-    :class:`~floatover_fmu.models.systems.Deck` and
-    :class:`~floatover_fmu.models.systems.Contact` objects.
-
-    State ``[z_D, v_D, 1]``; inputs: the barge's heave z3 [m] and velocity v3 [m/s]. The
-    contact mode is chosen at the start of each step from the gap ``z_D + gap``
-    (contact while < 0, or at 0 while closing) and held over the step: the master
-    finds the crossings from the ``gap`` output and lands steps on them.
-
-    Over a step the barge's motion is held when both rates are zero; otherwise it is the
-    cubic Hermite through (z3, v3) at the start and (z3 + dz h, v3 + dv h) at the end,
-    with v3 its derivative. Through a 4e9 N/m spring a line would cost ``K z'' h^2 / 8``
-    of force error; the cubic costs ``O(h^4)``.
-    """
-
-    n_inputs = 2
-
-    def __init__(self, deck, contact, z0=0.0, v0=0.0, t0=0.0):
-        self.deck, self.contact = deck, contact
-        a, carrier = deck.motion()
-        calm = WaveExcitation.none()
-        e = np.zeros((2 + calm.n_states, 2))
-        e[:2] = carrier
-        free = augment(a, np.zeros(2), np.zeros(2), calm)
-        a_c, b_c = with_contact(a, 1, contact, deck.mass)
-        contact_mode = augment(a_c, b_c, np.zeros(2), calm)
-        self.steppers = (_LinearStepper(free, e), _LinearStepper(contact_mode, e))
-        self.hermite = (_ChainStepper(free, e, 1), _ChainStepper(contact_mode, e, 1))
-        # the deck's acceleration: its row of each mode's equations (own state, carrier)
-        self._accelerations = [(m[1].copy(), e[1].tolist()) for m in (free, contact_mode)]
-        self.time = float(t0)
-        self.state = np.r_[z0, v0, calm.states(t0)]
-        self._carrier_acceleration = 0.0  # the barge's at the end of the last step
-
-    def snapshot(self):
-        """The state with the barge's last acceleration after it, and the time."""
-        return np.concatenate((self.state, (self._carrier_acceleration,))), self.time
-
-    def restore(self, snap):
-        self.state, self.time = snap[0][:-1].copy(), snap[1]
-        self._carrier_acceleration = float(snap[0][-1])
-
-    @property
-    def in_contact(self) -> bool:
-        return self.contact.in_contact(self.state[0], self.state[1])
-
-    def step(self, h, u0, du):
-        mode = 1 if self.in_contact else 0
-        (z0, v0), (dz, dv) = u0, du
-        if dz == 0.0 and dv == 0.0:
-            self.state = self.steppers[mode].step(self.state, h, np.array([z0, v0]), np.zeros(2))
-            self._carrier_acceleration = 0.0
-        else:
-            z1, v1 = z0 + dz * h, v0 + dv * h
-            self.state = self.hermite[mode].step(self.state, h, (z0, v0, z1, v1))
-            # the cubic's second derivative at the end: 2 a2 + 6 a3 h
-            self._carrier_acceleration = (6.0 * (z0 - z1) / h + 2.0 * v0 + 4.0 * v1) / h
-        self.time += h
-
-    def dsu_force(self, z3, v3) -> float:
-        """Force of the DSUs on a barge at heave z3 [m], velocity v3 [m/s], eq. (16) [N]."""
-        return float(self.deck.force_on_barge(z3, v3, self.state[0], self.state[1]))
-
-    def dsu_force_rate(self, z3, v3) -> float:
-        """Time derivative of :meth:`dsu_force` [N/s] at the end of the last step: eq. (16)
-        of the velocities and accelerations. The deck's acceleration is its own equation
-        of motion's; the barge's is the second derivative of the cubic it moved on over
-        the step (held motion: 0)."""
-        own, carrier = self._accelerations[1 if self.in_contact else 0]
-        a_deck = float(own @ self.state) + carrier[0] * z3 + carrier[1] * v3
-        return float(
-            self.deck.force_on_barge(v3, self._carrier_acceleration, self.state[1], a_deck)
-        )
-
-    def outputs(self, z3, v3) -> list:
-        """Every output at once, as floats, at the barge's motion (z3, v3): ``[F_dsu,
-        F_dsu_rate, z_deck, v_deck, F_lmu, gap_indicator, gap_rate]`` (as
-        :meth:`dsu_force`, :meth:`dsu_force_rate` and :attr:`lmu_force`)."""
-        state = self.state
-        z, v = state[:2].tolist()
-        contact, deck = self.contact, self.deck
-        own, carrier = self._accelerations[1 if contact.in_contact(z, v) else 0]
-        a_deck = float(own @ state) + carrier[0] * z3 + carrier[1] * v3
-        return [
-            deck.force_on_barge(z3, v3, z, v),
-            deck.force_on_barge(v3, self._carrier_acceleration, v, a_deck),
-            z,
-            v,
-            contact.force(z, v),
-            z + contact.gap,
-            v,
-        ]
-
-    @property
-    def lmu_force(self) -> float:
-        """Eq. (13)'s right side while in contact, else 0 [N]."""
-        return self.contact.force(self.state[0], self.state[1])
 
 
 # -- heave, roll and pitch ---------------------------------------------------------------

@@ -61,11 +61,11 @@ class StateFormatError(ValueError):
 
 class Law:
     """The unit of a slave with nothing to integrate: an algebraic force law (a
-    :class:`~floatover_fmu.models.systems.Contact` or
+    :class:`~floatover_fmu.models.rigid.Leg` or a
     :class:`~floatover_fmu.models.systems.Mooring`), evaluated on the current inputs."""
 
     def __init__(self, law):
-        self.force = law.force
+        self.law = law
 
     def snapshot(self):
         return None

@@ -1,12 +1,14 @@
-"""Deck: deck mass on the DSU spring-damper with the LMU contact below it."""
+"""Deck: deck mass on the DSU spring-damper with the LMU contact below it: the heave case
+of the rigid deck unit (one DSU and one LMU at the reference point)."""
 
 from pythonfmu.default_experiment import DefaultExperiment
 
 from floatover_fmu.models.defaults import TABLE1
-from floatover_fmu.models.systems import Contact
-from floatover_fmu.models.systems import Deck as DeckBody
-from floatover_fmu.models.units import DeckUnit
+from floatover_fmu.models.rigid import Leg, MassBody, Support
+from floatover_fmu.models.units import RigidDeckUnit
 from floatover_fmu.slaves.base import UnitSlave
+
+HEAVE = ("Heave",)
 
 
 class Deck(UnitSlave):
@@ -40,18 +42,18 @@ class Deck(UnitSlave):
         self.output(
             "F_dsu",
             "force of the DSUs on the barge, eq. (16) [N]",
-            lambda: self.unit.dsu_force(self.z_barge, self.v_barge),
+            lambda: self._outputs()[0],
             ("z_barge", "v_barge"),
         )
         self.output(
             "F_dsu_rate",
             "time derivative of F_dsu at the end of the step [N/s]",
-            lambda: self.unit.dsu_force_rate(self.z_barge, self.v_barge),
+            lambda: self._outputs()[1],
             ("z_barge", "v_barge"),
         )
         self.output("z_deck", "deck heave [m]", lambda: float(self.unit.state[0]), ())
         self.output("v_deck", "deck heave velocity [m/s]", lambda: float(self.unit.state[1]), ())
-        self.output("F_lmu", "LMU mating force on the deck [N]", lambda: self.unit.lmu_force, ())
+        self.output("F_lmu", "LMU mating force on the deck [N]", lambda: self._outputs()[4], ())
         self.output(
             "gap_indicator",
             "z_deck + gap [m]; contact while < 0",
@@ -65,8 +67,22 @@ class Deck(UnitSlave):
             (),
         )
 
-    #: the outputs :meth:`get_real` answers from one evaluation (DeckUnit.outputs' order)
+    #: the outputs :meth:`get_real` answers from one evaluation (:meth:`_outputs`' order)
     OUTPUTS = ("F_dsu", "F_dsu_rate", "z_deck", "v_deck", "F_lmu", "gap_indicator", "gap_rate")
+
+    def _outputs(self):
+        """Every output of :data:`OUTPUTS` from one evaluation of the unit."""
+        out = self.unit.outputs((self.z_barge,), (self.v_barge,))
+        z, v = self.unit.state[:2].tolist()
+        return [
+            out["generalised"][0],
+            out["generalised_rate"][0],
+            z,
+            v,
+            out["force"][0],
+            out["gap"][0],
+            out["rate"][0],
+        ]
 
     def get_real(self, vrs):
         # a read asks for several outputs of one state: computed once; anything else (a
@@ -79,14 +95,19 @@ class Deck(UnitSlave):
                 picks = [fast[vr] for vr in vrs] if all(vr in fast for vr in vrs) else False
                 self._picks[key] = picks
             if picks:
-                values = self.unit.outputs(self.z_barge, self.v_barge)
+                values = self._outputs()
                 return [values[k] for k in picks]
         return super().get_real(vrs)
 
     def build_unit(self, t0):
-        deck = DeckBody(self.m_deck, self.k_dsu, self.dsu_damping_ratio)
-        contact = Contact(self.k_lmu, self.b_lmu, self.gap)
-        return DeckUnit(deck, contact, self.z0, self.v0, t0)
+        return RigidDeckUnit(
+            MassBody(self.m_deck),
+            [Support("DSU", 0.0, 0.0, self.k_dsu, self.dsu_damping_ratio)],
+            [Leg("LMU", 0.0, 0.0, self.gap, self.k_lmu, self.b_lmu)],
+            HEAVE,
+            (self.z0, self.v0),
+            t0,
+        )
 
     def do_step(self, current_time, step_size):
         self.unit.step(step_size, (self.z_barge, self.v_barge), (self.dz_barge, self.dv_barge))

@@ -65,10 +65,7 @@ class LegContact(UnitSlave):
         return self.v_carrier + self.y * self.phi_rate_carrier - self.x * self.theta_rate_carrier
 
     def _force(self):
-        g, r = self._gap(), self._rate()
-        if g < 0 or (g == 0 and r < 0):
-            return float(-self.k_lmu * g - self.b_lmu * r)
-        return 0.0
+        return self.unit.leg.contact_force(self._w(), self._rate())
 
     def build_unit(self, t0):
         return _LegLaw(Leg("leg", self.x, self.y, self.gap, self.k_lmu, self.b_lmu))

@@ -3,7 +3,7 @@
 from pythonfmu.default_experiment import DefaultExperiment
 
 from floatover_fmu.models.defaults import TABLE1
-from floatover_fmu.models.systems import Contact
+from floatover_fmu.models.rigid import Leg
 from floatover_fmu.slaves.base import Law, UnitSlave
 
 
@@ -40,10 +40,10 @@ class LMUContact(UnitSlave):
         )
 
     def _force(self):
-        return self.unit.force(self.z_carrier, self.v_carrier)
+        return self.unit.law.contact_force(self.z_carrier, self.v_carrier)
 
     def build_unit(self, t0):
-        return Law(Contact(self.k_lmu, self.b_lmu, self.gap))
+        return Law(Leg("LMU", 0.0, 0.0, self.gap, self.k_lmu, self.b_lmu))
 
     def do_step(self, current_time, step_size):
         return True

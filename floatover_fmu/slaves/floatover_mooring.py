@@ -32,7 +32,7 @@ class Mooring(UnitSlave):
         self.output("F_mooring", "mooring force on the barge [N]", self._force, ("z", "v"))
 
     def _force(self):
-        return self.unit.force(self.z, self.v)
+        return self.unit.law.force(self.z, self.v)
 
     def build_unit(self, t0):
         return Law(MooringLaw(self.k_mooring, self.c_mooring, self.slack))

@@ -46,7 +46,7 @@ def refined_max(t, y):
     i = int(np.argmax(y))
     if 0 < i < len(y) - 1 and y[i - 1] > 0 and y[i + 1] > 0:
         # y = y1 + b s + a s^2 in the time from the middle sample, s = t - t1 (in the
-        # absolute time the t^2 terms cancel: 1e-8 of the peak lost at t = 1,000 s)
+        # absolute time the t^2 terms cancel: up to 1e-8 of a peak lost at t = 1,000 s)
         s0, s2 = float(t[i - 1] - t[i]), float(t[i + 1] - t[i])
         d0, d2 = float(y[i - 1] - y[i]), float(y[i + 1] - y[i])
         a = (d0 / s0 - d2 / s2) / (s0 - s2)

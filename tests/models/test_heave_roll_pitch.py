@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 from floatover_fmu.hydro.cache import cached_matrix_fit
 from floatover_fmu.models import layout, rigid
 from floatover_fmu.models.excitation import WaveExcitation
+from floatover_fmu.models.piecewise import contact_peaks
 from floatover_fmu.models.reference import build_system, run_reference
 from floatover_fmu.models.scenario import Scenario
 from orchestrator.scenario.results import summarize
@@ -353,7 +354,7 @@ def test_four_legs_against_dop853():
     assert np.max(np.abs(t_exact - np.array([t for t, _ in events]))) < 1e-6
     lay = system.layout
     rows, offsets = zip(*(lay.leg_rows(system.n, i) for i in range(4)), strict=True)
-    peaks = system.contact_peaks(traj, rows, offsets, t_end)
+    peaks = contact_peaks(system, traj, rows, offsets, t_end)
     n_checked = 0
     for k, e in enumerate(traj.events):
         if e.direction < 0:

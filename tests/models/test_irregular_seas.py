@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from floatover_fmu.models import sea, systems
+from floatover_fmu.models import rigid, sea, systems
 from floatover_fmu.models.assembly import floating, radiation, sea_state
 from floatover_fmu.models.excitation import WaveExcitation, excitation_per_unit_amplitude
 from floatover_fmu.models.reference import run_reference
@@ -138,21 +138,16 @@ def _one_body(excitation, *, superposed=None, k_lmu=6.5e8, gap=0.0):
     db, fit = radiation("barge")
     sc = Scenario("one_body")
     body = floating(db, fit, sc.body_mass)
-    a = body.cummins()
-    n = a.shape[0]
-    e = np.zeros(n)
-    e[1] = 1 / body.inertia
-    contact = systems.Contact(k_lmu, 0.0, gap)
-    a_c, b_c = systems.with_contact(a, 1, contact, body.inertia)
-    return systems.piecewise(
-        (a, np.zeros(n)),
-        (a_c, b_c),
-        e,
-        (0, 1.0, gap),
-        excitation,
-        systems._names(n),
-        superposed=superposed,
-    ), contact
+    hull = rigid.Hull(
+        ("Heave",),
+        np.array([[body.added_mass_inf]]),
+        np.array([[body.stiffness]]),
+        fit.model,
+        np.zeros((1, 1)),
+    )
+    leg = rigid.Leg("LMU", 0.0, 0.0, gap, k_lmu, 0.0)
+    model = rigid.one_body_model(hull, [rigid.MassBody(body.mass)], [leg], excitation)
+    return rigid.solver(model, excitation, superposed=superposed), leg
 
 
 def test_superposed_form_equals_the_augmented_one(barge):
@@ -186,7 +181,7 @@ def test_contact_in_irregular_sea_against_solve_ivp(barge):
         np.array([e.t for e in hits]),
         np.array([nxt.t - e.t for e, nxt in zip(hits, traj.events[1::2], strict=False)]),
         1,
-        np.atleast_2d(contact.rows(system.n, 0)[0]),
+        system.layout.leg_rows(system.n, 0)[0][:1],
     )[:, 0]
 
     def rhs(mode):

@@ -67,3 +67,16 @@ def test_andreaus_sub_harmonic_at_2_211():
     assert early["motion"] == "P32-I16" and early["poincare_mismatch"] < 1e-3
     _, short = run_scenario({**ROW, "transient_periods": 100})
     assert short["motion"] == "non-periodic"
+
+
+def test_refined_max_is_exact_for_a_parabola_late_in_a_record():
+    """refined_max recovers a parabola's vertex from three samples around it to 1e-13
+    relative, at t = 1,000 s as at t = 1 s: it fits in the time from the middle sample (in
+    absolute time the t^2 terms cancel: 9e-10 of this peak was lost at t = 1,000 s with
+    dt = 0.05 s; double precision leaves 1e-13 here)."""
+    from orchestrator.scenario.results import refined_max
+
+    for t_peak in (1.0, 1000.0):
+        t = t_peak + np.arange(-3, 4) * 0.05 + 0.013  # the vertex between samples
+        y = 2.13e8 - 4.0e9 * (t - t_peak) ** 2
+        assert refined_max(t, y) == pytest.approx(2.13e8, rel=1e-13)

@@ -11,8 +11,7 @@ from scipy.integrate import solve_ivp
 
 from floatover_fmu.models.defaults import DSUS, LEGS, MASS_3DOF, TABLE1
 from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
-from floatover_fmu.models.systems import Contact, Deck
-from floatover_fmu.models.units import DeckUnit, RigidDeckUnit, _ChainStepper
+from floatover_fmu.models.units import RigidDeckUnit, _ChainStepper
 from orchestrator.master.algorithm import EventLocatingAlgorithm, _Defects, _hermite_root, _Secant
 from orchestrator.master.coupling import Coupling
 from orchestrator.master.execution import Execution
@@ -58,11 +57,13 @@ def test_chain_stepper_is_exact_for_cubic_inputs():
 
 
 def _deck_unit():
-    return DeckUnit(
-        Deck(TABLE1["m_deck"], TABLE1["k_dsu"], TABLE1["dsu_damping_ratio"]),
-        Contact(TABLE1["k_lmu"], 0.0, 0.05),
-        z0=0.01,
-        v0=-0.02,
+    """The heave Deck's unit: one DSU and one LMU at the reference point."""
+    return RigidDeckUnit(
+        MassBody(TABLE1["m_deck"]),
+        [Support("DSU", 0.0, 0.0, TABLE1["k_dsu"], TABLE1["dsu_damping_ratio"])],
+        [Leg("LMU", 0.0, 0.0, 0.05, TABLE1["k_lmu"], 0.0)],
+        ("Heave",),
+        (0.01, -0.02),
     )
 
 
@@ -77,10 +78,10 @@ def test_deck_force_rate_is_the_derivative_of_its_force():
     def force_after(length):
         unit = _deck_unit()
         unit.step(length, (z(0), v(0)), ((z(length) - z(0)) / length, (v(length) - v(0)) / length))
-        return unit, unit.dsu_force(z(length), v(length))
+        return unit, unit.generalised_dsu_force([z(length)], [v(length)])[0]
 
     unit, _ = force_after(h)
-    rate = unit.dsu_force_rate(z(h), v(h))
+    rate = unit.generalised_dsu_force_rate([z(h)], [v(h)])[0]
     fd = (force_after(h + d)[1] - force_after(h - d)[1]) / (2 * d)
     assert rate == pytest.approx(fd, rel=1e-6)
 
