@@ -80,7 +80,7 @@ class _ChainStepper:
     def __init__(self, m, e, k):
         self.m, self.e, self.k = np.asarray(m, float), np.asarray(e, float), k
         self.n_aug = self.m.shape[0]
-        self._cache = {}
+        self._cache, self._lines = {}, {}
 
     def matrices(self, h):
         return _cached(self._cache, h, self._transition)
@@ -111,6 +111,18 @@ class _ChainStepper:
     def step(self, x, h, ends):
         """``X(h)`` from ``X(0) = x`` and the cubics' ends ``[q0, v0, q1, v1]`` (k each)."""
         return self.matrices(h) @ np.concatenate((x, ends))
+
+    def line_matrices(self, h):
+        """The transition that maps ``[X, q0, v0, dq, dv]`` to ``X(h)``, the cubics ending at
+        ``q0 + dq h`` with ``v0 + dv h`` (the ends are linear in the starts and rates)."""
+        return _cached(self._lines, h, self._line_transition)
+
+    def _line_transition(self, h):
+        n, k = self.n_aug, self.k
+        top = self.matrices(h)
+        eye, zero = np.eye(2 * k), np.zeros((2 * k, 2 * k))
+        ends = np.vstack([np.hstack([eye, zero]), np.hstack([eye, h * eye])])
+        return np.hstack([top[:, :n], top[:, n:] @ ends])
 
 
 def force_ends(h, u0, du, hermite=(), n=1):
@@ -365,8 +377,22 @@ class RigidDeckUnit:
             self.state[: 2 * n] = q0
         self._carrier_acceleration = np.zeros(n)  # the barge's at the end of the last step
         self._k_dsu = np.array([s.k_dsu for s in supports])
+        # the legs' gaps, then their rates, as rows over the state [q_D, q_D', 1]
+        n_legs = len(legs)
+        self._gap_rows = np.zeros((2 * n_legs, 2 * n + 1))
+        self._gap_rows[:n_legs, :n] = self.rows_leg
+        self._gap_rows[:n_legs, -1] = self.gaps
+        self._gap_rows[n_legs:, n : 2 * n] = self.rows_leg
+        self._laws = [(leg.k_lmu, leg.b_lmu) for leg in legs]
+        self._transitions = {}
+        self._settle()
+        # the state and the acceleration as floats too: a product's input is built from them
+        self._values = self.state.tolist() + self._carrier_acceleration.tolist()
 
     def _mode(self, mask):
+        """``(line stepper, Hermite stepper, output rows)`` of a contact set: the rows map
+        ``[q_D, q_D', 1, q, q', a]`` (the deck's state, the barge's motion and its last
+        acceleration) to each DSU's force, the generalised DSU force and its rate."""
         found = self._modes.get(mask)
         if found is None:
             from floatover_fmu.models.rigid import _contact_terms
@@ -381,18 +407,90 @@ class RigidDeckUnit:
             e = np.zeros((2 * n + 1, 2 * n))
             e[n : 2 * n, :n] = inv @ self.k_mat
             e[n : 2 * n, n:] = inv @ self.b_mat
-            found = (_LinearStepper(m, e), _ChainStepper(m, e, n))
+            found = (_LinearStepper(m, e), _ChainStepper(m, e, n), self._output_rows(m, e))
             self._modes[mask] = found
         return found
 
+    def _output_rows(self, m, e):
+        n, k, b = self.n, self.k_mat, self.b_mat
+        kj = self._k_dsu[:, None] * self.rows_dsu
+        bj = self.b_dsu[:, None] * self.rows_dsu
+        zeros = np.zeros((len(kj), 1))
+        # the deck's accelerations: a_D = m_D . state + e_D . [q, q']
+        m_d, e_d = m[n : 2 * n], e[n : 2 * n]
+        rate_state = b @ m_d
+        rate_state[:, n : 2 * n] += k
+        return np.vstack(
+            [
+                np.hstack([kj, bj, zeros, -kj, -bj, np.zeros((len(kj), n))]),
+                np.hstack([k, b, np.zeros((n, 1)), -k, -b, np.zeros((n, n))]),
+                np.hstack([rate_state, b @ e_d[:, :n], -k + b @ e_d[:, n:], -b]),
+            ]
+        )
+
+    def _gaps_and_mask(self):
+        """The legs' gaps and rates (lists) and the contact set they close."""
+        values = (self._gap_rows @ self.state).tolist()
+        n_legs = len(self._laws)
+        g, r = values[:n_legs], values[n_legs:]
+        mask = 0
+        for i in range(n_legs):
+            if g[i] < 0 or (g[i] == 0 and r[i] < 0):
+                mask |= 1 << i
+        return g, r, mask
+
+    def _settle(self, values=None):
+        """Keep the legs' gaps, rates and contact set of the state until it changes (a step
+        or a restore): every read between uses them. ``values``: the gaps, then the
+        rates, when the step's product gave them."""
+        if values is None:
+            self._g, self._r, self._mask = self._gaps_and_mask()
+            return
+        n_legs = len(self._laws)
+        g, r = values[:n_legs], values[n_legs:]
+        mask = 0
+        for i in range(n_legs):
+            if g[i] < 0 or (g[i] == 0 and r[i] < 0):
+                mask |= 1 << i
+        self._g, self._r, self._mask = g, r, mask
+
+    def _transition(self, mask, held, h):
+        """The step's one product in a contact set: ``[X, q, q', dq, dq']`` (the deck's
+        state, the barge's motion at the start and its rates over the step) to the state
+        at its end, the barge's acceleration there (the cubic's, or 0 when held) and the
+        legs' gaps and rates; cached by step length."""
+        cache = self._transitions.setdefault((mask, held), {})
+        return _cached(cache, h, lambda h: self._build_transition(mask, held, h))
+
+    def _build_transition(self, mask, held, h):
+        linear, hermite, _ = self._mode(mask)
+        n, s = self.n, self.state.size
+        top = linear.matrices(h) if held else hermite.line_matrices(h)
+        # each cubic's second derivative at the end, 2 a2 + 6 a3 h: with q1 = q0 + dq h and
+        # v1 = v0 + dv h, 6 (v0 - dq) / h + 4 dv
+        acc = np.zeros((n, s + 4 * n))
+        if not held:
+            eye = np.eye(n)
+            acc[:, s + n : s + 2 * n] = 6.0 / h * eye
+            acc[:, s + 2 * n : s + 3 * n] = -6.0 / h * eye
+            acc[:, s + 3 * n :] = 4.0 * eye
+        return np.vstack([top, acc, self._gap_rows @ top])
+
     def snapshot(self):
-        """The state with the barge's last accelerations after it, and the time."""
-        return np.concatenate((self.state, self._carrier_acceleration)), self.time
+        """The state with the barge's last accelerations after it, the time, and the legs'
+        gaps, rates and contact set (a restore from bytes recomputes them)."""
+        state = np.concatenate((self.state, self._carrier_acceleration))
+        return state, self.time, (self._g, self._r, self._mask)
 
     def restore(self, snap):
         n = self.n
         self.state, self.time = snap[0][:-n].copy(), snap[1]
         self._carrier_acceleration = snap[0][-n:].copy()
+        self._values = snap[0].tolist()
+        if len(snap) > 2:
+            self._g, self._r, self._mask = snap[2]
+        else:
+            self._settle()
 
     @property
     def leg_gaps(self):
@@ -408,22 +506,19 @@ class RigidDeckUnit:
 
     @property
     def mask(self) -> int:
-        closed = self._closed(self.leg_gaps, self.leg_rates).tolist()
-        return sum(1 << i for i, c in enumerate(closed) if c)
+        return self._mask
 
     def step(self, h, u0, du):
-        n = self.n
-        u0, du = np.asarray(u0, float), np.asarray(du, float)
-        linear, hermite = self._mode(self.mask)
-        if not du.any():
-            self.state = linear.step(self.state, h, u0, np.zeros(2 * n))
-            self._carrier_acceleration = np.zeros(n)
-        else:
-            q0, v0 = u0[:n], u0[n:]
-            q1, v1 = q0 + du[:n] * h, v0 + du[n:] * h
-            self.state = hermite.step(self.state, h, np.concatenate((q0, v0, q1, v1)))
-            # each cubic's second derivative at the end: 2 a2 + 6 a3 h
-            self._carrier_acceleration = (6.0 * (q0 - q1) / h + 2.0 * v0 + 4.0 * v1) / h
+        """Advance by ``h`` [s] on the barge's motion ``u0 = [q, q']`` at the start with
+        the rates ``du`` over the step (all zero: held; else the cubic per DOF)."""
+        n, s = self.n, self.state.size
+        x = np.array((*self._values[:s], *u0, *du))
+        new = self._transition(self._mask, not any(du), h) @ x
+        values = new.tolist()
+        self.state = new[:s]
+        self._carrier_acceleration = new[s : s + n]
+        self._values = values[: s + n]
+        self._settle(values[s + n :])
         self.time += h
 
     def dsu_forces(self, q, v):
@@ -443,7 +538,7 @@ class RigidDeckUnit:
         the deck's accelerations from its own equations of motion in the current contact
         set, the barge's from the cubics it moved on over the step (held motion: 0)."""
         n = self.n
-        linear, _ = self._mode(self.mask)
+        linear, _, _ = self._mode(self.mask)
         a_deck = (linear.m[n : 2 * n] @ self.state) + linear.e[n : 2 * n] @ np.concatenate((q, v))
         rel_rate = self.state[n : 2 * n] - v
         return self.k_mat @ rel_rate + self.b_mat @ (a_deck - self._carrier_acceleration)
@@ -453,28 +548,41 @@ class RigidDeckUnit:
         return np.where(self._closed(g, r), -self.k_leg * g - self.b_leg * r, 0.0)
 
     def outputs(self, q, v) -> dict:
-        """Everything a read of the unit asks for, at the barge's motion (q, v), each
-        shared piece computed once: the legs' gaps, rates and forces, each DSU's force on
-        the barge, and the DSUs' generalised force on the barge with its time derivative
-        (as :meth:`leg_forces`, :meth:`dsu_forces`, :meth:`generalised_dsu_force` and
-        :meth:`generalised_dsu_force_rate`), as lists."""
-        n, state = self.n, self.state
-        g = self.rows_leg @ state[:n] + self.gaps
-        r = self.rows_leg @ state[n : 2 * n]
-        closed = self._closed(g, r)
-        mask = sum(1 << i for i, c in enumerate(closed.tolist()) if c)
-        rel, rel_rate = state[:n] - q, state[n : 2 * n] - v
-        linear, _ = self._mode(mask)
-        a_deck = linear.m[n : 2 * n] @ state + linear.e[n : 2 * n] @ np.concatenate((q, v))
+        """Everything a read of the unit asks for, at the barge's motion (q, v), from one
+        product with the contact set's output rows: the legs' gaps, rates and forces, each
+        DSU's force on the barge, and the DSUs' generalised force on the barge with its
+        time derivative (as :meth:`leg_forces`, :meth:`dsu_forces`,
+        :meth:`generalised_dsu_force` and :meth:`generalised_dsu_force_rate`), as lists."""
+        values, force = self.output_values(q, v)
+        m, n = len(self.supports), self.n
         return {
-            "gap": g.tolist(),
-            "rate": r.tolist(),
-            "force": np.where(closed, -self.k_leg * g - self.b_leg * r, 0.0).tolist(),
-            "dsu": (
-                self._k_dsu * (self.rows_dsu @ rel) + self.b_dsu * (self.rows_dsu @ rel_rate)
-            ).tolist(),
-            "generalised": (self.k_mat @ rel + self.b_mat @ rel_rate).tolist(),
-            "generalised_rate": (
-                self.k_mat @ rel_rate + self.b_mat @ (a_deck - self._carrier_acceleration)
-            ).tolist(),
+            "gap": self._g,
+            "rate": self._r,
+            "force": force,
+            "dsu": values[:m],
+            "generalised": values[m : m + n],
+            "generalised_rate": values[m + n :],
         }
+
+    def motion(self, i):
+        """The deck's DOF i and its rate (floats)."""
+        return self._values[i], self._values[self.n + i]
+
+    def gap_and_rate(self, i):
+        """Leg i's gap [m] and its rate [m/s] (floats)."""
+        return self._g[i], self._r[i]
+
+    def output_values(self, q, v):
+        """:meth:`outputs` as two flat lists: each DSU's force, the generalised force and
+        its rate; the legs' forces."""
+        g, r, mask = self._g, self._r, self._mask
+        rows = self._mode(mask)[2]
+        state, acc = self._values[: -self.n], self._values[-self.n :]
+        values = (rows @ np.array((*state, *q, *v, *acc))).tolist()
+        if not mask:
+            return values, [0.0] * len(g)
+        force = [
+            -k * gi - b * ri if mask >> i & 1 else 0.0
+            for i, ((k, b), gi, ri) in enumerate(zip(self._laws, g, r, strict=True))
+        ]
+        return values, force

@@ -72,17 +72,11 @@ class Deck(UnitSlave):
 
     def _outputs(self):
         """Every output of :data:`OUTPUTS` from one evaluation of the unit."""
-        out = self.unit.outputs((self.z_barge,), (self.v_barge,))
-        z, v = self.unit.state[:2].tolist()
-        return [
-            out["generalised"][0],
-            out["generalised_rate"][0],
-            z,
-            v,
-            out["force"][0],
-            out["gap"][0],
-            out["rate"][0],
-        ]
+        unit = self.unit
+        # one DSU: its force, the generalised force (the same) and its rate
+        (_, force, rate), (lmu,) = unit.output_values((self.z_barge,), (self.v_barge,))
+        z, v = unit.motion(0)
+        return [force, rate, z, v, lmu, *unit.gap_and_rate(0)]
 
     def get_real(self, vrs):
         # a read asks for several outputs of one state: computed once; anything else (a
