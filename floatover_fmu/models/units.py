@@ -428,24 +428,12 @@ class RigidDeckUnit:
             ]
         )
 
-    def _gaps_and_mask(self):
-        """The legs' gaps and rates (lists) and the contact set they close."""
-        values = (self._gap_rows @ self.state).tolist()
-        n_legs = len(self._laws)
-        g, r = values[:n_legs], values[n_legs:]
-        mask = 0
-        for i in range(n_legs):
-            if g[i] < 0 or (g[i] == 0 and r[i] < 0):
-                mask |= 1 << i
-        return g, r, mask
-
     def _settle(self, values=None):
         """Keep the legs' gaps, rates and contact set of the state until it changes (a step
         or a restore): every read between uses them. ``values``: the gaps, then the
         rates, when the step's product gave them."""
         if values is None:
-            self._g, self._r, self._mask = self._gaps_and_mask()
-            return
+            values = (self._gap_rows @ self.state).tolist()
         n_legs = len(self._laws)
         g, r = values[:n_legs], values[n_legs:]
         mask = 0
