@@ -43,7 +43,7 @@ from floatover_fmu.models import assembly
 from orchestrator.study.batch import run_batch
 from orchestrator.cli import DEFAULT_CAMPAIGN
 from pathlib import Path
-csv = Path(sys.argv[1]) / "orchestrator" / "campaigns" / DEFAULT_CAMPAIGN
+csv = Path(sys.argv[1]) / "orchestrator" / "study" / "campaigns" / DEFAULT_CAMPAIGN
 out = {}
 for name in ("empty_cache", "again"):
     for key in cache.STATS:
