@@ -34,16 +34,16 @@ def per_step(fn, steps):
 
 
 def unit_cost(name, steps):
-    from floatover_fmu.models.assembly import floating, radiation
+    from floatover_fmu.models.assembly import heave_hull, radiation
     from floatover_fmu.models.defaults import TABLE1
     from floatover_fmu.models.excitation import WaveExcitation
     from floatover_fmu.models.rigid import Leg, MassBody, Support
-    from floatover_fmu.models.units import BargeUnit, RigidDeckUnit
+    from floatover_fmu.models.units import RigidBargeUnit, RigidDeckUnit
 
     if name == "Barge":
         db, fit = radiation("barge")
-        body = floating(db, fit, 4.59e7)
-        unit = BargeUnit(body, WaveExcitation.harmonic_force(4e7, 2 * np.pi / 22))
+        excitation = WaveExcitation.harmonic_force(4e7, 2 * np.pi / 22)
+        unit = RigidBargeUnit(heave_hull(db, fit), [MassBody(4.59e7)], excitation, 2)
     elif name == "Deck":
         t = TABLE1
         support = Support("DSU", 0.0, 0.0, t["k_dsu"], t["dsu_damping_ratio"])

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from floatover_fmu.models.excitation import WaveExcitation, excitation_per_unit_amplitude
-from floatover_fmu.models.systems import Floating
 
 
 @functools.lru_cache(maxsize=16)
@@ -39,11 +38,18 @@ def hydrostatic_stiffness(db, k_hydrostatic=None) -> float:
     return float(db.hydrostatic_stiffness)
 
 
-def floating(db, fit, mass, added_mass_inf=None, k_hydrostatic=None) -> Floating:
-    """The floating body: A33(inf) and K33 from the fit and the database unless given."""
+def heave_hull(db, fit, added_mass_inf=None, k_hydrostatic=None):
+    """The hull in heave (a :class:`~floatover_fmu.models.rigid.Hull`): A33(inf) and K33
+    from the fit and the database unless given, the radiation model of the fit, no
+    viscous damping."""
+    from floatover_fmu.models.rigid import Hull
+    from floatover_fmu.models.systems import check_value
+
     a_inf = fit.report.A_inf if added_mass_inf is None else float(added_mass_inf)
     k33 = hydrostatic_stiffness(db, k_hydrostatic)
-    return Floating(float(mass), float(a_inf), k33, fit.model)
+    check_value("added_mass_inf", a_inf, nonnegative=True)
+    check_value("k_hydrostatic", k33, nonnegative=True)
+    return Hull(("Heave",), np.array([[a_inf]]), np.array([[k33]]), fit.model, np.zeros((1, 1)))
 
 
 def wave(db, *, omega, wave_height=0.0, wave_phase=0.0, force_amplitude=None, components=()):

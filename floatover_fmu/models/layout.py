@@ -213,14 +213,13 @@ def hull(sc):
     """``(Hull, database, fit, derived)``: heave alone from the heave database and its fit
     (the paper's), heave-roll-pitch from a several-DOF database and its matrix fit, with
     the viscous roll damping."""
-    from floatover_fmu.models.assembly import hydrostatic_stiffness, radiation
+    from floatover_fmu.models.assembly import heave_hull, radiation
 
     dofs = _dofs(sc)
     if dofs == ("Heave",):
         db, fit = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
-        a_inf = fit.report.A_inf if sc.added_mass_inf is None else float(sc.added_mass_inf)
-        k33 = hydrostatic_stiffness(db, sc.k_hydrostatic)
-        h = rigid.Hull(dofs, np.array([[a_inf]]), np.array([[k33]]), fit.model, np.zeros((1, 1)))
+        h = heave_hull(db, fit, sc.added_mass_inf, sc.k_hydrostatic)
+        a_inf, k33 = float(h.added_mass_inf[0, 0]), float(h.buoyancy[0, 0])
         return (
             h,
             db,
@@ -468,12 +467,17 @@ def record(system, traj, t_end, real=None):
         peaks = contact_peaks(system, traj, *zip(*pairs, strict=True), t_end)
     else:  # a free decay
         peaks = np.zeros((0, 2))
-    leg_w = [lay.leg_motion(e.state, e.contact) for e in ev]
+    # each event's leg: its vertical position and rate, all events at once
+    n_states = len(system.names)
+    states = np.array([e.state for e in ev]).reshape(len(ev), n_states)
+    legs_j = np.array([rigid.point_row(lay.dofs, leg.x, leg.y) for leg in lay.legs])
+    j = legs_j[[e.contact for e in ev]].reshape(len(ev), n)
+    start = lay.impact
     columns = {
         "t": [e.t for e in ev],
         "kind": ["penetration" if e.direction > 0 else "separation" for e in ev],
-        "z": [w for w, _ in leg_w],
-        "v": [r for _, r in leg_w],
+        "z": np.einsum("ij,ij->i", states[:, start : start + n], j),
+        "v": np.einsum("ij,ij->i", states[:, start + n : start + 2 * n], j),
         "leg": [lay.legs[e.contact].name for e in ev],
         "peak_force": peaks[:, 0] if len(ev) else [],
         "peak_penetration": peaks[:, 1] if len(ev) else [],

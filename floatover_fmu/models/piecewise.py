@@ -932,12 +932,12 @@ def contact_peaks(system, traj, rows, offsets, t_end):
     if not events:
         return peaks
     # segments: from each distinct event time to the next (or t_end), in the mode after
-    times = [e.t for e in events]
-    seg_start = [k for k in range(len(events)) if k + 1 == len(events) or times[k + 1] != times[k]]
-    seg_t = np.array([times[k] for k in seg_start])
+    times = np.array([e.t for e in events])
+    seg_start = np.flatnonzero(np.r_[times[1:] != times[:-1], True])
+    seg_t = times[seg_start]
     seg_end = np.r_[seg_t[1:], t_end]
-    seg_mode = np.array([events[k].mode for k in seg_start])
-    seg_state = np.array([events[k].state for k in seg_start])
+    seg_mode = np.array([events[k].mode for k in seg_start.tolist()])
+    seg_state = np.array([events[k].state for k in seg_start.tolist()])
     all_rows = np.vstack([np.asarray(r, float) for r in rows])  # (N R, n)
     seg_max = np.full((len(seg_start), all_rows.shape[0]), -np.inf)
     for mask in np.unique(seg_mode).tolist():
@@ -949,17 +949,26 @@ def contact_peaks(system, traj, rows, offsets, t_end):
         seg_max[np.ix_(sel, cols)] = system.maxima(
             seg_state[sel], seg_t[sel], seg_end[sel] - seg_t[sel], mask, all_rows[cols]
         )
-    seg_of_time = {t: s for s, t in enumerate(seg_t.tolist())}
-    for k, e in enumerate(events):
-        if e.direction < 0:
+    # each closure: from the segment of its event to that of its contact's next event (its
+    # opening), or to the end; the maxima over those segments, contact by contact
+    seg_of_event = np.searchsorted(seg_t, times)
+    contact = np.array([e.contact for e in events])
+    opens = np.array([e.direction > 0 for e in events])
+    seg_max = np.vstack([seg_max, np.full(seg_max.shape[1], -np.inf)])  # the end's
+    for c in np.unique(contact[opens]).tolist():
+        mine = np.flatnonzero(contact == c)
+        first = mine[opens[mine]]
+        later = np.searchsorted(mine, first, side="right")  # the contact's next event
+        s0 = seg_of_event[first]
+        s1 = np.where(
+            later < mine.size, seg_of_event[mine[np.minimum(later, mine.size - 1)]], len(seg_t)
+        )
+        cols = slice(c * n_rows, (c + 1) * n_rows)
+        keep = s1 > s0
+        if not keep.any():
             continue
-        s0 = seg_of_time[e.t]
-        s1 = len(seg_t)
-        for later in range(k + 1, len(events)):
-            if events[later].contact == e.contact and events[later].direction < 0:
-                s1 = seg_of_time[events[later].t]
-                break
-        cols = np.arange(e.contact * n_rows, (e.contact + 1) * n_rows)
-        if s1 > s0:
-            peaks[k] = seg_max[s0:s1][:, cols].max(axis=0) + np.asarray(offsets[e.contact])
+        # the maxima over [s0, s1) of each closure: one reduceat over the bounds in turn
+        bounds = np.ravel(np.column_stack([s0[keep], s1[keep]]))
+        reduced = np.maximum.reduceat(seg_max[:, cols], bounds, axis=0)[::2]
+        peaks[first[keep]] = reduced + np.asarray(offsets[c])
     return peaks

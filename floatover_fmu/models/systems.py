@@ -1,11 +1,8 @@
-"""The heave body, the Andreaus oscillator, the heave mooring, and the exact solver's
-two-mode form.
+"""The Andreaus oscillator, the heave mooring, and the exact solver's two-mode form.
 
 Heave z is positive up and measured from static equilibrium; forces are positive up. The
 wave force comes from a :class:`~floatover_fmu.models.excitation.WaveExcitation`.
 
-* :class:`Floating`: a floating body and its Cummins equation (eq. 15) with the radiation
-  state-space model (eq. 6), :meth:`Floating.cummins` (the Barge unit's);
 * :class:`Andreaus`: the oscillator and its obstacle, eqs. (7)-(9), and :func:`andreaus`
   (contact while ``x >= delta``);
 * :class:`Mooring`: a heave spring-damper on the barge (linear, or with a slack band in the
@@ -13,8 +10,9 @@ wave force comes from a :class:`~floatover_fmu.models.excitation.WaveExcitation`
 * :func:`piecewise`: a system of two modes (free and in contact) on one switching
   surface, in the exact solver's augmented or superposed form.
 
-The paper's one-body and two-body systems (eqs. 10-16) are the heave case of
-:mod:`floatover_fmu.models.rigid`: one LMU and one DSU at the reference point.
+The paper's one-body and two-body systems (eqs. 10-16) and the Cummins equation (eq. 15)
+are the heave case of :mod:`floatover_fmu.models.rigid`: one LMU and one DSU at the
+reference point.
 
 The radiation convolution ``mu = int h(t - s) v(s) ds`` is the state-space model
 ``xi' = A xi + B v``, ``mu = C xi + D v`` (eq. 6), so the radiation force is ``-mu``.
@@ -30,7 +28,6 @@ from floatover_fmu.errors import ParameterError  # noqa: F401 - re-exported
 from floatover_fmu.models.defaults import ANDREAUS
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.piecewise import PiecewiseLinearSystem, SuperposedSystem, augment
-from floatover_fmu.statespace import StateSpace
 
 
 def check_value(name, value, *, positive=False, nonnegative=False):
@@ -43,60 +40,7 @@ def check_value(name, value, *, positive=False, nonnegative=False):
         raise ParameterError(f"{name}={value!r} must be >= 0")
 
 
-# -- bodies ------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Floating:
-    """A floating body in heave (Table 1 quantities).
-
-    Attributes
-    ----------
-    mass : float
-        Rigid mass moving with the hull [kg]: MB + MD for the one-body system, MB
-        for the two-body system.
-    added_mass_inf : float
-        A33(inf) [kg].
-    stiffness : float
-        K33 [N/m].
-    radiation : StateSpace
-        Radiation model of eq. (6).
-    """
-
-    mass: float
-    added_mass_inf: float
-    stiffness: float
-    radiation: StateSpace
-
-    def __post_init__(self):
-        check_value("mass", self.mass, positive=True)
-        check_value("added_mass_inf", self.added_mass_inf, nonnegative=True)
-        check_value("k_hydrostatic", self.stiffness, nonnegative=True)
-
-    @property
-    def inertia(self) -> float:
-        """M + A33(inf) [kg]."""
-        return self.mass + self.added_mass_inf
-
-    def cummins(self) -> np.ndarray:
-        """Eq. (15) without external forces, as rows of ``[z, v, xi]``: ``z' = v``,
-        ``(M + A_inf) v' = -K z - (C xi + D v)``, ``xi' = A xi + B v``."""
-        rad = self.radiation
-        inertia = self.inertia
-        a = np.zeros((2 + rad.order, 2 + rad.order))
-        a[0, 1] = 1.0
-        a[1, 0] = -self.stiffness / inertia
-        a[1, 1] = -rad.D.item() / inertia
-        a[1, 2:] = -rad.C.ravel() / inertia
-        a[2:, 1] = rad.B.ravel()
-        a[2:, 2:] = rad.A
-        return a
-
-    def radiation_force(self, v, xi) -> float:
-        """``-(C xi + D v)`` [N]."""
-        rad = self.radiation
-        return float(-(rad.C.ravel() @ xi) - rad.D.item() * v)
-
-
-# -- contacts ----------------------------------------------------------------------------
+# -- the oscillator ---------------------------------------------------------------------
 @dataclass(frozen=True)
 class Andreaus:
     """Eqs. (7)-(9): mass [kg], stiffnesses [N/m], dampings [N s/m], obstacle delta [m].

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from floatover_fmu.models.piecewise import _SuperposedMode, augment
+from floatover_fmu.models.piecewise import _SuperposedMode
 from floatover_fmu.models.systems import AUGMENTED_MAX_COMPONENTS
 
 _CACHE_SIZE = 64
@@ -146,8 +146,21 @@ def force_ends(h, u0, du, hermite=(), n=1):
     return np.concatenate((q0, v0, q1, v1))
 
 
+def _heave_ends(h, u0, du, hermite):
+    """:func:`force_ends` for one DOF in plain floats (a heave step's inputs are a few)."""
+    f0, rate = sum(u0), sum(du)
+    ends = [f0, rate, f0 + rate * h, rate]
+    for value, d_value, derivative, d_derivative in hermite:
+        ends[0] += value
+        ends[2] += value + d_value * h
+        if d_value != 0.0 or d_derivative != 0.0:  # both rates zero: a held value
+            ends[1] += derivative
+            ends[3] += derivative + d_derivative * h
+    return ends
+
+
 class _ForcedHull:
-    """What the two barge units share: their whole state is ``state`` and ``time``, and a
+    """What a barge unit is: its whole state is ``state`` and ``time``, and a
     step maps the state through the cached transition with the forces' cubic ends; with
     many wave components the state is the deviation from the wave's particular solution
     (``_particular``) over the step."""
@@ -167,133 +180,29 @@ class _ForcedHull:
         self.time += h
 
 
-class BargeUnit(_ForcedHull):
-    """Cummins heave (eq. 15) of a :class:`~floatover_fmu.models.systems.Floating` body with
-    its radiation state-space model, under a wave excitation.
-
-    State ``[z, v, xi, forcing states]``; inputs (N): the external heave forces
-    (deck/DSU and mooring), summed.
-
-    Parameters
-    ----------
-    body : Floating
-        Mass, A33(inf), K33 and radiation model.
-    excitation : WaveExcitation
-        The wave force.
-    z0, v0 : float
-        Initial heave [m] and velocity [m/s].
-    """
-
-    n_inputs = 2
-
-    def __init__(self, body, excitation, z0=0.0, v0=0.0, t0=0.0):
-        a = body.cummins()
-        n = a.shape[0]
-        e_force = np.zeros(n)
-        e_force[1] = 1.0 / body.inertia
-        self.body, self.excitation, self.n = body, excitation, n
-        self.time = float(t0)
-        # few components: their forcing states in the state; many: the state is the
-        # deviation from the wave's particular solution (the superposed form of the
-        # exact solver), so a step costs O(n^2 + n K), not O((n + 2K)^2)
-        self.superposed = excitation.n_components > AUGMENTED_MAX_COMPONENTS
-        if self.superposed:
-            self._wave = _SuperposedMode(
-                a, np.zeros(n), e_force, np.zeros(n), 0.0, excitation.phasors(), excitation.omega
-            )
-            self._phasors = excitation.phasors()
-            m = a
-        else:
-            m = augment(a, np.zeros(n), e_force, excitation)
-            self._force_row = excitation.coefficients()
-        # every force input, lines and Hermite ports alike, sums into one cubic
-        e = np.zeros((m.shape[0], 2))
-        e[1, 0] = 1.0 / body.inertia
-        self.stepper = _ChainStepper(m, e, 1)
-        self.state = np.zeros(m.shape[0])
-        self.state[0], self.state[1] = z0, v0
-        if not self.superposed:
-            self.state[n:] = excitation.states(t0)
-
-    def _particular(self, t):
-        return self._wave.particular(np.exp(1j * self.excitation.omega * t))
-
-    def step(self, h, u0, du, hermite=None):
-        """Advance by ``h`` [s] with line inputs ``u0 + du * tau`` [N], [N/s] and, when
-        given, ``hermite = (F0, dF, R0, dR)``: a force that is the cubic through ``F0``
-        with derivative ``R0`` at the start and ``F0 + dF h`` with ``R0 + dR h`` at the
-        end [N], [N/s], [N/s], [N/s^2]."""
-        f0, rate = sum(u0), sum(du)  # heave: one cubic, in plain floats
-        ends = [f0, rate, f0 + rate * h, rate]
-        if hermite is not None:
-            value, d_value, derivative, d_derivative = hermite
-            ends[0] += value
-            ends[2] += value + d_value * h
-            if d_value != 0.0 or d_derivative != 0.0:  # both rates zero: a held value
-                ends[1] += derivative
-                ends[3] += derivative + d_derivative * h
-        self._advance(h, ends)
-
-    @property
-    def z(self) -> float:
-        return float(self.state[0])
-
-    @property
-    def v(self) -> float:
-        return float(self.state[1])
-
-    def output_rows(self, elevation=False):
-        """The rows that map the state to ``[z, v, radiation force, excitation force, wave
-        elevation]`` (each linear in it: the forcing states are the waves' cosines and
-        sines), so one product gives all five; None when the state does not hold the
-        waves (``superposed``). ``elevation``: whether the waves' amplitudes are
-        elevations (a force given directly has none: that row is zero)."""
-        if self.superposed:
-            return None
-        n, rad, wave = self.n, self.body.radiation, self.excitation
-        rows = np.zeros((5, self.state.size))
-        rows[0, 0] = rows[1, 1] = 1.0
-        rows[2, 1] = -rad.D.item()
-        rows[2, 2:n] = -rad.C.ravel()
-        rows[3, n:] = self._force_row
-        if elevation:
-            rows[4, n:-1:2] = wave.amplitude  # eta = sum a_k cos(omega_k t + p_k)
-        return rows
-
-    @property
-    def radiation_force(self) -> float:
-        """``-(C xi + D v)`` [N]."""
-        return self.body.radiation_force(self.state[1], self.state[2 : self.n])
-
-    @property
-    def excitation_force(self) -> float:
-        """The wave force [N]."""
-        if self.superposed:
-            rotor = np.exp(1j * self.excitation.omega * self.time)
-            return float((self._phasors * rotor).real.sum())
-        return float(self._force_row @ self.state[self.n :])
-
-
 # -- heave, roll and pitch ---------------------------------------------------------------
 class RigidBargeUnit(_ForcedHull):
-    """The Cummins equation in heave, roll and pitch (or a subset) of a hull carrying rigid
-    masses (:func:`floatover_fmu.models.rigid.one_body` without legs), under a wave.
+    """The Cummins equation (eq. 15) in heave, or heave, roll and pitch, of a hull carrying
+    rigid masses (:func:`floatover_fmu.models.rigid.one_body` without legs) with its
+    radiation state-space model, under a wave.
 
-    State ``[q, q', xi, forcing states]``; inputs: ``ports`` sets of generalised forces
-    (heave force [N], roll and pitch moments [N m]) in the hull's DOFs, summed. Many wave
-    components: the state is the deviation from the wave's particular solution, as in
-    :class:`BargeUnit`."""
+    State ``[q, q', xi, forcing states]`` (``[z, v, xi, ...]`` in heave); inputs: ``ports``
+    sets of generalised forces (heave force [N], roll and pitch moments [N m]) in the
+    hull's DOFs, summed. Many wave components: the state is the deviation from the wave's
+    particular solution (the superposed form of the exact solver), so a step costs
+    ``O(n^2 + n K)``, not ``O((n + 2K)^2)``."""
 
     def __init__(self, hull, bodies, excitation, ports, q0=None, t0=0.0, *, g=9.81):
         from floatover_fmu.models import rigid
 
-        system = rigid.one_body(hull, bodies, [], excitation, g=g)
-        n_phys, n = system.n, hull.n
+        model = rigid.one_body_model(hull, bodies, [], excitation, g=g)
+        n_phys, n = len(model.names), hull.n
+        self.hull = hull
         self.dofs, self.n_dofs, self.n_phys, self.ports = hull.dofs, n, n_phys, ports
         self.excitation = excitation
         self.time = float(t0)
         self.superposed = excitation.n_components > AUGMENTED_MAX_COMPONENTS
-        gen = system.generator(0)
+        gen = model.generator(0)
         if self.superposed:
             a = gen[:n_phys, :n_phys]
             zero = np.zeros(n_phys)
@@ -301,7 +210,7 @@ class RigidBargeUnit(_ForcedHull):
                 _SuperposedMode(
                     a,
                     zero,
-                    system.force_input[:, d],
+                    model.force_input[:, d],
                     zero,
                     0.0,
                     excitation.phasors(d),
@@ -316,7 +225,7 @@ class RigidBargeUnit(_ForcedHull):
         # the ports' forces (lines, and the Hermite port's cubics) are summed before they
         # enter: one cubic per DOF, whatever the ports
         e = np.zeros((m.shape[0], 2 * n))
-        e[:n_phys, :n] = system.force_input
+        e[:n_phys, :n] = model.force_input
         self.stepper = _ChainStepper(m, e, n)
         self.state = np.zeros(m.shape[0])
         if q0 is not None:
@@ -332,7 +241,44 @@ class RigidBargeUnit(_ForcedHull):
         """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau`` (port after port)
         and Hermite ports ``(values, their rates over the step, derivatives, their
         rates)`` (see :func:`force_ends`)."""
-        self._advance(h, force_ends(h, u0, du, hermite, self.n_dofs))
+        if self.n_dofs == 1:  # heave: one cubic, in plain floats
+            self._advance(h, _heave_ends(h, u0, du, hermite))
+        else:
+            self._advance(h, force_ends(h, u0, du, hermite, self.n_dofs))
+
+    @property
+    def z(self) -> float:
+        """Heave [m]."""
+        return float(self.state[0])
+
+    @property
+    def v(self) -> float:
+        """Heave velocity [m/s]."""
+        return float(self.state[self.n_dofs])
+
+    def radiation_force(self, dof=0) -> float:
+        """``-(C xi + D q')`` on ``dof`` [N or N m]."""
+        rad, n = self.hull.radiation, self.n_dofs
+        xi, rate = self.state[2 * n : self.n_phys], self.state[n : 2 * n]
+        return float(-(rad.C[dof] @ xi) - rad.D[dof] @ rate)
+
+    def output_rows(self, elevation=False):
+        """The rows that map the state to ``[z, v, heave radiation force, heave excitation
+        force, wave elevation]`` (each linear in it: the forcing states are the waves'
+        cosines and sines), so one product gives all five; None when the state does not
+        hold the waves (``superposed``). ``elevation``: whether the waves' amplitudes are
+        elevations (a force given directly has none: that row is zero)."""
+        if self.superposed:
+            return None
+        n, rad, wave = self.n_dofs, self.hull.radiation, self.excitation
+        rows = np.zeros((5, self.state.size))
+        rows[0, 0] = rows[1, n] = 1.0
+        rows[2, n : 2 * n] = -rad.D[0]
+        rows[2, 2 * n : self.n_phys] = -rad.C[0]
+        rows[3, self.n_phys :] = self._force_rows[0]
+        if elevation:
+            rows[4, self.n_phys : -1 : 2] = wave.amplitude  # eta = sum a_k cos(w_k t + p_k)
+        return rows
 
     def excitation_force(self, dof) -> float:
         if self.superposed:

@@ -6,11 +6,12 @@ from pythonfmu.default_experiment import DefaultExperiment
 
 # every module a unit needs is imported with the slave, while this FMU's folder exists
 from floatover_fmu.hydro.database import SHIPPED
-from floatover_fmu.models.assembly import floating, radiation, sea_state, wave
+from floatover_fmu.models.assembly import heave_hull, radiation, sea_state, wave
 from floatover_fmu.models.defaults import BARGE_DATABASE, HYDRO, TABLE1
 from floatover_fmu.models.excitation import parse_components
+from floatover_fmu.models.rigid import MassBody
 from floatover_fmu.models.sea import realisation  # noqa: F401 - imported with the slave
-from floatover_fmu.models.units import BargeUnit
+from floatover_fmu.models.units import RigidBargeUnit
 from floatover_fmu.slaves.base import (
     UnitSlave,
     order_parameters,
@@ -20,7 +21,8 @@ from floatover_fmu.slaves.base import (
 
 
 class Barge(UnitSlave):
-    """Heave of a floating barge, eq. (15); inputs are external heave forces."""
+    """Heave of a floating barge, eq. (15): the heave case of the rigid barge unit; inputs
+    are external heave forces."""
 
     description = "floatover Barge: Cummins heave + radiation state-space model, wave excitation"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=220.0, step_size=0.1)
@@ -60,13 +62,13 @@ class Barge(UnitSlave):
         self.output(
             "F_radiation",
             "radiation force -(C xi + D v) [N]",
-            lambda: self._row(2, lambda: self.unit.radiation_force),
+            lambda: self._row(2, self.unit.radiation_force),
             (),
         )
         self.output(
             "F_excitation",
             "wave excitation force [N]",
-            lambda: self._row(3, lambda: self.unit.excitation_force),
+            lambda: self._row(3, lambda: self.unit.excitation_force(0)),
             (),
         )
         self.output(
@@ -82,7 +84,7 @@ class Barge(UnitSlave):
             return otherwise()
         return float(self._rows[k] @ self.unit.state)
 
-    #: the outputs :meth:`get_real` answers at once (BargeUnit.output_rows' order): the
+    #: the outputs :meth:`get_real` answers at once (RigidBargeUnit.output_rows' order): the
     #: forces and the elevation from one product
     OUTPUTS = ("z", "v", "F_radiation", "F_excitation", "eta")
 
@@ -112,20 +114,20 @@ class Barge(UnitSlave):
             db, fit = radiation(hydro, None if self.ssm_order_automatic else int(self.ssm_order))
         except ValueError as exc:
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
-        body = floating(
+        hull = heave_hull(
             db,
             fit,
-            self.mass,
             None if self.added_mass_inf_from_database else self.added_mass_inf,
             None if self.k_hydrostatic_from_database else self.k_hydrostatic,
         )
+        body = [MassBody(self.mass)]
         if self.sea != "regular":
             try:
                 excitation, _ = sea_state(db, sea_scenario(self))
             except ValueError as exc:
                 raise ValueError(f"parameter sea={self.sea!r}: {exc}") from None
             self._elevation = excitation
-            return BargeUnit(body, excitation, self.z0, self.v0, t0)
+            return self._unit(hull, body, excitation, db, t0)
         components = ()
         if self.wave_components.strip():
             components = tuple(zip(*parse_components(self.wave_components), strict=True))
@@ -141,7 +143,10 @@ class Barge(UnitSlave):
         except ValueError as exc:
             raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
         self._elevation = excitation if self.force_from_wave else None
-        return BargeUnit(body, excitation, self.z0, self.v0, t0)
+        return self._unit(hull, body, excitation, db, t0)
+
+    def _unit(self, hull, body, excitation, db, t0):
+        return RigidBargeUnit(hull, body, excitation, 2, (self.z0, self.v0), t0, g=db.g)
 
     def _eta(self):
         if self._elevation is None:
@@ -153,6 +158,6 @@ class Barge(UnitSlave):
             step_size,
             (self.F_deck, self.F_mooring),
             (self.dF_deck, self.dF_mooring),
-            (self.F_hermite, self.dF_hermite, self.F_hermite_rate, self.dF_hermite_rate),
+            ((self.F_hermite, self.dF_hermite, self.F_hermite_rate, self.dF_hermite_rate),),
         )
         return True

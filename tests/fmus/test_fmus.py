@@ -287,7 +287,7 @@ def test_barge_outputs_in_one_read_equal_each_alone(params):
     alone = [barge.get_real([vr[n]])[0] for n in Barge.OUTPUTS]
     unit = barge.unit
     eta = barge._elevation.elevation(unit.time) if barge._elevation is not None else 0.0
-    own = [unit.z, unit.v, unit.radiation_force, unit.excitation_force, float(eta)]
+    own = [unit.z, unit.v, unit.radiation_force(), unit.excitation_force(0), float(eta)]
     assert together == alone
     force = max(abs(x) for x in own[2:4])  # the size of a force here; of eta: 1 m
     for k, (got, want) in enumerate(zip(together, own, strict=True)):

@@ -203,7 +203,7 @@ def test_broken_embedded_code_is_detected(fmu_dir, tmp_path):
         for info in src.infolist():
             data = src.read(info)
             if info.filename.endswith("/models/units.py"):
-                data += b"\nBargeUnit.z = property(lambda self: 12345.0)\n"
+                data += b"\nRigidBargeUnit.z = property(lambda self: 12345.0)\n"
             dst.writestr(info, data)
     script = (
         "import sys, numpy as np, floatover_fmu.models.units\n"

@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 
 from floatover_fmu.models import rigid, sea, systems
-from floatover_fmu.models.assembly import floating, radiation, sea_state
+from floatover_fmu.models.assembly import heave_hull, radiation, sea_state
 from floatover_fmu.models.excitation import WaveExcitation, excitation_per_unit_amplitude
 from floatover_fmu.models.reference import run_reference
 from floatover_fmu.models.scenario import Scenario
@@ -137,16 +137,9 @@ def test_elevation_file_round_trips():
 def _one_body(excitation, *, superposed=None, k_lmu=6.5e8, gap=0.0):
     db, fit = radiation("barge")
     sc = Scenario("one_body")
-    body = floating(db, fit, sc.body_mass)
-    hull = rigid.Hull(
-        ("Heave",),
-        np.array([[body.added_mass_inf]]),
-        np.array([[body.stiffness]]),
-        fit.model,
-        np.zeros((1, 1)),
-    )
     leg = rigid.Leg("LMU", 0.0, 0.0, gap, k_lmu, 0.0)
-    model = rigid.one_body_model(hull, [rigid.MassBody(body.mass)], [leg], excitation)
+    body = [rigid.MassBody(sc.body_mass)]
+    model = rigid.one_body_model(heave_hull(db, fit), body, [leg], excitation)
     return rigid.solver(model, excitation, superposed=superposed), leg
 
 
@@ -278,12 +271,13 @@ def test_linear_barge_rao_is_the_frequency_domain_one(barge):
     heave resonance's sensitivity)."""
     db, fit = radiation("barge")
     sc = Scenario("one_body")
-    body = floating(db, fit, sc.body_mass)
+    hull = heave_hull(db, fit)
     exc = WaveExcitation.from_database(barge, [0.5], [1.0], [0.0])
     system, _ = _one_body(exc, k_lmu=0.0, superposed=True)
     omega = np.linspace(0.35, 1.2, 30)
     model = np.abs(_transfer(system, omega, np.eye(system.n)[0]))
     a = np.interp(omega, barge.omega, barge.added_mass)
     b = np.interp(omega, barge.omega, barge.radiation_damping)
-    direct = 1 / np.abs(-(omega**2) * (body.mass + a) - 1j * omega * b + body.stiffness)
+    mass, k33 = sc.body_mass, hull.buoyancy[0, 0]
+    direct = 1 / np.abs(-(omega**2) * (mass + a) - 1j * omega * b + k33)
     np.testing.assert_allclose(model, direct, rtol=0.03)
