@@ -10,11 +10,13 @@ import os
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 import pandas as pd
 
 from orchestrator.master.algorithm import EventLocatingAlgorithm
 from orchestrator.master.execution import Execution
 from orchestrator.master.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
+from orchestrator.scenario.results import refined_max
 
 #: the coupling tolerance in contact, relative to the tolerance elsewhere, for every
 #: system: the heave systems' labels near a period doubling need it, and so does the
@@ -116,6 +118,63 @@ def coupling_tolerance(tolerance, damping_ratios) -> float:
         )
         return UNDAMPED_TOLERANCE
     return tolerance
+
+
+def signal_units(system) -> dict:
+    """The SI unit of every coupling signal, ``{(unit, connector): unit}``, from the model
+    description of the unit it comes from."""
+    from fmpy import read_model_description
+
+    units = {}
+    for name, comp in system.components.items():
+        for v in read_model_description(str(comp.source)).modelVariables:
+            units[(name, v.name)] = v.unit
+    return {
+        (c.start_element, c.start_connector): units.get((c.start_element, c.start_connector))
+        for c in system.connections
+    }
+
+
+def nominal_sizes(sc, excitation, buoyancy, arm, units) -> dict:
+    """The nominal size of each coupling signal, by its unit (``units``, from
+    :func:`signal_units`): a force of the wave's size (its amplitude, or a sea's
+    significant force amplitude ``2 sqrt(2 m0_F)``), the heave it causes on the
+    hydrostatic spring ``buoyancy[0, 0]`` and the velocity of that heave; with roll and
+    pitch, an angle (the larger of the wave moments' static roll or pitch and the heave
+    over the legs' lever ``arm``), its rate and a moment. The master holds each signal's
+    coupling error relative to its size."""
+    n_dofs = excitation.X.shape[1]
+    force = excitation.nominal_force(0)
+    if sc.irregular:
+        force = 2.0 * np.sqrt(np.sum(np.abs(excitation.phasors(0)) ** 2))
+    force = max(force, 1.0)
+    z_nom = force / float(buoyancy[0, 0])
+    omega = 2 * np.pi / sc.period
+    by_unit = {"m": z_nom, "m/s": z_nom * omega, "N": force}
+    if n_dofs == 3:
+        moments = [excitation.nominal_force(d) for d in (1, 2)]
+        angle = max(
+            z_nom / arm, *(m / float(buoyancy[d, d]) for m, d in zip(moments, (1, 2), strict=True))
+        )
+        by_unit.update({"rad": angle, "rad/s": angle * omega, "N m": max(force * arm, *moments)})
+    return {key: by_unit.get(unit, 1.0) for key, unit in units.items()}
+
+
+def closure_peaks(times, kinds, steps, force, depth):
+    """Each closure's peak force [N] and penetration [m], on its penetration event (NaN on
+    separations): the largest value at the accepted steps ``steps`` [s] between the
+    penetration and the next separation (``times``, ``kinds``: one contact's events),
+    refined by a parabola (the steps are short where the contact is)."""
+    times, kinds = np.asarray(times), np.asarray(kinds)
+    peaks_f, peaks_d = np.full(len(times), np.nan), np.full(len(times), np.nan)
+    for i in np.flatnonzero(kinds == "penetration"):
+        later = times[(kinds == "separation") & (times > times[i])]
+        t_out = later[0] if later.size else np.inf
+        inside = (steps >= times[i] - 1e-12) & (steps <= t_out + 1e-12)
+        if inside.any():
+            peaks_f[i] = refined_max(steps[inside], force[inside])
+            peaks_d[i] = refined_max(steps[inside], depth[inside])
+    return peaks_f, peaks_d
 
 
 #: the shipped systems: units as (name, FMU, parameters), and connections

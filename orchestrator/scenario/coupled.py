@@ -24,9 +24,12 @@ from floatover_fmu.recording import Recording
 from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import SystemFileError, read_ssd, write_ssd
 from orchestrator.scenario.cosim import (
+    closure_peaks,
     execute,
     fmu_dir,
+    nominal_sizes,
     sea_parameters,
+    signal_units,
     switched,
 )
 from orchestrator.scenario.results import refined_max
@@ -160,8 +163,7 @@ def scenario_parameters(scenario) -> tuple[str, dict]:
 
 def _roles(system):
     """From the units' model descriptions: the impacting unit (it has a ``gap_indicator``),
-    the unit that carries it (the source of its inputs), the outputs of each, and the
-    unit of every coupling signal's source."""
+    the unit that carries it (the source of its inputs) and the outputs of each."""
     from fmpy import read_model_description
 
     described = {
@@ -181,11 +183,7 @@ def _roles(system):
     carriers = [c.start_element for c in system.connections if c.end_element == impact]
     if not carriers:
         raise SystemFileError(f"{system.path}: nothing is connected to {impact!r}'s inputs")
-    units = {
-        (c.start_element, c.start_connector): described[c.start_element][c.start_connector].unit
-        for c in system.connections
-    }
-    return impact, carriers[0], described, units
+    return impact, carriers[0], described
 
 
 def run_coupled(
@@ -231,9 +229,7 @@ def run_coupled(
         records_per_period = 256
     transient_time, record_time = sc.record_time
     transient, periods = transient_time / period, record_time / period
-    impact, carrier, described, signal_units = _roles(system)
-    # nominal sizes of the coupling signals: a force of the wave's size and the heave it
-    # causes on the hydrostatic spring
+    impact, carrier, described = _roles(system)
     what = f"duration={record_time:g}" if sc.irregular else f"n_periods={sc.n_periods}"
     check_memory(int((periods + transient) * records_per_period) + 1, 12, what)
     db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
@@ -243,16 +239,11 @@ def run_coupled(
         with warnings.catch_warnings():  # the Barge realises the sea and says what it loses
             warnings.simplefilter("ignore")
             excitation, real = sea_state(db, sc)
-        # the nominal force of a sea: its significant force amplitude, 2 sqrt(2 m0_F)
-        force = max(2.0 * np.sqrt(np.sum(np.abs(excitation.phasors()) ** 2)), 1.0)
     else:
         real = None
         excitation = scenario_wave(db, sc, 2 * np.pi / period)
-        force = max(excitation.nominal_force(), 1.0)
     k33 = hydrostatic_stiffness(db, sc.k_hydrostatic)
-    z_nom = force / k33
-    by_unit = {"m": z_nom, "m/s": z_nom * 2 * np.pi / period, "N": force}
-    nominal = {key: by_unit.get(unit, 1.0) for key, unit in signal_units.items()}
+    nominal = nominal_sizes(sc, excitation, np.array([[k33]]), 1.0, signal_units(system))
     has_deck = "F_dsu" in described[impact]
     columns = [
         (carrier, "z"),
@@ -301,8 +292,12 @@ def run_coupled(
     series["penetration"] = np.where(series["contact"], -(series["z_impact"] + gap), 0.0)
     ev, at_steps = run.events, run.steps
     ev = pd.DataFrame({"t": ev["t"], "kind": ev["kind"], "z": -gap, "v": ev["v"]})
-    ev["peak_force"], ev["peak_penetration"] = _contact_peaks(
-        ev, at_steps[f"{impact}.F_lmu"], -at_steps[f"{impact}.gap_indicator"]
+    ev["peak_force"], ev["peak_penetration"] = closure_peaks(
+        ev["t"].to_numpy(),
+        ev["kind"].to_numpy(),
+        at_steps.index.to_numpy(),
+        at_steps[f"{impact}.F_lmu"].to_numpy(),
+        -at_steps[f"{impact}.gap_indicator"].to_numpy(),
     )
     peaks = {}
     if has_deck:
@@ -329,21 +324,3 @@ def run_coupled(
             mono, _, _ = build_system(sc)  # its free mode's heave RAO, for the figures
         waves = components_table(real, excitation, sc, mono)
     return Recording(series=series, events=ev, period=period, meta=meta, waves=waves)
-
-
-def _contact_peaks(events, force, depth):
-    """Peak mating force [N] and penetration [m] of each contact, on its penetration row
-    (NaN on separations): the largest value at the accepted steps between penetration
-    and separation, refined by a parabola (the steps are short where the contact is)."""
-    t = force.index.to_numpy()
-    f, d = force.to_numpy(), depth.to_numpy()
-    peaks_f, peaks_d = np.full(len(events), np.nan), np.full(len(events), np.nan)
-    times, kinds = events["t"].to_numpy(), events["kind"].to_numpy()
-    for i in np.flatnonzero(kinds == "penetration"):
-        later = np.flatnonzero((kinds == "separation") & (times > times[i]))
-        t_out = times[later[0]] if later.size else np.inf
-        inside = (t >= times[i] - 1e-12) & (t <= t_out + 1e-12)
-        if inside.sum() >= 1:
-            peaks_f[i] = refined_max(t[inside], f[inside])
-            peaks_d[i] = refined_max(t[inside], d[inside])
-    return peaks_f, peaks_d

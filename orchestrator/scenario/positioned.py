@@ -29,7 +29,7 @@ from floatover_fmu.models.systems import ParameterError
 from floatover_fmu.recording import Recording
 from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import read_ssd, write_ssd
-from orchestrator.scenario.cosim import switched
+from orchestrator.scenario.cosim import closure_peaks, nominal_sizes, signal_units, switched
 from orchestrator.scenario.results import refined_max
 
 MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
@@ -158,41 +158,9 @@ def run_positioned(
     period = sc.period
     mono, _, derived = build_system(sc)  # the layout (checked) and the wave's size
     lay = mono.layout
-    exc = mono.excitation
-    force = max(float(np.sum(exc.amplitude * np.abs(exc.X[:, 0]))), 1.0)
-    if sc.irregular:
-        force = max(2.0 * np.sqrt(np.sum(np.abs(exc.phasors(0)) ** 2)), 1.0)
     buoyancy = layout.hull(sc)[0].buoyancy
-    z_nom = force / float(buoyancy[0, 0])  # the heave it causes on the hydrostatic spring
     arm = max([np.hypot(leg.x, leg.y) for leg in lay.legs] + [1.0])
-    # an angle's size: the larger of the wave moments' static roll or pitch and the heave
-    # over the legs' lever
-    moments = [float(np.sum(exc.amplitude * np.abs(exc.X[:, d]))) for d in (1, 2)]
-    angle = max(
-        z_nom / arm, *(m / float(buoyancy[d, d]) for m, d in zip(moments, (1, 2), strict=True))
-    )
-    omega = 2 * np.pi / period
-    by_unit = {
-        "m": z_nom,
-        "m/s": z_nom * omega,
-        "rad": angle,
-        "rad/s": angle * omega,
-        "N": force,
-        "N m": max(force * arm, *moments),
-    }
-    from fmpy import read_model_description
-
-    units = {}
-    for comp_name, comp in system.components.items():
-        md = read_model_description(str(comp.source))
-        for v in md.modelVariables:
-            units[(comp_name, v.name)] = v.unit
-    nominal = {
-        (c.start_element, c.start_connector): by_unit.get(
-            units.get((c.start_element, c.start_connector)), 1.0
-        )
-        for c in system.connections
-    }
+    nominal = nominal_sizes(sc, mono.excitation, buoyancy, arm, signal_units(system))
     two = sc.system == "two_body"
     legs = lay.legs
     if two:
@@ -277,22 +245,18 @@ def run_positioned(
         }
     )
     at_steps = run.steps
-    out["peak_force"], out["peak_penetration"] = np.nan, np.nan
+    peak_f, peak_d = np.full(len(out), np.nan), np.full(len(out), np.nan)
     t_steps = at_steps.index.to_numpy()
     for leg, (f, g, _) in zip(legs, leg_cols, strict=True):
         mine = np.flatnonzero(out["leg"].to_numpy() == leg.name)
-        kinds, times = out["kind"].to_numpy()[mine], out["t"].to_numpy()[mine]
-        fv = at_steps[f"{f[0]}.{f[1]}"].to_numpy()
-        dv = -at_steps[f"{g[0]}.{g[1]}"].to_numpy()
-        for j, i in enumerate(mine):
-            if kinds[j] != "penetration":
-                continue
-            later = times[(kinds == "separation") & (times > times[j])]
-            t_out = later[0] if later.size else np.inf
-            inside = (t_steps >= times[j] - 1e-12) & (t_steps <= t_out + 1e-12)
-            if inside.any():
-                out.loc[i, "peak_force"] = refined_max(t_steps[inside], fv[inside])
-                out.loc[i, "peak_penetration"] = refined_max(t_steps[inside], dv[inside])
+        peak_f[mine], peak_d[mine] = closure_peaks(
+            out["t"].to_numpy()[mine],
+            out["kind"].to_numpy()[mine],
+            t_steps,
+            at_steps[f"{f[0]}.{f[1]}"].to_numpy(),
+            -at_steps[f"{g[0]}.{g[1]}"].to_numpy(),
+        )
+    out["peak_force"], out["peak_penetration"] = peak_f, peak_d
     meta = {
         "scenario": sc.as_row(),
         "mode": "coupled",
