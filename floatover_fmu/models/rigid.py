@@ -263,6 +263,35 @@ def _contact_terms(legs, mask, dofs):
     return k_s, b_s, f_s
 
 
+def _hull_block(width, hull, inv, stiffness, dampings, forcing, excitation):
+    """An augmented generator of ``width`` with the hull's Cummins equation in its first
+    states ``[q, q', xi]``: ``q'' = -inv (stiffness q + (D + sum dampings) q' + C xi) +
+    forcing``, ``xi' = A xi + B q'``, and the wave's forcing states at the end."""
+    n, r = hull.n, hull.radiation.order
+    q, qd, xi = slice(0, n), slice(n, 2 * n), slice(2 * n, 2 * n + r)
+    rad, k = hull.radiation, excitation.n_states
+    m = np.zeros((width, width))
+    m[q, qd] = np.eye(n)
+    m[qd, q] = -inv @ stiffness
+    m[qd, qd] = -inv @ sum(dampings, rad.D)
+    m[qd, xi] = -inv @ rad.C
+    m[xi, qd] = rad.B
+    m[xi, xi] = rad.A
+    m[qd, width - k :] = forcing
+    m[width - k :, width - k :] = excitation.generator()
+    return m
+
+
+def _gap_rows(legs, dofs, positions, width):
+    """Each leg's gap ``J_i q + gap_i`` as a row over the augmented state of ``width``
+    (the last state the constant 1), ``q`` the body's ``positions`` (a slice)."""
+    gaps = np.zeros((len(legs), width))
+    for i, leg in enumerate(legs):
+        gaps[i, positions] = point_row(dofs, leg.x, leg.y)
+        gaps[i, -1] = leg.gap
+    return gaps
+
+
 def _check_excitation(excitation, n):
     if excitation.X.shape[1] != n:
         raise ParameterError(
@@ -340,28 +369,19 @@ def one_body_model(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.
     inv = np.linalg.inv(inertia)
     stiffness = hull.buoyancy + body.gravity_stiffness(dofs, g)
     forcing = _excitation_columns(excitation, inv, n)
-    q, qd, xi = slice(0, n), slice(n, 2 * n), slice(2 * n, size)
+    q, qd = slice(0, n), slice(n, 2 * n)
 
     @functools.cache
     def generator(mask):
         k_s, b_s, f_s = _contact_terms(legs, mask, dofs)
-        m = np.zeros((size + k, size + k))
-        m[q, qd] = np.eye(n)
-        m[qd, q] = -inv @ (stiffness + k_s)
-        m[qd, qd] = -inv @ (rad.D + hull.viscous + b_s)
-        m[qd, xi] = -inv @ rad.C
-        m[xi, qd] = rad.B
-        m[xi, xi] = rad.A
-        m[qd, size:] = forcing
+        m = _hull_block(
+            size + k, hull, inv, stiffness + k_s, (hull.viscous, b_s), forcing, excitation
+        )
         m[qd, -1] += inv @ f_s
-        m[size:, size:] = excitation.generator()
         m.setflags(write=False)
         return m
 
-    gaps = np.zeros((len(legs), size + k))
-    for i, leg in enumerate(legs):
-        gaps[i, q] = point_row(dofs, leg.x, leg.y)
-        gaps[i, -1] = leg.gap
+    gaps = _gap_rows(legs, dofs, q, size + k)
     names = state_names(dofs) + [f"xi{i}" for i in range(r)]
     return Model(
         generator,
@@ -415,36 +435,25 @@ def two_body(
         k_dsu += s.k_dsu * np.outer(j, j)
         b_dsu += b * np.outer(j, j)
     forcing = _excitation_columns(excitation, inv_b, n)
-    q, qd, xi = slice(0, n), slice(n, 2 * n), slice(2 * n, nb)
+    q, qd = slice(0, n), slice(n, 2 * n)
     qD, qdD = slice(nb, nb + n), slice(nb + n, size)
 
     @functools.cache
     def generator(mask):
         k_s, b_s, f_s = _contact_terms(legs, mask, dofs)
-        m = np.zeros((size + k, size + k))
-        m[q, qd] = np.eye(n)
-        m[qd, q] = -inv_b @ (k_b + k_dsu)
-        m[qd, qd] = -inv_b @ (rad.D + c_b + b_dsu)
-        m[qd, xi] = -inv_b @ rad.C
+        m = _hull_block(size + k, hull, inv_b, k_b + k_dsu, (c_b, b_dsu), forcing, excitation)
         m[qd, qD] = inv_b @ k_dsu
         m[qd, qdD] = inv_b @ b_dsu
-        m[xi, qd] = rad.B
-        m[xi, xi] = rad.A
         m[qD, qdD] = np.eye(n)
         m[qdD, qD] = -inv_d @ (k_d + k_dsu + k_s)
         m[qdD, qdD] = -inv_d @ (b_dsu + b_s)
         m[qdD, q] = inv_d @ k_dsu
         m[qdD, qd] = inv_d @ b_dsu
-        m[qd, size:] = forcing
         m[qdD, -1] += inv_d @ f_s
-        m[size:, size:] = excitation.generator()
         m.setflags(write=False)
         return m
 
-    gaps = np.zeros((len(legs), size + k))
-    for i, leg in enumerate(legs):
-        gaps[i, qD] = point_row(dofs, leg.x, leg.y)
-        gaps[i, -1] = leg.gap
+    gaps = _gap_rows(legs, dofs, qD, size + k)
     names = state_names(dofs) + [f"xi{i}" for i in range(r)] + state_names(dofs, "_deck")
     model = Model(
         generator,
