@@ -105,6 +105,7 @@ def run_one(
     # charged with the death (the others of the pool had not started)
     running = out / "runs" / RUNNING.format(sid)
     running.write_text(str(os.getpid()))
+    _IN_FLIGHT.add(running)
     try:
         import warnings
 
@@ -141,7 +142,25 @@ def run_one(
     record = {**row, **result, "input_hash": input_hash}
     _write_record(out / "runs" / f"{sid}.json", record)
     running.unlink(missing_ok=True)
+    _IN_FLIGHT.discard(running)
     return record
+
+
+#: this worker's in-flight markers (one at a time)
+_IN_FLIGHT = set()
+
+
+def _stopped(signum, frame):
+    """A worker's SIGTERM: the pool stops the others this way when one of them died, and
+    Ctrl-C stops them all. The scenario it was running is not the cause: its marker goes
+    (so only the dead worker's scenario is charged), then the signal ends the process as
+    it would have."""
+    import signal
+
+    for marker in list(_IN_FLIGHT):
+        marker.unlink(missing_ok=True)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGTERM)
 
 
 class _WriteFailure(Exception):
@@ -276,9 +295,10 @@ def _one_thread():
 
     threadpool_limits(1)
     # Ctrl-C is the main process's: it stops the workers itself, and keeps what they wrote;
-    # SIGTERM (how it stops them) ends a worker at once, whatever the command line installed
+    # SIGTERM (how it stops them) ends a worker at once, whatever the command line
+    # installed, and takes away its in-flight marker (it did not die by itself)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, _stopped)
 
 
 def _executor(jobs, scheduler, mode):
@@ -547,10 +567,11 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
 
 
 def _culprits(runs: Path, ids, workers) -> set:
-    """The scenarios a broken pool's dead worker was running: those whose marker names a
-    process that ended by itself (the pool then stops the others with SIGTERM); every
-    scenario in flight when that cannot be told (no process ended otherwise, or a Dask
-    worker)."""
+    """The scenarios a broken pool's dead worker was running: the markers left behind (a
+    worker the pool stopped with SIGTERM takes its own away, :func:`_stopped`), and of
+    those the ones naming a process that ended by itself, where the pool's processes are
+    known; every scenario with a marker when that cannot be told (a process spawned after
+    the pool was seen, or a Dask worker)."""
     import signal
 
     running = {}

@@ -131,3 +131,40 @@ def test_a_full_disk_then_resume(undisturbed, tmp_path):
     assert f"{ROWS} rerun (failed by the environment" in stdout, stdout
     _same_results(out, reference)
     assert np.all(pd.read_csv(out / "summary.csv")["status"] == "ok")
+
+
+def _in_flight(runs, started):
+    from orchestrator.study import batch
+
+    batch._one_thread()  # the pool's initializer
+    marker = runs / batch.RUNNING.format("waiting")
+    marker.write_text(str(os.getpid()))
+    batch._IN_FLIGHT.add(marker)
+    started.set()
+    time.sleep(60)
+
+
+def test_a_worker_the_pool_stops_is_not_charged(tmp_path):
+    """A worker running a scenario (its in-flight marker written) that the pool stops with
+    SIGTERM, as it stops the others when one worker dies, takes its marker away and ends
+    with SIGTERM's status; so only the dead worker's scenario keeps a marker and is charged,
+    even where the pool's process list is not known (a coupled batch spawns a process per
+    scenario: one spawned after the list was seen charged the row it was running with
+    another's death, and a second death failed it)."""
+    import multiprocessing
+
+    from orchestrator.study import batch
+
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    context = multiprocessing.get_context("fork")
+    started = context.Event()
+    worker = context.Process(target=_in_flight, args=(runs, started))
+    worker.start()
+    assert started.wait(30)
+    worker.terminate()
+    worker.join(30)
+    assert worker.exitcode == -signal.SIGTERM
+    assert not (runs / batch.RUNNING.format("waiting")).exists()
+    (runs / batch.RUNNING.format("crash")).write_text("999999999")  # the dead worker's
+    assert batch._culprits(runs, ["waiting", "crash"], {}) == {"crash"}
