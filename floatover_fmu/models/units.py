@@ -337,8 +337,8 @@ class RigidDeckUnit:
 
     def _mode(self, mask):
         """``(line stepper, Hermite stepper, output rows)`` of a contact set: the rows map
-        ``[q_D, q_D', 1, q, q', a]`` (the deck's state, the barge's motion and its last
-        acceleration) to each DSU's force, the generalised DSU force and its rate."""
+        ``[q_D, q_D', 1, a, q, q']`` (the deck's state, the barge's last acceleration and
+        its motion) to each DSU's force, the generalised DSU force and its rate."""
         found = self._modes.get(mask)
         if found is None:
             from floatover_fmu.models.rigid import _contact_terms
@@ -368,9 +368,9 @@ class RigidDeckUnit:
         rate_state[:, n : 2 * n] += k
         return np.vstack(
             [
-                np.hstack([kj, bj, zeros, -kj, -bj, np.zeros((len(kj), n))]),
-                np.hstack([k, b, np.zeros((n, 1)), -k, -b, np.zeros((n, n))]),
-                np.hstack([rate_state, b @ e_d[:, :n], -k + b @ e_d[:, n:], -b]),
+                np.hstack([kj, bj, zeros, np.zeros((len(kj), n)), -kj, -bj]),
+                np.hstack([k, b, np.zeros((n, 1)), np.zeros((n, n)), -k, -b]),
+                np.hstack([rate_state, -b, b @ e_d[:, :n], -k + b @ e_d[:, n:]]),
             ]
         )
 
@@ -387,14 +387,20 @@ class RigidDeckUnit:
             if g[i] < 0 or (g[i] == 0 and r[i] < 0):
                 mask |= 1 << i
         self._g, self._r, self._mask = g, r, mask
+        self._rows = self._mode(mask)[2]
 
     def _transition(self, mask, held, h):
         """The step's one product in a contact set: ``[X, q, q', dq, dq']`` (the deck's
         state, the barge's motion at the start and its rates over the step) to the state
         at its end, the barge's acceleration there (the cubic's, or 0 when held) and the
         legs' gaps and rates; cached by step length."""
-        cache = self._transitions.setdefault((mask, held), {})
-        return _cached(cache, h, lambda h: self._build_transition(mask, held, h))
+        cache = self._transitions.get((mask, held))
+        if cache is None:
+            cache = self._transitions[(mask, held)] = {}
+        found = cache.get(h)
+        if found is None:
+            found = _cached(cache, h, lambda h: self._build_transition(mask, held, h))
+        return found
 
     def _build_transition(self, mask, held, h):
         linear, hermite, _ = self._mode(mask)
@@ -414,16 +420,17 @@ class RigidDeckUnit:
         """The state with the barge's last accelerations after it, the time, and the legs'
         gaps, rates and contact set (a restore from bytes recomputes them)."""
         state = np.concatenate((self.state, self._carrier_acceleration))
-        return state, self.time, (self._g, self._r, self._mask)
+        return state, self.time, (self._g, self._r, self._mask, self._values)
 
     def restore(self, snap):
         n = self.n
         self.state, self.time = snap[0][:-n].copy(), snap[1]
         self._carrier_acceleration = snap[0][-n:].copy()
-        self._values = snap[0].tolist()
-        if len(snap) > 2:
-            self._g, self._r, self._mask = snap[2]
+        if len(snap) > 2:  # the lists are replaced, never changed: shared safely
+            self._g, self._r, self._mask, self._values = snap[2]
+            self._rows = self._mode(self._mask)[2]
         else:
+            self._values = snap[0].tolist()
             self._settle()
 
     @property
@@ -510,9 +517,7 @@ class RigidDeckUnit:
         """:meth:`outputs` as two flat lists: each DSU's force, the generalised force and
         its rate; the legs' forces."""
         g, r, mask = self._g, self._r, self._mask
-        rows = self._mode(mask)[2]
-        state, acc = self._values[: -self.n], self._values[-self.n :]
-        values = (rows @ np.array((*state, *q, *v, *acc))).tolist()
+        values = (self._rows @ np.array((*self._values, *q, *v))).tolist()
         if not mask:
             return values, [0.0] * len(g)
         force = [

@@ -120,15 +120,20 @@ def coupling_tolerance(tolerance, damping_ratios) -> float:
     return tolerance
 
 
-def signal_units(system) -> dict:
+def signal_units(system, described=None) -> dict:
     """The SI unit of every coupling signal, ``{(unit, connector): unit}``, from the model
-    description of the unit it comes from."""
-    from fmpy import read_model_description
+    description of the unit it comes from (``described``: each unit's variables by name,
+    when they have been read already)."""
+    if described is None:
+        from fmpy import read_model_description
 
-    units = {}
-    for name, comp in system.components.items():
-        for v in read_model_description(str(comp.source)).modelVariables:
-            units[(name, v.name)] = v.unit
+        described = {
+            name: {v.name: v for v in read_model_description(str(comp.source)).modelVariables}
+            for name, comp in system.components.items()
+        }
+    units = {
+        (name, var): v.unit for name, variables in described.items() for var, v in variables.items()
+    }
     return {
         (c.start_element, c.start_connector): units.get((c.start_element, c.start_connector))
         for c in system.connections

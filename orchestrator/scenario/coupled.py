@@ -243,7 +243,7 @@ def run_coupled(
         real = None
         excitation = scenario_wave(db, sc, 2 * np.pi / period)
     k33 = hydrostatic_stiffness(db, sc.k_hydrostatic)
-    nominal = nominal_sizes(sc, excitation, np.array([[k33]]), 1.0, signal_units(system))
+    nominal = nominal_sizes(sc, excitation, np.array([[k33]]), 1.0, signal_units(system, described))
     has_deck = "F_dsu" in described[impact]
     columns = [
         (carrier, "z"),
