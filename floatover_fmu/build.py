@@ -170,10 +170,23 @@ def compile_loader(out: Path) -> Path | None:
     return out
 
 
+def _generation_tool(xml: bytes) -> bytes:
+    """The model description's ``generationTool``: floatover, which wrote the unit and
+    its loader, and the pythonfmu that exported it (pythonfmu names itself alone)."""
+    import re
+    from importlib.metadata import version
+
+    from floatover_fmu import __version__
+
+    tool = f"floatover {__version__} (pythonfmu {version('pythonfmu')})"
+    return re.sub(rb'generationTool="[^"]*"', f'generationTool="{tool}"'.encode(), xml, count=1)
+
+
 def _repack(fmu: Path, name: str, loader: Path | None):
     """Sorted entries with fixed dates; on Linux the loader as the FMU's binary."""
     with zipfile.ZipFile(fmu) as z:
         entries = {i.filename: z.read(i) for i in z.infolist() if not i.is_dir()}
+    entries["modelDescription.xml"] = _generation_tool(entries["modelDescription.xml"])
     binary = f"binaries/linux64/{name}.so"
     if loader is not None and binary in entries:
         entries[f"binaries/linux64/{name}_pythonfmu.so"] = entries[binary]

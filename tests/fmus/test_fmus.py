@@ -24,6 +24,21 @@ def test_fmpy_validate(fmu_dir, name):
     assert validate_fmu(str(fmu_dir / f"{name}.fmu")) == []
 
 
+@pytest.mark.parametrize("name", UNITS)
+def test_generation_tool_names_floatover_and_pythonfmu(fmu_dir, name):
+    """The model description's generationTool names what made the FMU: floatover (its
+    version: the unit and the loader that is the binary) and the pythonfmu that exported
+    it, as ``floatover V (pythonfmu W)``."""
+    from importlib.metadata import version
+
+    from fmpy import read_model_description
+
+    import floatover_fmu
+
+    tool = read_model_description(str(fmu_dir / f"{name}.fmu")).generationTool
+    assert tool == f"floatover {floatover_fmu.__version__} (pythonfmu {version('pythonfmu')})"
+
+
 def test_manifest(fmu_dir):
     manifest = json.loads((fmu_dir / "manifest.json").read_text())
     assert set(manifest["fmus"]) == set(UNITS)
