@@ -233,8 +233,15 @@ FORWARD(fmi2Status, fmi2GetRealOutputDerivatives, fmi2Error,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
          fmi2Real v[]),
         (c, vr, n, order, v))
-FORWARD(fmi2Status, fmi2DoStep, fmi2Error,
-        (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior), (c, t, h, no_prior))
+/* A step of negative or non-finite size is the caller's error: fmi2Error (pythonfmu took
+ * it and answered fmi2OK). */
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+    static fmi2DoStepTYPE *fn = NULL;
+    if (!(h >= 0.0) || h > 1e300) return fmi2Error;
+    if (!fn) fn = (fmi2DoStepTYPE *)resolve("fmi2DoStep");
+    if (!fn) return fmi2Error;
+    return fn(c, t, h, no_prior);
+}
 FORWARD(fmi2Status, fmi2CancelStep, fmi2Error, (fmi2Component c), (c))
 FORWARD(fmi2Status, fmi2GetStatus, fmi2Error,
         (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))

@@ -784,3 +784,32 @@ def test_an_enumeration_binds_by_item_name(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "gear='Medium' is not an item" in err[0], err
     assert "Slow = 1, Fast = 2" in err[0]
+
+
+@pytest.mark.parametrize("step", [-0.1, float("nan"), float("inf")])
+def test_a_step_of_negative_or_no_size_is_the_callers_error(fmu_dir, step):
+    """fmi2DoStep with a negative or non-finite communicationStepSize is refused with
+    fmi2Error by the loader (the caller's mistake; pythonfmu took it and answered OK); the
+    unit keeps its time and state, so the next proper step runs and equals a run without
+    the bad call (bit for bit)."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu = fmu_dir / "Barge.fmu"
+    with zipfile.ZipFile(fmu) as z:
+        if "binaries/linux64/Barge_pythonfmu.so" not in z.namelist():
+            pytest.skip("built without a C compiler: pythonfmu's binary alone, no loader")
+    slave, _, vr = _initialized(fmu, "bad_step", MOVING["Barge"])
+    slave.doStep(0.0, 0.1)
+    with pytest.raises(FMICallException) as refused:
+        slave.doStep(0.1, step)
+    assert refused.value.status == 3  # fmi2Error
+    slave.doStep(0.1, 0.1)
+    after = slave.getReal([vr["z"], vr["v"]])
+    slave.terminate()
+    slave.freeInstance()
+    clean, _, vr = _initialized(fmu, "good_steps", MOVING["Barge"])
+    clean.doStep(0.0, 0.1)
+    clean.doStep(0.1, 0.1)
+    assert clean.getReal([vr["z"], vr["v"]]) == after
+    clean.terminate()
+    clean.freeInstance()
