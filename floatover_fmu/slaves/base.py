@@ -224,9 +224,11 @@ class UnitSlave(Fmi2Slave):
 
     def to_xml(self, model_options=None):
         """pythonfmu's model description, completed: the build's GUID, version and a fixed
-        date; SI units (``UnitDefinitions`` and ``unit`` attributes); each output's
-        ``dependencies``, so a master knows which outputs feed inputs through (ours: the
-        force laws); and ``InitialUnknowns`` for the calculated outputs."""
+        date; SI units (``UnitDefinitions`` and ``unit`` attributes); the bounds the unit
+        checks at initialisation as ``min`` (FMI's is inclusive: a parameter that must be
+        positive says ``min="0"`` and 0 is refused); each output's ``dependencies``, so a
+        master knows which outputs feed inputs through (ours: the force laws); and
+        ``InitialUnknowns`` for the calculated outputs."""
         from xml.etree.ElementTree import Element, SubElement
 
         root = super().to_xml(model_options or {})
@@ -241,9 +243,15 @@ class UnitSlave(Fmi2Slave):
                 SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNITS[name].items()})
             root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
         variables = list(self.vars.values())
+        minimum = {
+            name: "0" for name, positive, nonnegative in self._checks if positive or nonnegative
+        }
+        minimum.update({name: str(int(low)) for name, low in self._integer_checks})
         for sv, var in zip(root.iter("ScalarVariable"), variables, strict=True):
             if var.name in self._units:
                 sv.find("Real").set("unit", self._units[var.name])
+            if var.name in minimum:
+                next(iter(sv)).set("min", minimum[var.name])
         index = {v.name: i + 1 for i, v in enumerate(variables)}
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")

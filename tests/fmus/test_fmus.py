@@ -376,3 +376,22 @@ def test_a_switched_off_database_value_is_used(tmp_path):
     coupled = _run_row(rows["given"], mode="coupled")[1]["max_lmu_force"]
     assert coupled == pytest.approx(mono["given"], rel=5e-4)  # the coupling's error
     assert abs(mono["given"] / mono["database"] - 1) > 1e-2
+
+
+@pytest.mark.parametrize("name", UNITS)
+def test_bounded_parameters_declare_their_minimum(fmu_dir, name):
+    """Every parameter the unit checks at initialisation to be >= 0 or > 0 (or an integer
+    with a least value) declares that bound as ``min`` in its model description (FMI's
+    ``min`` is inclusive, so a positive one says 0), its start within it; and a unit with
+    such parameters has some (the Barge: its mass, A33(inf), K33, the wave height)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+    declared = {v.name: v for v in md.modelVariables if v.min is not None}
+    for v in declared.values():
+        assert v.causality == "parameter" and float(v.start) >= float(v.min), v.name
+    if name == "Barge":
+        assert {"mass", "added_mass_inf", "k_hydrostatic", "wave_height"} <= set(declared)
+        assert declared["mass"].min == "0" and declared["n_components"].min == "1"
+    if name == "Deck":
+        assert {"m_deck", "k_dsu", "dsu_damping_ratio", "k_lmu", "b_lmu", "gap"} <= set(declared)
