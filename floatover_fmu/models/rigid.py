@@ -137,6 +137,12 @@ def _select(full, dofs):
     return full[np.ix_(idx, idx)]
 
 
+def closed(g, rate):
+    """The LMU's contact rule on its gap ``g = w + gap`` [m] and the gap's rate [m/s]:
+    closed while ``g < 0``, or at 0 while closing (arrays or floats)."""
+    return (g < 0) | ((g == 0) & (rate < 0))
+
+
 @dataclass(frozen=True)
 class Leg:
     """An LMU at (x, y) [m] on a jacket leg: closed while ``w + gap < 0``, then the force
@@ -157,10 +163,9 @@ class Leg:
         check_value(f"{self.name}.b_lmu", self.b_lmu, nonnegative=True)
 
     def closed(self, w, rate):
-        """Whether the LMU is closed at the leg's vertical motion ``w`` [m] and rate [m/s]:
-        ``w + gap < 0``, or at 0 while closing (arrays or floats)."""
-        g = w + self.gap
-        return (g < 0) | ((g == 0) & (rate < 0))
+        """Whether the LMU is closed at the leg's vertical motion ``w`` [m] and rate [m/s]
+        (:func:`closed` of its gap ``w + gap``; arrays or floats)."""
+        return closed(w + self.gap, rate)
 
     def force(self, w, rate):
         """Eq. (11) at the leg while closed: ``-k (w + gap) - b w'`` [N] (upwards on the
@@ -174,7 +179,7 @@ class Leg:
     def contact_force(self, w, rate) -> float:
         """The force at one state [N]: :meth:`force` while :meth:`closed`, else 0."""
         g = w + self.gap
-        if g < 0 or (g == 0 and rate < 0):
+        if closed(g, rate):
             return float(-self.k_lmu * g - self.b_lmu * rate)
         return 0.0
 

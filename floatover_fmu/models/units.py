@@ -25,6 +25,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from floatover_fmu.models.piecewise import _SuperposedMode
+from floatover_fmu.models.rigid import closed
 from floatover_fmu.models.systems import AUGMENTED_MAX_COMPONENTS
 
 _CACHE_SIZE = 64
@@ -384,7 +385,7 @@ class RigidDeckUnit:
         g, r = values[:n_legs], values[n_legs:]
         mask = 0
         for i in range(n_legs):
-            if g[i] < 0 or (g[i] == 0 and r[i] < 0):
+            if closed(g[i], r[i]):
                 mask |= 1 << i
         self._g, self._r, self._mask = g, r, mask
         self._rows = self._mode(mask)[2]
@@ -441,10 +442,6 @@ class RigidDeckUnit:
     def leg_rates(self):
         return self.rows_leg @ self.state[self.n : 2 * self.n]
 
-    @staticmethod
-    def _closed(g, r):
-        return (g < 0) | ((g == 0) & (r < 0))
-
     @property
     def mask(self) -> int:
         return self._mask
@@ -486,7 +483,7 @@ class RigidDeckUnit:
 
     def leg_forces(self):
         g, r = self.leg_gaps, self.leg_rates
-        return np.where(self._closed(g, r), -self.k_leg * g - self.b_leg * r, 0.0)
+        return np.where(closed(g, r), -self.k_leg * g - self.b_leg * r, 0.0)
 
     def outputs(self, q, v) -> dict:
         """Everything a read of the unit asks for, at the barge's motion (q, v), from one
