@@ -147,6 +147,13 @@ class WaveExcitation:
         out[0:-1:2], out[1:-1:2], out[-1] = np.cos(wt), np.sin(wt), 1.0
         return out
 
+    def states_many(self, t) -> np.ndarray:
+        """:meth:`states` at each of the times t (N,) [s]: (N, n_states)."""
+        wt = np.multiply.outer(np.asarray(t, float), self.omega) + self.phase
+        out = np.empty((wt.shape[0], self.n_states))
+        out[:, 0:-1:2], out[:, 1:-1:2], out[:, -1] = np.cos(wt), np.sin(wt), 1.0
+        return out
+
     def coefficients(self, dof=0) -> np.ndarray:
         """The row that maps the forcing states to the force on ``dof`` [N]."""
         x = self.X[:, dof]
@@ -185,6 +192,49 @@ class WaveExcitation:
     def nominal_force(self, dof=0) -> float:
         """The sum of the components' force amplitudes [N]: a bound of |F(t)|."""
         return float(np.sum(self.amplitude * np.abs(self.X[:, dof])))
+
+
+@dataclass(frozen=True)
+class RampedExcitation:
+    """A wave with a ramp: the forcing states of ``wave`` with ``tau = t - start`` [s]
+    (``tau' = 1``) inserted before the constant, at ``ramp_index``. A model writes what the
+    ramp drives (a jack's stroke, a ballast weight) into its generator's ramp column; the
+    exact solver solves the ramp in closed form
+    (:class:`~floatover_fmu.models.multicontact.MultiContactSystem`)."""
+
+    wave: WaveExcitation
+    start: float
+
+    def __getattr__(self, name):  # omega, amplitude, phase, X, elevation, force, ...
+        return getattr(self.wave, name)
+
+    @property
+    def n_states(self) -> int:
+        return self.wave.n_states + 1
+
+    @property
+    def ramp_index(self) -> int:
+        """The ramp's index among the forcing states (before the constant)."""
+        return self.n_states - 2
+
+    def _insert(self, values, at_ramp):
+        return np.insert(values, values.shape[-1] - 1, at_ramp, axis=-1)
+
+    def states(self, t) -> np.ndarray:
+        return self._insert(self.wave.states(t), t - self.start)
+
+    def states_many(self, t) -> np.ndarray:
+        return self._insert(self.wave.states_many(t), np.asarray(t, float) - self.start)
+
+    def coefficients(self, dof=0) -> np.ndarray:
+        return self._insert(self.wave.coefficients(dof), 0.0)
+
+    def generator(self) -> np.ndarray:
+        n = self.n_states
+        m = np.zeros((n, n))
+        m[: n - 2, : n - 2] = self.wave.generator()[:-1, :-1]
+        m[n - 2, n - 1] = 1.0  # tau' = 1
+        return m
 
 
 def format_components(omega, amplitude, phase) -> str:

@@ -35,13 +35,25 @@ from floatover_fmu.models.piecewise import (
 
 class _ContactMode:
     """One contact set: transition, probe rows of every gap (signed to be >= 0 inside the
-    mode) and the modal form (the attributes :meth:`PiecewiseLinearSystem.maxima` reads)."""
+    mode) and the modal form (the attributes :meth:`PiecewiseLinearSystem.maxima` reads).
 
-    def __init__(self, m, gap_rows, h, mask):
+    With a ramp state (``ramp``: its index, ``tau' = 1``, just before the constant), the
+    generator has a Jordan block on (tau, 1), which the modal form cannot hold. The state
+    is then split as ``X[keep] = Z_h + a + b tau``: ``a + b tau`` is the ramp's particular
+    solution in closed form (``A b = -e``, ``A a = b``, A the mode's generator over the
+    physical and wave states, e the ramp's column) and ``Z_h`` follows the modal form of
+    the generator without the ramp. Every gap is then ``sum c_j exp(lambda_j s) + alpha +
+    beta s`` over a time s from the step's start. A mode whose A is singular (a body
+    with no restoring: the deck in free flight, neither on its DSUs nor on the LMUs) has
+    no modal form; its events are found on ``expm`` (:meth:`MultiContactSystem._step_with_events`)."""
+
+    def __init__(self, m, gap_rows, h, mask, ramp=None):
         self.m = m
         self.n = m.shape[0]
         n_gaps = gap_rows.shape[0]
         self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
+        self.gap_rows = gap_rows
+        self.ramp, self.keep = ramp, None
         # the generator balanced by a diagonal similarity (states of very different units:
         # metres, radians, radiation states): its exponential needs far fewer squarings
         # (1-norm 0.4 instead of 2e4 over a quarter step of the barge in heave, roll and
@@ -57,6 +69,20 @@ class _ContactMode:
         probes = [signed @ p for p in powers]  # 4 x (N, n)
         # rows: the next state, then the N gaps at h/4, then at h/2, ...
         self.step = np.vstack([self.phi_h, *probes])
+        self.h = h
+        rows = gap_rows
+        if ramp is not None:
+            if not self._particular(m, ramp):
+                self.modal = False
+                return
+            keep = self.keep
+            balanced, (scale, _) = matrix_balance(
+                m[np.ix_(keep, keep)], permute=False, separate=True
+            )
+            rows = gap_rows[:, keep]
+            # each gap's polynomial part at tau = 0 and its slope: alpha + beta tau
+            self.gap_a = rows @ self.poly_a
+            self.gap_b = rows @ self.poly_b + gap_rows[:, ramp]
         lam, vec_b = np.linalg.eig(balanced)
         try:
             inv_b = np.linalg.inv(vec_b)
@@ -64,12 +90,11 @@ class _ContactMode:
         except np.linalg.LinAlgError:
             inv_b, cond = None, np.inf
         self.modal = cond < 1e6
-        self.h = h
         if self.modal:
             vec = scale[:, None] * vec_b
             vinv = inv_b / scale[None, :]
             self.lam, self.vec, self.vinv = lam, vec, vinv
-            self.left = gap_rows @ vec  # (N, n_modes)
+            self.left = rows @ vec  # (N, n_modes)
             self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
             upper, lower = lam[lam.imag > 0], lam[lam.imag < 0]
             if np.array_equal(np.sort_complex(upper), np.sort_complex(lower.conj())):
@@ -86,11 +111,52 @@ class _ContactMode:
             self.vec_h = self.vec[:, half] * self.weight
             self.left_h = (self.signs[:, None] * self.left)[:, half] * self.weight
             self.quarter_h = self.quarter_exp[:, half]
+            if self.keep is not None:
+                self.signed_a, self.signed_b = self.signs * self.gap_a, self.signs * self.gap_b
+
+    def _particular(self, m, ramp) -> bool:
+        """The ramp's particular solution ``a + b tau`` (False when the mode's generator
+        over the physical and wave states is singular)."""
+        keep = np.r_[0:ramp, ramp + 1 : m.shape[0]]
+        a_z = m[np.ix_(keep[:-1], keep[:-1])]  # without the ramp and the constant
+        e = m[keep[:-1], ramp]
+        if np.linalg.cond(a_z) > 1e12:
+            return False
+        b = np.linalg.solve(a_z, -e)
+        a = np.linalg.solve(a_z, b)
+        self.keep = keep
+        self.poly_a, self.poly_b = np.r_[a, 0.0], np.r_[b, 0.0]
+        return True
+
+    def reduced(self, x):
+        """The modal form's share of the state ``x`` (..., n): ``x`` itself, or with a ramp
+        ``Z_h = x[keep] - a - b tau``."""
+        if self.keep is None:
+            return x
+        return x[..., self.keep] - self.poly_a - np.multiply.outer(x[..., self.ramp], self.poly_b)
+
+    def state(self, modal_part, tau0, tau):
+        """The whole state from the modal form's part after a time tau from a state whose
+        ramp state was tau0."""
+        if self.keep is None:
+            return modal_part
+        out = np.empty(self.n)
+        out[self.keep] = modal_part + self.poly_a + self.poly_b * (tau0 + tau)
+        out[self.ramp] = tau0 + tau
+        return out
 
     def propagate(self, x0, tau):
         if self.modal:
-            return (self.vec @ (np.exp(self.lam * tau) * (self.vinv @ x0))).real
+            part = (self.vec @ (np.exp(self.lam * tau) * (self.vinv @ self.reduced(x0)))).real
+            return self.state(part, x0[self.ramp] if self.keep is not None else 0.0, tau)
         return expm(self.m * tau) @ x0
+
+    def gaps_expm(self, x0, tau):
+        """Every gap, signed to be >= 0 inside the mode, and its rate at a time tau from
+        ``x0``, on the exponential (a mode without a modal form)."""
+        x = expm(self.m * tau) @ x0
+        signed = self.signs[:, None] * self.gap_rows
+        return signed @ x, signed @ (self.m @ x), x
 
 
 #: bytes a contact mode holds per squared entry of the augmented state (its transition,
@@ -126,7 +192,8 @@ class _Modes(dict):
         self.system, self.h = system, h
 
     def __missing__(self, mask):
-        mode = _ContactMode(self.system.generator(mask), self.system.gap_rows, self.h, mask)
+        system = self.system
+        mode = _ContactMode(system.generator(mask), system.gap_rows, self.h, mask, system.ramp)
         self[mask] = mode
         return mode
 
@@ -162,6 +229,9 @@ class MultiContactSystem(PiecewiseLinearSystem):
         if self.gap_rows.shape[0] > 30:
             raise SolverError(f"{self.gap_rows.shape[0]} contacts: at most 30 are supported")
         _check_size(self.gap_rows.shape[1], excitation)
+        #: the ramp state's index in the augmented state (an excitation with a ramp), or None
+        ramp = getattr(excitation, "ramp_index", None)
+        self.ramp = None if ramp is None else self.n + ramp
         self._modes, self._h = _Modes(self, None), None
         free = generator(0)
         self.generators = (free,)  # the free mode, for physical(0) and transfer functions
@@ -201,46 +271,59 @@ class MultiContactSystem(PiecewiseLinearSystem):
             if remaining <= time_tol:
                 return m.propagate(state, remaining), mode
             if not m.modal:
-                raise SolverError("the exact solver needs a diagonalizable generator")
-            w = m.vinv_h @ state
-            coef = m.left_h * w  # (N, modes of one per pair): signed gaps
-            lam = m.lam_h
-            if elapsed == 0.0 and remaining == m.h:
-                quarters = m.quarter_h
-                if probes is not None:  # the step's own probes: the gaps at its quarters
-                    n_gaps = len(coef)
-                    values = [probes[i::n_gaps] for i in range(n_gaps)]
-                else:
-                    values = (coef @ quarters.T).real.tolist()
+                found = self._crossings_expm(m, state, remaining, time_tol)
+                if found is None:
+                    return m.propagate(state, remaining), mode
+                roots, end = found
             else:
-                quarters = exp(outer(remaining * _QUARTERS, lam))
-                values = (coef @ quarters.T).real.tolist()  # N rows of 4 (lists: small loops)
-            q = 4
-            for row in values:
-                for j in range(min(q, 4)):
-                    if row[j] < 0.0:
-                        q = j
-                        break
-            if q == 4:
-                return (m.vec_h @ (quarters[3] * w)).real, mode
-            hi = float(remaining * _QUARTERS[q])
-            lo = float(remaining * _QUARTERS[q - 1]) if q > 0 else 0.0
-            roots = {}
-            for i, row in enumerate(values):
-                if row[q] >= 0.0:
-                    continue
-                ci = coef[i]
+                ramped = m.keep is not None
+                tau0 = float(state[m.ramp]) if ramped else 0.0
+                w = m.vinv_h @ (m.reduced(state) if ramped else state)
+                coef = m.left_h * w  # (N, modes of one per pair): signed gaps
+                lam = m.lam_h
+                if elapsed == 0.0 and remaining == m.h:
+                    quarters = m.quarter_h
+                    if probes is not None:  # the step's own probes: the gaps at its quarters
+                        n_gaps = len(coef)
+                        values = [probes[i::n_gaps] for i in range(n_gaps)]
+                    else:
+                        values = self._quarter_values(m, coef, quarters, tau0, remaining)
+                else:
+                    quarters = exp(outer(remaining * _QUARTERS, lam))
+                    values = self._quarter_values(m, coef, quarters, tau0, remaining)
+                q = 4
+                for row in values:
+                    for j in range(min(q, 4)):
+                        if row[j] < 0.0:
+                            q = j
+                            break
+                if q == 4:
+                    return m.state((m.vec_h @ (quarters[3] * w)).real, tau0, remaining), mode
+                hi = float(remaining * _QUARTERS[q])
+                lo = float(remaining * _QUARTERS[q - 1]) if q > 0 else 0.0
+                roots = {}
+                for i, row in enumerate(values):
+                    if row[q] >= 0.0:
+                        continue
+                    ci = coef[i]
+                    alpha, beta = (
+                        (m.signed_a[i] + m.signed_b[i] * tau0, m.signed_b[i]) if ramped else (0, 0)
+                    )
 
-                def g(x, ci=ci, lam=lam):
-                    e = ci * exp(lam * x)
-                    return float(e.sum().real), float((e @ lam).real)
+                    def g(x, ci=ci, lam=lam, alpha=alpha, beta=beta):
+                        e = ci * exp(lam * x)
+                        return float(e.sum().real) + alpha + beta * x, float((e @ lam).real) + beta
 
-                f_lo = row[q - 1] if q > 0 else abs(float(ci.sum().real))
-                roots[i] = _find_root_of(g, lo, f_lo, hi, row[q], time_tol)
+                    f_lo = row[q - 1] if q > 0 else abs(float(ci.sum().real) + alpha)
+                    roots[i] = _find_root_of(g, lo, f_lo, hi, row[q], time_tol)
+
+                def end(tau, m=m, w=w, tau0=tau0, lam=lam):
+                    return m.state((m.vec_h @ (exp(lam * tau) * w)).real, tau0, tau)
+
             first = min(roots.values())
             switched = sorted(i for i, tau in roots.items() if tau <= first + time_tol)
             tau = max(roots[i] for i in switched)
-            state = (m.vec_h @ (exp(lam * tau) * w)).real
+            state = end(tau)
             elapsed += tau
             for i in switched:
                 mode ^= 1 << i
@@ -262,3 +345,47 @@ class MultiContactSystem(PiecewiseLinearSystem):
             f"more than {max_events} contact events in one step at "
             f"t = {t_start:.6g} s; reduce the step"
         )
+
+    @staticmethod
+    def _quarter_values(m, coef, quarters, tau0, remaining):
+        """The signed gaps at the quarters of ``remaining`` (N rows of 4, lists: small
+        loops), with the ramp's polynomial part when there is one."""
+        values = (coef @ quarters.T).real
+        if m.keep is not None:
+            values = values + (m.signed_a + m.signed_b * tau0)[:, None]
+            values += np.multiply.outer(m.signed_b, remaining * _QUARTERS)
+        return values.tolist()
+
+    @staticmethod
+    def _crossings_expm(m, state, remaining, time_tol):
+        """A mode without a modal form: the gaps at the quarters of ``remaining`` on the
+        exponential, and the crossings of those leaving first by Newton steps on
+        ``expm`` (each evaluation an exponential: slow, and only for such modes). None when
+        every gap stays inside; else ``(roots, end)``, ``end(tau)`` the state there."""
+        quarter = expm(m.m * (remaining / 4))
+        xs, x = [], state
+        for _ in range(4):
+            x = quarter @ x
+            xs.append(x)
+        signed = m.signs[:, None] * m.gap_rows
+        values = signed @ np.array(xs).T  # (N, 4)
+        outside = values < 0.0
+        if not outside.any():
+            return None
+        q = int(np.flatnonzero(outside.any(axis=0))[0])
+        hi = float(remaining * _QUARTERS[q])
+        lo = float(remaining * _QUARTERS[q - 1]) if q > 0 else 0.0
+        roots = {}
+        for i in np.flatnonzero(outside[:, q]).tolist():
+
+            def g(x, i=i):
+                gaps, rates, _ = m.gaps_expm(state, x)
+                return float(gaps[i]), float(rates[i])
+
+            f_lo = float(values[i, q - 1]) if q > 0 else abs(float(signed[i] @ state))
+            roots[i] = _find_root_of(g, lo, f_lo, hi, float(values[i, q]), time_tol)
+
+        def end(tau):
+            return expm(m.m * tau) @ state
+
+        return roots, end

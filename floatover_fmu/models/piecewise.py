@@ -396,30 +396,44 @@ class PiecewiseLinearSystem:
         """:meth:`maximum` of several linear functions over many intervals at once.
 
         ``x_starts`` (N, n) and ``t_starts``, ``durations`` (N,) give the intervals, all in
-        ``mode``; ``rows`` (R, n) the functions. Returns the (N, R) maxima. The same samples
+        ``mode``; ``rows`` (R, n) the functions of the physical state, or (R, n + k) of the
+        augmented one (a constant in the last column). Returns the (N, R) maxima. The same samples
         and Newton steps as :meth:`maximum`, for all intervals together (an array operation
         over the intervals rather than a Python call per interval).
         """
         if self._modes is None:
             raise SolverError("maxima() needs a simulate() call first")
         m = self._modes[mode]
+        if not m.modal:
+            raise SolverError("maxima() needs a mode with a modal form")
         x_starts = np.atleast_2d(np.asarray(x_starts, float))
         t_starts = np.asarray(t_starts, float)
         durations = np.asarray(durations, float)
         rows = np.atleast_2d(np.asarray(rows, float))
-        full = np.zeros((rows.shape[0], m.n))
-        full[:, : self.n] = rows
-        left = full @ m.vec  # (R, n_modes)
         exc = self.excitation
+        if rows.shape[1] == self.n:  # rows over the physical state, else the augmented one
+            full = np.zeros((rows.shape[0], self.n + exc.n_states))
+            full[:, : self.n] = rows
+        else:
+            full = rows
+        # a ramp's particular solution a + b tau (rows . (a + b tau) added to the modal sum)
+        ramped = getattr(m, "keep", None) is not None
+        if ramped:
+            kept = full[:, m.keep]
+            left = kept @ m.vec  # (R, n_modes)
+            row_a, row_b = kept @ m.poly_a, kept @ m.poly_b + full[:, m.ramp]
+        else:
+            left = full @ m.vec  # (R, n_modes)
         out = np.empty((len(t_starts), rows.shape[0]))
         for lo in range(0, len(t_starts), chunk):
             sl = slice(lo, lo + chunk)
-            wt = np.multiply.outer(t_starts[sl], exc.omega) + exc.phase
-            forcing = np.empty((wt.shape[0], exc.n_states))
-            forcing[:, 0:-1:2], forcing[:, 1:-1:2], forcing[:, -1] = np.cos(wt), np.sin(wt), 1.0
-            x0 = np.hstack([x_starts[sl], forcing])
-            w = x0 @ m.vinv.T  # (N, n_modes)
+            x0 = np.hstack([x_starts[sl], exc.states_many(t_starts[sl])])
             dur = durations[sl]
+            if ramped:
+                tau0 = x0[:, m.ramp]
+                x0 = m.reduced(x0)
+                alpha = row_a + np.multiply.outer(tau0, row_b)  # (N, R)
+            w = x0 @ m.vinv.T  # (N, n_modes)
             taus = np.linspace(0.0, dur, samples, axis=1)  # as np.linspace per interval
             # exp(lambda tau_s) on the evenly spaced samples as powers of one step's factor,
             # for one mode of each complex-conjugate pair (the sum is real: twice its real
@@ -432,6 +446,8 @@ class PiecewiseLinearSystem:
             coefs = left[:, None, :] * w  # (R, N, n_modes)
             sampled = coefs[:, :, half] * weight
             all_values = np.matmul(expo, sampled.transpose(1, 2, 0)).real  # (N, S, R)
+            if ramped:
+                all_values += alpha[:, None, :] + np.multiply.outer(taus, row_b)
             lam_h = m.lam[half]
             lam_h2 = lam_h**2
             for r in range(rows.shape[0]):
@@ -439,6 +455,7 @@ class PiecewiseLinearSystem:
                 # are real, and the exponentials half as many
                 c = sampled[r]
                 values = all_values[:, :, r]
+                beta = float(row_b[r]) if ramped else 0.0
                 cands = _candidates(values)
                 best = values.max(axis=1)
                 for i in cands.T:  # Newton from each of the best sampled peaks
@@ -451,12 +468,14 @@ class PiecewiseLinearSystem:
                     lo_b, hi_b = taus[k, ik - 1], taus[k, ik + 1]
                     scale = 1e-12 * np.maximum(dur[k], 1.0)
 
-                    def derivatives(a, t, ck=ck, lam_h=lam_h, lam_h2=lam_h2):
+                    def derivatives(a, t, ck=ck, lam_h=lam_h, lam_h2=lam_h2, beta=beta):
                         e = ck[a] * np.exp(np.multiply.outer(t, lam_h))
-                        return (e @ lam_h).real, (e @ lam_h2).real
+                        return (e @ lam_h).real + beta, (e @ lam_h2).real
 
                     tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
                     value = (ck * np.exp(np.multiply.outer(tau, lam_h))).sum(axis=1).real
+                    if ramped:
+                        value = value + alpha[k, r] + beta * tau
                     best[k] = np.where(value > best[k], value, best[k])
                 out[sl, r] = best
         return out

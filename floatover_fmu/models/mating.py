@@ -1,0 +1,439 @@
+"""The mating operation in time: hold, lowering by jacks or ballast, load transfer from the
+DSUs to the LMUs, separation.
+
+The deck sits on its DSUs on the barge, over the jacket's LMUs, as in
+:func:`~floatover_fmu.models.rigid.two_body`, but every DSU is now a unilateral contact
+too (it carries compression only: it separates when the deck lifts off it and closes
+again when it comes back), and the forces are totals, the deck's weight included:
+
+* the state is measured from the initial static equilibrium: the deck's weight on the
+  DSUs, shared as a rigid deck on springs shares it (``P_i = k_i J_i . K^-1 m_D g J_G``,
+  ``K = sum k_i J_i J_i^T``), and the barge floating with the deck's weight on it;
+* DSU i's gap is ``g_i = J_i (q_D - q_B) - P_i / k_i + s(t)``, closed while ``g_i < 0``
+  (:func:`~floatover_fmu.models.rigid.closed`), its force on the deck ``-k_i g_i - b_i
+  g_i'`` (the static ``P_i`` at the start) and the opposite on the barge, ``s(t)`` the
+  jacks' stroke lowered so far;
+* LMU j's gap is ``J_j q_D + gap_j`` and its force ``-k_j g_j - b_j g_j'`` while closed
+  (eq. 11 at the leg), from nothing at the start: its total;
+* ballast adds water of mass ``m(t)`` to the barge at a point: its weight ``-g m(t)`` there,
+  and its mass to the barge's, the water moving with the barge (no momentum flux).
+
+The lowering is a ramp in time: the jacks' stroke ``s = rate (t - t_s)`` or the water's
+mass ``m = rate (t - t_s)``. It enters the exact solver as a ramp state with its
+closed-form particular solution (:class:`~floatover_fmu.models.excitation.RampedExcitation`),
+so every contact mode stays linear and time-invariant and is solved exactly. The
+ballast's mass is held constant over intervals of ``Lowering.segment`` (its value at the
+interval's middle), each its own set of modes: the only approximation, measured in the
+tests against an integration with the mass varying continuously. The hydrodynamic
+coefficients stay those of the initial draft.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from floatover_fmu.errors import ParameterError
+from floatover_fmu.models.excitation import RampedExcitation, WaveExcitation
+from floatover_fmu.models.multicontact import MultiContactSystem
+from floatover_fmu.models.piecewise import Trajectory
+from floatover_fmu.models.rigid import (
+    Hull,
+    MassBody,
+    _excitation_columns,
+    _hull_block,
+    assembly,
+    point_row,
+    state_names,
+    support_damping,
+)
+from floatover_fmu.models.systems import check_value
+
+METHODS = ("jacking", "ballast")
+
+
+@dataclass(frozen=True)
+class Lowering:
+    """How the deck comes down. ``method``: ``jacking`` (the DSU tops lower at ``rate``
+    [m/s] of stroke) or ``ballast`` (water flows into the barge at ``rate`` [kg/s], at
+    ``at`` = (x, y, z) [m]); from ``start`` [s] for ``duration`` [s] (then held).
+    ``segment`` [s]: the interval over which the ballast's mass is held constant."""
+
+    method: str
+    rate: float
+    start: float = 0.0
+    duration: float = math.inf
+    at: tuple = (0.0, 0.0, 0.0)
+    segment: float = 2.0
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ParameterError.of(
+                "lowering", f"{self.method!r}: expected one of {', '.join(METHODS)}"
+            )
+        check_value("lowering_rate", self.rate, nonnegative=True)
+        check_value("lowering_start", self.start, nonnegative=True)
+        if not self.duration > 0:
+            raise ParameterError.of("lowering_duration", f"{self.duration!r}: expected > 0")
+        check_value("ballast_segment", self.segment, positive=True)
+
+    def amount(self, t):
+        """The stroke [m] or the water's mass [kg] lowered by time t [s]."""
+        tau = np.clip(np.asarray(t, float) - self.start, 0.0, self.duration)
+        return self.rate * tau
+
+
+@dataclass(frozen=True)
+class _Phase:
+    """An interval of constant equations: from ``t0`` to ``t1`` [s], the lowering's amount
+    ``amount0`` at ``t0`` and its ``rate`` over the interval (0 while holding), the
+    ballast mass on board ``added`` [kg]."""
+
+    t0: float
+    t1: float
+    amount0: float
+    rate: float
+    added: float
+
+
+@dataclass
+class Mating:
+    """The two-body system with unilateral DSUs and LMUs, total loads and a lowering.
+
+    Contacts are numbered legs first, then DSUs (``contact_names``)."""
+
+    hull: Hull
+    barge: MassBody
+    deck: MassBody
+    supports: tuple
+    legs: tuple
+    wave: WaveExcitation
+    lowering: Lowering
+    g: float = 9.81
+    k_mooring: float = 0.0
+    c_mooring: float = 0.0
+    preload: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        self.supports, self.legs = tuple(self.supports), tuple(self.legs)
+        if not self.supports:
+            raise ParameterError("the mating operation needs at least one DSU")
+        dofs = self.hull.dofs
+        if self.wave.X.shape[1] != len(dofs):
+            raise ParameterError(
+                f"the wave excitation has {self.wave.X.shape[1]} DOF(s); the system has {len(dofs)}"
+            )
+        j = np.array([point_row(dofs, s.x, s.y) for s in self.supports])
+        stiff = np.array([s.k_dsu for s in self.supports])
+        k = (j.T * stiff) @ j
+        weight = self.deck.mass * self.g * point_row(dofs, *self.deck.cog[:2])
+        try:
+            u = np.linalg.solve(k, weight)
+        except np.linalg.LinAlgError:
+            raise ParameterError.of(
+                "dsu_file", "the DSUs cannot carry the deck: they lie on one line"
+            ) from None
+        self.preload = stiff * (j @ u)
+        if np.any(self.preload <= 0):
+            bad = [s.name for s, p in zip(self.supports, self.preload, strict=True) if p <= 0]
+            raise ParameterError.of(
+                "dsu_file",
+                f"the deck's centre of gravity lies outside its DSUs: {', '.join(bad)} "
+                "would carry tension at rest",
+            )
+        self._dsu_j, self._dsu_b = j, support_damping(self.supports, self.deck.mass)
+        self._leg_j = np.array([point_row(dofs, leg.x, leg.y) for leg in self.legs]).reshape(
+            len(self.legs), len(dofs)
+        )
+
+    # -- layout of the state ------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.hull.n
+
+    @property
+    def contact_names(self) -> list:
+        return [leg.name for leg in self.legs] + [s.name for s in self.supports]
+
+    @property
+    def names(self) -> list:
+        dofs, r = self.hull.dofs, self.hull.radiation.order
+        return state_names(dofs) + [f"xi{i}" for i in range(r)] + state_names(dofs, "_deck")
+
+    @property
+    def n_physical(self) -> int:
+        return 4 * self.n + self.hull.radiation.order
+
+    def _slices(self):
+        n = self.n
+        nb = 2 * n + self.hull.radiation.order
+        return slice(0, n), slice(n, 2 * n), slice(nb, nb + n), slice(nb + n, nb + 2 * n)
+
+    # -- the phases ---------------------------------------------------------------------
+    def phases(self, t0, t_end) -> list:
+        """The intervals of constant equations from ``t0`` to ``t_end`` [s]: the hold, the
+        lowering (cut into ballast segments), the hold after it."""
+        low = self.lowering
+
+        def inside(t):
+            return min(max(t, t0), t_end)
+
+        start, stop = inside(low.start), inside(low.start + low.duration)
+        cuts = [t0, start]
+        if low.method == "ballast" and low.rate > 0:
+            cuts += [float(t) for t in np.arange(start + low.segment, stop, low.segment)]
+        cuts += [stop, t_end]
+        out = []
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+            if b - a <= 1e-9 * max(1.0, abs(b)):
+                continue
+            lowering = start <= a < stop
+            rate = low.rate if lowering else 0.0
+            added = 0.0
+            if low.method == "ballast":
+                added = float(low.amount(0.5 * (a + b) if lowering else a))
+            out.append(_Phase(a, b, float(low.amount(a)), rate, added))
+        return out
+
+    # -- the equations of one phase -----------------------------------------------------
+    def excitation(self, phase):
+        if phase.rate:
+            return RampedExcitation(self.wave, phase.t0)
+        return self.wave
+
+    def gap_rows(self, phase) -> np.ndarray:
+        """Every contact's gap over the phase's augmented state (legs, then DSUs)."""
+        exc = self.excitation(phase)
+        width = self.n_physical + exc.n_states
+        q, _, q_d, _ = self._slices()
+        rows = np.zeros((len(self.legs) + len(self.supports), width))
+        for i, leg in enumerate(self.legs):
+            rows[i, q_d] = self._leg_j[i]
+            rows[i, -1] = leg.gap
+        jack = self.lowering.method == "jacking"
+        for i, s in enumerate(self.supports):
+            row = rows[len(self.legs) + i]
+            row[q_d], row[q] = self._dsu_j[i], -self._dsu_j[i]
+            row[-1] = -self.preload[i] / s.k_dsu + (phase.amount0 if jack else 0.0)
+            if jack and phase.rate:
+                row[self.n_physical + exc.ramp_index] = phase.rate
+        return rows
+
+    def rate_rows(self, phase) -> np.ndarray:
+        """Every contact's gap rate over the augmented state."""
+        exc = self.excitation(phase)
+        width = self.n_physical + exc.n_states
+        _, qd, _, qd_d = self._slices()
+        rows = np.zeros((len(self.legs) + len(self.supports), width))
+        for i in range(len(self.legs)):
+            rows[i, qd_d] = self._leg_j[i]
+        jack = self.lowering.method == "jacking"
+        for i in range(len(self.supports)):
+            row = rows[len(self.legs) + i]
+            row[qd_d], row[qd] = self._dsu_j[i], -self._dsu_j[i]
+            row[-1] = phase.rate if jack else 0.0
+        return rows
+
+    def stiffness_damping(self):
+        """Each contact's (k, b) [N/m, N s/m], legs then DSUs."""
+        k = [leg.k_lmu for leg in self.legs] + [s.k_dsu for s in self.supports]
+        b = [leg.b_lmu for leg in self.legs] + list(self._dsu_b)
+        return np.array(k), np.array(b)
+
+    def force_rows(self, phase) -> np.ndarray:
+        """Every contact's force while closed, ``-k g - b g'`` [N], over the augmented
+        state (the total: the DSUs' preloads included)."""
+        k, b = self.stiffness_damping()
+        return -k[:, None] * self.gap_rows(phase) - b[:, None] * self.rate_rows(phase)
+
+    def system(self, phase) -> MultiContactSystem:
+        """The exact solver of one phase (a mode per set of closed contacts)."""
+        hull, dofs, n = self.hull, self.hull.dofs, self.n
+        exc = self.excitation(phase)
+        width = self.n_physical + exc.n_states
+        q, qd, q_d, qd_d = self._slices()
+        barge = self.barge
+        low = self.lowering
+        if phase.added > 0:
+            barge = assembly([barge, MassBody(phase.added, tuple(low.at))])
+        inv_b = np.linalg.inv(barge.mass_matrix(dofs) + hull.added_mass_inf)
+        inv_d = np.linalg.inv(self.deck.mass_matrix(dofs))
+        k_b = hull.buoyancy + barge.gravity_stiffness(dofs, self.g)
+        k_b[0, 0] += self.k_mooring
+        c_b = hull.viscous.copy()
+        c_b[0, 0] += self.c_mooring
+        forcing = _excitation_columns(exc, inv_b, n)
+        base = _hull_block(width, hull, inv_b, k_b, (c_b,), forcing, exc)
+        base[q_d, qd_d] = np.eye(n)
+        base[qd_d, q_d] = -inv_d @ self.deck.gravity_stiffness(dofs, self.g)
+        # the preloads: the deck's weight as the DSUs carried it at the start, on the deck
+        # (its weight less that carry) and on the barge (the carry's reaction less it)
+        static = self._dsu_j.T @ self.preload
+        base[qd_d, -1] -= inv_d @ static
+        base[qd, -1] += inv_b @ static
+        if low.method == "ballast":
+            jb = point_row(dofs, *low.at[:2])
+            base[qd, -1] -= inv_b @ jb * (self.g * phase.amount0)
+            if phase.rate:
+                base[qd, self.n_physical + exc.ramp_index] -= inv_b @ jb * (self.g * phase.rate)
+        gaps, rates = self.gap_rows(phase), self.rate_rows(phase)
+        k, b = self.stiffness_damping()
+        joints = np.vstack([self._leg_j, self._dsu_j])
+        n_legs = len(self.legs)
+
+        @functools.cache
+        def generator(mask):
+            m = base.copy()
+            for c in range(len(joints)):
+                if not mask >> c & 1:
+                    continue
+                # the contact's force on the deck, -k g - b g', as a row over the state
+                force = -k[c] * gaps[c] - b[c] * rates[c]
+                m[qd_d] += np.outer(inv_d @ joints[c], force)
+                if c >= n_legs:  # a DSU: its reaction on the barge
+                    m[qd] -= np.outer(inv_b @ joints[c], force)
+            m.setflags(write=False)
+            return m
+
+        return MultiContactSystem(generator, gaps, exc, self.names, self.contact_names)
+
+
+@dataclass
+class MatingRun:
+    """A simulated operation: the trajectory (all phases joined), the phases and their
+    systems, and where the record ends (``t_end``; earlier than asked when the end
+    clearance was reached)."""
+
+    model: Mating
+    trajectory: Trajectory
+    phases: list
+    systems: list
+    starts: list  # (t, augmented state, mode) at each phase's start
+    t_end: float
+    separated: bool
+    end_clearance: float | None
+
+
+def simulate(model: Mating, t_end, h, *, t0=0.0, end_clearance=None, chunk=60.0, progress=None):
+    """Simulate the operation from the initial equilibrium at ``t0`` to ``t_end`` [s]. Each
+    phase is recorded on its own grid of steps of about ``h``, whole steps from its start
+    to its end (the lowering starts and stops at its exact times). With ``end_clearance``
+    [m] the run stops at the first recorded time every DSU is open by at least that much
+    (``separated``); otherwise at ``t_end``."""
+    phases = model.phases(t0, t_end)
+    n = model.n_physical
+    ts, xs, modes, events, systems, starts = [], [], [], [], [], []
+    state = None
+    separated = False
+    n_legs = len(model.legs)
+    for phase in phases:
+        system = model.system(phase)
+        exc = system.excitation
+        x = np.zeros(n) if state is None else state
+        aug = np.r_[x, exc.states(phase.t0)]
+        mode = system.mode_of(aug)
+        systems.append(system)
+        starts.append((phase.t0, aug, mode))
+        dsu_rows = model.gap_rows(phase)[n_legs:]
+        steps = max(1, round((phase.t1 - phase.t0) / h))
+        h_phase = (phase.t1 - phase.t0) / steps
+        per_chunk = max(1, round(chunk / h_phase))
+        for lo in range(0, steps, per_chunk):
+            hi = min(steps, lo + per_chunk)
+            a, b = phase.t0 + lo * h_phase, phase.t0 + hi * h_phase
+            traj = system.simulate(x, b, h_phase, t0=a)
+            keep = slice(0 if not ts else 1, None)
+            ts.append(traj.t[keep])
+            xs.append(traj.x[keep])
+            modes.append(traj.mode[keep])
+            events += traj.events
+            x = traj.x[-1]
+            if end_clearance is not None:
+                aug_t = np.hstack([traj.x, exc.states_many(traj.t)])
+                clear = (aug_t @ dsu_rows.T).min(axis=1) >= end_clearance
+                if clear.any():
+                    i = int(np.argmax(clear))
+                    cut = len(traj.t) - i - 1
+                    if cut:
+                        ts[-1], xs[-1], modes[-1] = ts[-1][:-cut], xs[-1][:-cut], modes[-1][:-cut]
+                    t_stop = float(traj.t[i])
+                    events = [e for e in events if e.t <= t_stop]
+                    separated = True
+                    break
+            if progress is not None:
+                progress(b)
+        state = x
+        if separated:
+            break
+    t = np.concatenate(ts)
+    trajectory = Trajectory(t=t, x=np.concatenate(xs), mode=np.concatenate(modes), events=events)
+    return MatingRun(
+        model,
+        trajectory,
+        phases[: len(systems)],
+        systems,
+        starts,
+        float(t[-1]),
+        separated,
+        end_clearance,
+    )
+
+
+def _gaps(model: Mating, t, x):
+    """Every contact's gap and rate [m, m/s] at times t (N,) from physical states x (N, n)
+    (legs, then DSUs), written from the laws (not from the phases' rows)."""
+    q, qd, q_d, qd_d = model._slices()
+    low = model.lowering
+    amount = low.amount(t)
+    moving = (t >= low.start) & (t < low.start + low.duration)
+    rate = np.where(moving, low.rate, 0.0)
+    jack = low.method == "jacking"
+    legs_g = x[:, q_d] @ model._leg_j.T + np.array([leg.gap for leg in model.legs])
+    legs_r = x[:, qd_d] @ model._leg_j.T
+    k = np.array([s.k_dsu for s in model.supports])
+    dsu_g = (x[:, q_d] - x[:, q]) @ model._dsu_j.T - model.preload / k
+    dsu_r = (x[:, qd_d] - x[:, qd]) @ model._dsu_j.T
+    if jack:
+        dsu_g = dsu_g + amount[:, None]
+        dsu_r = dsu_r + rate[:, None]
+    return np.hstack([legs_g, dsu_g]), np.hstack([legs_r, dsu_r])
+
+
+def element_peaks(run: MatingRun) -> np.ndarray:
+    """Each contact's exact largest force over the run [N] (legs, then DSUs; 0 for one
+    that never closed): the modal form's maxima over every interval of one contact set."""
+    model = run.model
+    n_contacts = len(model.contact_names)
+    best = np.zeros(n_contacts)
+    events = run.trajectory.events
+    times = np.array([e.t for e in events])
+    for phase, system, (t0, aug, mode0) in zip(run.phases, run.systems, run.starts, strict=True):
+        t1 = min(phase.t1, run.t_end)
+        inside = [k for k, t in enumerate(times.tolist()) if t0 <= t < t1]
+        # the segments: the phase's start, then each distinct event time (its last event's
+        # mode and state)
+        seg_t, seg_x, seg_mode = [t0], [aug[: model.n_physical]], [mode0]
+        for k in inside:
+            e = events[k]
+            if e.t == seg_t[-1] and len(seg_t) > 1:
+                seg_x[-1], seg_mode[-1] = e.state, e.mode
+            else:
+                seg_t.append(e.t)
+                seg_x.append(e.state)
+                seg_mode.append(e.mode)
+        seg_t, seg_x, seg_mode = np.array(seg_t), np.array(seg_x), np.array(seg_mode)
+        seg_end = np.r_[seg_t[1:], t1]
+        rows = model.force_rows(phase)
+        for mask in np.unique(seg_mode).tolist():
+            closed = [c for c in range(n_contacts) if mask >> c & 1]
+            sel = np.flatnonzero((seg_mode == mask) & (seg_end > seg_t))
+            if not closed or not sel.size:
+                continue
+            peaks = system.maxima(
+                seg_x[sel], seg_t[sel], seg_end[sel] - seg_t[sel], mask, rows[closed]
+            )
+            best[closed] = np.maximum(best[closed], peaks.max(axis=0))
+    return best
