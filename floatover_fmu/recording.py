@@ -103,11 +103,39 @@ VARIABLES = {
     "wave_force_amplitude_heave": ("N", "heave force amplitude of a realised wave component"),
     "wave_force_phase_heave": ("rad", "heave force phase of a realised wave component"),
     "wave_target_spectrum": ("m2 s rad-1", "target wave spectrum at a component's frequency"),
+    "phi": ("rad", "roll of the barge (of the one body) about x, port up"),
+    "theta": ("rad", "pitch of the barge (of the one body) about y, bow down"),
+    "phi_rate": ("rad s-1", "roll rate of the barge (of the one body)"),
+    "theta_rate": ("rad s-1", "pitch rate of the barge (of the one body)"),
+    "phi_deck": ("rad", "roll of the deck about x, port up"),
+    "theta_deck": ("rad", "pitch of the deck about y, bow down"),
+    "phi_rate_deck": ("rad s-1", "roll rate of the deck"),
+    "theta_rate_deck": ("rad s-1", "pitch rate of the deck"),
+    "lmu_share": ("1", "share of the deck's weight on the LMUs (mating)"),
+    "stroke": ("m", "jack stroke lowered since the start (mating)"),
+    "ballast_mass": ("kg", "ballast water taken on since the start (mating)"),
+    "draft_change": ("m", "the barge's draft change at the origin, positive deeper (mating)"),
+    "event_element": ("1", "the LMU or DSU of a contact event (mating)"),
+    "event_gap_rate": ("m s-1", "rate of the element's gap at the event: the impact velocity"),
     "wave_heave_rao": (
         "1",
         "heave RAO of the free (no-contact) mode at a component's frequency, metres per metre of wave amplitude",
     ),
 }
+
+
+#: variables of one LMU or DSU, by the prefix before the element's name
+_PER_ELEMENT = (
+    ("lmu_force_", "N", "force of the LMU at leg {} on the deck, positive up"),
+    ("penetration_", "m", "penetration of the LMU at leg {} (0 without contact)"),
+    ("lmu_gap_", "m", "gap of the LMU at leg {} (negative while closed)"),
+    (
+        "dsu_force_",
+        "N",
+        "force of DSU {} (a snapshot: its dynamic part on the barge; mating: its total on the deck)",
+    ),
+    ("dsu_gap_", "m", "gap of DSU {} (negative while compressed)"),
+)
 
 
 def variable_attrs(name: str) -> dict:
@@ -118,6 +146,9 @@ def variable_attrs(name: str) -> dict:
         if name == "contact":
             attrs.update(flag_values=np.array([0, 1], np.int8), flag_meanings="free contact")
         return attrs
+    for prefix, units, text in _PER_ELEMENT:
+        if name.startswith(prefix):
+            return {"units": units, "long_name": text.format(name[len(prefix) :])}
     if name.startswith("xi") and name[2:].isdigit():
         return {
             "units": "1",

@@ -224,6 +224,10 @@ def _simulate(args) -> int:
         summary["plot"] = str(plot_run(rec, summary, Path(args.plot)))
     if args.json:
         print(json.dumps(summary, indent=2))
+    elif summary["motion"] == "mating":
+        print(_mating_text(summary))
+        if args.plot:
+            print(f"wrote {summary['plot']}")
     else:
         leg = f" (leg {summary['max_lmu_leg']})" if summary.get("max_lmu_leg") else ""
         print(
@@ -244,6 +248,41 @@ def _simulate(args) -> int:
         if args.plot:
             print(f"wrote {summary['plot']}")
     return 0
+
+
+def _mating_text(s) -> str:
+    """A mating operation's key figures, one per line (every force a total)."""
+
+    def at(t):
+        return "never" if t is None else f"{t:.1f} s"
+
+    lines = [
+        f"{s['scenario_id']}: mating by {s['lowering']}, started at {at(s['t_start'])}, "
+        f"ended at {at(s['t_end'])} ({s['wall_time_s']:.2f} s)",
+        f"  first contact {at(s['t_first_contact'])}"
+        + (
+            f" (leg {s['first_contact_leg']}, {s['v_first_contact']:.3g} m/s)"
+            if s["t_first_contact"] is not None
+            else ""
+        )
+        + f", {s['n_recontacts']} re-contacts, {s['hold_impacts']} impacts while holding",
+        f"  load transfer 10 % at {at(s['t_transfer_10'])}, 90 % at {at(s['t_transfer_90'])}"
+        + (f" ({s['transfer_duration']:.1f} s)" if s["transfer_duration"] is not None else ""),
+        f"  DSUs separated at {at(s['t_separation'])}"
+        + ("" if s["separated"] is None else f"; end clearance reached: {s['separated']}"),
+    ]
+    if s["min_hold_clearance"] is not None:
+        lines.append(f"  least LMU clearance while holding {s['min_hold_clearance']:.4g} m")
+    for item in s["lmu"]:
+        lines.append(
+            f"  LMU {item['name']} at ({item['x']:g}, {item['y']:g}) m: total {item['max_force']:.4g} N, "
+            f"{item['impact_count']} impacts, {item['max_impact_velocity']:.3g} m/s"
+        )
+    for item in s["dsu"]:
+        lines.append(
+            f"  DSU {item['name']} at ({item['x']:g}, {item['y']:g}) m: total {item['max_force']:.4g} N"
+        )
+    return "\n".join(lines)
 
 
 def _waves(args) -> int:

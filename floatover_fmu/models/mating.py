@@ -155,6 +155,10 @@ class Mating:
         return self.hull.n
 
     @property
+    def dofs(self) -> tuple:
+        return self.hull.dofs
+
+    @property
     def contact_names(self) -> list:
         return [leg.name for leg in self.legs] + [s.name for s in self.supports]
 
@@ -437,3 +441,299 @@ def element_peaks(run: MatingRun) -> np.ndarray:
             )
             best[closed] = np.maximum(best[closed], peaks.max(axis=0))
     return best
+
+
+# -- a scenario's operation -----------------------------------------------------------------
+#: the ballast's mass is held over segments in which it grows by at most this fraction of
+#: the barge's heave inertia (mass and A33(inf)); measured in the tests: 5e4 kg per segment
+#: (2e-4 of it) gives event times within 1e-4 s of a continuously varying mass
+BALLAST_SEGMENT_FRACTION = 2e-4
+
+
+def start_time(sc, wave: WaveExcitation) -> float:
+    """When the lowering starts [s]: the end of ``hold``; the largest crest of the elevation
+    at the origin within ``start_window`` after it (``max_wave``); or the first time after
+    it the regular wave's elevation ``a cos(omega t + p)`` has the phase ``start_phase``."""
+    hold = float(sc.hold)
+    if sc.start == "time":
+        return hold
+    if sc.start == "phase":
+        if sc.irregular or wave.n_components != 1:
+            raise ParameterError.of(
+                "start", "'phase' needs a regular wave (one component); use max_wave or time"
+            )
+        omega, p = float(wave.omega[0]), float(wave.phase[0])
+        return hold + float(np.mod(sc.start_phase - (omega * hold + p), 2 * np.pi)) / omega
+    if wave.n_components == 0:
+        raise ParameterError.of("start", "'max_wave' needs a wave")
+    # the best of samples 1/64 of the shortest component's period apart, refined by Newton
+    # steps on the elevation's rate (its own maximum, not a sample's)
+    dt = 2 * np.pi / float(wave.omega.max()) / 64
+    t = np.arange(hold, hold + float(sc.start_window) + dt, dt)
+    t = t[t <= hold + float(sc.start_window)]
+    best = float(t[int(np.argmax(wave.elevation(t)))])
+    a, w, p = wave.amplitude, wave.omega, wave.phase
+    tau = best
+    for _ in range(20):
+        arg = w * tau + p
+        d1, d2 = -np.sum(a * w * np.sin(arg)), -np.sum(a * w * w * np.cos(arg))
+        if d2 >= 0:
+            break
+        new = min(max(tau - d1 / d2, best - dt), best + dt)
+        if abs(new - tau) < 1e-12:
+            tau = new
+            break
+        tau = new
+    return float(min(max(tau, hold), hold + float(sc.start_window)))
+
+
+def from_scenario(sc):
+    """``(model, derived)`` of a two-body scenario with ``operation = mating``: the layout's
+    hull, bodies, DSUs and legs (:mod:`floatover_fmu.models.layout`), the sea, and the
+    lowering from the scenario's columns (m/min and t/min made SI)."""
+    from floatover_fmu.models import layout
+
+    if sc.system != "two_body":
+        raise ParameterError.of(
+            "operation", f"mating is for system=two_body (the deck on its DSUs), not {sc.system}"
+        )
+    period = sc.period
+    hull, db, _fit, derived = layout.hull(sc)
+    wave, real = layout.excitation(sc, db, hull.dofs, 2 * np.pi / period)
+    legs, supports = layout.legs(sc), layout.supports(sc)
+    layout._check_plan(sc, legs, "leg", "legs_file")
+    layout._check_plan(sc, supports, "DSU", "dsu_file")
+    layout._check_supports(sc, supports, hull.dofs)
+    barge, deck = layout.bodies(sc)
+    if hull.dofs == ("Heave",):
+        barge, deck = MassBody(barge.mass), MassBody(deck.mass)
+    start = start_time(sc, wave)
+    if sc.lowering == "jacking":
+        rate = float(sc.jacking_rate) / 60.0
+        limit = sc.jacking_stroke
+    else:
+        rate = float(sc.ballast_rate) * 1000.0 / 60.0
+        limit = None if sc.ballast_mass is None else float(sc.ballast_mass) * 1000.0
+    duration = math.inf if limit is None or rate == 0 else float(limit) / rate
+    inertia = barge.mass + float(hull.added_mass_inf[0, 0])
+    segment = BALLAST_SEGMENT_FRACTION * inertia / rate if rate > 0 else math.inf
+    lowering = Lowering(
+        sc.lowering, rate, start, duration, barge.cog if hull.n > 1 else (0.0, 0.0, 0.0), segment
+    )
+    model = Mating(
+        hull,
+        barge,
+        deck,
+        supports,
+        legs,
+        wave,
+        lowering,
+        g=db.g,
+        k_mooring=sc.k_mooring or 0.0,
+        c_mooring=sc.c_mooring or 0.0,
+    )
+    derived.update(
+        hydro=db.source,
+        omega=2 * np.pi / period,
+        t_start=start,
+        realisation=real,
+    )
+    if real is not None:
+        derived.update(lost_energy_fraction=real.lost_energy_fraction, hs=real.hs)
+    return model, derived
+
+
+def quasi_static_clearance(model: Mating, amount) -> float:
+    """The DSUs' clearance [m] once the deck's weight W is on the LMUs, quasi-static, in
+    heave with the stiffnesses summed (docs/mating.md): for a jack stroke s,
+    ``s - gap - W (1/k_DSU + 1/K33 + 1/k_LMU)``; for water of mass m on board,
+    ``m g / K33 - gap - W (...)``. -inf when the LMUs have no stiffness."""
+    k_lmu = sum(leg.k_lmu for leg in model.legs)
+    if k_lmu <= 0:
+        return -math.inf
+    k33 = float(model.hull.buoyancy[0, 0]) + model.k_mooring
+    weight = model.deck.mass * model.g
+    compliance = 1 / sum(s.k_dsu for s in model.supports) + 1 / k33 + 1 / k_lmu
+    gap = min(leg.gap for leg in model.legs)
+    lowered = amount if model.lowering.method == "jacking" else amount * model.g / k33
+    return float(lowered - gap - weight * compliance)
+
+
+def check_end(model: Mating, end_clearance, t_end) -> None:
+    """ParameterError naming ``end_clearance`` when the lowering cannot reach it by
+    ``t_end`` even quasi-statically."""
+    if end_clearance is None:
+        return
+    amount = float(model.lowering.amount(t_end))
+    best = quasi_static_clearance(model, amount)
+    if best < end_clearance:
+        low = model.lowering
+        what = (
+            f"{amount:.4g} m of stroke"
+            if low.method == "jacking"
+            else f"{amount / 1000:.4g} t of water"
+        )
+        raise ParameterError.of(
+            "end_clearance",
+            f"{end_clearance:g} m is never reached: {what} by the end of lowering_duration "
+            f"leaves the DSUs {best:.3g} m clear at most, quasi-statically (docs/mating.md); "
+            "lower faster, for longer or further",
+        )
+
+
+def step(model: Mating, period) -> float:
+    """The record's step [s]: ``period / 64``, or less, so that the fastest mode of the
+    deck on all its contacts has 8 steps per period (as the snapshot runs)."""
+    system = model.system(_Phase(0.0, 1.0, 0.0, 0.0, 0.0))
+    every = (1 << len(model.contact_names)) - 1
+    lam = np.linalg.eigvals(system.physical(every))
+    fastest = float(np.max(np.abs(lam.imag))) if np.any(lam.imag) else float(np.max(np.abs(lam)))
+    n = 64 * max(1, int(np.ceil(period / 64 / (2 * np.pi / fastest / 8))))
+    return period / n
+
+
+def record(run: MatingRun, wave=None):
+    """``(series, events, figures)`` of an operation: the states; per LMU and per DSU its
+    total force and gap (``lmu_force_<leg>``, ``lmu_gap_<leg>``, ``dsu_force_<dsu>``,
+    ``dsu_gap_<dsu>``; a gap is negative while closed); the totals ``lmu_force``,
+    ``dsu_force``; the share of the deck's weight on the LMUs (``lmu_share``); the stroke
+    or the water on board; the barge's draft change at the origin (positive deeper); the
+    contact events; and the key figures (:func:`key_figures`)."""
+    import pandas as pd
+
+    model, traj = run.model, run.trajectory
+    t, x = traj.t, traj.x
+    gaps, rates = _gaps(model, t, x)
+    k, b = model.stiffness_damping()
+    mode = traj.mode.astype(np.int64)
+    n_contacts = len(model.contact_names)
+    closed = np.stack([(mode >> c & 1).astype(bool) for c in range(n_contacts)], axis=1)
+    force = np.where(closed, -k * gaps - b * rates, 0.0)
+    data = {name: x[:, i] for i, name in enumerate(model.names)}
+    if wave is not None and wave.n_components:
+        data["eta"] = wave.elevation(t)
+    n_legs = len(model.legs)
+    for c, name in enumerate(model.contact_names):
+        kind = "lmu" if c < n_legs else "dsu"
+        data[f"{kind}_force_{name}"] = force[:, c]
+        data[f"{kind}_gap_{name}"] = gaps[:, c]
+    weight = model.deck.mass * model.g
+    data["lmu_force"] = force[:, :n_legs].sum(axis=1)
+    data["dsu_force"] = force[:, n_legs:].sum(axis=1)
+    data["lmu_share"] = data["lmu_force"] / weight
+    low = model.lowering
+    data["stroke" if low.method == "jacking" else "ballast_mass"] = low.amount(t)
+    data["draft_change"] = -x[:, 0]
+    series = pd.DataFrame(data, index=pd.Index(t, name="t"))
+    ev = traj.events
+    columns = {"t": [e.t for e in ev], "kind": [], "element": [], "gap_rate": []}
+    for e in ev:
+        lmu = e.contact < n_legs
+        if lmu:
+            columns["kind"].append("penetration" if e.direction > 0 else "separation")
+        else:
+            columns["kind"].append("dsu_contact" if e.direction > 0 else "dsu_lift_off")
+        columns["element"].append(model.contact_names[e.contact])
+        _, rate = _gaps(model, np.array([e.t]), e.state[None, :])
+        columns["gap_rate"].append(float(rate[0, e.contact]))
+    events = pd.DataFrame(columns)
+    return series, events, key_figures(run, series, events)
+
+
+def _crossing(t, y, level):
+    """The first time [s] the sampled ``y`` reaches ``level`` (linear between samples), or
+    None."""
+    above = np.flatnonzero(y >= level)
+    if not above.size:
+        return None
+    i = int(above[0])
+    if i == 0:
+        return float(t[0])
+    return float(t[i - 1] + (level - y[i - 1]) / (y[i] - y[i - 1]) * (t[i] - t[i - 1]))
+
+
+def key_figures(run: MatingRun, series, events) -> dict:
+    """What an engineer checks of an operation (docs/mating.md):
+
+    * ``t_start``, ``t_first_contact`` [s], the first leg and its impact velocity
+      ``v_first_contact`` [m/s] (the closing rate of its gap);
+    * per leg the largest total LMU force, per DSU the largest total DSU force [N] (exact
+      peaks: :func:`element_peaks`), and the largest of each;
+    * ``n_recontacts``: the LMUs' closings after each leg's first;
+    * ``t_transfer_10``, ``t_transfer_90`` [s] (the share of the deck's weight on the LMUs
+      first reaching 10 % and 90 %, between samples) and ``transfer_duration``;
+    * ``t_separation`` [s]: the first time every DSU is open, and ``separated``: the end
+      clearance reached (None when none was asked);
+    * ``min_hold_clearance`` [m]: the least LMU gap before the lowering starts;
+    * the barge's largest draft change, the stroke or water at the end."""
+    model, traj = run.model, run.trajectory
+    n_legs = len(model.legs)
+    peaks = element_peaks(run)
+    penetrations = events[events["kind"] == "penetration"]
+    out = {
+        "operation": "mating",
+        "lowering": model.lowering.method,
+        "t_start": model.lowering.start,
+        "t_end": run.t_end,
+        "t_first_contact": None,
+        "first_contact_leg": None,
+        "v_first_contact": None,
+    }
+    if len(penetrations):
+        first = penetrations.iloc[0]
+        out.update(
+            t_first_contact=float(first["t"]),
+            first_contact_leg=first["element"],
+            v_first_contact=float(abs(first["gap_rate"])),
+        )
+    closings = dict(penetrations.groupby("element").size()) if len(penetrations) else {}
+    speeds = dict(penetrations.groupby("element")["gap_rate"].min()) if len(penetrations) else {}
+    out["n_recontacts"] = int(sum(int(c) - 1 for c in closings.values()))
+    out["hold_impacts"] = int((penetrations["t"] < model.lowering.start).sum())
+    legs = [
+        {
+            "name": leg.name,
+            "x": leg.x,
+            "y": leg.y,
+            "max_force": float(peaks[i]),
+            "impact_count": int(closings.get(leg.name, 0)),
+            "max_impact_velocity": float(abs(speeds.get(leg.name, 0.0))),
+        }
+        for i, leg in enumerate(model.legs)
+    ]
+    dsus = [
+        {"name": s.name, "x": s.x, "y": s.y, "max_force": float(peaks[n_legs + i])}
+        for i, s in enumerate(model.supports)
+    ]
+    out["lmu"], out["dsu"] = legs, dsus
+    top = max(legs, key=lambda r: r["max_force"]) if legs else None
+    out["max_lmu_force"] = top["max_force"] if top else 0.0
+    out["max_lmu_leg"] = top["name"] if top else None
+    top = max(dsus, key=lambda r: r["max_force"])
+    out["max_dsu_force"], out["max_dsu_name"] = top["max_force"], top["name"]
+    t = series.index.to_numpy()
+    share = series["lmu_share"].to_numpy()
+    t10, t90 = _crossing(t, share, 0.1), _crossing(t, share, 0.9)
+    out.update(
+        t_transfer_10=t10,
+        t_transfer_90=t90,
+        transfer_duration=None if t10 is None or t90 is None else t90 - t10,
+    )
+    mask_dsus = sum(1 << (n_legs + i) for i in range(len(model.supports)))
+    free = np.flatnonzero((traj.mode.astype(np.int64) & mask_dsus) == 0)
+    t_sep = None
+    if free.size:
+        lifts = events[(events["kind"] == "dsu_lift_off") & (events["t"] <= t[free[0]])]
+        t_sep = float(lifts["t"].max()) if len(lifts) else float(t[free[0]])
+    out["t_separation"] = t_sep
+    out["separated"] = run.separated if run.end_clearance is not None else None
+    out["end_clearance"] = run.end_clearance
+    hold = t < model.lowering.start
+    lmu_gaps = [series[f"lmu_gap_{leg.name}"].to_numpy() for leg in model.legs]
+    out["min_hold_clearance"] = (
+        float(min(g[hold].min() for g in lmu_gaps)) if hold.any() and lmu_gaps else None
+    )
+    out["max_draft_change"] = float(series["draft_change"].max())
+    low = model.lowering
+    out["final_amount"] = float(low.amount(run.t_end))
+    return out

@@ -28,6 +28,8 @@ from floatover_fmu.models.defaults import (
 from floatover_fmu.models.sea import SEAS
 
 SYSTEMS = ("one_body", "two_body", "andreaus", "free_decay")
+#: what a two-body run simulates: the deck at a fixed gap, or the mating operation in time
+OPERATIONS = ("snapshot", "mating")
 #: scenario ``dofs`` values and the DOFs they keep
 DOF_SETS = {"heave": ("Heave",), "heave_roll_pitch": ("Heave", "Roll", "Pitch")}
 
@@ -664,6 +666,145 @@ PARAMETERS: tuple[Parameter, ...] = (
         for body in ("barge", "deck")
         for dof in ("roll", "pitch")
     ),
+    # -- the mating operation -------------------------------------------------------------
+    _p(
+        "operation",
+        _STR,
+        "-",
+        "snapshot",
+        "`snapshot`: the deck at a fixed gap over a stationary sea, forces the dynamic parts "
+        "about the static ones; `mating`: the operation in time (hold, lowering, load "
+        "transfer, separation) with total loads, DSUs that carry compression only "
+        "(docs/mating.md)",
+        "mating",
+        choices=OPERATIONS,
+        systems="`two_body`",
+        default_text="`snapshot`",
+    ),
+    _p(
+        "lowering",
+        _STR,
+        "-",
+        "jacking",
+        "`jacking`: the DSU tops lower at `jacking_rate`; `ballast`: water flows into the "
+        "barge at `ballast_rate`, at the barge's centre of gravity",
+        "mating",
+        choices=("jacking", "ballast"),
+        default_text="`jacking`",
+    ),
+    _p(
+        "jacking_rate",
+        _FLOAT,
+        "m/min",
+        0.1,
+        "the jacks' stroke rate",
+        "mating",
+        minimum=0.0,
+        maximum=60.0,
+    ),
+    _p(
+        "jacking_stroke",
+        _FLOAT,
+        "m",
+        None,
+        "the stroke after which the jacks stop (held there)",
+        "mating",
+        minimum=0.0,
+        strict=True,
+        maximum=100.0,
+        default_text="no limit",
+    ),
+    _p(
+        "ballast_rate",
+        _FLOAT,
+        "t/min",
+        50.0,
+        "the ballast water's flow (1 t = 1,000 kg)",
+        "mating",
+        minimum=0.0,
+        maximum=1e5,
+    ),
+    _p(
+        "ballast_mass",
+        _FLOAT,
+        "t",
+        None,
+        "the water taken on after which the pumps stop",
+        "mating",
+        minimum=0.0,
+        strict=True,
+        maximum=1e7,
+        default_text="no limit",
+    ),
+    _p(
+        "hold",
+        _FLOAT,
+        "s",
+        100.0,
+        "the hold before the lowering can start (the transient of the sea's start dies out in it)",
+        "mating",
+        minimum=0.0,
+        maximum=1e6,
+    ),
+    _p(
+        "start",
+        _STR,
+        "-",
+        "time",
+        "when the lowering starts: `time` (at the end of `hold`), `max_wave` (at the "
+        "largest crest of the elevation at the origin between `hold` and `hold` + "
+        "`start_window`), `phase` (the first time after `hold` the regular wave's elevation "
+        "has the phase `start_phase`: 0 a crest)",
+        "mating",
+        choices=("time", "max_wave", "phase"),
+        default_text="`time`",
+    ),
+    _p(
+        "start_window",
+        _FLOAT,
+        "s",
+        600.0,
+        "`start = max_wave`: the search window after `hold` (the latest start is its end)",
+        "mating",
+        minimum=0.0,
+        strict=True,
+        maximum=1e6,
+    ),
+    _p(
+        "start_phase",
+        _FLOAT,
+        "rad",
+        0.0,
+        "`start = phase`: the elevation's phase omega t + p at the start (0: a crest, pi: a "
+        "trough)",
+        "mating",
+        minimum=-100.0,
+        maximum=100.0,
+    ),
+    _p(
+        "lowering_duration",
+        _FLOAT,
+        "s",
+        3600.0,
+        "the longest the run goes on after the start",
+        "mating",
+        minimum=0.0,
+        strict=True,
+        maximum=1e6,
+    ),
+    _p(
+        "end_clearance",
+        _FLOAT,
+        "m",
+        None,
+        "the run ends when every DSU is open by this clearance (`separated`); a run that "
+        "does not reach it within `lowering_duration` says so (`separated = false`)",
+        "mating",
+        minimum=0.0,
+        strict=True,
+        maximum=100.0,
+        default_text="none: the whole `lowering_duration`",
+    ),
     # -- co-simulation and interop ---------------------------------------------------------
     _p(
         "k_mooring",
@@ -767,6 +908,7 @@ _HEADERS = {
     "main": ("column", "unit", "range", "systems", "default", "meaning"),
     "sea": ("column", "unit", "range", "default", "meaning"),
     "layout": ("column", "unit", "range", "default", "meaning"),
+    "mating": ("column", "unit", "range", "default", "meaning"),
     "cosim": ("column", "unit", "range", "systems", "default", "meaning"),
 }
 

@@ -66,6 +66,8 @@ def run_reference(
     """
     t_wall = time.perf_counter()
     sc = Scenario.from_row(scenario)
+    if sc.operation == "mating":
+        return run_mating(sc, progress=progress)
     system, period, derived = build_system(sc)
     if max_step is None:
         stiffest = system.all_closed() if hasattr(system, "all_closed") else 1
@@ -189,3 +191,55 @@ def components_table(real, excitation, sc=None, system=None) -> pd.DataFrame:
         row[0] = 1.0
         table["heave_rao"] = np.abs(systems.transfer(system, real.omega, row)) * np.abs(x)
     return pd.DataFrame(table)
+
+
+def run_mating(sc, *, progress=False) -> Recording:
+    """A mating scenario (:mod:`floatover_fmu.models.mating`) run exactly: its Recording,
+    ``meta["mating"]`` the key figures and ``meta["operation"] = "mating"``."""
+    from floatover_fmu.models.layout import tables
+    from floatover_fmu.models.mating import check_end, from_scenario, record, simulate, step
+
+    t_wall = time.perf_counter()
+    model, derived = from_scenario(sc)
+    period = sc.period
+    h = step(model, period)
+    t_end = model.lowering.start + float(sc.lowering_duration)
+    check_end(model, sc.end_clearance, t_end)
+    check_memory(
+        int(t_end / h) + 1, model.n_physical + 4 * len(model.contact_names), "lowering_duration"
+    )
+    bar = None
+    if progress and t_end / h > 200_000:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(t_end), unit="s", desc=f"{sc.scenario_id or 'mating'} simulated")
+    try:
+        run = simulate(
+            model,
+            t_end,
+            h,
+            end_clearance=sc.end_clearance,
+            progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
+        )
+        if bar is not None:  # the end clearance reached before lowering_duration: done
+            bar.total = bar.n
+            bar.refresh()
+    finally:
+        if bar is not None:
+            bar.close()
+    real = derived.pop("realisation", None)
+    series, events, figures = record(run, model.wave)
+    meta = {
+        "scenario": sc.as_row(),
+        **derived,
+        "operation": "mating",
+        "step": h,
+        "record_step": h,
+        "mating": figures,
+    }
+    meta.update(tables(model))  # the legs and DSUs, as a snapshot run's
+    for item, preload in zip(meta["dsus"], model.preload, strict=True):
+        item["preload"] = float(preload)
+    waves = None if real is None else components_table(real, model.wave, sc)
+    meta["wall_time_s"] = time.perf_counter() - t_wall
+    return Recording(series=series, events=events, period=period, meta=meta, waves=waves)

@@ -82,6 +82,8 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75, warn_ma
     :func:`marginal` label warns, unless ``warn_margin`` is False."""
     series, events, period = recording.series, recording.events, recording.period
     scenario = recording.meta.get("scenario", {})
+    if recording.meta.get("operation") == "mating":
+        return _summarize_mating(recording, scenario_id)
     if (scenario.get("sea") or "regular") != "regular":
         return _summarize_irregular(recording, scenario_id, scenario)
     motion = classify(series, events, period, lyapunov=lyapunov, phase=phase)
@@ -216,6 +218,27 @@ def realisation_statistics(recording) -> dict:
     if "z_deck" in series:
         out["deck_heave_std"] = float(series["z_deck"].std(ddof=0))
         out["deck_heave_velocity_std"] = float(series["v_deck"].std(ddof=0))
+    return out
+
+
+def _summarize_mating(recording, scenario_id) -> dict:
+    """A mating operation's summary: its key figures
+    (:func:`floatover_fmu.models.mating.key_figures`), every force a total."""
+    out = {"scenario_id": scenario_id, "motion": "mating", "period_m": None, "impacts_n": None}
+    out.update(recording.meta["mating"])
+    series = recording.series
+    out["max_penetration"] = max(
+        [0.0] + [float((-series[c]).max()) for c in series.columns if c.startswith("lmu_gap_")]
+    )
+    out["max_impact_velocity"] = max(
+        (
+            abs(float(v))
+            for v in recording.events.loc[recording.events["kind"] == "penetration", "gap_rate"]
+        ),
+        default=0.0,
+    )
+    out["impact_count"] = int((recording.events["kind"] == "penetration").sum())
+    out["wall_time_s"] = recording.meta.get("wall_time_s")
     return out
 
 

@@ -41,11 +41,18 @@ def run_scenario(
     from orchestrator.scenario.results import marginal, summarize
 
     sc = Scenario.from_row(scenario)
-    if lyapunov and sc.irregular:
+    if sc.operation == "mating" and mode == "coupled":
+        from floatover_fmu.errors import ParameterError
+
+        raise ParameterError.of(
+            "operation", "mating runs are monolithic (--mode coupled runs snapshot rows)"
+        )
+    if lyapunov and (sc.irregular or sc.operation == "mating"):
         import warnings
 
         warnings.warn(
-            "--lyapunov needs a periodic forcing; an irregular sea has none (ignored)",
+            "--lyapunov needs a periodic forcing; an irregular sea or an operation in time "
+            "has none (ignored)",
             stacklevel=2,
         )
         lyapunov = False

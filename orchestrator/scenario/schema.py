@@ -110,6 +110,8 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
                 problem(i, f"{where}, {issue}")
             for issue in _layout_problems(valid, system, path):
                 problem(i, f"{where}, {issue}")
+            for issue in _mating_problems(valid, system, given):
+                problem(i, f"{where}, {issue}")
             row.update({k: valid[k] for k in FILE_COLUMNS if valid.get(k) is not None})
         if sid is not None and not _empty(sid):
             if sid in seen:
@@ -210,6 +212,42 @@ def _layout_problems(row, system, path):
         row[column] = str(file)
         if not file.is_file():
             yield f"column {column!r}: {_file_problem(file)}"
+
+
+#: the columns of the mating operation, by what they belong to
+MATING_COLUMNS = {
+    "jacking": ("jacking_rate", "jacking_stroke"),
+    "ballast": ("ballast_rate", "ballast_mass"),
+    "start": ("start", "start_window", "start_phase"),
+    "run": ("hold", "lowering", "lowering_duration", "end_clearance"),
+}
+
+
+def _mating_problems(row, system, given):
+    """What is wrong with a row's operation: mating is for the two-body system, its
+    columns for a mating row, each lowering's columns for that lowering, and a start at a
+    phase for a regular wave."""
+    operation = row.get("operation") or "snapshot"
+    mine = [c for group in MATING_COLUMNS.values() for c in group]
+    if operation != "mating":
+        for c in mine:
+            if c in given:
+                yield f"column {c!r}: for operation=mating (this row is a {operation})"
+        return
+    if system != "two_body":
+        yield f"column 'operation': mating is for system=two_body (the deck on its DSUs), not {system}"
+        return
+    lowering = row.get("lowering") or "jacking"
+    other = "ballast" if lowering == "jacking" else "jacking"
+    for c in MATING_COLUMNS[other]:
+        if c in given:
+            yield f"column {c!r}: for lowering={other} (this row lowers by {lowering})"
+    if row.get("start") == "phase" and (row.get("sea") or "regular") != "regular":
+        yield "column 'start': 'phase' needs a regular wave; use max_wave or time"
+    if row.get("start_window") is not None and row.get("start") != "max_wave":
+        yield "column 'start_window': for start=max_wave"
+    if row.get("start_phase") is not None and row.get("start") != "phase":
+        yield "column 'start_phase': for start=phase"
 
 
 def _check_layout(row):

@@ -46,6 +46,20 @@ RESULT_COLUMNS = [
     "deck_heave_std",
     "deck_heave_velocity_std",
     "lost_energy_fraction",
+    # the mating operation's key figures (docs/mating.md; empty for a snapshot run)
+    "t_start",
+    "t_first_contact",
+    "first_contact_leg",
+    "v_first_contact",
+    "n_recontacts",
+    "hold_impacts",
+    "t_transfer_10",
+    "t_transfer_90",
+    "transfer_duration",
+    "t_separation",
+    "separated",
+    "min_hold_clearance",
+    "max_draft_change",
     "wall_time_s",
     "error",
 ]
@@ -640,7 +654,7 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
         inputs = [c for c in summary.columns if c not in RESULT_COLUMNS]
         raise BatchError(f"--sweep {sweep}: no such column (have {', '.join(inputs)})")
     sweep = sweep or sweep_column(ok)
-    if "motion" in ok and (ok["motion"] == "irregular").all():
+    if "motion" in ok and ok["motion"].isin(["irregular", "mating"]).all():
         sweep = None  # no motion period: no Poincare points to draw over a sweep
     written = []
     if panels:
@@ -674,6 +688,8 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
             row = rec.meta["scenario"]
             value = row.get(sweep)
             if value is None or (isinstance(value, float) and math.isnan(value)):
+                continue
+            if motions[path.stem] == "mating":  # an operation in time has no Poincare map
                 continue
             results.append((row, rec, {"motion": motions[path.stem]}))
         if results:

@@ -49,6 +49,8 @@ def _panel_axes():
 def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Path:
     """Time history, impact map, Poincare map and mating force (the rows of Fig. 11); for
     an irregular sea, :func:`plot_irregular`."""
+    if summary.get("motion") == "mating":
+        return plot_mating(recording, summary, out_dir)
     if "lmu" in summary:
         plot_legs(recording, summary, out_dir)
     if summary.get("motion") == "irregular":
@@ -82,6 +84,101 @@ def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Pa
         a.set_ylim(lo, hi + 0.22 * (hi - lo))  # room for the legend above the data
         a.legend(fontsize=8, loc="upper right", ncols=2)
     ax[0, 1].set_xlim(0, period)
+    return save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
+
+
+def plot_mating(recording, summary: dict, out_dir) -> Path:
+    """``<id>.png``: a mating operation in time. The jack stroke or the water on board and
+    the barge's draft change; each LMU's and each DSU's total force; the LMUs' and DSUs'
+    gaps (negative: closed). Shaded: the hold, the load transfer (10 % to 90 % of the deck's
+    weight on the LMUs); marked: the first contact and the separation."""
+    plt = _plt()
+    s = recording.series
+    t = s.index.to_numpy()
+    fig, ax = plt.subplots(3, 1, figsize=(11, 9), sharex=True, constrained_layout=True)
+    sc = recording.meta.get("scenario", {})
+    fig.suptitle(
+        f"{summary['scenario_id']}: mating by {summary['lowering']}"
+        + (
+            f", H = {sc['wave_height']:g} m, T = {sc['wave_period']:g} s"
+            if sc.get("wave_height")
+            else ""
+        )
+        + (f", Hs = {sc['hs']:g} m, Tp = {sc['tp']:g} s" if sc.get("hs") else "")
+        + f" ({', '.join(recording.meta.get('dofs', ['Heave'])).lower()})"
+    )
+    a = ax[0]
+    if "stroke" in s:
+        a.plot(t, s["stroke"], color="C0", label="jack stroke lowered [m]")
+    else:
+        a.plot(t, s["ballast_mass"] / 1e6, color="C0", label="water on board [1000 t]")
+    a.plot(t, s["draft_change"], color="C1", label="barge draft change at the origin [m]")
+    a.set_ylabel("stroke [m], draft change [m]" if "stroke" in s else "water [1000 t], draft [m]")
+    legs = [c[len("lmu_force_") :] for c in s.columns if c.startswith("lmu_force_")]
+    dsus = [c[len("dsu_force_") :] for c in s.columns if c.startswith("dsu_force_")]
+    a = ax[1]
+    # the LMUs in C0.., the DSUs after them, dashed; with several, their sums in black
+    colour = {name: f"C{i % 10}" for i, name in enumerate([*legs, *dsus])}
+
+    def named(kind, name):  # the lumped system's one LMU and one DSU are named so already
+        return name if name == kind else f"{kind} {name}"
+
+    for name in legs:
+        a.plot(
+            t, s[f"lmu_force_{name}"] / 1e6, color=colour[name], lw=0.8, label=named("LMU", name)
+        )
+    for name in dsus:
+        a.plot(
+            t,
+            s[f"dsu_force_{name}"] / 1e6,
+            color=colour[name],
+            lw=0.8,
+            ls="--",
+            label=f"DSU {name}",
+        )
+    if len(legs) > 1 or len(dsus) > 1:
+        a.plot(t, s["lmu_force"] / 1e6, color="k", lw=1.2, label="all LMUs")
+        a.plot(t, s["dsu_force"] / 1e6, color="k", lw=1.2, ls="--", label="all DSUs")
+    weight = float(s["lmu_force"].iloc[0] + s["dsu_force"].iloc[0])
+    a.axhline(weight / 1e6, color="0.5", lw=0.6, ls=":", label="deck weight")
+    a.set_ylabel("total force [MN]")
+    a = ax[2]
+    for name in legs:
+        a.plot(
+            t, s[f"lmu_gap_{name}"], color=colour[name], lw=0.8, label=f"{named('LMU', name)} gap"
+        )
+    for name in dsus:
+        a.plot(
+            t, s[f"dsu_gap_{name}"], color=colour[name], lw=0.8, ls="--", label=f"DSU {name} gap"
+        )
+    a.axhline(0.0, color="0.3", lw=0.6)
+    a.set_ylabel("gap [m] (< 0: closed)")
+    a.set_xlabel("t [s]")
+    t0, t10, t90 = (
+        summary.get("t_start"),
+        summary.get("t_transfer_10"),
+        summary.get("t_transfer_90"),
+    )
+    for a in ax:
+        if t0:
+            a.axvspan(t[0], t0, color="0.85", lw=0, label="hold" if a is ax[0] else None)
+        if t10 is not None and t90 is not None:
+            a.axvspan(
+                t10,
+                t90,
+                color="C2",
+                alpha=0.12,
+                lw=0,
+                label="transfer 10-90 %" if a is ax[0] else None,
+            )
+        for when, what, style in (
+            (summary.get("t_first_contact"), "first contact", "-."),
+            (summary.get("t_separation"), "separation", ":"),
+        ):
+            if when is not None:
+                a.axvline(when, color="k", lw=0.8, ls=style, label=what if a is ax[0] else None)
+        a.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+        a.grid(lw=0.3)
     return save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
 
 
