@@ -42,6 +42,7 @@ from floatover_fmu.models.multicontact import MultiContactSystem
 from floatover_fmu.models.piecewise import Trajectory
 from floatover_fmu.models.rigid import (
     Hull,
+    Leg,
     MassBody,
     _excitation_columns,
     _hull_block,
@@ -53,6 +54,148 @@ from floatover_fmu.models.rigid import (
 from floatover_fmu.models.systems import check_value
 
 METHODS = ("jacking", "ballast")
+
+
+#: the most points a force-deflection curve has
+CURVE_POINTS = 8
+
+
+@dataclass(frozen=True)
+class Curve:
+    """An LMU elastomer's force-deflection curve: piecewise linear through the origin and
+    ``deflection`` [m] (increasing, > 0), ``force`` [N] (slopes >= 0), the last slope
+    continued; ``damping`` [N s/m] per segment (the one ending at each point; the last
+    continued), or None for the leg's own. The paper's linear LMU is one point."""
+
+    deflection: tuple
+    force: tuple
+    damping: tuple | None = None
+    column: str = "lmu_curve"
+
+    def __post_init__(self):
+        d, f = np.asarray(self.deflection, float), np.asarray(self.force, float)
+        where = self.column
+        if not 1 <= d.size <= CURVE_POINTS or d.shape != f.shape:
+            raise ParameterError.of(
+                where, f"{d.size} points: expected 1 to {CURVE_POINTS}, a force for each deflection"
+            )
+        if not (np.all(np.isfinite(d)) and np.all(np.isfinite(f))):
+            raise ParameterError.of(where, "deflections and forces must be finite")
+        if d[0] <= 0 or np.any(np.diff(d) <= 0):
+            raise ParameterError.of(
+                where,
+                f"deflections {d.tolist()} m: expected increasing from above 0 (the curve "
+                "starts at the origin)",
+            )
+        slopes = np.diff(np.r_[0.0, f]) / np.diff(np.r_[0.0, d])
+        if np.any(slopes < 0):
+            i = int(np.flatnonzero(slopes < 0)[0])
+            raise ParameterError.of(
+                where,
+                f"segment {i + 1} (to {d[i]:g} m, {f[i]:g} N) has a negative slope "
+                f"{slopes[i]:.4g} N/m: expected >= 0",
+            )
+        if self.damping is not None:
+            b = np.asarray(self.damping, float)
+            if b.shape != d.shape or not np.all(np.isfinite(b)) or np.any(b < 0):
+                raise ParameterError.of(
+                    where, f"dampings {b.tolist()}: expected one >= 0 per point"
+                )
+
+    @property
+    def slopes(self) -> np.ndarray:
+        d, f = np.r_[0.0, self.deflection], np.r_[0.0, self.force]
+        return np.diff(f) / np.diff(d)
+
+    def segments(self, leg: Leg) -> list:
+        """The curve at ``leg`` as springs that close one after the other: the first at the
+        leg's gap with the first slope, then one at each breakpoint with the change of
+        slope (and of damping) there (:class:`~floatover_fmu.models.rigid.Leg` ``of``)."""
+        slopes = self.slopes
+        damping = (
+            np.full(slopes.size, leg.b_lmu)
+            if self.damping is None
+            else np.asarray(self.damping, float)
+        )
+        starts = np.r_[0.0, self.deflection[:-1]]
+        out = []
+        for s, (start, k, b) in enumerate(
+            zip(starts, np.diff(np.r_[0.0, slopes]), np.diff(np.r_[0.0, damping]), strict=True)
+        ):
+            if s and k == 0 and b == 0:
+                continue  # a breakpoint that changes nothing
+            out.append(
+                Leg(
+                    leg.name if s == 0 else f"{leg.name}~{s + 1}",
+                    leg.x,
+                    leg.y,
+                    leg.gap + float(start),
+                    float(k),
+                    float(b),
+                    of=leg.name,
+                )
+            )
+        return out
+
+    def force_at(self, penetration, rate=0.0):
+        """The curve's force [N] at a penetration [m] and its rate [m/s] (0 when open)."""
+        delta = np.asarray(penetration, float)
+        d, f = np.r_[0.0, self.deflection], np.r_[0.0, self.force]
+        elastic = np.interp(delta, d, f) + np.maximum(delta - d[-1], 0.0) * self.slopes[-1]
+        return np.where(delta > 0, elastic, 0.0)
+
+
+def read_curve(path, column="lmu_curve") -> Curve:
+    """A curve from a CSV file ``deflection,force[,damping]`` [m, N, N s/m], one point per
+    row; ParameterError naming the file, row and column."""
+    import csv
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            lines = [r for r in csv.reader(f) if any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ParameterError.of(column, f"{path}: cannot be read as a curve ({exc})") from None
+    lines = [r for r in lines if not r[0].lstrip().startswith("#")]
+    header = [c.strip() for c in lines[0]] if lines else []
+    if header[:2] != ["deflection", "force"] or header[2:] not in ([], ["damping"]):
+        raise ParameterError.of(
+            column, f"{path}: header {header}: expected deflection,force[,damping] (m, N, N s/m)"
+        )
+    values = []
+    for r, row in enumerate(lines[1:], start=2):
+        if len(row) != len(header):
+            raise ParameterError.of(
+                column, f"{path}, row {r}: {len(row)} cells, expected {len(header)}"
+            )
+        try:
+            values.append([float(c) for c in row])
+        except ValueError:
+            bad = next(i for i, c in enumerate(row) if not _number(c))
+            raise ParameterError.of(
+                column, f"{path}, row {r}, column {header[bad]!r}: {row[bad]!r} is not a number"
+            ) from None
+    if not values:
+        raise ParameterError.of(column, f"{path}: no points")
+    table = np.array(values)
+    try:
+        return Curve(
+            tuple(table[:, 0]),
+            tuple(table[:, 1]),
+            tuple(table[:, 2]) if table.shape[1] == 3 else None,
+            column,
+        )
+    except ParameterError as exc:
+        raise ParameterError.of(column, f"{path}: {exc.detail}") from None
+
+
+def _number(text) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -157,6 +300,28 @@ class Mating:
     @property
     def dofs(self) -> tuple:
         return self.hull.dofs
+
+    def elements(self) -> list:
+        """``(kind, name, x, y, contacts)`` of every LMU (its curve's segments, legs in
+        order) and every DSU: the contact indices that make up each element's force."""
+        out, index = [], {}
+        for c, leg in enumerate(self.legs):
+            name = leg.of or leg.name
+            if name not in index:
+                index[name] = len(out)
+                out.append(("lmu", name, leg.x, leg.y, []))
+            out[index[name]][4].append(c)
+        n_legs = len(self.legs)
+        out += [("dsu", s.name, s.x, s.y, [n_legs + i]) for i, s in enumerate(self.supports)]
+        return out
+
+    def opens_leg(self, contact) -> bool:
+        """Whether a contact is an LMU's first (its gap the leg's): its closing is an
+        impact, the later segments' closings are not."""
+        if contact >= len(self.legs):
+            return False
+        leg = self.legs[contact]
+        return leg.of is None or leg.name == leg.of
 
     @property
     def contact_names(self) -> list:
@@ -407,11 +572,12 @@ def _gaps(model: Mating, t, x):
 
 
 def element_peaks(run: MatingRun) -> np.ndarray:
-    """Each contact's exact largest force over the run [N] (legs, then DSUs; 0 for one
-    that never closed): the modal form's maxima over every interval of one contact set."""
+    """Each element's exact largest force over the run [N] (:meth:`Mating.elements`: the
+    LMUs, then the DSUs; 0 for one that never closed): the modal form's maxima over every
+    interval of one contact set, of the sum of the element's closed contacts' forces."""
     model = run.model
-    n_contacts = len(model.contact_names)
-    best = np.zeros(n_contacts)
+    elements = [e[4] for e in model.elements()]
+    best = np.zeros(len(elements))
     events = run.trajectory.events
     times = np.array([e.t for e in events])
     for phase, system, (t0, aug, mode0) in zip(run.phases, run.systems, run.starts, strict=True):
@@ -432,14 +598,17 @@ def element_peaks(run: MatingRun) -> np.ndarray:
         seg_end = np.r_[seg_t[1:], t1]
         rows = model.force_rows(phase)
         for mask in np.unique(seg_mode).tolist():
-            closed = [c for c in range(n_contacts) if mask >> c & 1]
+            on = [
+                (i, [c for c in contacts if mask >> c & 1]) for i, contacts in enumerate(elements)
+            ]
+            on = [(i, cs) for i, cs in on if cs]
             sel = np.flatnonzero((seg_mode == mask) & (seg_end > seg_t))
-            if not closed or not sel.size:
+            if not on or not sel.size:
                 continue
-            peaks = system.maxima(
-                seg_x[sel], seg_t[sel], seg_end[sel] - seg_t[sel], mask, rows[closed]
-            )
-            best[closed] = np.maximum(best[closed], peaks.max(axis=0))
+            summed = np.array([rows[cs].sum(axis=0) for _, cs in on])
+            peaks = system.maxima(seg_x[sel], seg_t[sel], seg_end[sel] - seg_t[sel], mask, summed)
+            which = [i for i, _ in on]
+            best[which] = np.maximum(best[which], peaks.max(axis=0))
     return best
 
 
@@ -502,6 +671,9 @@ def from_scenario(sc):
     wave, real = layout.excitation(sc, db, hull.dofs, 2 * np.pi / period)
     legs, supports = layout.legs(sc), layout.supports(sc)
     layout._check_plan(sc, legs, "leg", "legs_file")
+    if sc.lmu_curve is not None:  # each LMU's curve as springs closing in turn
+        curve = read_curve(sc.lmu_curve)
+        legs = tuple(segment for leg in legs for segment in curve.segments(leg))
     layout._check_plan(sc, supports, "DSU", "dsu_file")
     layout._check_supports(sc, supports, hull.dofs)
     barge, deck = layout.bodies(sc)
@@ -546,17 +718,32 @@ def from_scenario(sc):
 def quasi_static_clearance(model: Mating, amount) -> float:
     """The DSUs' clearance [m] once the deck's weight W is on the LMUs, quasi-static, in
     heave with the stiffnesses summed (docs/mating.md): for a jack stroke s,
-    ``s - gap - W (1/k_DSU + 1/K33 + 1/k_LMU)``; for water of mass m on board,
-    ``m g / K33 - gap - W (...)``. -inf when the LMUs have no stiffness."""
-    k_lmu = sum(leg.k_lmu for leg in model.legs)
-    if k_lmu <= 0:
-        return -math.inf
+    ``s - gap - W (1/k_DSU + 1/K33) - delta_W``, delta_W the LMUs' deflection under W
+    (``W / k_LMU`` for a linear LMU); for water of mass m on board, ``m g / K33`` in place
+    of s. -inf when the LMUs cannot carry the deck."""
     k33 = float(model.hull.buoyancy[0, 0]) + model.k_mooring
     weight = model.deck.mass * model.g
-    compliance = 1 / sum(s.k_dsu for s in model.supports) + 1 / k33 + 1 / k_lmu
     gap = min(leg.gap for leg in model.legs)
+    # the LMUs' deflection under the weight (a curve's segments closing in turn)
+    offsets = np.array([leg.gap - gap for leg in model.legs])
+    k = np.array([leg.k_lmu for leg in model.legs])
+
+    def carried(delta):
+        return float(np.sum(k * np.maximum(delta - offsets, 0.0)))
+
+    hi = 1.0
+    while carried(hi) < weight:
+        hi *= 2
+        if hi > 1e6:
+            return -math.inf  # the LMUs cannot carry the deck
+    lo = 0.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if carried(mid) < weight else (lo, mid)
+    deflection = hi
+    compliance = 1 / sum(s.k_dsu for s in model.supports) + 1 / k33
     lowered = amount if model.lowering.method == "jacking" else amount * model.g / k33
-    return float(lowered - gap - weight * compliance)
+    return float(lowered - gap - weight * compliance - deflection)
 
 
 def check_end(model: Mating, end_clearance, t_end) -> None:
@@ -613,10 +800,9 @@ def record(run: MatingRun, wave=None):
     if wave is not None and wave.n_components:
         data["eta"] = wave.elevation(t)
     n_legs = len(model.legs)
-    for c, name in enumerate(model.contact_names):
-        kind = "lmu" if c < n_legs else "dsu"
-        data[f"{kind}_force_{name}"] = force[:, c]
-        data[f"{kind}_gap_{name}"] = gaps[:, c]
+    for kind, name, _, _, contacts in model.elements():
+        data[f"{kind}_force_{name}"] = force[:, contacts].sum(axis=1)
+        data[f"{kind}_gap_{name}"] = gaps[:, contacts[0]]
     weight = model.deck.mass * model.g
     data["lmu_force"] = force[:, :n_legs].sum(axis=1)
     data["dsu_force"] = force[:, n_legs:].sum(axis=1)
@@ -628,12 +814,16 @@ def record(run: MatingRun, wave=None):
     ev = traj.events
     columns = {"t": [e.t for e in ev], "kind": [], "element": [], "gap_rate": []}
     for e in ev:
-        lmu = e.contact < n_legs
-        if lmu:
+        if model.opens_leg(e.contact):
             columns["kind"].append("penetration" if e.direction > 0 else "separation")
+        elif e.contact < n_legs:  # a later segment of an LMU's curve
+            columns["kind"].append("segment_closing" if e.direction > 0 else "segment_opening")
         else:
             columns["kind"].append("dsu_contact" if e.direction > 0 else "dsu_lift_off")
-        columns["element"].append(model.contact_names[e.contact])
+        leg = model.legs[e.contact] if e.contact < n_legs else None
+        columns["element"].append(
+            (leg.of or leg.name) if leg is not None else model.contact_names[e.contact]
+        )
         _, rate = _gaps(model, np.array([e.t]), e.state[None, :])
         columns["gap_rate"].append(float(rate[0, e.contact]))
     events = pd.DataFrame(columns)
@@ -690,20 +880,23 @@ def key_figures(run: MatingRun, series, events) -> dict:
     speeds = dict(penetrations.groupby("element")["gap_rate"].min()) if len(penetrations) else {}
     out["n_recontacts"] = int(sum(int(c) - 1 for c in closings.values()))
     out["hold_impacts"] = int((penetrations["t"] < model.lowering.start).sum())
+    elements = model.elements()
     legs = [
         {
-            "name": leg.name,
-            "x": leg.x,
-            "y": leg.y,
+            "name": name,
+            "x": x,
+            "y": y,
             "max_force": float(peaks[i]),
-            "impact_count": int(closings.get(leg.name, 0)),
-            "max_impact_velocity": float(abs(speeds.get(leg.name, 0.0))),
+            "impact_count": int(closings.get(name, 0)),
+            "max_impact_velocity": float(abs(speeds.get(name, 0.0))),
         }
-        for i, leg in enumerate(model.legs)
+        for i, (kind, name, x, y, _) in enumerate(elements)
+        if kind == "lmu"
     ]
     dsus = [
-        {"name": s.name, "x": s.x, "y": s.y, "max_force": float(peaks[n_legs + i])}
-        for i, s in enumerate(model.supports)
+        {"name": name, "x": x, "y": y, "max_force": float(peaks[i])}
+        for i, (kind, name, x, y, _) in enumerate(elements)
+        if kind == "dsu"
     ]
     out["lmu"], out["dsu"] = legs, dsus
     top = max(legs, key=lambda r: r["max_force"]) if legs else None
@@ -729,7 +922,7 @@ def key_figures(run: MatingRun, series, events) -> dict:
     out["separated"] = run.separated if run.end_clearance is not None else None
     out["end_clearance"] = run.end_clearance
     hold = t < model.lowering.start
-    lmu_gaps = [series[f"lmu_gap_{leg.name}"].to_numpy() for leg in model.legs]
+    lmu_gaps = [series[f"lmu_gap_{leg['name']}"].to_numpy() for leg in legs]
     out["min_hold_clearance"] = (
         float(min(g[hold].min() for g in lmu_gaps)) if hold.any() and lmu_gaps else None
     )

@@ -737,6 +737,18 @@ PARAMETERS: tuple[Parameter, ...] = (
         default_text="no limit",
     ),
     _p(
+        "lmu_curve",
+        _STR,
+        "-",
+        None,
+        "CSV `deflection,force[,damping]` [m, N, N s/m] relative to the scenario file: each "
+        "LMU's elastomer as a piecewise-linear curve through the origin, up to 8 points "
+        "(deflections increasing, slopes >= 0, the last slope continued; a damping per "
+        "segment, else the LMU's `b_lmu`), in place of `k_lmu`",
+        "mating",
+        default_text="linear: `k_lmu`",
+    ),
+    _p(
         "hold",
         _FLOAT,
         "s",

@@ -154,13 +154,18 @@ class Leg:
     gap: float
     k_lmu: float
     b_lmu: float = 0.0
+    #: the leg whose force-deflection curve this is a segment of (a spring closing at a
+    #: breakpoint of the curve: its k and b are the changes of slope and damping there,
+    #: and may be negative), or None
+    of: str | None = None
 
     def __post_init__(self):
         for name in ("x", "y"):
             check_value(f"{self.name}.{name}", getattr(self, name))
         check_value(f"{self.name}.gap", self.gap, nonnegative=True)
-        check_value(f"{self.name}.k_lmu", self.k_lmu, nonnegative=True)
-        check_value(f"{self.name}.b_lmu", self.b_lmu, nonnegative=True)
+        increment = self.of is not None
+        check_value(f"{self.name}.k_lmu", self.k_lmu, nonnegative=not increment)
+        check_value(f"{self.name}.b_lmu", self.b_lmu, nonnegative=not increment)
 
     def closed(self, w, rate):
         """Whether the LMU is closed at the leg's vertical motion ``w`` [m] and rate [m/s]

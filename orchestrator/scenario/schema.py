@@ -25,7 +25,7 @@ class ScenarioError(ProblemsError):
 #: the scenario columns: the parameter table (floatover_fmu.models.parameters), by name
 COLUMNS = BY_NAME
 #: the columns that name files, resolved relative to the scenario file
-FILE_COLUMNS = ("wave_file", "legs_file", "dsu_file")
+FILE_COLUMNS = ("wave_file", "legs_file", "dsu_file", "lmu_curve")
 #: the columns of a positioned scenario (several LMUs and DSUs)
 LAYOUT_COLUMNS = ("dofs", "legs_file", "dsu_file")
 FLOATING = ("one_body", "two_body")
@@ -110,7 +110,7 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
                 problem(i, f"{where}, {issue}")
             for issue in _layout_problems(valid, system, path):
                 problem(i, f"{where}, {issue}")
-            for issue in _mating_problems(valid, system, given):
+            for issue in _mating_problems(valid, system, given, path):
                 problem(i, f"{where}, {issue}")
             row.update({k: valid[k] for k in FILE_COLUMNS if valid.get(k) is not None})
         if sid is not None and not _empty(sid):
@@ -219,14 +219,15 @@ MATING_COLUMNS = {
     "jacking": ("jacking_rate", "jacking_stroke"),
     "ballast": ("ballast_rate", "ballast_mass"),
     "start": ("start", "start_window", "start_phase"),
-    "run": ("hold", "lowering", "lowering_duration", "end_clearance"),
+    "run": ("hold", "lowering", "lowering_duration", "end_clearance", "lmu_curve"),
 }
 
 
-def _mating_problems(row, system, given):
+def _mating_problems(row, system, given, path):
     """What is wrong with a row's operation: mating is for the two-body system, its
-    columns for a mating row, each lowering's columns for that lowering, and a start at a
-    phase for a regular wave."""
+    columns for a mating row, each lowering's columns for that lowering, a start at a
+    phase for a regular wave, and the LMU curve's file (resolved relative to the scenario
+    file, in place, and read)."""
     operation = row.get("operation") or "snapshot"
     mine = [c for group in MATING_COLUMNS.values() for c in group]
     if operation != "mating":
@@ -248,6 +249,21 @@ def _mating_problems(row, system, given):
         yield "column 'start_window': for start=max_wave"
     if row.get("start_phase") is not None and row.get("start") != "phase":
         yield "column 'start_phase': for start=phase"
+    if row.get("lmu_curve") is not None:
+        from floatover_fmu.errors import ParameterError
+        from floatover_fmu.models.mating import read_curve
+
+        file = Path(row["lmu_curve"])
+        if not file.is_absolute():
+            file = Path(path).parent / file
+        row["lmu_curve"] = str(file)
+        if not file.is_file():
+            yield f"column 'lmu_curve': {_file_problem(file)}"
+        else:
+            try:
+                read_curve(file)
+            except ParameterError as exc:
+                yield f"column 'lmu_curve': {exc.detail}"
 
 
 def _check_layout(row):

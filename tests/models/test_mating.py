@@ -16,6 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from floatover_fmu.models import layout, mating, rigid
+from floatover_fmu.models.defaults import TABLE1
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.rigid import Leg, MassBody, point_row
 from floatover_fmu.models.scenario import Scenario
@@ -350,3 +351,176 @@ def test_jacking_in_heave_roll_and_pitch_equals_an_independent_integration():
     model = hrp_model(low, gap=0.05, wave_height=1.5, period=9.0, heading=150.0)
     run, found, _ = compare(model, 80.0, 9.0 / 64, max_step=0.1)
     assert {i for _, i, _ in found} >= set(range(len(model.legs)))
+
+
+# -- LMU elastomers as force-deflection curves ----------------------------------------------
+def curve_model(curve, lowering, **kw):
+    """:func:`heave_model` with the LMU's law given by ``curve``."""
+    model = heave_model(lowering, **kw)
+    legs = [s for leg in model.legs for s in curve.segments(leg)]
+    return mating.Mating(
+        model.hull,
+        model.barge,
+        model.deck,
+        model.supports,
+        legs,
+        model.wave,
+        lowering,
+        g=model.g,
+    )
+
+
+def test_the_linear_lmu_is_the_one_point_curve():
+    low = mating.Lowering("jacking", 0.3 / 60, start=30.0)
+    plain = heave_model(low, gap=0.1, wave_height=1.0, period=9.0, b_lmu=1e6)
+    (leg,) = plain.legs
+    curve = mating.Curve((0.2,), (0.2 * leg.k_lmu,))
+    one = curve_model(curve, low, gap=0.1, wave_height=1.0, period=9.0, b_lmu=1e6)
+    a, b = mating.simulate(plain, 200.0, 9.0 / 64), mating.simulate(one, 200.0, 9.0 / 64)
+    np.testing.assert_array_equal(a.trajectory.x, b.trajectory.x)
+    np.testing.assert_array_equal(mating.element_peaks(a), mating.element_peaks(b))
+
+
+def curve_reference(model, curve, t_end, *, t_eval, max_step=0.05):
+    """The heave system (one DSU, one LMU) with the LMU's curve evaluated as a curve (not
+    as springs), integrated by DOP853 with the DSU's gap and each of the curve's
+    breakpoints as events. Returns the events (time, contact: 0 the LMU, 1 the DSU, the
+    LMU's segment after it) and the LMU's and the DSU's forces at ``t_eval``."""
+    hull, low = model.hull, model.lowering
+    rad, r = hull.radiation, hull.radiation.order
+    (dsu,) = model.supports
+    leg = model.legs[0]
+    b_dsu = float(rigid.support_damping(model.supports, model.deck.mass)[0])
+    k_dsu, p = dsu.k_dsu, float(model.preload[0])
+    m_b = model.barge.mass + float(hull.added_mass_inf[0, 0])
+    m_d = model.deck.mass
+    # the penetrations where the law changes (past the last point its last slope goes on)
+    breaks = np.r_[0.0, curve.deflection[:-1]]
+    damping = np.asarray(
+        curve.damping if curve.damping is not None else [leg.b_lmu] * len(curve.deflection)
+    )
+
+    def stroke(t):
+        moving = low.start <= t < low.start + low.duration
+        return low.rate * min(max(t - low.start, 0.0), low.duration), (low.rate if moving else 0.0)
+
+    def lmu(y, segment):  # the curve's force while in segment (0: open)
+        depth, rate = -(y[2 + r] + leg.gap), -y[3 + r]
+        if segment == 0:
+            return 0.0
+        b = damping[min(segment, len(damping)) - 1]
+        return float(curve.force_at(depth)) + b * rate
+
+    def dsu_gap(t, y):
+        s, s_rate = stroke(t)
+        return y[2 + r] - y[0] - p / k_dsu + s, y[3 + r] - y[1] + s_rate
+
+    def rhs(t, y, segment, closed):
+        z, v, xi, vd = y[0], y[1], y[2 : 2 + r], y[3 + r]
+        g, rate = dsu_gap(t, y)
+        f_dsu = -k_dsu * g - b_dsu * rate if closed else 0.0
+        wave = float(model.wave.force(t, 0)) if model.wave.n_components else 0.0
+        f_b = wave - hull.buoyancy[0, 0] * z - (rad.C @ xi)[0] - rad.D[0, 0] * v - (f_dsu - p)
+        return np.r_[
+            v, f_b / m_b, rad.A @ xi + rad.B[:, 0] * v, vd, (f_dsu - p + lmu(y, segment)) / m_d
+        ]
+
+    def events(segment, closed):
+        out = []
+        for j, level in enumerate(breaks):  # the penetration crossing each breakpoint
+
+            def crossing(t, y, *_, level=level):
+                return -(y[2 + r] + leg.gap) - level
+
+            crossing.terminal = True
+            crossing.direction = 1.0 if j >= segment else -1.0  # deeper, or back
+            if j in (segment - 1, segment):
+                out.append((("lmu", j), crossing))
+
+        def dsu_event(t, y, *_):
+            return dsu_gap(t, y)[0]
+
+        dsu_event.terminal = True
+        dsu_event.direction = 1.0 if closed else -1.0
+        out.append((("dsu", 0), dsu_event))
+        return out
+
+    y = np.zeros(4 + r)
+    t, segment, closed = 0.0, 0, True
+    found, out_t, out_f = [], [], []
+    while t < t_end:
+        evs = events(segment, closed)
+        sol = solve_ivp(
+            rhs,
+            (t, t_end),
+            y,
+            method="DOP853",
+            rtol=1e-11,
+            atol=1e-13,
+            max_step=max_step,
+            events=[e for _, e in evs],
+            args=(segment, closed),
+            dense_output=True,
+        )
+        mine = t_eval[(t_eval >= t) & (t_eval <= sol.t[-1])]
+        for tt in mine:
+            yy = sol.sol(tt)
+            g, rate = dsu_gap(tt, yy)
+            out_f.append((lmu(yy, segment), -k_dsu * g - b_dsu * rate if closed else 0.0))
+            out_t.append(tt)
+        if sol.status != 1:
+            break
+        t_hit, k = min((float(te[0]), k) for k, te in enumerate(sol.t_events) if te.size)
+        (kind, j) = evs[k][0]
+        y = sol.sol(t_hit)
+        if kind == "dsu":
+            closed = not closed
+            found.append((t_hit, "dsu", closed))
+        else:
+            segment = j + 1 if j >= segment else j
+            found.append((t_hit, "lmu", segment))
+        t = t_hit
+        t_eval = t_eval[t_eval > t_hit]
+    return found, np.array(out_t), np.array(out_f)
+
+
+def test_a_three_point_curve_equals_an_independent_integration():
+    """A stiffening then softening elastomer (slopes 0.5, 2 and 0.8 of Table 1's k_lmu, with
+    its own damping per segment), struck in a regular wave as the jacks lower: the exact
+    solver's springs closing in turn against the curve evaluated as a curve."""
+    k = TABLE1["k_lmu"]
+    curve = mating.Curve((0.02, 0.05, 0.1), (0.01 * k, 0.07 * k, 0.11 * k), (5e5, 2e6, 1e6))
+    np.testing.assert_allclose(curve.slopes, [0.5 * k, 2 * k, 0.8 * k])
+    low = mating.Lowering("jacking", 0.5 / 60, start=20.0)
+    model = curve_model(curve, low, gap=0.05, wave_height=1.0, period=9.0)
+    run = mating.simulate(model, 120.0, 9.0 / 64)
+    found, t_ref, f_ref = curve_reference(model, curve, 120.0, t_eval=np.arange(0.0, 120.0, 2e-3))
+    events = run.trajectory.events
+    assert len(events) == len(found) > 5
+    assert max(e.mode for e in events) & 0b111 == 0b111  # every segment reached
+    for e, (t_ref_e, _, _) in zip(events, found, strict=True):
+        assert abs(e.t - t_ref_e) < 1e-3
+    peaks = mating.element_peaks(run)
+    np.testing.assert_allclose(f_ref.max(axis=0), peaks, rtol=1e-4)
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("deflection,force\n0.05,1e6\n0.03,2e6\n", "expected increasing from above 0"),
+        ("deflection,force\n0.05,1e6\n0.08,0.5e6\n", "negative slope"),
+        (
+            "deflection,force\n" + "".join(f"{0.01 * i},{1e6 * i}\n" for i in range(1, 10)),
+            "9 points",
+        ),
+        ("deflection,load\n0.05,1e6\n", "expected deflection,force[,damping]"),
+        ("deflection,force\n0.05,lots\n", "row 2, column 'force': 'lots' is not a number"),
+    ],
+)
+def test_a_bad_curve_is_refused_with_its_file_and_row(tmp_path, text, expected):
+    path = tmp_path / "curve.csv"
+    path.write_text(text)
+    with pytest.raises(mating.ParameterError) as info:
+        mating.read_curve(path)
+    assert info.value.column == "lmu_curve"
+    assert expected in str(info.value) and str(path) in str(info.value)

@@ -122,3 +122,33 @@ def test_an_end_clearance_out_of_reach_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
     assert "end_clearance" in err and "never reached" in err and "Traceback" not in err
+
+
+def test_an_elastomer_curve_carries_the_deck(capsys, regular):
+    """The shipped stiffening elastomer (``scenarios/lmu_elastomer.csv``, 0.05 m at 15 MN
+    to 0.30 m at 240 MN): the LMU takes the deck's weight at the deflection the curve
+    gives for it, and its largest total is the weight and the wave's share."""
+    s = simulate(capsys, regular, "jack_heave_elastomer")
+    weight = TABLE1["m_deck"] * G
+    assert weight < s["max_lmu_force"] < 1.05 * weight
+    # the curve's deflection at the weight: 0.25 m + (W - 175 MN) / 1.3e9 N/m
+    deflection = 0.25 + (weight - 1.75e8) / 1.3e9
+    assert abs(s["max_penetration"] / deflection - 1) < 0.05
+    assert s["separated"] is True
+
+
+def test_a_curve_is_for_the_mating_operation_and_must_be_readable(tmp_path, capsys):
+    (tmp_path / "soft.csv").write_text("deflection,force\n0.05,1e7\n0.1,0.5e7\n")
+    path = tmp_path / "rows.csv"
+    path.write_text(
+        "scenario_id,system,operation,wave_height,wave_period,lmu_curve\n"
+        "snap,two_body,snapshot,1.0,10,soft.csv\n"
+        "soft,two_body,mating,1.0,10,soft.csv\n"
+        "none,two_body,mating,1.0,10,missing.csv\n"
+    )
+    assert main(["simulate", str(path), "--id", "soft"]) == 1
+    err = capsys.readouterr().err
+    assert "3 problems" in err
+    assert "row 2 (scenario_id=snap), column 'lmu_curve': for operation=mating" in err
+    assert "row 3 (scenario_id=soft), column 'lmu_curve': " in err and "negative slope" in err
+    assert "row 4 (scenario_id=none), column 'lmu_curve': " in err and "no such file" in err
