@@ -320,6 +320,12 @@ def _stats(args) -> int:
         progress=not args.quiet,
         plot=not args.no_plot,
     )
+    if "n_runs" in frame:  # mating operations: one operation is the exposure
+        print(
+            f"wrote {Path(args.dir) / 'stats.csv'}: {len(frame)} groups of mating operations, "
+            f"{int(frame['n_runs'].sum())} runs (the MPM is of one operation)"
+        )
+        return 0
     print(
         f"wrote {Path(args.dir) / 'stats.csv'}: {len(frame)} sea states, exposure {args.exposure:g} s"
     )

@@ -78,6 +78,10 @@ def batch_statistics(
             f"--group-by {','.join(group_by)}: {path} has no column {', '.join(missing)}"
         )
     ok = summary[summary["status"] == "ok"]
+    if "motion" in ok and (ok["motion"] == "mating").any():
+        return mating_statistics(
+            directory, ok[ok["motion"] == "mating"], group_by, limits=limits, confidence=confidence
+        )
     if "motion" in ok:
         ok = ok[ok["motion"] == "irregular"]
     if ok.empty:
@@ -147,5 +151,93 @@ def batch_statistics(
             bar.close()
     frame = pd.DataFrame(records)
     frame.attrs["exposure"] = exposure
+    write_csv(directory / "stats.csv", frame, index=False)
+    return frame
+
+
+#: a mating operation's key figures whose statistics ``floatover stats`` gives: summary.csv
+#: column and unit
+MATING_QUANTITIES = {
+    "max_lmu_force": "N",
+    "max_dsu_force": "N",
+    "v_first_contact": "m/s",
+    "max_impact_velocity": "m/s",
+    "transfer_duration": "s",
+}
+#: a --limit's quantity and the key figure it bounds
+_MATING_LIMITS = {
+    "lmu_force": "max_lmu_force",
+    "dsu_force": "max_dsu_force",
+    "impact_velocity": "max_impact_velocity",
+}
+
+
+def mating_statistics(directory, ok, group_by, *, limits=None, confidence=0.9) -> pd.DataFrame:
+    """``DIR/stats.csv`` of mating operations: for each group of runs (``group_by``
+    columns; seeds and start times pooled) and each key figure, the mean and standard
+    deviation over the runs, the most probable maximum of one operation (the mode of the
+    Gumbel law fitted to the runs' values, with ``confidence`` bounds by a parametric
+    bootstrap) and, with a ``--limit``, the probability that one operation exceeds it;
+    per leg the same for its largest LMU force (``lmu_force_<leg>_*``); the share of runs
+    that separated."""
+    import json
+
+    from scipy.stats import gumbel_r
+
+    from orchestrator.study.extremes import fit_gumbel
+
+    directory = Path(directory)
+    limits = limits or {}
+    records = []
+    for key, rows in ok.groupby(list(group_by), dropna=False, sort=True):
+        key = key if isinstance(key, tuple) else (key,)
+        record = dict(zip(group_by, key, strict=True))
+        record["n_runs"] = len(rows)
+        values = {
+            q: pd.to_numeric(rows[q], errors="coerce").to_numpy(float) for q in MATING_QUANTITIES
+        }
+        per_leg = {}
+        for sid in rows["scenario_id"].astype(str):
+            path = directory / "runs" / f"{sid}.json"
+            try:
+                run = json.loads(path.read_text())
+            except (OSError, ValueError) as exc:
+                raise StatsError(f"{path}: cannot be read ({exc})") from None
+            for leg in run.get("lmu", []):
+                per_leg.setdefault(f"lmu_force_{leg['name']}", []).append(float(leg["max_force"]))
+        values.update({k: np.array(v) for k, v in per_leg.items()})
+        for name, x in values.items():
+            x = x[np.isfinite(x)]
+            if not x.size:
+                continue
+            fit = fit_gumbel(x, 1.0, confidence=confidence)
+            record.update(
+                {
+                    f"{name}_mean": float(x.mean()),
+                    f"{name}_std": float(x.std(ddof=1)) if x.size > 1 else math.nan,
+                    f"{name}_max": float(x.max()),
+                    f"{name}_mpm": fit.mpm,
+                    f"{name}_mpm_lo": fit.mpm_lo,
+                    f"{name}_mpm_hi": fit.mpm_hi,
+                }
+            )
+            for quantity, column in _MATING_LIMITS.items():
+                if column == name and quantity in limits:
+                    limit = limits[quantity]
+                    record[f"{name}_p_exceed"] = (
+                        float(gumbel_r.sf(limit, fit.location, fit.scale))
+                        if fit.scale > 0
+                        else float(np.mean(x > limit))
+                    )
+        separated = (
+            rows["separated"].map(lambda v: str(v).lower() == "true")
+            if "separated" in rows
+            else None
+        )
+        record["separated_fraction"] = (
+            float(separated.mean()) if separated is not None else math.nan
+        )
+        records.append(record)
+    frame = pd.DataFrame(records)
     write_csv(directory / "stats.csv", frame, index=False)
     return frame

@@ -4,6 +4,7 @@ figures against the quasi-static solution, its record in a batch, and bad inputs
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 import xarray as xr
 
@@ -152,3 +153,53 @@ def test_a_curve_is_for_the_mating_operation_and_must_be_readable(tmp_path, caps
     assert "row 2 (scenario_id=snap), column 'lmu_curve': for operation=mating" in err
     assert "row 3 (scenario_id=soft), column 'lmu_curve': " in err and "negative slope" in err
     assert "row 4 (scenario_id=none), column 'lmu_curve': " in err and "no such file" in err
+
+
+def test_stats_over_start_times(tmp_path, capsys):
+    """Four start times of the regular-wave operation, and ``floatover stats`` over them:
+    one group, the figures of one operation (the lumped LMU's own columns equal the
+    largest over the legs), the MPM among the runs' values, and the chance of exceeding a
+    limit falling as the limit rises."""
+    head = "scenario_id,system,operation,wave_height,wave_period,gap,jacking_rate,hold,start,end_clearance,lowering_duration\n"
+    rows = "".join(
+        f"h{hold},two_body,mating,1.0,10,0.1,0.1,{hold},time,0.1,3600\n"
+        for hold in (200, 203, 206, 208)
+    )
+    csv = tmp_path / "starts.csv"
+    csv.write_text(head + rows)
+    out = tmp_path / "out"
+    assert main(["batch", str(csv), "--out", str(out), "--jobs", "1", "--quiet", "--no-plot"]) == 0
+    limits = ["--limit", "lmu_force=2.0e8"]
+    assert main(["stats", str(out), "--group-by", "wave_height", "--quiet", *limits]) == 0
+    assert "1 groups of mating operations, 4 runs" in capsys.readouterr().out
+    stats = pd.read_csv(out / "stats.csv").iloc[0]
+    summary = pd.read_csv(out / "summary.csv")
+    values = summary["max_lmu_force"]
+    assert stats["n_runs"] == 4 and stats["separated_fraction"] == 1.0
+    # (the CSV files' text round-trips a value to within a unit in the last place)
+    assert stats["max_lmu_force_max"] == pytest.approx(values.max(), rel=1e-15)
+    assert values.min() <= stats["max_lmu_force_mpm"] <= values.max()
+    assert (
+        stats["max_lmu_force_mpm_lo"] <= stats["max_lmu_force_mpm"] <= stats["max_lmu_force_mpm_hi"]
+    )
+    # the leg's values come from the runs' JSON, the maxima from summary.csv: equal to a
+    # unit in the last place, which the spread (1/200 of the mean) and the fit make 1e-13
+    for q in ("mean", "std", "max", "mpm"):
+        assert stats[f"lmu_force_LMU_{q}"] == pytest.approx(stats[f"max_lmu_force_{q}"], rel=1e-12)
+    low = stats["max_lmu_force_p_exceed"]
+    assert (
+        main(
+            [
+                "stats",
+                str(out),
+                "--group-by",
+                "wave_height",
+                "--quiet",
+                "--limit",
+                "lmu_force=2.02e8",
+            ]
+        )
+        == 0
+    )
+    high = pd.read_csv(out / "stats.csv").iloc[0]["max_lmu_force_p_exceed"]
+    assert 0 <= high < low <= 1
