@@ -182,11 +182,40 @@ def _generation_tool(xml: bytes) -> bytes:
     return re.sub(rb'generationTool="[^"]*"', f'generationTool="{tool}"'.encode(), xml, count=1)
 
 
+#: the FMU's variables as its loader checks calls against them (see the loader's header)
+VARIABLES_FILE = "resources/floatover_variables.txt"
+#: a variable's kind letter in it
+_KINDS = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S"}
+
+
+def variables_table(xml: bytes) -> bytes:
+    """One line per variable of a model description, ``<valueReference> <kind> <set>``:
+    the kind ``R``, ``I``, ``B`` or ``S``, and when a host may set it, ``a`` (always: an
+    input or a tunable parameter), ``i`` (before initialisation ends: a fixed parameter)
+    or ``n`` (never: an output, a calculated parameter, a local)."""
+    import xml.etree.ElementTree as ET
+
+    lines = []
+    for v in ET.fromstring(xml).iter("ScalarVariable"):
+        kind = next(_KINDS[c.tag] for c in v if c.tag in _KINDS)
+        causality = v.get("causality", "local")
+        variability = v.get("variability", "continuous")
+        if causality == "input" or (causality == "parameter" and variability == "tunable"):
+            when = "a"
+        elif causality == "parameter":
+            when = "i"
+        else:
+            when = "n"
+        lines.append(f"{int(v.get('valueReference'))} {kind} {when}")
+    return ("\n".join(lines) + "\n").encode()
+
+
 def _repack(fmu: Path, name: str, loader: Path | None):
     """Sorted entries with fixed dates; on Linux the loader as the FMU's binary."""
     with zipfile.ZipFile(fmu) as z:
         entries = {i.filename: z.read(i) for i in z.infolist() if not i.is_dir()}
     entries["modelDescription.xml"] = _generation_tool(entries["modelDescription.xml"])
+    entries[VARIABLES_FILE] = variables_table(entries["modelDescription.xml"])
     binary = f"binaries/linux64/{name}.so"
     if loader is not None and binary in entries:
         entries[f"binaries/linux64/{name}_pythonfmu.so"] = entries[binary]

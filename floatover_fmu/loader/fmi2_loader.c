@@ -27,6 +27,18 @@
  * loading it, an exit handler that runs that fini function first (the last entry of the
  * library's DT_FINI_ARRAY): the guard is then destroyed once and the two later calls find
  * it empty.
+ *
+ * pythonfmu answers any exception of the Python unit with fmi2Fatal, having released the
+ * unit's Python objects: a later call on that instance would use freed memory (and its
+ * fmi2FreeInstance would free them again). So the loader answers the caller's mistakes
+ * itself, with fmi2Error and without calling the unit, the instance as it was: a value
+ * reference that is not the FMU's or not of the call's type, a value set on a variable the
+ * host may not set (an output; a fixed parameter after initialisation), a step before
+ * initialisation or of a negative or non-finite size. The FMU's variables come from
+ * resources/floatover_variables.txt ("<valueReference> <kind R|I|B|S> <set a|i|n>", written
+ * by floatover_fmu/build.py); without that file every call is forwarded as it is. After an
+ * fmi2Fatal the loader calls nothing more on that instance: every call answers fmi2Error,
+ * and freeing it frees nothing (the memory stays; a second free would crash the host).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -56,6 +68,113 @@ typedef void (*set_program_name_t)(const wchar_t *);
 static pthread_once_t once = PTHREAD_ONCE_INIT;
 static void *target = NULL; /* pythonfmu's export library */
 static char failure[1024] = "";
+
+/* -- the FMU's variables and its instances' states (see the header) ------------------ */
+static pthread_mutex_t guard_lock = PTHREAD_MUTEX_INITIALIZER;
+static int table_state = 0;          /* 0: not read yet, 1: read, -1: none (forward all) */
+static unsigned n_refs = 0;          /* one past the largest value reference */
+static char *kind_of = NULL, *set_of = NULL;
+
+typedef struct Instance {
+    fmi2Component c;
+    int initialized, dead;
+    struct Instance *next;
+} Instance;
+static Instance *instances = NULL; /* prepended under guard_lock, read without it */
+
+static int from_hex(char h) {
+    if (h >= '0' && h <= '9') return h - '0';
+    if (h >= 'a' && h <= 'f') return h - 'a' + 10;
+    if (h >= 'A' && h <= 'F') return h - 'A' + 10;
+    return -1;
+}
+
+/* The variables table of the FMU whose resources folder the URI names. */
+static void read_table(const char *uri) {
+    char path[4096];
+    size_t k = 0;
+    const char *s = uri ? uri : "";
+    if (strncmp(s, "file://", 7) == 0) {
+        s += 7;
+        if (strncmp(s, "localhost/", 10) == 0) s += 9;
+    } else if (strncmp(s, "file:", 5) == 0) {
+        s += 5;
+    }
+    for (; *s && k + 1 < sizeof path; s++) {
+        if (*s == '%' && from_hex(s[1]) >= 0 && from_hex(s[2]) >= 0) {
+            path[k++] = (char)(from_hex(s[1]) * 16 + from_hex(s[2]));
+            s += 2;
+        } else {
+            path[k++] = *s;
+        }
+    }
+    path[k] = 0;
+    const char *name = (k && path[k - 1] == '/') ? "floatover_variables.txt"
+                                                 : "/floatover_variables.txt";
+    if (k + strlen(name) + 1 > sizeof path) { table_state = -1; return; }
+    strcat(path, name);
+    FILE *f = fopen(path, "r");
+    if (!f) { table_state = -1; return; }
+    unsigned vr, top = 0;
+    char kind, when;
+    while (fscanf(f, "%u %c %c", &vr, &kind, &when) == 3)
+        if (vr + 1 > top) top = vr + 1;
+    kind_of = calloc(top ? top : 1, 1);
+    set_of = calloc(top ? top : 1, 1);
+    if (!kind_of || !set_of) { fclose(f); table_state = -1; return; }
+    rewind(f);
+    while (fscanf(f, "%u %c %c", &vr, &kind, &when) == 3) {
+        kind_of[vr] = kind;
+        set_of[vr] = when;
+    }
+    fclose(f);
+    n_refs = top;
+    table_state = 1;
+}
+
+static Instance *instance_of(fmi2Component c) {
+    for (Instance *i = __atomic_load_n(&instances, __ATOMIC_ACQUIRE); i; i = i->next)
+        if (i->c == c) return i;
+    return NULL;
+}
+
+static void track(fmi2Component c) {
+    Instance *i = calloc(1, sizeof *i);
+    if (!i) return;
+    i->c = c;
+    pthread_mutex_lock(&guard_lock);
+    i->next = instances;
+    __atomic_store_n(&instances, i, __ATOMIC_RELEASE);
+    pthread_mutex_unlock(&guard_lock);
+}
+
+/* Whether every value reference is a variable of this kind (and, setting, one the host
+ * may set now). */
+static int valid(fmi2Component c, const fmi2ValueReference vr[], size_t n, char kind, int set) {
+    if (table_state != 1) return 1;
+    Instance *inst = instance_of(c);
+    for (size_t j = 0; j < n; j++) {
+        if (vr[j] >= n_refs || kind_of[vr[j]] != kind) return 0;
+        if (set && (set_of[vr[j]] == 'n' ||
+                    (set_of[vr[j]] == 'i' && inst && inst->initialized)))
+            return 0;
+    }
+    return 1;
+}
+
+/* The status of a forwarded call, an instance that answered fmi2Fatal marked dead. */
+static fmi2Status after(fmi2Component c, fmi2Status status) {
+    if (status == fmi2Fatal) {
+        Instance *inst = instance_of(c);
+        if (inst) inst->dead = 1;
+    }
+    return status;
+}
+
+static int dead(fmi2Component c) {
+    Instance *inst = instance_of(c);
+    return inst && inst->dead;
+}
 
 static const char *setting(const char *name, const char *fallback) {
     const char *value = getenv(name);
@@ -147,6 +266,26 @@ static void *resolve(const char *name) {
     return target ? dlsym(target, name) : NULL;
 }
 
+/* A forwarded call on an instance: nothing after its fmi2Fatal. */
+#define FORWARD_ON(name, params, args)                                             \
+    fmi2Status name params {                                                      \
+        static name##TYPE *fn = NULL;                                             \
+        if (dead(c)) return fmi2Error;                                            \
+        if (!fn) fn = (name##TYPE *)resolve(#name);                               \
+        if (!fn) return fmi2Error;                                                \
+        return after(c, fn args);                                                 \
+    }
+
+/* A get or set of values: checked against the variables first (see the header). */
+#define FORWARD_VALUES(name, kind, set, type)                                      \
+    fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[]) { \
+        static name##TYPE *fn = NULL;                                             \
+        if (dead(c) || !valid(c, vr, n, kind, set)) return fmi2Error;             \
+        if (!fn) fn = (name##TYPE *)resolve(#name);                               \
+        if (!fn) return fmi2Error;                                                \
+        return after(c, fn(c, vr, n, v));                                         \
+    }
+
 /* A forwarded function: the target's symbol, looked up once. */
 #define FORWARD(ret, name, fail, params, args)                                     \
     ret name params {                                                             \
@@ -173,83 +312,100 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
             fprintf(stderr, "floatover loader: %s\n", failure);
         return NULL;
     }
-    return fn(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
+    pthread_mutex_lock(&guard_lock);
+    if (table_state == 0) read_table(fmuResourceLocation);
+    pthread_mutex_unlock(&guard_lock);
+    fmi2Component c =
+        fn(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
+    if (c) track(c);
+    return c;
 }
 
 void fmi2FreeInstance(fmi2Component c) {
     static fmi2FreeInstanceTYPE *fn = NULL;
+    Instance *inst = instance_of(c);
+    if (inst && inst->dead) return; /* pythonfmu freed its objects already (header) */
     if (!fn) fn = (fmi2FreeInstanceTYPE *)resolve("fmi2FreeInstance");
     if (fn) fn(c);
+    if (inst) inst->c = NULL; /* the record stays: readers hold no lock */
 }
 
-FORWARD(fmi2Status, fmi2SetDebugLogging, fmi2Error,
+FORWARD_ON(fmi2SetDebugLogging,
         (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]), (c, on, n, cats))
-FORWARD(fmi2Status, fmi2SetupExperiment, fmi2Error,
+FORWARD_ON(fmi2SetupExperiment,
         (fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
          fmi2Boolean stop_defined, fmi2Real stop),
         (c, tol_defined, tol, start, stop_defined, stop))
-FORWARD(fmi2Status, fmi2EnterInitializationMode, fmi2Error, (fmi2Component c), (c))
-FORWARD(fmi2Status, fmi2ExitInitializationMode, fmi2Error, (fmi2Component c), (c))
-FORWARD(fmi2Status, fmi2Terminate, fmi2Error, (fmi2Component c), (c))
-FORWARD(fmi2Status, fmi2Reset, fmi2Error, (fmi2Component c), (c))
-FORWARD(fmi2Status, fmi2GetReal, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
-FORWARD(fmi2Status, fmi2GetInteger, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (c, vr, n, v))
-FORWARD(fmi2Status, fmi2GetBoolean, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (c, vr, n, v))
-FORWARD(fmi2Status, fmi2GetString, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (c, vr, n, v))
-FORWARD(fmi2Status, fmi2SetReal, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
-        (c, vr, n, v))
-FORWARD(fmi2Status, fmi2SetInteger, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]),
-        (c, vr, n, v))
-FORWARD(fmi2Status, fmi2SetBoolean, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]),
-        (c, vr, n, v))
-FORWARD(fmi2Status, fmi2SetString, fmi2Error,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),
-        (c, vr, n, v))
-FORWARD(fmi2Status, fmi2GetFMUstate, fmi2Error, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(fmi2Status, fmi2SetFMUstate, fmi2Error, (fmi2Component c, fmi2FMUstate s), (c, s))
-FORWARD(fmi2Status, fmi2FreeFMUstate, fmi2Error, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(fmi2Status, fmi2SerializedFMUstateSize, fmi2Error,
+FORWARD_ON(fmi2EnterInitializationMode, (fmi2Component c), (c))
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    static fmi2ExitInitializationModeTYPE *fn = NULL;
+    if (dead(c)) return fmi2Error;
+    if (!fn) fn = (fmi2ExitInitializationModeTYPE *)resolve("fmi2ExitInitializationMode");
+    if (!fn) return fmi2Error;
+    fmi2Status status = after(c, fn(c));
+    Instance *inst = instance_of(c);
+    if (inst && status <= fmi2Warning) inst->initialized = 1;
+    return status;
+}
+FORWARD_ON(fmi2Terminate, (fmi2Component c), (c))
+fmi2Status fmi2Reset(fmi2Component c) {
+    static fmi2ResetTYPE *fn = NULL;
+    if (dead(c)) return fmi2Error;
+    if (!fn) fn = (fmi2ResetTYPE *)resolve("fmi2Reset");
+    if (!fn) return fmi2Error;
+    fmi2Status status = after(c, fn(c));
+    Instance *inst = instance_of(c);
+    if (inst && status <= fmi2Warning) inst->initialized = 0;
+    return status;
+}
+FORWARD_VALUES(fmi2GetReal, 'R', 0, fmi2Real)
+FORWARD_VALUES(fmi2GetInteger, 'I', 0, fmi2Integer)
+FORWARD_VALUES(fmi2GetBoolean, 'B', 0, fmi2Boolean)
+FORWARD_VALUES(fmi2GetString, 'S', 0, fmi2String)
+FORWARD_VALUES(fmi2SetReal, 'R', 1, const fmi2Real)
+FORWARD_VALUES(fmi2SetInteger, 'I', 1, const fmi2Integer)
+FORWARD_VALUES(fmi2SetBoolean, 'B', 1, const fmi2Boolean)
+FORWARD_VALUES(fmi2SetString, 'S', 1, const fmi2String)
+FORWARD_ON(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD_ON(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
+FORWARD_ON(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD_ON(fmi2SerializedFMUstateSize,
         (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
-FORWARD(fmi2Status, fmi2SerializeFMUstate, fmi2Error,
+FORWARD_ON(fmi2SerializeFMUstate,
         (fmi2Component c, fmi2FMUstate s, fmi2Byte data[], size_t size), (c, s, data, size))
-FORWARD(fmi2Status, fmi2DeSerializeFMUstate, fmi2Error,
+FORWARD_ON(fmi2DeSerializeFMUstate,
         (fmi2Component c, const fmi2Byte data[], size_t size, fmi2FMUstate *s), (c, data, size, s))
-FORWARD(fmi2Status, fmi2GetDirectionalDerivative, fmi2Error,
+FORWARD_ON(fmi2GetDirectionalDerivative,
         (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
          size_t nz, const fmi2Real dv[], fmi2Real df[]),
         (c, u, nu, z, nz, dv, df))
-FORWARD(fmi2Status, fmi2SetRealInputDerivatives, fmi2Error,
+FORWARD_ON(fmi2SetRealInputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
          const fmi2Real v[]),
         (c, vr, n, order, v))
-FORWARD(fmi2Status, fmi2GetRealOutputDerivatives, fmi2Error,
+FORWARD_ON(fmi2GetRealOutputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
          fmi2Real v[]),
         (c, vr, n, order, v))
-/* A step of negative or non-finite size is the caller's error: fmi2Error (pythonfmu took
- * it and answered fmi2OK). */
+/* A step of negative or non-finite size, or before initialisation, is the caller's error:
+ * fmi2Error (pythonfmu took the first and answered fmi2OK). */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
     static fmi2DoStepTYPE *fn = NULL;
-    if (!(h >= 0.0) || h > 1e300) return fmi2Error;
+    if (!(h >= 0.0) || h > 1e300 || dead(c)) return fmi2Error;
+    Instance *inst = instance_of(c);
+    if (table_state == 1 && inst && !inst->initialized) return fmi2Error; /* not yet */
     if (!fn) fn = (fmi2DoStepTYPE *)resolve("fmi2DoStep");
     if (!fn) return fmi2Error;
-    return fn(c, t, h, no_prior);
+    return after(c, fn(c, t, h, no_prior));
 }
-FORWARD(fmi2Status, fmi2CancelStep, fmi2Error, (fmi2Component c), (c))
-FORWARD(fmi2Status, fmi2GetStatus, fmi2Error,
+FORWARD_ON(fmi2CancelStep, (fmi2Component c), (c))
+FORWARD_ON(fmi2GetStatus,
         (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
-FORWARD(fmi2Status, fmi2GetRealStatus, fmi2Error,
+FORWARD_ON(fmi2GetRealStatus,
         (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
-FORWARD(fmi2Status, fmi2GetIntegerStatus, fmi2Error,
+FORWARD_ON(fmi2GetIntegerStatus,
         (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
-FORWARD(fmi2Status, fmi2GetBooleanStatus, fmi2Error,
+FORWARD_ON(fmi2GetBooleanStatus,
         (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))
-FORWARD(fmi2Status, fmi2GetStringStatus, fmi2Error,
+FORWARD_ON(fmi2GetStringStatus,
         (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))

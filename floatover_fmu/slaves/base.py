@@ -95,6 +95,9 @@ class UnitSlave(Fmi2Slave):
         self._positions = None  # see _output_positions
         self._hermite = []  # (value input, its derivative input)
         self._advanced = None  # (input, its rate input) of each Hermite input
+        #: the values the host set of the inputs a step moved along their rates
+        #: (:meth:`advance_hermite`): what reading them answers until the host sets them
+        self._host_inputs = {}
 
     # -- registration -------------------------------------------------------------------
     def _register(self, kind, name, description, **kwargs):
@@ -164,10 +167,12 @@ class UnitSlave(Fmi2Slave):
         not set the end values to read them. A host that sets the inputs anew at every
         communication point, rates or not, sees no difference."""
         if self._advanced is None:
-            self._advanced = [(n, "d" + n) for pair in self._hermite for n in pair]
-        attrs = self.__dict__
-        for name, rate in self._advanced:
+            vr = {v.name: v.value_reference for v in self.vars.values()}
+            self._advanced = [(n, "d" + n, vr[n]) for pair in self._hermite for n in pair]
+        attrs, host = self.__dict__, self._host_inputs
+        for name, rate, vr in self._advanced:
             if attrs[rate]:
+                host.setdefault(vr, attrs[name])  # what the host set, read back as it
                 attrs[name] += attrs[rate] * h
 
     def output(self, name, description, getter, depends=None):
@@ -294,8 +299,9 @@ class UnitSlave(Fmi2Slave):
     def get_real(self, vrs):
         if self._getters is None:
             self._maps()
+        host = self._host_inputs
         try:
-            return [float(self._getters[vr]()) for vr in vrs]
+            return [float(host[vr] if vr in host else self._getters[vr]()) for vr in vrs]
         except KeyError as exc:
             raise TypeError(f"valueReference={exc.args[0]} is not a Real variable") from None
 
@@ -307,6 +313,10 @@ class UnitSlave(Fmi2Slave):
                 self._setters[vr](value)
         except KeyError as exc:
             raise TypeError(f"valueReference={exc.args[0]} is not a settable Real") from None
+        host = self._host_inputs
+        if host:
+            for vr in vrs:
+                host.pop(vr, None)
 
     # -- state ----------------------------------------------------------------------------
     def _get_fmu_state(self):
@@ -316,6 +326,7 @@ class UnitSlave(Fmi2Slave):
         return {
             "unit": None if self.unit is None else self.unit.snapshot(),
             "vars": {name: attrs[name] for name in self._state_names},
+            "host": dict(self._host_inputs),
         }
 
     def _set_fmu_state(self, state):
@@ -331,6 +342,7 @@ class UnitSlave(Fmi2Slave):
                     f"FMU state has {len(snap[0])} unit values, this unit {size}"
                 )
         self.__dict__.update(variables)
+        self._host_inputs = dict(state.get("host", {}))
         if snap is not None and self.unit is not None:
             self.unit.restore(snap)
 
@@ -346,6 +358,7 @@ class UnitSlave(Fmi2Slave):
             "guid": guid,
             "vars": {k: v if isinstance(v, str) else float(v) for k, v in state["vars"].items()},
             "unit": None if snap is None else {"time": float(snap[1]), "size": int(values.size)},
+            "host": {str(k): float(v) for k, v in state.get("host", {}).items()},
         }
         text = json.dumps(header, allow_nan=True).encode("utf-8")
         return STATE_MAGIC + struct.pack("<Q", len(text)) + text + values.tobytes()
@@ -361,6 +374,7 @@ class UnitSlave(Fmi2Slave):
             header = json.loads(data[start : start + length].decode("utf-8"))
             fmt, model, guid = header["format"], header["model"], header["guid"]
             variables, unit = header["vars"], header["unit"]
+            host = {int(k): float(v) for k, v in header.get("host", {}).items()}
         except (ValueError, KeyError, TypeError) as exc:
             raise StateFormatError(f"serialized state: unreadable header ({exc})") from None
         if fmt != STATE_VERSION:
@@ -380,14 +394,19 @@ class UnitSlave(Fmi2Slave):
         if unit is None:
             if payload:
                 raise StateFormatError("serialized state: trailing bytes")
-            return {"unit": None, "vars": variables, "serialized": True}
+            return {"unit": None, "vars": variables, "host": host, "serialized": True}
         size = unit.get("size") if isinstance(unit, dict) else None
         if not isinstance(size, int) or len(payload) != 8 * size:
             raise StateFormatError(
                 f"serialized state: {len(payload)} bytes of unit state, expected 8 x {size}"
             )
         values = np.frombuffer(payload, dtype="<f8").astype(float)
-        return {"unit": (values, float(unit["time"])), "vars": variables, "serialized": True}
+        return {
+            "unit": (values, float(unit["time"])),
+            "vars": variables,
+            "host": host,
+            "serialized": True,
+        }
 
 
 def _rebase(resources):

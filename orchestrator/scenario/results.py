@@ -117,11 +117,17 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75, warn_ma
         "impacts": _impacts_one_cycle(events, period, m, t_end) if len(events) else [],
         "poincare": poincare(series, period, phase).tolist(),
         "period": period,
+        "loads": LOADS["snapshot"],
         "wall_time_s": recording.meta.get("wall_time_s"),
     }
     out.update(realisation_statistics(recording))
     out.update(per_leg(recording))
     return out
+
+
+#: what a run's forces are: a snapshot's are the dynamic parts about the static loads, a
+#: mating operation's the totals
+LOADS = {"snapshot": "dynamic", "mating": "total"}
 
 
 def per_leg(recording) -> dict:
@@ -225,6 +231,7 @@ def _summarize_mating(recording, scenario_id) -> dict:
     """A mating operation's summary: its key figures
     (:func:`floatover_fmu.models.mating.key_figures`), every force a total."""
     out = {"scenario_id": scenario_id, "motion": "mating", "period_m": None, "impacts_n": None}
+    out["loads"] = LOADS["mating"]
     out.update(recording.meta["mating"])
     series = recording.series
     out["max_penetration"] = max(
@@ -261,6 +268,7 @@ def _summarize_irregular(recording, scenario_id, scenario) -> dict:
         "max_dsu_force": _max_dsu_force(recording),
         "max_penetration": _peak(series, events, "penetration", "peak_penetration"),
         "max_impact_velocity": _max_impact_velocity(events),
+        "loads": LOADS["snapshot"],
         "wall_time_s": recording.meta.get("wall_time_s"),
     }
     out.update(realisation_statistics(recording))

@@ -395,3 +395,111 @@ def test_bounded_parameters_declare_their_minimum(fmu_dir, name):
         assert declared["mass"].min == "0" and declared["n_components"].min == "1"
     if name == "Deck":
         assert {"m_deck", "k_dsu", "dsu_damping_ratio", "k_lmu", "b_lmu", "gap"} <= set(declared)
+
+
+def _instance(fmu_dir, name, tmp_path, *, initialise=True):
+    """An fmpy instance of a unit, initialised at t = 0, and its value references."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    fmu = fmu_dir / f"{name}.fmu"
+    md = read_model_description(fmu)
+    unzipped = extract(fmu, unzipdir=tmp_path / name)
+    s = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipped,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=name.lower(),
+    )
+    s.instantiate()
+    if initialise:
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+    return s, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def test_an_input_reads_back_what_the_host_set(fmu_dir, tmp_path):
+    """The Deck moves its Hermite inputs along their rates over a step (its outputs are
+    those at the step's end without the host setting them), on its own copy: reading an
+    input answers what the host set."""
+    s, vr = _instance(fmu_dir, "Deck", tmp_path)
+    try:
+        s.setReal([vr["z_barge"], vr["dz_barge"]], [0.0, 1.0])
+        s.doStep(0.0, 0.1)
+        assert s.getReal([vr["z_barge"]]) == [0.0]
+        # the outputs are those of the barge at the step's end, 0.1 m up: its DSU pushes
+        # the deck up, as the same step with the end value set does
+        pushed = s.getReal([vr["F_dsu"]])[0]
+        s.setReal([vr["z_barge"], vr["dz_barge"]], [0.1, 0.0])
+        assert s.getReal([vr["z_barge"]]) == [0.1]
+        assert s.getReal([vr["F_dsu"]])[0] == pushed
+    finally:
+        s.terminate()
+        s.freeInstance()
+
+
+@pytest.mark.parametrize("name, parameter", [("Barge", "mass"), ("Deck", "k_dsu")])
+@pytest.mark.skipif(sys.platform != "linux", reason="the loader is the Linux binary")
+def test_a_fixed_parameter_is_refused_after_initialisation(fmu_dir, tmp_path, name, parameter):
+    from fmpy.fmi1 import FMICallException
+
+    s, vr = _instance(fmu_dir, name, tmp_path)
+    try:
+        before = s.getReal([vr[parameter]])
+        with pytest.raises(FMICallException) as info:
+            s.setReal([vr[parameter]], [2 * before[0]])
+        assert info.value.status == 3  # fmi2Error: the instance goes on
+        assert s.getReal([vr[parameter]]) == before
+        s.doStep(0.0, 0.1)  # and steps as before
+    finally:
+        s.terminate()
+        s.freeInstance()
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the loader is the Linux binary")
+def test_a_callers_mistake_is_an_error_and_the_instance_goes_on(fmu_dir, tmp_path):
+    """An unknown value reference, a value of the wrong type, a value set on an output and a
+    step before initialisation get fmi2Error from the loader, the unit never called
+    (pythonfmu answered fmi2Fatal, having freed the unit: the next call, or the process's
+    garbage collection, crashed). The instance then runs as one that was never wronged,
+    bit for bit."""
+    from fmpy.fmi1 import FMICallException
+
+    def run(s, vr):
+        s.setReal([vr["F_deck"], vr["dF_deck"]], [1e6, 0.0])
+        out = []
+        for k in range(5):
+            s.doStep(0.1 * k, 0.1)
+            out.append(s.getReal([vr["z"], vr["v"], vr["F_radiation"]]))
+        return np.array(out)
+
+    clean, vr = _instance(fmu_dir, "Barge", tmp_path / "clean")
+    try:
+        expected = run(clean, vr)
+    finally:
+        clean.terminate()
+        clean.freeInstance()
+    s, vr = _instance(fmu_dir, "Barge", tmp_path / "wronged", initialise=False)
+    try:
+        with pytest.raises(FMICallException) as info:
+            s.doStep(0.0, 0.1)  # before initialisation
+        assert info.value.status == 3
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        for call in (
+            lambda: s.getReal([100000]),  # no such variable
+            lambda: s.getInteger([vr["z"]]),  # z is a Real
+            lambda: s.setReal([vr["z"]], [1.0]),  # an output
+            lambda: s.setReal([vr["mass"]], [1.0]),  # fixed, after initialisation
+            lambda: s.setString([vr["hydro"]], ["other"]),  # fixed too
+        ):
+            with pytest.raises(FMICallException) as info:
+                call()
+            assert info.value.status == 3  # fmi2Error
+        assert s.getReal([vr["mass"]]) == [4.59e7]
+        np.testing.assert_array_equal(run(s, vr), expected)
+    finally:
+        s.terminate()
+        s.freeInstance()

@@ -338,12 +338,13 @@ def test_predicted_misses_save_passes_and_keep_the_result(fmu_dir):
 
 
 def test_advanced_hermite_inputs_hold_their_end_values(fmu_dir):
-    """A Deck stepped with rates on its Hermite inputs holds them at the step's end
-    afterwards (z_barge + dz_barge h, its model description says advanced="true"), so its
-    F_dsu and F_dsu_rate then equal those read after setting the end values explicitly (to
-    1e-13: the end value the unit reaches, z0 + ((z1 - z0) / h) h, is z1 to round-off);
-    the master reads the declaration and sets the end values of no Deck input after a pass
-    of the two-body system, while the Barge's are still written before its step."""
+    """A Deck stepped with rates on its Hermite inputs takes them at the step's end
+    afterwards (z_barge + dz_barge h, on its own copy; its model description says
+    advanced="true"), so its F_dsu and F_dsu_rate then equal those read after setting the
+    end values explicitly (to 1e-13: the end value the unit reaches, z0 + ((z1 - z0) / h)
+    h, is z1 to round-off), while reading the inputs answers what was set (FMI 2.0); the
+    master reads the declaration and sets the end values of no Deck input after a pass of
+    the two-body system, while the Barge's are still written before its step."""
     path = fmu_dir / "Deck.fmu"
     z0, v0, z1, v1, h = 0.012, -0.03, 0.015, 0.02, 0.35
     outputs = ["F_dsu", "F_dsu_rate"]
@@ -362,8 +363,8 @@ def test_advanced_hermite_inputs_hold_their_end_values(fmu_dir):
         finally:
             deck.close()
     advanced, explicit = read
-    assert advanced["z_barge"] == pytest.approx(z1, rel=1e-14)
-    assert advanced["v_barge"] == pytest.approx(v1, rel=1e-14)
+    assert (advanced["z_barge"], advanced["v_barge"]) == (z0, v0)  # as the host set them
+    assert (explicit["z_barge"], explicit["v_barge"]) == (z1, v1)
     for name in outputs:
         assert advanced[name] == pytest.approx(explicit[name], rel=1e-13)
     system = read_ssd(system_files(fmu_dir)["two_body"])
