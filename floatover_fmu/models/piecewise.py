@@ -271,15 +271,20 @@ class PiecewiseLinearSystem:
         first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
         d = int(record_every)
         n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
-        # whole augmented states are recorded (a row copy without slicing), cut to n at the end
+        # whole augmented states are recorded (a row copy without slicing, 150 ns a step
+        # less), cut to n at the end; with many forcing states (more than the physical
+        # ones) the record holds the physical states only, each block of steps recorded
+        # whole into a small buffer first (the record was 10 times the physical states
+        # with 200 wave components)
         full = self._modes[0].n
-        xs = np.empty((max(n_rec, 0), full))
+        width = full if full <= 2 * self.n else self.n
+        xs = np.empty((max(n_rec, 0), width))
         modes = np.empty(max(n_rec, 0), dtype=self.mode_dtype)
         events = []
         state = self.augmented(x0, t0)
         mode = self.mode_of(state)
         if first == 0 and n_rec:
-            xs[0], modes[0] = state, mode
+            xs[0], modes[0] = state[:width], mode
         run = (t0, h, time_tol, max_events_per_step)
         chunk = 1 << 16  # progress is reported between chunks of steps
         # the transient: no record, no events; its last step ends on the record's first point
@@ -291,19 +296,30 @@ class PiecewiseLinearSystem:
                 progress(t0 + hi * h)
         if first > 0 and n_rec:
             state, mode = self._advance(state, mode, first - 1, first, None, run)
-            xs[0], modes[0] = state, mode
+            xs[0], modes[0] = state[:width], mode
         start = first
-        if d == 1:
+        if d == 1 and width == full:
             for lo in range(start, n_steps, chunk):
                 hi = min(lo + chunk, n_steps)
                 state, mode = self._record(state, mode, lo, hi, events, run, xs, modes, first)
                 if progress is not None:
                     progress(t0 + hi * h)
+        elif d == 1:  # whole states into a buffer of 1,024 steps, their physical part kept
+            block = np.empty((1024, full))
+            for lo in range(start, n_steps, 1024):
+                hi = min(lo + 1024, n_steps)
+                k = lo + 1 - first
+                state, mode = self._record(
+                    state, mode, lo, hi, events, run, block, modes[k : k + hi - lo], lo + 1
+                )
+                xs[k : k + hi - lo] = block[: hi - lo, :width]
+                if progress is not None and (hi - start) % chunk < 1024:
+                    progress(t0 + hi * h)
         else:
             for q in range(1, n_rec):
                 lo = start + (q - 1) * d
                 state, mode = self._advance(state, mode, lo, lo + d, events, run)
-                xs[q], modes[q] = state, mode
+                xs[q], modes[q] = state[:width], mode
                 if progress is not None and not q % max(1, chunk // d):
                     progress(t0 + (lo + d) * h)
             if n_rec:
