@@ -476,6 +476,7 @@ def _batch(args) -> int:
         tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
         progress=not args.quiet,
         plot=not args.no_plot and not args.no_panels,
+        records=not args.no_records,
     )
     ok = int((summary["status"] == "ok").sum())
     resumed = summary.attrs.get("resume")
@@ -490,7 +491,13 @@ def _batch(args) -> int:
     for _, r in summary.iterrows():
         detail = r["motion"] if r["status"] == "ok" else r["error"]
         print(f"  {r['scenario_id']}: {r['status']} {detail}")
-    if not args.no_plot and ok:
+    if not args.no_plot and ok and args.no_records:  # the workers drew each run's panels
+        drawn = sorted((out / "figures").glob("*.png")) if (out / "figures").is_dir() else []
+        if drawn:
+            print(
+                f"wrote {_count(len(drawn), 'figure')} in {out / 'figures'} (no records: no bifurcation diagram)"
+            )
+    elif not args.no_plot and ok:
         figures = plot_batch(out, panels=not args.no_panels, redraw=False, jobs=args.jobs)
         print(f"wrote {_count(len(figures), 'figure')} in {out}, {figures[0]}")
     return 0 if ok == len(summary) else 2
@@ -830,6 +837,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-panels", action="store_true", help="bifurcation diagrams only, no per-scenario panels"
     )
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch.add_argument(
+        "--no-records",
+        action="store_true",
+        help="no NetCDF record per run (runs/ID.json and summary.csv only: what a campaign's "
+        "statistics of mating operations need)",
+    )
     batch.set_defaults(run=_batch)
 
     plot = commands.add_parser("plot", help="figures of a batch folder")

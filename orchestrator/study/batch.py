@@ -106,10 +106,12 @@ def run_one(
     out_dir: str,
     tolerance: float = DEFAULT_TOLERANCE,
     plot: bool = False,
+    records: bool = True,
     input_hash: str = "",
 ) -> dict:
     """Run one scenario and write its files (and, with ``plot``, its panels figure, drawn
-    here so that the workers draw in parallel); never raises for a scenario's own failure."""
+    here so that the workers draw in parallel; without ``records``, its result alone, no
+    NetCDF record); never raises for a scenario's own failure."""
 
     out = Path(out_dir)
     sid = str(row["scenario_id"])
@@ -131,8 +133,10 @@ def run_one(
         # said once by the batch for all its scenarios, not once per worker
         result["warnings"] = sorted({str(w.message) for w in caught})
         nc = out / "runs" / f"{sid}.nc"
+        result["record"] = records
         try:
-            write_recording(nc, rec, row, mode)
+            if records:
+                write_recording(nc, rec, row, mode)
         except Exception as exc:  # noqa: BLE001 - a full disk, a quota: the run is rerun
             hint = (
                 "" if isinstance(exc, OSError) else "; is the disk full, or a file size limit met?"
@@ -256,8 +260,9 @@ def _readable_recording(path: Path) -> bool:
         return False
 
 
-def _reusable(runs: Path, key: str, expected: str) -> str:
-    """'reuse', or why a stored result cannot be reused: 'missing', 'unreadable', 'changed'."""
+def _reusable(runs: Path, key: str, expected: str, records: bool = True) -> str:
+    """'reuse', or why a stored result cannot be reused: 'missing', 'unreadable', 'changed'
+    (a successful run without its record, when records are asked for, is unreadable)."""
     path = runs / f"{key}.json"
     if not path.exists():
         return "missing"
@@ -271,7 +276,7 @@ def _reusable(runs: Path, key: str, expected: str) -> str:
         return "changed"
     if record.get("retry"):  # failed for want of a worker or of disk space, not by itself
         return "retry"
-    if record["status"] == "ok" and not _readable_recording(runs / f"{key}.nc"):
+    if record["status"] == "ok" and records and not _readable_recording(runs / f"{key}.nc"):
         return "unreadable"
     return "reuse"
 
@@ -379,9 +384,12 @@ def run_batch(
     tolerance=DEFAULT_TOLERANCE,
     progress=True,
     plot=False,
+    records=True,
 ) -> pd.DataFrame:
     """Run every scenario of ``csv`` into ``out``; return the summary table. With ``plot``,
-    each worker draws the panels of the scenarios it ran (see :func:`plot_batch`)."""
+    each worker draws the panels of the scenarios it ran (see :func:`plot_batch`); without
+    ``records``, no run's NetCDF record is written (the results, ``runs/ID.json`` and
+    ``summary.csv``, are all a campaign's statistics need)."""
     from tqdm import tqdm
 
     out = Path(out)
@@ -426,7 +434,7 @@ def run_batch(
     for i, r in enumerate(rows):
         if i in bad:
             continue
-        verdict = _reusable(runs, keys[i], hashes[i]) if resume else "missing"
+        verdict = _reusable(runs, keys[i], hashes[i], records) if resume else "missing"
         state[verdict] += 1
         if verdict != "reuse":
             for suffix in (".json", ".nc"):  # never shown, never reused: it is rerun
@@ -442,7 +450,7 @@ def run_batch(
                 todo,
                 mode,
                 out,
-                (tolerance, plot),
+                (tolerance, plot, records),
                 executor,
                 deaths,
                 bar,
@@ -580,6 +588,23 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
     return [(r, hashes[r["scenario_id"]]) for r in left if deaths.get(r["scenario_id"], 0) < 2]
 
 
+def _alive(pid) -> bool:
+    """Whether a process runs (a zombie, ended but not reaped, does not)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def _culprits(runs: Path, ids, workers) -> set:
     """The scenarios a broken pool's dead worker was running: the markers left behind (a
     worker the pool stopped with SIGTERM takes its own away, :func:`_stopped`), and of
@@ -588,15 +613,24 @@ def _culprits(runs: Path, ids, workers) -> set:
     the pool was seen, or a Dask worker)."""
     import signal
 
-    running = {}
-    for sid in ids:
-        marker = runs / RUNNING.format(sid)
-        try:
-            running[sid] = int(marker.read_text().strip() or 0)
-        except (OSError, ValueError):
-            continue
+    def markers():
+        found = {}
+        for sid in ids:
+            try:
+                found[sid] = int((runs / RUNNING.format(sid)).read_text().strip() or 0)
+            except (OSError, ValueError):
+                continue
+        return found
+
+    running = markers()
     for proc in workers.values():  # reaped, so that each exit code is known
         proc.join(timeout=10)
+    # every marked process ended (the pool may have spawned some after it was seen, and
+    # one it stopped removes its marker as it ends): the markers left are the dead's
+    deadline = time.monotonic() + 10.0
+    while any(_alive(pid) for pid in running.values()) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    running = markers() or running
     ended = {pid for pid, proc in workers.items() if proc.exitcode not in (None, -signal.SIGTERM)}
     culprits = {sid for sid, pid in running.items() if pid in ended}
     return culprits or set(running)

@@ -102,6 +102,12 @@ def batch_statistics(
             peaks = {q: [] for q in QUANTITIES}
             for sid in rows["scenario_id"].astype(str):
                 run = directory / "runs" / f"{sid}.nc"
+                if not run.exists():
+                    raise StatsError(
+                        f"{run}: no such file (a batch run with --no-records keeps no "
+                        "record; the statistics of irregular seas read every contact's peak "
+                        "from it: run the batch with its records)"
+                    )
                 try:
                     rec = read_recording(run)
                 except (OSError, ValueError, KeyError) as exc:

@@ -156,10 +156,11 @@ def test_a_curve_is_for_the_mating_operation_and_must_be_readable(tmp_path, caps
 
 
 def test_stats_over_start_times(tmp_path, capsys):
-    """Four start times of the regular-wave operation, and ``floatover stats`` over them:
-    one group, the figures of one operation (the lumped LMU's own columns equal the
-    largest over the legs), the MPM among the runs' values, and the chance of exceeding a
-    limit falling as the limit rises."""
+    """Four start times of the regular-wave operation, batched without records, and
+    ``floatover stats`` over them: one group, the figures of one operation (the lumped
+    LMU's own columns equal the largest over the legs), the MPM among the runs' values, and
+    the chance of exceeding a limit falling as the limit rises. Resumed with records, every
+    run is run again for its record."""
     head = "scenario_id,system,operation,wave_height,wave_period,gap,jacking_rate,hold,start,end_clearance,lowering_duration\n"
     rows = "".join(
         f"h{hold},two_body,mating,1.0,10,0.1,0.1,{hold},time,0.1,3600\n"
@@ -168,7 +169,9 @@ def test_stats_over_start_times(tmp_path, capsys):
     csv = tmp_path / "starts.csv"
     csv.write_text(head + rows)
     out = tmp_path / "out"
-    assert main(["batch", str(csv), "--out", str(out), "--jobs", "1", "--quiet", "--no-plot"]) == 0
+    batch = ["batch", str(csv), "--out", str(out), "--jobs", "1", "--quiet", "--no-plot"]
+    assert main([*batch, "--no-records"]) == 0
+    assert not list((out / "runs").glob("*.nc")) and len(list((out / "runs").glob("*.json"))) == 4
     limits = ["--limit", "lmu_force=2.0e8"]
     assert main(["stats", str(out), "--group-by", "wave_height", "--quiet", *limits]) == 0
     assert "1 groups of mating operations, 4 runs" in capsys.readouterr().out
@@ -203,3 +206,8 @@ def test_stats_over_start_times(tmp_path, capsys):
     )
     high = pd.read_csv(out / "stats.csv").iloc[0]["max_lmu_force_p_exceed"]
     assert 0 <= high < low <= 1
+    assert main([*batch, "--no-records", "--resume"]) == 0
+    assert "resume: 4 reused" in capsys.readouterr().out
+    assert main([*batch, "--resume"]) == 0
+    assert "0 reused" in capsys.readouterr().out
+    assert len(list((out / "runs").glob("*.nc"))) == 4
