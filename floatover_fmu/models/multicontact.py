@@ -30,6 +30,7 @@ from floatover_fmu.models.piecewise import (
     PiecewiseLinearSystem,
     SolverError,
     _find_root_of,
+    conjugate_half,
 )
 
 
@@ -96,12 +97,7 @@ class _ContactMode:
             self.lam, self.vec, self.vinv = lam, vec, vinv
             self.left = rows @ vec  # (N, n_modes)
             self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
-            upper, lower = lam[lam.imag > 0], lam[lam.imag < 0]
-            if np.array_equal(np.sort_complex(upper), np.sort_complex(lower.conj())):
-                self.half = np.flatnonzero(lam.imag >= 0)
-                self.weight = np.where(lam[self.half].imag > 0, 2.0, 1.0)
-            else:
-                self.half, self.weight = np.arange(lam.size), np.ones(lam.size)
+            self.half, self.weight = conjugate_half(lam)
             # the event step's arithmetic on one mode of each conjugate pair (a real
             # state's sum over a pair is twice the real part of one), gaps signed to be
             # >= 0 inside the mode

@@ -146,6 +146,18 @@ def augment(a, b_const, e_force, excitation):
     return m
 
 
+def conjugate_half(lam):
+    """``(half, weight)``: the modes to sum over, one of each conjugate pair, and their
+    weights (2 for a pair's, 1 for a real one). A real generator's eigenvalues come in
+    exact conjugate pairs, so a sum over the modes of real data is a sum over one mode of
+    each pair, doubled; when they do not pair exactly, every mode with weight 1."""
+    upper, lower = lam[lam.imag > 0], lam[lam.imag < 0]
+    if np.array_equal(np.sort_complex(upper), np.sort_complex(lower.conj())):
+        half = np.flatnonzero(lam.imag >= 0)
+        return half, np.where(lam[half].imag > 0, 2.0, 1.0)
+    return np.arange(lam.size), np.ones(lam.size)
+
+
 class _Mode:
     """Precomputed transitions and modal form of one contact mode."""
 
@@ -168,14 +180,7 @@ class _Mode:
             # first pass (it starts at the step's start)
             self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
             self.h = h
-            # a real generator's eigenvalues come in exact conjugate pairs: sums over the
-            # modes of real data are then sums over one mode of each pair, doubled
-            upper, lower = lam[lam.imag > 0], lam[lam.imag < 0]
-            if np.array_equal(np.sort_complex(upper), np.sort_complex(lower.conj())):
-                self.half = np.flatnonzero(lam.imag >= 0)
-                self.weight = np.where(lam[self.half].imag > 0, 2.0, 1.0)
-            else:
-                self.half, self.weight = np.arange(lam.size), np.ones(lam.size)
+            self.half, self.weight = conjugate_half(lam)
 
     def gap_and_rate(self, coef, tau):
         e = coef * np.exp(self.lam * tau)

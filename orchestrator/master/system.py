@@ -21,6 +21,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from floatover_fmu.errors import FloatoverError
+from floatover_fmu.files import atomic_write
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -388,6 +389,6 @@ def write_ssd(path, name, components, connections, *, stop_time=None):
         )
     tree = ET.ElementTree(root)
     ET.indent(tree)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    tree.write(path, encoding="utf-8", xml_declaration=True)
-    return Path(path)
+    # whole or not at all: the workers of a coupled batch write the shipped systems while
+    # others read them (a reader saw an empty file under load)
+    return atomic_write(path, lambda tmp: tree.write(tmp, encoding="utf-8", xml_declaration=True))

@@ -588,23 +588,6 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
     return [(r, hashes[r["scenario_id"]]) for r in left if deaths.get(r["scenario_id"], 0) < 2]
 
 
-def _alive(pid) -> bool:
-    """Whether a process runs (a zombie, ended but not reaped, does not)."""
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[-1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def _culprits(runs: Path, ids, workers) -> set:
     """The scenarios a broken pool's dead worker was running: the markers left behind (a
     worker the pool stopped with SIGTERM takes its own away, :func:`_stopped`), and of
@@ -613,24 +596,15 @@ def _culprits(runs: Path, ids, workers) -> set:
     the pool was seen, or a Dask worker)."""
     import signal
 
-    def markers():
-        found = {}
-        for sid in ids:
-            try:
-                found[sid] = int((runs / RUNNING.format(sid)).read_text().strip() or 0)
-            except (OSError, ValueError):
-                continue
-        return found
-
-    running = markers()
+    running = {}
+    for sid in ids:
+        marker = runs / RUNNING.format(sid)
+        try:
+            running[sid] = int(marker.read_text().strip() or 0)
+        except (OSError, ValueError):
+            continue
     for proc in workers.values():  # reaped, so that each exit code is known
         proc.join(timeout=10)
-    # every marked process ended (the pool may have spawned some after it was seen, and
-    # one it stopped removes its marker as it ends): the markers left are the dead's
-    deadline = time.monotonic() + 10.0
-    while any(_alive(pid) for pid in running.values()) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    running = markers() or running
     ended = {pid for pid, proc in workers.items() if proc.exitcode not in (None, -signal.SIGTERM)}
     culprits = {sid for sid, pid in running.items() if pid in ended}
     return culprits or set(running)
