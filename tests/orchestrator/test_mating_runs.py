@@ -211,3 +211,26 @@ def test_stats_over_start_times(tmp_path, capsys):
     assert main([*batch, "--resume"]) == 0
     assert "0 reused" in capsys.readouterr().out
     assert len(list((out / "runs").glob("*.nc"))) == 4
+
+
+def test_an_end_clearance_not_reached_in_time_is_a_result(capsys, tmp_path):
+    """In calm water the jacks lower to 0.01 mm past where the DSUs are 0.05 m clear
+    quasi-statically, at the end of lowering_duration; the dynamic response lags the
+    quasi-static one (the barge rises as it is unloaded, with its own inertia and damping:
+    0.045 mm at 0.1 m/min, measured), so the clearance is not reached in time: a result
+    that says so (separated false, the run to its end), not an error."""
+    weight = TABLE1["m_deck"] * G
+    compliance = 1 / TABLE1["k_dsu"] + 1 / 92837508.885 + 1 / TABLE1["k_lmu"]
+    gap, clearance, rate = 0.1, 0.05, 0.1 / 60
+    hold = 10.0
+    duration = (clearance + 1e-5 + gap + weight * compliance) / rate
+    path = tmp_path / "late.csv"
+    path.write_text(
+        "scenario_id,system,operation,wave_height,wave_period,gap,jacking_rate,hold,"
+        "end_clearance,lowering_duration\n"
+        f"late,two_body,mating,0.0,10,{gap},0.1,{hold},{clearance},{duration}\n"
+    )
+    s = simulate(capsys, path, "late")
+    assert s["separated"] is False
+    assert s["t_end"] == pytest.approx(hold + duration, abs=0.1)
+    assert s["t_separation"] is not None  # the DSU did open, not by the end clearance
