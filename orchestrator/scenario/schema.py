@@ -126,6 +126,16 @@ def validate_rows(frame: pd.DataFrame, path="<scenarios>"):
     return rows, problems
 
 
+def _resolve(row, column, path) -> str | None:
+    """A file column's path made relative to the scenario file ``path`` (in place in
+    ``row``), and why it cannot be read, or None."""
+    file = Path(row[column])
+    if not file.is_absolute():
+        file = Path(path).parent / file
+    row[column] = str(file)
+    return None if file.is_file() else f"column {column!r}: {_file_problem(file)}"
+
+
 def _file_problem(file: Path) -> str:
     """Why a named file cannot be read: missing, or not a regular file (a folder, a device
     or a FIFO, which would be read without end or wait for ever)."""
@@ -164,13 +174,8 @@ def _sea_problems(row, system, path, given=None):
     if sea in FILE_SEAS:
         if "wave_file" not in given:
             yield f"column 'wave_file': required for sea={sea}"
-        else:
-            wave_file = Path(row["wave_file"])
-            if not wave_file.is_absolute():
-                wave_file = Path(path).parent / wave_file
-            row["wave_file"] = str(wave_file)
-            if not wave_file.is_file():
-                yield f"column 'wave_file': {_file_problem(wave_file)}"
+        elif issue := _resolve(row, "wave_file", path):
+            yield issue
     elif row.get("wave_file") is not None:
         yield f"column 'wave_file': only for sea={', '.join(FILE_SEAS)}"
     if ("hs_swell" in given) != ("tp_swell" in given):
@@ -204,14 +209,8 @@ def _layout_problems(row, system, path):
     if row.get("dsu_file") is not None and system != "two_body":
         yield "column 'dsu_file': DSUs carry the deck of system=two_body only"
     for column in LAYOUT_COLUMNS[1:]:
-        if row.get(column) is None:
-            continue
-        file = Path(row[column])
-        if not file.is_absolute():
-            file = Path(path).parent / file
-        row[column] = str(file)
-        if not file.is_file():
-            yield f"column {column!r}: {_file_problem(file)}"
+        if row.get(column) is not None and (issue := _resolve(row, column, path)):
+            yield issue
 
 
 #: the columns of the mating operation, by what they belong to
@@ -253,15 +252,12 @@ def _mating_problems(row, system, given, path):
         from floatover_fmu.errors import ParameterError
         from floatover_fmu.models.mating import read_curve
 
-        file = Path(row["lmu_curve"])
-        if not file.is_absolute():
-            file = Path(path).parent / file
-        row["lmu_curve"] = str(file)
-        if not file.is_file():
-            yield f"column 'lmu_curve': {_file_problem(file)}"
+        issue = _resolve(row, "lmu_curve", path)
+        if issue:
+            yield issue
         else:
             try:
-                read_curve(file)
+                read_curve(row["lmu_curve"])
             except ParameterError as exc:
                 yield f"column 'lmu_curve': {exc.detail}"
 
