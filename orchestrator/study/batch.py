@@ -560,10 +560,17 @@ def _run_pool(todo, mode, out, options, executor, deaths, bar, on_result):
             executor.shutdown(wait=not interrupted)
             client.close()
         else:
+            manager = getattr(executor, "_executor_manager_thread", None)
             if interrupted:  # the workers ignore SIGINT; their writes are atomic
                 for proc in list((getattr(executor, "_processes", None) or {}).values()):
                     proc.terminate()
             executor.shutdown(wait=not interrupted, cancel_futures=True)
+            if interrupted and manager is not None:
+                # the pool's thread ends once its workers have: waited for (bounded), so
+                # that the interpreter's exit does not wake it while it closes its pipe
+                # (an "Exception ignored ... Bad file descriptor" traceback after the one
+                # line that says what was kept)
+                manager.join(timeout=10)
     hashes = {r["scenario_id"]: h for r, h in todo}
     left = [r for r, _ in todo if not (runs / f"{r['scenario_id']}.json").exists()]
     in_flight = _culprits(runs, [r["scenario_id"] for r in left], workers)
