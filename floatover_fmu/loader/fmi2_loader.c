@@ -276,6 +276,20 @@ static void *resolve(const char *name) {
         return after(c, fn args);                                                 \
     }
 
+/* A forwarded call that, when it succeeds, leaves the instance initialised (1) or not (0):
+ * a step needs it initialised (see the header). */
+#define FORWARD_STAGE(name, stage)                                                 \
+    fmi2Status name(fmi2Component c) {                                            \
+        static name##TYPE *fn = NULL;                                             \
+        if (dead(c)) return fmi2Error;                                            \
+        if (!fn) fn = (name##TYPE *)resolve(#name);                               \
+        if (!fn) return fmi2Error;                                                \
+        fmi2Status status = after(c, fn(c));                                      \
+        Instance *inst = instance_of(c);                                          \
+        if (inst && status <= fmi2Warning) inst->initialized = stage;             \
+        return status;                                                            \
+    }
+
 /* A get or set of values: checked against the variables first (see the header). */
 #define FORWARD_VALUES(name, kind, set, type)                                      \
     fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[]) { \
@@ -337,27 +351,9 @@ FORWARD_ON(fmi2SetupExperiment,
          fmi2Boolean stop_defined, fmi2Real stop),
         (c, tol_defined, tol, start, stop_defined, stop))
 FORWARD_ON(fmi2EnterInitializationMode, (fmi2Component c), (c))
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    static fmi2ExitInitializationModeTYPE *fn = NULL;
-    if (dead(c)) return fmi2Error;
-    if (!fn) fn = (fmi2ExitInitializationModeTYPE *)resolve("fmi2ExitInitializationMode");
-    if (!fn) return fmi2Error;
-    fmi2Status status = after(c, fn(c));
-    Instance *inst = instance_of(c);
-    if (inst && status <= fmi2Warning) inst->initialized = 1;
-    return status;
-}
+FORWARD_STAGE(fmi2ExitInitializationMode, 1)
 FORWARD_ON(fmi2Terminate, (fmi2Component c), (c))
-fmi2Status fmi2Reset(fmi2Component c) {
-    static fmi2ResetTYPE *fn = NULL;
-    if (dead(c)) return fmi2Error;
-    if (!fn) fn = (fmi2ResetTYPE *)resolve("fmi2Reset");
-    if (!fn) return fmi2Error;
-    fmi2Status status = after(c, fn(c));
-    Instance *inst = instance_of(c);
-    if (inst && status <= fmi2Warning) inst->initialized = 0;
-    return status;
-}
+FORWARD_STAGE(fmi2Reset, 0)
 FORWARD_VALUES(fmi2GetReal, 'R', 0, fmi2Real)
 FORWARD_VALUES(fmi2GetInteger, 'I', 0, fmi2Integer)
 FORWARD_VALUES(fmi2GetBoolean, 'B', 0, fmi2Boolean)

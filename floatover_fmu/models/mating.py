@@ -813,6 +813,9 @@ def record(run: MatingRun, wave=None):
     series = pd.DataFrame(data, index=pd.Index(t, name="t"))
     ev = traj.events
     columns = {"t": [e.t for e in ev], "kind": [], "element": [], "gap_rate": []}
+    if ev:  # each event's gap rate at its contact, all events at once
+        _, event_rates = _gaps(model, np.array(columns["t"]), np.array([e.state for e in ev]))
+        columns["gap_rate"] = event_rates[np.arange(len(ev)), [e.contact for e in ev]].tolist()
     for e in ev:
         if model.opens_leg(e.contact):
             columns["kind"].append("penetration" if e.direction > 0 else "separation")
@@ -824,8 +827,6 @@ def record(run: MatingRun, wave=None):
         columns["element"].append(
             (leg.of or leg.name) if leg is not None else model.contact_names[e.contact]
         )
-        _, rate = _gaps(model, np.array([e.t]), e.state[None, :])
-        columns["gap_rate"].append(float(rate[0, e.contact]))
     events = pd.DataFrame(columns)
     return series, events, key_figures(run, series, events)
 

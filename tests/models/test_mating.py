@@ -176,6 +176,23 @@ def test_a_ramp_held_at_a_fixed_gap_is_the_snapshot_run_with_the_static_loads():
 
 
 # -- an independent integration -------------------------------------------------------------
+def dop853(rhs, t, t_end, y, events, args, max_step):
+    """One stretch of the references' integration, from t to the first event or t_end:
+    DOP853 at rtol 1e-11, with dense output."""
+    return solve_ivp(
+        rhs,
+        (t, t_end),
+        y,
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-13,
+        max_step=max_step,
+        events=events,
+        args=args,
+        dense_output=True,
+    )
+
+
 def reference(model, t_end, *, t_eval, max_step=0.05):
     """The operation's equations written from the laws, integrated by DOP853 from the
     initial equilibrium with each contact's gap as an event (the integration restarted in
@@ -254,17 +271,14 @@ def reference(model, t_end, *, t_eval, max_step=0.05):
     closed = contacts(t, y)[0] < 0
     found, out_t, out_f = [], [], []
     while t < t_end:
-        sol = solve_ivp(
+        sol = dop853(
             rhs,
-            (t, t_end),
+            t,
+            t_end,
             y,
-            method="DOP853",
-            rtol=1e-11,
-            atol=1e-13,
-            max_step=max_step,
-            events=[event(i, c) for i, c in enumerate(closed)],
-            args=(closed.copy(),),
-            dense_output=True,
+            [event(i, c) for i, c in enumerate(closed)],
+            (closed.copy(),),
+            max_step,
         )
         t_stop = sol.t[-1]
         mine = t_eval[(t_eval >= t) & (t_eval <= t_stop)]
@@ -450,18 +464,7 @@ def curve_reference(model, curve, t_end, *, t_eval, max_step=0.05):
     found, out_t, out_f = [], [], []
     while t < t_end:
         evs = events(segment, closed)
-        sol = solve_ivp(
-            rhs,
-            (t, t_end),
-            y,
-            method="DOP853",
-            rtol=1e-11,
-            atol=1e-13,
-            max_step=max_step,
-            events=[e for _, e in evs],
-            args=(segment, closed),
-            dense_output=True,
-        )
+        sol = dop853(rhs, t, t_end, y, [e for _, e in evs], (segment, closed), max_step)
         mine = t_eval[(t_eval >= t) & (t_eval <= sol.t[-1])]
         for tt in mine:
             yy = sol.sol(tt)
