@@ -54,6 +54,8 @@ SLAVES = {
     "BargeHRP": PACKAGE / "slaves" / "floatover_barge_hrp.py",
     "DeckHRP": PACKAGE / "slaves" / "floatover_deck_hrp.py",
     "LegContact": PACKAGE / "slaves" / "floatover_leg.py",
+    "MatingDeck": PACKAGE / "slaves" / "floatover_mating_deck.py",
+    "Jacking": PACKAGE / "slaves" / "floatover_jacking.py",
 }
 LOADER = PACKAGE / "loader" / "fmi2_loader.c"
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, "needsExecutionTool": True}

@@ -257,8 +257,9 @@ def _mating_text(s) -> str:
         return "never" if t is None else f"{t:.1f} s"
 
     lines = [
-        f"{s['scenario_id']}: mating by {s['lowering']}, started at {at(s['t_start'])}, "
-        f"ended at {at(s['t_end'])} ({s['wall_time_s']:.2f} s)",
+        f"{s['scenario_id']}: mating by {s['lowering']}"
+        + (" (co-simulated)" if s.get("mode") == "coupled" else "")
+        + f", started at {at(s['t_start'])}, ended at {at(s['t_end'])} ({s['wall_time_s']:.2f} s)",
         f"  first contact {at(s['t_first_contact'])}"
         + (
             f" (leg {s['first_contact_leg']}, {s['v_first_contact']:.3g} m/s)"

@@ -198,6 +198,32 @@ def _number(text) -> bool:
     return True
 
 
+def preloads(deck: MassBody, supports, dofs, g=9.81):
+    """``(P, J)``: each DSU's share ``P_i = k_i J_i . K^-1 m_D g J_G`` [N] of the deck's
+    weight at rest, a rigid deck on springs (``K = sum k_i J_i J_i^T``), and the DSUs' rows
+    ``J_i`` (M, n); ParameterError naming ``dsu_file`` when the DSUs cannot carry the deck
+    in compression."""
+    j = np.array([point_row(dofs, s.x, s.y) for s in supports]).reshape(len(supports), len(dofs))
+    stiff = np.array([s.k_dsu for s in supports])
+    k = (j.T * stiff) @ j
+    weight = deck.mass * g * point_row(dofs, *deck.cog[:2])
+    try:
+        u = np.linalg.solve(k, weight)
+    except np.linalg.LinAlgError:
+        raise ParameterError.of(
+            "dsu_file", "the DSUs cannot carry the deck: they lie on one line"
+        ) from None
+    preload = stiff * (j @ u)
+    if np.any(preload <= 0):
+        bad = [s.name for s, p in zip(supports, preload, strict=True) if p <= 0]
+        raise ParameterError.of(
+            "dsu_file",
+            f"the deck's centre of gravity lies outside its DSUs: {', '.join(bad)} "
+            "would carry tension at rest",
+        )
+    return preload, j
+
+
 @dataclass(frozen=True)
 class Lowering:
     """How the deck comes down. ``method``: ``jacking`` (the DSU tops lower at ``rate``
@@ -269,24 +295,7 @@ class Mating:
             raise ParameterError(
                 f"the wave excitation has {self.wave.X.shape[1]} DOF(s); the system has {len(dofs)}"
             )
-        j = np.array([point_row(dofs, s.x, s.y) for s in self.supports])
-        stiff = np.array([s.k_dsu for s in self.supports])
-        k = (j.T * stiff) @ j
-        weight = self.deck.mass * self.g * point_row(dofs, *self.deck.cog[:2])
-        try:
-            u = np.linalg.solve(k, weight)
-        except np.linalg.LinAlgError:
-            raise ParameterError.of(
-                "dsu_file", "the DSUs cannot carry the deck: they lie on one line"
-            ) from None
-        self.preload = stiff * (j @ u)
-        if np.any(self.preload <= 0):
-            bad = [s.name for s, p in zip(self.supports, self.preload, strict=True) if p <= 0]
-            raise ParameterError.of(
-                "dsu_file",
-                f"the deck's centre of gravity lies outside its DSUs: {', '.join(bad)} "
-                "would carry tension at rest",
-            )
+        self.preload, j = preloads(self.deck, self.supports, dofs, self.g)
         self._dsu_j, self._dsu_b = j, support_damping(self.supports, self.deck.mass)
         self._leg_j = np.array([point_row(dofs, leg.x, leg.y) for leg in self.legs]).reshape(
             len(self.legs), len(dofs)
@@ -799,14 +808,7 @@ def record(run: MatingRun, wave=None):
     data = {name: x[:, i] for i, name in enumerate(model.names)}
     if wave is not None and wave.n_components:
         data["eta"] = wave.elevation(t)
-    n_legs = len(model.legs)
-    for kind, name, _, _, contacts in model.elements():
-        data[f"{kind}_force_{name}"] = force[:, contacts].sum(axis=1)
-        data[f"{kind}_gap_{name}"] = gaps[:, contacts[0]]
-    weight = model.deck.mass * model.g
-    data["lmu_force"] = force[:, :n_legs].sum(axis=1)
-    data["dsu_force"] = force[:, n_legs:].sum(axis=1)
-    data["lmu_share"] = data["lmu_force"] / weight
+    data.update(element_columns(model, force, gaps))
     low = model.lowering
     data["stroke" if low.method == "jacking" else "ballast_mass"] = low.amount(t)
     data["draft_change"] = -x[:, 0]
@@ -817,18 +819,45 @@ def record(run: MatingRun, wave=None):
         _, event_rates = _gaps(model, np.array(columns["t"]), np.array([e.state for e in ev]))
         columns["gap_rate"] = event_rates[np.arange(len(ev)), [e.contact for e in ev]].tolist()
     for e in ev:
-        if model.opens_leg(e.contact):
-            columns["kind"].append("penetration" if e.direction > 0 else "separation")
-        elif e.contact < n_legs:  # a later segment of an LMU's curve
-            columns["kind"].append("segment_closing" if e.direction > 0 else "segment_opening")
-        else:
-            columns["kind"].append("dsu_contact" if e.direction > 0 else "dsu_lift_off")
-        leg = model.legs[e.contact] if e.contact < n_legs else None
-        columns["element"].append(
-            (leg.of or leg.name) if leg is not None else model.contact_names[e.contact]
-        )
+        kind, element = event_kind(model, e.contact, e.direction)
+        columns["kind"].append(kind)
+        columns["element"].append(element)
     events = pd.DataFrame(columns)
     return series, events, key_figures(run, series, events)
+
+
+def element_columns(model: Mating, force, gaps) -> dict:
+    """The record's columns of each element and their totals from every contact's force on
+    the deck and gap (N, contacts; legs, then DSUs): ``lmu_force_<leg>``, ``lmu_gap_<leg>``
+    (an LMU's curve segments summed, its first segment's gap), ``dsu_force_<dsu>``,
+    ``dsu_gap_<dsu>``, ``lmu_force``, ``dsu_force`` and ``lmu_share`` (of the deck's
+    weight)."""
+    n_legs = len(model.legs)
+    data = {}
+    for kind, name, _, _, contacts in model.elements():
+        data[f"{kind}_force_{name}"] = force[:, contacts].sum(axis=1)
+        data[f"{kind}_gap_{name}"] = gaps[:, contacts[0]]
+    data["lmu_force"] = force[:, :n_legs].sum(axis=1)
+    data["dsu_force"] = force[:, n_legs:].sum(axis=1)
+    data["lmu_share"] = data["lmu_force"] / (model.deck.mass * model.g)
+    return data
+
+
+def event_kind(model: Mating, contact, direction) -> tuple:
+    """``(kind, element)`` of a contact's event: an LMU's ``penetration`` or ``separation``
+    (its first segment), ``segment_closing`` or ``segment_opening`` (a later segment of its
+    curve), a DSU's ``dsu_contact`` or ``dsu_lift_off``; ``direction > 0``: closing."""
+    n_legs = len(model.legs)
+    if model.opens_leg(contact):
+        kind = "penetration" if direction > 0 else "separation"
+    elif contact < n_legs:
+        kind = "segment_closing" if direction > 0 else "segment_opening"
+    else:
+        kind = "dsu_contact" if direction > 0 else "dsu_lift_off"
+    if contact < n_legs:
+        leg = model.legs[contact]
+        return kind, leg.of or leg.name
+    return kind, model.contact_names[contact]
 
 
 def _crossing(t, y, level):
@@ -857,15 +886,35 @@ def key_figures(run: MatingRun, series, events) -> dict:
       clearance reached (None when none was asked);
     * ``min_hold_clearance`` [m]: the least LMU gap before the lowering starts;
     * the barge's largest draft change, the stroke or water at the end."""
-    model, traj = run.model, run.trajectory
+    model = run.model
     n_legs = len(model.legs)
-    peaks = element_peaks(run)
+    mask_dsus = sum(1 << (n_legs + i) for i in range(len(model.supports)))
+    free = (run.trajectory.mode.astype(np.int64) & mask_dsus) == 0
+    return figures(
+        model,
+        series,
+        events,
+        element_peaks(run),
+        free,
+        run.t_end,
+        run.separated,
+        run.end_clearance,
+    )
+
+
+def figures(model, series, events, peaks, free, t_end, separated, end_clearance) -> dict:
+    """:func:`key_figures` of a record of ``model``: ``series`` and ``events`` as
+    :func:`record` writes them, each element's largest force ``peaks`` [N]
+    (:meth:`Mating.elements`' order), ``free`` whether every DSU is open at each sample, where
+    the record ends, whether it reached ``end_clearance`` [m] (None: none asked). A
+    co-simulated operation's record (:mod:`orchestrator.scenario.mating`) is summed up by the
+    same code."""
     penetrations = events[events["kind"] == "penetration"]
     out = {
         "operation": "mating",
         "lowering": model.lowering.method,
         "t_start": model.lowering.start,
-        "t_end": run.t_end,
+        "t_end": t_end,
         "t_first_contact": None,
         "first_contact_leg": None,
         "v_first_contact": None,
@@ -913,15 +962,14 @@ def key_figures(run: MatingRun, series, events) -> dict:
         t_transfer_90=t90,
         transfer_duration=None if t10 is None or t90 is None else t90 - t10,
     )
-    mask_dsus = sum(1 << (n_legs + i) for i in range(len(model.supports)))
-    free = np.flatnonzero((traj.mode.astype(np.int64) & mask_dsus) == 0)
+    free = np.flatnonzero(free)
     t_sep = None
     if free.size:
         lifts = events[(events["kind"] == "dsu_lift_off") & (events["t"] <= t[free[0]])]
         t_sep = float(lifts["t"].max()) if len(lifts) else float(t[free[0]])
     out["t_separation"] = t_sep
-    out["separated"] = run.separated if run.end_clearance is not None else None
-    out["end_clearance"] = run.end_clearance
+    out["separated"] = separated if end_clearance is not None else None
+    out["end_clearance"] = end_clearance
     hold = t < model.lowering.start
     lmu_gaps = [series[f"lmu_gap_{leg['name']}"].to_numpy() for leg in legs]
     out["min_hold_clearance"] = (
@@ -929,5 +977,5 @@ def key_figures(run: MatingRun, series, events) -> dict:
     )
     out["max_draft_change"] = float(series["draft_change"].max())
     low = model.lowering
-    out["final_amount"] = float(low.amount(run.t_end))
+    out["final_amount"] = float(low.amount(t_end))
     return out

@@ -24,7 +24,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from floatover_fmu.models.piecewise import _SuperposedMode
 from floatover_fmu.models.rigid import closed
 from floatover_fmu.models.systems import AUGMENTED_MAX_COMPONENTS
 
@@ -206,19 +205,12 @@ class RigidBargeUnit(_ForcedHull):
         gen = model.generator(0)
         if self.superposed:
             a = gen[:n_phys, :n_phys]
-            zero = np.zeros(n_phys)
-            self._waves = [
-                _SuperposedMode(
-                    a,
-                    zero,
-                    model.force_input[:, d],
-                    zero,
-                    0.0,
-                    excitation.phasors(d),
-                    excitation.omega,
-                )
-                for d in range(n)
-            ]
+            # the particular solution, Re sum_k Y_k exp(i w_k t): one solve of
+            # (i w_k I - A) Y_k = E phi_k per component (no modal form needed: the free
+            # barge's generator in heave, roll and pitch has no well-conditioned one)
+            phasors = np.array([excitation.phasors(d) for d in range(n)])  # (n, K)
+            shifted = 1j * excitation.omega[:, None, None] * np.eye(n_phys) - a
+            self._Y = np.linalg.solve(shifted, (model.force_input @ phasors).T[:, :, None])[:, :, 0]
             m = a
         else:
             m = np.array(gen)
@@ -235,8 +227,7 @@ class RigidBargeUnit(_ForcedHull):
             self.state[n_phys:] = excitation.states(t0)
 
     def _particular(self, t):
-        rotor = np.exp(1j * self.excitation.omega * t)
-        return sum(w.particular(rotor) for w in self._waves)
+        return (np.exp(1j * self.excitation.omega * t) @ self._Y).real
 
     def step(self, h, u0, du, hermite=()):
         """Advance by ``h`` [s] with the ports' forces ``u0 + du * tau`` (port after port)
@@ -522,3 +513,195 @@ class RigidDeckUnit:
             for i, ((k, b), gi, ri) in enumerate(zip(self._laws, g, r, strict=True))
         ]
         return values, force
+
+
+class MatingDeckUnit:
+    """The deck of the mating operation (:class:`~floatover_fmu.models.mating.Mating`'s deck
+    rows): a rigid body on M unilateral DSUs, whose tops the jacks lower by the stroke s,
+    over N LMU contacts (a tabulated curve's segments each one), in the barge's DOFs.
+
+    The state ``[q_D, q_D', 1]`` is measured from the static equilibrium, the deck's weight
+    on the DSUs (:func:`~floatover_fmu.models.mating.preloads`). The carriers are the
+    barge's n DOFs and the stroke: n + 1 cubic Hermites over a step (held when their rates
+    are all zero). Contacts are numbered legs first, then DSUs:
+
+    * leg j's gap ``J_j q_D + gap_j``;
+    * DSU i's gap ``J_i (q_D - q_B) - P_i / k_i + s``, depending on the inputs;
+
+    each closed while :func:`~floatover_fmu.models.rigid.closed`, its force on the deck
+    ``-k g - b g'`` (a total: P_i at rest). The contact set is chosen at the start of each
+    step from the state and the carriers there and held over the step (the master lands
+    steps on each crossing of every gap), and the outputs at the step's end are those of
+    that set: continuous in the carriers' end values, so the master's iteration of them
+    converges (a damped contact's force jumps by ``b g'`` where its gap crosses zero; the
+    next step, in the new set, starts from it). The force on the barge is the DSUs' reaction less
+    the deck's weight at rest (what the barge's state, measured from its own equilibrium
+    with the deck on board, takes): zero at rest."""
+
+    def __init__(self, deck, supports, legs, dofs, t0=0.0, *, g=9.81):
+        from floatover_fmu.models import rigid
+        from floatover_fmu.models.mating import preloads
+
+        n = len(dofs)
+        self.n, self.dofs, self.legs, self.supports = n, tuple(dofs), tuple(legs), tuple(supports)
+        self.preload, j_dsu = preloads(deck, self.supports, self.dofs, g)
+        j_leg = np.array([rigid.point_row(dofs, leg.x, leg.y) for leg in self.legs]).reshape(
+            len(self.legs), n
+        )
+        self.n_legs, n_c = len(self.legs), len(self.legs) + len(self.supports)
+        self.joints = np.vstack([j_leg, j_dsu])
+        b_dsu = rigid.support_damping(self.supports, deck.mass)
+        self.k = np.array([leg.k_lmu for leg in self.legs] + [s.k_dsu for s in self.supports])
+        self.b = np.array([leg.b_lmu for leg in self.legs] + list(b_dsu))
+        self.inv = np.linalg.inv(deck.mass_matrix(self.dofs))
+        self.static = j_dsu.T @ self.preload
+        self.k_own = deck.gravity_stiffness(self.dofs, g)
+        # the gaps and rates as rows over [q_D, q_D', 1, c, c'], c = [q_B, s]
+        s_x, nc = 2 * n + 1, n + 1
+        width = s_x + 2 * nc
+        self._width, self._s = width, s_x
+        gap, rate = np.zeros((n_c, width)), np.zeros((n_c, width))
+        gap[: self.n_legs, :n] = j_leg
+        gap[: self.n_legs, 2 * n] = [leg.gap for leg in self.legs]
+        rate[: self.n_legs, n : 2 * n] = j_leg
+        for i, s in enumerate(self.supports):
+            c = self.n_legs + i
+            gap[c, :n], gap[c, s_x : s_x + n], gap[c, s_x + n] = j_dsu[i], -j_dsu[i], 1.0
+            gap[c, 2 * n] = -self.preload[i] / s.k_dsu
+            rate[c, n : 2 * n], rate[c, s_x + nc : s_x + nc + n] = j_dsu[i], -j_dsu[i]
+            rate[c, s_x + nc + n] = 1.0
+        self._gap, self._rate = gap, rate
+        self._both = np.vstack([gap, rate])
+        self._force = -self.k[:, None] * gap - self.b[:, None] * rate
+        self._modes = {}
+        self.time = float(t0)
+        self.state = np.zeros(s_x)
+        self.state[-1] = 1.0
+        self._carrier_acceleration = np.zeros(nc)
+        self.mask = self.mask_of(np.zeros(2 * nc))
+
+    @property
+    def n_contacts(self) -> int:
+        return len(self.joints)
+
+    def _mode(self, mask):
+        """``(M, E, line stepper, Hermite stepper)`` of a contact set: the deck's
+        equations ``X' = M X + E [c, c']``."""
+        found = self._modes.get(mask)
+        if found is None:
+            n, inv, s_x = self.n, self.inv, self._s
+            row = np.zeros((n, self._width))
+            row[:, :n] = -self.k_own
+            row[:, 2 * n] = -self.static
+            for c in range(self.n_contacts):
+                if mask >> c & 1:
+                    row += np.outer(self.joints[c], self._force[c])
+            acc = inv @ row
+            m = np.zeros((s_x, s_x))
+            m[:n, n : 2 * n] = np.eye(n)
+            m[n : 2 * n] = acc[:, :s_x]
+            e = np.zeros((s_x, self._width - s_x))
+            e[n : 2 * n] = acc[:, s_x:]
+            found = (m, e, _LinearStepper(m, e), _ChainStepper(m, e, n + 1))
+            self._modes[mask] = found
+        return found
+
+    def mask_of(self, carriers) -> int:
+        """The contact set at the state and the carriers ``[c, c']``."""
+        z = np.concatenate((self.state, carriers))
+        values = self._both @ z
+        g, r = values[: self.n_contacts], values[self.n_contacts :]
+        mask = 0
+        for c in np.flatnonzero(closed(g, r)).tolist():
+            mask |= 1 << c
+        return mask
+
+    def step(self, h, u0, du):
+        """Advance by ``h`` [s] from the carriers ``u0 = [c, c']`` (the barge's DOFs and the
+        stroke, then their rates) with the rates ``du`` over the step (all zero: held; else
+        the cubic per carrier)."""
+        u0, du = np.asarray(u0, float), np.asarray(du, float)
+        self.mask = self.mask_of(u0)
+        m, e, linear, hermite = self._mode(self.mask)
+        nc = self.n + 1
+        if not du.any():
+            self.state = linear.step(self.state, h, u0, du)
+            self._carrier_acceleration = np.zeros(nc)
+        else:
+            top = hermite.line_matrices(h)
+            self.state = top @ np.concatenate((self.state, u0, du))
+            # each cubic's second derivative at the end: 6 (v0 - dq) / h + 4 dv
+            self._carrier_acceleration = 6.0 * (u0[nc:] - du[:nc]) / h + 4.0 * du[nc:]
+        self.state[-1] = 1.0
+        self.time += h
+
+    def snapshot(self):
+        """The state, the carriers' accelerations and the contact set (a float: exact up
+        to 2^53), and the time."""
+        values = np.concatenate((self.state, self._carrier_acceleration, [float(self.mask)]))
+        return values, self.time
+
+    def restore(self, snap):
+        s = self._s
+        self.state, self.time = np.array(snap[0][:s], float), snap[1]
+        self._carrier_acceleration = np.array(snap[0][s:-1], float)
+        self.mask = int(snap[0][-1])
+
+    def outputs(self, carriers) -> dict:
+        """At the carriers ``[c, c']`` (the barge's DOFs and the stroke, then their rates):
+        every contact's gap, rate and force on the deck (legs, then DSUs) in the last
+        step's contact set, the force on the barge (generalised, the deck's weight at rest
+        taken off) and its time derivative."""
+        n, n_c = self.n, self.n_contacts
+        z = np.concatenate((self.state, carriers))
+        values = self._both @ z
+        g, r = values[:n_c], values[n_c:]
+        mask = self.mask
+        on = (mask >> np.arange(n_c)) & 1 == 1
+        force = np.where(on, -self.k * g - self.b * r, 0.0)
+        dsu = slice(self.n_legs, None)
+        j_dsu = self.joints[dsu]
+        on_barge = self.static - j_dsu.T @ force[dsu]
+        # the rate: each closed DSU's -k g' - b g'', g'' = J (a_D - a_B) + s''
+        m, e, _, _ = self._mode(mask)
+        a_deck = m[n : 2 * n] @ self.state + e[n : 2 * n] @ carriers
+        a_c = self._carrier_acceleration
+        g2 = j_dsu @ (a_deck - a_c[:n]) + a_c[n]
+        rate_f = np.where(on[dsu], -self.k[dsu] * r[dsu] - self.b[dsu] * g2, 0.0)
+        return {
+            "gap": g,
+            "rate": r,
+            "force": force,
+            "generalised": on_barge,
+            "generalised_rate": -j_dsu.T @ rate_f,
+        }
+
+
+class JackingUnit:
+    """The jacks' stroke in time: ``s = rate (t - start)`` from ``start`` [s] until it
+    reaches ``limit`` [m] (None: no limit), 0 before; its only state is the time."""
+
+    def __init__(self, rate, start, limit=None, t0=0.0):
+        self.rate, self.start, self.limit = float(rate), float(start), limit
+        self.time = float(t0)
+
+    def stroke(self, t=None) -> float:
+        t = self.time if t is None else t
+        s = self.rate * max(t - self.start, 0.0)
+        return s if self.limit is None else min(s, float(self.limit))
+
+    def stroke_rate(self, t=None) -> float:
+        """The stroke's rate [m/s]: the right-hand one at a kink (what the coming step
+        sees)."""
+        t = self.time if t is None else t
+        moving = t >= self.start and (self.limit is None or self.stroke(t) < self.limit)
+        return self.rate if moving else 0.0
+
+    def step(self, h):
+        self.time += h
+
+    def snapshot(self):
+        return np.zeros(0), self.time
+
+    def restore(self, snap):
+        self.time = snap[1]

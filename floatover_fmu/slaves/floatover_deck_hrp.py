@@ -25,6 +25,37 @@ def _format(rows):
     return ";".join(",".join(str(v) for v in r) for r in rows)
 
 
+def deck_parameters(slave):
+    """Register a deck unit's mass properties (``m_deck``, the centre of gravity, radii of
+    gyration, product of inertia) and gravity ``g`` as its parameters."""
+    slave.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
+    for axis in "xyz":
+        slave.parameter(
+            f"{axis}_cog", MASS_3DOF[f"{axis}_cog_deck"], f"deck centre of gravity {axis} [m]"
+        )
+    slave.parameter(
+        "r_roll", MASS_3DOF["r_roll_deck"], "deck roll radius of gyration [m]", nonnegative=True
+    )
+    slave.parameter(
+        "r_pitch", MASS_3DOF["r_pitch_deck"], "deck pitch radius of gyration [m]", nonnegative=True
+    )
+    slave.parameter(
+        "product_xy", 0.0, "deck product of inertia about its centre of gravity [kg m^2]"
+    )
+    slave.parameter("g", 9.81, "gravity [m/s^2]", positive=True)
+
+
+def deck_body(slave) -> MassBody:
+    """The deck's rigid body from its parameters (:func:`deck_parameters`)."""
+    return MassBody(
+        slave.m_deck,
+        (slave.x_cog, slave.y_cog, slave.z_cog),
+        slave.r_roll,
+        slave.r_pitch,
+        slave.product_xy,
+    )
+
+
 def parse_layout(text, fields, what):
     """``name,x,y,...;...`` -> rows; ValueError naming the entry otherwise."""
     rows = []
@@ -56,24 +87,7 @@ class DeckHRP(UnitSlave):
         super().__init__(**kwargs)
         self._frozen = None
         self._slots = None
-        self.parameter("m_deck", TABLE1["m_deck"], "deck mass M_D [kg]", positive=True)
-        for axis in "xyz":
-            self.parameter(
-                f"{axis}_cog", MASS_3DOF[f"{axis}_cog_deck"], f"deck centre of gravity {axis} [m]"
-            )
-        self.parameter(
-            "r_roll", MASS_3DOF["r_roll_deck"], "deck roll radius of gyration [m]", nonnegative=True
-        )
-        self.parameter(
-            "r_pitch",
-            MASS_3DOF["r_pitch_deck"],
-            "deck pitch radius of gyration [m]",
-            nonnegative=True,
-        )
-        self.parameter(
-            "product_xy", 0.0, "deck product of inertia about its centre of gravity [kg m^2]"
-        )
-        self.parameter("g", 9.81, "gravity [m/s^2]", positive=True)
+        deck_parameters(self)
         self.string_parameter(
             "legs",
             _format(LEGS),
@@ -245,14 +259,7 @@ class DeckHRP(UnitSlave):
             raise ValueError(f"parameter legs: {len(legs)} LMUs; expected 1 to {LEG_SLOTS}")
         if not 3 <= len(dsus) <= DSU_SLOTS:
             raise ValueError(f"parameter dsus: {len(dsus)} DSUs; expected 3 to {DSU_SLOTS}")
-        deck = MassBody(
-            self.m_deck,
-            (self.x_cog, self.y_cog, self.z_cog),
-            self.r_roll,
-            self.r_pitch,
-            self.product_xy,
-        )
-        return RigidDeckUnit(deck, dsus, legs, DOFS, None, t0, g=self.g)
+        return RigidDeckUnit(deck_body(self), dsus, legs, DOFS, None, t0, g=self.g)
 
     def do_step(self, current_time, step_size):
         u0 = [getattr(self, f"{n}_barge") for n in BARGE]

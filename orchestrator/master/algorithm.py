@@ -564,8 +564,13 @@ class EventLocatingAlgorithm:
         indicator's values and rates at the bracket's ends, aimed ``time_tol / 2`` past it,
         and a trial that has crossed with ``|gap| <= |rate| time_tol`` ends the search (the
         crossing lies within ``time_tol`` before it): mostly one or two trials. Without a
-        rate, Illinois on the values."""
-        j = crossed[0]
+        rate, Illinois on the values.
+
+        Where several indicators crossed, the search follows the one that crossed first: at
+        the start the earliest by the line through each one's ends, and at a trial that has
+        crossed another one by more than ``time_tol`` (by its rate) the search moves to it,
+        so no earlier crossing is passed over."""
+        j = min(crossed, key=lambda i: self.gap[i] / (self.gap[i] - gap_hi[i]))
         lo, hi = 0, h_ns
         gap_lo, rate_lo, rate_hi = self.gap, self.rates, self.c.gap_rates()
         best, last = (h_ns, u_hi, gap_hi), h_ns
@@ -606,7 +611,12 @@ class EventLocatingAlgorithm:
                     f_lo *= 0.5
                 side = -1
                 if abs(gap[j]) <= abs(rates[j]) * tol:  # NaN (no rate): never
-                    break
+                    # another indicator crossed more than time_tol before x: follow it
+                    earlier = [i for i in now if i != j and not abs(gap[i]) <= abs(rates[i]) * tol]
+                    if not earlier:
+                        break
+                    j = max(earlier, key=lambda i: abs(gap[i] / rates[i]) if rates[i] else 0.0)
+                    f_lo, f_hi, side = gap_lo[j], gap[j], 0
             else:
                 lo, gap_lo, f_lo, rate_lo = x, gap, gap[j], rates
                 if side == 1:

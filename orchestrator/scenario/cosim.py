@@ -237,3 +237,29 @@ def sea_parameters(sc) -> dict:
         "wave_heading": float(sc.wave_heading),
         "wave_height": 0.0,
     }
+
+
+def barge_parameters(sc) -> dict:
+    """The heave Barge unit's parameters of a scenario: its body's mass, the database, the
+    wave or sea; what the Scenario holds as None (from the database, automatic) is the
+    unit's Boolean switch beside the value."""
+    from floatover_fmu.models.excitation import format_components
+
+    barge = {
+        "mass": sc.body_mass,
+        "hydro": sc.hydro,
+        "wave_height": float(sc.wave_height),
+        "wave_period": sc.period,
+        "wave_phase": float(sc.wave_phase),
+        **switched("force_amplitude", sc.force_amplitude, "force_from_wave"),
+        **switched("added_mass_inf", sc.added_mass_inf, "added_mass_inf_from_database"),
+        **switched("k_hydrostatic", sc.k_hydrostatic, "k_hydrostatic_from_database"),
+        **switched("ssm_order", sc.ssm_order, "ssm_order_automatic"),
+        "z0": float(sc.z0),
+        "v0": float(sc.v0),
+    }
+    if sc.components:
+        barge["wave_components"] = format_components(*zip(*sc.components, strict=True))
+    if sc.irregular:
+        barge.update(sea_parameters(sc))
+    return barge

@@ -18,19 +18,17 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.models.defaults import MOORING, TABLE1
-from floatover_fmu.models.excitation import format_components
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.recording import Recording
 from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import SystemFileError, read_ssd, write_ssd
 from orchestrator.scenario.cosim import (
+    barge_parameters,
     closure_peaks,
     execute,
     fmu_dir,
     nominal_sizes,
-    sea_parameters,
     signal_units,
-    switched,
 )
 from orchestrator.scenario.results import refined_max
 
@@ -104,7 +102,26 @@ def write_systems(out, positioned=True) -> dict:
         sc = Scenario(system, dofs="heave_roll_pitch", wave_height=1.5, wave_period=10.0)
         name, components, conns, _ = positioned_definition(sc)
         paths[name] = write_ssd(out / f"{name}.ssd", name, components, conns)
+    from floatover_fmu.models.mating import from_scenario
+    from orchestrator.scenario.mating import system_definition as mating_definition
+
+    for dofs in ("heave", "heave_roll_pitch"):  # the jacking operation, as MATING_EXAMPLE
+        sc = Scenario("two_body", dofs=dofs, **MATING_EXAMPLE)
+        name, components, conns, _ = mating_definition(sc, from_scenario(sc)[0])
+        paths[name] = write_ssd(out / f"{name}.ssd", name, components, conns)
     return paths
+
+
+#: the jacking operation of the shipped ``mating_*.ssd`` files: a regular wave, 1 m high
+#: and 10 s, the lowering at 0.1 m/min from 200 s (scenarios/mating_regular.csv)
+MATING_EXAMPLE = {
+    "operation": "mating",
+    "lowering": "jacking",
+    "wave_height": 1.0,
+    "wave_period": 10.0,
+    "jacking_rate": 0.1,
+    "hold": 200.0,
+}
 
 
 def system_files(directory=None, positioned=True) -> dict:
@@ -125,23 +142,7 @@ def scenario_parameters(scenario) -> tuple[str, dict]:
         from floatover_fmu.models.systems import ParameterError
 
         raise ParameterError(f"system={sc.system!r} has no co-simulation (one_body, two_body)")
-    barge = {
-        "mass": sc.body_mass,
-        "hydro": sc.hydro,
-        "wave_height": float(sc.wave_height),
-        "wave_period": sc.period,
-        "wave_phase": float(sc.wave_phase),
-        **switched("force_amplitude", sc.force_amplitude, "force_from_wave"),
-        **switched("added_mass_inf", sc.added_mass_inf, "added_mass_inf_from_database"),
-        **switched("k_hydrostatic", sc.k_hydrostatic, "k_hydrostatic_from_database"),
-        **switched("ssm_order", sc.ssm_order, "ssm_order_automatic"),
-        "z0": float(sc.z0),
-        "v0": float(sc.v0),
-    }
-    if sc.components:
-        barge["wave_components"] = format_components(*zip(*sc.components, strict=True))
-    if sc.irregular:
-        barge.update(sea_parameters(sc))
+    barge = barge_parameters(sc)
     contact = {"k_lmu": float(sc.k_lmu), "b_lmu": float(sc.b_lmu), "gap": float(sc.gap)}
     if sc.system == "one_body":
         return "one_body", {"Barge": barge, "LMU": contact}

@@ -246,6 +246,7 @@ def _summarize_mating(recording, scenario_id) -> dict:
     )
     out["impact_count"] = int((recording.events["kind"] == "penetration").sum())
     out["wall_time_s"] = recording.meta.get("wall_time_s")
+    out["mode"] = recording.meta.get("mode", "monolithic")
     return out
 
 

@@ -42,11 +42,7 @@ def run_scenario(
 
     sc = Scenario.from_row(scenario)
     if sc.operation == "mating" and mode == "coupled":
-        from floatover_fmu.errors import ParameterError
-
-        raise ParameterError.of(
-            "operation", "mating runs are monolithic (--mode coupled runs snapshot rows)"
-        )
+        return _mating_coupled(sc, tolerance, progress)
     if lyapunov and (sc.irregular or sc.operation == "mating"):
         import warnings
 
@@ -121,3 +117,13 @@ def run_scenario(
         x0[0], x0[system.names.index("v") if "v" in system.names else 1] = sc.z0, sc.v0
         lam = largest_lyapunov(system, x0, period, rec.meta["step"], transient=sc.transient_periods)
     return rec, summarize(rec, sc.scenario_id, lyapunov=lam)
+
+
+def _mating_coupled(sc, tolerance, progress):
+    """A jacking operation co-simulated (:mod:`orchestrator.scenario.mating`); the summary as
+    a monolithic run's."""
+    from orchestrator.scenario.mating import run_mating_coupled
+    from orchestrator.scenario.results import summarize
+
+    rec = run_mating_coupled(sc, tolerance=tolerance, progress=progress)
+    return rec, summarize(rec, sc.scenario_id)

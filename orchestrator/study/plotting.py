@@ -105,7 +105,8 @@ def plot_mating(recording, summary: dict, out_dir) -> Path:
             else ""
         )
         + (f", Hs = {sc['hs']:g} m, Tp = {sc['tp']:g} s" if sc.get("hs") else "")
-        + f" ({', '.join(recording.meta.get('dofs', ['Heave'])).lower()})"
+        + f" ({', '.join(recording.meta.get('dofs', ['Heave'])).lower()}"
+        + ("; co-simulated)" if recording.meta.get("mode") == "coupled" else ")")
     )
     a = ax[0]
     if "stroke" in s:

@@ -15,7 +15,17 @@ from orchestrator.master.slave import Slave, UnitError
 
 ROOT = Path(__file__).resolve().parents[2]
 
-UNITS = ["Barge", "Deck", "LMUContact", "Mooring", "BargeHRP", "DeckHRP", "LegContact"]
+UNITS = [
+    "Barge",
+    "Deck",
+    "LMUContact",
+    "Mooring",
+    "BargeHRP",
+    "DeckHRP",
+    "LegContact",
+    "MatingDeck",
+    "Jacking",
+]
 ONE_BODY_MASS = 4.59e7 + 2.02e7
 
 
@@ -146,6 +156,16 @@ CASES = {
         },
         ["F_lmu", "M_roll", "M_pitch", "gap_indicator", "gap_rate"],
     ),
+    "MatingDeck": (
+        {
+            "z_barge": lambda t: 0.2 * np.sin(0.4 * t),
+            "v_barge": lambda t: 0.08 * np.cos(0.4 * t),
+            "stroke": lambda t: 0.05 * t,
+            "stroke_rate": lambda t: 0.05,
+        },
+        ["z_deck", "F_heave", "F_heave_rate", "F_lmu_1", "F_dsu_2", "gap_indicator_dsu_3"],
+    ),
+    "Jacking": ({}, ["stroke", "stroke_rate"]),
 }
 
 

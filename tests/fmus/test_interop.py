@@ -29,7 +29,17 @@ from floatover_fmu.build import build_fmus
 
 HERE = Path(__file__).resolve().parent
 HEADERS = Path(fmpy.__file__).parent / "c-code"
-UNITS = ["Barge", "Deck", "LMUContact", "Mooring", "BargeHRP", "DeckHRP", "LegContact"]
+UNITS = [
+    "Barge",
+    "Deck",
+    "LMUContact",
+    "Mooring",
+    "BargeHRP",
+    "DeckHRP",
+    "LegContact",
+    "MatingDeck",
+    "Jacking",
+]
 # parameters that make every unit move on its own (no inputs connected)
 MOVING = {
     "Barge": {"wave_period": 9.0, "wave_height": 1.5, "z0": 0.1},
@@ -39,6 +49,8 @@ MOVING = {
     "BargeHRP": {"wave_period": 9.0, "wave_height": 1.5, "wave_heading": 135.0, "phi0": 0.01},
     "DeckHRP": {"z_cog": 20.0, "z_barge": -0.03, "phi_barge": 0.002},
     "LegContact": {"gap": 0.01, "z_carrier": -0.02, "theta_carrier": 0.001},
+    "MatingDeck": {"z_barge": -0.02, "stroke": 0.05},
+    "Jacking": {"rate": 0.01, "start": 2.0},
 }
 OUTPUTS = {
     "Barge": ["z", "v", "F_radiation", "F_excitation"],
@@ -48,6 +60,8 @@ OUTPUTS = {
     "BargeHRP": ["z", "phi", "theta", "v", "phi_rate", "theta_rate", "eta"],
     "DeckHRP": ["F_heave", "M_roll", "z_deck", "phi_deck", "F_lmu_1", "gap_indicator_3", "F_dsu_2"],
     "LegContact": ["F_lmu", "M_roll", "M_pitch", "gap_indicator"],
+    "MatingDeck": ["F_heave", "z_deck", "F_dsu_1", "gap_indicator_dsu_2", "gap_indicator_1"],
+    "Jacking": ["stroke", "stroke_rate"],
 }
 
 
@@ -173,10 +187,10 @@ def test_fmus_run_on_their_own_code_in_any_order(fmu_dir):
     script = _ISOLATION.format(params=MOVING, outputs=OUTPUTS)
     runs = []
     for order in (
-        "Barge,Deck,LMUContact,Mooring,BargeHRP,DeckHRP,LegContact,"
-        "LegContact,DeckHRP,BargeHRP,Mooring,LMUContact,Deck,Barge",
-        "Deck,Barge,BargeHRP,Barge,Mooring,LegContact,LMUContact,DeckHRP,"
-        "Deck,BargeHRP,Mooring,LMUContact,DeckHRP,LegContact",
+        "Barge,Deck,LMUContact,Mooring,BargeHRP,DeckHRP,LegContact,MatingDeck,Jacking,"
+        "Jacking,MatingDeck,LegContact,DeckHRP,BargeHRP,Mooring,LMUContact,Deck,Barge",
+        "Deck,Barge,MatingDeck,BargeHRP,Barge,Mooring,Jacking,LegContact,LMUContact,DeckHRP,"
+        "Deck,BargeHRP,Jacking,Mooring,LMUContact,DeckHRP,MatingDeck,LegContact",
     ):
         done = subprocess.run(
             [sys.executable, "-c", script, str(fmu_dir), order],
@@ -550,7 +564,8 @@ def test_shipped_ssd_files_validate_against_ssp_schema():
     xsd = Path(pyssp_standard.__file__).parent / "resources" / "SystemStructureDescription.xsd"
     schema = xmlschema.XMLSchema(str(xsd))
     files = sorted((HERE.parents[1] / "fmus").glob("*.ssd"))
-    assert len(files) == 5  # the heave systems and the default heave-roll-pitch ones
+    # the heave systems, the default heave-roll-pitch ones and the two mating systems
+    assert len(files) == 7
     for ssd in files:
         schema.validate(str(ssd))
 
@@ -813,3 +828,96 @@ def test_a_step_of_negative_or_no_size_is_the_callers_error(fmu_dir, step):
     assert clean.getReal([vr["z"], vr["v"]]) == after
     clean.terminate()
     clean.freeInstance()
+
+
+# -- another tool's jacking controller ----------------------------------------------------
+
+_JACKS_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="VendorJacks"
+  guid="{00000000-0000-0000-0000-0000000000aa}" generationTool="floatover tests (C)">
+  <CoSimulation modelIdentifier="VendorJacks" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUstate="true" canNotUseMemoryManagementFunctions="true"/>
+  <ModelVariables>
+    <ScalarVariable name="speed" valueReference="0" causality="parameter" variability="fixed">
+      <Real start="0.001"/></ScalarVariable>
+    <ScalarVariable name="t_start" valueReference="1" causality="parameter" variability="fixed">
+      <Real start="0.0"/></ScalarVariable>
+    <ScalarVariable name="target" valueReference="2" causality="parameter" variability="fixed">
+      <Real start="1.0"/></ScalarVariable>
+    <ScalarVariable name="position" valueReference="3" causality="output"><Real/>
+      </ScalarVariable>
+    <ScalarVariable name="velocity" valueReference="4" causality="output"><Real/>
+      </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="4" dependencies=""/><Unknown index="5" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="4"/><Unknown index="5"/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def test_a_vendor_jacking_controller_replaces_the_jacking_unit(fmu_dir, tmp_path):
+    """A jacking controller written in C (not with pythonfmu: its own parameter and output
+    names, its stroke integrated over each step) takes the Jacking unit's place in the
+    mating system by editing the .ssd alone: its outputs feed the MatingDeck's ``stroke``
+    and ``stroke_rate``. With the same lowering, the operation's key figures equal those
+    with floatover's Jacking unit to 1e-6 (the same ramp but for the C unit's summation
+    order) and the exact monolithic ones within the coupled run's 0.5 %."""
+    from floatover_fmu.models.mating import from_scenario
+    from floatover_fmu.models.reference import run_mating
+    from floatover_fmu.models.scenario import Scenario
+    from orchestrator.master.system import write_ssd
+    from orchestrator.scenario.mating import run_mating_coupled, system_definition
+
+    lib = tmp_path / "VendorJacks.so"
+    subprocess.run(
+        [_cc(), "-shared", "-fPIC", "-O2", f"-I{HEADERS}", "-o", str(lib)]
+        + [str(HERE / "c_fmu" / "jacks.c")],
+        check=True,
+    )
+    with zipfile.ZipFile(tmp_path / "VendorJacks.fmu", "w") as z:
+        z.writestr("modelDescription.xml", _JACKS_MD)
+        z.write(lib, "binaries/linux64/VendorJacks.so")
+    row = {
+        "operation": "mating",
+        "lowering": "jacking",
+        "wave_height": 1.0,
+        "wave_period": 10.0,
+        "jacking_rate": 1.0,  # m/min
+        "hold": 20.0,
+        "start": "phase",
+        "start_phase": 0.0,
+        "end_clearance": 0.05,
+        "lowering_duration": 300.0,
+        "gap": 0.1,
+    }
+    sc = Scenario("two_body", **row)
+    model = from_scenario(sc)[0]
+    name, comps, conns, _ = system_definition(sc, model)
+    for fmu in ("Barge.fmu", "MatingDeck.fmu"):
+        shutil.copy(fmu_dir / fmu, tmp_path / fmu)
+    vendor = {"speed": 1.0 / 60.0, "t_start": model.lowering.start, "target": 5.0}
+    comps = [
+        (
+            ("Jacks", "VendorJacks.fmu", [("position", "output"), ("velocity", "output")], vendor)
+            if n == "Jacks"
+            else (n, src, io, p)
+        )
+        for n, src, io, p in comps
+    ]
+    swap = {"stroke": "position", "stroke_rate": "velocity"}
+    conns = [(a, swap[x] if a == "Jacks" else x, b, y) for a, x, b, y in conns]
+    ssd = write_ssd(tmp_path / "vendor_jacks.ssd", "vendor_jacks", comps, conns)
+    vendor_run = run_mating_coupled(Scenario("two_body", **row, ssd=str(ssd)), directory=fmu_dir)
+    ours = run_mating_coupled(sc, directory=fmu_dir)
+    exact = run_mating(sc).meta["mating"]
+    a, b = ours.meta["mating"], vendor_run.meta["mating"]
+    assert vendor_run.meta["fmu_sha256"].keys() == {"Barge", "Deck", "Jacks"}
+    assert b["n_recontacts"] == a["n_recontacts"] == exact["n_recontacts"]
+    for key in ("t_first_contact", "transfer_duration", "t_separation", "max_lmu_force"):
+        assert b[key] == pytest.approx(a[key], rel=1e-6), key
+        assert b[key] == pytest.approx(exact[key], rel=5e-3), key
+    assert vendor_run.series["stroke"].iloc[-1] == pytest.approx(
+        ours.series["stroke"].iloc[-1], rel=1e-9
+    )

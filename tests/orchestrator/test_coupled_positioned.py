@@ -77,6 +77,36 @@ def test_four_legs_coupled_equal_monolithic(fmu_dir, system, heading):
         )
 
 
+def test_two_body_irregular_sea_of_many_components_coupled_equals_monolithic(fmu_dir, monkeypatch):
+    """A JONSWAP sea of 100 components from 150 deg on the two-body heave-roll-pitch system:
+    the BargeHRP carries the sea's particular solution (more than 4 components), which it
+    solves per component on the resolvent (the free barge's generator has no
+    well-conditioned modal form: its initialisation failed). 120 s at the default
+    tolerance: the same impacts per leg, each leg's largest force within 0.5 % (measured
+    1e-4) and each DSU's."""
+    sc = Scenario(
+        "two_body",
+        dofs="heave_roll_pitch",
+        sea="jonswap",
+        hs=1.5,
+        tp=10.0,
+        n_components=100,
+        wave_heading=150.0,
+        duration=120.0,
+        gap=0.3,
+        scenario_id="jonswap_h150",
+    )
+    monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
+    _, sm = run_scenario(sc)
+    _, sc_ = run_scenario(sc, mode="coupled", confirm=False)
+    assert sm["impact_count"] > 0
+    for a, b in zip(sc_["lmu"], sm["lmu"], strict=True):
+        assert a["name"] == b["name"] and a["impact_count"] == b["impact_count"]
+        assert a["max_force"] == pytest.approx(b["max_force"], rel=5e-3, abs=1.0)
+    for a, b in zip(sc_["dsu"], sm["dsu"], strict=True):
+        assert a["max_force"] == pytest.approx(b["max_force"], rel=5e-3)
+
+
 def test_one_body_system_has_a_unit_per_leg():
     sc = Scenario(system="one_body", dofs="heave_roll_pitch", wave_height=1.5, wave_period=10.0)
     name, components, conns, params = system_definition(sc)
