@@ -61,15 +61,8 @@ def execute(
     contact."""
     period = sc.period
     transient_time, record_time = sc.record_time
-    tolerance = coupling_tolerance(tolerance, damping_ratios)
-    algorithm = EventLocatingAlgorithm(
-        tolerance,
-        contact_tolerance=tolerance * contact_factor,
-        max_step=period / 16,
-        min_step=1e-7,
-        initial_step=period / 1000,
-        time_tol=time_tol,
-    )
+    algorithm = scenario_algorithm(period, tolerance, damping_ratios, time_tol, contact_factor)
+    tolerance = algorithm.tolerance
     recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
     with Execution(
         system, algorithm, [recorder, events, steps], parameters=params, nominal=nominal
@@ -97,6 +90,23 @@ def execute(
         ev[ev["t"] >= start].reset_index(drop=True),
         at_steps[at_steps.index >= start],
         meta,
+    )
+
+
+def scenario_algorithm(
+    period, tolerance, damping_ratios, time_tol, contact_factor=CONTACT_FACTOR
+) -> EventLocatingAlgorithm:
+    """The event-locating master of a scenario's run: the tolerance of
+    :func:`coupling_tolerance`, ``contact_factor`` times it in contact, steps from
+    ``period / 1000`` up to ``period / 16``."""
+    tolerance = coupling_tolerance(tolerance, damping_ratios)
+    return EventLocatingAlgorithm(
+        tolerance,
+        contact_tolerance=tolerance * contact_factor,
+        max_step=period / 16,
+        min_step=1e-7,
+        initial_step=period / 1000,
+        time_tol=time_tol,
     )
 
 

@@ -168,14 +168,12 @@ def run_mating_coupled(
     from floatover_fmu.files import atomic_write
     from floatover_fmu.models import mating
     from floatover_fmu.models.layout import tables
-    from orchestrator.master.algorithm import EventLocatingAlgorithm
     from orchestrator.master.execution import Execution
     from orchestrator.master.observers import EventRecorder, StepRecorder, TimeSeriesRecorder
     from orchestrator.scenario.cosim import (
-        CONTACT_FACTOR,
-        coupling_tolerance,
         fmu_dir,
         nominal_sizes,
+        scenario_algorithm,
         signal_units,
     )
 
@@ -224,15 +222,10 @@ def run_mating_coupled(
     forces = [(deck, f"F_lmu_{k}") for k in range(1, n_legs + 1)] + [
         (deck, f"F_dsu_{k}") for k in range(1, n_dsus + 1)
     ]
-    tol = coupling_tolerance(tolerance, [s.damping_ratio for s in model.supports])
-    algorithm = EventLocatingAlgorithm(
-        tol,
-        contact_tolerance=tol * CONTACT_FACTOR,
-        max_step=period / 16,
-        min_step=1e-7,
-        initial_step=period / 1000,
-        time_tol=time_tol,
+    algorithm = scenario_algorithm(
+        period, tolerance, [s.damping_ratio for s in model.supports], time_tol
     )
+    tol = algorithm.tolerance
     h = mating.step(model, period)
     recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(forces)
     gap_at = [columns.index((deck, f"gap_indicator_dsu_{k}")) for k in range(1, n_dsus + 1)]
