@@ -13,14 +13,16 @@ On Linux the FMU's binary is a small loader compiled here with the system C comp
 (``floatover_fmu/loader/fmi2_loader.c``, against the FMI 2.0 headers fmpy ships): it
 starts a Python interpreter when the host has none, then forwards every call to
 pythonfmu's export library (shipped beside it as ``<model>_pythonfmu.so``). The
-interpreter is found at load time from ``$FLOATOVER_LIBPYTHON`` and ``$FLOATOVER_PYTHON``,
-else from the paths of the Python that built the FMU. Without a compiler the build
-warns and ships pythonfmu's binary alone, which loads in Python hosts only.
+interpreter is found at load time: ``$FLOATOVER_PYTHON`` (and ``$FLOATOVER_LIBPYTHON``),
+else the active virtual environment's, else ``python3.X`` on ``$PATH`` (the loader's
+header has the search); nothing of the builder's paths is compiled in. Without a compiler
+the build warns and ships pythonfmu's binary alone, which loads in Python hosts only.
 
 Builds are reproducible: the embedded package name, the GUID (uuid5) and the version
 (package version + source hash) derive from the source hash, the generation date is
 fixed, and the archive's entries are sorted with fixed timestamps. Two builds of the
-same source with the same toolchain are identical to the byte.
+same source with the same toolchain and Python version are identical to the byte, in
+any folder and from any interpreter.
 
 ``manifest.json`` lists name, file, sha256 and variables (name, causality, variability,
 start, unit, description) of each FMU, and the source hash they were built from.
@@ -142,10 +144,6 @@ def compile_loader(out: Path) -> Path | None:
             stacklevel=2,
         )
         return None
-    libpython = ""
-    if sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        candidate = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-        libpython = str(candidate) if candidate.exists() else ""
     command = [
         cc,
         "-shared",
@@ -153,8 +151,11 @@ def compile_loader(out: Path) -> Path | None:
         "-O2",
         "-std=c99",
         f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-        f"-DFLOATOVER_LIBPYTHON={json.dumps(libpython)}",
-        f"-DFLOATOVER_PYTHON={json.dumps(sys.executable)}",
+        # the Python version the units need, not where the builder's Python is: the loader
+        # finds it at load time, so a build is the same bytes in any folder, from any
+        # interpreter of one version
+        f"-DFLOATOVER_PYTHON_VERSION={json.dumps(sysconfig.get_python_version())}",
+        f"-ffile-prefix-map={PACKAGE.parent}=.",
         "-o",
         str(out),
         str(LOADER),

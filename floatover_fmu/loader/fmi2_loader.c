@@ -8,11 +8,16 @@
  * first use it
  *
  *   1. finds the interpreter: when the process already has one (a Python host such
- *      as fmpy), it is used as it is; otherwise libpython is loaded with RTLD_GLOBAL
- *      from $FLOATOVER_LIBPYTHON, else from the path recorded when the FMU was built;
- *   2. initializes it on the calling thread, with its executable set to
- *      $FLOATOVER_PYTHON, else the one recorded at build time (so a virtual
- *      environment's site-packages are found), and releases the GIL;
+ *      as fmpy), it is used as it is; otherwise it looks for a Python of the version the
+ *      FMU was built for: $FLOATOVER_PYTHON, else the python of the active virtual
+ *      environment ($VIRTUAL_ENV/bin), else python3.X on $PATH; and loads its libpython
+ *      with RTLD_GLOBAL: $FLOATOVER_LIBPYTHON, else <base>/../lib/libpython3.X.so.1.0
+ *      (or .so) where <base> is the virtual environment's "home" (its pyvenv.cfg) or the
+ *      folder of that python, else libpython3.X.so.1.0 where the dynamic linker finds it.
+ *      Nothing of the builder's paths is in the binary, so builds are the same bytes
+ *      wherever they are made;
+ *   2. initializes it on the calling thread, with its executable set to that python (so
+ *      a virtual environment's site-packages are found), and releases the GIL;
  *   3. loads pythonfmu's export library, shipped beside this file as
  *      <modelIdentifier>_pythonfmu.so, and forwards every FMI call to it.
  *
@@ -42,20 +47,21 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <limits.h>
 #include <link.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <wchar.h>
 
 #include "fmi2Functions.h"
 
-#ifndef FLOATOVER_LIBPYTHON
-#define FLOATOVER_LIBPYTHON ""
-#endif
-#ifndef FLOATOVER_PYTHON
-#define FLOATOVER_PYTHON ""
+/* the Python minor version the FMU was built for, "3.11": a version, not a path */
+#ifndef FLOATOVER_PYTHON_VERSION
+#define FLOATOVER_PYTHON_VERSION "3"
 #endif
 
 /* The few CPython entry points used, resolved with dlsym (no link to libpython). */
@@ -187,19 +193,114 @@ static void *python_symbol(void *lib, const char *name) {
     return sym;
 }
 
+/* Whether path names an executable regular file. */
+static int executable(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISREG(st.st_mode) && access(path, X_OK) == 0;
+}
+
+/* The Python whose environment the units import from (see the header): into exe. */
+static int find_python(char *exe, size_t size) {
+    const char *given = getenv("FLOATOVER_PYTHON");
+    if (given && *given) {
+        snprintf(exe, size, "%s", given);
+        return 0;
+    }
+    const char *venv = getenv("VIRTUAL_ENV");
+    if (venv && *venv) {
+        const char *names[] = {"python" FLOATOVER_PYTHON_VERSION, "python3", "python"};
+        for (size_t i = 0; i < sizeof names / sizeof *names; i++) {
+            snprintf(exe, size, "%s/bin/%s", venv, names[i]);
+            if (executable(exe)) return 0;
+        }
+    }
+    const char *path = getenv("PATH");
+    while (path && *path) {
+        const char *end = strchr(path, ':');
+        size_t len = end ? (size_t)(end - path) : strlen(path);
+        if (len) {
+            snprintf(exe, size, "%.*s/python" FLOATOVER_PYTHON_VERSION, (int)len, path);
+            if (executable(exe)) return 0;
+        }
+        path = end ? end + 1 : NULL;
+    }
+    exe[0] = '\0';
+    return -1;
+}
+
+/* libpython of the Python exe (a virtual environment's base, from its pyvenv.cfg, or the
+ * installation exe belongs to), else the one the dynamic linker finds by its soname. */
+static void *open_libpython(const char *exe, char *tried, size_t size) {
+    const char *given = getenv("FLOATOVER_LIBPYTHON");
+    if (given && *given) {
+        snprintf(tried, size, "%s", given);
+        return dlopen(given, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
+    }
+    char home[4096] = "";
+    if (*exe) {
+        char dir[4096];
+        snprintf(dir, sizeof dir, "%s", exe);
+        char *slash = strrchr(dir, '/');
+        if (slash) {
+            *slash = '\0';
+            char cfg[4200];
+            snprintf(cfg, sizeof cfg, "%s/../pyvenv.cfg", dir);
+            FILE *f = fopen(cfg, "r");
+            if (f) { /* a virtual environment: "home = <its base Python's bin folder>" */
+                char line[4096];
+                while (fgets(line, sizeof line, f)) {
+                    char *v = line;
+                    while (*v == ' ') v++;
+                    if (strncmp(v, "home", 4) != 0) continue;
+                    v += 4;
+                    while (*v == ' ' || *v == '=') v++;
+                    v[strcspn(v, "\r\n")] = '\0';
+                    snprintf(home, sizeof home, "%s", v);
+                    break;
+                }
+                fclose(f);
+            } else {
+                char real[PATH_MAX];
+                if (realpath(exe, real)) {
+                    char *s = strrchr(real, '/');
+                    if (s) *s = '\0';
+                    snprintf(home, sizeof home, "%s", real);
+                } else {
+                    snprintf(home, sizeof home, "%s", dir);
+                }
+            }
+        }
+    }
+    const char *sonames[] = {"libpython" FLOATOVER_PYTHON_VERSION ".so.1.0",
+                             "libpython" FLOATOVER_PYTHON_VERSION ".so"};
+    if (*home) {
+        for (size_t i = 0; i < 2; i++) {
+            char candidate[4200];
+            snprintf(candidate, sizeof candidate, "%s/../lib/%s", home, sonames[i]);
+            void *lib = dlopen(candidate, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
+            if (lib) return lib;
+        }
+    }
+    snprintf(tried, size, "%s", sonames[0]);
+    return dlopen(sonames[0], RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
+}
+
 static int start_python(void) {
     is_initialized_t present = (is_initialized_t)dlsym(RTLD_DEFAULT, "Py_IsInitialized");
     if (present && present()) return 0; /* a Python host: its interpreter is used */
-    const char *path = setting("FLOATOVER_LIBPYTHON", FLOATOVER_LIBPYTHON);
-    if (!*path) {
+    char exe[4096], tried[4096] = "";
+    if (find_python(exe, sizeof exe) != 0) {
         snprintf(failure, sizeof failure,
-                 "no libpython: set FLOATOVER_LIBPYTHON to the path of libpython3.x.so");
+                 "no Python " FLOATOVER_PYTHON_VERSION " found: set FLOATOVER_PYTHON to the "
+                 "python of an environment with floatover's requirements (or activate it: "
+                 "VIRTUAL_ENV)");
         return -1;
     }
-    void *lib = dlopen(path, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
+    void *lib = open_libpython(exe, tried, sizeof tried);
     if (!lib) {
-        snprintf(failure, sizeof failure, "cannot load libpython %s (%s); set FLOATOVER_LIBPYTHON",
-                 path, dlerror());
+        snprintf(failure, sizeof failure,
+                 "cannot load libpython %s for %s (%s); set FLOATOVER_LIBPYTHON", tried, exe,
+                 dlerror());
         return -1;
     }
     present = (is_initialized_t)python_symbol(lib, "Py_IsInitialized");
@@ -209,12 +310,9 @@ static int start_python(void) {
     set_program_name_t set_name = (set_program_name_t)python_symbol(lib, "Py_SetProgramName");
     if (!present || !initialize || !save_thread || !decode || !set_name) return -1;
     if (present()) return 0;
-    const char *exe = setting("FLOATOVER_PYTHON", FLOATOVER_PYTHON);
-    if (*exe) {
-        /* kept for the interpreter's lifetime, as Py_SetProgramName requires */
-        wchar_t *name = decode(exe, NULL);
-        if (name) set_name(name);
-    }
+    /* kept for the interpreter's lifetime, as Py_SetProgramName requires */
+    wchar_t *name = decode(exe, NULL);
+    if (name) set_name(name);
     initialize(0); /* no signal handlers: they belong to the host */
     save_thread();  /* release the GIL; pythonfmu takes it for every call */
     return 0;

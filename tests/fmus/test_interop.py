@@ -118,6 +118,7 @@ def test_c_host_runs_each_fmu(fmu_dir, tmp_path, name):
         z.extractall(unzipped)
     params = [f"{vr[k]}={v!r}" for k, v in MOVING[name].items()]
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    env["FLOATOVER_PYTHON"] = sys.executable  # the environment the units import from
     done = subprocess.run(
         [str(host), str(unzipped), name, md.guid, "0.1", "100", *params, "--"]
         + [str(vr[o]) for o in OUTPUTS[name]],
@@ -133,8 +134,12 @@ def test_c_host_runs_each_fmu(fmu_dir, tmp_path, name):
 
 
 def test_c_host_finds_python_from_the_environment(fmu_dir, tmp_path):
-    """``$FLOATOVER_LIBPYTHON`` comes before the path recorded at build time: a wrong one
-    is reported by name through the host's logger, and fmi2Instantiate returns NULL."""
+    """The loader finds Python at load time, nothing of the builder's paths compiled in:
+    ``$FLOATOVER_PYTHON``, else the active virtual environment (``$VIRTUAL_ENV``), else
+    ``python3.X`` on ``$PATH``; libpython from that Python's installation (a virtual
+    environment's ``home``) unless ``$FLOATOVER_LIBPYTHON`` names it. A wrong libpython,
+    or no Python at all, is reported by name through the host's logger, and
+    fmi2Instantiate returns NULL."""
     host = tmp_path / "c_host"
     subprocess.run(
         [_cc(), "-O2", f"-I{HEADERS}", "-o", str(host), str(HERE / "c_host.c"), "-ldl"],
@@ -143,16 +148,34 @@ def test_c_host_finds_python_from_the_environment(fmu_dir, tmp_path):
     with zipfile.ZipFile(fmu_dir / "Mooring.fmu") as z:
         z.extractall(tmp_path / "Mooring")
     guid = read_model_description(str(fmu_dir / "Mooring.fmu")).guid
-    env = {**os.environ, "FLOATOVER_LIBPYTHON": str(tmp_path / "no_libpython.so")}
-    done = subprocess.run(
-        [str(host), str(tmp_path / "Mooring"), "Mooring", guid, "0.1", "1", "--", "5"],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=60,
-    )
-    assert done.returncode == 1
-    assert "cannot load libpython" in done.stderr and "no_libpython.so" in done.stderr
+    bare = {
+        k: v
+        for k, v in os.environ.items()
+        if not k.startswith(("PYTHON", "FLOATOVER_", "VIRTUAL_ENV"))
+    }
+    bare["PATH"] = "/nonexistent"
+
+    def run(**env):
+        return subprocess.run(
+            [str(host), str(tmp_path / "Mooring"), "Mooring", guid, "0.1", "1", "--", "5"],
+            capture_output=True,
+            text=True,
+            env={**bare, **env},
+            timeout=60,
+        )
+
+    venv = str(Path(sys.prefix))
+    found = run(VIRTUAL_ENV=venv)  # an activated environment, nothing else
+    assert found.returncode == 0, found.stderr[-2000:]
+    assert float(found.stdout.split()[0]) == 0.0  # the mooring's force at rest
+    on_path = run(PATH=str(Path(sys.executable).parent))
+    assert on_path.returncode == 0, on_path.stderr[-2000:]
+    wrong = run(FLOATOVER_PYTHON=sys.executable, FLOATOVER_LIBPYTHON=str(tmp_path / "no.so"))
+    assert wrong.returncode == 1
+    assert "cannot load libpython" in wrong.stderr and "no.so" in wrong.stderr
+    none = run()
+    assert none.returncode == 1
+    assert "no Python" in none.stderr and "FLOATOVER_PYTHON" in none.stderr
 
 
 _ISOLATION = textwrap.dedent(
@@ -236,13 +259,44 @@ def test_broken_embedded_code_is_detected(fmu_dir, tmp_path):
 
 
 def test_builds_are_reproducible(tmp_path):
-    """Two builds of the same source are identical to the byte (fixed dates, sorted
-    entries, GUID and names from the source hash)."""
+    """Builds of the same source are identical to the byte (fixed dates, sorted entries,
+    GUID and names from the source hash, no path compiled into the loader): two builds
+    into two folders, and a build from a copy of the source in another folder by another
+    interpreter of the same environment (``python3`` rather than ``python``), as two
+    clones in different folders are."""
     a, b = build_fmus(tmp_path / "a"), build_fmus(tmp_path / "b")
     for name in UNITS:
         assert a["fmus"][name]["sha256"] == b["fmus"][name]["sha256"], name
         digest = hashlib.sha256((tmp_path / "b" / f"{name}.fmu").read_bytes()).hexdigest()
         assert digest == b["fmus"][name]["sha256"]
+    clone = tmp_path / "elsewhere" / "clone"
+    shutil.copytree(
+        HERE.parents[1] / "floatover_fmu",
+        clone / "floatover_fmu",
+        ignore=shutil.ignore_patterns("__pycache__", "_build.py"),
+    )
+    other = Path(sys.executable).with_name("python3")
+    if other == Path(sys.executable) or not other.exists():
+        other = Path(sys.executable).with_name("python")
+    done = subprocess.run(
+        [
+            str(other),
+            "-c",
+            "import sys; from floatover_fmu.build import build_fmus; build_fmus(sys.argv[1])",
+            str(tmp_path / "c"),
+        ],
+        cwd=clone,
+        env={**os.environ, "PYTHONPATH": str(clone)},
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    import json
+
+    c = json.loads((tmp_path / "c" / "manifest.json").read_text())
+    for name in UNITS:
+        assert c["fmus"][name]["sha256"] == a["fmus"][name]["sha256"], name
 
 
 def _instance(fmu_dir, name, instance):
