@@ -1,0 +1,86 @@
+"""fmus/README.md, "Write your own unit": the guide's deck, taken from the page, built with
+pythonfmu's command line as the guide says, swapped into the two-body system and run with
+``floatover cosim`` against the shipped Deck."""
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from fmpy.validation import validate_fmu
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: the guide's connectors of its deck
+CONNECTORS = [
+    ("z_barge", "input"),
+    ("v_barge", "input"),
+    ("F_dsu", "output"),
+    ("gap_indicator", "output"),
+    ("gap_rate", "output"),
+]
+
+
+def _guide_code() -> str:
+    text = (ROOT / "fmus" / "README.md").read_text()
+    section = text.split("### Write your own unit", 1)[1]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def _cosim(ssd, out):
+    done = subprocess.run(
+        [sys.executable, "-m", "orchestrator.cli", "cosim", str(ssd), "--stop-time", "200"]
+        + ["--out", str(out), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    steps = int(re.search(r"(\d+) steps accepted", done.stdout + done.stderr).group(1))
+    return pd.read_csv(out, index_col="t"), steps
+
+
+def test_the_guides_deck_runs_in_place_of_the_shipped_one(fmu_dir, tmp_path):
+    """The guide's deck (pythonfmu, no floatover code) validates, runs in two_body.ssd in
+    place of the Deck by editing the .ssd alone, and over 200 s at the master's default
+    tolerance follows the shipped Deck within 1 % of the barge's heave and of the DSU force
+    (the issue's bound; the guide's table: 0.019 % and 0.095 %), in at most 5 times its
+    steps (measured 1.9)."""
+    from orchestrator.master.system import write_ssd
+    from orchestrator.scenario.coupled import system_definition
+
+    (tmp_path / "vendor_deck.py").write_text(_guide_code())
+    pythonfmu = Path(sys.executable).with_name("pythonfmu")
+    subprocess.run(
+        [str(pythonfmu), "build", "-f", "vendor_deck.py", "--handle-state"],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+    )
+    fmu = tmp_path / "VendorDeck.fmu"
+    assert validate_fmu(str(fmu)) == []
+    for name in ("Barge.fmu", "Deck.fmu"):
+        shutil.copy(fmu_dir / name, tmp_path / name)
+    comps, conns = system_definition("two_body")
+    ours = write_ssd(tmp_path / "ours.ssd", "two_body", comps, conns)
+    comps = [
+        ("Deck", "VendorDeck.fmu", CONNECTORS, {}) if n == "Deck" else (n, src, io, p)
+        for n, src, io, p in comps
+    ]
+    conns = [
+        ("Barge", "z", "Deck", "z_barge"),
+        ("Barge", "v", "Deck", "v_barge"),
+        ("Deck", "F_dsu", "Barge", "F_deck"),
+    ]
+    vendor = write_ssd(tmp_path / "vendor.ssd", "vendor", comps, conns)
+    a, steps_a = _cosim(ours, tmp_path / "ours.csv")
+    b, steps_b = _cosim(vendor, tmp_path / "vendor.csv")
+    assert np.array_equal(a.index, b.index)
+    for column in ("Barge.z", "Deck.F_dsu"):
+        x, y = a[column].to_numpy(), b[column].to_numpy()
+        assert np.max(np.abs(x - y)) < 1e-2 * np.max(np.abs(x)), column
+    assert steps_b <= 5 * steps_a
+    assert (b["Deck.gap_indicator"] < 0).any()  # the LMU closed: events were located
