@@ -41,7 +41,11 @@
  * host may not set (an output; a fixed parameter after initialisation), a step before
  * initialisation or of a negative or non-finite size. The FMU's variables come from
  * resources/floatover_variables.txt ("<valueReference> <kind R|I|B|S> <set a|i|n>", written
- * by floatover_fmu/build.py); without that file every call is forwarded as it is. After an
+ * by floatover_fmu/build.py); without that file every call is forwarded as it is. A
+ * serialized state that is not one the instance could have written (another FMU's or
+ * build's, other variables, a unit state of another size or none, a non-finite value,
+ * not floatover's format) is refused the same way, by comparing it with a serialization
+ * of the instance's own state (below). After an
  * fmi2Fatal the loader calls nothing more on that instance: every call answers fmi2Error,
  * and freeing it frees nothing (the memory stays; a second free would crash the host).
  */
@@ -84,6 +88,8 @@ static char *kind_of = NULL, *set_of = NULL;
 typedef struct Instance {
     fmi2Component c;
     int initialized, dead;
+    fmi2CallbackFunctions functions; /* the host's, for the loader's own messages */
+    char name[256];
     struct Instance *next;
 } Instance;
 static Instance *instances = NULL; /* prepended under guard_lock, read without it */
@@ -144,10 +150,12 @@ static Instance *instance_of(fmi2Component c) {
     return NULL;
 }
 
-static void track(fmi2Component c) {
+static void track(fmi2Component c, const char *name, const fmi2CallbackFunctions *functions) {
     Instance *i = calloc(1, sizeof *i);
     if (!i) return;
     i->c = c;
+    if (functions) i->functions = *functions;
+    snprintf(i->name, sizeof i->name, "%s", name ? name : "");
     pthread_mutex_lock(&guard_lock);
     i->next = instances;
     __atomic_store_n(&instances, i, __ATOMIC_RELEASE);
@@ -180,11 +188,6 @@ static fmi2Status after(fmi2Component c, fmi2Status status) {
 static int dead(fmi2Component c) {
     Instance *inst = instance_of(c);
     return inst && inst->dead;
-}
-
-static const char *setting(const char *name, const char *fallback) {
-    const char *value = getenv(name);
-    return (value && *value) ? value : fallback;
 }
 
 static void *python_symbol(void *lib, const char *name) {
@@ -429,7 +432,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     pthread_mutex_unlock(&guard_lock);
     fmi2Component c =
         fn(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
-    if (c) track(c);
+    if (c) track(c, instanceName, functions);
     return c;
 }
 
@@ -467,8 +470,315 @@ FORWARD_ON(fmi2SerializedFMUstateSize,
         (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
 FORWARD_ON(fmi2SerializeFMUstate,
         (fmi2Component c, fmi2FMUstate s, fmi2Byte data[], size_t size), (c, s, data, size))
-FORWARD_ON(fmi2DeSerializeFMUstate,
-        (fmi2Component c, const fmi2Byte data[], size_t size, fmi2FMUstate *s), (c, data, size, s))
+/* -- serialized states (see the header) ----------------------------------------------
+ * A state to deserialize is read as floatover writes one (floatover_fmu/slaves/base.py):
+ * the line "floatover-fmu-state", an 8-byte little-endian header length, a JSON header,
+ * the unit's state as little-endian float64. It must be one this instance could have
+ * written: its header is compared with that of a serialization of the instance's own
+ * current state (the same format, model and GUID, the same variables, a unit state of
+ * the same size, or none on both sides), and every value in it must be finite. */
+#define STATE_MAGIC "floatover-fmu-state\n"
+
+typedef struct {
+    const char *p, *e;
+    int bad; /* a NaN or an infinity seen */
+} Cursor;
+
+static void ws(Cursor *c) {
+    while (c->p < c->e && (*c->p == ' ' || *c->p == '\n' || *c->p == '\t' || *c->p == '\r'))
+        c->p++;
+}
+
+static int lit(Cursor *c, const char *s) {
+    size_t n = strlen(s);
+    if ((size_t)(c->e - c->p) >= n && memcmp(c->p, s, n) == 0) {
+        c->p += n;
+        return 1;
+    }
+    return 0;
+}
+
+/* A JSON string, copied into out (of n bytes; NULL: skipped); 0 when malformed. */
+static int json_string(Cursor *c, char *out, size_t n) {
+    if (c->p >= c->e || *c->p != '"') return 0;
+    c->p++;
+    size_t k = 0;
+    while (c->p < c->e && *c->p != '"') {
+        char ch = *c->p++;
+        if (ch == '\\') {
+            if (c->p >= c->e) return 0;
+            ch = *c->p++;
+            if (ch == 'u') {
+                if (c->e - c->p < 4) return 0;
+                c->p += 4;
+                ch = '?';
+            }
+        }
+        if (out && k + 1 < n) out[k++] = ch;
+    }
+    if (c->p >= c->e) return 0;
+    c->p++;
+    if (out) out[k] = '\0';
+    return 1;
+}
+
+/* A JSON number into *x (NULL: skipped); NaN and the infinities are read but marked. */
+static int json_number(Cursor *c, double *x) {
+    if (lit(c, "NaN") || lit(c, "Infinity") || lit(c, "-Infinity")) {
+        c->bad = 1;
+        if (x) *x = 0.0;
+        return 1;
+    }
+    char buf[64];
+    size_t k = 0;
+    while (c->p < c->e && k + 1 < sizeof buf && strchr("+-.eE0123456789", *c->p) && *c->p)
+        buf[k++] = *c->p++;
+    if (!k) return 0;
+    buf[k] = '\0';
+    char *end;
+    double v = strtod(buf, &end);
+    if (*end) return 0;
+    if (x) *x = v;
+    return 1;
+}
+
+static int json_skip(Cursor *c, int depth) {
+    ws(c);
+    if (depth > 16 || c->p >= c->e) return 0;
+    char open = *c->p;
+    if (open == '"') return json_string(c, NULL, 0);
+    if (open == '{' || open == '[') {
+        char close = open == '{' ? '}' : ']';
+        c->p++;
+        ws(c);
+        if (c->p < c->e && *c->p == close) {
+            c->p++;
+            return 1;
+        }
+        for (;;) {
+            if (open == '{') {
+                ws(c);
+                if (!json_string(c, NULL, 0)) return 0;
+                ws(c);
+                if (!lit(c, ":")) return 0;
+            }
+            if (!json_skip(c, depth + 1)) return 0;
+            ws(c);
+            if (lit(c, ",")) continue;
+            if (c->p < c->e && *c->p == close) {
+                c->p++;
+                return 1;
+            }
+            return 0;
+        }
+    }
+    if (lit(c, "true") || lit(c, "false") || lit(c, "null")) return 1;
+    return json_number(c, NULL);
+}
+
+typedef struct {
+    double format, size;
+    char model[256], guid[128];
+    char keys[16384]; /* the variables' names, each ended by a NUL */
+    size_t keys_len;
+    int n_keys, unit_null, has_unit, bad;
+    size_t payload; /* where the unit's values start */
+} StateHeader;
+
+/* The header of a serialized state; 0 (with why) when it is not one floatover wrote. */
+static int state_header(const fmi2Byte *data, size_t n, StateHeader *h, const char **why) {
+    memset(h, 0, sizeof *h);
+    size_t magic = sizeof STATE_MAGIC - 1;
+    *why = "not a floatover FMU state";
+    if (n < magic + 8 || memcmp(data, STATE_MAGIC, magic) != 0) return 0;
+    unsigned long long length = 0;
+    for (int i = 7; i >= 0; i--) length = (length << 8) | (unsigned char)data[magic + i];
+    *why = "its header is cut short";
+    if (length > n - magic - 8) return 0;
+    Cursor c = {data + magic + 8, data + magic + 8 + length, 0};
+    h->payload = magic + 8 + (size_t)length;
+    *why = "its header is not the JSON floatover writes";
+    ws(&c);
+    if (!lit(&c, "{")) return 0;
+    for (;;) {
+        char key[64];
+        ws(&c);
+        if (!json_string(&c, key, sizeof key)) return 0;
+        ws(&c);
+        if (!lit(&c, ":")) return 0;
+        ws(&c);
+        if (strcmp(key, "format") == 0) {
+            if (!json_number(&c, &h->format)) return 0;
+        } else if (strcmp(key, "model") == 0) {
+            if (!json_string(&c, h->model, sizeof h->model)) return 0;
+        } else if (strcmp(key, "guid") == 0) {
+            if (!json_string(&c, h->guid, sizeof h->guid)) return 0;
+        } else if (strcmp(key, "vars") == 0) {
+            if (!lit(&c, "{")) return 0;
+            ws(&c);
+            if (!lit(&c, "}")) {
+                for (;;) {
+                    char name[512];
+                    ws(&c);
+                    if (!json_string(&c, name, sizeof name)) return 0;
+                    size_t len = strlen(name) + 1;
+                    if (h->keys_len + len > sizeof h->keys) return 0;
+                    memcpy(h->keys + h->keys_len, name, len);
+                    h->keys_len += len;
+                    h->n_keys++;
+                    ws(&c);
+                    if (!lit(&c, ":")) return 0;
+                    ws(&c);
+                    if (c.p < c.e && *c.p == '"') {
+                        if (!json_string(&c, NULL, 0)) return 0;
+                    } else if (!json_number(&c, NULL)) {
+                        return 0; /* a variable's value is a number or a text */
+                    }
+                    ws(&c);
+                    if (lit(&c, ",")) continue;
+                    if (lit(&c, "}")) break;
+                    return 0;
+                }
+            }
+        } else if (strcmp(key, "unit") == 0) {
+            if (lit(&c, "null")) {
+                h->unit_null = 1;
+            } else {
+                if (!lit(&c, "{")) return 0;
+                h->has_unit = 1;
+                for (;;) {
+                    char field[32];
+                    ws(&c);
+                    if (!json_string(&c, field, sizeof field)) return 0;
+                    ws(&c);
+                    if (!lit(&c, ":")) return 0;
+                    ws(&c);
+                    double x;
+                    if (!json_number(&c, &x)) return 0;
+                    if (strcmp(field, "size") == 0) h->size = x;
+                    ws(&c);
+                    if (lit(&c, ",")) continue;
+                    if (lit(&c, "}")) break;
+                    return 0;
+                }
+            }
+        } else if (!json_skip(&c, 1)) {
+            return 0;
+        }
+        ws(&c);
+        if (lit(&c, ",")) continue;
+        if (lit(&c, "}")) break;
+        return 0;
+    }
+    ws(&c);
+    if (c.p != c.e) return 0;
+    h->bad = c.bad;
+    return 1;
+}
+
+static int has_key(const StateHeader *h, const char *name) {
+    for (size_t at = 0; at < h->keys_len; at += strlen(h->keys + at) + 1)
+        if (strcmp(h->keys + at, name) == 0) return 1;
+    return 0;
+}
+
+/* Why a state is not one this instance could have written (NULL: it is). */
+static const char *foreign_state(fmi2Component c, const fmi2Byte data[], size_t size,
+                                 char *why, size_t n) {
+    static StateHeader theirs, ours; /* large: not on the stack (calls are serialised) */
+    const char *reason;
+    if (!state_header(data, size, &theirs, &reason)) {
+        snprintf(why, n, "%s", reason);
+        return why;
+    }
+    if (theirs.bad) {
+        snprintf(why, n, "it holds a non-finite variable value");
+        return why;
+    }
+    if (theirs.unit_null == theirs.has_unit) {
+        snprintf(why, n, "its unit state is neither null nor one");
+        return why;
+    }
+    size_t values = size - theirs.payload;
+    if (theirs.has_unit ? (theirs.size < 0 || values != 8 * (size_t)theirs.size) : values) {
+        snprintf(why, n, "%zu bytes of unit state, its header says %.0f values", values,
+                 theirs.has_unit ? theirs.size : 0.0);
+        return why;
+    }
+    for (size_t k = 0; k < values / 8; k++) {
+        unsigned long long bits = 0;
+        for (int i = 7; i >= 0; i--)
+            bits = (bits << 8) | (unsigned char)data[theirs.payload + 8 * k + i];
+        if (((bits >> 52) & 0x7ff) == 0x7ff) {
+            snprintf(why, n, "unit value %zu is not finite", k);
+            return why;
+        }
+    }
+    /* this instance's own state, serialized, as the reference */
+    fmi2GetFMUstateTYPE *get = (fmi2GetFMUstateTYPE *)resolve("fmi2GetFMUstate");
+    fmi2SerializedFMUstateSizeTYPE *length =
+        (fmi2SerializedFMUstateSizeTYPE *)resolve("fmi2SerializedFMUstateSize");
+    fmi2SerializeFMUstateTYPE *put = (fmi2SerializeFMUstateTYPE *)resolve("fmi2SerializeFMUstate");
+    fmi2FreeFMUstateTYPE *release = (fmi2FreeFMUstateTYPE *)resolve("fmi2FreeFMUstate");
+    if (!get || !length || !put || !release) return NULL;
+    fmi2FMUstate own = NULL;
+    size_t own_size = 0;
+    if (get(c, &own) != fmi2OK) return NULL;
+    fmi2Byte *buf = NULL;
+    if (length(c, own, &own_size) == fmi2OK && (buf = malloc(own_size ? own_size : 1)) &&
+        put(c, own, buf, own_size) == fmi2OK && state_header(buf, own_size, &ours, &reason)) {
+        if (theirs.format != ours.format)
+            snprintf(why, n, "format %.0f, this FMU writes %.0f", theirs.format, ours.format);
+        else if (strcmp(theirs.model, ours.model) || strcmp(theirs.guid, ours.guid))
+            snprintf(why, n, "it belongs to %s %s, not to this FMU (%s %s)", theirs.model,
+                     theirs.guid, ours.model, ours.guid);
+        else if (theirs.has_unit != ours.has_unit)
+            snprintf(why, n, theirs.has_unit ? "it holds a unit state and this instance has none yet"
+                                             : "it holds no unit state and this instance has one");
+        else if (theirs.has_unit && theirs.size != ours.size)
+            snprintf(why, n, "%.0f unit values, this instance's unit has %.0f", theirs.size,
+                     ours.size);
+        else {
+            int same = theirs.n_keys == ours.n_keys;
+            for (size_t at = 0; same && at < theirs.keys_len; at += strlen(theirs.keys + at) + 1)
+                same = has_key(&ours, theirs.keys + at);
+            if (!same) snprintf(why, n, "its variables are not this FMU's");
+            else why[0] = '\0';
+        }
+    } else {
+        why[0] = '\0'; /* no reference to compare with: the unit checks it */
+    }
+    free(buf);
+    release(c, &own);
+    return *why ? why : NULL;
+}
+
+/* A state that is not one this instance could have written is refused with fmi2Error,
+ * the instance as it was (pythonfmu's unit would raise: fmi2Fatal, the instance lost). */
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte data[], size_t size,
+                                   fmi2FMUstate *s) {
+    static fmi2DeSerializeFMUstateTYPE *fn = NULL;
+    if (dead(c)) return fmi2Error;
+    if (!fn) fn = (fmi2DeSerializeFMUstateTYPE *)resolve("fmi2DeSerializeFMUstate");
+    if (!fn) return fmi2Error;
+    if (table_state == 1) {
+        static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+        char why[512];
+        pthread_mutex_lock(&lock);
+        const char *refused = foreign_state(c, data, size, why, sizeof why);
+        if (refused) {
+            Instance *inst = instance_of(c);
+            if (inst && inst->functions.logger)
+                inst->functions.logger(inst->functions.componentEnvironment, inst->name,
+                                       fmi2Error, "logStatusError",
+                                       "serialized state refused: %s", refused);
+        }
+        pthread_mutex_unlock(&lock);
+        if (refused) return fmi2Error;
+    }
+    return after(c, fn(c, data, size, s));
+}
+
 FORWARD_ON(fmi2GetDirectionalDerivative,
         (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
          size_t nz, const fmi2Real dv[], fmi2Real df[]),

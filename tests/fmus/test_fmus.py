@@ -527,15 +527,18 @@ def test_a_callers_mistake_is_an_error_and_the_instance_goes_on(fmu_dir, tmp_pat
 
 @pytest.mark.skipif(sys.platform != "linux", reason="the loader is the Linux binary")
 def test_after_a_fatal_the_instance_is_left_alone(fmu_dir, tmp_path):
-    """A serialized state of the wrong size is refused by the unit with an exception, which
-    pythonfmu answers with fmi2Fatal having released the unit's objects. Every later call
-    on that instance is fmi2Error from the loader and its free frees nothing: the process
-    goes on (the next call used to crash it), and a new instance of the same FMU runs."""
+    """A bad parameter fails the unit's initialisation with an exception, which pythonfmu
+    answers with fmi2Fatal having released the unit's objects. Every later call on that
+    instance is fmi2Error from the loader and its free frees nothing: the process goes on
+    (the next call used to crash it), and a new instance of the same FMU runs."""
     from fmpy.fmi1 import FMICallException
 
-    s, vr = _instance(fmu_dir, "Barge", tmp_path / "broken")
+    s, vr = _instance(fmu_dir, "Barge", tmp_path / "broken", initialise=False)
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([vr["mass"]], [-1.0])
     with pytest.raises(FMICallException) as info:
-        s.deSerializeFMUstate(b"not a state of this unit")
+        s.exitInitializationMode()
     assert info.value.status == 4  # fmi2Fatal, as pythonfmu answers
     for call in (
         lambda: s.doStep(0.0, 0.1),

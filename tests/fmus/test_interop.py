@@ -10,6 +10,7 @@
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -305,25 +306,82 @@ def _instance(fmu_dir, name, instance):
     return slave
 
 
+def _rewritten(data, header=None, payload=None):
+    """A serialized state with its JSON header and its unit values changed (the length
+    prefix kept right)."""
+    import struct
+
+    magic = b"floatover-fmu-state\n"
+    (length,) = struct.unpack("<Q", data[len(magic) : len(magic) + 8])
+    text = data[len(magic) + 8 : len(magic) + 8 + length]
+    values = data[len(magic) + 8 + length :]
+    text = header(text) if header else text
+    values = payload(values) if payload else values
+    return magic + struct.pack("<Q", len(text)) + text + values
+
+
 def test_serialized_state_is_checked(fmu_dir):
-    """A serialized state round-trips; a tampered one, or one from another FMU, is refused
-    (the typed format runs no code: nothing in it is executed)."""
-    barge = _instance(fmu_dir, "Barge", "b1")
+    """A serialized state round-trips and restores the time it was taken at. One that this
+    instance could not have written is refused with fmi2Error, the instance as it was (it
+    steps on as a twin that was never offered the state): another FMU's, another model
+    name, cut short, not floatover's format, a NaN among the unit's values, an infinite
+    variable value, no unit state (an instance's before initialisation), another set of
+    variables, a unit state of another size. The format runs no code."""
+    import struct
+
+    fmu = fmu_dir / "Barge.fmu"
+    barge, _, vr = _initialized(fmu, "b1", {"wave_height": 1.5})
+    vr_z = vr["z"]
+    for k in range(11):
+        barge.doStep(k * 0.1, 0.1)
+    z_then = barge.getReal([vr_z])[0]
     data = bytes(barge.serializeFMUstate(barge.getFMUstate()))
     assert data.startswith(b"floatover-fmu-state\n")
-    state = barge.deSerializeFMUstate(data)
-    barge.setFMUstate(state)
+    for k in range(11, 20):
+        barge.doStep(k * 0.1, 0.1)
+    barge.setFMUstate(barge.deSerializeFMUstate(data))
+    assert barge.getReal([vr_z])[0] == z_then
     deck = _instance(fmu_dir, "Deck", "d1")
     deck_data = bytes(deck.serializeFMUstate(deck.getFMUstate()))
-    for bad in (
-        data.replace(b'"model": "Barge"', b'"model": "Bargf"'),
-        deck_data,
-        data[:-8],
-        b"\x80\x04\x95" + data,  # a pickle prefix: not a floatover state
-    ):
-        victim = _instance(fmu_dir, "Barge", "victim")
-        with pytest.raises(FMICallException):
+    md = read_model_description(str(fmu))
+    blank = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(fmu)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="blank",
+    )
+    blank.instantiate()  # not initialised: no unit state yet
+    blank_data = bytes(blank.serializeFMUstate(blank.getFMUstate()))
+    nan = struct.pack("<d", float("nan"))
+    bad_states = {
+        "another FMU": deck_data,
+        "another model": data.replace(b'"model": "Barge"', b'"model": "Bargf"'),
+        "cut short": data[:-8],
+        "a pickle": b"\x80\x04\x95" + data,
+        "a NaN value": _rewritten(data, payload=lambda v: v[:8] + nan + v[16:]),
+        "an infinite variable": _rewritten(
+            data, header=lambda t: re.sub(rb'"mass": [^,]+', b'"mass": Infinity', t)
+        ),
+        "no unit state": blank_data,
+        "other variables": _rewritten(data, header=lambda t: t.replace(b'"mass"', b'"mast"')),
+        "another size": _rewritten(
+            data,
+            header=lambda t: re.sub(
+                rb'"size": (\d+)', lambda m: b'"size": %d' % (int(m.group(1)) + 1), t
+            ),
+            payload=lambda v: v + struct.pack("<d", 0.0),
+        ),
+    }
+    victim = _initialized(fmu, "victim", {"wave_height": 1.5})[0]
+    twin = _initialized(fmu, "twin", {"wave_height": 1.5})[0]
+    for what, bad in bad_states.items():
+        with pytest.raises(FMICallException) as info:
             victim.deSerializeFMUstate(bad)
+        assert info.value.status == 3, what  # fmi2Error: the instance goes on
+    for k in range(5):
+        victim.doStep(k * 0.1, 0.1)
+        twin.doStep(k * 0.1, 0.1)
+    assert victim.getReal([vr_z]) == twin.getReal([vr_z]) != [0.0]
 
 
 # -- third-party FMUs --------------------------------------------------------------------
