@@ -192,14 +192,30 @@ _KINDS = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S"}
 
 
 def variables_table(xml: bytes) -> bytes:
-    """One line per variable of a model description, ``<valueReference> <kind> <set>``:
-    the kind ``R``, ``I``, ``B`` or ``S``, and when a host may set it, ``a`` (always: an
-    input or a tunable parameter), ``i`` (before initialisation ends: a fixed parameter)
-    or ``n`` (never: an output, a calculated parameter, a local)."""
+    """One line per variable of a model description, ``<valueReference> <kind> <set>
+    <partner>``: the kind ``R``, ``I``, ``B`` or ``S``; when a host may set it, ``a``
+    (always: an input or a tunable parameter), ``i`` (before initialisation ends: a fixed
+    parameter) or ``n`` (never: an output, a calculated parameter, a local); and the value
+    reference of its first derivative's variable, or -1: an input ``X``'s rate input
+    ``dX`` (what ``fmi2SetRealInputDerivatives`` sets), an output ``X``'s ``X_rate`` (what
+    ``fmi2GetRealOutputDerivatives`` reads)."""
     import xml.etree.ElementTree as ET
 
+    variables = list(ET.fromstring(xml).iter("ScalarVariable"))
+    by_name = {v.get("name"): v for v in variables}
+
+    def partner(v):
+        name, causality = v.get("name"), v.get("causality", "local")
+        other = by_name.get(f"d{name}" if causality == "input" else f"{name}_rate")
+        if other is None or other.get("causality") != causality or causality not in (
+            "input",
+            "output",
+        ):
+            return -1
+        return int(other.get("valueReference"))
+
     lines = []
-    for v in ET.fromstring(xml).iter("ScalarVariable"):
+    for v in variables:
         kind = next(_KINDS[c.tag] for c in v if c.tag in _KINDS)
         causality = v.get("causality", "local")
         variability = v.get("variability", "continuous")
@@ -209,7 +225,7 @@ def variables_table(xml: bytes) -> bytes:
             when = "i"
         else:
             when = "n"
-        lines.append(f"{int(v.get('valueReference'))} {kind} {when}")
+        lines.append(f"{int(v.get('valueReference'))} {kind} {when} {partner(v)}")
     return ("\n".join(lines) + "\n").encode()
 
 

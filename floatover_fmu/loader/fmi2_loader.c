@@ -84,10 +84,13 @@ static pthread_mutex_t guard_lock = PTHREAD_MUTEX_INITIALIZER;
 static int table_state = 0;          /* 0: not read yet, 1: read, -1: none (forward all) */
 static unsigned n_refs = 0;          /* one past the largest value reference */
 static char *kind_of = NULL, *set_of = NULL;
+static int *partner_of = NULL; /* the value reference of a variable's derivative, or -1 */
 
 typedef struct Instance {
     fmi2Component c;
     int initialized, dead;
+    double *derivatives; /* per value reference, orders 1 to 3, set for the coming step */
+    int pending;         /* whether any is set */
     fmi2CallbackFunctions functions; /* the host's, for the loader's own messages */
     char name[256];
     struct Instance *next;
@@ -129,15 +132,19 @@ static void read_table(const char *uri) {
     if (!f) { table_state = -1; return; }
     unsigned vr, top = 0;
     char kind, when;
-    while (fscanf(f, "%u %c %c", &vr, &kind, &when) == 3)
+    int partner;
+    while (fscanf(f, "%u %c %c %d", &vr, &kind, &when, &partner) == 4)
         if (vr + 1 > top) top = vr + 1;
     kind_of = calloc(top ? top : 1, 1);
     set_of = calloc(top ? top : 1, 1);
-    if (!kind_of || !set_of) { fclose(f); table_state = -1; return; }
+    partner_of = calloc(top ? top : 1, sizeof *partner_of);
+    if (!kind_of || !set_of || !partner_of) { fclose(f); table_state = -1; return; }
+    for (unsigned k = 0; k < top; k++) partner_of[k] = -1;
     rewind(f);
-    while (fscanf(f, "%u %c %c", &vr, &kind, &when) == 3) {
+    while (fscanf(f, "%u %c %c %d", &vr, &kind, &when, &partner) == 4) {
         kind_of[vr] = kind;
         set_of[vr] = when;
+        if (kind == 'R' && partner >= 0 && (unsigned)partner < top) partner_of[vr] = partner;
     }
     fclose(f);
     n_refs = top;
@@ -154,6 +161,8 @@ static void track(fmi2Component c, const char *name, const fmi2CallbackFunctions
     Instance *i = calloc(1, sizeof *i);
     if (!i) return;
     i->c = c;
+    if (table_state == 1)
+        i->derivatives = calloc(3 * (size_t)(n_refs ? n_refs : 1), sizeof(double));
     if (functions) i->functions = *functions;
     snprintf(i->name, sizeof i->name, "%s", name ? name : "");
     pthread_mutex_lock(&guard_lock);
@@ -783,14 +792,61 @@ FORWARD_ON(fmi2GetDirectionalDerivative,
         (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
          size_t nz, const fmi2Real dv[], fmi2Real df[]),
         (c, u, nu, z, nz, dv, df))
-FORWARD_ON(fmi2SetRealInputDerivatives,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
-         const fmi2Real v[]),
-        (c, vr, n, order, v))
-FORWARD_ON(fmi2GetRealOutputDerivatives,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
-         fmi2Real v[]),
-        (c, vr, n, order, v))
+/* -- the standard input and output derivatives (see fmus/README.md) -------------------
+ * A unit takes an input X over a step as a line (its rate input dX) or, for a declared
+ * Hermite pair, as the cubic through both ends. fmi2SetRealInputDerivatives(X, order k)
+ * is kept for the coming step; fmi2DoStep then sets dX to the mean rate over the step of
+ * the host's Taylor polynomial, X' + X'' h / 2 + X''' h^2 / 6 (so the unit's line, or the
+ * cubic of a pair whose derivatives are both sent, has the polynomial's values at both
+ * ends), steps, and sets dX back to 0. fmi2GetRealOutputDerivatives(Y, 1) reads Y_rate. */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t n, const fmi2Integer order[], const fmi2Real v[]) {
+    Instance *inst = instance_of(c);
+    if (dead(c) || table_state != 1 || !inst || !inst->derivatives) return fmi2Error;
+    for (size_t j = 0; j < n; j++)
+        if (vr[j] >= n_refs || kind_of[vr[j]] != 'R' || set_of[vr[j]] != 'a' ||
+            partner_of[vr[j]] < 0 || order[j] < 1 || order[j] > 3)
+            return fmi2Error;
+    for (size_t j = 0; j < n; j++) inst->derivatives[3 * vr[j] + (order[j] - 1)] = v[j];
+    inst->pending = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                        size_t n, const fmi2Integer order[], fmi2Real v[]) {
+    static fmi2GetRealTYPE *get = NULL;
+    if (dead(c) || table_state != 1) return fmi2Error;
+    if (!get) get = (fmi2GetRealTYPE *)resolve("fmi2GetReal");
+    if (!get) return fmi2Error;
+    for (size_t j = 0; j < n; j++) {
+        if (vr[j] >= n_refs || kind_of[vr[j]] != 'R' || set_of[vr[j]] != 'n' ||
+            partner_of[vr[j]] < 0 || order[j] != 1)
+            return fmi2Error;
+        fmi2ValueReference rate = (fmi2ValueReference)partner_of[vr[j]];
+        fmi2Status status = after(c, get(c, &rate, 1, &v[j]));
+        if (status > fmi2Warning) return status;
+    }
+    return fmi2OK;
+}
+
+/* Each input's rate input set from its derivatives for a step of h (h < 0: back to 0, and
+ * the derivatives forgotten). */
+static fmi2Status apply_derivatives(fmi2Component c, Instance *inst, double h) {
+    static fmi2SetRealTYPE *set = NULL;
+    if (!set) set = (fmi2SetRealTYPE *)resolve("fmi2SetReal");
+    if (!set) return fmi2Error;
+    for (unsigned vr = 0; vr < n_refs; vr++) {
+        double *d = inst->derivatives + 3 * (size_t)vr;
+        if (partner_of[vr] < 0 || set_of[vr] != 'a' || (d[0] == 0 && d[1] == 0 && d[2] == 0))
+            continue;
+        fmi2ValueReference rate = (fmi2ValueReference)partner_of[vr];
+        fmi2Real value = h < 0 ? 0.0 : d[0] + d[1] * h / 2 + d[2] * h * h / 6;
+        fmi2Status status = after(c, set(c, &rate, 1, &value));
+        if (status > fmi2Warning) return status;
+        if (h < 0) d[0] = d[1] = d[2] = 0.0;
+    }
+    return fmi2OK;
+}
 /* A step of negative or non-finite size, or before initialisation, is the caller's error:
  * fmi2Error (pythonfmu took the first and answered fmi2OK). */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
@@ -800,7 +856,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     if (table_state == 1 && inst && !inst->initialized) return fmi2Error; /* not yet */
     if (!fn) fn = (fmi2DoStepTYPE *)resolve("fmi2DoStep");
     if (!fn) return fmi2Error;
-    return after(c, fn(c, t, h, no_prior));
+    if (inst && inst->pending) { /* the host's input derivatives, for this step only */
+        fmi2Status set = apply_derivatives(c, inst, h);
+        if (set > fmi2Warning) return set;
+    }
+    fmi2Status status = after(c, fn(c, t, h, no_prior));
+    if (inst && inst->pending && status <= fmi2Discard) {
+        inst->pending = 0;
+        fmi2Status reset = apply_derivatives(c, inst, -1.0);
+        if (reset > fmi2Warning) return reset;
+    }
+    return status;
 }
 FORWARD_ON(fmi2CancelStep, (fmi2Component c), (c))
 FORWARD_ON(fmi2GetStatus,

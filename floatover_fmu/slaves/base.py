@@ -237,6 +237,16 @@ class UnitSlave(Fmi2Slave):
         from xml.etree.ElementTree import Element, SubElement
 
         root = super().to_xml(model_options or {})
+        # the standard input and output derivatives, through the rate variables (the
+        # loader maps them: fmus/README.md)
+        names = {v.name: v.causality for v in self.vars.values()}
+        cosim = root.find("CoSimulation")
+        if any(c == Fmi2Causality.input and names.get("d" + n) == c for n, c in names.items()):
+            cosim.set("canInterpolateInputs", "true")
+        if any(
+            c == Fmi2Causality.output and names.get(n + "_rate") == c for n, c in names.items()
+        ):
+            cosim.set("maxOutputDerivativeOrder", "1")
         root.set("guid", str(self.guid))
         root.set("version", self.version)
         root.set("generationDateAndTime", GENERATION_DATE)

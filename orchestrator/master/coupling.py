@@ -21,11 +21,15 @@ class CapabilityError(FloatoverError, ValueError):
 
 class Write(NamedTuple):
     """The inputs of one unit set in one call: link indices of the values, of the rates
-    (``d<name>`` inputs), and the port."""
+    (``d<name>`` inputs), and the port; and the links whose slopes go as the inputs' first
+    derivatives (a unit that interpolates its inputs, for inputs without a rate input),
+    with their port (None: none)."""
 
     values: list
     rates: list
     port: Port
+    derivatives: list = []
+    derivative_port: object = None
 
 
 class EndValues(NamedTuple):
@@ -143,7 +147,19 @@ class Coupling:
             idx = np.array([i for i, _, _ in items], dtype=int)
             ridx = np.array([i for i, _, r in items if r is not None], dtype=int)
             vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
-            self._writes[name] = Write(idx, ridx, slaves[name].port(vrs))
+            # the standard input derivatives, for inputs without a rate input of their own
+            slopes = (
+                [(i, vr) for i, vr, r in items if r is None and vr[0] == "Real"]
+                if getattr(slaves[name], "interpolates_inputs", False)
+                else []
+            )
+            self._writes[name] = Write(
+                idx,
+                ridx,
+                slaves[name].port(vrs),
+                [i for i, _ in slopes],
+                slaves[name].derivative_port([vr[1] for _, vr in slopes]) if slopes else None,
+            )
             self._values[name] = EndValues(idx, slaves[name].port([vr for _, vr, _ in items]))
             # after a step with rates a unit's advanced inputs are at their end values
             # already (orchestrator.master.slave.advanced_inputs): only the others are set then
@@ -248,7 +264,13 @@ class Coupling:
         for name in order:
             write = self._writes.get(name)
             if write is not None:
-                write = Write(write.values.tolist(), write.rates.tolist(), write.port)
+                write = Write(
+                    write.values.tolist(),
+                    write.rates.tolist(),
+                    write.port,
+                    list(write.derivatives),
+                    write.derivative_port,
+                )
             values = self._values.get(name) if name in self._through else None
             after = self._moved.get(name, values) if name in self._through else None
             if values is not None:
@@ -338,9 +360,11 @@ class Coupling:
         y = self._y
         for slave, write, values, after, read in self._sweep:
             if write is not None:
-                vidx, ridx, port = write
+                vidx, ridx, port, didx, dport = write
                 if interpolate:
                     port.set([u0[i] for i in vidx] + [(end[i] - u0[i]) / h for i in ridx])
+                    if dport is not None:
+                        dport.set([(end[i] - u0[i]) / h for i in didx])
                 else:
                     port.set([u0[i] for i in vidx] + [0.0] * len(ridx))
             if slave.do_step(t, h) is StepResult.DISCARDED:

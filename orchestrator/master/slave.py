@@ -103,6 +103,28 @@ def _to_fmi(kind, value):
     return int(round(float(value)))
 
 
+class DerivativePort:
+    """The first derivatives of a fixed list of Real inputs, set in one raw
+    ``fmi2SetRealInputDerivatives`` call (order 1 each): a unit that interpolates its
+    inputs takes each as the line through its value with that slope over the coming step
+    (FMI 2.0, 4.2.1)."""
+
+    def __init__(self, slave, vrs):
+        from ctypes import c_double, c_int, c_uint
+
+        self.slave, self.n = slave, len(vrs)
+        self._vrs = (c_uint * self.n)(*vrs)
+        self._orders = (c_int * self.n)(*([1] * self.n))
+        self._buffer = (c_double * self.n)()
+        self._call = slave.fmu._functions["fmi2SetRealInputDerivatives"]
+
+    def set(self, values):
+        self._buffer[:] = values
+        status = self._call(self.slave.fmu.component, self._vrs, self.n, self._orders, self._buffer)
+        if status > 1:
+            self.slave.fail("fmi2SetRealInputDerivatives", status)
+
+
 class Port:
     """A fixed list of variables of one instance, read or written in one raw call per
     type (``fmi2GetReal``/``fmi2SetReal``, and the Integer, Boolean and String calls
@@ -319,6 +341,14 @@ class Slave:
 
     def port(self, keys) -> Port:
         return Port(self, list(keys))
+
+    @property
+    def interpolates_inputs(self) -> bool:
+        """Whether the unit takes its inputs' derivatives (``canInterpolateInputs``)."""
+        return bool(self.description.coSimulation.canInterpolateInputs)
+
+    def derivative_port(self, vrs) -> DerivativePort:
+        return DerivativePort(self, list(vrs))
 
     def _detail(self, fallback):
         """The unit's Error/Fatal log messages on one line."""

@@ -556,3 +556,57 @@ def test_after_a_fatal_the_instance_is_left_alone(fmu_dir, tmp_path):
     finally:
         fresh.terminate()
         fresh.freeInstance()
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the loader is the Linux binary")
+def test_standard_input_and_output_derivatives(fmu_dir, tmp_path):
+    """A host that sends the barge's motion as FMI 2.0 input derivatives (the cubic of the
+    heave over the step: orders 1 to 3 of z, 1 and 2 of v) gets from the Deck what a host
+    setting the rate inputs to the cubic's ends gets, to the bit; the DSU force's first
+    derivative is its ``F_dsu_rate``; the model description says so
+    (``canInterpolateInputs``, ``maxOutputDerivativeOrder``), and what it does not offer
+    (order 2 of an output, a derivative of an output or a parameter) is fmi2Error."""
+    from fmpy import read_model_description
+    from fmpy.fmi1 import FMICallException
+
+    md = read_model_description(str(fmu_dir / "Deck.fmu"))
+    assert md.coSimulation.canInterpolateInputs
+    assert md.coSimulation.maxOutputDerivativeOrder == 1
+    rates, (derivs, vr) = (
+        _instance(fmu_dir, "Deck", tmp_path / "a")[0],
+        _instance(fmu_dir, "Deck", tmp_path / "b"),
+    )
+    outputs = [vr[n] for n in ("F_dsu", "F_dsu_rate", "z_deck", "v_deck")]
+    h, t = 0.05, 0.0
+    for k in range(20):
+        # the heave's Taylor cubic at t: z = 0.2 sin(0.7 t)
+        w = 0.7
+        z0, z1 = 0.2 * np.sin(w * t), 0.2 * w * np.cos(w * t)
+        z2, z3 = -0.2 * w**2 * np.sin(w * t), -0.2 * w**3 * np.cos(w * t)
+        for s in (rates, derivs):
+            s.setReal([vr["z_barge"], vr["v_barge"]], [z0, z1])
+        rates.setReal(
+            [vr["dz_barge"], vr["dv_barge"]],
+            [z1 + z2 * h / 2 + z3 * h * h / 6, z2 + z3 * h / 2 + 0.0 * h * h / 6],
+        )
+        derivs.setRealInputDerivatives(
+            [vr["z_barge"]] * 3 + [vr["v_barge"]] * 2, [1, 2, 3, 1, 2], [z1, z2, z3, z2, z3]
+        )
+        rates.doStep(t, h)
+        derivs.doStep(t, h)
+        t += h
+        assert rates.getReal(outputs) == derivs.getReal(outputs), k
+    assert derivs.getRealOutputDerivatives([vr["F_dsu"]], [1]) == derivs.getReal([vr["F_dsu_rate"]])
+    for call in (
+        lambda: derivs.getRealOutputDerivatives([vr["F_dsu"]], [2]),
+        lambda: derivs.getRealOutputDerivatives([vr["z_deck"]], [1]),
+        lambda: derivs.setRealInputDerivatives([vr["k_dsu"]], [1], [1.0]),
+        lambda: derivs.setRealInputDerivatives([vr["z_barge"]], [4], [1.0]),
+    ):
+        with pytest.raises(FMICallException) as info:
+            call()
+        assert info.value.status == 3  # fmi2Error, the instance goes on
+    derivs.doStep(t, h)
+    for s in (rates, derivs):
+        s.terminate()
+        s.freeInstance()

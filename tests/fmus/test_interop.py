@@ -1033,3 +1033,62 @@ def test_a_vendor_jacking_controller_replaces_the_jacking_unit(fmu_dir, tmp_path
     assert vendor_run.series["stroke"].iloc[-1] == pytest.approx(
         ours.series["stroke"].iloc[-1], rel=1e-9
     )
+
+
+_INTEGRATOR_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Integrator{tag}"
+  guid="{{00000000-0000-0000-0000-0000000000b{flag}}}" generationTool="floatover tests (C)">
+  <CoSimulation modelIdentifier="Integrator{tag}" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUstate="true" canInterpolateInputs="{interpolates}"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="0" causality="input"><Real start="0.0"/>
+      </ScalarVariable>
+    <ScalarVariable name="x" valueReference="1" causality="output"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="2" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="2"/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def test_the_master_sends_input_derivatives_to_a_unit_that_takes_them(fmu_dir, tmp_path):
+    """A unit written in C that declares ``canInterpolateInputs`` and has no rate input of
+    its own gets each step's slope of its input through ``fmi2SetRealInputDerivatives``
+    (order 1): integrating the jacks' stroke, a ramp, it is exact to round-off, where the
+    same unit declaring no interpolation holds its input over each step and is off by the
+    first-order error."""
+    from orchestrator.cli import main
+    from orchestrator.master.system import write_ssd
+
+    shutil.copy(fmu_dir / "Jacking.fmu", tmp_path / "Jacking.fmu")
+    results = {}
+    for flag, tag in ((1, "Lines"), (0, "Held")):
+        lib = tmp_path / f"Integrator{tag}.so"
+        subprocess.run(
+            [_cc(), "-shared", "-fPIC", "-O2", f"-I{HEADERS}", f"-DINTERPOLATES={flag}"]
+            + ["-o", str(lib), str(HERE / "c_fmu" / "integrator.c")],
+            check=True,
+        )
+        with zipfile.ZipFile(tmp_path / f"Integrator{tag}.fmu", "w") as z:
+            z.writestr(
+                "modelDescription.xml",
+                _INTEGRATOR_MD.format(tag=tag, flag=flag, interpolates="true" if flag else "false"),
+            )
+            z.write(lib, f"binaries/linux64/Integrator{tag}.so")
+        ssd = write_ssd(
+            tmp_path / f"{tag}.ssd",
+            tag,
+            [
+                ("Jacks", "Jacking.fmu", [("stroke", "output")], {"rate": 0.01, "start": 0.0}),
+                ("Sum", f"Integrator{tag}.fmu", [("u", "input"), ("x", "output")], {}),
+            ],
+            [("Jacks", "stroke", "Sum", "u")],
+        )
+        out = tmp_path / f"{tag}.csv"
+        assert main(["cosim", str(ssd), "--stop-time", "10", "--out", str(out), "--quiet"]) == 0
+        results[tag] = float(pd.read_csv(out)["Sum.x"].iloc[-1])
+    exact = 0.01 * 10.0**2 / 2  # the integral of 0.01 t over 10 s
+    assert results["Lines"] == pytest.approx(exact, rel=1e-12)
+    assert abs(results["Held"] - exact) > 1e-4 * exact
