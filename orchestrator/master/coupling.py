@@ -318,7 +318,7 @@ class Coupling:
         return self._sources()
 
     def write(self, u, du=None):
-        for idx, ridx, port in self._writes.values():  # Write tuples
+        for idx, ridx, port, _, _ in self._writes.values():  # Write tuples (held: no slopes)
             if ridx.size:
                 rates = np.zeros(ridx.size) if du is None else du[ridx]
                 port.set(np.concatenate([u[idx], rates]).tolist())
