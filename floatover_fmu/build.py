@@ -207,9 +207,14 @@ def variables_table(xml: bytes) -> bytes:
     def partner(v):
         name, causality = v.get("name"), v.get("causality", "local")
         other = by_name.get(f"d{name}" if causality == "input" else f"{name}_rate")
-        if other is None or other.get("causality") != causality or causality not in (
-            "input",
-            "output",
+        if (
+            other is None
+            or other.get("causality") != causality
+            or causality
+            not in (
+                "input",
+                "output",
+            )
         ):
             return -1
         return int(other.get("valueReference"))

@@ -88,6 +88,8 @@ class UnitSlave(Fmi2Slave):
         self.unit = None
         self._checks = []
         self._integer_checks = []
+        self._maxima = {}  # a parameter's largest value (the parameter table's)
+        self._minima = {}  # its least, and whether excluded (the table's)
         self._depends = {}
         self._units = {}
         self._state_names = None
@@ -119,9 +121,28 @@ class UnitSlave(Fmi2Slave):
         )
 
     def parameter(self, name, start, description, *, positive=False, nonnegative=False):
-        """A Real parameter, applied at initialization (so ``fixed``)."""
+        """A Real parameter, applied at initialization (so ``fixed``); its largest value
+        is the parameter table's for the scenario column of its name and unit, if any."""
         self._fixed(Real, name, start, description)
         self._checks.append((name, positive, nonnegative))
+        self._maximum(name)
+
+    def _maximum(self, name):
+        """Record the parameter table's bounds of a parameter named and measured as a
+        scenario column (:mod:`floatover_fmu.models.parameters`), checked at
+        initialisation and declared as ``max`` (and ``min`` where the unit sets none of
+        its own). An Integer's bound beyond FMI's 32 bits is left out."""
+        from floatover_fmu.models.parameters import BY_NAME
+
+        p = BY_NAME.get(name)
+        if p is None or p.kind not in ("float", "int"):
+            return
+        if (p.unit if p.unit != "-" else None) != self._units.get(name):
+            return  # the same name for another quantity
+        if p.maximum is not None and (p.kind == "float" or p.maximum < 2**31):
+            self._maxima[name] = p.maximum
+        if p.minimum is not None and (p.kind == "float" or p.minimum >= -(2**31)):
+            self._minima[name] = (p.minimum, p.strict)
 
     def string_parameter(self, name, start, description):
         self._fixed(String, name, start, description)
@@ -130,10 +151,12 @@ class UnitSlave(Fmi2Slave):
         self._fixed(Boolean, name, bool(start), description)
 
     def integer_parameter(self, name, start, description, *, minimum=None):
-        """An Integer parameter (``minimum``: the smallest value accepted)."""
+        """An Integer parameter (``minimum``: the smallest value accepted; the largest as
+        :meth:`parameter`'s)."""
         self._fixed(Integer, name, int(start), description)
         if minimum is not None:
             self._integer_checks.append((name, minimum))
+        self._maximum(name)
 
     def input(self, name, start, description):
         setattr(self, name, start)
@@ -212,6 +235,19 @@ class UnitSlave(Fmi2Slave):
                 check_value(name, getattr(self, name), positive=positive, nonnegative=nonnegative)
             except ParameterError as exc:
                 raise SlaveParameterError(f"parameter {exc}") from None
+        for name, (low, strict) in self._minima.items():
+            value = getattr(self, name)
+            if value < low or (strict and value == low):
+                raise SlaveParameterError(
+                    f"parameter {name}={value!r} must be {'>' if strict else '>='} {low:g} "
+                    "(the scenario column's bound)"
+                )
+        for name, top in self._maxima.items():
+            if getattr(self, name) > top:
+                raise SlaveParameterError(
+                    f"parameter {name}={getattr(self, name)!r} must be <= {top:g} (beyond it a "
+                    "value is a mistake: the scenario column's bound)"
+                )
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.start_time = float(start_time)
@@ -243,9 +279,7 @@ class UnitSlave(Fmi2Slave):
         cosim = root.find("CoSimulation")
         if any(c == Fmi2Causality.input and names.get("d" + n) == c for n, c in names.items()):
             cosim.set("canInterpolateInputs", "true")
-        if any(
-            c == Fmi2Causality.output and names.get(n + "_rate") == c for n, c in names.items()
-        ):
+        if any(c == Fmi2Causality.output and names.get(n + "_rate") == c for n, c in names.items()):
             cosim.set("maxOutputDerivativeOrder", "1")
         root.set("guid", str(self.guid))
         root.set("version", self.version)
@@ -262,11 +296,16 @@ class UnitSlave(Fmi2Slave):
             name: "0" for name, positive, nonnegative in self._checks if positive or nonnegative
         }
         minimum.update({name: str(int(low)) for name, low in self._integer_checks})
+        for name, (low, _) in self._minima.items():  # the table's, where the unit has none
+            minimum.setdefault(name, str(int(low)) if isinstance(low, int) else repr(low))
         for sv, var in zip(root.iter("ScalarVariable"), variables, strict=True):
             if var.name in self._units:
                 sv.find("Real").set("unit", self._units[var.name])
             if var.name in minimum:
                 next(iter(sv)).set("min", minimum[var.name])
+            if var.name in self._maxima:
+                top = self._maxima[var.name]
+                next(iter(sv)).set("max", str(int(top)) if isinstance(top, int) else repr(top))
         index = {v.name: i + 1 for i, v in enumerate(variables)}
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")

@@ -257,6 +257,10 @@ BAD = [
         {"wave_heading": 100.0},
         "parameter wave_heading=100.0: 100 deg: barge_3dof.nc holds",
     ),
+    # the parameter table's bounds of the scenario column of the same name and unit
+    ("Barge", {"wave_height": 60.0}, "parameter wave_height=60.0 must be <= 50"),
+    ("Deck", {"z0": -150.0}, "parameter z0=-150.0 must be >= -100"),
+    ("MatingDeck", {"legs": "A1,0,0,0.1,1e8"}, "parameter legs: entry 1 'A1,0,0,0.1,1e8'"),
 ]
 
 
@@ -415,6 +419,14 @@ def test_bounded_parameters_declare_their_minimum(fmu_dir, name):
         assert declared["mass"].min == "0" and declared["n_components"].min == "1"
     if name == "Deck":
         assert {"m_deck", "k_dsu", "dsu_damping_ratio", "k_lmu", "b_lmu", "gap"} <= set(declared)
+        # the parameter table's bounds where the unit has none of its own
+        assert declared["z0"].min == "-100.0" and declared["z0"].max == "100.0"
+    for v in md.modelVariables:  # a declared maximum holds the start
+        if v.max is not None:
+            assert v.causality == "parameter" and float(v.start) <= float(v.max), v.name
+    if name == "Barge":
+        maxima = {v.name: v.max for v in md.modelVariables if v.max is not None}
+        assert maxima["wave_height"] == "50.0" and maxima["n_components"] == "100000"
 
 
 def _instance(fmu_dir, name, tmp_path, *, initialise=True):
