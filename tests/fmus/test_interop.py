@@ -711,15 +711,21 @@ def test_ssp_archive_runs_in_floatover_and_libcosim(fmu_dir, tmp_path, system, u
     assert done.returncode == 0 and "ok" in done.stdout.splitlines(), done.stderr[-2000:]
 
 
-@pytest.mark.parametrize("system", ["two_body", "two_body_hrp"])
+SHIPPED = sorted(p.stem for p in (HERE.parents[1] / "fmus").glob("*.ssd"))
+
+
+@pytest.mark.parametrize("system", SHIPPED)
 def test_ssp_archive_runs_in_ecospy_with_its_parameters(fmu_dir, tmp_path, system):
-    """The same archive in ecos (ecospy), in its own process, with the one parameter set
-    every component's bindings are named by ("initial"): the barge's heave after 2 s at a
-    fixed step of 0.01 s is floatover's fixed-step run's within 5 %. Without the
-    parameters (the heave-roll-pitch barge's mass, centre of gravity and roll damping at
-    their defaults) ecos gave 6.5 times floatover's heave; what is left (1.4 %) is how the
-    hosts treat the units' rate inputs over a step (ecos holds them). ecospy needs
-    Debian's libtbb12; .ci/run installs it."""
+    """Every shipped system's archive in ecos (ecospy), in its own process, with the one
+    parameter set every component's bindings are named by ("initial"), 200 fixed steps of
+    0.01 s: every state output of every unit (a Real output declared with no dependencies:
+    the barge's and the deck's motion) equals floatover's fixed-step run at the same step to
+    1e-9 of its range (measured 1e-15 to 7e-13: the same calls in the same order, ecos
+    holding the inputs as ``--algorithm fixed`` does). Without the parameter set applied the
+    heave-roll-pitch barge ran at its default mass and centre of gravity, 6.5 times off.
+    ecospy needs Debian's libtbb12; .ci/run installs it."""
+    import json
+
     from orchestrator.cli import main
     from orchestrator.master.system import PARAMETER_SET
     from orchestrator.scenario.coupled import system_files
@@ -727,46 +733,43 @@ def test_ssp_archive_runs_in_ecospy_with_its_parameters(fmu_dir, tmp_path, syste
     archive = tmp_path / f"{system}.ssp"
     assert main(["export-ssp", str(system_files(fmu_dir)[system]), "--out", str(archive)]) == 0
     run = tmp_path / "run.csv"
-    assert (
-        main(
-            [
-                "cosim",
-                str(archive),
-                "--stop-time",
-                "2",
-                "--algorithm",
-                "fixed",
-                "--step",
-                "0.01",
-                "--interval",
-                "0.01",
-                "--out",
-                str(run),
-                "--quiet",
-            ]
-        )
-        == 0
-    )
-    import pandas as pd
-
-    ours = float(pd.read_csv(run)["Barge.z"].iloc[-1])
+    args = ["--stop-time", "2", "--algorithm", "fixed", "--step", "0.01", "--interval", "0.01"]
+    assert main(["cosim", str(archive), *args, "--out", str(run), "--quiet"]) == 0
+    ours = pd.read_csv(run).set_index("t")
+    states = set()
+    with zipfile.ZipFile(archive) as z:
+        for member in z.namelist():
+            if member.endswith(".fmu"):
+                fmu = tmp_path / Path(member).name
+                fmu.write_bytes(z.read(member))
+                for u in read_model_description(str(fmu)).outputs:
+                    if u.dependencies == [] and u.variable.type == "Real":
+                        states.add(u.variable.name)
+    columns = [c for c in ours.columns if c.split(".", 1)[1] in states]
+    assert columns
     script = (
-        "import sys\n"
+        "import json, sys\n"
         "from ecospy import EcosSimulation\n"
         "sim = EcosSimulation(ssp_path=sys.argv[1], step_size=0.01)\n"
         f"sim.init(parameter_set={PARAMETER_SET!r})\n"
-        "sim.step_until(2.0)\n"
-        "print('z', repr(sim.get_real('Barge::z')))\n"
+        "sim.step(200)\n"
+        "print(json.dumps({c: sim.get_real(c) for c in json.loads(sys.argv[2])}))\n"
         "sim.terminate()\n"
     )
+    names = [c.replace(".", "::", 1) for c in columns]
     done = subprocess.run(
-        [sys.executable, "-c", script, str(archive)], capture_output=True, text=True, timeout=300
+        [sys.executable, "-c", script, str(archive), json.dumps(names)],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     if "libtbb.so.12" in done.stderr and not os.environ.get("CI"):
         pytest.skip("ecospy needs libtbb.so.12 (apt-get install libtbb12)")
     assert done.returncode == 0, done.stderr[-2000:]
-    z = float(next(line for line in done.stdout.splitlines() if line.startswith("z ")).split()[1])
-    assert z == pytest.approx(ours, rel=0.05)
+    theirs = json.loads(done.stdout.splitlines()[-1])
+    for column, name in zip(columns, names, strict=True):
+        size = max(float(ours[column].abs().max()), 1e-300)
+        assert abs(theirs[name] - ours[column].iloc[-1]) <= 1e-9 * size, column
 
 
 def test_exported_archives_are_the_same_bytes_whenever_written(fmu_dir, tmp_path):
