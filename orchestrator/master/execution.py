@@ -62,6 +62,7 @@ class Execution:
                     for a, b, c, d in self.coupling.links
                 ]
             self.t0_ns = int(round(start_time * NS))
+            self._nominal = nominal_vec
             self.algorithm.setup(self.coupling, self.t0_ns, nominal_vec)
         except BaseException:
             self.close()
@@ -82,6 +83,30 @@ class Execution:
     @property
     def time(self) -> float:
         return self.algorithm.t_ns / NS
+
+    def snapshot(self) -> dict:
+        """Every unit's state now, serialized (``{unit: bytes}``): what :meth:`restore`
+        takes, in this execution or in another one of the same system."""
+        out = {}
+        for name, s in self.slaves.items():
+            state = s.get_state()
+            try:
+                out[name] = s.serialize_state(state)
+            finally:
+                s.free_state(state)
+        return out
+
+    def restore(self, states: dict):
+        """Set every unit to a :meth:`snapshot` (taken at this execution's start time, in
+        an execution of the same system) and start the algorithm from there."""
+        for name, data in states.items():
+            s = self.slaves[name]
+            state = s.deserialize_state(data)
+            try:
+                s.set_state(state)
+            finally:
+                s.free_state(state)
+        self.algorithm.setup(self.coupling, self.t0_ns, self._nominal)
 
     def step(self, limit_ns):
         events = self.algorithm.step(limit_ns)
@@ -110,7 +135,8 @@ class Execution:
         stop_ns = int(round(stop_time * NS))
         k = math.ceil((self.algorithm.t_ns - self.t0_ns) / rec_ns)
         if self.t0_ns + k * rec_ns == self.algorithm.t_ns:
-            self._record()
+            if self._recorded_ns != self.algorithm.t_ns:  # a run continued: recorded there
+                self._record()
             k += 1
         while self.algorithm.t_ns < stop_ns:
             target = min(self.t0_ns + k * rec_ns, stop_ns)

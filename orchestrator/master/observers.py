@@ -84,10 +84,13 @@ class StepRecorder(TimeSeriesRecorder):
     fast, whatever the recording interval. Peaks are taken from it.
 
     ``variables`` is a list of ``(unit, variable)``; columns are named ``unit.variable``.
+    ``after`` [s]: nothing is kept before it (a run's transient: at a tight tolerance its
+    steps are millions).
     """
 
-    def __init__(self, variables):
+    def __init__(self, variables, after=-float("inf")):
         super().__init__(list(variables))
+        self.after = after
 
     def start(self, execution):
         super().start(execution)
@@ -97,7 +100,8 @@ class StepRecorder(TimeSeriesRecorder):
         pass
 
     def step(self, t, execution):
-        super().record(t, execution)
+        if t >= self.after:
+            super().record(t, execution)
 
 
 class EventRecorder:

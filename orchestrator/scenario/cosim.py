@@ -28,15 +28,31 @@ CONTACT_FACTOR = 0.3
 UNDAMPED_TOLERANCE = 1e-5
 
 
+class Restart(NamedTuple):
+    """Every unit's serialized state at ``time`` [s] of a run: where a run of the same
+    system may start instead of at 0 (:func:`execute`)."""
+
+    time: float
+    states: dict
+
+
+#: a run that may be confirmed keeps its units' states this many periods before the end of
+#: its transient (or at its start, for a shorter transient): the confirmation starts there,
+#: and its own transient at the tighter tolerance is these periods, not the whole of it
+RESTART_PERIODS = 100
+
+
 class Executed(NamedTuple):
     """A co-simulation's record from the end of the transient on: the recording, the
-    events, the values after every accepted step, and its run figures (``fmu_sha256``,
-    the tolerance used, steps, rejections, passes)."""
+    events, the values after every accepted step, its run figures (``fmu_sha256``,
+    the tolerance used, steps, rejections, passes), and the units' states kept for a
+    restart (:class:`Restart`, or None)."""
 
     frame: pd.DataFrame
     events: pd.DataFrame
     steps: pd.DataFrame
     meta: dict
+    restart: Restart | None = None
 
 
 def execute(
@@ -53,29 +69,52 @@ def execute(
     time_tol,
     records_per_period,
     progress=None,
+    restart=None,
+    keep_restart=False,
 ) -> Executed:
     """Run ``system`` over scenario ``sc``'s transient and record with the event-locating
     master: ``columns`` recorded at ``records_per_period`` points per period, ``fine``
-    after every accepted step (for the peaks). The tolerance is ``coupling_tolerance`` of
-    the one asked for and the DSUs' ``damping_ratios``, ``contact_factor`` times it in
-    contact."""
+    after every accepted step of the analysed periods (for the peaks). The tolerance is
+    ``coupling_tolerance`` of the one asked for and the DSUs' ``damping_ratios``,
+    ``contact_factor`` times it in contact.
+
+    ``restart`` (a :class:`Restart` of a run of the same system) starts the run at its
+    time from its states; ``keep_restart`` keeps one, ``RESTART_PERIODS`` periods before
+    the transient's end (whole periods: on the record grid), in the result's ``restart``
+    (None when that is the start)."""
     period = sc.period
     transient_time, record_time = sc.record_time
     algorithm = scenario_algorithm(period, tolerance, damping_ratios, time_tol, contact_factor)
     tolerance = algorithm.tolerance
-    recorder, events, steps = TimeSeriesRecorder(columns), EventRecorder(), StepRecorder(fine)
+    start = transient_time - 1e-9
+    recorder, events = TimeSeriesRecorder(columns), EventRecorder()
+    steps = StepRecorder(fine, after=start)
+    t0 = 0.0 if restart is None else restart.time
+    keep_at = None
+    if keep_restart and restart is None:
+        keep_at = max(0.0, transient_time - RESTART_PERIODS * period)
+        keep_at = period * round(keep_at / period) if keep_at > 0 else None
+    kept = None
+    interval = period / records_per_period
     with Execution(
-        system, algorithm, [recorder, events, steps], parameters=params, nominal=nominal
+        system,
+        algorithm,
+        [recorder, events, steps],
+        parameters=params,
+        nominal=nominal,
+        start_time=t0,
     ) as ex:
+        if restart is not None:
+            ex.restore(restart.states)
         # one record grid over the transient and the analysed periods: a change of step
         # pattern between them kicks the orbit's slowly decaying modes (at T = 25 s a
         # Floquet multiplier near -0.93 kept alternating Poincare points in the record)
-        ex.simulate_until(
-            transient_time + record_time, period / records_per_period, progress=progress
-        )
+        if keep_at is not None:
+            ex.simulate_until(keep_at, interval, progress=progress)
+            kept = Restart(ex.time, ex.snapshot())
+        ex.simulate_until(transient_time + record_time, interval, progress=progress)
         loaded = ex.fmu_sha256
     stats = algorithm.stats
-    start = transient_time - 1e-9
     frame, ev, at_steps = recorder.frame(), events.frame(), steps.frame()
     meta = {
         "fmu_sha256": loaded,
@@ -85,11 +124,14 @@ def execute(
         "rejected_event": stats.rejected_event,
         "iterations": stats.iterations,
     }
+    if restart is not None:
+        meta["restarted_at"] = restart.time
     return Executed(
         frame[frame.index >= start],
         ev[ev["t"] >= start].reset_index(drop=True),
         at_steps[at_steps.index >= start],
         meta,
+        kept,
     )
 
 

@@ -195,6 +195,8 @@ def run_coupled(
     records_per_period=None,
     directory=None,
     progress=None,
+    restart=None,
+    keep_restart=False,
 ):
     """Co-simulate one scenario; the Recording has the monolithic run's columns.
 
@@ -272,6 +274,8 @@ def run_coupled(
         time_tol=time_tol,
         records_per_period=records_per_period,
         progress=progress,
+        restart=restart,
+        keep_restart=keep_restart,
     )
     frame = run.frame
     series = pd.DataFrame(index=frame.index)
@@ -324,4 +328,6 @@ def run_coupled(
             warnings.simplefilter("ignore")
             mono, _, _ = build_system(sc)  # its free mode's heave RAO, for the figures
         waves = components_table(real, excitation, sc, mono)
-    return Recording(series=series, events=ev, period=period, meta=meta, waves=waves)
+    rec = Recording(series=series, events=ev, period=period, meta=meta, waves=waves)
+    rec.restart = run.restart  # the units' states for a confirmation (cosim.execute)
+    return rec

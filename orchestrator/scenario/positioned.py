@@ -141,6 +141,8 @@ def run_positioned(
     records_per_period=256,
     directory=None,
     progress=None,
+    restart=None,
+    keep_restart=False,
 ):
     """Co-simulate a positioned scenario (as :func:`orchestrator.scenario.coupled.run_coupled`)."""
     from floatover_fmu.build import ensure_fmus
@@ -196,6 +198,8 @@ def run_positioned(
         time_tol=time_tol,
         records_per_period=records_per_period,
         progress=progress,
+        restart=restart,
+        keep_restart=keep_restart,
     )
     frame = run.frame
     series = pd.DataFrame(index=frame.index)
@@ -270,4 +274,6 @@ def run_positioned(
             f"dsu_force_{s.name}": refined_max(t_steps, np.abs(at_steps[f"{u}.{v}"].to_numpy()))
             for s, (u, v) in zip(lay.supports, dsu_cols, strict=True)
         }
-    return Recording(series=series, events=out, period=period, meta=meta)
+    rec = Recording(series=series, events=out, period=period, meta=meta)
+    rec.restart = run.restart  # the units' states for a confirmation (cosim.execute)
+    return rec

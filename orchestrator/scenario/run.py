@@ -37,7 +37,13 @@ def run_scenario(
     the coupling error can settle the coupled run on a nearby orbit (the Fig. 15 stiff-LMU
     case: Poincare points repeating to 2e-4 of their range at tolerances of 1e-3 to 1e-4,
     to 1e-8 at 3e-5 and below), so a marginal label says little until a tighter run
-    confirms or changes it."""
+    confirms or changes it. The tighter run starts from the first run's units' states
+    ``RESTART_PERIODS`` periods before the end of its transient
+    (:data:`orchestrator.scenario.cosim.RESTART_PERIODS`; ``restarted_at`` under
+    ``confirmed``): its own transient at the tighter tolerance is those periods, long
+    enough for the orbit's slowest decaying mode to settle onto the tighter run's (a
+    Floquet multiplier of 0.93 leaves 7e-4 of a deviation after 100 periods), not the whole
+    of it; a shorter transient is run again from the start."""
     from orchestrator.scenario.results import marginal, summarize
 
     sc = Scenario.from_row(scenario)
@@ -58,20 +64,27 @@ def run_scenario(
         if sc.positioned:
             from orchestrator.scenario.positioned import run_positioned as run_coupled
 
-        def run(tol, what="simulated"):
+        def run(tol, what="simulated", restart=None):
             bar = None
             if progress:
                 from tqdm import tqdm
 
                 t_end = sum(sc.record_time)
                 bar = tqdm(
-                    total=round(t_end), unit="s", desc=f"{sc.scenario_id or sc.system} {what}"
+                    total=round(t_end - (restart.time if restart else 0.0)),
+                    unit="s",
+                    desc=f"{sc.scenario_id or sc.system} {what}",
                 )
+            t_from = restart.time if restart else 0.0
             try:
                 return run_coupled(
                     sc,
                     tolerance=tol,
-                    progress=None if bar is None else lambda t: bar.update(round(t) - bar.n),
+                    progress=None
+                    if bar is None
+                    else lambda t: bar.update(round(t - t_from) - bar.n),
+                    restart=restart,
+                    keep_restart=confirm and restart is None and not sc.irregular,
                 )
             finally:
                 if bar is not None:
@@ -93,7 +106,10 @@ def run_scenario(
                 stacklevel=2,
             )
             first = {"tolerance": used, "motion": summary["motion"], "label_margin": margin}
-            rec = run(tighter, "confirmed")
+            restart = getattr(rec, "restart", None)
+            if restart is not None:  # its units' states, RESTART_PERIODS before the transient ends
+                first["restarted_at"] = restart.time
+            rec = run(tighter, "confirmed", restart)
             summary = summarize(rec, sc.scenario_id)
             summary["confirmed"] = first
             rec.meta["confirmed"] = first

@@ -297,3 +297,42 @@ def test_a_marginal_label_is_confirmed_at_a_tighter_tolerance():
         rec, raw = run_scenario(row, mode="coupled", tolerance=3e-4, confirm=False)
     assert "confirmed" not in raw and rec.meta["tolerance"] == 3e-4
     assert raw["label_margin"] == pytest.approx(first["label_margin"], rel=1e-12)
+
+
+def test_a_confirmation_restarts_from_the_first_runs_state(fmu_dir, monkeypatch):
+    """A run that may be confirmed keeps its units' states RESTART_PERIODS periods before
+    the end of its transient; the confirmation starts there, at the tighter tolerance, and
+    runs those periods and the analysed ones only (its record, events and peaks from the
+    transient's end on, as a whole run's). Forced here on the two-body system at T = 22 s
+    with 130 transient periods: the confirmed run restarts at 30 periods and has the exact
+    solution's label and peaks within 5e-4, the coupled runs' bound (measured 1.7e-4 on the
+    DSU force, whose coupled peak is taken at the accepted steps; a whole run at 1e-5 gives
+    the restarted one's peaks to 1e-6: the first run's coupling error and the restart, which
+    resets the step controller's history, have decayed over the 100 periods)."""
+    from orchestrator.scenario import results, run
+    from orchestrator.scenario.cosim import RESTART_PERIODS
+
+    monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
+    row = {
+        "scenario_id": "restart",
+        "system": "two_body",
+        "wave_period": 22.0,
+        "wave_height": 1.5,
+        "n_periods": 10,
+        "transient_periods": 130,
+    }
+    calls = []
+    real = results.marginal
+    monkeypatch.setattr(results, "marginal", lambda m: not calls.append(m) and len(calls) == 1)
+    with pytest.warns(UserWarning, match="to confirm it"):
+        rec, summary = run.run_scenario(row, mode="coupled", tolerance=1e-3)
+    monkeypatch.setattr(results, "marginal", real)
+    first = summary["confirmed"]
+    assert first["restarted_at"] == pytest.approx((130 - RESTART_PERIODS) * 22.0)
+    assert rec.meta["restarted_at"] == first["restarted_at"]
+    assert rec.meta["tolerance"] == pytest.approx(1e-5)
+    _, mono = run.run_scenario(row)
+    assert summary["motion"] == mono["motion"]
+    assert rec.series.index[0] == pytest.approx(130 * 22.0)
+    for key in ("max_lmu_force", "max_dsu_force", "max_penetration"):
+        assert summary[key] == pytest.approx(mono[key], rel=5e-4), key
