@@ -11,21 +11,13 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
+from floatover_fmu.build import SLAVES
 from orchestrator.master.slave import Slave, UnitError
 
 ROOT = Path(__file__).resolve().parents[2]
 
-UNITS = [
-    "Barge",
-    "Deck",
-    "LMUContact",
-    "Mooring",
-    "BargeHRP",
-    "DeckHRP",
-    "LegContact",
-    "MatingDeck",
-    "Jacking",
-]
+#: every FMU floatover builds
+UNITS = list(SLAVES)
 ONE_BODY_MASS = 4.59e7 + 2.02e7
 
 

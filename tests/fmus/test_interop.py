@@ -26,21 +26,12 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from floatover_fmu.build import build_fmus
+from floatover_fmu.build import SLAVES, build_fmus
 
 HERE = Path(__file__).resolve().parent
 HEADERS = Path(fmpy.__file__).parent / "c-code"
-UNITS = [
-    "Barge",
-    "Deck",
-    "LMUContact",
-    "Mooring",
-    "BargeHRP",
-    "DeckHRP",
-    "LegContact",
-    "MatingDeck",
-    "Jacking",
-]
+#: every FMU floatover builds
+UNITS = list(SLAVES)
 # parameters that make every unit move on its own (no inputs connected)
 MOVING = {
     "Barge": {"wave_period": 9.0, "wave_height": 1.5, "z0": 0.1},
