@@ -21,7 +21,8 @@ DECK_MOTION = tuple(f"{name}_deck" for name in BARGE)
 _BARGE_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
 
 
-def _format(rows):
+def format_layout(rows):
+    """Rows of a layout as a parameter's text, ``name,x,y,...;...``."""
     return ";".join(",".join(str(v) for v in r) for r in rows)
 
 
@@ -90,12 +91,12 @@ class DeckHRP(UnitSlave):
         deck_parameters(self)
         self.string_parameter(
             "legs",
-            _format(LEGS),
+            format_layout(LEGS),
             f"LMUs 'name,x,y,gap,k_lmu,b_lmu;...' [-, m, m, m, N/m, N s/m], at most {LEG_SLOTS}",
         )
         self.string_parameter(
             "dsus",
-            _format(DSUS),
+            format_layout(DSUS),
             f"DSUs 'name,x,y,k_dsu,dsu_damping_ratio;...' [-, m, m, N/m, -], at most {DSU_SLOTS}",
         )
         for name, unit in zip(BARGE, _BARGE_UNITS, strict=True):

@@ -10,9 +10,9 @@ from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
 from floatover_fmu.models.units import MatingDeckUnit
 from floatover_fmu.slaves.base import UnitSlave
 from floatover_fmu.slaves.floatover_deck_hrp import (
-    _format,
     deck_body,
     deck_parameters,
+    format_layout,
     parse_layout,
 )
 
@@ -54,13 +54,13 @@ class MatingDeck(UnitSlave):
         deck_parameters(self)
         self.string_parameter(
             "legs",
-            _format(LEGS),
+            format_layout(LEGS),
             "LMU contacts 'name,x,y,gap,k_lmu,b_lmu;...' [-, m, m, m, N/m, N s/m], at most "
             f"{LEG_SLOTS} (a curve's segments each one, closing at its own gap)",
         )
         self.string_parameter(
             "dsus",
-            _format(DSUS),
+            format_layout(DSUS),
             f"DSUs 'name,x,y,k_dsu,dsu_damping_ratio;...' [-, m, m, N/m, -], at most {DSU_SLOTS}",
         )
         for name, unit in zip(MOTION, _UNITS, strict=True):
