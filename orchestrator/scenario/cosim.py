@@ -81,7 +81,7 @@ def execute(
     ``restart`` (a :class:`Restart` of a run of the same system) starts the run at its
     time from its states; ``keep_restart`` keeps one, ``RESTART_PERIODS`` periods before
     the transient's end (whole periods: on the record grid), in the result's ``restart``
-    (None when that is the start)."""
+    (None when that is the start, or when a unit cannot serialize its state)."""
     period = sc.period
     transient_time, record_time = sc.record_time
     algorithm = scenario_algorithm(period, tolerance, damping_ratios, time_tol, contact_factor)
@@ -106,6 +106,10 @@ def execute(
     ) as ex:
         if restart is not None:
             ex.restore(restart.states)
+        if keep_at is not None and not all(
+            s.description.coSimulation.canSerializeFMUstate for s in ex.slaves.values()
+        ):
+            keep_at = None  # a unit that cannot serialize its state: a confirmation runs whole
         # one record grid over the transient and the analysed periods: a change of step
         # pattern between them kicks the orbit's slowly decaying modes (at T = 25 s a
         # Floquet multiplier near -0.93 kept alternating Poincare points in the record)

@@ -336,3 +336,36 @@ def test_a_confirmation_restarts_from_the_first_runs_state(fmu_dir, monkeypatch)
     assert rec.series.index[0] == pytest.approx(130 * 22.0)
     for key in ("max_lmu_force", "max_dsu_force", "max_penetration"):
         assert summary[key] == pytest.approx(mono[key], rel=5e-4), key
+
+
+def test_a_unit_that_cannot_serialize_keeps_no_restart(fmu_dir, tmp_path):
+    """A system whose deck declares ``canSerializeFMUstate="false"`` (a copy of the shipped
+    Deck's model description saying so) runs as it did: no states are kept for a
+    confirmation (which then runs whole), rather than the run failing at the keep."""
+    import shutil
+    import zipfile
+
+    from orchestrator.master.system import write_ssd
+
+    shutil.copy(fmu_dir / "Barge.fmu", tmp_path / "Barge.fmu")
+    with (
+        zipfile.ZipFile(fmu_dir / "Deck.fmu") as src,
+        zipfile.ZipFile(tmp_path / "Deck.fmu", "w") as dst,
+    ):
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                data = data.replace(b'canSerializeFMUstate="true"', b'canSerializeFMUstate="false"')
+            dst.writestr(info, data)
+    ssd = write_ssd(tmp_path / "plain.ssd", "plain", *system_definition("two_body"))
+    row = {
+        "system": "two_body",
+        "wave_height": 1.5,
+        "wave_period": 22.0,
+        "n_periods": 1,
+        "transient_periods": 101,
+    }
+    plain = run_coupled({**row, "ssd": str(ssd)}, keep_restart=True, directory=fmu_dir)
+    assert plain.restart is None
+    ours = run_coupled(row, keep_restart=True, directory=fmu_dir)
+    assert ours.restart.time == pytest.approx(1 * 22.0)
