@@ -181,6 +181,30 @@ class Coupling:
         self._observed = []
         self.order = self.names
         self._build_reads()
+        self._say_undeclared_dependencies()
+
+    def _say_undeclared_dependencies(self):
+        """One line per unit with connected inputs whose coupling outputs declare no
+        ``dependencies`` (FMI's default: each may depend on every input): the master then
+        sets its inputs to the step's end before it reads them, every step."""
+        undeclared = {}
+        for a, x, _, _ in self.links:
+            if a not in self._written:
+                continue
+            deps = {u.variable.name: u.dependencies for u in self.slaves[a].description.outputs}
+            if x in deps and deps[x] is None:
+                undeclared.setdefault(a, set()).add(x)
+        for name, outputs in undeclared.items():
+            import warnings
+
+            warnings.warn(
+                f"unit {name!r} declares no dependencies for its outputs "
+                f"{', '.join(sorted(outputs))}: the master takes each to depend on every "
+                "input and sets the inputs to the step's end before reading it, every step "
+                "(the ModelStructure's dependencies, where an output depends on no input, "
+                "save that pass)",
+                stacklevel=3,
+            )
 
     def observe(self, variables) -> list:
         """Read ``[(unit, variable)]`` too, in the same call as the rest, after every step;

@@ -40,7 +40,7 @@ def _cosim(ssd, out):
     )
     assert done.returncode == 0, done.stderr[-2000:]
     steps = int(re.search(r"(\d+) steps accepted", done.stdout + done.stderr).group(1))
-    return pd.read_csv(out, index_col="t"), steps
+    return pd.read_csv(out, index_col="t"), steps, done.stderr
 
 
 def test_the_guides_deck_runs_in_place_of_the_shipped_one(fmu_dir, tmp_path):
@@ -76,8 +76,11 @@ def test_the_guides_deck_runs_in_place_of_the_shipped_one(fmu_dir, tmp_path):
         ("Deck", "F_dsu", "Barge", "F_deck"),
     ]
     vendor = write_ssd(tmp_path / "vendor.ssd", "vendor", comps, conns)
-    a, steps_a = _cosim(ours, tmp_path / "ours.csv")
-    b, steps_b = _cosim(vendor, tmp_path / "vendor.csv")
+    a, steps_a, said_a = _cosim(ours, tmp_path / "ours.csv")
+    b, steps_b, said_b = _cosim(vendor, tmp_path / "vendor.csv")
+    # pythonfmu declares no output dependencies: the master says once what that costs
+    assert "unit 'Deck' declares no dependencies for its outputs F_dsu" in said_b
+    assert "declares no dependencies" not in said_a
     assert np.array_equal(a.index, b.index)
     for column in ("Barge.z", "Deck.F_dsu"):
         x, y = a[column].to_numpy(), b[column].to_numpy()
