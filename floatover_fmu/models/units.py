@@ -606,11 +606,14 @@ class MatingDeckUnit:
             self._modes[mask] = found
         return found
 
+    def _gaps(self, carriers):
+        """Every contact's gap and rate at the state and the carriers ``[c, c']``."""
+        values = self._both @ np.concatenate((self.state, carriers))
+        return values[: self.n_contacts], values[self.n_contacts :]
+
     def mask_of(self, carriers) -> int:
         """The contact set at the state and the carriers ``[c, c']``."""
-        z = np.concatenate((self.state, carriers))
-        values = self._both @ z
-        g, r = values[: self.n_contacts], values[self.n_contacts :]
+        g, r = self._gaps(carriers)
         mask = 0
         for c in np.flatnonzero(closed(g, r)).tolist():
             mask |= 1 << c
@@ -622,7 +625,7 @@ class MatingDeckUnit:
         the cubic per carrier)."""
         u0, du = np.asarray(u0, float), np.asarray(du, float)
         self.mask = self.mask_of(u0)
-        m, e, linear, hermite = self._mode(self.mask)
+        _, _, linear, hermite = self._mode(self.mask)
         nc = self.n + 1
         if not du.any():
             self.state = linear.step(self.state, h, u0, du)
@@ -653,9 +656,7 @@ class MatingDeckUnit:
         step's contact set, the force on the barge (generalised, the deck's weight at rest
         taken off) and its time derivative."""
         n, n_c = self.n, self.n_contacts
-        z = np.concatenate((self.state, carriers))
-        values = self._both @ z
-        g, r = values[:n_c], values[n_c:]
+        g, r = self._gaps(carriers)
         mask = self.mask
         on = (mask >> np.arange(n_c)) & 1 == 1
         force = np.where(on, -self.k * g - self.b * r, 0.0)
