@@ -2,7 +2,7 @@
 
 Run from anywhere with capytaine installed (``pip install floatover[bem]``)::
 
-    python -m floatover_fmu.data.make_databases --out floatover_fmu/data  # all three
+    python -m floatover_fmu.data.make_databases --out floatover_fmu/data  # all four
     python -m floatover_fmu.data.make_databases hemisphere                # one, here
 
 The solutions come from :func:`floatover_fmu.hydro.make.solve`, the solver of
@@ -20,7 +20,8 @@ the ``omega = inf`` entry of ``added_mass``, and the hydrostatics
 roll and pitch about the origin on the waterline (3x3 coefficients with their couplings), the
 excitation at headings 90 to 180 deg every 15 deg, the 3x3 buoyancy stiffness (the centre of
 mass put at the origin, so gravity terms are left to the mass distribution) and the centre of
-buoyancy.
+buoyancy. ``barge_6dof.nc`` is the same hull in all six DOFs (6x6 coefficients) at headings
+0 to 180 deg every 15 deg.
 
 Meshing choices (see the project's design notes):
 
@@ -154,12 +155,55 @@ def barge_3dof_body():
     return body, omega, 1.3
 
 
+def barge_6dof_body():
+    """The barge of ``barge_body`` in all six DOFs about the origin on the waterline.
+
+    The same mesh, lid, frequencies and rotation centre as ``barge_3dof_body``; the centre of
+    mass at the rotation centre for the same reason (gravity terms from the mass
+    distribution). Headings 0 to 180 deg every 15 deg; the hull's symmetry about y = 0 gives
+    180 to 360 deg (``floatover_fmu.models.rigid``).
+    """
+    import capytaine as cpt
+
+    hull = _half_prism_mesh(198.0, 51.2, 42.06, 7.2, nx=80, ny=10, nz=5)  # 2600 panels
+    lid = hull.generate_lid(z=-0.5)
+    body = cpt.FloatingBody(
+        mesh=hull,
+        lid_mesh=lid,
+        dofs=cpt.rigid_body_dofs(only=list(DOFS_6), rotation_center=(0.0, 0.0, 0.0)),
+        center_of_mass=(0.0, 0.0, 0.0),
+        name="barge_6dof",
+    )
+    omega = np.arange(0.02, 2.47 + 1e-9, 0.05)
+    return body, omega, 1.3
+
+
 #: the degrees of freedom of the three-DOF database, in order
 DOFS_3 = ("Heave", "Roll", "Pitch")
 #: the headings of the three-DOF database [deg]: beam to head seas every 15 deg
 HEADINGS_3 = tuple(range(90, 181, 15))
+#: the degrees of freedom of the six-DOF database, in capytaine's order
+DOFS_6 = ("Surge", "Sway", "Heave", "Roll", "Pitch", "Yaw")
+#: the headings of the six-DOF database [deg]: following to head seas every 15 deg
+HEADINGS_6 = tuple(range(0, 181, 15))
 
-BODIES = {"hemisphere": hemisphere_body, "barge": barge_body, "barge_3dof": barge_3dof_body}
+BODIES = {
+    "hemisphere": hemisphere_body,
+    "barge": barge_body,
+    "barge_3dof": barge_3dof_body,
+    "barge_6dof": barge_6dof_body,
+}
+
+
+def waterline(mesh) -> np.ndarray:
+    """The hull's outline at the waterline (z = 0), (N, 2) [m], counter-clockwise: the convex
+    hull in plan of the mesh's vertices on z = 0 (the shipped hulls are convex in plan)."""
+    from scipy.spatial import ConvexHull
+
+    full = mesh.merged() if hasattr(mesh, "merged") else mesh
+    v = np.asarray(full.vertices, float)
+    on = v[np.abs(v[:, 2]) < 1e-9, :2]
+    return on[ConvexHull(on).vertices]
 
 
 def compute(name: str, out_dir: Path) -> Path:
@@ -174,7 +218,7 @@ def compute(name: str, out_dir: Path) -> Path:
     dofs = list(body.dofs)
     options = MakeOptions(
         dofs=next(k for k, v in DOF_SETS.items() if list(v) == dofs),
-        headings=HEADINGS_3 if len(dofs) > 1 else (180.0,),
+        headings={1: (180.0,), 3: HEADINGS_3, 6: HEADINGS_6}[len(dofs)],
         omega=tuple(omega),
         rho=RHO,
         g=G,
@@ -202,6 +246,12 @@ def compute(name: str, out_dir: Path) -> Path:
             attrs={"units": "m"},
         )
     ds["disp_volume"] = xr.DataArray(float(hull_body.disp_volume), attrs={"units": "m^3"})
+    if len(dofs) == 6:
+        ds["waterline"] = xr.DataArray(
+            waterline(body.mesh),
+            dims=["waterline_point", "xy"],
+            attrs={"units": "m", "description": "the hull's outline at z = 0, counter-clockwise"},
+        )
     ds.attrs.update(
         {
             "body_name": name,
@@ -212,6 +262,7 @@ def compute(name: str, out_dir: Path) -> Path:
             "lid_panels": int(body.lid_mesh.nb_faces),
             "recommended_cutoff": cutoff,
             "wall_time_s": round(time.perf_counter() - t0, 1),
+            **({"symmetry_planes": "xOz"} if name.startswith("barge") else {}),
         }
     )
     path = Path(out_dir) / f"{name}.nc"

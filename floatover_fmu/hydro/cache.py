@@ -327,18 +327,21 @@ def read_database_entry(path: Path, source: str):
 
 
 # -- radiation models of several DOFs ------------------------------------------------------
-def cached_matrix_fit(hydro, order=None, cutoff=None):
-    """``(database, fit)`` of a several-DOF database (:mod:`floatover_fmu.hydro.multidof`):
-    from memory, else the disk cache, else fitted by
-    :func:`~floatover_fmu.hydro.identification.fit_radiation_matrix` and stored."""
-    from floatover_fmu.hydro.multidof import read_multidof, resolve_multidof
+def cached_matrix_fit(hydro, order=None, cutoff=None, dofs=None):
+    """``(database, fit)`` of a several-DOF database (:mod:`floatover_fmu.hydro.multidof`)
+    in ``dofs`` (default heave, roll and pitch): from memory, else the disk cache, else
+    fitted by :func:`~floatover_fmu.hydro.identification.fit_radiation_matrix` and stored."""
+    from floatover_fmu.hydro.multidof import DOFS, read_multidof, resolve_multidof
 
+    dofs = tuple(DOFS if dofs is None else dofs)
     path = resolve_multidof(hydro)
     key = "mimo-" + fit_key(path, order, cutoff)
+    if dofs != DOFS:
+        key += "-" + "-".join(d.lower() for d in dofs)
     if key in _memory:
         STATS["memory"] += 1
         return _memory[key]
-    db = read_multidof(path)
+    db = read_multidof(path, dofs=dofs)
     entry = cache_dir() / "fits" / f"{key}.npz"
     fit = _read_or_none(entry, lambda: _read_matrix_entry(entry, db))
     if fit is None:

@@ -440,6 +440,11 @@ class MultiDofDatabase:
     source: str = "<memory>"
     recommended_cutoff: float | None = None
     attrs: dict = field(default_factory=dict)
+    #: the hull is symmetric about y = 0 (the plane xOz): a heading beta not held is read as
+    #: 360 - beta with the antisymmetric DOFs' (sway, roll, yaw) forces negated
+    symmetric_y: bool = False
+    #: the hull's outline at the waterline (N, 2) [m], counter-clockwise, or None
+    waterline: np.ndarray | None = None
 
     def __post_init__(self):
         omega = np.asarray(self.omega)
@@ -474,17 +479,54 @@ class MultiDofDatabase:
     def index(self, dof) -> int:
         return self.dofs.index(dof)
 
-    def heading_index(self, heading) -> int:
-        """The index of ``heading`` [deg]; DatabaseError naming the headings it holds."""
+    def _find(self, heading):
         diff = np.abs((self.headings - float(heading) + 180.0) % 360.0 - 180.0)
         i = int(np.argmin(diff)) if diff.size else -1
-        if i < 0 or diff[i] > 1e-6:
-            raise ParameterError.of(
-                "wave_heading",
-                f"{float(heading):g} deg: {Path(self.source).name} holds the excitation at "
-                f"{', '.join(f'{h:g}' for h in self.headings)} deg only",
-            )
-        return i
+        return i if i >= 0 and diff[i] <= 1e-6 else None
+
+    def held_headings(self) -> np.ndarray:
+        """Every heading [deg, 0 to 360] the excitation is known at: the database's, and
+        their mirror images 360 - beta for a hull symmetric about y = 0."""
+        held = np.mod(self.headings, 360.0)
+        if self.symmetric_y:
+            held = np.concatenate([held, np.mod(360.0 - held, 360.0)])
+        return np.unique(np.round(held, 9))
+
+    def heading_source(self, heading) -> tuple:
+        """``(index, signs)``: the database heading whose excitation is that of ``heading``
+        [deg] and the sign of each DOF's force (all +1 for a heading held; a hull symmetric
+        about y = 0 reads beta as 360 - beta with sway, roll and yaw negated).
+        ParameterError for the column ``wave_heading`` naming the nearest two held
+        headings otherwise."""
+        i = self._find(heading)
+        if i is not None:
+            return i, np.ones(self.n_dofs)
+        if self.symmetric_y:
+            i = self._find(360.0 - float(heading))
+            if i is not None:
+                anti = {"Sway", "Roll", "Yaw"}
+                return i, np.array([-1.0 if d in anti else 1.0 for d in self.dofs])
+        held = self.held_headings()
+        gap = np.abs((held - float(heading) + 180.0) % 360.0 - 180.0)
+        near = sorted(held[np.argsort(gap, kind="stable")[:2]].tolist())
+        mirror = " and their mirror images about y = 0" if self.symmetric_y else ""
+        raise ParameterError.of(
+            "wave_heading",
+            f"{float(heading):g} deg: {Path(self.source).name} holds the excitation at "
+            f"{', '.join(f'{h:g}' for h in self.headings)} deg{mirror} only (the nearest: "
+            f"{' and '.join(f'{h:g}' for h in near)} deg)",
+        )
+
+    def heading_index(self, heading) -> int:
+        """The index of the database heading ``heading`` [deg] is read at
+        (:meth:`heading_source`); ParameterError naming the headings it holds."""
+        return self.heading_source(heading)[0]
+
+    def excitation_at(self, heading) -> np.ndarray:
+        """The database's excitation (W, n) at ``heading`` [deg], mirrored where the hull's
+        symmetry gives it (:meth:`heading_source`)."""
+        i, signs = self.heading_source(heading)
+        return self.excitation_force[:, i, :] * signs
 
     def excitation(self, omega, heading) -> np.ndarray:
         """X_i(omega) per unit amplitude at ``heading`` [deg], (len(omega), n) complex,
@@ -503,8 +545,7 @@ class MultiDofDatabase:
                 f"wave frequency omega = {w:.6g} rad/s (T = {2 * np.pi / w:.6g} s) is outside "
                 f"{self.source}'s range {lo:g} to {hi:g} rad/s"
             )
-        x = self.excitation_force[:, self.heading_index(heading), :]
-        return interpolate(self.omega, x, omega, self.g)
+        return interpolate(self.omega, self.excitation_at(heading), omega, self.g)
 
     def added_mass_at(self, omega) -> np.ndarray:
         """A(omega) (n, n) interpolated linearly [SI]."""

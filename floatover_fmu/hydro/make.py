@@ -189,6 +189,16 @@ def read_hull(path, *, file_format=None, symmetry=None):
     return mesh
 
 
+def declared_planes(mesh) -> str:
+    """The symmetry planes a capytaine mesh is declared with, as :data:`SYMMETRIES` spells
+    them ("" for none)."""
+    planes = []
+    while hasattr(mesh, "half"):
+        planes.append(str(getattr(mesh, "plane", "")))
+        mesh = mesh.half
+    return ",".join(p for p in ("xOz", "yOz") if p in planes)
+
+
 def _unfold(mesh):
     """The mesh as the file holds it, its declared symmetries removed (the half itself)."""
     while hasattr(mesh, "half"):
@@ -551,6 +561,9 @@ def make_database(mesh_path, out, options: MakeOptions = MakeOptions(), *, progr
             "mass": mass,
             "mass_source": "given" if options.mass is not None else "displacement rho V",
             "center_of_mass": json.dumps([float(c) for c in com]),
+            # the hull's symmetry: a hull symmetric about y = 0 gives the headings 180 to 360
+            # deg from 0 to 180 (floatover_fmu.hydro.database.MultiDofDatabase.heading_source)
+            "symmetry_planes": declared_planes(mesh),
         }
     )
     tmp = out.with_name(out.name + ".tmp")

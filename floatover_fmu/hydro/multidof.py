@@ -7,10 +7,12 @@ distribution are added by :mod:`floatover_fmu.models.rigid`). It is read from a 
 NetCDF dataset (:func:`read_multidof`; ``barge_3dof.nc`` is shipped) or from WAMIT files
 (:func:`floatover_fmu.hydro.wamit.read_wamit_dofs`).
 
-Conventions: the DOFs are capytaine's ``Heave``, ``Roll`` and ``Pitch`` about the origin
-on the waterline, midships (x to the bow, y to port, z up); headings are capytaine's
-``wave_direction`` in degrees (180: head seas on a bow at +x; 90: waves travelling
-towards +y).
+Conventions: the DOFs are capytaine's (``Heave``, ``Roll``, ``Pitch``, and ``Surge``,
+``Sway``, ``Yaw`` in six) about the origin on the waterline, midships (x to the bow, y to
+port, z up), read in the order asked for; headings are capytaine's ``wave_direction`` in
+degrees (180: head seas on a bow at +x; 90: waves travelling towards +y). A hull symmetric
+about y = 0 gives the headings 180 to 360 deg from 0 to 180 deg
+(:meth:`~floatover_fmu.hydro.database.MultiDofDatabase.heading_source`).
 """
 
 from __future__ import annotations
@@ -30,7 +32,20 @@ from floatover_fmu.hydro.database import (
 
 #: the DOFs of a heave-roll-pitch model, in capytaine's names and in this order
 DOFS = ("Heave", "Roll", "Pitch")
-SHIPPED_MULTIDOF = {"barge_3dof": DATA_DIR / "barge_3dof.nc"}
+SHIPPED_MULTIDOF = {
+    "barge_3dof": DATA_DIR / "barge_3dof.nc",
+    "barge_6dof": DATA_DIR / "barge_6dof.nc",
+}
+#: the shipped hulls are meshed symmetric about y = 0 (``make_databases``)
+_SHIPPED_SYMMETRIC = {p.resolve() for p in SHIPPED_MULTIDOF.values()}
+
+
+def symmetric_about_y(path, attrs) -> bool:
+    """Whether the database's hull is symmetric about y = 0: a shipped one, or one whose
+    ``symmetry_planes`` attribute (written by ``floatover hydro make``) holds ``xOz``."""
+    if Path(path).resolve() in _SHIPPED_SYMMETRIC:
+        return True
+    return "xOz" in str(attrs.get("symmetry_planes", "")).split(",")
 
 
 def resolve_multidof(name_or_path) -> Path:
@@ -119,4 +134,10 @@ def read_multidof(path, dofs=DOFS) -> MultiDofDatabase:
         source=str(path),
         recommended_cutoff=number_attribute(ds, "recommended_cutoff", None, path),
         attrs={k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
+        symmetric_y=symmetric_about_y(path, ds.attrs),
+        waterline=(
+            np.asarray(ds["waterline"].transpose("waterline_point", "xy"), float)
+            if "waterline" in ds.data_vars
+            else None
+        ),
     )

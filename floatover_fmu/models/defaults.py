@@ -62,7 +62,51 @@ MASS_3DOF = {
     "z_cog_deck": 25.0,
     "r_roll_deck": 20.0,
     "r_pitch_deck": 25.0,
+    # six DOFs: about sqrt(r_roll^2 + r_pitch^2), a flat plate's (a box 198 m x 47 m gives 59 m)
+    "r_yaw_barge": 52.5,
+    "r_yaw_deck": 32.0,
 }
+
+# -- six DOFs (an example slot, not data of the paper) -------------------------------------
+#: the shipped database of all six DOFs with headings 0..180 deg (360 by the symmetry)
+HYDRO_6DOF = "barge_6dof"
+
+#: linear viscous damping of surge, sway and yaw, as a fraction of critical of the moored
+#: mode [-] (docs/six_dof.md)
+HORIZONTAL_DAMPING_RATIO = 0.05
+
+#: the LMU cones' height and horizontal stiffness of the default legs in six DOFs: the cones
+#: 20 m above the waterline (under the deck), each as stiff across as along (a quarter of
+#: Table 1's k_lmu) beyond 0.05 m of clearance, the receptacles' funnels with faces at
+#: 45 deg [m, N/m, m, -]
+LEG_HORIZONTAL = {
+    "z": 20.0,
+    "k_x": TABLE1["k_lmu"] / 4,
+    "k_y": TABLE1["k_lmu"] / 4,
+    "clearance_x": 0.05,
+    "clearance_y": 0.05,
+    "cone_slope": 1.0,
+}
+
+#: four sway fenders on the hull's sides abreast the legs (x = ±30 m), 0.5 m from the
+#: legs: (name, x [m], y [m], z [m], gap [m], k_fender [N/m], b_fender [N s/m]); the sides'
+#: half-beams there are 22.62 m (bow side) and 24.01 m (stern side)
+FENDERS = (
+    ("FA1", 30.0, 22.62, 0.0, 0.5, 5e6, 0.0),
+    ("FA2", 30.0, -22.62, 0.0, 0.5, 5e6, 0.0),
+    ("FB1", -30.0, 24.01, 0.0, 0.5, 5e6, 0.0),
+    ("FB2", -30.0, -24.01, 0.0, 0.5, 5e6, 0.0),
+)
+
+#: four mooring lines from fairleads near the corners, each 45 deg off the barge's axis:
+#: (name, x, y, z [m], azimuth [deg], k [N/m], pretension [N], length [m]); moored periods
+#: about 52 s in surge, 61 s in sway and 38 s in yaw with the shipped mass
+MOORING_LINES = (
+    ("M1", 95.0, 20.0, 0.0, 45.0, 5e5, 1e6, 500.0),
+    ("M2", 95.0, -20.0, 0.0, -45.0, 5e5, 1e6, 500.0),
+    ("M3", -95.0, 20.0, 0.0, 135.0, 5e5, 1e6, 500.0),
+    ("M4", -95.0, -20.0, 0.0, -135.0, 5e5, 1e6, 500.0),
+)
 
 #: linear viscous roll damping of the hull, as a fraction of critical [-]
 ROLL_DAMPING_RATIO = 0.05

@@ -28,18 +28,46 @@ import pandas as pd
 
 from floatover_fmu.errors import FloatoverError, ParameterError
 from floatover_fmu.models import rigid
-from floatover_fmu.models.defaults import DSUS, HYDRO, HYDRO_3DOF, LEGS, TABLE1
+from floatover_fmu.models.defaults import (
+    DSUS,
+    FENDERS,
+    HYDRO,
+    HYDRO_3DOF,
+    HYDRO_6DOF,
+    LEG_HORIZONTAL,
+    LEGS,
+    MOORING_LINES,
+    TABLE1,
+)
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.parameters import BY_NAME
-from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
+from floatover_fmu.models.rigid import DOF_SETS, Fender, Leg, MassBody, MooringLine, Support
 
 LEG_COLUMNS = ("name", "x", "y", "gap", "k_lmu", "b_lmu")
+#: a legs file's optional columns, for six DOFs: the cone's height and its horizontal
+#: stiffness per axis with the clearance (absent: 0)
+LEG_HORIZONTAL_COLUMNS = ("z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope")
 DSU_COLUMNS = ("name", "x", "y", "k_dsu", "dsu_damping_ratio")
+FENDER_COLUMNS = ("name", "x", "y", "z", "gap", "k_fender", "b_fender")
+MOORING_COLUMNS = ("name", "x", "y", "z", "azimuth", "k", "pretension", "length")
 #: the bounds of each file column: (minimum, strict, maximum), the scenario column's of the
 #: parameter table (positions as the centres of gravity; a DSU's stiffness above 0)
 _BOUNDS = {
     "x": (-500.0, False, 500.0),
     "y": (-500.0, False, 500.0),
+    "z": (-100.0, False, 200.0),
+    "k_x": (0.0, False, BY_NAME["k_lmu"].maximum),
+    "k_y": (0.0, False, BY_NAME["k_lmu"].maximum),
+    "clearance_x": (0.0, False, 10.0),
+    "clearance_y": (0.0, False, 10.0),
+    "cone_slope": (0.0, False, 100.0),
+    "gap_fender": (0.0, False, 50.0),
+    "k_fender": (0.0, True, 1e12),
+    "b_fender": (0.0, False, 1e12),
+    "azimuth": (-360.0, False, 360.0),
+    "k": (0.0, False, 1e12),
+    "pretension": (0.0, False, 1e10),
+    "length": (0.0, True, 1e5),
     **{
         c: (BY_NAME[c].minimum, BY_NAME[c].strict, BY_NAME[c].maximum)
         for c in ("gap", "k_lmu", "b_lmu", "dsu_damping_ratio")
@@ -54,15 +82,22 @@ class LayoutError(ParameterError):
 
 
 def hydro_name(sc) -> str:
-    """The several-DOF database of a heave-roll-pitch scenario: ``barge_3dof`` for the
-    shipped barge (``hydro`` empty, ``barge`` or ``barge_3dof``), else ``hydro`` itself."""
-    hydro = (sc.get("hydro") if isinstance(sc, dict) else sc.hydro) or HYDRO
-    return HYDRO_3DOF if hydro in (HYDRO, HYDRO_3DOF) else hydro
+    """The several-DOF database of a heave-roll-pitch or six-DOF scenario: ``barge_3dof`` or
+    ``barge_6dof`` for the shipped barge (``hydro`` empty or a shipped barge's), else
+    ``hydro`` itself."""
+    get = sc.get if isinstance(sc, dict) else lambda k: getattr(sc, k, None)
+    hydro = get("hydro") or HYDRO
+    if hydro in (HYDRO, HYDRO_3DOF, HYDRO_6DOF):
+        return HYDRO_6DOF if get("dofs") == "six_dof" else HYDRO_3DOF
+    return hydro
 
 
-def read_table(path, columns, what, column=None):
-    """The rows of a legs or DSU file as dicts, checked: the header, a name per row (unique)
-    and finite numbers within bounds. LayoutError naming file, row and column."""
+def read_table(path, columns, what, column=None, optional=(), bounds=None):
+    """The rows of a legs, DSU, fender or mooring file as dicts, checked: the header (the
+    ``columns``, and any of the ``optional`` ones), a name per row (unique) and finite
+    numbers within bounds (``bounds`` renames a column's bounds entry). LayoutError naming
+    file, row and column."""
+    bounds = bounds or {}
     path = Path(path)
     if path.exists() and not path.is_file():
         raise LayoutError(f"{path}: is not a regular file (expected a {what} CSV file)", column)
@@ -78,14 +113,17 @@ def read_table(path, columns, what, column=None):
         )
     header = [c.strip() for c in lines[0]]
     missing = [c for c in columns if c not in header]
-    unknown = [c for c in header if c not in columns]
+    unknown = [c for c in header if c not in columns and c not in optional]
     if missing or unknown:
         parts = []
         if missing:
             parts.append(f"missing column(s) {', '.join(missing)}")
         if unknown:
             parts.append(f"unknown column(s) {', '.join(unknown)}")
-        raise LayoutError(f"{path}: {'; '.join(parts)}; expected the columns {', '.join(columns)}")
+        also = f" (and optionally {', '.join(optional)})" if optional else ""
+        raise LayoutError(
+            f"{path}: {'; '.join(parts)}; expected the columns {', '.join(columns)}{also}"
+        )
     if len(lines) < 2:
         raise LayoutError(f"{path}: no {what} rows after the header", column)
     rows, seen, problems = [], {}, []
@@ -101,14 +139,14 @@ def read_table(path, columns, what, column=None):
             problems.append(f"row {number}, column 'name': {name!r} repeats row {seen[name]}")
         seen.setdefault(name, number)
         row = {"name": name}
-        for col in columns[1:]:
+        for col in (*columns[1:], *(c for c in optional if c in header)):
             raw = record[col]
             try:
                 value = float(raw)
             except ValueError:
                 problems.append(f"row {number}, column {col!r}: {raw!r} is not a number")
                 continue
-            low, strict, high = _BOUNDS[col]
+            low, strict, high = _BOUNDS[bounds.get(col, col)]
             if not math.isfinite(value):
                 problems.append(f"row {number}, column {col!r}: {raw} must be finite")
             elif low is not None and (value <= low if strict else value < low):
@@ -133,15 +171,89 @@ def legs(sc) -> tuple:
     at the reference point for a scenario that is not positioned."""
     if not sc.positioned:
         return (Leg(LUMPED_LEG, 0.0, 0.0, sc.gap, sc.k_lmu, sc.b_lmu),)
+    six = sc.dofs == "six_dof"
     if sc.legs_file is None:
         scale = sc.k_lmu / TABLE1["k_lmu"] if TABLE1["k_lmu"] else 1.0
+        # the cones' horizontal stiffness scales with k_lmu as the vertical one does
+        horizontal = dict(LEG_HORIZONTAL) if six else {}
+        for axis in ("k_x", "k_y") if six else ():
+            horizontal[axis] *= scale
         return tuple(
-            Leg(name, x, y, sc.gap, k * scale, sc.b_lmu / len(LEGS)) for name, x, y, _, k, _ in LEGS
+            Leg(name, x, y, sc.gap, k * scale, sc.b_lmu / len(LEGS), **horizontal)
+            for name, x, y, _, k, _ in LEGS
         )
-    return tuple(
-        Leg(r["name"], r["x"], r["y"], r["gap"], r["k_lmu"], r["b_lmu"])
-        for r in read_table(sc.legs_file, LEG_COLUMNS, "legs", "legs_file")
+    rows = read_table(
+        sc.legs_file, LEG_COLUMNS, "legs", "legs_file", optional=LEG_HORIZONTAL_COLUMNS
     )
+    return tuple(
+        Leg(
+            r["name"],
+            r["x"],
+            r["y"],
+            r["gap"],
+            r["k_lmu"],
+            r["b_lmu"],
+            **{c: r[c] for c in LEG_HORIZONTAL_COLUMNS if c in r},
+        )
+        for r in rows
+    )
+
+
+def fenders(sc) -> tuple:
+    """The scenario's sway fenders (:class:`~floatover_fmu.models.rigid.Fender`): in six
+    DOFs, its ``fenders_file`` or the four of ``defaults.FENDERS``; none otherwise."""
+    if sc.dofs != "six_dof":
+        return ()
+    if sc.fenders_file is None:
+        return tuple(Fender(*row) for row in FENDERS)
+    rows = read_table(
+        sc.fenders_file, FENDER_COLUMNS, "fenders", "fenders_file", bounds={"gap": "gap_fender"}
+    )
+    out = []
+    for number, r in enumerate(rows, start=2):
+        if r["y"] == 0:
+            raise LayoutError(
+                f"{sc.fenders_file}: row {number}, column 'y': 0 m; a fender lies on the hull's "
+                "port (y > 0) or starboard (y < 0) side",
+                "fenders_file",
+            )
+        out.append(Fender(*(r[c] for c in FENDER_COLUMNS)))
+    return tuple(out)
+
+
+def moorings(sc) -> tuple:
+    """The scenario's mooring lines (:class:`~floatover_fmu.models.rigid.MooringLine`): in
+    six DOFs, its ``mooring_file`` or the four of ``defaults.MOORING_LINES``."""
+    if sc.dofs != "six_dof":
+        return ()
+    if sc.mooring_file is None:
+        return tuple(MooringLine(*row) for row in MOORING_LINES)
+    rows = read_table(sc.mooring_file, MOORING_COLUMNS, "mooring", "mooring_file")
+    return tuple(MooringLine(*(r[c] for c in MOORING_COLUMNS)) for r in rows)
+
+
+def _check_fenders(sc, items, db):
+    """Each fender on the hull: inside or on its waterline outline, within 1 % of the beam
+    (when the database holds the outline)."""
+    outline = getattr(db, "waterline", None)
+    if outline is None or not items:
+        return
+    from matplotlib.path import Path as Polygon
+
+    beam = float(np.ptp(outline[:, 1]))
+    polygon = Polygon(outline)
+    source = sc.fenders_file or "the default fenders"
+    for f in items:
+        if not polygon.contains_point(
+            (f.x, f.y), radius=0.01 * beam
+        ) and not polygon.contains_point((f.x, f.y), radius=-0.01 * beam):
+            xs = np.asarray(outline[:, 0])
+            raise LayoutError(
+                f"{source}: fender {f.name!r} at x={f.x:g}, y={f.y:g} m is outside the hull "
+                f"(its waterline spans x = {xs.min():g} to {xs.max():g} m, beam {beam:g} m): a "
+                "fender lies on the hull's side",
+                "fenders_file",
+            )
 
 
 def supports(sc) -> tuple:
@@ -193,12 +305,14 @@ def bodies(sc):
         (sc.x_cog_barge, sc.y_cog_barge, sc.z_cog_barge),
         sc.r_roll_barge,
         sc.r_pitch_barge,
+        r_yaw=sc.r_yaw_barge,
     )
     deck = MassBody(
         float(sc.m_deck),
         (sc.x_cog_deck, sc.y_cog_deck, sc.z_cog_deck),
         sc.r_roll_deck,
         sc.r_pitch_deck,
+        r_yaw=sc.r_yaw_deck,
     )
     return barge, deck
 
@@ -228,7 +342,8 @@ def hull(sc):
         )
     from floatover_fmu.hydro.cache import cached_matrix_fit
 
-    db, fit = cached_matrix_fit(hydro_name(sc), sc.ssm_order, sc.cutoff)
+    six = rigid.is_six(dofs)
+    db, fit = cached_matrix_fit(hydro_name(sc), sc.ssm_order, sc.cutoff, dofs=dofs)
     a_inf = db.added_mass_inf.copy()
     buoyancy = db.hydrostatic_stiffness.copy()
     if sc.added_mass_inf is not None:
@@ -240,14 +355,21 @@ def hull(sc):
     whole = rigid.assembly(bodies(sc))
     mass = whole.mass_matrix(dofs)
     restoring = buoyancy + whole.gravity_stiffness(dofs, db.g)
+    if six:  # surge, sway and yaw restored by the moorings alone
+        restoring = restoring + rigid.mooring_terms(moorings(sc), dofs)[0]
+        # roll as in heave-roll-pitch (surge and sway free there: the same damping value)
+        hrp = [dofs.index(d) for d in DOF_SETS["heave_roll_pitch"]]
+        roll_mass = whole.mass_matrix(DOF_SETS["heave_roll_pitch"])
+        roll_restoring = restoring[np.ix_(hrp, hrp)]
+    else:
+        roll_mass, roll_restoring = mass, restoring
     r = dofs.index("Roll")
-    b44 = rigid.roll_damping(
-        sc.roll_damping_ratio,
-        restoring[r, r],
-        mass[r, r],
-        lambda w: float(np.interp(w, db.omega, db.added_mass[:, r, r])),
-    )
-    viscous = np.zeros((3, 3))
+
+    def added(i):
+        return lambda w: float(np.interp(w, db.omega, db.added_mass[:, i, i]))
+
+    b44 = rigid.roll_damping(sc.roll_damping_ratio, roll_restoring[1, 1], roll_mass[1, 1], added(r))
+    viscous = np.zeros((len(dofs), len(dofs)))
     viscous[r, r] = b44
     total = whole.mass
     derived = {
@@ -258,13 +380,19 @@ def hull(sc):
         "gm_pitch": restoring[2, 2] / (total * db.g),
     }
     for i, name in ((1, "roll"), (2, "pitch")):
-        w = rigid.natural_frequency(
-            restoring[i, i],
-            mass[i, i],
-            lambda w, i=i: float(np.interp(w, db.omega, db.added_mass[:, i, i])),
-            start=0.5,
-        )
+        w = rigid.natural_frequency(restoring[i, i], mass[i, i], added(i), start=0.5)
         derived[f"{name}_natural_period"] = None if w is None else 2 * np.pi / w
+    if six:
+        # surge, sway and yaw: a fraction of critical of each moored mode (docs/six_dof.md)
+        for name in ("surge", "sway", "yaw"):
+            i = dofs.index(name.capitalize())
+            ratio = getattr(sc, f"{name}_damping_ratio")
+            viscous[i, i] = rigid.roll_damping(ratio, restoring[i, i], mass[i, i], added(i))
+            w = rigid.natural_frequency(
+                restoring[i, i], mass[i, i], added(i), start=np.sqrt(restoring[i, i] / mass[i, i])
+            )
+            derived[f"{name}_damping"] = float(viscous[i, i])
+            derived[f"{name}_natural_period"] = None if w is None else 2 * np.pi / w
     return rigid.Hull(dofs, a_inf, buoyancy, fit.model, viscous), db, fit, derived
 
 
@@ -277,7 +405,7 @@ def _check_resolution(db, heading, omega, amplitude):
     check_resolution(
         db.source,
         db.omega,
-        db.excitation_force[:, db.heading_index(heading), :],
+        db.excitation_at(heading),
         omega,
         db.g,
         heading=heading,
@@ -308,7 +436,7 @@ def excitation(sc, db, dofs, omega):
         return WaveExcitation(real.omega, real.amplitude, real.phase, x), real
     if sc.force_amplitude is not None or sc.components:
         raise LayoutError(
-            "dofs=heave_roll_pitch takes a wave (wave_height, wave_period, wave_heading), "
+            f"dofs={sc.dofs} takes a wave (wave_height, wave_period, wave_heading), "
             "not force_amplitude or components",
             "force_amplitude",
         )
@@ -327,6 +455,9 @@ def check(sc):
             f"dofs, legs_file and dsu_file are for one_body and two_body, not {sc.system}",
             "system",
         )
+    for column in ("fenders_file", "mooring_file"):
+        if getattr(sc, column) is not None and not rigid.is_six(dofs):
+            raise LayoutError(f"for dofs=six_dof only, not dofs={sc.dofs}", column)
     _check_plan(sc, legs(sc), "leg", "legs_file")
     if sc.system == "two_body":
         the_supports = supports(sc)
@@ -345,9 +476,19 @@ def check(sc):
     from floatover_fmu.hydro.multidof import read_multidof
 
     try:
-        db = read_multidof(hydro_name(sc))
+        db = read_multidof(hydro_name(sc), dofs=dofs)
     except FloatoverError as exc:
         raise LayoutError(str(exc), "hydro") from None
+    if rigid.is_six(dofs):
+        _check_fenders(sc, fenders(sc), db)
+        # the free barge's restoring, that the moorings must complete (rigid.check_restoring)
+        barge = rigid.assembly(bodies(sc)) if sc.system == "one_body" else bodies(sc)[0]
+        restoring = (
+            db.hydrostatic_stiffness
+            + barge.gravity_stiffness(dofs, db.g)
+            + rigid.mooring_terms(moorings(sc), dofs)[0]
+        )
+        rigid.check_restoring(restoring, dofs, "the barge")
     if sc.irregular:
         excitation(sc, db, dofs, 1.0)
         return
@@ -392,12 +533,17 @@ def build(sc):
             hs=real.hs,
         )
     g = db.g
+    horizontal = {}
+    if rigid.is_six(dofs):
+        the_fenders = fenders(sc)
+        _check_fenders(sc, the_fenders, db)
+        horizontal = {"fenders": the_fenders, "moorings": moorings(sc)}
     if sc.system == "one_body":
         if dofs == ("Heave",):
             body = [MassBody(sc.body_mass)]
         else:
             body = list(bodies(sc))
-        system = rigid.one_body(the_hull, body, the_legs, exc, g=g, lumped=lumped)
+        system = rigid.one_body(the_hull, body, the_legs, exc, g=g, lumped=lumped, **horizontal)
     else:
         the_supports = supports(sc)
         _check_plan(sc, the_supports, "DSU", "dsu_file")
@@ -416,6 +562,7 @@ def build(sc):
             c_mooring=sc.c_mooring or 0.0,
             g=g,
             lumped=lumped,
+            **horizontal,
         )
         derived["b_dsu"] = float(system.layout.deck[1].sum())  # eq. (14), all DSUs together
     return system, period, derived
@@ -440,7 +587,7 @@ def record(system, traj, t_end, real=None):
     data["z_impact"] = x[:, lay.impact]
     data["v_impact"] = x[:, lay.impact + n]
     mode = traj.mode.astype(np.int64)
-    closed_any = mode != 0
+    closed_any = (mode & ((1 << len(lay.legs)) - 1)) != 0  # an LMU's vertical contact
     data["contact"] = closed_any
     total = np.zeros(len(traj.t))
     deepest = np.full(len(traj.t), -np.inf)
@@ -460,31 +607,91 @@ def record(system, traj, t_end, real=None):
         for j, s in enumerate(lay.supports if each else ()):
             data[f"dsu_force_{s.name}"] = forces[:, j]
         data["dsu_force"] = forces.sum(axis=1)
+    if lay.stops or lay.fenders:
+        data.update(_horizontal_series(lay, x, mode))
     series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
     ev = traj.events
-    if lay.legs:
-        pairs = [lay.leg_rows(system.n, i) for i in range(len(lay.legs))]
-        peaks = contact_peaks(system, traj, *zip(*pairs, strict=True), t_end)
+    contacts = lay.contacts
+    if contacts:
+        pairs = [
+            lay.leg_rows(system.n, i) if i < len(lay.legs) else lay.contact_rows(system.n, i)
+            for i in range(len(contacts))
+        ]
+        acts = (lambda mask: rigid.engaged(contacts, mask)) if lay.stops else None
+        peaks = contact_peaks(system, traj, *zip(*pairs, strict=True), t_end, engaged=acts)
     else:  # a free decay
         peaks = np.zeros((0, 2))
-    # each event's leg: its vertical position and rate, all events at once
+    # each event's contact: its gap's motion and rate, all events at once (for a leg the
+    # vertical position and rate of its point)
     n_states = len(system.names)
     states = np.array([e.state for e in ev]).reshape(len(ev), n_states)
-    legs_j = np.array([rigid.point_row(lay.dofs, leg.x, leg.y) for leg in lay.legs])
-    j = legs_j[[e.contact for e in ev]].reshape(len(ev), n)
-    start = lay.impact
+    which = np.array([e.contact for e in ev], dtype=np.int64)
+    rows_j = np.array([c.row(lay.dofs) for c in contacts]).reshape(len(contacts), n)
+    starts = np.array([lay.contact_start(i) for i in range(len(contacts))], dtype=np.int64)
+    j = rows_j[which]
+    at = (starts[which][:, None] + np.arange(n)).reshape(len(ev), n)
+    z = np.einsum("ij,ij->i", np.take_along_axis(states, at, 1), j)
+    v = np.einsum("ij,ij->i", np.take_along_axis(states, at + n, 1), j)
+    n_legs, n_stops = len(lay.legs), len(lay.stops)
+    horizontal = which >= n_legs
+    # a fender's or cone's motion outwards, along its side (the gap closes as it grows)
+    z, v = np.where(horizontal, -z, z), np.where(horizontal, -v, v)
+    kinds = {0: ("penetration", "separation"), 1: ("cone_contact", "cone_release")}
+    kinds[2] = ("fender_contact", "fender_release")
+    family = np.where(which < n_legs, 0, np.where(which < n_legs + n_stops, 1, 2))
     columns = {
         "t": [e.t for e in ev],
-        "kind": ["penetration" if e.direction > 0 else "separation" for e in ev],
-        "z": np.einsum("ij,ij->i", states[:, start : start + n], j),
-        "v": np.einsum("ij,ij->i", states[:, start + n : start + 2 * n], j),
-        "leg": [lay.legs[e.contact].name for e in ev],
+        "kind": [kinds[f][0 if e.direction > 0 else 1] for f, e in zip(family, ev, strict=True)],
+        "z": z,
+        "v": v,
+        "leg": [contacts[e.contact].name for e in ev],
         "peak_force": peaks[:, 0] if len(ev) else [],
         "peak_penetration": peaks[:, 1] if len(ev) else [],
     }
     if not each:
         del columns["leg"]
-    return series, pd.DataFrame(columns), tables(lay) if each else {}
+    events = pd.DataFrame(columns)
+    if n_stops:  # a cone's side meets the LMU only while its leg is closed
+        index = {c.name: i for i, c in enumerate(contacts)}
+        leg_of = [index[c.requires] if c.requires else -1 for c in contacts]
+        modes = np.array([e.mode for e in ev], dtype=np.int64)
+        held = np.array(
+            [leg_of[c] < 0 or bool(m >> leg_of[c] & 1) for c, m in zip(which, modes, strict=True)]
+        )
+        events = events[held].reset_index(drop=True) if len(ev) else events
+    return series, events, tables(lay) if each else {}
+
+
+def _horizontal_series(lay, x, mode) -> dict:
+    """Six DOFs: each leg's horizontal LMU force on the body along x and y
+    (``lmu_force_x_<leg>``, ``lmu_force_y_<leg>`` [N], its cone stops' while engaged),
+    each fender's compression force (``fender_force_<name>`` [N], positive while it
+    pushes the hull inboard) and each mooring line's tension (``mooring_tension_<name>``)."""
+    out = {}
+    contacts, n_legs = lay.contacts, len(lay.legs)
+    on = np.zeros((len(contacts), len(mode)), dtype=bool)
+    for i in range(len(contacts)):
+        on[i] = (mode >> i & 1).astype(bool)
+    for leg in lay.legs:
+        if any(s.leg == leg.name for s in lay.stops):
+            out[f"lmu_force_x_{leg.name}"] = np.zeros(len(mode))
+            out[f"lmu_force_y_{leg.name}"] = np.zeros(len(mode))
+    index = {c.name: i for i, c in enumerate(contacts)}
+    for i, stop in enumerate(lay.stops, start=n_legs):
+        g = lay.contact_motion(x, i)[0] + stop.clearance
+        acts = on[i] & (on[index[stop.leg]] != stop.funnel)
+        out[f"lmu_force_{'xy'[stop.axis]}_{stop.leg}"] += np.where(
+            acts, stop.direction * stop.k * g, 0.0
+        )
+    for i, f in enumerate(lay.fenders, start=n_legs + len(lay.stops)):
+        w, rate = lay.contact_motion(x, i)
+        out[f"fender_force_{f.name}"] = np.where(
+            on[i], -f.k_fender * (w + f.gap) - f.b_fender * rate, 0.0
+        )
+    for line in lay.moorings:
+        u = x[:, : len(lay.dofs)] @ rigid.point_rows(lay.dofs, line.x, line.y, line.z).T
+        out[f"mooring_tension_{line.name}"] = line.pretension - line.k * (u @ line.direction)
+    return out
 
 
 def tables(lay) -> dict:

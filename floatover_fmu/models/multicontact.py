@@ -222,8 +222,10 @@ class MultiContactSystem(PiecewiseLinearSystem):
         self.contact_names = list(contact_names)
         if len(self.contact_names) != self.gap_rows.shape[0]:
             raise ValueError("one contact name per gap row")
-        if self.gap_rows.shape[0] > 30:
-            raise SolverError(f"{self.gap_rows.shape[0]} contacts: at most 30 are supported")
+        if self.gap_rows.shape[0] > 62:
+            raise SolverError(f"{self.gap_rows.shape[0]} contacts: at most 62 are supported")
+        if self.gap_rows.shape[0] > 30:  # the recorded contact sets need 64 bits
+            self.mode_dtype = np.int64
         _check_size(self.gap_rows.shape[1], excitation)
         #: the ramp state's index in the augmented state (an excitation with a ramp), or None
         ramp = getattr(excitation, "ramp_index", None)

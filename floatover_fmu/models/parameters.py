@@ -20,6 +20,7 @@ from floatover_fmu.errors import ParameterError
 from floatover_fmu.models.defaults import (
     ANDREAUS,
     DECK_PLAN,
+    HORIZONTAL_DAMPING_RATIO,
     HYDRO,
     MASS_3DOF,
     ROLL_DAMPING_RATIO,
@@ -31,7 +32,12 @@ SYSTEMS = ("one_body", "two_body", "andreaus", "free_decay")
 #: what a two-body run simulates: the deck at a fixed gap, or the mating operation in time
 OPERATIONS = ("snapshot", "mating")
 #: scenario ``dofs`` values and the DOFs they keep
-DOF_SETS = {"heave": ("Heave",), "heave_roll_pitch": ("Heave", "Roll", "Pitch")}
+DOF_SETS = {
+    "heave": ("Heave",),
+    "heave_roll_pitch": ("Heave", "Roll", "Pitch"),
+    # heave, roll and pitch first: the three-DOF model's states are a prefix of these
+    "six_dof": ("Heave", "Roll", "Pitch", "Surge", "Sway", "Yaw"),
+}
 
 
 @dataclass(frozen=True)
@@ -579,8 +585,9 @@ PARAMETERS: tuple[Parameter, ...] = (
         _STR,
         "-",
         "heave",
-        "`heave` (the paper's model; roll and pitch locked) or `heave_roll_pitch` (hydro "
-        "`barge_3dof` for the shipped barge)",
+        "`heave` (the paper's model; roll and pitch locked), `heave_roll_pitch` (hydro "
+        "`barge_3dof` for the shipped barge) or `six_dof` (hydro `barge_6dof`; "
+        "docs/six_dof.md)",
         "layout",
         choices=tuple(DOF_SETS),
         default_text="`heave`",
@@ -665,6 +672,54 @@ PARAMETERS: tuple[Parameter, ...] = (
         )
         for body in ("barge", "deck")
         for dof in ("roll", "pitch")
+    ),
+    # -- six DOFs: surge, sway and yaw with fenders, cone stops and moorings --------------
+    *(
+        _p(
+            f"r_yaw_{body}",
+            _FLOAT,
+            "m",
+            MASS_3DOF[f"r_yaw_{body}"],
+            f"the {body}'s yaw radius of gyration about its centre of gravity (`six_dof`)",
+            "six_dof",
+            minimum=0.0,
+            maximum=500.0,
+        )
+        for body in ("barge", "deck")
+    ),
+    _p(
+        "fenders_file",
+        _STR,
+        "-",
+        None,
+        "CSV `name,x,y,z,gap,k_fender,b_fender` [-, m, m, m, m, N/m, N s/m]: sway fenders "
+        "between the hull's sides and the legs (`six_dof`)",
+        "six_dof",
+        default_text="4 fenders at x = ±30 m on both sides, 0.5 m gap, 5e6 N/m",
+    ),
+    _p(
+        "mooring_file",
+        _STR,
+        "-",
+        None,
+        "CSV `name,x,y,z,azimuth,k,pretension,length` [-, m, m, m, deg, N/m, N, m]: mooring "
+        "lines from fairleads on the hull, linear in the horizontal plane (`six_dof`)",
+        "six_dof",
+        default_text="4 lines from the corners at ±45 deg off the axis, 5e5 N/m, 1 MN, 500 m",
+    ),
+    *(
+        _p(
+            f"{dof}_damping_ratio",
+            _FLOAT,
+            "-",
+            HORIZONTAL_DAMPING_RATIO,
+            f"linear viscous {dof} damping of the hull, as a fraction of critical of the moored "
+            f"{dof} mode (`six_dof`; docs/six_dof.md)",
+            "six_dof",
+            minimum=0.0,
+            maximum=1.0,
+        )
+        for dof in ("surge", "sway", "yaw")
     ),
     # -- the mating operation -------------------------------------------------------------
     _p(
@@ -920,6 +975,7 @@ _HEADERS = {
     "main": ("column", "unit", "range", "systems", "default", "meaning"),
     "sea": ("column", "unit", "range", "default", "meaning"),
     "layout": ("column", "unit", "range", "default", "meaning"),
+    "six_dof": ("column", "unit", "range", "default", "meaning"),
     "mating": ("column", "unit", "range", "default", "meaning"),
     "cosim": ("column", "unit", "range", "systems", "default", "meaning"),
 }

@@ -957,7 +957,7 @@ def _find_root_of(g, lo, f_lo, hi, f_hi, tol):
     return hi
 
 
-def contact_peaks(system, traj, rows, offsets, t_end):
+def contact_peaks(system, traj, rows, offsets, t_end, engaged=None):
     """Exact peaks of each contact's linear functions over each of its closures, for every
     exact solver (two modes or a mode per contact set: ``system.maxima`` over a mode).
 
@@ -965,6 +965,9 @@ def contact_peaks(system, traj, rows, offsets, t_end):
     penetration); the result has one (R,) array per event, the maxima over the closure
     that event opens (NaN for openings). A closure spans the segments between all
     events until its own opening; each segment is one mode, solved exactly.
+    ``engaged(mask)``, if given, says which closed contacts act in a contact set (a cone
+    stop acts only while its leg is closed): a closure's maxima are over the segments it
+    acts in, NaN if none.
     """
     events = traj.events
     n_rows = np.asarray(rows[0]).shape[0]
@@ -984,7 +987,12 @@ def contact_peaks(system, traj, rows, offsets, t_end):
         sel = np.flatnonzero((seg_mode == mask) & (seg_end > seg_t))
         if mask == 0 or not sel.size:
             continue
-        active = [i for i in range(system.n_contacts) if mask >> i & 1]
+        on = engaged(mask) if engaged is not None else None
+        active = [
+            i for i in range(system.n_contacts) if (on[i] if on is not None else mask >> i & 1)
+        ]
+        if not active:
+            continue
         cols = np.concatenate([np.arange(i * n_rows, (i + 1) * n_rows) for i in active])
         seg_max[np.ix_(sel, cols)] = system.maxima(
             seg_state[sel], seg_t[sel], seg_end[sel] - seg_t[sel], mask, all_rows[cols]
@@ -1011,4 +1019,5 @@ def contact_peaks(system, traj, rows, offsets, t_end):
         bounds = np.ravel(np.column_stack([s0[keep], s1[keep]]))
         reduced = np.maximum.reduceat(seg_max[:, cols], bounds, axis=0)[::2]
         peaks[first[keep]] = reduced + np.asarray(offsets[c])
+    peaks[np.isneginf(peaks)] = np.nan  # a closure that never acted (``engaged``)
     return peaks

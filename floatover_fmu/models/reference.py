@@ -28,11 +28,12 @@ def warm_radiation(scenario):
     sc = Scenario.from_row(scenario)
     if sc.system == "andreaus":
         return
-    if sc.dofs == "heave_roll_pitch":
+    if sc.dofs != "heave":
         from floatover_fmu.hydro.cache import cached_matrix_fit
         from floatover_fmu.models.layout import hydro_name
+        from floatover_fmu.models.rigid import DOF_SETS
 
-        cached_matrix_fit(hydro_name(sc), sc.ssm_order, sc.cutoff)
+        cached_matrix_fit(hydro_name(sc), sc.ssm_order, sc.cutoff, dofs=DOF_SETS[sc.dofs])
     else:
         radiation(sc.hydro, sc.ssm_order, sc.cutoff)
 

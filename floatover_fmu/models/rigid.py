@@ -43,14 +43,52 @@ from floatover_fmu.models.parameters import DOF_SETS  # noqa: F401 - the systems
 from floatover_fmu.models.systems import ParameterError, check_value, piecewise
 from floatover_fmu.statespace import StateSpace
 
-_POSITION = {"Heave": "z", "Roll": "phi", "Pitch": "theta"}
-_RATE = {"Heave": "v", "Roll": "phi_rate", "Pitch": "theta_rate"}
+_POSITION = {
+    "Heave": "z",
+    "Roll": "phi",
+    "Pitch": "theta",
+    "Surge": "surge",
+    "Sway": "sway",
+    "Yaw": "psi",
+}
+_RATE = {
+    "Heave": "v",
+    "Roll": "phi_rate",
+    "Pitch": "theta_rate",
+    "Surge": "surge_rate",
+    "Sway": "sway_rate",
+    "Yaw": "psi_rate",
+}
+#: the six DOFs in the models' order: heave, roll and pitch first (the three-DOF model's
+#: states are a prefix), then surge, sway and yaw
+SIX = DOF_SETS["six_dof"]
+_HRP = ("Heave", "Roll", "Pitch")
 
 
 def point_row(dofs, x, y) -> np.ndarray:
     """J(x, y): the vertical motion of the point (x, y) per unit of each DOF."""
     value = {"Heave": 1.0, "Roll": float(y), "Pitch": -float(x)}
-    return np.array([value[d] for d in dofs])
+    return np.array([value.get(d, 0.0) for d in dofs])
+
+
+def point_rows(dofs, x, y, z) -> np.ndarray:
+    """(3, n): the motion along x, y and z of the point (x, y, z) per unit of each DOF, the
+    small-angle rigid motion ``u = t + (phi, theta, psi) x r``:
+
+        u_x = surge + z theta - y psi,  u_y = sway - z phi + x psi,  u_z = heave + y phi - x theta.
+    """
+    x, y, z = float(x), float(y), float(z)
+    rows = (
+        {"Surge": 1.0, "Pitch": z, "Yaw": -y},
+        {"Sway": 1.0, "Roll": -z, "Yaw": x},
+        {"Heave": 1.0, "Roll": y, "Pitch": -x},
+    )
+    return np.array([[r.get(d, 0.0) for d in dofs] for r in rows])
+
+
+def is_six(dofs) -> bool:
+    """Whether ``dofs`` hold the horizontal motions (surge, sway and yaw)."""
+    return "Surge" in dofs
 
 
 def state_names(dofs, suffix="") -> list:
@@ -60,15 +98,18 @@ def state_names(dofs, suffix="") -> list:
 @dataclass(frozen=True)
 class MassBody:
     """A rigid mass: ``mass`` [kg], centre of gravity ``cog`` (x, y, z) [m], radii of
-    gyration about it, ``r_roll`` (about x) and ``r_pitch`` (about y) [m], and the product
-    of inertia about it ``product_xy`` = integral of (x - x_G)(y - y_G) dm [kg m^2] (0 for a
-    body symmetric about either vertical plane through its centre of gravity)."""
+    gyration about it, ``r_roll`` (about x), ``r_pitch`` (about y) and ``r_yaw`` (about z;
+    None: ``sqrt(r_roll^2 + r_pitch^2)``, a flat plate's) [m], and the product of inertia
+    about it ``product_xy`` = integral of (x - x_G)(y - y_G) dm [kg m^2] (0 for a body
+    symmetric about either vertical plane through its centre of gravity; the products with
+    z are taken as 0)."""
 
     mass: float
     cog: tuple = (0.0, 0.0, 0.0)
     r_roll: float = 0.0
     r_pitch: float = 0.0
     product_xy: float = 0.0
+    r_yaw: float | None = None
 
     def __post_init__(self):
         check_value("mass", self.mass, positive=True)
@@ -77,10 +118,47 @@ class MassBody:
         check_value("r_roll", self.r_roll, nonnegative=True)
         check_value("r_pitch", self.r_pitch, nonnegative=True)
         check_value("product_xy", self.product_xy)
+        if self.r_yaw is not None:
+            check_value("r_yaw", self.r_yaw, nonnegative=True)
+
+    @property
+    def yaw_radius(self) -> float:
+        """``r_yaw``, or ``sqrt(r_roll^2 + r_pitch^2)`` when not given [m]."""
+        if self.r_yaw is not None:
+            return float(self.r_yaw)
+        return float(np.hypot(self.r_roll, self.r_pitch))
+
+    def inertia_about_origin(self) -> np.ndarray:
+        """The rotational inertia tensor about the origin (3, 3) [kg m^2]: the body's own
+        about its centre of gravity plus ``m (|r_G|^2 I - r_G r_G^T)``."""
+        m, r = self.mass, np.asarray(self.cog, float)
+        own = np.array(
+            [
+                [m * self.r_roll**2, -self.product_xy, 0.0],
+                [-self.product_xy, m * self.r_pitch**2, 0.0],
+                [0.0, 0.0, m * self.yaw_radius**2],
+            ]
+        )
+        return own + m * (r @ r * np.eye(3) - np.outer(r, r))
+
+    def rigid_matrix(self) -> np.ndarray:
+        """The six-DOF mass matrix about the origin over :data:`SIX` [kg, kg m, kg m^2]:
+        ``[[m I, -m S(r_G)], [m S(r_G), I_O]]`` in (surge, sway, heave, roll, pitch, yaw),
+        ``S(r) a = r x a``, reordered."""
+        m, (x, y, z) = self.mass, self.cog
+        skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        full = np.block([[m * np.eye(3), -m * skew], [m * skew, self.inertia_about_origin()]])
+        order = [("Surge", "Sway", "Heave", "Roll", "Pitch", "Yaw").index(d) for d in SIX]
+        return full[np.ix_(order, order)]
 
     def mass_matrix(self, dofs) -> np.ndarray:
-        """The mass matrix over ``dofs`` for heave at the origin's vertical and rotations
-        about horizontal axes through the centre of gravity [kg, kg m, kg m^2]."""
+        """The mass matrix over ``dofs`` [kg, kg m, kg m^2]. In six DOFs, :meth:`rigid_matrix`.
+        In heave, roll and pitch (or heave alone), heave at the origin's vertical and the
+        rotations about horizontal axes through the centre of gravity: the six-DOF matrix
+        with surge and sway free of force (their rows eliminated, the Schur complement, which
+        takes ``m z_G^2`` off the roll and pitch inertia) and yaw locked."""
+        if is_six(dofs):
+            return _select_six(self.rigid_matrix(), dofs)
         m, (x, y, _) = self.mass, self.cog
         full = np.array(
             [
@@ -92,8 +170,17 @@ class MassBody:
         return _select(full, dofs)
 
     def gravity_stiffness(self, dofs, g) -> np.ndarray:
-        """``-m g z_G`` on roll and pitch: the weight's moment when the body rotates."""
-        w = -self.mass * g * self.cog[2]
+        """``-m g z_G`` on roll and pitch: the weight's moment when the body rotates; in six
+        DOFs also ``m g x_G`` (roll from yaw) and ``m g y_G`` (pitch from yaw), the weight's
+        moment when the body yaws (the buoyancy's share is the database's)."""
+        m, (x, y, z) = self.mass, self.cog
+        w = -m * g * z
+        if is_six(dofs):
+            k = np.zeros((6, 6))
+            k[1, 1] = k[2, 2] = w
+            k[1, 5] = m * g * x
+            k[2, 5] = m * g * y
+            return _select_six(k, dofs)
         return _select(np.diag([0.0, w, w]), dofs)
 
 
@@ -123,17 +210,26 @@ def assembly(bodies) -> MassBody:
         b.mass * (b.r_pitch**2 + r[0] ** 2 + r[2] ** 2) for b, r in zip(bodies, d, strict=True)
     )
     product = sum(b.product_xy + b.mass * r[0] * r[1] for b, r in zip(bodies, d, strict=True))
+    i_yaw = sum(
+        b.mass * (b.yaw_radius**2 + r[0] ** 2 + r[1] ** 2) for b, r in zip(bodies, d, strict=True)
+    )
     return MassBody(
         float(m),
         tuple(float(c) for c in cog),
         float(np.sqrt(i_roll / m)),
         float(np.sqrt(i_pitch / m)),
         float(product),
+        float(np.sqrt(i_yaw / m)),
     )
 
 
 def _select(full, dofs):
-    idx = [("Heave", "Roll", "Pitch").index(d) for d in dofs]
+    idx = [_HRP.index(d) for d in dofs]
+    return full[np.ix_(idx, idx)]
+
+
+def _select_six(full, dofs):
+    idx = [SIX.index(d) for d in dofs]
     return full[np.ix_(idx, idx)]
 
 
@@ -158,14 +254,40 @@ class Leg:
     #: breakpoint of the curve: its k and b are the changes of slope and damping there,
     #: and may be negative), or None
     of: str | None = None
+    #: six DOFs: the cone's height [m] (its horizontal motion counts the rotations), and the
+    #: horizontal stiffness [N/m] per axis with its clearance [m] (:func:`cone_stops`)
+    z: float = 0.0
+    k_x: float = 0.0
+    k_y: float = 0.0
+    clearance_x: float = 0.0
+    clearance_y: float = 0.0
+    #: the receptacle's funnel above the LMU: the horizontal clearance grows by this much
+    #: per metre of the leg's vertical gap [-] (1: faces at 45 deg)
+    cone_slope: float = 1.0
+
+    requires = None  # a vertical contact needs no other to act
 
     def __post_init__(self):
-        for name in ("x", "y"):
+        for name in ("x", "y", "z"):
             check_value(f"{self.name}.{name}", getattr(self, name))
         check_value(f"{self.name}.gap", self.gap, nonnegative=True)
         increment = self.of is not None
         check_value(f"{self.name}.k_lmu", self.k_lmu, nonnegative=not increment)
         check_value(f"{self.name}.b_lmu", self.b_lmu, nonnegative=not increment)
+        for name in ("k_x", "k_y", "clearance_x", "clearance_y", "cone_slope"):
+            check_value(f"{self.name}.{name}", getattr(self, name), nonnegative=True)
+
+    @property
+    def stiffness(self) -> float:
+        return self.k_lmu
+
+    @property
+    def damping(self) -> float:
+        return self.b_lmu
+
+    def row(self, dofs) -> np.ndarray:
+        """The gap's row over ``dofs``: the vertical motion of the leg's point."""
+        return point_row(dofs, self.x, self.y)
 
     def closed(self, w, rate):
         """Whether the LMU is closed at the leg's vertical motion ``w`` [m] and rate [m/s]
@@ -190,6 +312,177 @@ class Leg:
 
 
 @dataclass(frozen=True)
+class ConeStop:
+    """One side of a leg's horizontal LMU stiffness, a square cone in its receptacle: the
+    cone, at (x, y, z) on the body, meets the receptacle's side once it has moved the
+    clearance from the leg's axis along ``axis`` (0: x, 1: y) in ``direction`` (+1 or
+    -1); then the force on the body is ``-k g`` along its row, g the gap (negative).
+
+    The clearance is ``clearance`` [m] while the leg's vertical contact is closed (the
+    cone in the receptacle's sleeve: the ``sleeve`` part, which acts only then), and
+    ``clearance + slope h`` above it, h the leg's vertical gap (the receptacle's funnel:
+    the ``funnel`` part, which acts only while the leg is open). Both are equal at h = 0,
+    so the force is continuous when the leg closes or opens and the cone's potential
+    energy is a function of the position (switching a stiffness on at a deflection would
+    feed energy into the motion)."""
+
+    name: str
+    leg: str
+    axis: int
+    direction: float
+    x: float
+    y: float
+    z: float
+    clearance: float
+    k: float
+    #: the cone's taper: the clearance grows by ``slope`` per metre the cone stands above
+    #: the LMU's closing point (``leg_gap`` its gap at rest)
+    slope: float = 0.0
+    leg_gap: float = 0.0
+    #: the funnel part (acts while the leg is open), else the sleeve (while it is closed)
+    funnel: bool = False
+
+    damping = 0.0
+
+    @property
+    def requires(self) -> str:
+        return self.leg
+
+    @property
+    def when_open(self) -> bool:
+        return self.funnel
+
+    @property
+    def stiffness(self) -> float:
+        return self.k
+
+    @property
+    def gap(self) -> float:
+        return self.clearance + (self.slope * self.leg_gap if self.funnel else 0.0)
+
+    def row(self, dofs) -> np.ndarray:
+        """``clearance (+ slope h) - direction u`` less its constant: closed while it is
+        below 0."""
+        rows = point_rows(dofs, self.x, self.y, self.z)
+        row = -self.direction * rows[self.axis]
+        return row + self.slope * point_row(dofs, self.x, self.y) if self.funnel else row
+
+
+def cone_stops(legs) -> tuple:
+    """The horizontal LMU stiffness of ``legs`` as :class:`ConeStop` s: per leg and axis
+    with a stiffness, each side (``NAME.x+``, ``NAME.x-``, ``NAME.y+``, ``NAME.y-``) as
+    its sleeve and its funnel (``NAME.x+^``, ...)."""
+    out = []
+    for leg in legs:
+        if leg.of is not None:
+            continue
+        for axis, k, c in ((0, leg.k_x, leg.clearance_x), (1, leg.k_y, leg.clearance_y)):
+            if k > 0:
+                for sign, s in ((1.0, "+"), (-1.0, "-")):
+                    name = f"{leg.name}.{'xy'[axis]}{s}"
+                    where = (leg.name, axis, sign, leg.x, leg.y, leg.z, c, k, leg.cone_slope)
+                    out.append(ConeStop(name, *where, leg.gap))
+                    out.append(ConeStop(name + "^", *where, leg.gap, funnel=True))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Fender:
+    """A sway fender between the hull's side at (x, y, z) and a jacket leg: the leg lies
+    outboard of the point (to port for ``y > 0``, to starboard for ``y < 0``) ``gap`` [m]
+    away; while the side has moved outboard by more than ``gap``, the force on the hull is
+    ``-k_fender d - b_fender d'`` inboard, d the compression [m]. Frictionless: it pushes
+    along y only."""
+
+    name: str
+    x: float
+    y: float
+    z: float
+    gap: float
+    k_fender: float
+    b_fender: float = 0.0
+
+    requires = None
+
+    def __post_init__(self):
+        for name in ("x", "y", "z"):
+            check_value(f"{self.name}.{name}", getattr(self, name))
+        if self.y == 0:
+            raise ParameterError(
+                f"{self.name}.y: 0 m; a fender lies on the hull's port (y > 0) or starboard "
+                "(y < 0) side"
+            )
+        check_value(f"{self.name}.gap", self.gap, nonnegative=True)
+        check_value(f"{self.name}.k_fender", self.k_fender, positive=True)
+        check_value(f"{self.name}.b_fender", self.b_fender, nonnegative=True)
+
+    @property
+    def side(self) -> float:
+        return 1.0 if self.y > 0 else -1.0
+
+    @property
+    def stiffness(self) -> float:
+        return self.k_fender
+
+    @property
+    def damping(self) -> float:
+        return self.b_fender
+
+    def row(self, dofs) -> np.ndarray:
+        """``gap - side u_y`` less the gap: closed while it is below 0."""
+        return -self.side * point_rows(dofs, self.x, self.y, self.z)[1]
+
+
+@dataclass(frozen=True)
+class MooringLine:
+    """A mooring line from its fairlead at (x, y, z) on the hull towards its anchor at
+    ``azimuth`` [deg, from +x towards +y] in the horizontal plane, ``length`` [m] long,
+    with axial stiffness ``k`` [N/m] and ``pretension`` [N]. Linear, in the horizontal
+    plane: the force on the hull is ``T d - (k d d^T + (T / L) (P - d d^T)) u``, d the
+    line's direction, u the fairlead's horizontal motion, P the horizontal projection
+    (the pretension turning with the line: the geometric stiffness T / L)."""
+
+    name: str
+    x: float
+    y: float
+    z: float
+    azimuth: float
+    k: float
+    pretension: float
+    length: float
+
+    def __post_init__(self):
+        for name in ("x", "y", "z", "azimuth"):
+            check_value(f"{self.name}.{name}", getattr(self, name))
+        check_value(f"{self.name}.k", self.k, nonnegative=True)
+        check_value(f"{self.name}.pretension", self.pretension, nonnegative=True)
+        check_value(f"{self.name}.length", self.length, positive=True)
+
+    @property
+    def direction(self) -> np.ndarray:
+        a = np.radians(self.azimuth)
+        return np.array([np.cos(a), np.sin(a), 0.0])
+
+    def terms(self, dofs):
+        """``(K, f)``: the generalised stiffness (n, n) and constant force (n,) of the line."""
+        rows = point_rows(dofs, self.x, self.y, self.z)
+        d = self.direction
+        plane = np.diag([1.0, 1.0, 0.0])
+        k_p = self.k * np.outer(d, d) + self.pretension / self.length * (plane - np.outer(d, d))
+        return rows.T @ k_p @ rows, rows.T @ (self.pretension * d)
+
+
+def mooring_terms(lines, dofs):
+    """The lines' generalised stiffness and constant force together (:meth:`MooringLine.terms`)."""
+    n = len(dofs)
+    k, f = np.zeros((n, n)), np.zeros(n)
+    for line in lines:
+        k_i, f_i = line.terms(dofs)
+        k, f = k + k_i, f + f_i
+    return k, f
+
+
+@dataclass(frozen=True)
 class Support:
     """A DSU at (x, y) [m]: the force on the deck ``-k (w_D - w_B) - b (w_D' - w_B')``, with
     ``b = 2 mu k sqrt(M_D / K)`` (K the DSUs' total stiffness): eq. (14) shared among the
@@ -206,6 +499,23 @@ class Support:
             check_value(f"{self.name}.{name}", getattr(self, name))
         check_value(f"{self.name}.k_dsu", self.k_dsu, positive=True)
         check_value(f"{self.name}.dsu_damping_ratio", self.damping_ratio, nonnegative=True)
+
+
+#: a DSU's stiffness in shear (surge and sway of the deck on it), as a fraction of its
+#: vertical stiffness: an elastomer pad is about ten times softer in shear than in
+#: compression (docs/six_dof.md)
+DSU_SHEAR_RATIO = 0.1
+
+
+def _held_horizontally(k_dsu, b_dsu, supports, b_j, dofs):
+    """The DSUs' shear stiffness and damping added in surge and sway at each DSU's point
+    (on the plane z = 0 of the origin), :data:`DSU_SHEAR_RATIO` of the vertical ones."""
+    k_dsu, b_dsu = k_dsu.copy(), b_dsu.copy()
+    for s, b in zip(supports, b_j, strict=True):
+        rows = point_rows(dofs, s.x, s.y, 0.0)[:2]
+        k_dsu += DSU_SHEAR_RATIO * s.k_dsu * rows.T @ rows
+        b_dsu += DSU_SHEAR_RATIO * b * rows.T @ rows
+    return k_dsu, b_dsu
 
 
 def support_damping(supports, deck_mass) -> np.ndarray:
@@ -261,15 +571,33 @@ def _excitation_columns(excitation: WaveExcitation, inv_mass, n_dofs):
     return inv_mass @ coef
 
 
-def _contact_terms(legs, mask, dofs):
+def engaged(contacts, mask) -> list:
+    """Whether each contact acts in the contact set ``mask``: its bit set, and that of the
+    contact it ``requires`` (a cone stop's leg) set, or clear for one that acts
+    ``when_open``."""
+    index = {c.name: i for i, c in enumerate(contacts)}
+    return [
+        bool(mask >> i & 1)
+        and (
+            c.requires is None
+            or bool(mask >> index[c.requires] & 1) != getattr(c, "when_open", False)
+        )
+        for i, c in enumerate(contacts)
+    ]
+
+
+def _contact_terms(contacts, mask, dofs, only=None):
+    """The stiffness, damping and constant force of the contacts acting in ``mask``: each
+    ``-k g - b g'`` on its gap ``g = row . q + gap``; ``only`` the indices that act on the
+    body (all by default)."""
     n = len(dofs)
     k_s, b_s, f_s = np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
-    for i, leg in enumerate(legs):
-        if mask >> i & 1:
-            j = point_row(dofs, leg.x, leg.y)
-            k_s += leg.k_lmu * np.outer(j, j)
-            b_s += leg.b_lmu * np.outer(j, j)
-            f_s -= leg.k_lmu * leg.gap * j
+    for i, (c, on) in enumerate(zip(contacts, engaged(contacts, mask), strict=True)):
+        if on and (only is None or i in only):
+            j = c.row(dofs)
+            k_s += c.stiffness * np.outer(j, j)
+            b_s += c.damping * np.outer(j, j)
+            f_s -= c.stiffness * c.gap * j
     return k_s, b_s, f_s
 
 
@@ -292,13 +620,14 @@ def _hull_block(width, hull, inv, stiffness, dampings, forcing, excitation):
     return m
 
 
-def _gap_rows(legs, dofs, positions, width):
-    """Each leg's gap ``J_i q + gap_i`` as a row over the augmented state of ``width``
-    (the last state the constant 1), ``q`` the body's ``positions`` (a slice)."""
-    gaps = np.zeros((len(legs), width))
-    for i, leg in enumerate(legs):
-        gaps[i, positions] = point_row(dofs, leg.x, leg.y)
-        gaps[i, -1] = leg.gap
+def _gap_rows(contacts, dofs, positions, width):
+    """Each contact's gap ``J_i q + gap_i`` as a row over the augmented state of ``width``
+    (the last state the constant 1), ``q`` the positions (a slice, or one per contact) of
+    the body it acts on."""
+    gaps = np.zeros((len(contacts), width))
+    for i, c in enumerate(contacts):
+        gaps[i, positions[i] if isinstance(positions, list) else positions] = c.row(dofs)
+        gaps[i, -1] = c.gap
     return gaps
 
 
@@ -350,7 +679,7 @@ def solver(model: Model, excitation: WaveExcitation, *, superposed=None):
             modes[0], modes[1], model.e_force, gap, excitation, model.names, superposed=superposed
         )
     else:
-        names = [leg.name for leg in lay.legs]
+        names = [c.name for c in lay.contacts]
         system = MultiContactSystem(model.generator, model.gaps, excitation, model.names, names)
     system.layout = lay
     system.e_force = model.e_force
@@ -359,45 +688,113 @@ def solver(model: Model, excitation: WaveExcitation, *, superposed=None):
     return system
 
 
-def one_body(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81, lumped=False):
+def one_body(
+    hull: Hull,
+    bodies,
+    legs,
+    excitation: WaveExcitation,
+    *,
+    g=9.81,
+    lumped=False,
+    fenders=(),
+    moorings=(),
+):
     """Barge and deck (``bodies``, one MassBody or several) as one rigid body in the hull's
     DOFs (:func:`assembly`), with an LMU per leg, solved exactly (:func:`solver`).
     ``lumped``: the paper's system (heave, one LMU at the reference point), recorded
-    without per-leg columns."""
-    return solver(one_body_model(hull, bodies, legs, excitation, g=g, lumped=lumped), excitation)
+    without per-leg columns. In six DOFs, the legs' horizontal stiffness
+    (:func:`cone_stops`), the sway ``fenders`` and the ``moorings`` act too."""
+    model = one_body_model(
+        hull, bodies, legs, excitation, g=g, lumped=lumped, fenders=fenders, moorings=moorings
+    )
+    return solver(model, excitation)
 
 
-def one_body_model(hull: Hull, bodies, legs, excitation: WaveExcitation, *, g=9.81, lumped=False):
-    """:func:`one_body`'s :class:`Model`. State ``[q, q', xi]``; leg i is closed while
-    ``J_i q + gap_i < 0``."""
+def _horizontal(dofs, legs, fenders, moorings):
+    """The six-DOF elements: the legs' cone stops, the fenders and the moorings (none
+    outside six DOFs, where they would have nothing to act on: ParameterError)."""
+    if is_six(dofs):
+        return cone_stops(legs), tuple(fenders), tuple(moorings)
+    if fenders or moorings:
+        raise ParameterError("fenders and moorings act in six DOFs only (dofs=six_dof)")
+    return (), (), ()
+
+
+def check_restoring(stiffness, dofs, what="the system"):
+    """ParameterError when ``stiffness`` leaves a DOF without restoring in the free mode
+    (surge, sway and yaw have none of their own: moorings give it)."""
+    if not is_six(dofs):
+        return
+    scale = np.abs(np.diag(stiffness)).max()
+    weak = [
+        d
+        for i, d in enumerate(dofs)
+        if d in ("Surge", "Sway", "Yaw") and abs(stiffness[i, i]) <= 1e-12 * scale
+    ]
+    if weak or np.linalg.cond(stiffness) > 1e14:
+        named = ", ".join(d.lower() for d in weak) or "a combination of the DOFs"
+        raise ParameterError.of(
+            "mooring_file",
+            f"{what} has no restoring in {named}: in six DOFs the hull needs moorings "
+            "(mooring_file) with stiffness along x, y and in yaw",
+        )
+
+
+def one_body_model(
+    hull: Hull,
+    bodies,
+    legs,
+    excitation: WaveExcitation,
+    *,
+    g=9.81,
+    lumped=False,
+    fenders=(),
+    moorings=(),
+):
+    """:func:`one_body`'s :class:`Model`. State ``[q, q', xi]``; contact i (the legs, then
+    in six DOFs their cone stops and the fenders) is closed while ``J_i q + gap_i < 0``."""
     dofs, n, rad = hull.dofs, hull.n, hull.radiation
     _check_excitation(excitation, n)
+    stops, fenders, moorings = _horizontal(dofs, legs, fenders, moorings)
+    contacts = (*legs, *stops, *fenders)
     body = assembly(bodies)
     r, k = rad.order, excitation.n_states
     size = 2 * n + r
     inertia = body.mass_matrix(dofs) + hull.added_mass_inf
     inv = np.linalg.inv(inertia)
-    stiffness = hull.buoyancy + body.gravity_stiffness(dofs, g)
+    k_moor, f_moor = mooring_terms(moorings, dofs)
+    stiffness = hull.buoyancy + body.gravity_stiffness(dofs, g) + k_moor
+    check_restoring(stiffness, dofs)
     forcing = _excitation_columns(excitation, inv, n)
     q, qd = slice(0, n), slice(n, 2 * n)
 
     @functools.cache
     def generator(mask):
-        k_s, b_s, f_s = _contact_terms(legs, mask, dofs)
+        k_s, b_s, f_s = _contact_terms(contacts, mask, dofs)
         m = _hull_block(
             size + k, hull, inv, stiffness + k_s, (hull.viscous, b_s), forcing, excitation
         )
-        m[qd, -1] += inv @ f_s
+        m[qd, -1] += inv @ (f_s + f_moor)
         m.setflags(write=False)
         return m
 
-    gaps = _gap_rows(legs, dofs, q, size + k)
+    gaps = _gap_rows(contacts, dofs, q, size + k)
     names = state_names(dofs) + [f"xi{i}" for i in range(r)]
     return Model(
         generator,
         gaps,
         names,
-        Layout(dofs, tuple(legs), (), impact=0, deck=None, lumped=lumped),
+        Layout(
+            dofs,
+            tuple(legs),
+            (),
+            impact=0,
+            deck=None,
+            lumped=lumped,
+            stops=stops,
+            fenders=fenders,
+            moorings=moorings,
+        ),
         np.r_[np.zeros(n), inv[:, 0], np.zeros(r)],
         # where external generalised forces (heave force, roll and pitch moments) enter
         np.vstack([np.zeros((n, n)), inv, np.zeros((r, n))]),
@@ -416,9 +813,14 @@ def two_body(
     c_mooring=0.0,
     g=9.81,
     lumped=False,
+    fenders=(),
+    moorings=(),
 ):
     """The deck as a second rigid body on the DSUs, the LMUs on the deck, solved exactly
-    (:func:`solver`); a linear heave mooring ``-k z - c v`` on the barge.
+    (:func:`solver`); a linear heave mooring ``-k z - c v`` on the barge. In six DOFs the
+    DSUs hold the deck in surge and sway too, by their pads' shear stiffness
+    (:data:`DSU_SHEAR_RATIO` of the vertical one; yaw by the DSUs' spread), the legs' cone
+    stops act on the deck, the fenders and the ``moorings`` on the barge.
 
     State ``[q, q', xi, q_D, q_D']``; leg i is closed while ``J_i q_D + gap_i < 0``.
     ``lumped``: the paper's system (heave, one DSU and one LMU at the reference point),
@@ -427,13 +829,18 @@ def two_body(
     _check_excitation(excitation, n)
     if not supports:
         raise ParameterError("the two-body system needs at least one DSU")
+    stops, fenders, moorings = _horizontal(dofs, legs, fenders, moorings)
+    contacts = (*legs, *stops, *fenders)
+    on_deck = set(range(len(legs) + len(stops)))
+    on_barge = set(range(len(legs) + len(stops), len(contacts)))
     r, k = rad.order, excitation.n_states
     nb = 2 * n + r
     size = nb + 2 * n
     inertia_b = barge.mass_matrix(dofs) + hull.added_mass_inf
     inv_b = np.linalg.inv(inertia_b)
     inv_d = np.linalg.inv(deck.mass_matrix(dofs))
-    k_b = hull.buoyancy + barge.gravity_stiffness(dofs, g)
+    k_moor, f_moor = mooring_terms(moorings, dofs)
+    k_b = hull.buoyancy + barge.gravity_stiffness(dofs, g) + k_moor
     k_b[0, 0] += k_mooring
     c_b = hull.viscous.copy()
     c_b[0, 0] += c_mooring
@@ -444,14 +851,22 @@ def two_body(
         j = point_row(dofs, s.x, s.y)
         k_dsu += s.k_dsu * np.outer(j, j)
         b_dsu += b * np.outer(j, j)
+    if is_six(dofs):
+        # the deck held on the DSUs in surge, sway and yaw by the pads' shear
+        k_dsu, b_dsu = _held_horizontally(k_dsu, b_dsu, supports, b_j, dofs)
+    check_restoring(k_b, dofs, "the barge")
     forcing = _excitation_columns(excitation, inv_b, n)
     q, qd = slice(0, n), slice(n, 2 * n)
     qD, qdD = slice(nb, nb + n), slice(nb + n, size)
 
     @functools.cache
     def generator(mask):
-        k_s, b_s, f_s = _contact_terms(legs, mask, dofs)
-        m = _hull_block(size + k, hull, inv_b, k_b + k_dsu, (c_b, b_dsu), forcing, excitation)
+        k_s, b_s, f_s = _contact_terms(contacts, mask, dofs, on_deck)
+        k_f, b_f, f_f = _contact_terms(contacts, mask, dofs, on_barge)
+        m = _hull_block(
+            size + k, hull, inv_b, k_b + k_dsu + k_f, (c_b, b_dsu, b_f), forcing, excitation
+        )
+        m[qd, -1] += inv_b @ (f_f + f_moor)
         m[qd, qD] = inv_b @ k_dsu
         m[qd, qdD] = inv_b @ b_dsu
         m[qD, qdD] = np.eye(n)
@@ -463,13 +878,25 @@ def two_body(
         m.setflags(write=False)
         return m
 
-    gaps = _gap_rows(legs, dofs, qD, size + k)
+    gaps = _gap_rows(
+        contacts, dofs, [qD if i in on_deck else q for i in range(len(contacts))], size + k
+    )
     names = state_names(dofs) + [f"xi{i}" for i in range(r)] + state_names(dofs, "_deck")
     model = Model(
         generator,
         gaps,
         names,
-        Layout(dofs, tuple(legs), tuple(supports), impact=nb, deck=(nb, b_j), lumped=lumped),
+        Layout(
+            dofs,
+            tuple(legs),
+            tuple(supports),
+            impact=nb,
+            deck=(nb, b_j),
+            lumped=lumped,
+            stops=stops,
+            fenders=fenders,
+            moorings=moorings,
+        ),
         np.r_[np.zeros(n), inv_b[:, 0], np.zeros(r + 2 * n)],
     )
     return solver(model, excitation)
@@ -488,6 +915,36 @@ class Layout:
     #: the paper's lumped system: one LMU (and one DSU) at the reference point, recorded
     #: as totals only
     lumped: bool = False
+    #: six DOFs: the legs' cone stops (on the body the LMUs act on), the sway fenders and
+    #: the mooring lines (on the barge); contacts are the legs, the stops, the fenders
+    stops: tuple = ()
+    fenders: tuple = ()
+    moorings: tuple = ()
+
+    @property
+    def contacts(self) -> tuple:
+        return (*self.legs, *self.stops, *self.fenders)
+
+    def contact_start(self, i) -> int:
+        """The index of the first position of the body contact i acts on."""
+        return 0 if i >= len(self.legs) + len(self.stops) else self.impact
+
+    def contact_motion(self, x, i):
+        """Contact i's gap less its constant, ``row . q``, and its rate from states ``x``."""
+        n, c, s = len(self.dofs), self.contacts[i], self.contact_start(i)
+        j = c.row(self.dofs)
+        return x[..., s : s + n] @ j, x[..., s + n : s + 2 * n] @ j
+
+    def contact_rows(self, n_states, i):
+        """Contact i's force (its law's, along its row) and compression, as ``row . x +
+        offset`` over the physical state (:meth:`leg_rows` for a leg)."""
+        n, c, s = len(self.dofs), self.contacts[i], self.contact_start(i)
+        j = c.row(self.dofs)
+        force, depth = np.zeros(n_states), np.zeros(n_states)
+        depth[s : s + n] = -j
+        force[s : s + n] = -c.stiffness * j
+        force[s + n : s + 2 * n] = -c.damping * j
+        return np.vstack([force, depth]), np.array([-c.stiffness * c.gap, -c.gap])
 
     def leg_motion(self, x, i):
         """Vertical position and rate of leg i's point [m, m/s] from states ``x`` (..., n)."""

@@ -82,8 +82,8 @@ def system_definition(sc):
 
     if sc.dofs != "heave_roll_pitch":
         raise ParameterError(
-            "the co-simulation of LMUs and DSUs at their positions is in heave, roll and "
-            "pitch (dofs=heave_roll_pitch)"
+            f"dofs={sc.dofs}: the co-simulation of LMUs and DSUs at their positions is in "
+            "heave, roll and pitch (dofs=heave_roll_pitch); six DOFs run monolithic"
         )
     legs = layout.legs(sc)
     hull_derived = layout.hull(sc)[3]

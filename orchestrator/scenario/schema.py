@@ -25,9 +25,16 @@ class ScenarioError(ProblemsError):
 #: the scenario columns: the parameter table (floatover_fmu.models.parameters), by name
 COLUMNS = BY_NAME
 #: the columns that name files, resolved relative to the scenario file
-FILE_COLUMNS = ("wave_file", "legs_file", "dsu_file", "lmu_curve")
+FILE_COLUMNS = (
+    "wave_file",
+    "legs_file",
+    "dsu_file",
+    "lmu_curve",
+    "fenders_file",
+    "mooring_file",
+)
 #: the columns of a positioned scenario (several LMUs and DSUs)
-LAYOUT_COLUMNS = ("dofs", "legs_file", "dsu_file")
+LAYOUT_COLUMNS = ("dofs", "legs_file", "dsu_file", "fenders_file", "mooring_file")
 FLOATING = ("one_body", "two_body")
 
 

@@ -216,14 +216,15 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
             files["hydro"] = database_sha256(resolve(row.get("hydro") or HYDRO))
         except (FloatoverError, OSError):
             files["hydro"] = "<unreadable>"  # the run reports it
-    if row.get("dofs") == "heave_roll_pitch":
+    if row.get("dofs") in ("heave_roll_pitch", "six_dof"):
         from floatover_fmu.models.layout import hydro_name
 
+        key = "hydro_3dof" if row["dofs"] == "heave_roll_pitch" else "hydro_6dof"
         try:
-            files["hydro_3dof"] = database_sha256(resolve_multidof(hydro_name(row)))
+            files[key] = database_sha256(resolve_multidof(hydro_name(row)))
         except (FloatoverError, OSError):
-            files["hydro_3dof"] = "<unreadable>"
-    for column in ("wave_file", "legs_file", "dsu_file"):
+            files[key] = "<unreadable>"
+    for column in ("wave_file", "legs_file", "dsu_file", "fenders_file", "mooring_file"):
         if row.get(column):
             try:
                 files[column] = hashlib.sha256(Path(row[column]).read_bytes()).hexdigest()
