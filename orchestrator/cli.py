@@ -236,8 +236,20 @@ def _simulate(args) -> int:
             f"{summary['max_penetration']:.4g} m, {summary['wall_time_s']:.2f} s"
         )
         for item in summary.get("lmu", []):
+            across = (
+                f"; horizontal {item['max_force_x']:.4g} N along x, {item['max_force_y']:.4g} N "
+                "along y"
+                if "max_force_x" in item
+                else ""
+            )
             print(
                 f"  LMU {item['name']} at ({item['x']:g}, {item['y']:g}) m: "
+                f"{item['max_force']:.4g} N, {item['impact_count']} impacts, "
+                f"{item['max_impact_velocity']:.3g} m/s{across}"
+            )
+        for item in summary.get("fender", []):
+            print(
+                f"  fender {item['name']} at ({item['x']:g}, {item['y']:g}) m: "
                 f"{item['max_force']:.4g} N, {item['impact_count']} impacts, "
                 f"{item['max_impact_velocity']:.3g} m/s"
             )

@@ -695,7 +695,19 @@ def _horizontal_series(lay, x, mode) -> dict:
 
 
 def tables(lay) -> dict:
-    """A layout's legs, DSUs and DOFs as the recording's metadata (plain lists of dicts)."""
+    """A layout's legs, DSUs and DOFs as the recording's metadata (plain lists of dicts);
+    in six DOFs also the legs' cones, the fenders and the mooring lines."""
+    out = _tables(lay)
+    if lay.stops or lay.fenders or lay.moorings:
+        extra = ("z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope")
+        for row, leg in zip(out["legs"], lay.legs, strict=True):
+            row.update({c: getattr(leg, c) for c in extra})
+        out["fenders"] = [{c: getattr(f, c) for c in FENDER_COLUMNS} for f in lay.fenders]
+        out["moorings"] = [{c: getattr(m, c) for c in MOORING_COLUMNS} for m in lay.moorings]
+    return out
+
+
+def _tables(lay) -> dict:
     return {
         "legs": [
             {

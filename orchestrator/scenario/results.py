@@ -165,7 +165,13 @@ def per_leg(recording) -> dict:
                 "max_impact_velocity": float(np.abs(hits["v"]).max()) if len(hits) else 0.0,
             }
         )
+        for axis in "xy" if f"lmu_force_x_{name}" in series else ():
+            legs[-1][f"max_force_{axis}"] = _horizontal_peak(recording, name, axis)
     out = {"lmu": legs}
+    if meta.get("fenders"):
+        out["fender"] = [_fender(recording, f) for f in meta["fenders"]]
+        top = max(out["fender"], key=lambda r: r["max_force"])
+        out["max_fender_force"], out["max_fender_name"] = top["max_force"], top["name"]
     top = max(legs, key=lambda r: r["max_force"])
     out["max_lmu_force"], out["max_lmu_leg"] = top["max_force"], top["name"]
     out["max_impact_velocity"] = max(r["max_impact_velocity"] for r in legs)
@@ -187,6 +193,44 @@ def per_leg(recording) -> dict:
         top = max(dsus, key=lambda r: r["max_force"])
         out["max_dsu_force"], out["max_dsu_name"] = top["max_force"], top["name"]
     return out
+
+
+def _horizontal_peak(recording, leg, axis) -> float:
+    """A leg's largest horizontal LMU force along ``axis`` [N]: the exact peaks of its cone
+    sides' closures where the events carry them, and the record's refined maximum (a cone
+    that engages as its leg closes has no event of its own)."""
+    series, events = recording.series, recording.events
+    t = series.index.to_numpy()
+    f = np.abs(series[f"lmu_force_{axis}_{leg}"].to_numpy())
+    peak = refined_max(t, f) if f.size else 0.0
+    if len(events):
+        mine = events[
+            (events["kind"] == "cone_contact") & events["leg"].str.startswith(f"{leg}.{axis}")
+        ]
+        if len(mine) and mine["peak_force"].notna().any():
+            peak = max(peak, float(mine["peak_force"].max()))
+    return max(float(peak), 0.0)
+
+
+def _fender(recording, fender) -> dict:
+    """A fender's ``name, x, y``, its largest force [N] (the exact peaks of its closures
+    in the record), ``impact_count`` and ``max_impact_velocity`` [m/s] (towards the leg)."""
+    events = recording.events
+    hits = events[(events["kind"] == "fender_contact") & (events["leg"] == fender["name"])]
+    peak = (
+        float(hits["peak_force"].max()) if len(hits) and hits["peak_force"].notna().any() else 0.0
+    )
+    if not len(hits):
+        force = recording.series[f"fender_force_{fender['name']}"].to_numpy()
+        peak = refined_max(recording.series.index.to_numpy(), force) if force.size else 0.0
+    return {
+        "name": fender["name"],
+        "x": fender["x"],
+        "y": fender["y"],
+        "max_force": max(peak, 0.0),
+        "impact_count": int(len(hits)),
+        "max_impact_velocity": float(np.abs(hits["v"]).max()) if len(hits) else 0.0,
+    }
 
 
 def _max_dsu_force(recording):
