@@ -168,6 +168,10 @@ def per_leg(recording) -> dict:
         for axis in "xy" if f"lmu_force_x_{name}" in series else ():
             legs[-1][f"max_force_{axis}"] = _horizontal_peak(recording, name, axis)
     out = {"lmu": legs}
+    if "max_force_x" in legs[0]:
+        top = max(legs, key=lambda r: max(r["max_force_x"], r["max_force_y"]))
+        out["max_lmu_horizontal_force"] = max(top["max_force_x"], top["max_force_y"])
+        out["max_lmu_horizontal_leg"] = top["name"]
     if meta.get("fenders"):
         out["fender"] = [_fender(recording, f) for f in meta["fenders"]]
         top = max(out["fender"], key=lambda r: r["max_force"])

@@ -37,6 +37,11 @@ RESULT_COLUMNS = [
     "max_lmu_leg",
     "max_dsu_force",
     "max_dsu_name",
+    # six DOFs (docs/six_dof.md; empty otherwise)
+    "max_lmu_horizontal_force",
+    "max_lmu_horizontal_leg",
+    "max_fender_force",
+    "max_fender_name",
     "max_penetration",
     "max_impact_velocity",
     "impact_count",

@@ -212,7 +212,7 @@ def plot_legs(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> P
             f"{leg['name']}\n{leg['max_force'] / 1e6:.3g} MN",
             (leg["x"], leg["y"]),
             textcoords="offset points",
-            xytext=(8, 8),
+            xytext=(8, 8) if leg["y"] >= 0 else (8, -26),  # outboard
             fontsize=8,
         )
     for dsu in summary.get("dsu", []):
@@ -225,6 +225,23 @@ def plot_legs(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> P
             fontsize=7,
             color="C0",
         )
+    outline = recording.meta.get("waterline")
+    half_l, half_w = length / 2 + 15, width / 2 + 20
+    if outline is not None:  # six DOFs: the hull at the waterline, and its fenders
+        hull = np.asarray(outline, float)
+        b.add_patch(plt.Polygon(hull, closed=True, fill=False, color="0.2", lw=1.2, ls="--"))
+        half_l = max(half_l, float(np.abs(hull[:, 0]).max()) + 8)
+        half_w = max(half_w, float(np.abs(hull[:, 1]).max()) + 20)
+    for fender in summary.get("fender", []):
+        b.scatter(fender["x"], fender["y"], marker="^", s=45, color="C1", zorder=4)
+        b.annotate(
+            f"{fender['name']} {fender['max_force'] / 1e6:.3g}",
+            (fender["x"], fender["y"]),
+            textcoords="offset points",
+            xytext=(6, -12 if fender["y"] > 0 else 7),  # inboard of the leg
+            fontsize=7,
+            color="C1",
+        )
     heading = float(sc.get("wave_heading", 180.0))
     ux, uy = np.cos(np.radians(heading)), np.sin(np.radians(heading))
     b.annotate(
@@ -233,15 +250,17 @@ def plot_legs(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> P
         xytext=(-0.5 * length * ux * 0.35, -0.5 * length * uy * 0.35),
         arrowprops={"arrowstyle": "->", "color": "C2", "lw": 2},
     )
-    b.text(0, -width / 2 - 6, f"waves travel at {heading:g} deg (arrow)", ha="center", fontsize=8)
-    b.set(
-        xlabel="x [m] (to the bow)",
-        ylabel="y [m] (to port)",
-        title="peak LMU load (red), peak DSU force [MN] (blue)",
-        aspect="equal",
+    b.text(
+        0.02, 0.02, f"waves travel at {heading:g} deg (arrow)", transform=b.transAxes, fontsize=8
     )
-    b.set_xlim(-length / 2 - 15, length / 2 + 15)
-    b.set_ylim(-width / 2 - 12, width / 2 + 12)
+    title = "peak LMU load (red), peak DSU force [MN] (blue)"
+    if summary.get("fender"):
+        title = (
+            "peak LMU (red), DSU (blue), fender (orange) force [MN];\nhull at the waterline dashed"
+        )
+    b.set(xlabel="x [m] (to the bow)", ylabel="y [m] (to port)", title=title, aspect="equal")
+    b.set_xlim(-half_l, half_l)
+    b.set_ylim(-half_w, half_w)
     fig.suptitle(f"{summary['scenario_id']}: {summary['motion']}, legs and DSUs")
     fig.tight_layout()
     path = save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}_legs.png", dpi=110)
