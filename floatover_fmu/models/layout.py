@@ -700,7 +700,8 @@ def tables(lay) -> dict:
     """A layout's legs, DSUs and DOFs as the recording's metadata (plain lists of dicts);
     in six DOFs also the legs' cones, the fenders and the mooring lines."""
     out = _tables(lay)
-    if lay.stops or lay.fenders or lay.moorings:
+    # a mating model (floatover_fmu.models.mating.Mating) has legs and DSUs only
+    if getattr(lay, "stops", ()) or getattr(lay, "fenders", ()) or getattr(lay, "moorings", ()):
         extra = ("z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope")
         for row, leg in zip(out["legs"], lay.legs, strict=True):
             row.update({c: getattr(leg, c) for c in extra})
