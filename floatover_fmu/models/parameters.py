@@ -551,7 +551,8 @@ PARAMETERS: tuple[Parameter, ...] = (
         "deg",
         180.0,
         "capytaine's wave direction; the heave database `barge` holds 180 only, `barge_3dof` "
-        "(with `dofs=heave_roll_pitch`) 90 to 180 every 15",
+        "(with `dofs=heave_roll_pitch`) 90 to 270 every 15, `barge_6dof` (`dofs=six_dof`) 0 to "
+        "360 every 15 (beyond 180 by the hull's symmetry)",
         "sea",
         minimum=-360.0,
         maximum=360.0,

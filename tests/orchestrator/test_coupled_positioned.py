@@ -33,6 +33,7 @@ def test_event_indicators_pair_each_indicator_with_its_rate():
     "system, heading",
     [
         ("two_body", 135.0),
+        ("two_body", 225.0),  # the mirror image of 135 deg (read from it by the symmetry)
         ("one_body", 180.0),
         pytest.param("one_body", 150.0, marks=pytest.mark.slow),  # 26 s; 180 deg is kept
     ],
