@@ -490,3 +490,22 @@ def test_bad_six_dof_inputs_are_one_line_each(tmp_path, capsys):
     assert "column 'fenders_file'" in line("hrp") and "dofs=six_dof only" in line("hrp")
     assert "column 'wave_heading'" in line("heading") and "195 and 210 deg" in line("heading")
     assert not any("scenario_id=good" in x for x in lines)
+
+
+def test_a_mirrored_heading_mirrors_an_irregular_sea():
+    """The same JONSWAP realisation (seed 3, 20 components, Hs 1.5 m, Tp 10 s) at 45 and
+    315 deg, from rest: heave and surge equal, sway and roll opposite, to 1e-8 of each
+    DOF's largest over the first 20 s (the difference starts at 1e-14 and grows as in
+    the regular sea: 8e-10 at 20 s, 5e-8 at 40 s)."""
+    recs = {}
+    for heading in (45.0, 315.0):
+        sc = _six(
+            sea="jonswap", hs=1.5, tp=10.0, duration=100.0, transient=0.0,
+            wave_heading=heading, seed=3, n_components=20, wave_height=None, wave_period=None,
+        )  # fmt: skip
+        recs[heading] = run_reference(sc)
+    a, b = recs[45.0].series.loc[:20.0], recs[315.0].series.loc[:20.0]
+    for name, sign in (("z", 1), ("surge", 1), ("sway", -1), ("phi", -1), ("psi", -1)):
+        scale = np.abs(a[name]).max()
+        assert scale > 0
+        assert np.abs(a[name] - sign * b[name]).max() < 1e-8 * scale, name
