@@ -91,7 +91,11 @@ VARIABLES = {
     "penetration": ("m", "LMU penetration depth (0 without contact)"),
     "contact": ("1", "LMU contact flag"),
     "event_t": ("s", "time of a contact event"),
-    "event_kind": ("1", "kind of contact event: penetration (contact starts) or separation"),
+    "event_kind": (
+        "1",
+        "kind of contact event: penetration (contact starts) or separation; in six DOFs also "
+        "fender_contact, fender_release, cone_contact, cone_release",
+    ),
     "event_z": ("m", "heave displacement of the impacting body at the event"),
     "event_v": ("m s-1", "heave velocity of the impacting body at the event (impact velocity)"),
     "event_peak_force": ("N", "peak LMU force of the contact that starts at this event"),
@@ -111,11 +115,25 @@ VARIABLES = {
     "theta_deck": ("rad", "pitch of the deck about y, bow down"),
     "phi_rate_deck": ("rad s-1", "roll rate of the deck"),
     "theta_rate_deck": ("rad s-1", "pitch rate of the deck"),
+    # six DOFs (docs/six_dof.md): small motions of the origin and rotations about it
+    **{
+        f"{name}{body}": (unit, f"{what} of the {'deck' if body else 'barge (of the one body)'}")
+        for body in ("", "_deck")
+        for name, unit, what in (
+            ("surge", "m", "surge displacement (along x, to the bow)"),
+            ("sway", "m", "sway displacement (along y, to port)"),
+            ("psi", "rad", "yaw about z, bow to port"),
+            ("surge_rate", "m s-1", "surge velocity"),
+            ("sway_rate", "m s-1", "sway velocity"),
+            ("psi_rate", "rad s-1", "yaw rate"),
+        )
+    },
     "lmu_share": ("1", "share of the deck's weight on the LMUs (mating)"),
     "stroke": ("m", "jack stroke lowered since the start (mating)"),
     "ballast_mass": ("kg", "ballast water taken on since the start (mating)"),
     "draft_change": ("m", "the barge's draft change at the origin, positive deeper (mating)"),
     "event_element": ("1", "the LMU or DSU of a contact event (mating)"),
+    "event_leg": ("1", "the leg of a contact event (in six DOFs its fender or cone side)"),
     "event_gap_rate": ("m s-1", "rate of the element's gap at the event: the impact velocity"),
     "wave_heave_rao": (
         "1",
@@ -126,7 +144,11 @@ VARIABLES = {
 
 #: variables of one LMU or DSU, by the prefix before the element's name
 _PER_ELEMENT = (
+    ("lmu_force_x_", "N", "horizontal force of the LMU cone at leg {} on its body, along x"),
+    ("lmu_force_y_", "N", "horizontal force of the LMU cone at leg {} on its body, along y"),
     ("lmu_force_", "N", "force of the LMU at leg {} on the deck, positive up"),
+    ("fender_force_", "N", "compression force of fender {} on the hull (pushing it inboard)"),
+    ("mooring_tension_", "N", "tension of mooring line {} (pretension plus the linear change)"),
     ("penetration_", "m", "penetration of the LMU at leg {} (0 without contact)"),
     ("lmu_gap_", "m", "gap of the LMU at leg {} (negative while closed)"),
     (

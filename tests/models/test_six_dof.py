@@ -438,6 +438,12 @@ def test_a_mirrored_heading_mirrors_the_run():
         pa = ea[(ea.leg == leg) & (ea.kind == "penetration")].peak_force.max()
         pb = eb[(eb.leg == mirror[leg]) & (eb.kind == "penetration")].peak_force.max()
         assert pa == pytest.approx(pb, rel=1e-8), leg
+    # the record as written to runs/ID.nc: every variable has its unit and a long name
+    ds = recs[135.0].to_dataset(recs[135.0].meta["scenario"])
+    assert {"surge", "psi_rate", "lmu_force_x_A1", "fender_force_FA1"} <= set(ds.variables)
+    unnamed = [v for v in ds.variables if ds[v].attrs.get("long_name") in (None, v)]
+    assert not unnamed
+    assert ds["fender_force_FA1"].attrs["units"] == "N" and ds["psi"].attrs["units"] == "rad"
 
 
 # -- bad input ---------------------------------------------------------------------------------
