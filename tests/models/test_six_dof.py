@@ -414,33 +414,38 @@ def test_the_cones_conserve_energy():
 
 # -- the mirror ------------------------------------------------------------------------------
 def test_a_mirrored_heading_mirrors_the_run():
-    """135 and 225 deg on the port-starboard symmetric barge and layout, from rest: sway,
-    roll and yaw change sign, surge, heave and pitch do not, to 1e-8 of each DOF's largest;
-    port and starboard legs trade their peaks to 1e-8 relative. Over the first 20 s: the
-    mirrored models agree to 1e-13 (their RAOs), but this contact sequence is sensitive
-    (a positive Lyapunov exponent: the difference grows e-fold in about 4 s, 1e-9 at 20 s,
-    2e-7 at 40 s), so a longer run compares round-off grown large."""
-    recs = {}
+    """135 and 225 deg on the port-starboard symmetric barge and layout, from rest, 20 s
+    (74 events): sway, roll and yaw change sign, surge, heave and pitch do not, to 1e-9 of
+    each DOF's largest; port and starboard legs trade their peaks to 1e-9 relative. The
+    events are located to 1e-12 s here (measured: 5e-12 and 3e-12); at the default 1e-9 s
+    the location error, which this contact sequence amplifies (e-fold in about 4 s), makes
+    the two runs differ by 1e-9 within 15 s."""
+    out = {}
     for heading in (135.0, 225.0):
-        sc = _six(wave_heading=heading, n_periods=2, transient_periods=0)
-        recs[heading] = run_reference(sc)
-    a, b = recs[135.0].series, recs[225.0].series
+        system, period, _ = build_system(_six(wave_heading=heading))
+        traj = system.simulate(np.zeros(system.n), 20.0, period / 64, time_tol=1e-12)
+        out[heading] = layout.record(system, traj, 20.0)[:2]
+    (a, ea), (b, eb) = out[135.0], out[225.0]
     for name, sign in (
         ("z", 1), ("phi", -1), ("theta", 1), ("surge", 1), ("sway", -1), ("psi", -1),
     ):  # fmt: skip
         scale = np.abs(a[name]).max()
         assert scale > 0
-        assert np.abs(a[name] - sign * b[name]).max() < 1e-8 * scale, name
-    ea, eb = recs[135.0].events, recs[225.0].events
-    assert len(ea) == len(eb) >= 10
+        assert np.abs(a[name] - sign * b[name]).max() < 1e-9 * scale, name
+    assert len(ea) == len(eb) >= 50
     mirror = {"A1": "A2", "A2": "A1", "B1": "B2", "B2": "B1"}
     for leg in ("A1", "A2", "B1", "B2"):
         pa = ea[(ea.leg == leg) & (ea.kind == "penetration")].peak_force.max()
         pb = eb[(eb.leg == mirror[leg]) & (eb.kind == "penetration")].peak_force.max()
-        assert pa == pytest.approx(pb, rel=1e-8), leg
-    # the record as written to runs/ID.nc: every variable has its unit and a long name
-    ds = recs[135.0].to_dataset(recs[135.0].meta["scenario"])
-    assert {"surge", "psi_rate", "lmu_force_x_A1", "fender_force_FA1"} <= set(ds.variables)
+        assert pa == pytest.approx(pb, rel=1e-9), leg
+
+
+def test_a_six_dof_record_has_units_everywhere():
+    """The record as written to runs/ID.nc: every variable has its unit and a long name."""
+    rec = run_reference(_six(system="two_body", n_periods=2, transient_periods=0))
+    ds = rec.to_dataset(rec.meta["scenario"])
+    assert {"surge", "psi_rate_deck", "lmu_force_x_A1", "fender_force_FA1"} <= set(ds.variables)
+    assert {"mooring_tension_M1"} <= set(ds.variables)
     unnamed = [v for v in ds.variables if ds[v].attrs.get("long_name") in (None, v)]
     assert not unnamed
     assert ds["fender_force_FA1"].attrs["units"] == "N" and ds["psi"].attrs["units"] == "rad"
