@@ -175,7 +175,8 @@ def per_leg(recording) -> dict:
     if meta.get("fenders"):
         out["fender"] = [_fender(recording, f) for f in meta["fenders"]]
         top = max(out["fender"], key=lambda r: r["max_force"])
-        out["max_fender_force"], out["max_fender_name"] = top["max_force"], top["name"]
+        out["max_fender_force"] = top["max_force"]
+        out["max_fender_name"] = top["name"] if top["max_force"] > 0 else None  # none touched
     top = max(legs, key=lambda r: r["max_force"])
     out["max_lmu_force"], out["max_lmu_leg"] = top["max_force"], top["name"]
     out["max_impact_velocity"] = max(r["max_impact_velocity"] for r in legs)
