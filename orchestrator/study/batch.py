@@ -149,7 +149,9 @@ def run_one(
             raise _WriteFailure(f"{nc}: cannot be written ({exc}{hint})") from None
         result.update({k: summary[k] for k in RESULT_COLUMNS if k in summary})
         # per leg, and the first run of a label run again to confirm it
-        result.update({k: summary[k] for k in ("lmu", "dsu", "confirmed") if k in summary})
+        result.update(
+            {k: summary[k] for k in ("lmu", "dsu", "fender", "confirmed") if k in summary}
+        )
     except _WriteFailure as exc:
         result.update(status="failed", error=str(exc), retry=True)
     except Exception as exc:  # noqa: BLE001 - a failed scenario is a result, not a crash
@@ -308,7 +310,38 @@ def write_summary(out: Path, rows: list[dict], keys: list[str]):
         if whole.all() and frame[c].isna().equals(as_int.isna()):
             frame[c] = as_int.astype("Int64")  # whole numbers stay whole, with empty cells
     write_csv(out / "summary.csv", frame, index=False)
+    write_csv(out / "elements.csv", elements_table(records), index=False)
     return frame
+
+
+#: elements.csv: one row per scenario and element (each LMU, DSU and fender of a
+#: positioned run), with its position and figures [m, N, -, m/s]; the horizontal LMU
+#: forces in six DOFs
+ELEMENT_COLUMNS = [
+    "scenario_id",
+    "element",
+    "name",
+    "x",
+    "y",
+    "max_force",
+    "impact_count",
+    "max_impact_velocity",
+    "max_force_x",
+    "max_force_y",
+]
+
+
+def elements_table(records) -> pd.DataFrame:
+    """The per-element rows of run records (their ``lmu``, ``dsu`` and ``fender`` lists)."""
+    rows = [
+        {"scenario_id": record.get("scenario_id"), "element": kind, **item}
+        for record in records
+        for kind in ("lmu", "dsu", "fender")
+        for item in record.get(kind) or ()
+    ]
+    table = pd.DataFrame(rows, columns=ELEMENT_COLUMNS)
+    table["impact_count"] = pd.to_numeric(table["impact_count"]).astype("Int64")  # DSUs: empty
+    return table
 
 
 def _one_thread():

@@ -520,3 +520,41 @@ def test_a_mirrored_heading_mirrors_an_irregular_sea():
         scale = np.abs(a[name]).max()
         assert scale > 0
         assert np.abs(a[name] - sign * b[name]).max() < 1e-8 * scale, name
+
+
+def test_a_batch_lists_every_element_of_every_run(tmp_path):
+    """``elements.csv``: one row per scenario and element (4 LMUs and 4 fenders of a
+    one-body run, and 6 DSUs more for a two-body one), equal to each run's record; the
+    largest fender force and horizontal LMU force of ``summary.csv`` are their maxima."""
+    import json
+
+    import pandas as pd
+
+    from orchestrator.cli import main
+
+    csv = tmp_path / "six.csv"
+    csv.write_text(
+        "scenario_id,system,dofs,wave_height,wave_period,wave_heading,n_periods,"
+        "transient_periods\na,one_body,six_dof,1.5,10,90,4,4\nb,two_body,six_dof,1.5,10,270,4,4\n"
+    )
+    out = tmp_path / "out"
+    assert main(["batch", str(csv), "--out", str(out), "--jobs", "1"]) == 0
+    table = pd.read_csv(out / "elements.csv")
+    summary = pd.read_csv(out / "summary.csv").set_index("scenario_id")
+    counts = table.groupby(["scenario_id", "element"]).size().to_dict()
+    assert counts == {("a", "lmu"): 4, ("a", "fender"): 4, ("b", "lmu"): 4, ("b", "dsu"): 6,
+                      ("b", "fender"): 4}  # fmt: skip
+    for sid in ("a", "b"):
+        record = json.loads((out / "runs" / f"{sid}.json").read_text())
+        mine = table[table.scenario_id == sid].set_index(["element", "name"])
+        for kind in ("lmu", "dsu", "fender"):
+            for item in record.get(kind) or ():
+                row = mine.loc[(kind, item["name"])]
+                assert row["max_force"] == pytest.approx(item["max_force"], rel=1e-12)
+                assert (row["x"], row["y"]) == (item["x"], item["y"])
+        fenders = mine.loc["fender"]
+        assert summary.loc[sid, "max_fender_force"] == pytest.approx(fenders.max_force.max())
+        assert summary.loc[sid, "max_fender_name"] == fenders.max_force.idxmax()
+        legs = mine.loc["lmu"]
+        widest = max(legs.max_force_x.max(), legs.max_force_y.max())
+        assert summary.loc[sid, "max_lmu_horizontal_force"] == pytest.approx(widest)
