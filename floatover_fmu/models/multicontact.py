@@ -20,6 +20,9 @@ starts its new mode on the new side. Modes are built when first entered: at most
 
 from __future__ import annotations
 
+import copy
+import hashlib
+
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
@@ -72,6 +75,7 @@ class _ContactMode:
         self.step = np.vstack([self.phi_h, *probes])
         self.h = h
         rows = gap_rows
+        self._powers = powers  # for :meth:`with_signs`
         if ramp is not None:
             if not self._particular(m, ramp):
                 self.modal = False
@@ -109,6 +113,21 @@ class _ContactMode:
             self.quarter_h = self.quarter_exp[:, half]
             if self.keep is not None:
                 self.signed_a, self.signed_b = self.signs * self.gap_a, self.signs * self.gap_b
+
+    def with_signs(self, mask) -> _ContactMode:
+        """This mode for another contact set with the same generator (a cone closed but not
+        engaged adds no force): the exponential and the modal form shared, the gaps signed
+        anew (a sign flip is exact, so each is the mode :meth:`__init__` would build)."""
+        new = copy.copy(self)
+        new.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(len(self.signs))])
+        signed = new.signs[:, None] * self.gap_rows
+        new.step = np.vstack([self.phi_h, *(signed @ p for p in self._powers)])
+        if self.modal:
+            new.left_h = (new.signs[:, None] * self.left)[:, self.half] * self.weight
+            if self.keep is not None:
+                new.signed_a, new.signed_b = new.signs * self.gap_a, new.signs * self.gap_b
+        new.core = getattr(self, "core", self)
+        return new
 
     def _particular(self, m, ramp) -> bool:
         """The ramp's particular solution ``a + b tau`` (False when the mode's generator
@@ -186,10 +205,18 @@ class _Modes(dict):
     def __init__(self, system, h):
         super().__init__()
         self.system, self.h = system, h
+        self._by_generator = {}  # a digest of each generator built: its mode
 
     def __missing__(self, mask):
         system = self.system
-        mode = _ContactMode(system.generator(mask), system.gap_rows, self.h, mask, system.ramp)
+        m = system.generator(mask)
+        digest = hashlib.sha1(np.ascontiguousarray(m).view(np.uint8)).digest()
+        twin = self._by_generator.get(digest)
+        if twin is not None and np.array_equal(twin.m, m):
+            mode = twin.with_signs(mask)
+        else:
+            mode = _ContactMode(m, system.gap_rows, self.h, mask, system.ramp)
+            self._by_generator[digest] = mode
         self[mask] = mode
         return mode
 
