@@ -615,10 +615,7 @@ def record(system, traj, t_end, real=None):
     ev = traj.events
     contacts = lay.contacts
     if contacts:
-        pairs = [
-            lay.leg_rows(system.n, i) if i < len(lay.legs) else lay.contact_rows(system.n, i)
-            for i in range(len(contacts))
-        ]
+        pairs = [lay.contact_rows(system.n, i) for i in range(len(contacts))]
         acts = (lambda mask: rigid.engaged(contacts, mask)) if lay.stops else None
         peaks = contact_peaks(system, traj, *zip(*pairs, strict=True), t_end, engaged=acts)
     else:  # a free decay
@@ -653,14 +650,9 @@ def record(system, traj, t_end, real=None):
     if not each:
         del columns["leg"]
     events = pd.DataFrame(columns)
-    if n_stops:  # a cone's side meets the LMU only while its leg is closed
-        index = {c.name: i for i, c in enumerate(contacts)}
-        leg_of = [index[c.requires] if c.requires else -1 for c in contacts]
-        modes = np.array([e.mode for e in ev], dtype=np.int64)
-        held = np.array(
-            [leg_of[c] < 0 or bool(m >> leg_of[c] & 1) for c, m in zip(which, modes, strict=True)]
-        )
-        events = events[held].reset_index(drop=True) if len(ev) else events
+    if n_stops and len(ev):  # a cone's event where its part acts (sleeve or funnel)
+        acts = rigid.acting(contacts, [e.mode for e in ev])
+        events = events[acts[which, np.arange(len(ev))]].reset_index(drop=True)
     return series, events, tables(lay) if each else {}
 
 
@@ -671,19 +663,15 @@ def _horizontal_series(lay, x, mode) -> dict:
     pushes the hull inboard) and each mooring line's tension (``mooring_tension_<name>``)."""
     out = {}
     contacts, n_legs = lay.contacts, len(lay.legs)
-    on = np.zeros((len(contacts), len(mode)), dtype=bool)
-    for i in range(len(contacts)):
-        on[i] = (mode >> i & 1).astype(bool)
+    on = rigid.acting(contacts, mode)
     for leg in lay.legs:
         if any(s.leg == leg.name for s in lay.stops):
             out[f"lmu_force_x_{leg.name}"] = np.zeros(len(mode))
             out[f"lmu_force_y_{leg.name}"] = np.zeros(len(mode))
-    index = {c.name: i for i, c in enumerate(contacts)}
     for i, stop in enumerate(lay.stops, start=n_legs):
-        g = lay.contact_motion(x, i)[0] + stop.clearance
-        acts = on[i] & (on[index[stop.leg]] != stop.funnel)
+        g = lay.contact_motion(x, i)[0] + stop.gap  # a funnel's gap counts its leg's
         out[f"lmu_force_{'xy'[stop.axis]}_{stop.leg}"] += np.where(
-            acts, stop.direction * stop.k * g, 0.0
+            on[i], stop.direction * stop.k * g, 0.0
         )
     for i, f in enumerate(lay.fenders, start=n_legs + len(lay.stops)):
         w, rate = lay.contact_motion(x, i)

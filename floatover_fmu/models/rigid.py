@@ -571,19 +571,24 @@ def _excitation_columns(excitation: WaveExcitation, inv_mass, n_dofs):
     return inv_mass @ coef
 
 
-def engaged(contacts, mask) -> list:
-    """Whether each contact acts in the contact set ``mask``: its bit set, and that of the
-    contact it ``requires`` (a cone stop's leg) set, or clear for one that acts
-    ``when_open``."""
+def acting(contacts, modes) -> np.ndarray:
+    """Whether each contact acts in each contact set of ``modes`` (int64 masks), (N, M):
+    its bit set, and that of the contact it ``requires`` (a cone stop's leg) set, or
+    clear for one that acts ``when_open``."""
+    modes = np.asarray(modes, dtype=np.int64)
+    closed = np.array([(modes >> i & 1).astype(bool) for i in range(len(contacts))])
+    closed = closed.reshape(len(contacts), *modes.shape)
     index = {c.name: i for i, c in enumerate(contacts)}
-    return [
-        bool(mask >> i & 1)
-        and (
-            c.requires is None
-            or bool(mask >> index[c.requires] & 1) != getattr(c, "when_open", False)
-        )
-        for i, c in enumerate(contacts)
-    ]
+    out = closed.copy()
+    for i, c in enumerate(contacts):
+        if c.requires is not None:
+            out[i] &= closed[index[c.requires]] != getattr(c, "when_open", False)
+    return out
+
+
+def engaged(contacts, mask) -> list:
+    """:func:`acting` for one contact set ``mask``, as a list."""
+    return acting(contacts, [mask])[:, 0].tolist()
 
 
 def _contact_terms(contacts, mask, dofs, only=None):
@@ -955,14 +960,9 @@ class Layout:
         ] @ j
 
     def leg_rows(self, n_states, i):
-        """Leg i's force and penetration as ``row . x + offset`` over the physical state."""
-        n, leg = len(self.dofs), self.legs[i]
-        j = point_row(self.dofs, leg.x, leg.y)
-        force, depth = np.zeros(n_states), np.zeros(n_states)
-        depth[self.impact : self.impact + n] = -j
-        force[self.impact : self.impact + n] = -leg.k_lmu * j
-        force[self.impact + n : self.impact + 2 * n] = -leg.b_lmu * j
-        return np.vstack([force, depth]), np.array([-leg.k_lmu * leg.gap, -leg.gap])
+        """Leg i's force and penetration as ``row . x + offset`` over the physical state
+        (the legs are the first contacts: :meth:`contact_rows`)."""
+        return self.contact_rows(n_states, i)
 
     def dsu_forces(self, x):
         """Each DSU's force on the barge [N] (upwards positive: eq. 16's sign), (..., M)."""

@@ -558,3 +558,30 @@ def test_a_batch_lists_every_element_of_every_run(tmp_path):
         legs = mine.loc["lmu"]
         widest = max(legs.max_force_x.max(), legs.max_force_y.max())
         assert summary.loc[sid, "max_lmu_horizontal_force"] == pytest.approx(widest)
+
+
+def test_the_recorded_cone_forces_follow_the_receptacle_with_a_leg_gap():
+    """Legs 0.2 m above their LMUs: each recorded horizontal LMU force equals the cone law
+    written out at the recorded states, ``direction k g`` with ``g = c + s max(h, 0) -
+    direction u`` while negative (h the leg's vertical gap), to 1e-9 of its largest."""
+    system, period, _ = build_system(_six(wave_heading=135.0, wave_height=3.0, gap=0.2))
+    lay = system.layout
+    traj = system.simulate(np.zeros(system.n), 60.0, period / 64)
+    series = layout.record(system, traj, 60.0)[0]
+    q = traj.x[:, :6]
+    height = {leg.name: q @ rigid.point_row(SIX, leg.x, leg.y) + leg.gap for leg in lay.legs}
+    expected = {name: np.zeros(len(q)) for name in series.columns if name[:11] == "lmu_force_x"}
+    expected.update({n.replace("_x_", "_y_"): np.zeros(len(q)) for n in list(expected)})
+    for s in lay.stops:
+        if s.funnel:
+            continue
+        u = q @ rigid.point_rows(SIX, s.x, s.y, s.z)[s.axis]
+        g = s.clearance + s.slope * np.maximum(height[s.leg], 0.0) - s.direction * u
+        expected[f"lmu_force_{'xy'[s.axis]}_{s.leg}"] += s.direction * s.k * np.minimum(g, 0.0)
+    engaged_above = 0
+    for name, values in expected.items():
+        scale = np.abs(values).max()
+        assert scale > 0, name
+        assert np.abs(series[name].to_numpy() - values).max() < 1e-9 * scale, name
+        engaged_above += int(np.count_nonzero(values[height[name[-2:]] > 0]))
+    assert engaged_above > 0  # the funnel acted above an LMU
