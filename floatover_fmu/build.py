@@ -56,6 +56,7 @@ SLAVES = {
     "BargeHRP": PACKAGE / "slaves" / "floatover_barge_hrp.py",
     "DeckHRP": PACKAGE / "slaves" / "floatover_deck_hrp.py",
     "LegContact": PACKAGE / "slaves" / "floatover_leg.py",
+    "Fender": PACKAGE / "slaves" / "floatover_fender.py",
     "MatingDeck": PACKAGE / "slaves" / "floatover_mating_deck.py",
     "Jacking": PACKAGE / "slaves" / "floatover_jacking.py",
 }

@@ -194,6 +194,18 @@ def _run_row(
     )
 
 
+def _check_coupled(row, path):
+    """ScenarioError naming the row's dofs when its system has no co-simulation in them."""
+    from floatover_fmu.models.scenario import Scenario
+    from orchestrator.scenario.positioned import coupled_problem
+    from orchestrator.scenario.schema import ScenarioError
+
+    sc = Scenario.from_row(row)
+    issue = coupled_problem(sc) if sc.positioned else None
+    if issue:
+        raise ScenarioError(path, [f"scenario_id={sc.scenario_id}, column 'dofs': {issue}"])
+
+
 def _simulate(args) -> int:
     from pathlib import Path
 
@@ -206,6 +218,8 @@ def _simulate(args) -> int:
     if args.mode == "monolithic" and args.tolerance is not None:
         _warn("--tolerance is the coupling tolerance; the monolithic solver ignores it")
     row = find(read_scenarios(args.csv), args.id, args.csv)
+    if args.mode == "coupled":
+        _check_coupled(row, args.csv)
     try:
         rec, summary = _run_row(
             row,

@@ -678,8 +678,17 @@ def _horizontal_series(lay, x, mode) -> dict:
         out[f"fender_force_{f.name}"] = np.where(
             on[i], -f.k_fender * (w + f.gap) - f.b_fender * rate, 0.0
         )
-    for line in lay.moorings:
-        u = x[:, : len(lay.dofs)] @ rigid.point_rows(lay.dofs, line.x, line.y, line.z).T
+    out.update(mooring_tensions(lay.moorings, lay.dofs, x[:, : len(lay.dofs)]))
+    return out
+
+
+def mooring_tensions(lines, dofs, q) -> dict:
+    """Each mooring line's tension ``mooring_tension_<name>`` [N] at the positions ``q``
+    (rows over ``dofs``): its pretension less its stiffness times the fairlead's motion
+    along the line."""
+    out = {}
+    for line in lines:
+        u = q @ rigid.point_rows(dofs, line.x, line.y, line.z).T
         out[f"mooring_tension_{line.name}"] = line.pretension - line.k * (u @ line.direction)
     return out
 

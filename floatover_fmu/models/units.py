@@ -188,14 +188,14 @@ class RigidBargeUnit(_ForcedHull):
 
     State ``[q, q', xi, forcing states]`` (``[z, v, xi, ...]`` in heave); inputs: ``ports``
     sets of generalised forces (heave force [N], roll and pitch moments [N m]) in the
-    hull's DOFs, summed. Many wave components: the state is the deviation from the wave's
+    hull's DOFs, summed; in six DOFs the mooring lines ``moorings`` act on it too. Many wave components: the state is the deviation from the wave's
     particular solution (the superposed form of the exact solver), so a step costs
     ``O(n^2 + n K)``, not ``O((n + 2K)^2)``."""
 
-    def __init__(self, hull, bodies, excitation, ports, q0=None, t0=0.0, *, g=9.81):
+    def __init__(self, hull, bodies, excitation, ports, q0=None, t0=0.0, *, g=9.81, moorings=()):
         from floatover_fmu.models import rigid
 
-        model = rigid.one_body_model(hull, bodies, [], excitation, g=g)
+        model = rigid.one_body_model(hull, bodies, [], excitation, g=g, moorings=moorings)
         n_phys, n = len(model.names), hull.n
         self.hull = hull
         self.dofs, self.n_dofs, self.n_phys, self.ports = hull.dofs, n, n_phys, ports

@@ -583,3 +583,89 @@ def sea_scenario(slave, system="one_body", **extra):
         wave_heading=slave.wave_heading,
         **extra,
     )
+
+
+def format_layout(rows):
+    """Rows of a layout as a parameter's text, ``name,x,y,...;...``."""
+    return ";".join(",".join(str(v) for v in r) for r in rows)
+
+
+def parse_layout(text, fields, what):
+    """``name,x,y,...;...`` -> rows; ValueError naming the entry otherwise."""
+    rows = []
+    for i, entry in enumerate([e for e in text.replace("\n", ";").split(";") if e.strip()], 1):
+        parts = [p.strip() for p in entry.split(",")]
+        try:
+            if len(parts) != fields:
+                raise ValueError
+            rows.append((parts[0], *(float(p) for p in parts[1:])))
+        except ValueError:
+            raise ValueError(
+                f"{what} entry {i} {entry.strip()!r}: expected {fields} fields"
+            ) from None
+    return rows
+
+
+#: a carrier's motion in heave, roll and pitch as a force law's inputs (``<name>_carrier``)
+CARRIER = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
+#: and in surge, sway and yaw (six DOFs), registered after them
+CARRIER_SIX = ("surge", "sway", "psi", "surge_rate", "sway_rate", "psi_rate")
+_CARRIER_UNITS = dict(
+    zip(
+        CARRIER + CARRIER_SIX,
+        ("m", "rad", "rad", "m/s", "rad/s", "rad/s", "m", "m", "rad", "m/s", "m/s", "rad/s"),
+        strict=True,
+    )
+)
+#: the carrier's inputs in the models' six-DOF order (rigid.SIX): positions, then rates
+CARRIER_STATE = tuple(
+    f"{n}_carrier"
+    for n in ("z", "phi", "theta", "surge", "sway", "psi")
+    + ("v", "phi_rate", "theta_rate", "surge_rate", "sway_rate", "psi_rate")
+)
+#: the gap indicator of a contact a unit does not have [m]: never crosses
+UNUSED_GAP = 1e3
+
+
+class CarrierSlave(UnitSlave):
+    """A force law at a point of a carrier (a leg's LMU, a fender): inputs the carrier's
+    motion (heave, roll and pitch, then surge, sway and yaw), outputs the generalised force
+    on it and the contacts' gap indicators, all from one evaluation (:meth:`evaluate`) per
+    set of inputs."""
+
+    #: every carrier input: what each output may depend on
+    INPUTS = CARRIER_STATE
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._memo = (None, None)
+
+    def carrier_inputs(self, names):
+        for name in names:
+            self.input(f"{name}_carrier", 0.0, f"carrier {name} [{_CARRIER_UNITS[name]}]")
+
+    def carrier_six_inputs(self):
+        """The carrier's surge, sway and yaw and their rates (0 outside six DOFs)."""
+        self.carrier_inputs(CARRIER_SIX)
+
+    def generalised_six_outputs(self):
+        for name, text in (
+            ("F_surge", "its surge force on the carrier [N]"),
+            ("F_sway", "its sway force on the carrier [N]"),
+            ("M_yaw", "its yaw moment on the carrier [N m]"),
+        ):
+            self.output(name, text, self._value(name), self.INPUTS)
+
+    def _value(self, name):
+        return lambda: self._evaluated()[name]
+
+    def _evaluated(self) -> dict:
+        attrs = self.__dict__
+        key = tuple(attrs[n] for n in CARRIER_STATE)
+        if self._memo[0] != key:
+            self._memo = (key, self.evaluate(key))
+        return self._memo[1]
+
+    def evaluate(self, key) -> dict:  # pragma: no cover - abstract
+        """Every output's value at the carrier's motion ``key`` (:data:`CARRIER_STATE`)."""
+        raise NotImplementedError

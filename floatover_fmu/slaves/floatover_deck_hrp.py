@@ -8,7 +8,7 @@ from floatover_fmu.models import layout  # noqa: F401 - imported with the slave
 from floatover_fmu.models.defaults import DSUS, LEGS, MASS_3DOF, TABLE1
 from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
 from floatover_fmu.models.units import RigidDeckUnit
-from floatover_fmu.slaves.base import UnitSlave
+from floatover_fmu.slaves.base import UnitSlave, format_layout, parse_layout
 
 #: the LMU and DSU slots of the model description (a layout uses the first ones)
 LEG_SLOTS = 8
@@ -19,11 +19,6 @@ DOFS = DOF_SETS["heave_roll_pitch"]
 BARGE = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
 DECK_MOTION = tuple(f"{name}_deck" for name in BARGE)
 _BARGE_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
-
-
-def format_layout(rows):
-    """Rows of a layout as a parameter's text, ``name,x,y,...;...``."""
-    return ";".join(",".join(str(v) for v in r) for r in rows)
 
 
 def deck_parameters(slave):
@@ -55,22 +50,6 @@ def deck_body(slave) -> MassBody:
         slave.r_pitch,
         slave.product_xy,
     )
-
-
-def parse_layout(text, fields, what):
-    """``name,x,y,...;...`` -> rows; ValueError naming the entry otherwise."""
-    rows = []
-    for i, entry in enumerate([e for e in text.replace("\n", ";").split(";") if e.strip()], 1):
-        parts = [p.strip() for p in entry.split(",")]
-        try:
-            if len(parts) != fields:
-                raise ValueError
-            rows.append((parts[0], *(float(p) for p in parts[1:])))
-        except ValueError:
-            raise ValueError(
-                f"{what} entry {i} {entry.strip()!r}: expected {fields} fields"
-            ) from None
-    return rows
 
 
 class DeckHRP(UnitSlave):

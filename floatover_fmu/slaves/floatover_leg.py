@@ -1,20 +1,39 @@
-"""LegContact: one LMU on a jacket leg under a carrier in heave, roll and pitch."""
+"""LegContact: one LMU on a jacket leg under a carrier in heave, roll and pitch, or in six
+DOFs with its cone's horizontal stiffness."""
 
+import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 from floatover_fmu.models.defaults import TABLE1
-from floatover_fmu.models.rigid import Leg, point_row
-from floatover_fmu.slaves.base import UnitSlave
+from floatover_fmu.models.rigid import SIX, Leg, closed, cone_stops, engaged
+from floatover_fmu.slaves.base import (
+    CARRIER,
+    UNUSED_GAP,
+    CarrierSlave,
+)
 
-CARRIER = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
+#: the cone's sides: (indicator suffix, axis, direction)
+SIDES = (("xp", 0, 1.0), ("xm", 0, -1.0), ("yp", 1, 1.0), ("ym", 1, -1.0))
 
 
 class _LegLaw:
-    """The unit of a LegContact: eq. (11) at the leg's point, evaluated on the inputs."""
+    """The unit of a LegContact: eq. (11) at the leg's point and, in six DOFs, the cone's
+    sides (:func:`~floatover_fmu.models.rigid.cone_stops`: sleeve and funnel each),
+    evaluated on the inputs."""
 
     def __init__(self, leg):
         self.leg = leg
-        self.row = point_row(("Heave", "Roll", "Pitch"), leg.x, leg.y)
+        self.stops = cone_stops([leg])
+        self.contacts = (leg, *self.stops)
+        self.rows = np.array([c.row(SIX) for c in self.contacts])
+        self.gaps = np.array([c.gap for c in self.contacts])
+        self.k = np.array([c.stiffness for c in self.contacts])
+        self.b = np.array([c.damping for c in self.contacts])
+        # each side's sleeve and funnel: the rows of the contacts, by side
+        self.sides = {}
+        for i, stop in enumerate(self.stops, start=1):
+            key = f"{'xy'[stop.axis]}{'p' if stop.direction > 0 else 'm'}"
+            self.sides.setdefault(key, [None, None])[1 if stop.funnel else 0] = i
 
     def snapshot(self):
         return None
@@ -23,13 +42,17 @@ class _LegLaw:
         pass
 
 
-class LegContact(UnitSlave):
+class LegContact(CarrierSlave):
     """The mating force of one LMU at (x, y) on a carrier (the one-body system's barge and
-    deck): closed while ``w + gap < 0`` with ``w = z + y phi - x theta``."""
+    deck): closed while ``w + gap < 0`` with ``w = z + y phi - x theta``. In six DOFs the
+    cone at height ``z`` meets its receptacle's sides along x and y (``k_x``, ``k_y`` with
+    their clearances; the receptacle's funnel above the LMU, ``cone_slope``): one event
+    indicator per side, the sleeve's gap while the leg is closed and the funnel's while it
+    is open (equal as it closes, so the indicator is continuous)."""
 
     description = (
-        "floatover LegContact: one LMU at (x, y) under a carrier in heave, roll and pitch "
-        "(gap indicator for events)"
+        "floatover LegContact: one LMU at (x, y) under a carrier in heave, roll and pitch, or "
+        "six DOFs with its cone's horizontal stiffness (gap indicators for events)"
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
 
@@ -40,20 +63,69 @@ class LegContact(UnitSlave):
         self.parameter("gap", TABLE1["gap"], "initial gap g [m]", nonnegative=True)
         self.parameter("k_lmu", TABLE1["k_lmu"] / 4, "LMU stiffness [N/m]", nonnegative=True)
         self.parameter("b_lmu", TABLE1["b_lmu"], "LMU damping [N s/m]", nonnegative=True)
-        units = ("[m]", "[rad]", "[rad]", "[m/s]", "[rad/s]", "[rad/s]")
-        for name, unit in zip(CARRIER, units, strict=True):
-            self.input(f"{name}_carrier", 0.0, f"carrier {name} {unit}")
+        self.carrier_inputs(CARRIER)
         inputs = tuple(f"{n}_carrier" for n in CARRIER)
         self.output(
-            "F_lmu", "mating force on the carrier at the leg, eq. (11) [N]", self._force, inputs
+            "F_lmu",
+            "mating force on the carrier at the leg, eq. (11) [N]",
+            self._value("F_lmu"),
+            inputs,
         )
-        self.output("F_heave", "its heave force on the carrier [N]", self._force, inputs)
-        self.output("M_roll", "its roll moment y F [N m]", lambda: self.y * self._force(), inputs)
         self.output(
-            "M_pitch", "its pitch moment -x F [N m]", lambda: -self.x * self._force(), inputs
+            "F_heave", "its heave force on the carrier [N]", self._value("F_heave"), self.INPUTS
+        )
+        self.output(
+            "M_roll", "its roll moment on the carrier [N m]", self._value("M_roll"), self.INPUTS
+        )
+        self.output(
+            "M_pitch", "its pitch moment on the carrier [N m]", self._value("M_pitch"), self.INPUTS
         )
         self.output("gap_indicator", "w + gap [m]; contact while < 0", self._gap, inputs[:3])
         self.output("gap_rate", "time derivative of gap_indicator [m/s]", self._rate, inputs[3:])
+        # -- six DOFs (after the three-DOF variables, whose references stay) -------------
+        self.parameter("z", 0.0, "six DOFs: the cone's height [m]")
+        for axis in "xy":
+            self.parameter(
+                f"k_{axis}",
+                0.0,
+                f"six DOFs: the cone's stiffness along {axis} [N/m]",
+                nonnegative=True,
+            )
+            self.parameter(
+                f"clearance_{axis}",
+                0.0,
+                f"six DOFs: the cone's clearance along {axis} in the sleeve [m]",
+                nonnegative=True,
+            )
+        self.parameter(
+            "cone_slope",
+            1.0,
+            "six DOFs: the funnel's widening per metre of the leg's gap [-]",
+            nonnegative=True,
+        )
+        self.carrier_six_inputs()
+        self.generalised_six_outputs()
+        for axis in "xy":
+            self.output(
+                f"F_{axis}",
+                f"the cone's horizontal force on the carrier along {axis} [N]",
+                self._value(f"F_{axis}"),
+                self.INPUTS,
+            )
+        for key, axis, sign in SIDES:
+            side = f"the cone's {'+' if sign > 0 else '-'}{'xy'[axis]} side"
+            self.output(
+                f"gap_indicator_{key}",
+                f"{side}: its clearance less its motion [m]; in contact while < 0",
+                self._value(f"gap_indicator_{key}"),
+                self.INPUTS[:6],
+            )
+            self.output(
+                f"gap_rate_{key}",
+                f"time derivative of gap_indicator_{key} [m/s]",
+                self._value(f"gap_rate_{key}"),
+                self.INPUTS,
+            )
 
     def _w(self):
         return self.z_carrier + self.y * self.phi_carrier - self.x * self.theta_carrier
@@ -64,11 +136,73 @@ class LegContact(UnitSlave):
     def _rate(self):
         return self.v_carrier + self.y * self.phi_rate_carrier - self.x * self.theta_rate_carrier
 
-    def _force(self):
-        return self.unit.leg.contact_force(self._w(), self._rate())
+    def evaluate(self, key):
+        law = self.unit
+        g, rate = self._gap(), self._rate()
+        force = law.leg.contact_force(self._w(), rate)
+        out = {
+            "F_lmu": force,
+            "F_heave": force,
+            "M_roll": self.y * force,
+            "M_pitch": -self.x * force,
+            "F_surge": 0.0,
+            "F_sway": 0.0,
+            "M_yaw": 0.0,
+            "F_x": 0.0,
+            "F_y": 0.0,
+        }
+        for name, _, _ in SIDES:
+            out[f"gap_indicator_{name}"], out[f"gap_rate_{name}"] = UNUSED_GAP, 0.0
+        if not law.stops:
+            return out
+        q, qd = np.array(key[:6]), np.array(key[6:])  # SIX's positions, then their rates
+        gaps, rates = law.rows @ q + law.gaps, law.rows @ qd
+        gaps[0], rates[0] = g, rate  # the leg's own, as above
+        mask = 0
+        for i in range(len(gaps)):
+            if closed(gaps[i], rates[i]):
+                mask |= 1 << i
+        on = engaged(law.contacts, mask)
+        general = np.zeros(6)
+        for i in range(1, len(gaps)):
+            if on[i]:
+                general -= law.k[i] * gaps[i] * law.rows[i]
+                stop = law.stops[i - 1]
+                out[f"F_{'xy'[stop.axis]}"] += stop.direction * stop.k * gaps[i]
+        for dof, value in zip(SIX, general, strict=True):
+            name = {
+                "Heave": "F_heave",
+                "Roll": "M_roll",
+                "Pitch": "M_pitch",
+                "Surge": "F_surge",
+                "Sway": "F_sway",
+                "Yaw": "M_yaw",
+            }[dof]
+            out[name] += float(value)
+        leg_closed = bool(mask & 1)
+        for name, (sleeve, funnel) in law.sides.items():
+            i = sleeve if leg_closed else funnel
+            out[f"gap_indicator_{name}"] = float(gaps[i])
+            out[f"gap_rate_{name}"] = float(rates[i])
+        out["F_x"], out["F_y"] = float(out["F_x"]), float(out["F_y"])
+        return out
 
     def build_unit(self, t0):
-        return _LegLaw(Leg("leg", self.x, self.y, self.gap, self.k_lmu, self.b_lmu))
+        leg = Leg(
+            "leg",
+            self.x,
+            self.y,
+            self.gap,
+            self.k_lmu,
+            self.b_lmu,
+            z=self.z,
+            k_x=self.k_x,
+            k_y=self.k_y,
+            clearance_x=self.clearance_x,
+            clearance_y=self.clearance_y,
+            cone_slope=self.cone_slope,
+        )
+        return _LegLaw(leg)
 
     def do_step(self, current_time, step_size):
         return True

@@ -8,13 +8,8 @@ from pythonfmu.default_experiment import DefaultExperiment
 from floatover_fmu.models.defaults import DSUS, LEGS
 from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
 from floatover_fmu.models.units import MatingDeckUnit
-from floatover_fmu.slaves.base import UnitSlave
-from floatover_fmu.slaves.floatover_deck_hrp import (
-    deck_body,
-    deck_parameters,
-    format_layout,
-    parse_layout,
-)
+from floatover_fmu.slaves.base import UnitSlave, format_layout, parse_layout
+from floatover_fmu.slaves.floatover_deck_hrp import deck_body, deck_parameters
 
 #: the LMU contact slots (four legs with curves of eight points) and the DSU slots
 LEG_SLOTS = 32

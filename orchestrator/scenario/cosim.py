@@ -212,7 +212,7 @@ def nominal_sizes(sc, excitation, buoyancy, arm, units) -> dict:
     z_nom = force / float(buoyancy[0, 0])
     omega = 2 * np.pi / sc.period
     by_unit = {"m": z_nom, "m/s": z_nom * omega, "N": force}
-    if n_dofs == 3:
+    if n_dofs >= 3:  # heave, roll and pitch first (six DOFs: surge and sway in m)
         moments = [excitation.nominal_force(d) for d in (1, 2)]
         angle = max(
             z_nom / arm, *(m / float(buoyancy[d, d]) for m, d in zip(moments, (1, 2), strict=True))

@@ -87,8 +87,10 @@ def system_definition(name) -> tuple[list, list]:
 def write_systems(out, positioned=True) -> dict:
     """Write the shipped ``.ssd`` files into ``out``; return their paths by name: the heave
     systems, and (``positioned``) the heave-roll-pitch ones of the default layout (four
-    legs, six DSUs; :mod:`orchestrator.scenario.positioned` writes them for any layout). Those read
-    the 3-DOF database and its radiation fit, which a heave run does not need."""
+    legs, six DSUs) and the one-body six-DOF one (four legs with their cones, four fenders,
+    four mooring lines; :mod:`orchestrator.scenario.positioned` writes them for any layout).
+    Those read the several-DOF databases and their radiation fits, which a heave run does
+    not need."""
     out = Path(out)
     paths = {
         name: write_ssd(out / f"{name}.ssd", name, *system_definition(name))
@@ -98,8 +100,12 @@ def write_systems(out, positioned=True) -> dict:
         return paths
     from orchestrator.scenario.positioned import system_definition as positioned_definition
 
-    for system in ("one_body", "two_body"):
-        sc = Scenario(system, dofs="heave_roll_pitch", wave_height=1.5, wave_period=10.0)
+    for system, dofs in (
+        ("one_body", "heave_roll_pitch"),
+        ("two_body", "heave_roll_pitch"),
+        ("one_body", "six_dof"),
+    ):
+        sc = Scenario(system, dofs=dofs, wave_height=1.5, wave_period=10.0)
         name, components, conns, _ = positioned_definition(sc)
         paths[name] = write_ssd(out / f"{name}.ssd", name, components, conns)
     from floatover_fmu.models.mating import from_scenario

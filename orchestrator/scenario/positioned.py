@@ -34,6 +34,11 @@ from orchestrator.scenario.results import refined_max
 
 MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
 FORCES = ("F_heave", "M_roll", "M_pitch")
+#: six DOFs: the BargeHRP unit's surge, sway and yaw (dofs=six_dof)
+MOTION_SIX = ("surge", "sway", "psi", "surge_rate", "sway_rate", "psi_rate")
+FORCES_SIX = ("F_surge", "F_sway", "M_yaw")
+#: a LegContact's cone sides (its gap_indicator_<side>) and the events they give
+CONE_SIDES = {"xp": "x+", "xm": "x-", "yp": "y+", "ym": "y-"}
 
 
 def equivalent_body(sc):
@@ -74,35 +79,75 @@ def _body_parameters(body, mass="mass") -> dict:
     }
 
 
+def coupled_problem(sc) -> str | None:
+    """What keeps a positioned scenario from its co-simulation (the value of ``dofs`` and
+    why), or None: the units co-simulate heave, roll and pitch, and six DOFs for the
+    one-body system (no six-DOF deck unit yet)."""
+    if sc.dofs == "heave_roll_pitch" or (sc.dofs == "six_dof" and sc.system == "one_body"):
+        return None
+    return (
+        f"{sc.dofs} with system={sc.system}: the co-simulation of LMUs and DSUs at their "
+        "positions is in heave, roll and pitch, and in six DOFs for the one-body system; "
+        "run this one monolithic"
+    )
+
+
 def system_definition(sc):
     """``(name, components, connections, parameters)`` of a positioned scenario's system."""
     from floatover_fmu.build import ports
     from floatover_fmu.slaves.floatover_barge_hrp import PORTS
     from floatover_fmu.slaves.floatover_deck_hrp import DSU_SLOTS, LEG_SLOTS
 
-    if sc.dofs != "heave_roll_pitch":
-        raise ParameterError(
-            f"dofs={sc.dofs}: the co-simulation of LMUs and DSUs at their positions is in "
-            "heave, roll and pitch (dofs=heave_roll_pitch); six DOFs run monolithic"
-        )
+    six = sc.dofs == "six_dof"
+    issue = coupled_problem(sc)
+    if issue:
+        raise ParameterError.of("dofs", issue)
     legs = layout.legs(sc)
     hull_derived = layout.hull(sc)[3]
     barge = _wave_parameters(sc)
     barge["roll_damping"] = float(hull_derived["roll_damping"])
+    motion, forces = MOTION, FORCES
+    if six:
+        motion, forces = MOTION + MOTION_SIX, FORCES + FORCES_SIX
+        barge["dofs"] = "six_dof"
+        for dof in ("surge", "sway", "yaw"):
+            barge[f"{dof}_damping"] = float(hull_derived[f"{dof}_damping"])
+        barge["moorings"] = ";".join(
+            ",".join([m.name] + [repr(float(getattr(m, c))) for c in layout.MOORING_COLUMNS[1:]])
+            for m in layout.moorings(sc)
+        )
     if sc.system == "one_body":
-        if len(legs) > PORTS:
-            raise ParameterError(f"{len(legs)} legs: the BargeHRP unit has {PORTS} force ports")
-        barge.update(_body_parameters(equivalent_body(sc)), z0=float(sc.z0), v0=float(sc.v0))
+        fenders = layout.fenders(sc)
+        if len(legs) + len(fenders) > PORTS:
+            raise ParameterError(
+                f"{len(legs)} legs and {len(fenders)} fenders: the BargeHRP unit has {PORTS} "
+                "force ports"
+            )
+        body = equivalent_body(sc)
+        barge.update(_body_parameters(body), z0=float(sc.z0), v0=float(sc.v0))
+        if six:
+            barge["r_yaw"] = body.yaw_radius
         comps = [("Barge", "BargeHRP", barge)]
         conns, params = [], {"Barge": barge}
         for k, leg in enumerate(legs, 1):
             unit = f"LMU_{leg.name}"
             p = {"x": leg.x, "y": leg.y, "gap": leg.gap, "k_lmu": leg.k_lmu, "b_lmu": leg.b_lmu}
+            if six:
+                p.update({c: float(getattr(leg, c)) for c in layout.LEG_HORIZONTAL_COLUMNS})
             comps.append((unit, "LegContact", p))
             params[unit] = p
-            conns += [("Barge", m, unit, f"{m}_carrier") for m in MOTION]
-            conns += [(unit, f, "Barge", f"{f}_{k}") for f in FORCES]
+            conns += [("Barge", m, unit, f"{m}_carrier") for m in motion]
+            conns += [(unit, f, "Barge", f"{f}_{k}") for f in forces]
+        for k, fender in enumerate(fenders, len(legs) + 1):
+            unit = f"Fender_{fender.name}"
+            p = {c: float(getattr(fender, c)) for c in layout.FENDER_COLUMNS[1:]}
+            comps.append((unit, "Fender", p))
+            params[unit] = p
+            conns += [("Barge", m, unit, f"{m}_carrier") for m in motion]
+            conns += [(unit, f, "Barge", f"{f}_{k}") for f in forces]
         name = f"one_body_hrp_{len(legs)}legs"
+        if six:
+            name = f"one_body_6dof_{len(legs)}legs_{len(fenders)}fenders"
     else:
         supports = layout.supports(sc)
         if len(legs) > LEG_SLOTS or len(supports) > DSU_SLOTS:
@@ -131,6 +176,64 @@ def system_definition(sc):
         name = "two_body_hrp"
     components = [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps]
     return name, components, conns, params
+
+
+def _element_columns(lay, leg_cols, fender_cols):
+    """``(element, force column, gap column, magnitude)`` of every contact whose events
+    carry peaks: each leg (its LMU), each cone side's sleeve and funnel (the leg's force
+    along the axis, by magnitude: a side pushes either way) and each fender."""
+    out = [
+        (leg.name, f"{f[0]}.{f[1]}", f"{g[0]}.{g[1]}", False)
+        for leg, (f, g, _) in zip(lay.legs, leg_cols, strict=True)
+    ]
+    sides = {v: k for k, v in CONE_SIDES.items()}
+    for stop in lay.stops:
+        side = stop.name[len(stop.leg) + 1 :].rstrip("^")
+        unit = f"LMU_{stop.leg}"
+        gap = f"{unit}.gap_indicator_{sides[side]}"
+        out.append((stop.name, f"{unit}.F_{'xy'[stop.axis]}", gap, True))
+    for f, ((u, v), (_, g)) in zip(lay.fenders, fender_cols, strict=True):
+        out.append((f.name, f"{u}.{v}", f"{u}.{g}", False))
+    return out
+
+
+def _events(run, lay, two):
+    """The co-simulation's events as the monolithic run's (``t, kind, z, v, leg``) and the
+    values at the accepted steps: a leg's penetration and separation, a cone side's
+    ``cone_contact`` and ``cone_release`` (named as its sleeve, ``A1.x+``, while the leg
+    is closed, else its funnel, ``A1.x+^``), a fender's ``fender_contact`` and
+    ``fender_release``; ``z`` the contact's motion at the event and ``v`` its rate (for a
+    cone or fender, outwards along its side, as the monolithic record's)."""
+    ev, at_steps = run.events, run.steps
+    legs = {leg.name: leg for leg in lay.legs}
+    fenders = {f.name: f for f in lay.fenders}
+    stops = {s.name: s for s in lay.stops}
+    t_steps = at_steps.index.to_numpy()
+    rows = []
+    for t, kind, v, unit, indicator in zip(
+        ev["t"], ev["kind"], ev["v"], ev["unit"], ev["indicator"], strict=True
+    ):
+        opening = kind != "penetration"
+        if two:
+            leg = lay.legs[int(indicator.rsplit("_", 1)[1]) - 1]
+            rows.append((t, kind, -leg.gap, v, leg.name))
+        elif unit.startswith("Fender_"):
+            f = fenders[unit[len("Fender_") :]]
+            rows.append((t, "fender_" + ("release" if opening else "contact"), f.gap, -v, f.name))
+        elif indicator == "gap_indicator":
+            leg = legs[unit[len("LMU_") :]]
+            rows.append((t, kind, -leg.gap, v, leg.name))
+        else:  # a cone side: its sleeve while the leg is closed, else its funnel
+            name = unit[len("LMU_") :]
+            at = min(np.searchsorted(t_steps, t), len(t_steps) - 1)
+            leg_closed = at_steps[f"{unit}.gap_indicator"].to_numpy()[at] < 0
+            stop = stops[f"{name}.{CONE_SIDES[indicator[len('gap_indicator_') :]]}"]
+            if not leg_closed:
+                stop = stops[stop.name + "^"]
+            kind = "cone_" + ("release" if opening else "contact")
+            rows.append((t, kind, stop.gap, -v, stop.name))
+    out = pd.DataFrame(rows, columns=["t", "kind", "z", "v", "leg"])
+    return out, at_steps
 
 
 def run_positioned(
@@ -164,6 +267,7 @@ def run_positioned(
     arm = max([np.hypot(leg.x, leg.y) for leg in lay.legs] + [1.0])
     nominal = nominal_sizes(sc, mono.excitation, buoyancy, arm, signal_units(system))
     two = sc.system == "two_body"
+    six = sc.dofs == "six_dof"
     legs = lay.legs
     if two:
         leg_cols = [
@@ -179,13 +283,29 @@ def run_positioned(
             )
             for leg in legs
         ]
-    columns = [("Barge", m) for m in MOTION] + [c for cols in leg_cols for c in cols]
+    # six DOFs: each leg's cone forces and sides, each fender's force and gap
+    coned = [leg for leg in legs if any(s.leg == leg.name for s in lay.stops)]
+    cone_cols = [(f"LMU_{leg.name}", f"F_{axis}") for leg in coned for axis in "xy"]
+    side_cols = [
+        (f"LMU_{leg.name}", f"gap_indicator_{key}")
+        for leg in coned
+        for key, side in CONE_SIDES.items()
+        if any(s.leg == leg.name and s.name == f"{leg.name}.{side}" for s in lay.stops)
+    ]
+    fender_cols = [
+        ((f"Fender_{f.name}", "F_fender"), (f"Fender_{f.name}", "gap_indicator"))
+        for f in lay.fenders
+    ]
+    motion = MOTION + (MOTION_SIX if six else ())
+    columns = [("Barge", m) for m in motion] + [c for cols in leg_cols for c in cols]
+    columns += cone_cols + [c for cols in fender_cols for c in cols]
     deck_motion = [("Deck", f"{m}_deck") for m in MOTION] if two else []
     dsu_cols = [("Deck", f"F_dsu_{k}") for k in range(1, len(lay.supports) + 1)] if two else []
     columns += deck_motion + dsu_cols
     if sc.irregular:
         columns.append(("Barge", "eta"))
     fine = [c for cols in leg_cols for c in cols[:2]] + dsu_cols
+    fine += cone_cols + side_cols + [c for cols in fender_cols for c in cols]
     run = execute(
         system,
         sc,
@@ -203,8 +323,9 @@ def run_positioned(
     )
     frame = run.frame
     series = pd.DataFrame(index=frame.index)
-    for name_, state in zip(MOTION, mono.names[:6], strict=True):
-        series[state] = frame[f"Barge.{name_}"]
+    n = len(lay.dofs)
+    for state in mono.names[: 2 * n]:  # the unit's outputs are named as the model's states
+        series[state] = frame[f"Barge.{state}"]
     if two:
         for name_ in MOTION:
             series[f"{name_}_deck"] = frame[f"Deck.{name_}_deck"]
@@ -233,33 +354,44 @@ def run_positioned(
         for s, (u, v) in zip(lay.supports, dsu_cols, strict=True):
             series[f"dsu_force_{s.name}"] = frame[f"{u}.{v}"]
         series["dsu_force"] = series[[f"dsu_force_{s.name}" for s in lay.supports]].sum(axis=1)
-    ev = run.events
-    if two:
-        leg_of = {("Deck", f"gap_indicator_{k}"): legs[k - 1] for k in range(1, len(legs) + 1)}
-    else:
-        leg_of = {(f"LMU_{leg.name}", "gap_indicator"): leg for leg in legs}
-    which = [leg_of[(u, i)] for u, i in zip(ev["unit"], ev["indicator"], strict=True)]
-    out = pd.DataFrame(
-        {
-            "t": ev["t"],
-            "kind": ev["kind"],
-            "z": [-leg.gap for leg in which],
-            "v": ev["v"],
-            "leg": [leg.name for leg in which],
-        }
-    )
-    at_steps = run.steps
-    peak_f, peak_d = np.full(len(out), np.nan), np.full(len(out), np.nan)
+    for u, v in cone_cols:
+        series[f"lmu_force_{v[-1]}_{u[len('LMU_') :]}"] = frame[f"{u}.{v}"]
+    for f, ((u, v), _) in zip(lay.fenders, fender_cols, strict=True):
+        series[f"fender_force_{f.name}"] = frame[f"{u}.{v}"]
+    if lay.moorings:
+        q = series[mono.names[:n]].to_numpy()
+        for key, value in layout.mooring_tensions(lay.moorings, lay.dofs, q).items():
+            series[key] = value
+    out, at_steps = _events(run, lay, two)
     t_steps = at_steps.index.to_numpy()
-    for leg, (f, g, _) in zip(legs, leg_cols, strict=True):
-        mine = np.flatnonzero(out["leg"].to_numpy() == leg.name)
-        peak_f[mine], peak_d[mine] = closure_peaks(
-            out["t"].to_numpy()[mine],
-            out["kind"].to_numpy()[mine],
+    peak_f, peak_d = np.full(len(out), np.nan), np.full(len(out), np.nan)
+    contact_of = {"penetration": "penetration", "separation": "separation"}
+    contact_of |= {"cone_contact": "penetration", "cone_release": "separation"}
+    contact_of |= {"fender_contact": "penetration", "fender_release": "separation"}
+    kinds = np.array([contact_of[k] for k in out["kind"]], dtype=object)
+    names, times = out["leg"].to_numpy(), out["t"].to_numpy()
+    for element, force, gap, magnitude in _element_columns(lay, leg_cols, fender_cols):
+        mine = np.flatnonzero(names == element)
+        t_mine, kinds_mine = times[mine], kinds[mine]
+        if magnitude:  # a cone side's part: its closures end with its leg's contact changing
+            side = element.rstrip("^")
+            both = (names == side) | (names == side + "^")
+            leg = names == element.split(".", 1)[0]
+            order = np.flatnonzero(both | leg)  # in time, as the events are
+            t_mine = times[order]
+            kinds_mine = np.where(leg[order], "separation", kinds[order])
+            keep = names[order] == element
+            mine = order[keep]
+        f, d = closure_peaks(
+            t_mine,
+            kinds_mine,
             t_steps,
-            at_steps[f"{f[0]}.{f[1]}"].to_numpy(),
-            -at_steps[f"{g[0]}.{g[1]}"].to_numpy(),
+            np.abs(at_steps[force].to_numpy()) if magnitude else at_steps[force].to_numpy(),
+            -at_steps[gap].to_numpy(),
         )
+        if magnitude:
+            f, d = f[keep], d[keep]
+        peak_f[mine], peak_d[mine] = f, d
     out["peak_force"], out["peak_penetration"] = peak_f, peak_d
     meta = {
         "scenario": sc.as_row(),

@@ -148,6 +148,14 @@ CASES = {
         },
         ["F_lmu", "M_roll", "M_pitch", "gap_indicator", "gap_rate"],
     ),
+    "Fender": (
+        {
+            "sway_carrier": lambda t: 0.6 * np.sin(t),
+            "psi_carrier": lambda t: 0.002 * np.cos(t),
+            "sway_rate_carrier": lambda t: 0.6 * np.cos(t),
+        },
+        ["F_fender", "F_sway", "M_yaw", "gap_indicator", "gap_rate"],
+    ),
     "MatingDeck": (
         {
             "z_barge": lambda t: 0.2 * np.sin(0.4 * t),

@@ -41,6 +41,7 @@ MOVING = {
     "BargeHRP": {"wave_period": 9.0, "wave_height": 1.5, "wave_heading": 135.0, "phi0": 0.01},
     "DeckHRP": {"z_cog": 20.0, "z_barge": -0.03, "phi_barge": 0.002},
     "LegContact": {"gap": 0.01, "z_carrier": -0.02, "theta_carrier": 0.001},
+    "Fender": {"y": 23.0, "gap": 0.1, "sway_carrier": 0.15, "psi_carrier": 0.001},
     "MatingDeck": {"z_barge": -0.02, "stroke": 0.05},
     "Jacking": {"rate": 0.01, "start": 2.0},
 }
@@ -52,6 +53,7 @@ OUTPUTS = {
     "BargeHRP": ["z", "phi", "theta", "v", "phi_rate", "theta_rate", "eta"],
     "DeckHRP": ["F_heave", "M_roll", "z_deck", "phi_deck", "F_lmu_1", "gap_indicator_3", "F_dsu_2"],
     "LegContact": ["F_lmu", "M_roll", "M_pitch", "gap_indicator"],
+    "Fender": ["F_fender", "F_sway", "M_roll", "M_yaw", "gap_indicator"],
     "MatingDeck": ["F_heave", "z_deck", "F_dsu_1", "gap_indicator_dsu_2", "gap_indicator_1"],
     "Jacking": ["stroke", "stroke_rate"],
 }
@@ -202,10 +204,10 @@ def test_fmus_run_on_their_own_code_in_any_order(fmu_dir):
     script = _ISOLATION.format(params=MOVING, outputs=OUTPUTS)
     runs = []
     for order in (
-        "Barge,Deck,LMUContact,Mooring,BargeHRP,DeckHRP,LegContact,MatingDeck,Jacking,"
-        "Jacking,MatingDeck,LegContact,DeckHRP,BargeHRP,Mooring,LMUContact,Deck,Barge",
-        "Deck,Barge,MatingDeck,BargeHRP,Barge,Mooring,Jacking,LegContact,LMUContact,DeckHRP,"
-        "Deck,BargeHRP,Jacking,Mooring,LMUContact,DeckHRP,MatingDeck,LegContact",
+        "Barge,Deck,LMUContact,Mooring,BargeHRP,DeckHRP,LegContact,Fender,MatingDeck,Jacking,"
+        "Jacking,MatingDeck,Fender,LegContact,DeckHRP,BargeHRP,Mooring,LMUContact,Deck,Barge",
+        "Deck,Barge,MatingDeck,BargeHRP,Fender,Barge,Mooring,Jacking,LegContact,LMUContact,"
+        "DeckHRP,Deck,BargeHRP,Jacking,Mooring,Fender,LMUContact,DeckHRP,MatingDeck,LegContact",
     ):
         done = subprocess.run(
             [sys.executable, "-c", script, str(fmu_dir), order],
@@ -667,8 +669,9 @@ def test_shipped_ssd_files_validate_against_ssp_schema():
     xsd = Path(pyssp_standard.__file__).parent / "resources" / "SystemStructureDescription.xsd"
     schema = xmlschema.XMLSchema(str(xsd))
     files = sorted((HERE.parents[1] / "fmus").glob("*.ssd"))
-    # the heave systems, the default heave-roll-pitch ones and the two mating systems
-    assert len(files) == 7
+    # the heave systems, the default heave-roll-pitch ones, the six-DOF one-body one and the
+    # two mating systems
+    assert len(files) == 8
     for ssd in files:
         schema.validate(str(ssd))
 
