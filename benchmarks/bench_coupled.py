@@ -1,9 +1,11 @@
 """Co-simulation speed and convergence.
 
     python benchmarks/bench_coupled.py [--periods 50] [--tolerance 1e-3]
-    python benchmarks/bench_coupled.py --against OTHER_TREE [--repeat 5]
+    python benchmarks/bench_coupled.py --against OTHER_TREE [--repeat 5] [--case one_body_hrp]
 
-With ``--against``, only the two-body case at T = 22 s over ``--periods`` periods, timed as
+With ``--against``, only the two-body case at T = 22 s over ``--periods`` periods (or,
+``--case one_body_hrp``, the one-body heave-roll-pitch system with four LegContact units
+at T = 10 s in head seas), timed as
 ``two_body_T22`` below times it (the monolithic run first, then the whole coupled run:
 loading the FMUs, stepping, recording), by this tree and by another one (a ``git
 worktree`` of an earlier commit) in separate processes, interleaved ``--repeat`` times
@@ -197,6 +199,10 @@ from floatover_fmu.models.reference import run_reference
 from orchestrator.scenario.coupled import run_coupled
 row = dict(scenario_id="bench", system="two_body", wave_period=22.0, wave_height=1.5,
            n_periods=10, transient_periods=int(sys.argv[1]) - 10)
+if sys.argv[2] == "one_body_hrp":  # four LegContact units on a BargeHRP, head seas
+    from orchestrator.scenario.positioned import run_positioned as run_coupled
+    row.update(system="one_body", dofs="heave_roll_pitch", wave_period=10.0,
+               wave_heading=180.0)
 run_reference(row, steps_per_period=512)  # as speed() does: the libraries loaded first
 t0 = time.perf_counter()
 co = run_coupled(row)
@@ -205,9 +211,17 @@ print(json.dumps({"wall_s": time.perf_counter() - t0, "steps": co.meta["accepted
 """
 
 
-def against(other, periods, repeat):
-    """This tree against ``other`` on the two-body T = 22 s case: minima of interleaved
-    whole runs (each its own process, BLAS on one thread, FMUs in a folder per tree)."""
+#: the cases of --against: the two-body heave system, and the one-body heave-roll-pitch one
+CASES = {
+    "two_body": "two_body, T = 22 s",
+    "one_body_hrp": "one_body heave-roll-pitch, four LegContact units, T = 10 s, 180 deg",
+}
+
+
+def against(other, periods, repeat, case="two_body"):
+    """This tree against ``other`` on ``case`` (:data:`CASES`; the two-body T = 22 s case
+    by default): minima of interleaved whole runs (each its own process, BLAS on one
+    thread, FMUs in a folder per tree)."""
     import os
     import tempfile
     from pathlib import Path
@@ -225,7 +239,7 @@ def against(other, periods, repeat):
             "OPENBLAS_NUM_THREADS": "1",
             "FLOATOVER_FMU_DIR": str(work / name),
         }
-        return run_json(_SPEED, [periods], env=env, cwd=work)
+        return run_json(_SPEED, [periods, case], env=env, cwd=work)
 
     for name in trees:  # warm-up: FMUs built, radiation fit cached
         run(name)
@@ -236,7 +250,7 @@ def against(other, periods, repeat):
             last[name] = run(name)
             walls[name].append(last[name]["wall_s"])
     out = {
-        "case": f"two_body, T = 22 s, {periods} periods, default tolerance",
+        "case": f"{CASES[case]}, {periods} periods, default tolerance",
         "other": str(trees["other"]),
         "repeat": repeat,
     }
@@ -257,9 +271,10 @@ def main():
     parser.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE)
     parser.add_argument("--against", help="another source tree to compare the speed with")
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--case", choices=list(CASES), default="two_body", help="with --against")
     args = parser.parse_args()
     if args.against:
-        print(json.dumps(against(args.against, args.periods, args.repeat), indent=2))
+        print(json.dumps(against(args.against, args.periods, args.repeat, args.case), indent=2))
         return
     print(
         json.dumps(

@@ -21,6 +21,7 @@ the GUID and the version written into the model description.
 from __future__ import annotations
 
 import json
+import operator
 import os
 import struct
 import sys
@@ -371,15 +372,29 @@ class UnitSlave(Fmi2Slave):
     def _get_fmu_state(self):
         if self._state_names is None:  # the attributes behind variables with a setter
             self._state_names = [v.local_name for v in self.vars.values() if v.setter is not None]
-        attrs = self.__dict__
+            names = self._state_names
+            self._state_values = (
+                operator.itemgetter(*names)
+                if len(names) > 1
+                else lambda d: tuple(d[n] for n in names)
+            )
+        # the values as one tuple (a unit saves its state at every step), named when read
         return {
             "unit": None if self.unit is None else self.unit.snapshot(),
-            "vars": {name: attrs[name] for name in self._state_names},
+            "names": self._state_names,
+            "values": self._state_values(self.__dict__),
             "host": dict(self._host_inputs),
         }
 
     def _set_fmu_state(self, state):
-        snap, variables = state["unit"], state["vars"]
+        snap = state["unit"]
+        if "values" in state:  # saved by this instance: its own names
+            self.__dict__.update(zip(state["names"], state["values"], strict=True))
+            self._host_inputs = dict(state.get("host", {}))
+            if snap is not None and self.unit is not None:
+                self.unit.restore(snap)
+            return
+        variables = state["vars"]
         if state.get("serialized"):  # read from bytes: check it fits this instance
             names = self._state_names
             if names is not None and variables.keys() != set(names):
@@ -405,7 +420,10 @@ class UnitSlave(Fmi2Slave):
             "format": STATE_VERSION,
             "model": model,
             "guid": guid,
-            "vars": {k: v if isinstance(v, str) else float(v) for k, v in state["vars"].items()},
+            "vars": {
+                k: v if isinstance(v, str) else float(v)
+                for k, v in zip(state["names"], state["values"], strict=True)
+            },
             "unit": None if snap is None else {"time": float(snap[1]), "size": int(values.size)},
             "host": {str(k): float(v) for k, v in state.get("host", {}).items()},
         }
@@ -638,7 +656,9 @@ class CarrierSlave(UnitSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._memo = (None, None)
+        self._memo = None  # the outputs at the current inputs, until an input changes
+        self._evaluated_outputs = set()  # the outputs :meth:`evaluate` gives
+        self._fast = None
 
     def carrier_inputs(self, names):
         for name in names:
@@ -657,14 +677,43 @@ class CarrierSlave(UnitSlave):
             self.output(name, text, self._value(name), self.INPUTS)
 
     def _value(self, name):
+        self._evaluated_outputs.add(name)
         return lambda: self._evaluated()[name]
 
+    def get_real(self, vrs):
+        # the outputs of one evaluation, read together (the master reads every output it
+        # needs of a unit in one call)
+        fast = self._fast
+        if fast is None:
+            fast = self._fast = {
+                v.value_reference: v.name
+                for v in self.vars.values()
+                if v.name in self._evaluated_outputs
+            }
+        if self.unit is not None and all(vr in fast for vr in vrs):
+            values = self._evaluated()
+            return [values[fast[vr]] for vr in vrs]
+        return super().get_real(vrs)
+
     def _evaluated(self) -> dict:
-        attrs = self.__dict__
-        key = tuple(attrs[n] for n in CARRIER_STATE)
-        if self._memo[0] != key:
-            self._memo = (key, self.evaluate(key))
-        return self._memo[1]
+        memo = self._memo
+        if memo is None:
+            attrs = self.__dict__
+            memo = self._memo = self.evaluate(tuple(attrs[n] for n in CARRIER_STATE))
+        return memo
+
+    # every way an input changes forgets the outputs
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._memo = None
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)
+        self._memo = None
+
+    def exit_initialization_mode(self):
+        super().exit_initialization_mode()
+        self._memo = None
 
     def evaluate(self, key) -> dict:  # pragma: no cover - abstract
         """Every output's value at the carrier's motion ``key`` (:data:`CARRIER_STATE`)."""

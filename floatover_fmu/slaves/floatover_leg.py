@@ -80,8 +80,18 @@ class LegContact(CarrierSlave):
         self.output(
             "M_pitch", "its pitch moment on the carrier [N m]", self._value("M_pitch"), self.INPUTS
         )
-        self.output("gap_indicator", "w + gap [m]; contact while < 0", self._gap, inputs[:3])
-        self.output("gap_rate", "time derivative of gap_indicator [m/s]", self._rate, inputs[3:])
+        self.output(
+            "gap_indicator",
+            "w + gap [m]; contact while < 0",
+            self._value("gap_indicator"),
+            inputs[:3],
+        )
+        self.output(
+            "gap_rate",
+            "time derivative of gap_indicator [m/s]",
+            self._value("gap_rate"),
+            inputs[3:],
+        )
         # -- six DOFs (after the three-DOF variables, whose references stay) -------------
         self.parameter("z", 0.0, "six DOFs: the cone's height [m]")
         for axis in "xy":
@@ -141,6 +151,8 @@ class LegContact(CarrierSlave):
         g, rate = self._gap(), self._rate()
         force = law.leg.contact_force(self._w(), rate)
         out = {
+            "gap_indicator": g,
+            "gap_rate": rate,
             "F_lmu": force,
             "F_heave": force,
             "M_roll": self.y * force,
