@@ -5,7 +5,7 @@
 
 With ``--against``, only the two-body case at T = 22 s over ``--periods`` periods (or,
 ``--case one_body_hrp``, the one-body heave-roll-pitch system with four LegContact units
-at T = 10 s in head seas), timed as
+at T = 10 s in head seas; ``--case two_body_hrp``, the two-body one at 135 deg), timed as
 ``two_body_T22`` below times it (the monolithic run first, then the whole coupled run:
 loading the FMUs, stepping, recording), by this tree and by another one (a ``git
 worktree`` of an earlier commit) in separate processes, interleaved ``--repeat`` times
@@ -203,6 +203,9 @@ if sys.argv[2] == "one_body_hrp":  # four LegContact units on a BargeHRP, head s
     from orchestrator.scenario.positioned import run_positioned as run_coupled
     row.update(system="one_body", dofs="heave_roll_pitch", wave_period=10.0,
                wave_heading=180.0)
+if sys.argv[2] == "two_body_hrp":  # BargeHRP and DeckHRP, quartering seas
+    from orchestrator.scenario.positioned import run_positioned as run_coupled
+    row.update(dofs="heave_roll_pitch", wave_period=10.0, wave_heading=135.0)
 run_reference(row, steps_per_period=512)  # as speed() does: the libraries loaded first
 t0 = time.perf_counter()
 co = run_coupled(row)
@@ -215,6 +218,7 @@ print(json.dumps({"wall_s": time.perf_counter() - t0, "steps": co.meta["accepted
 CASES = {
     "two_body": "two_body, T = 22 s",
     "one_body_hrp": "one_body heave-roll-pitch, four LegContact units, T = 10 s, 180 deg",
+    "two_body_hrp": "two_body heave-roll-pitch, BargeHRP + DeckHRP, T = 10 s, 135 deg",
 }
 
 

@@ -293,6 +293,9 @@ class RigidDeckUnit:
 
         n = len(dofs)
         self.deck, self.supports, self.legs, self.dofs, self.n = deck, supports, legs, dofs, n
+        # six DOFs: the legs' cones act on the deck too (contacts after the legs)
+        self.stops = rigid.cone_stops(legs) if rigid.is_six(dofs) else ()
+        self.contacts = (*legs, *self.stops)
         self.b_dsu = rigid.support_damping(supports, deck.mass)
         self.k_mat, self.b_mat = np.zeros((n, n)), np.zeros((n, n))
         self.rows_dsu = np.array([rigid.point_row(dofs, s.x, s.y) for s in supports])
@@ -302,6 +305,10 @@ class RigidDeckUnit:
         for s, b, j in zip(supports, self.b_dsu, self.rows_dsu, strict=True):
             self.k_mat += s.k_dsu * np.outer(j, j)
             self.b_mat += b * np.outer(j, j)
+        if rigid.is_six(dofs):  # the pads' shear holds the deck in surge, sway and yaw
+            self.k_mat, self.b_mat = rigid._held_horizontally(
+                self.k_mat, self.b_mat, supports, self.b_dsu, dofs
+            )
         self.inv = np.linalg.inv(deck.mass_matrix(dofs))
         self.k_own = deck.gravity_stiffness(dofs, g) + self.k_mat
         self.gaps = np.array([leg.gap for leg in legs])
@@ -315,13 +322,22 @@ class RigidDeckUnit:
             self.state[: 2 * n] = q0
         self._carrier_acceleration = np.zeros(n)  # the barge's at the end of the last step
         self._k_dsu = np.array([s.k_dsu for s in supports])
-        # the legs' gaps, then their rates, as rows over the state [q_D, q_D', 1]
-        n_legs = len(legs)
-        self._gap_rows = np.zeros((2 * n_legs, 2 * n + 1))
-        self._gap_rows[:n_legs, :n] = self.rows_leg
-        self._gap_rows[:n_legs, -1] = self.gaps
-        self._gap_rows[n_legs:, n : 2 * n] = self.rows_leg
+        # the contacts' gaps, then their rates, as rows over the state [q_D, q_D', 1]
+        n_c = len(self.contacts)
+        rows = np.array([c.row(dofs) for c in self.contacts]).reshape(n_c, n)
+        self._gap_rows = np.zeros((2 * n_c, 2 * n + 1))
+        self._gap_rows[:n_c, :n] = rows
+        self._gap_rows[:n_c, -1] = [c.gap for c in self.contacts]
+        self._gap_rows[n_c:, n : 2 * n] = rows
         self._laws = [(leg.k_lmu, leg.b_lmu) for leg in legs]
+        #: each leg's cone sides: {(leg, side): (sleeve, funnel)} contact indices (six DOFs)
+        self.sides = {}
+        index = {c.name: i for i, c in enumerate(self.contacts)}
+        for i, stop in enumerate(self.stops, start=len(legs)):
+            if not stop.funnel:
+                side = f"{'xy'[stop.axis]}{'p' if stop.direction > 0 else 'm'}"
+                leg = [leg.name for leg in legs].index(stop.leg)
+                self.sides[(leg, side)] = (i, index[stop.name + "^"])
         self._transitions = {}
         self._settle()
         # the state and the acceleration as floats too: a product's input is built from them
@@ -336,7 +352,7 @@ class RigidDeckUnit:
             from floatover_fmu.models.rigid import _contact_terms
 
             n, inv = self.n, self.inv
-            k_s, b_s, f_s = _contact_terms(self.legs, mask, self.dofs)
+            k_s, b_s, f_s = _contact_terms(self.contacts, mask, self.dofs)
             m = np.zeros((2 * n + 1, 2 * n + 1))
             m[:n, n : 2 * n] = np.eye(n)
             m[n : 2 * n, :n] = -inv @ (self.k_own + k_s)
@@ -372,14 +388,16 @@ class RigidDeckUnit:
         rates, when the step's product gave them."""
         if values is None:
             values = (self._gap_rows @ self.state).tolist()
-        n_legs = len(self._laws)
-        g, r = values[:n_legs], values[n_legs:]
+        n_c = len(self.contacts)
+        g, r = values[:n_c], values[n_c:]
         mask = 0
-        for i in range(n_legs):
+        for i in range(n_c):
             if closed(g[i], r[i]):
                 mask |= 1 << i
         self._g, self._r, self._mask = g, r, mask
-        self._rows = self._mode(mask)[2]
+        self._key = self._engaged_key(mask)
+        self._rows = self._mode(self._key)[2]
+        self._cones = None  # the cones' outputs of this contact set (:meth:`cones`)
 
     def _transition(self, mask, held, h):
         """The step's one product in a contact set: ``[X, q, q', dq, dq']`` (the deck's
@@ -420,7 +438,9 @@ class RigidDeckUnit:
         self._carrier_acceleration = snap[0][-n:].copy()
         if len(snap) > 2:  # the lists are replaced, never changed: shared safely
             self._g, self._r, self._mask, self._values = snap[2]
-            self._rows = self._mode(self._mask)[2]
+            self._key = self._engaged_key(self._mask)
+            self._rows = self._mode(self._key)[2]
+            self._cones = None
         else:
             self._values = snap[0].tolist()
             self._settle()
@@ -442,13 +462,45 @@ class RigidDeckUnit:
         the rates ``du`` over the step (all zero: held; else the cubic per DOF)."""
         n, s = self.n, self.state.size
         x = np.array((*self._values[:s], *u0, *du))
-        new = self._transition(self._mask, not any(du), h) @ x
+        new = self._transition(self._key, not any(du), h) @ x
         values = new.tolist()
         self.state = new[:s]
         self._carrier_acceleration = new[s : s + n]
         self._values = values[: s + n]
         self._settle(values[s + n :])
         self.time += h
+
+    def _engaged_key(self, mask):
+        """The contacts that act in the contact set ``mask``, as a mask: its generator's key
+        (cones closed but not engaged leave it unchanged; without cones, ``mask``)."""
+        if not self.stops:
+            return mask
+        from floatover_fmu.models.rigid import engaged
+
+        return sum(1 << i for i, on in enumerate(engaged(self.contacts, mask)) if on)
+
+    def cones(self) -> dict:
+        """Six DOFs: the cones' outputs of the current state, ``force`` (per leg, its cones'
+        horizontal force on the deck along x and y [N], flat: ``2 leg + axis``), ``gap`` and
+        ``rate`` (per leg and side x+, x-, y+, y-, flat: ``4 leg + side``; the sleeve's gap
+        while the leg is closed, else the funnel's; 1000 m for a side without a cone)."""
+        if self._cones is None:
+            from floatover_fmu.models.rigid import engaged
+
+            n_legs = len(self.legs)
+            force = [0.0] * (2 * n_legs)
+            gap, rate = [1e3] * (4 * n_legs), [0.0] * (4 * n_legs)
+            on = engaged(self.contacts, self._mask) if self.stops else ()
+            for i, stop in enumerate(self.stops, start=n_legs):
+                if on[i]:
+                    leg = [leg.name for leg in self.legs].index(stop.leg)
+                    force[2 * leg + stop.axis] += stop.direction * stop.k * self._g[i]
+            for (leg, side), (sleeve, funnel) in self.sides.items():
+                i = sleeve if self._mask >> leg & 1 else funnel
+                at = 4 * leg + ("xp", "xm", "yp", "ym").index(side)
+                gap[at], rate[at] = self._g[i], self._r[i]
+            self._cones = {"cone_force": force, "cone_gap": gap, "cone_rate": rate}
+        return self._cones
 
     def dsu_forces(self, q, v):
         """Each DSU's force on the barge [N] (eq. 16) at the barge's motion (q, v)."""
@@ -467,7 +519,7 @@ class RigidDeckUnit:
         the deck's accelerations from its own equations of motion in the current contact
         set, the barge's from the cubics it moved on over the step (held motion: 0)."""
         n = self.n
-        linear, _, _ = self._mode(self.mask)
+        linear, _, _ = self._mode(self._key)
         a_deck = (linear.m[n : 2 * n] @ self.state) + linear.e[n : 2 * n] @ np.concatenate((q, v))
         rel_rate = self.state[n : 2 * n] - v
         return self.k_mat @ rel_rate + self.b_mat @ (a_deck - self._carrier_acceleration)
@@ -483,10 +535,10 @@ class RigidDeckUnit:
         time derivative (as :meth:`leg_forces`, :meth:`dsu_forces`,
         :meth:`generalised_dsu_force` and :meth:`generalised_dsu_force_rate`), as lists."""
         values, force = self.output_values(q, v)
-        m, n = len(self.supports), self.n
+        m, n, n_legs = len(self.supports), self.n, len(self.legs)
         return {
-            "gap": self._g,
-            "rate": self._r,
+            "gap": self._g[:n_legs],
+            "rate": self._r[:n_legs],
             "force": force,
             "dsu": values[:m],
             "generalised": values[m : m + n],
@@ -504,7 +556,8 @@ class RigidDeckUnit:
     def output_values(self, q, v):
         """:meth:`outputs` as two flat lists: each DSU's force, the generalised force and
         its rate; the legs' forces."""
-        g, r, mask = self._g, self._r, self._mask
+        n_legs = len(self.legs)
+        g, r, mask = self._g[:n_legs], self._r[:n_legs], self._mask
         values = (self._rows @ np.array((*self._values, *q, *v))).tolist()
         if not mask:
             return values, [0.0] * len(g)

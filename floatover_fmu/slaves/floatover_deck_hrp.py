@@ -1,4 +1,11 @@
-"""DeckHRP: the deck in heave, roll and pitch on M DSUs with N LMUs below it."""
+"""DeckHRP: the deck in heave, roll and pitch (or six DOFs, with the LMUs' cones and the
+DSUs' shear) on M DSUs with N LMUs below it.
+
+The six-DOF variables (the barge's surge, sway and yaw in, the deck's out, the cones'
+forces and indicators per leg slot) come after the three-DOF ones, whose value references
+stay; outside six DOFs they are 0 (an indicator 1000 m)."""
+
+import dataclasses
 
 import numpy as np
 from pythonfmu import Fmi2Causality
@@ -19,6 +26,23 @@ DOFS = DOF_SETS["heave_roll_pitch"]
 BARGE = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
 DECK_MOTION = tuple(f"{name}_deck" for name in BARGE)
 _BARGE_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
+#: six DOFs: surge, sway and yaw of the barge (inputs) and of the deck (outputs)
+BARGE_SIX = ("surge", "sway", "psi", "surge_rate", "sway_rate", "psi_rate")
+_SIX_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
+#: every DOF's position and rate name, in the models' DOF order
+_NAMES = {
+    "Heave": ("z", "v"),
+    "Roll": ("phi", "phi_rate"),
+    "Pitch": ("theta", "theta_rate"),
+    "Surge": ("surge", "surge_rate"),
+    "Sway": ("sway", "sway_rate"),
+    "Yaw": ("psi", "psi_rate"),
+}
+GENERALISED = ("F_heave", "M_roll", "M_pitch", "F_surge", "F_sway", "M_yaw")
+#: a cone's sides, in the order of :meth:`~floatover_fmu.models.units.RigidDeckUnit.cones`
+SIDES = ("xp", "xm", "yp", "ym")
+#: the cone columns of the parameter ``cones``
+CONE_FIELDS = ("name", "z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope")
 
 
 def deck_parameters(slave):
@@ -153,9 +177,98 @@ class DeckHRP(UnitSlave):
                 inputs,
             )
 
+        self._six_variables()
+
+    def _six_variables(self):
+        """The six-DOF parameters, inputs and outputs, after the three-DOF ones."""
+        self.string_parameter(
+            "dofs", "heave_roll_pitch", "the DOFs the deck moves in: heave_roll_pitch or six_dof"
+        )
+        self.parameter(
+            "r_yaw",
+            MASS_3DOF["r_yaw_deck"],
+            "deck yaw radius of gyration (six DOFs) [m]",
+            nonnegative=True,
+        )
+        self.string_parameter(
+            "cones",
+            "",
+            "six DOFs: the legs' cones 'name,z,k_x,k_y,clearance_x,clearance_y,cone_slope;...' "
+            "[-, m, N/m, N/m, m, m, -]; a leg not listed has none",
+        )
+        for name, unit in zip(BARGE_SIX, _SIX_UNITS, strict=True):
+            self.input(f"{name}_barge", 0.0, f"barge {name} (six DOFs) [{unit}]")
+        for name, unit in zip(BARGE_SIX, _SIX_UNITS, strict=True):
+            rate = unit + "/s" if "/" not in unit else unit.replace("/s", "/s^2")
+            self.input(
+                f"d{name}_barge",
+                0.0,
+                f"rate of {name}_barge over the coming step [{rate}]; 0 holds it",
+            )
+        for i in range(3):
+            self.hermite(f"{BARGE_SIX[i]}_barge", f"{BARGE_SIX[i + 3]}_barge")
+        inputs = tuple(f"{n}_barge" for n in BARGE + BARGE_SIX)
+        for name, text in (
+            ("F_surge", "surge force [N]"),
+            ("F_sway", "sway force [N]"),
+            ("M_yaw", "yaw moment [N m]"),
+        ):
+            self.output(
+                name,
+                f"the DSUs' {text} on the barge (six DOFs: the pads' shear)",
+                lambda name=name: self._read(name),
+                inputs,
+            )
+        for name, text in (
+            ("F_surge_rate", "surge force [N/s]"),
+            ("F_sway_rate", "sway force [N/s]"),
+            ("M_yaw_rate", "yaw moment [N m/s]"),
+        ):
+            self.output(
+                name,
+                f"time derivative of the DSUs' {text} on the barge at the end of the step",
+                lambda name=name: self._read(name),
+                inputs,
+            )
+        for name, unit in zip(BARGE_SIX, _SIX_UNITS, strict=True):
+            self.output(
+                f"{name}_deck",
+                f"deck {name} (six DOFs) [{unit}]",
+                lambda name=name: self._read(f"{name}_deck"),
+                (),
+            )
+        for k in range(1, LEG_SLOTS + 1):
+            for axis in "xy":
+                self.output(
+                    f"F_{axis}_{k}",
+                    f"LMU {k}'s cone: its horizontal force on the deck along {axis} [N]",
+                    lambda name=f"F_{axis}_{k}": self._read(name),
+                    (),
+                )
+            for side in SIDES:
+                self.output(
+                    f"gap_indicator_{k}_{side}",
+                    f"LMU {k}'s cone, side {side}: its clearance less its motion [m]; in "
+                    f"contact while < 0 ({UNUSED_GAP:g} without a cone)",
+                    lambda name=f"gap_indicator_{k}_{side}": self._read(name),
+                    (),
+                )
+                self.output(
+                    f"gap_rate_{k}_{side}",
+                    f"time derivative of gap_indicator_{k}_{side} [m/s]",
+                    lambda name=f"gap_rate_{k}_{side}": self._read(name),
+                    (),
+                )
+
+    def _read(self, name):
+        """One output by name, as :meth:`get_real` answers it."""
+        vr = next(v.value_reference for v in self.vars.values() if v.name == name)
+        return self.get_real([vr])[0]
+
     def _barge(self):
-        q = [getattr(self, f"{n}_barge") for n in BARGE[:3]]
-        v = [getattr(self, f"{n}_barge") for n in BARGE[3:]]
+        dofs = self.unit.dofs if self.unit is not None else DOFS
+        q = [getattr(self, f"{_NAMES[d][0]}_barge") for d in dofs]
+        v = [getattr(self, f"{_NAMES[d][1]}_barge") for d in dofs]
         return q, v
 
     def _values(self):
@@ -172,41 +285,90 @@ class DeckHRP(UnitSlave):
             return super().get_real(vrs)
         if self._slots is None:
             self._slots = self._output_slots()
+            self._reads = {}
         values = self._values()
-        state = self.unit.state.tolist()
-        groups = {**values, "state": state, "unused_gap": [UNUSED_GAP], "zero": [0.0]}
-        slots = self._slots
-        try:
-            return [groups[slots[vr][0]][slots[vr][1]] for vr in vrs]
-        except KeyError:
-            self._frozen = values
+        key = tuple(vrs)
+        read = self._reads.get(key, False)
+        if read is False:  # a new set of outputs: which groups it needs, and where
             try:
-                return super().get_real(vrs)
-            finally:
-                self._frozen = None
+                read = self._read_plan(vrs)
+            except KeyError:  # one without a slot: the getters answer
+                read = None
+            self._reads[key] = read
+        if read is not None:
+            groups, at = read
+            flat = []
+            for group in groups:
+                flat += self._group(group, values)
+            return [flat[i] for i in at]
+        self._frozen = values
+        try:
+            return super().get_real(vrs)
+        finally:
+            self._frozen = None
+
+    def _group(self, name, values):
+        if name in values:
+            return values[name]
+        if name == "state":
+            return self.unit.state.tolist()
+        if name == "unused_gap":
+            return [UNUSED_GAP]
+        if name == "zero":
+            return [0.0]
+        return self.unit.cones()[name]
+
+    def _read_plan(self, vrs):
+        """``(groups, positions)`` of a read: the groups its outputs come from, in order, and
+        each output's position in them laid end to end (KeyError: one has no slot)."""
+        slots = [self._slots[vr] for vr in vrs]
+        values = self._values()
+        groups, offset = [], {}
+        for group, _ in slots:
+            if group not in offset:
+                offset[group] = sum(len(self._group(g, values)) for g in groups)
+                groups.append(group)
+        return groups, [offset[g] + i for g, i in slots]
 
     def _output_slots(self):
         """valueReference -> (group, index) of every output :meth:`get_real` answers from
-        its arrays (used slots only: the others keep their getters)."""
-        n_legs, n_dsus = len(self.unit.legs), len(self.unit.supports)
+        its arrays (an unused slot, or a DOF the deck does not move in: 0, or the unused
+        gap for an indicator)."""
+        unit = self.unit
+        n_legs, n_dsus, dofs = len(unit.legs), len(unit.supports), unit.dofs
+        n = len(dofs)
+        position = {f"{_NAMES[d][0]}_deck": i for i, d in enumerate(dofs)}
+        position |= {f"{_NAMES[d][1]}_deck": n + i for i, d in enumerate(dofs)}
+        force = {
+            GENERALISED[("Heave", "Roll", "Pitch", "Surge", "Sway", "Yaw").index(d)]: i
+            for i, d in enumerate(dofs)
+        }
+        zero, unused = ("zero", 0), ("unused_gap", 0)
         slots = {}
         for v in self.vars.values():
             name = v.name
             if v.causality != Fmi2Causality.output:
                 continue
-            if name in ("F_heave", "M_roll", "M_pitch"):
-                slots[v.value_reference] = (
-                    "generalised",
-                    ("F_heave", "M_roll", "M_pitch").index(name),
-                )
-            elif name in ("F_heave_rate", "M_roll_rate", "M_pitch_rate"):
-                slots[v.value_reference] = (
-                    "generalised_rate",
-                    ("F_heave_rate", "M_roll_rate", "M_pitch_rate").index(name),
-                )
+            if name in GENERALISED:
+                slot = ("generalised", force[name]) if name in force else zero
+            elif name.endswith("_rate") and name[: -len("_rate")] in GENERALISED:
+                base = name[: -len("_rate")]
+                slot = ("generalised_rate", force[base]) if base in force else zero
             elif name.endswith("_deck"):
-                slots[v.value_reference] = ("state", DECK_MOTION.index(name))
+                slot = ("state", position[name]) if name in position else zero
+            elif name.startswith(("gap_indicator_", "gap_rate_")) and name.count("_") == 3:
+                kind, k, side = name.rsplit("_", 2)
+                k = int(k)
+                group = "cone_gap" if kind == "gap_indicator" else "cone_rate"
+                if k <= n_legs:
+                    slot = (group, 4 * (k - 1) + SIDES.index(side))
+                else:
+                    slot = unused if group == "cone_gap" else zero
+            elif name.startswith(("F_x_", "F_y_")):
+                k = int(name[4:])
+                slot = ("cone_force", 2 * (k - 1) + "xy".index(name[2])) if k <= n_legs else zero
             else:
+                slot = None
                 for prefix, group, count in (
                     ("F_lmu_", "force", n_legs),
                     ("gap_indicator_", "gap", n_legs),
@@ -215,8 +377,12 @@ class DeckHRP(UnitSlave):
                 ):
                     if name.startswith(prefix):
                         k = int(name[len(prefix) :])
-                        unused = ("unused_gap", 0) if group == "gap" else ("zero", 0)
-                        slots[v.value_reference] = (group, k - 1) if k <= count else unused
+                        slot = (
+                            (group, k - 1) if k <= count else (unused if group == "gap" else zero)
+                        )
+                if slot is None:
+                    continue
+            slots[v.value_reference] = slot
         return slots
 
     def _generalised(self):
@@ -239,11 +405,41 @@ class DeckHRP(UnitSlave):
             raise ValueError(f"parameter legs: {len(legs)} LMUs; expected 1 to {LEG_SLOTS}")
         if not 3 <= len(dsus) <= DSU_SLOTS:
             raise ValueError(f"parameter dsus: {len(dsus)} DSUs; expected 3 to {DSU_SLOTS}")
-        return RigidDeckUnit(deck_body(self), dsus, legs, DOFS, None, t0, g=self.g)
+        if self.dofs not in ("heave_roll_pitch", "six_dof"):
+            raise ValueError(f"parameter dofs={self.dofs!r}: expected heave_roll_pitch or six_dof")
+        dofs = DOF_SETS[self.dofs]
+        body = deck_body(self)
+        if self.dofs == "six_dof":
+            legs = self._coned(legs)
+            body = dataclasses.replace(body, r_yaw=self.r_yaw)
+        elif self.cones.strip():
+            raise ValueError(
+                f"parameter cones={self.cones!r}: the cones act in six DOFs only (dofs=six_dof)"
+            )
+        self._inputs = [f"{_NAMES[d][0]}_barge" for d in dofs]
+        self._inputs += [f"{_NAMES[d][1]}_barge" for d in dofs]
+        self._rates = ["d" + name for name in self._inputs]
+        return RigidDeckUnit(body, dsus, legs, dofs, None, t0, g=self.g)
+
+    def _coned(self, legs):
+        """The legs with their cones from the parameter ``cones``."""
+        rows = parse_layout(self.cones, len(CONE_FIELDS), "parameter cones:")
+        names = [leg.name for leg in legs]
+        by_name = {}
+        for row in rows:
+            if row[0] not in names:
+                raise ValueError(
+                    f"parameter cones: {row[0]!r} is not a leg (legs: {', '.join(names)})"
+                )
+            by_name[row[0]] = dict(zip(CONE_FIELDS[1:], row[1:], strict=True))
+        return [dataclasses.replace(leg, **by_name.get(leg.name, {})) for leg in legs]
+
+    _inputs = [f"{n}_barge" for n in BARGE]
+    _rates = [f"d{n}_barge" for n in BARGE]
 
     def do_step(self, current_time, step_size):
-        u0 = [getattr(self, f"{n}_barge") for n in BARGE]
-        du = [getattr(self, f"d{n}_barge") for n in BARGE]
+        u0 = [getattr(self, name) for name in self._inputs]
+        du = [getattr(self, name) for name in self._rates]
         self.unit.step(step_size, u0, du)
         self.advance_hermite(step_size)
         return True

@@ -104,6 +104,7 @@ def write_systems(out, positioned=True) -> dict:
         ("one_body", "heave_roll_pitch"),
         ("two_body", "heave_roll_pitch"),
         ("one_body", "six_dof"),
+        ("two_body", "six_dof"),
     ):
         sc = Scenario(system, dofs=dofs, wave_height=1.5, wave_period=10.0)
         name, components, conns, _ = positioned_definition(sc)

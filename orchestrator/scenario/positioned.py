@@ -81,14 +81,12 @@ def _body_parameters(body, mass="mass") -> dict:
 
 def coupled_problem(sc) -> str | None:
     """What keeps a positioned scenario from its co-simulation (the value of ``dofs`` and
-    why), or None: the units co-simulate heave, roll and pitch, and six DOFs for the
-    one-body system (no six-DOF deck unit yet)."""
-    if sc.dofs == "heave_roll_pitch" or (sc.dofs == "six_dof" and sc.system == "one_body"):
+    why), or None: the units co-simulate heave, roll and pitch and six DOFs."""
+    if sc.dofs in ("heave_roll_pitch", "six_dof"):
         return None
     return (
-        f"{sc.dofs} with system={sc.system}: the co-simulation of LMUs and DSUs at their "
-        "positions is in heave, roll and pitch, and in six DOFs for the one-body system; "
-        "run this one monolithic"
+        f"{sc.dofs}: the co-simulation of LMUs and DSUs at their positions is in heave, roll "
+        "and pitch (heave_roll_pitch) or six DOFs (six_dof)"
     )
 
 
@@ -116,8 +114,8 @@ def system_definition(sc):
             ",".join([m.name] + [repr(float(getattr(m, c))) for c in layout.MOORING_COLUMNS[1:]])
             for m in layout.moorings(sc)
         )
+    fenders = layout.fenders(sc)
     if sc.system == "one_body":
-        fenders = layout.fenders(sc)
         if len(legs) + len(fenders) > PORTS:
             raise ParameterError(
                 f"{len(legs)} legs and {len(fenders)} fenders: the BargeHRP unit has {PORTS} "
@@ -138,13 +136,7 @@ def system_definition(sc):
             params[unit] = p
             conns += [("Barge", m, unit, f"{m}_carrier") for m in motion]
             conns += [(unit, f, "Barge", f"{f}_{k}") for f in forces]
-        for k, fender in enumerate(fenders, len(legs) + 1):
-            unit = f"Fender_{fender.name}"
-            p = {c: float(getattr(fender, c)) for c in layout.FENDER_COLUMNS[1:]}
-            comps.append((unit, "Fender", p))
-            params[unit] = p
-            conns += [("Barge", m, unit, f"{m}_carrier") for m in motion]
-            conns += [(unit, f, "Barge", f"{f}_{k}") for f in forces]
+        _fender_units(fenders, len(legs) + 1, motion, forces, comps, conns, params)
         name = f"one_body_hrp_{len(legs)}legs"
         if six:
             name = f"one_body_6dof_{len(legs)}legs_{len(fenders)}fenders"
@@ -155,6 +147,8 @@ def system_definition(sc):
                 f"{len(legs)} legs and {len(supports)} DSUs: the DeckHRP unit has {LEG_SLOTS} "
                 f"LMU and {DSU_SLOTS} DSU slots"
             )
+        if len(fenders) > PORTS:
+            raise ParameterError(f"{len(fenders)} fenders: the BargeHRP unit has {PORTS} ports")
         b, d = layout.bodies(sc)
         barge.update(_body_parameters(b))
         deck = {
@@ -167,18 +161,51 @@ def system_definition(sc):
                 f"{s.name},{s.x!r},{s.y!r},{s.k_dsu!r},{s.damping_ratio!r}" for s in supports
             ),
         }
+        if six:
+            barge["r_yaw"] = b.yaw_radius
+            deck.update(dofs="six_dof", r_yaw=d.yaw_radius)
+            deck["cones"] = ";".join(
+                ",".join([leg.name] + [repr(float(getattr(leg, c))) for c in CONE_COLUMNS])
+                for leg in legs
+            )
         comps = [("Barge", "BargeHRP", barge), ("Deck", "DeckHRP", deck)]
-        conns = [("Barge", m, "Deck", f"{m}_barge") for m in MOTION]
+        conns = [("Barge", m, "Deck", f"{m}_barge") for m in motion]
         # the DSUs' forces come with their derivatives: the barge's Hermite port
-        conns += [("Deck", f, "Barge", f"{f}_hermite") for f in FORCES]
-        conns += [("Deck", f"{f}_rate", "Barge", f"{f}_hermite_rate") for f in FORCES]
+        conns += [("Deck", f, "Barge", f"{f}_hermite") for f in forces]
+        conns += [("Deck", f"{f}_rate", "Barge", f"{f}_hermite_rate") for f in forces]
         params = {"Barge": barge, "Deck": deck}
-        name = "two_body_hrp"
+        _fender_units(fenders, 1, motion, forces, comps, conns, params)
+        name = "two_body_hrp" if not six else f"two_body_6dof_{len(fenders)}fenders"
     components = [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps]
     return name, components, conns, params
 
 
-def _element_columns(lay, leg_cols, fender_cols):
+#: a leg's cone columns of the DeckHRP parameter ``cones`` (after the leg's name)
+CONE_COLUMNS = ("z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope")
+
+
+def _fender_units(fenders, first_port, motion, forces, comps, conns, params):
+    """A Fender unit per fender, ``Fender_<name>``, on the barge's ports from
+    ``first_port`` on: each reads the barge's motion and returns its generalised force."""
+    for k, fender in enumerate(fenders, first_port):
+        unit = f"Fender_{fender.name}"
+        p = {c: float(getattr(fender, c)) for c in layout.FENDER_COLUMNS[1:]}
+        comps.append((unit, "Fender", p))
+        params[unit] = p
+        conns += [("Barge", m, unit, f"{m}_carrier") for m in motion]
+        conns += [(unit, f, "Barge", f"{f}_{k}") for f in forces]
+
+
+def _leg_column(two, k, leg, base, side=None):
+    """The ``unit.variable`` of leg ``k`` (1-based) named ``leg``: ``base`` of its
+    LegContact unit (``LMU_<leg>``, one body) or of the deck's slot k (two bodies), with a
+    cone side's suffix."""
+    if two:
+        return f"Deck.{base}_{k}" + (f"_{side}" if side else "")
+    return f"LMU_{leg}.{base}" + (f"_{side}" if side else "")
+
+
+def _element_columns(lay, leg_cols, fender_cols, two=False):
     """``(element, force column, gap column, magnitude)`` of every contact whose events
     carry peaks: each leg (its LMU), each cone side's sleeve and funnel (the leg's force
     along the axis, by magnitude: a side pushes either way) and each fender."""
@@ -187,11 +214,13 @@ def _element_columns(lay, leg_cols, fender_cols):
         for leg, (f, g, _) in zip(lay.legs, leg_cols, strict=True)
     ]
     sides = {v: k for k, v in CONE_SIDES.items()}
+    number = {leg.name: k for k, leg in enumerate(lay.legs, 1)}
     for stop in lay.stops:
-        side = stop.name[len(stop.leg) + 1 :].rstrip("^")
-        unit = f"LMU_{stop.leg}"
-        gap = f"{unit}.gap_indicator_{sides[side]}"
-        out.append((stop.name, f"{unit}.F_{'xy'[stop.axis]}", gap, True))
+        side = sides[stop.name[len(stop.leg) + 1 :].rstrip("^")]
+        k = number[stop.leg]
+        gap = _leg_column(two, k, stop.leg, "gap_indicator", side)
+        force = _leg_column(two, k, stop.leg, f"F_{'xy'[stop.axis]}")
+        out.append((stop.name, force, gap, True))
     for f, ((u, v), (_, g)) in zip(lay.fenders, fender_cols, strict=True):
         out.append((f.name, f"{u}.{v}", f"{u}.{g}", False))
     return out
@@ -205,7 +234,6 @@ def _events(run, lay, two):
     ``fender_release``; ``z`` the contact's motion at the event and ``v`` its rate (for a
     cone or fender, outwards along its side, as the monolithic record's)."""
     ev, at_steps = run.events, run.steps
-    legs = {leg.name: leg for leg in lay.legs}
     fenders = {f.name: f for f in lay.fenders}
     stops = {s.name: s for s in lay.stops}
     t_steps = at_steps.index.to_numpy()
@@ -214,20 +242,26 @@ def _events(run, lay, two):
         ev["t"], ev["kind"], ev["v"], ev["unit"], ev["indicator"], strict=True
     ):
         opening = kind != "penetration"
-        if two:
-            leg = lay.legs[int(indicator.rsplit("_", 1)[1]) - 1]
-            rows.append((t, kind, -leg.gap, v, leg.name))
-        elif unit.startswith("Fender_"):
+        if unit.startswith("Fender_"):
             f = fenders[unit[len("Fender_") :]]
             rows.append((t, "fender_" + ("release" if opening else "contact"), f.gap, -v, f.name))
-        elif indicator == "gap_indicator":
-            leg = legs[unit[len("LMU_") :]]
+            continue
+        # a leg's: the deck's slot k (gap_indicator_k, a cone gap_indicator_k_xp) or the
+        # LegContact unit's (gap_indicator, gap_indicator_xp)
+        parts = indicator[len("gap_indicator") :].strip("_").split("_")
+        if two:
+            k, side = int(parts[0]), (parts[1] if len(parts) > 1 else None)
+        else:
+            k = 1 + [leg.name for leg in lay.legs].index(unit[len("LMU_") :])
+            side = parts[0] or None
+        leg = lay.legs[k - 1]
+        if side is None:
             rows.append((t, kind, -leg.gap, v, leg.name))
         else:  # a cone side: its sleeve while the leg is closed, else its funnel
-            name = unit[len("LMU_") :]
             at = min(np.searchsorted(t_steps, t), len(t_steps) - 1)
-            leg_closed = at_steps[f"{unit}.gap_indicator"].to_numpy()[at] < 0
-            stop = stops[f"{name}.{CONE_SIDES[indicator[len('gap_indicator_') :]]}"]
+            leg_gap = _leg_column(two, k, leg.name, "gap_indicator")
+            leg_closed = at_steps[leg_gap].to_numpy()[at] < 0
+            stop = stops[f"{leg.name}.{CONE_SIDES[side]}"]
             if not leg_closed:
                 stop = stops[stop.name + "^"]
             kind = "cone_" + ("release" if opening else "contact")
@@ -284,13 +318,17 @@ def run_positioned(
             for leg in legs
         ]
     # six DOFs: each leg's cone forces and sides, each fender's force and gap
-    coned = [leg for leg in legs if any(s.leg == leg.name for s in lay.stops)]
-    cone_cols = [(f"LMU_{leg.name}", f"F_{axis}") for leg in coned for axis in "xy"]
+    coned = [(k, leg) for k, leg in enumerate(legs, 1) if any(s.leg == leg.name for s in lay.stops)]
+    cone_cols = [
+        (leg.name, axis, tuple(_leg_column(two, k, leg.name, f"F_{axis}").split(".", 1)))
+        for k, leg in coned
+        for axis in "xy"
+    ]
     side_cols = [
-        (f"LMU_{leg.name}", f"gap_indicator_{key}")
-        for leg in coned
+        tuple(_leg_column(two, k, leg.name, "gap_indicator", key).split(".", 1))
+        for k, leg in coned
         for key, side in CONE_SIDES.items()
-        if any(s.leg == leg.name and s.name == f"{leg.name}.{side}" for s in lay.stops)
+        if any(s.name == f"{leg.name}.{side}" for s in lay.stops)
     ]
     fender_cols = [
         ((f"Fender_{f.name}", "F_fender"), (f"Fender_{f.name}", "gap_indicator"))
@@ -298,14 +336,14 @@ def run_positioned(
     ]
     motion = MOTION + (MOTION_SIX if six else ())
     columns = [("Barge", m) for m in motion] + [c for cols in leg_cols for c in cols]
-    columns += cone_cols + [c for cols in fender_cols for c in cols]
-    deck_motion = [("Deck", f"{m}_deck") for m in MOTION] if two else []
+    columns += [c for _, _, c in cone_cols] + [c for cols in fender_cols for c in cols]
+    deck_motion = [("Deck", f"{m}_deck") for m in motion] if two else []
     dsu_cols = [("Deck", f"F_dsu_{k}") for k in range(1, len(lay.supports) + 1)] if two else []
     columns += deck_motion + dsu_cols
     if sc.irregular:
         columns.append(("Barge", "eta"))
     fine = [c for cols in leg_cols for c in cols[:2]] + dsu_cols
-    fine += cone_cols + side_cols + [c for cols in fender_cols for c in cols]
+    fine += [c for _, _, c in cone_cols] + side_cols + [c for cols in fender_cols for c in cols]
     run = execute(
         system,
         sc,
@@ -327,7 +365,7 @@ def run_positioned(
     for state in mono.names[: 2 * n]:  # the unit's outputs are named as the model's states
         series[state] = frame[f"Barge.{state}"]
     if two:
-        for name_ in MOTION:
+        for name_ in motion:
             series[f"{name_}_deck"] = frame[f"Deck.{name_}_deck"]
     impact = "z_deck" if two else "z"
     series["z_impact"] = series[impact]
@@ -354,8 +392,8 @@ def run_positioned(
         for s, (u, v) in zip(lay.supports, dsu_cols, strict=True):
             series[f"dsu_force_{s.name}"] = frame[f"{u}.{v}"]
         series["dsu_force"] = series[[f"dsu_force_{s.name}" for s in lay.supports]].sum(axis=1)
-    for u, v in cone_cols:
-        series[f"lmu_force_{v[-1]}_{u[len('LMU_') :]}"] = frame[f"{u}.{v}"]
+    for leg_name, axis, (u, v) in cone_cols:
+        series[f"lmu_force_{axis}_{leg_name}"] = frame[f"{u}.{v}"]
     for f, ((u, v), _) in zip(lay.fenders, fender_cols, strict=True):
         series[f"fender_force_{f.name}"] = frame[f"{u}.{v}"]
     if lay.moorings:
@@ -370,7 +408,7 @@ def run_positioned(
     contact_of |= {"fender_contact": "penetration", "fender_release": "separation"}
     kinds = np.array([contact_of[k] for k in out["kind"]], dtype=object)
     names, times = out["leg"].to_numpy(), out["t"].to_numpy()
-    for element, force, gap, magnitude in _element_columns(lay, leg_cols, fender_cols):
+    for element, force, gap, magnitude in _element_columns(lay, leg_cols, fender_cols, two):
         mine = np.flatnonzero(names == element)
         t_mine, kinds_mine = times[mine], kinds[mine]
         if magnitude:  # a cone side's part: its closures end with its leg's contact changing

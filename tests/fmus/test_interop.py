@@ -669,9 +669,9 @@ def test_shipped_ssd_files_validate_against_ssp_schema():
     xsd = Path(pyssp_standard.__file__).parent / "resources" / "SystemStructureDescription.xsd"
     schema = xmlschema.XMLSchema(str(xsd))
     files = sorted((HERE.parents[1] / "fmus").glob("*.ssd"))
-    # the heave systems, the default heave-roll-pitch ones, the six-DOF one-body one and the
-    # two mating systems
-    assert len(files) == 8
+    # the heave systems, the default heave-roll-pitch ones, the six-DOF ones and the two
+    # mating systems
+    assert len(files) == 9
     for ssd in files:
         schema.validate(str(ssd))
 

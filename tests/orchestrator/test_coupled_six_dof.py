@@ -10,7 +10,6 @@ import pytest
 
 from floatover_fmu.models import layout, rigid
 from floatover_fmu.models.scenario import Scenario
-from floatover_fmu.models.systems import ParameterError
 from orchestrator.master.slave import Slave
 from orchestrator.scenario.positioned import system_definition
 from orchestrator.scenario.run import run_scenario
@@ -155,8 +154,10 @@ def test_the_leg_and_fender_units_are_the_models_laws(fmu_dir):
 
 def test_the_shipped_six_dof_system_and_what_is_refused():
     """The one-body six-DOF system: a BargeHRP in six DOFs with its four mooring lines, a
-    LegContact per leg and a Fender per fender, each on a port of its own; the two-body
-    system in six DOFs is refused in one line naming the column dofs."""
+    LegContact per leg and a Fender per fender, each on a port of its own; the two-body one:
+    the BargeHRP and a DeckHRP in six DOFs with the legs' cones, coupled by the barge's 12
+    motion signals and the DSUs' six generalised forces with their rates (the Hermite
+    port), and the fenders on ports 1 to 4."""
     sc = Scenario("one_body", dofs="six_dof", wave_height=1.5, wave_period=10.0)
     name, components, conns, params = system_definition(sc)
     assert name == "one_body_6dof_4legs_4fenders"
@@ -167,6 +168,12 @@ def test_the_shipped_six_dof_system_and_what_is_refused():
     assert params["Barge"]["dofs"] == "six_dof" and params["Barge"]["moorings"].count(";") == 3
     ports = {b_conn.rsplit("_", 1)[1] for a, _, b, b_conn in conns if b == "Barge"}
     assert ports == {str(k) for k in range(1, 9)}
-    with pytest.raises(ParameterError) as err:
-        system_definition(Scenario("two_body", dofs="six_dof", wave_height=1.5, wave_period=10.0))
-    assert err.value.column == "dofs" and "\n" not in str(err.value)
+    name, components, conns, params = system_definition(
+        Scenario("two_body", dofs="six_dof", wave_height=1.5, wave_period=10.0)
+    )
+    assert name == "two_body_6dof_4fenders"
+    assert params["Deck"]["dofs"] == "six_dof" and params["Deck"]["cones"].count(";") == 3
+    into_deck = {b_conn for a, _, b, b_conn in conns if (a, b) == ("Barge", "Deck")}
+    assert len(into_deck) == 12
+    hermite = {b_conn for a, _, b, b_conn in conns if (a, b) == ("Deck", "Barge")}
+    assert len(hermite) == 12 and all("hermite" in c for c in hermite)
