@@ -102,18 +102,8 @@ class DeckHRP(UnitSlave):
             format_layout(DSUS),
             f"DSUs 'name,x,y,k_dsu,dsu_damping_ratio;...' [-, m, m, N/m, -], at most {DSU_SLOTS}",
         )
-        for name, unit in zip(BARGE, _BARGE_UNITS, strict=True):
-            self.input(f"{name}_barge", 0.0, f"barge {name} [{unit}]")
-        for name, unit in zip(BARGE, _BARGE_UNITS, strict=True):
-            rate = unit + "/s" if "/" not in unit else unit.replace("/s", "/s^2")
-            self.input(
-                f"d{name}_barge",
-                0.0,
-                f"rate of {name}_barge over the coming step [{rate}]; 0 holds it",
-            )
+        self._barge_inputs(BARGE, _BARGE_UNITS, "")
         inputs = tuple(f"{n}_barge" for n in BARGE)
-        for i in range(3):  # each position with its rate: the cubic per DOF
-            self.hermite(f"{BARGE[i]}_barge", f"{BARGE[i + 3]}_barge")
         for i, (name, text) in enumerate(
             (
                 ("F_heave", "heave force [N]"),
@@ -179,6 +169,22 @@ class DeckHRP(UnitSlave):
 
         self._six_variables()
 
+    def _barge_inputs(self, names, units, note):
+        """The barge's positions and rates ``names`` as inputs ``<name>_barge``, each with
+        its rate over the coming step ``d<name>_barge``; each position and its rate a
+        Hermite pair (the cubic per DOF)."""
+        for name, unit in zip(names, units, strict=True):
+            self.input(f"{name}_barge", 0.0, f"barge {name}{note} [{unit}]")
+        for name, unit in zip(names, units, strict=True):
+            rate = unit + "/s" if "/" not in unit else unit.replace("/s", "/s^2")
+            self.input(
+                f"d{name}_barge",
+                0.0,
+                f"rate of {name}_barge over the coming step [{rate}]; 0 holds it",
+            )
+        for i in range(3):
+            self.hermite(f"{names[i]}_barge", f"{names[i + 3]}_barge")
+
     def _six_variables(self):
         """The six-DOF parameters, inputs and outputs, after the three-DOF ones."""
         self.string_parameter(
@@ -196,17 +202,7 @@ class DeckHRP(UnitSlave):
             "six DOFs: the legs' cones 'name,z,k_x,k_y,clearance_x,clearance_y,cone_slope;...' "
             "[-, m, N/m, N/m, m, m, -]; a leg not listed has none",
         )
-        for name, unit in zip(BARGE_SIX, _SIX_UNITS, strict=True):
-            self.input(f"{name}_barge", 0.0, f"barge {name} (six DOFs) [{unit}]")
-        for name, unit in zip(BARGE_SIX, _SIX_UNITS, strict=True):
-            rate = unit + "/s" if "/" not in unit else unit.replace("/s", "/s^2")
-            self.input(
-                f"d{name}_barge",
-                0.0,
-                f"rate of {name}_barge over the coming step [{rate}]; 0 holds it",
-            )
-        for i in range(3):
-            self.hermite(f"{BARGE_SIX[i]}_barge", f"{BARGE_SIX[i + 3]}_barge")
+        self._barge_inputs(BARGE_SIX, _SIX_UNITS, " (six DOFs)")
         inputs = tuple(f"{n}_barge" for n in BARGE + BARGE_SIX)
         for name, text in (
             ("F_surge", "surge force [N]"),
