@@ -244,6 +244,12 @@ def _mating_problems(row, system, given, path):
     if system != "two_body":
         yield f"column 'operation': mating is for system=two_body (the deck on its DSUs), not {system}"
         return
+    if row.get("dofs") == "six_dof":
+        yield (
+            "column 'dofs': six_dof; the mating operation is in heave or heave_roll_pitch "
+            "(no lowering in six DOFs yet)"
+        )
+        return
     lowering = row.get("lowering") or "jacking"
     other = "ballast" if lowering == "jacking" else "jacking"
     for c in MATING_COLUMNS[other]:

@@ -33,6 +33,21 @@ QUANTITIES = {
     "dsu_force": "N",
     "impact_velocity": "m/s",
     "penetration": "m",
+    # six DOFs (dofs = six_dof): a leg's largest horizontal LMU force along x or y, and a
+    # fender's force
+    "lmu_horizontal_force": "N",
+    "fender_force": "N",
+}
+#: the criteria of six DOFs only
+SIX_DOF_QUANTITIES = ("lmu_horizontal_force", "fender_force")
+#: each quantity's figure unit: (factor from SI, name)
+PLOT_UNITS = {
+    "lmu_force": (1e-6, "MN"),
+    "dsu_force": (1e-6, "MN"),
+    "impact_velocity": (1.0, "m/s"),
+    "penetration": (1e3, "mm"),
+    "lmu_horizontal_force": (1e-6, "MN"),
+    "fender_force": (1e-6, "MN"),
 }
 TAIL_QUANTILE = 0.8
 
@@ -310,7 +325,8 @@ def group_statistics(maxima, peaks, durations, exposure, *, limit=None, confiden
 
 def realisation_peaks(recording) -> dict:
     """The peaks of one record per quantity: every contact's peak LMU force, penetration and
-    impact velocity, and the maxima of |DSU force| between its zero crossings."""
+    impact velocity, the maxima of |DSU force| between its zero crossings, and in six DOFs
+    every cone side's and fender's closing peak."""
     events = recording.events
     hits = events[events["kind"] == "penetration"] if len(events) else events
     out = {
@@ -323,6 +339,9 @@ def realisation_peaks(recording) -> dict:
         "impact_velocity": np.abs(hits["v"].to_numpy(float)) if len(hits) else np.array([]),
         "dsu_force": np.array([]),
     }
+    for q, kind in (("lmu_horizontal_force", "cone_contact"), ("fender_force", "fender_contact")):
+        mine = events[events["kind"] == kind] if len(events) else events
+        out[q] = np.abs(mine["peak_force"].dropna().to_numpy(float)) if len(mine) else np.array([])
     series = recording.series
     if "dsu_force" in series:
         f = series["dsu_force"].to_numpy(float)

@@ -10,7 +10,9 @@ allowable Hs of a Tp column is the largest Hs whose every criterion's MPM (or le
 within its limit.
 
 Exact scaling: with no gap, linear contact laws, a sea of one spectral shape (no swell) and
-the system starting from rest, the system is positively homogeneous: every response scales
+the system starting from rest, the system is positively homogeneous (not in six DOFs: the
+fenders' gaps, the cones' clearances and the moorings' pretension are lengths and forces
+of their own): every response scales
 with Hs at a fixed seed (the realisation's frequencies and phases do not depend on Hs, its
 amplitudes are proportional to it). Then one Hs per column is simulated and the others
 scaled; the allowable Hs is exact (utilisation is proportional to Hs), inside or outside
@@ -34,7 +36,12 @@ import pandas as pd
 
 from floatover_fmu.errors import FloatoverError, ProblemsError
 from floatover_fmu.files import atomic_write, write_csv
-from orchestrator.study.extremes import QUANTITIES, group_statistics, parse_allowable
+from orchestrator.study.extremes import (
+    QUANTITIES,
+    SIX_DOF_QUANTITIES,
+    group_statistics,
+    parse_allowable,
+)
 from orchestrator.study.stats import MAXIMUM_COLUMN
 
 DEFAULT_STUDY = Path(__file__).resolve().parent / "campaigns" / "two_body_operability.toml"
@@ -47,8 +54,13 @@ COLUMN_KEYS = ("tp", "gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swe
 #: ``gamma = "dnv"``: each cell's JONSWAP gamma from its Hs and Tp (DNV-RP-C205 3.5.5.5)
 DNV = "dnv"
 #: the summary column naming where a criterion's maximum occurs (positioned systems)
-ELEMENT_COLUMN = {"lmu_force": "max_lmu_leg", "dsu_force": "max_dsu_name"}
-UNITS = {"lmu_force": "N", "dsu_force": "N", "impact_velocity": "m/s", "penetration": "m"}
+ELEMENT_COLUMN = {
+    "lmu_force": "max_lmu_leg",
+    "dsu_force": "max_dsu_name",
+    "lmu_horizontal_force": "max_lmu_horizontal_leg",
+    "fender_force": "max_fender_name",
+}
+UNITS = QUANTITIES
 
 
 class StudyError(ProblemsError):
@@ -127,6 +139,8 @@ class Study:
             and float(b.get("z0") or 0.0) == 0.0
             and float(b.get("v0") or 0.0) == 0.0
             and (b.get("sea") or "jonswap") in ("jonswap", "pierson_moskowitz")
+            # six DOFs: fender gaps, cone clearances and mooring pretensions do not scale
+            and b.get("dofs") != "six_dof"
         )
 
 
@@ -285,6 +299,12 @@ def read_study(path) -> Study:
         problems.append(
             '[limits] dsu_force: the one-body system has no DSU (use system = "two_body")'
         )
+    for key in SIX_DOF_QUANTITIES:
+        if key in limits and base.get("dofs") != "six_dof":
+            problems.append(
+                f"[limits] {key}: a six-DOF criterion; the base has dofs = "
+                f'{base.get("dofs") or "heave"!r} (use dofs = "six_dof")'
+            )
     scatter = _scatter(data.get("scatter"), path, problems)
     level = data.get("level", "mpm")
     if level == "mpm":

@@ -538,6 +538,8 @@ _CRITERIA = {
     "dsu_force": ("DSU force", "s", "C1"),
     "impact_velocity": ("impact velocity", "D", "C2"),
     "penetration": ("penetration", "v", "C3"),
+    "lmu_horizontal_force": ("horizontal LMU force", "^", "C4"),
+    "fender_force": ("fender force", "P", "C5"),
 }
 
 
@@ -677,9 +679,10 @@ def plot_operability(study, cells, table, path) -> Path:
 def _basis(study, level) -> str:
     """The study's basis in two lines: what a reader of the chart needs to know."""
     b = study.base
-    units = {"lmu_force": (1e-6, "MN"), "dsu_force": (1e-6, "MN"), "penetration": (1e3, "mm")}
+    from orchestrator.study.extremes import PLOT_UNITS
+
     limits = ", ".join(
-        f"{_CRITERIA[q][0]} {v * units.get(q, (1, 'm/s'))[0]:g} {units.get(q, (1, 'm/s'))[1]}"
+        f"{_CRITERIA[q][0]} {v * PLOT_UNITS[q][0]:g} {PLOT_UNITS[q][1]}"
         for q, v in study.limits.items()
     )
     example = " (EXAMPLE limits, not design values)" if study.embedded else ""

@@ -10,7 +10,12 @@ import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
 from floatover_fmu.files import read_csv, write_csv
-from orchestrator.study.extremes import QUANTITIES, group_statistics, realisation_peaks
+from orchestrator.study.extremes import (
+    PLOT_UNITS,
+    QUANTITIES,
+    group_statistics,
+    realisation_peaks,
+)
 
 #: summary.csv column holding each quantity's per-realisation maximum
 MAXIMUM_COLUMN = {
@@ -18,15 +23,8 @@ MAXIMUM_COLUMN = {
     "dsu_force": "max_dsu_force",
     "impact_velocity": "max_impact_velocity",
     "penetration": "max_penetration",
-}
-
-
-#: each quantity's figure unit: (factor from SI, name)
-PLOT_UNITS = {
-    "lmu_force": (1e-6, "MN"),
-    "dsu_force": (1e-6, "MN"),
-    "impact_velocity": (1.0, "m/s"),
-    "penetration": (1e3, "mm"),
+    "lmu_horizontal_force": "max_lmu_horizontal_force",
+    "fender_force": "max_fender_force",
 }
 
 
@@ -119,6 +117,8 @@ def batch_statistics(
             record = dict(zip(group_by, key, strict=True))
             record.update(n_seeds=len(rows), duration=float(rows["duration"].mean()))
             for q in QUANTITIES:
+                if MAXIMUM_COLUMN[q] not in rows:
+                    continue  # a summary written before the six-DOF columns
                 maxima = pd.to_numeric(rows[MAXIMUM_COLUMN[q]], errors="coerce")
                 if maxima.isna().all():
                     continue  # the system has no such quantity (no DSU in one body)

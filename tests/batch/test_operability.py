@@ -157,6 +157,10 @@ BAD = {
     ),
     "empty grid": ("[grid]\ntp = []\nhs = [1.0]", "[grid] tp: the list is empty"),
     "no seeds": ("seeds = 0", "seeds: 0 must be a whole number from 1 to 100,000"),
+    "six-DOF criterion in heave": (
+        "[limits]\nlmu_force = 3e7\nfender_force = 2e6",
+        "[limits] fender_force: a six-DOF criterion; the base has dofs = 'heave'",
+    ),
     "bad base": (
         '[base]\nsystem = "one_body"\ngamma = 0.5',
         "[base] with the grid: column 'gamma': 0.5 must be >= 1",
@@ -591,3 +595,64 @@ def test_a_heave_roll_pitch_study_over_three_headings(tmp_path):
     cells = pd.read_csv(tmp_path / "h" / "cells.csv", keep_default_na=False)
     lmu = cells[cells["criterion"] == "lmu_force"]
     assert set(lmu["element"]) <= legs and len(lmu) == 3 * 2
+
+
+SIX_DOF_STUDY = """seeds = 2
+duration = 100.0
+transient = 10.0
+hs_tolerance = 0
+
+[base]
+system = "one_body"
+dofs = "six_dof"
+sea = "jonswap"
+wave_heading = 90.0
+n_components = 20
+
+[grid]
+tp = [10.0]
+hs = [0.5, 1.0]
+
+[exposure]
+tpop = 2.0
+tc = 1.0
+
+[limits]
+lmu_force = 6e7
+lmu_horizontal_force = 3e7
+fender_force = 2e6
+"""
+
+
+def test_a_six_dof_study_checks_horizontal_lmu_and_fender_forces(tmp_path):
+    """Six DOFs in beam seas with limits on the horizontal LMU force and the fender force:
+    no exact scaling (the fenders' gaps, the cones' clearances and the moorings'
+    pretension do not scale with Hs: at Hs = 0.5 m no fender touches, where scaling the
+    1 m run would give 0.66 of the limit), every cell simulated; each criterion's element
+    is a leg or a fender of the layout, and its per-realisation maximum is the largest of
+    that element's peaks in elements.csv (one definition)."""
+    path = tmp_path / "six.toml"
+    path.write_text(SIX_DOF_STUDY)
+    study = read_study(path)
+    assert not study.exact_scaling
+    run_study(study, tmp_path / "s", plot=True, progress=False)
+    out = tmp_path / "s"
+    cells = pd.read_csv(out / "cells.csv", keep_default_na=False)
+    assert set(cells["criterion"]) == {"lmu_force", "lmu_horizontal_force", "fender_force"}
+    assert set(cells["method"]) == {"simulated"}
+    legs, fenders = {"A1", "A2", "B1", "B2"}, {"FA1", "FA2", "FB1", "FB2", ""}
+    assert set(cells[cells["criterion"] == "lmu_horizontal_force"]["element"]) <= legs
+    assert set(cells[cells["criterion"] == "fender_force"]["element"]) <= fenders
+    summary = pd.read_csv(out / "summary.csv")
+    elements = pd.read_csv(out / "elements.csv")
+    for _, row in summary.iterrows():
+        mine = elements[elements["scenario_id"] == row["scenario_id"]]
+        fender = mine[mine["element"] == "fender"]["max_force"].max()
+        horizontal = mine[mine["element"] == "lmu"][["max_force_x", "max_force_y"]].max().max()
+        assert row["max_fender_force"] == pytest.approx(fender, rel=1e-12, abs=0.0)
+        assert row["max_lmu_horizontal_force"] == pytest.approx(horizontal, rel=1e-12)
+    low = cells[(cells["hs"] == 0.5) & (cells["criterion"] == "fender_force")]
+    assert low["n_with_contact"].iloc[0] == 0 and low["utilisation"].iloc[0] == 0.0
+    table = pd.read_csv(out / "operability.csv", keep_default_na=False)
+    assert table["governing"].iloc[0] in ("lmu_force", "lmu_horizontal_force", "fender_force")
+    assert (out / "operability.png").stat().st_size > 0

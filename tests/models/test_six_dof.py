@@ -454,8 +454,9 @@ def test_a_six_dof_record_has_units_everywhere():
 # -- bad input ---------------------------------------------------------------------------------
 def test_bad_six_dof_inputs_are_one_line_each(tmp_path, capsys):
     """A fender with a negative gap, a fender off the hull, a mooring line of zero length,
-    moorings that leave sway free, a fenders file for heave-roll-pitch and a heading
-    between the database's: one line each naming row and column (and the file); exit 1."""
+    moorings that leave sway free, a fenders file for heave-roll-pitch, a heading between
+    the database's and a mating operation in six DOFs: one line each naming row and column
+    (and the file); exit 1."""
     from orchestrator.cli import main
 
     (tmp_path / "negative.csv").write_text(
@@ -471,14 +472,16 @@ def test_bad_six_dof_inputs_are_one_line_each(tmp_path, capsys):
         "name,x,y,z,azimuth,k,pretension,length\nM1,95,0,0,0,5e5,0,500\nM2,-95,0,0,180,5e5,0,500\n"
     )
     rows = [
-        "scenario_id,system,dofs,wave_height,wave_period,wave_heading,fenders_file,mooring_file",
-        "negative,one_body,six_dof,1.5,10,135,negative.csv,",
-        "outside,one_body,six_dof,1.5,10,135,outside.csv,",
-        "zero,one_body,six_dof,1.5,10,135,,zero.csv",
-        "surge_only,one_body,six_dof,1.5,10,135,,surge_only.csv",
-        "hrp,one_body,heave_roll_pitch,1.5,10,135,negative.csv,",
-        "heading,one_body,six_dof,1.5,10,200,,",
-        "good,one_body,six_dof,1.5,10,225,,",
+        "scenario_id,system,dofs,wave_height,wave_period,wave_heading,fenders_file,mooring_file"
+        ",operation",
+        "negative,one_body,six_dof,1.5,10,135,negative.csv,,",
+        "outside,one_body,six_dof,1.5,10,135,outside.csv,,",
+        "zero,one_body,six_dof,1.5,10,135,,zero.csv,",
+        "surge_only,one_body,six_dof,1.5,10,135,,surge_only.csv,",
+        "hrp,one_body,heave_roll_pitch,1.5,10,135,negative.csv,,",
+        "heading,one_body,six_dof,1.5,10,200,,,",
+        "mating,two_body,six_dof,1.5,10,180,,,mating",
+        "good,one_body,six_dof,1.5,10,225,,,",
     ]
     csv = tmp_path / "s.csv"
     csv.write_text("\n".join(rows) + "\n")
@@ -500,6 +503,7 @@ def test_bad_six_dof_inputs_are_one_line_each(tmp_path, capsys):
     assert "no restoring in sway, yaw" in line("surge_only")
     assert "column 'fenders_file'" in line("hrp") and "dofs=six_dof only" in line("hrp")
     assert "column 'wave_heading'" in line("heading") and "195 and 210 deg" in line("heading")
+    assert "column 'dofs': six_dof; the mating operation" in line("mating")
     assert not any("scenario_id=good" in x for x in lines)
 
 
