@@ -51,13 +51,18 @@ class _ContactMode:
     with no restoring: the deck in free flight, neither on its DSUs nor on the LMUs) has
     no modal form; its events are found on ``expm`` (:meth:`MultiContactSystem._step_with_events`)."""
 
-    def __init__(self, m, gap_rows, h, mask, ramp=None):
+    def __init__(self, m, gap_rows, h, mask, ramp=None, forcing=0):
         self.m = m
         self.n = m.shape[0]
         n_gaps = gap_rows.shape[0]
         self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
         self.gap_rows = gap_rows
         self.ramp, self.keep = ramp, None
+        if ramp is None and forcing > 2 * _STRUCTURED_MIN:
+            parts = _structured(m, forcing, h)
+            if parts is not None:
+                self._from_parts(h, *parts)
+                return
         # the generator balanced by a diagonal similarity (states of very different units:
         # metres, radians, radiation states): its exponential needs far fewer squarings
         # (1-norm 0.4 instead of 2e4 over a quarter step of the barge in heave, roll and
@@ -113,6 +118,26 @@ class _ContactMode:
             self.quarter_h = self.quarter_exp[:, half]
             if self.keep is not None:
                 self.signed_a, self.signed_b = self.signs * self.gap_a, self.signs * self.gap_b
+
+    def _from_parts(self, h, powers, lam, vec, vinv, cond):
+        """The transitions and the modal form from :func:`_structured`'s parts."""
+        self.phi_h = powers[3]
+        signed = self.signs[:, None] * self.gap_rows
+        self.step = np.vstack([self.phi_h, *(signed @ p for p in powers)])
+        self.h = h
+        self._powers = powers
+        self.modal = cond < 1e6
+        if self.modal:
+            self.lam, self.vec, self.vinv = lam, vec, vinv
+            self.left = self.gap_rows @ vec
+            self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
+            self.half, self.weight = conjugate_half(lam)
+            half = self.half
+            self.lam_h = lam[half]
+            self.vinv_h = self.vinv[half]
+            self.vec_h = self.vec[:, half] * self.weight
+            self.left_h = (self.signs[:, None] * self.left)[:, half] * self.weight
+            self.quarter_h = self.quarter_exp[:, half]
 
     def with_signs(self, mask) -> _ContactMode:
         """This mode for another contact set with the same generator (a cone closed but not
@@ -174,6 +199,100 @@ class _ContactMode:
         return signed @ x, signed @ (self.m @ x), x
 
 
+#: the wave components from which a mode is built from its blocks (:func:`_structured`):
+#: fewer keep the exponential of the whole augmented generator
+_STRUCTURED_MIN = 8
+
+
+def _structured(m, forcing, h):
+    """A mode's transitions over h/4 .. h and modal form from the blocks of its augmented
+    generator, ``[[A, E], [0, W]]``: A the physical states', W the last ``forcing`` states'
+    (the waves' cosines and sines, ``c' = -w s``, ``s' = w c``, and the constant ``1' =
+    0``), E the forcing's columns. W's eigenpairs are known (``+-i w`` on ``(1, -+i)``, 0 on
+    the constant), so the generator's are A's and, for each of W's, ``(mu I - A)^-1 E v``
+    over ``v``; the transition is ``[[exp(A t), F(t)], [0, exp(W t)]]`` with each column
+    pair of F ``Re, -Im`` of ``u exp(i w t) - exp(A t) u``, ``u = (i w I - A)^-1 (E_c - i
+    E_s)`` (and ``A^-1 (exp(A t) - I) E_1`` for the constant). One exponential and one
+    eigendecomposition of A instead of the whole generator's: the whole one's cost grows
+    as the cube of two states per component. ``(powers, lam, vec, vinv, cond)``, or None
+    when the generator does not have these blocks, or A is singular (no particular solution
+    for the constant)."""
+    n = m.shape[0]
+    p = n - forcing
+    k = (forcing - 1) // 2
+    if forcing % 2 != 1 or np.any(m[p:, :p]):
+        return None
+    w = m[p + 2 * np.arange(k) + 1, p + 2 * np.arange(k)]
+    own = np.zeros((forcing, forcing))
+    own[2 * np.arange(k), 2 * np.arange(k) + 1] = -w
+    own[2 * np.arange(k) + 1, 2 * np.arange(k)] = w
+    if not np.array_equal(m[p:, p:], own) or np.any(w <= 0):
+        return None
+    a, e = m[:p, :p], m[:p, p:]
+    if np.linalg.cond(a) > 1e12:
+        return None
+    i = 2 * np.arange(k)  # each component's cosine state
+    balanced, (scale, _) = matrix_balance(a, permute=False, separate=True)
+    quarter = scale[:, None] * expm(balanced * (h / 4)) / scale[None, :]
+    exp_a = [quarter]
+    for _ in range(3):
+        exp_a.append(exp_a[-1] @ quarter)
+    # the particular solutions: u_k for +i w_k, and the constant's
+    shifted = 1j * w[:, None, None] * np.eye(p) - a
+    u = np.linalg.solve(shifted, (e[:, 0 : 2 * k : 2] - 1j * e[:, 1 : 2 * k : 2]).T[:, :, None])
+    u = u[:, :, 0].T  # (p, k)
+    const = np.linalg.solve(a, e[:, -1])
+    powers = []
+    for q, phi_a in enumerate(exp_a, start=1):
+        t = q * h / 4
+        rot = np.exp(1j * w * t)
+        y = u * rot - phi_a @ u
+        top = np.empty((p, forcing))
+        top[:, 0 : 2 * k : 2], top[:, 1 : 2 * k : 2] = y.real, -y.imag
+        top[:, -1] = phi_a @ const - const
+        bottom = np.zeros((forcing, forcing))
+        c, s = np.cos(w * t), np.sin(w * t)
+        bottom[i, i], bottom[i, i + 1], bottom[i + 1, i], bottom[i + 1, i + 1] = c, -s, s, c
+        bottom[-1, -1] = 1.0
+        powers.append(np.block([[phi_a, top], [np.zeros((forcing, p)), bottom]]))
+    # the modal form: A's eigenpairs (on the balanced block), then W's (+i w, -i w, ... 0)
+    lam_a, vec_b = np.linalg.eig(balanced)
+    try:
+        inv_b = np.linalg.inv(vec_b)
+    except np.linalg.LinAlgError:
+        return powers, None, None, None, np.inf
+    cond_a = np.linalg.norm(vec_b, 1) * np.linalg.norm(inv_b, 1)
+    vec_a, vinv_a = scale[:, None] * vec_b, inv_b / scale[None, :]
+    mu = np.empty(forcing, complex)
+    mu[0 : 2 * k : 2], mu[1 : 2 * k : 2], mu[-1] = 1j * w, -1j * w, 0.0
+    # W's eigenvectors, unit: (1, -i)/sqrt(2) for +i w, its conjugate for -i w; and the
+    # generator's over the physical states, (mu I - A)^-1 E v
+    x = np.empty((p, forcing), complex)
+    x[:, 0 : 2 * k : 2] = u / np.sqrt(2.0)
+    x[:, 1 : 2 * k : 2] = np.conj(u) / np.sqrt(2.0)
+    x[:, -1] = -const
+    v_w = np.zeros((forcing, forcing), complex)
+    v_w[i, i], v_w[i + 1, i], v_w[i, i + 1], v_w[i + 1, i + 1] = 1, -1j, 1, 1j
+    v_w[: 2 * k] /= np.sqrt(2.0)
+    v_w[-1, -1] = 1.0
+    inv_w = np.zeros((forcing, forcing), complex)  # of each 2 x 2 block: (1, i; 1, -i)/sqrt 2
+    inv_w[i, i], inv_w[i, i + 1], inv_w[i + 1, i], inv_w[i + 1, i + 1] = 1, 1j, 1, -1j
+    inv_w[: 2 * k] /= np.sqrt(2.0)
+    inv_w[-1, -1] = 1.0
+    vec = np.block([[vec_a, x], [np.zeros((forcing, p)), v_w]])
+    vinv = np.block([[vinv_a, -vinv_a @ x @ inv_w], [np.zeros((forcing, p)), inv_w]])
+    lam = np.concatenate((lam_a, mu))
+    # the conditioning of the whole eigenbasis, its physical rows balanced as A's
+    rows = np.r_[1.0 / scale, np.ones(forcing)]
+    basis = rows[:, None] * vec
+    norms = np.linalg.norm(basis, axis=0)
+    cond = np.linalg.norm(basis / norms, 1) * np.linalg.norm(
+        (vinv / rows[None, :]) * norms[:, None], 1
+    )
+    cond = max(cond, cond_a)
+    return powers, lam, vec, vinv, cond
+
+
 #: bytes a contact mode holds per squared entry of the augmented state (its transition,
 #: probe rows and complex modal form, with expm's work; measured: 7.3 GB for 5,000 wave
 #: components, a state of 10,018, one-body heave-roll-pitch), and the modes a run builds
@@ -215,7 +334,9 @@ class _Modes(dict):
         if twin is not None and np.array_equal(twin.m, m):
             mode = twin.with_signs(mask)
         else:
-            mode = _ContactMode(m, system.gap_rows, self.h, mask, system.ramp)
+            mode = _ContactMode(
+                m, system.gap_rows, self.h, mask, system.ramp, system.excitation.n_states
+            )
             self._by_generator[digest] = mode
         self[mask] = mode
         return mode

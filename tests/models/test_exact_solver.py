@@ -239,3 +239,43 @@ def test_a_decimated_record_is_the_same_solution(monkeypatch):
     monkeypatch.setattr(recording, "available_memory", lambda: int(need / 64))
     with pytest.raises(recording.RecordingTooLarge, match=r"n_periods=.*4 per period.*more than"):
         run_reference(row)
+
+
+@pytest.mark.parametrize(
+    "dofs, system", [("six_dof", "one_body"), ("heave_roll_pitch", "two_body")]
+)
+def test_a_mode_of_many_components_built_from_its_blocks_equals_the_whole_exponential(dofs, system):
+    """A contact mode of a 200-component sea built from its generator's blocks (the physical
+    states' exponential and eigendecomposition, the waves' known eigenpairs and the
+    particular solutions of each) against the exponential and eigendecomposition of the
+    whole augmented generator: the transitions over h/4 .. h within 1e-14 of their largest
+    entry (measured 5e-16), the modal form propagating a state within 1e-12 of the
+    exponential's (both about 1e-13), for the free mode and two contact sets."""
+    from scipy.linalg import expm
+
+    from floatover_fmu.models import multicontact
+    from floatover_fmu.models.reference import build_system
+    from floatover_fmu.models.scenario import Scenario
+
+    sc = Scenario(
+        system=system, dofs=dofs, sea="jonswap", hs=1.5, tp=10.0, wave_heading=135.0,
+        duration=40.0, transient=0.0, n_components=200, seed=1,
+    )  # fmt: skip
+    built, _, _ = build_system(sc)
+    h = 10.0 / 256
+    forcing = built.excitation.n_states
+    x0 = np.random.default_rng(1).normal(size=built.gap_rows.shape[1])
+    x0[-1] = 1.0
+    for mask in (0, 1, 3):
+        m = built.generator(mask)
+        assert multicontact._structured(m, forcing, h) is not None
+        whole = multicontact._ContactMode(m, built.gap_rows, h, mask)
+        blocks = multicontact._ContactMode(m, built.gap_rows, h, mask, forcing=forcing)
+        assert blocks.modal
+        for a, b in zip(whole._powers, blocks._powers, strict=True):
+            assert np.abs(a - b).max() < 1e-14 * np.abs(a).max()
+        np.testing.assert_allclose(
+            blocks.step, whole.step, rtol=0, atol=1e-14 * np.abs(whole.step).max()
+        )
+        exact = expm(m * 0.7 * h) @ x0
+        assert np.abs(blocks.propagate(x0, 0.7 * h) - exact).max() < 1e-12 * np.abs(exact).max()
