@@ -261,7 +261,8 @@ class BargeHRP(UnitSlave):
                 hull, [body], excitation, PORTS, q0, t0, g=db.g, moorings=moorings
             )
         except rigid.ParameterError as exc:
-            raise ValueError(f"parameter moorings={self.moorings!r}: {exc}") from None
+            detail = getattr(exc, "detail", exc)
+            raise ValueError(f"parameter moorings={self.moorings!r}: {detail}") from None
 
     def _eta(self):
         return float(self._elevation.elevation(self.unit.time)) if self._elevation else 0.0

@@ -79,7 +79,9 @@ class Fender(CarrierSlave):
 
     def build_unit(self, t0):
         return Law(
-            FenderLaw("fender", self.x, self.y, self.z, self.gap, self.k_fender, self.b_fender)
+            FenderLaw(
+                self.instance_name, self.x, self.y, self.z, self.gap, self.k_fender, self.b_fender
+            )
         )
 
     def do_step(self, current_time, step_size):

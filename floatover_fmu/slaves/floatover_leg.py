@@ -201,7 +201,7 @@ class LegContact(CarrierSlave):
 
     def build_unit(self, t0):
         leg = Leg(
-            "leg",
+            self.instance_name,
             self.x,
             self.y,
             self.gap,
