@@ -375,6 +375,7 @@ def _operability(args) -> int:
         resume=args.resume,
         plot=not args.no_plot,
         progress=not args.quiet,
+        keep_records=args.keep_records,
     )
     print(
         f"{result['realisations']} realisations ({study.method_text}); wrote {out / 'operability.csv'}, "
@@ -952,6 +953,13 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port)")
     op.add_argument("--resume", action="store_true", help="run only what is missing or changed")
     op.add_argument("--no-plot", action="store_true", help="no operability.png")
+    op.add_argument(
+        "--keep-records",
+        action="store_true",
+        help="a NetCDF record per realisation (runs/ID.nc, for floatover stats or plot on "
+        "the folder); by default the study streams: summary.csv, elements.csv and "
+        "runs/ID.json only",
+    )
     op.add_argument("--quiet", action="store_true", help="no progress bar")
     op.set_defaults(run=_operability)
 

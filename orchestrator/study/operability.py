@@ -929,17 +929,36 @@ def scatter_operability(study: Study, table: pd.DataFrame) -> tuple[float, pd.Da
 
 # -- the whole study ----------------------------------------------------------------------
 def run_study(
-    study: Study, out, *, jobs=1, scheduler=None, resume=False, plot=True, progress=True
+    study: Study,
+    out,
+    *,
+    jobs=1,
+    scheduler=None,
+    resume=False,
+    plot=True,
+    progress=True,
+    keep_records=False,
 ) -> dict:
     """Run a study into ``out``: the realisations as a batch, then cells.csv,
-    operability.csv, the figure and study.json. Returns study.json's content."""
+    operability.csv, the figure and study.json. Returns study.json's content. The
+    realisations stream: each leaves its summary row, ``runs/ID.json`` and its rows of
+    ``elements.csv``, and no NetCDF record unless ``keep_records`` (a study reads the
+    maxima only; ``floatover stats`` on the folder needs the records)."""
     from orchestrator.study.batch import run_batch
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = scenario_rows(study)
     csv = _write_rows(rows, out / "scenarios.csv")
-    summary = run_batch(csv, out, jobs=jobs, scheduler=scheduler, resume=resume, progress=progress)
+    summary = run_batch(
+        csv,
+        out,
+        jobs=jobs,
+        scheduler=scheduler,
+        resume=resume,
+        progress=progress,
+        records=keep_records,
+    )
     cells = cell_statistics(study, summary)
     for _ in range(MAX_ROUNDS if study.root_finding else 0):
         added = []
@@ -952,7 +971,13 @@ def run_study(
         rows += added  # the rounds are a function of the results: a resumed study repeats them
         _write_rows(rows, csv)
         summary = run_batch(
-            csv, out, jobs=jobs, scheduler=scheduler, resume=True, progress=progress
+            csv,
+            out,
+            jobs=jobs,
+            scheduler=scheduler,
+            resume=True,
+            progress=progress,
+            records=keep_records,
         )
         cells = cell_statistics(study, summary)
     write_csv(out / "cells.csv", cells, index=False)

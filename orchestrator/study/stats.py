@@ -102,9 +102,10 @@ def batch_statistics(
                 run = directory / "runs" / f"{sid}.nc"
                 if not run.exists():
                     raise StatsError(
-                        f"{run}: no such file (a batch run with --no-records keeps no "
-                        "record; the statistics of irregular seas read every contact's peak "
-                        "from it: run the batch with its records)"
+                        f"{run}: no such file (a batch run with --no-records, or an "
+                        "operability study without --keep-records, keeps no record; the "
+                        "statistics of irregular seas read every contact's peak from it: "
+                        "run it with its records)"
                     )
                 try:
                     rec = read_recording(run)

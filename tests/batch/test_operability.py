@@ -656,3 +656,7 @@ def test_a_six_dof_study_checks_horizontal_lmu_and_fender_forces(tmp_path):
     table = pd.read_csv(out / "operability.csv", keep_default_na=False)
     assert table["governing"].iloc[0] in ("lmu_force", "lmu_horizontal_force", "fender_force")
     assert (out / "operability.png").stat().st_size > 0
+    # the study streamed: no NetCDF record, and the statistics that need them say so
+    assert len(list((out / "runs").glob("*.json"))) == len(summary)
+    assert not list((out / "runs").glob("*.nc"))
+    assert main(["stats", str(out), "--quiet"]) == 1
