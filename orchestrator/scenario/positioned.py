@@ -1,5 +1,6 @@
-"""Co-simulation of positioned scenarios: heave, roll and pitch with LMUs and DSUs at their
-positions (:mod:`floatover_fmu.models.layout`), as FMUs.
+"""Co-simulation of positioned scenarios: heave, roll and pitch, or six DOFs, with LMUs,
+DSUs (and in six DOFs cones, fenders and moorings) at their positions
+(:mod:`floatover_fmu.models.layout`), as FMUs.
 
 The systems are written per layout next to the built FMUs:
 
@@ -9,7 +10,11 @@ The systems are written per layout next to the built FMUs:
   by swapping that unit);
 * ``two_body_hrp.ssd``: a ``BargeHRP`` and a ``DeckHRP`` (the deck on its DSUs, with the
   LMUs below it, one ``gap_indicator_<k>`` per leg), coupled through the DSUs'
-  generalised force.
+  generalised force;
+* six DOFs, ``one_body_6dof_<N>legs_<M>fenders.ssd`` and ``two_body_6dof_<M>fenders.ssd``:
+  the same units with ``dofs = six_dof`` (the barge with its mooring lines, each leg's cone
+  with an indicator per side), and a ``Fender`` unit per fender, ``Fender_<name>``, on a
+  barge port of its own.
 
 The master locates events on every event indicator of every unit
 (:func:`orchestrator.master.coupling.event_indicators`). :func:`run_positioned` returns a
