@@ -622,3 +622,42 @@ def test_standard_input_and_output_derivatives(fmu_dir, tmp_path):
     for s in (rates, derivs):
         s.terminate()
         s.freeInstance()
+
+
+SIX_DOF_WORDS = ("surge", "sway", "yaw", "psi")
+SIX_DOF_NAMES = {
+    "BargeHRP": {"dofs", "r_yaw", "moorings"},
+    "DeckHRP": {"dofs", "r_yaw", "cones"},
+    "LegContact": {"z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope", "F_x", "F_y"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(SIX_DOF_NAMES))
+def test_six_dof_variables_come_after_the_three_dof_ones(fmu_dir, name):
+    """The units for both DOF sets register their six-DOF variables (surge, sway and yaw,
+    the cones, the moorings, the DOF switch) after every three-DOF one, so the three-DOF
+    variables keep the value references a heave-roll-pitch host holds (pythonfmu numbers
+    them in registration order)."""
+    manifest = json.loads((fmu_dir / "manifest.json").read_text())
+    variables = manifest["fmus"][name]["variables"]
+    assert [v["valueReference"] for v in variables] == list(range(len(variables)))
+
+    def six(v):
+        n = v["name"]
+        cone_side = n.startswith(("gap_indicator_", "gap_rate_")) and n.endswith(
+            ("_xp", "_xm", "_yp", "_ym")
+        )
+        cone_force = name == "DeckHRP" and n.startswith(("F_x_", "F_y_"))
+        return (
+            any(w in n for w in SIX_DOF_WORDS)
+            or n in SIX_DOF_NAMES[name]
+            or cone_side
+            or (cone_force)
+        )
+
+    flags = [six(v) for v in variables]
+    first = flags.index(True)
+    assert not any(flags[:first]) and all(flags[first:]), [
+        v["name"] for v, f in zip(variables[first:], flags[first:], strict=True) if not f
+    ]
+    assert first > 10
