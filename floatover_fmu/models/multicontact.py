@@ -72,15 +72,8 @@ class _ContactMode:
         # the transitions over h/4, h/2, 3h/4 and h: one exponential and its powers
         quarter = scale[:, None] * expm(balanced * (h / 4)) / scale[None, :]
         half_step = quarter @ quarter
-        powers = [quarter, half_step, half_step @ quarter, half_step @ half_step]
-        self.phi_h = powers[3]
-        signed = self.signs[:, None] * gap_rows
-        probes = [signed @ p for p in powers]  # 4 x (N, n)
-        # rows: the next state, then the N gaps at h/4, then at h/2, ...
-        self.step = np.vstack([self.phi_h, *probes])
-        self.h = h
+        self._transitions(h, [quarter, half_step, half_step @ quarter, half_step @ half_step])
         rows = gap_rows
-        self._powers = powers  # for :meth:`with_signs`
         if ramp is not None:
             if not self._particular(m, ramp):
                 self.modal = False
@@ -101,43 +94,41 @@ class _ContactMode:
             inv_b, cond = None, np.inf
         self.modal = cond < 1e6
         if self.modal:
-            vec = scale[:, None] * vec_b
-            vinv = inv_b / scale[None, :]
-            self.lam, self.vec, self.vinv = lam, vec, vinv
-            self.left = rows @ vec  # (N, n_modes)
-            self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
-            self.half, self.weight = conjugate_half(lam)
-            # the event step's arithmetic on one mode of each conjugate pair (a real
-            # state's sum over a pair is twice the real part of one), gaps signed to be
-            # >= 0 inside the mode
-            half = self.half
-            self.lam_h = lam[half]
-            self.vinv_h = self.vinv[half]
-            self.vec_h = self.vec[:, half] * self.weight
-            self.left_h = (self.signs[:, None] * self.left)[:, half] * self.weight
-            self.quarter_h = self.quarter_exp[:, half]
+            self._modal_form(h, lam, scale[:, None] * vec_b, inv_b / scale[None, :], rows)
             if self.keep is not None:
                 self.signed_a, self.signed_b = self.signs * self.gap_a, self.signs * self.gap_b
 
-    def _from_parts(self, h, powers, lam, vec, vinv, cond):
-        """The transitions and the modal form from :func:`_structured`'s parts."""
+    def _transitions(self, h, powers):
+        """The transitions over h/4, h/2, 3h/4 and h: the step's rows, the next state then
+        the N gaps at h/4, then at h/2, ... (signed to be >= 0 inside the mode); the powers
+        kept for :meth:`with_signs`."""
         self.phi_h = powers[3]
         signed = self.signs[:, None] * self.gap_rows
         self.step = np.vstack([self.phi_h, *(signed @ p for p in powers)])
         self.h = h
         self._powers = powers
+
+    def _modal_form(self, h, lam, vec, vinv, rows):
+        """The modal form ``vec diag(exp(lam t)) vinv`` and the gaps' rows on it, and the
+        event step's arithmetic on one mode of each conjugate pair (a real state's sum over
+        a pair is twice the real part of one), gaps signed to be >= 0 inside the mode."""
+        self.lam, self.vec, self.vinv = lam, vec, vinv
+        self.left = rows @ vec  # (N, n_modes)
+        self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
+        self.half, self.weight = conjugate_half(lam)
+        half = self.half
+        self.lam_h = lam[half]
+        self.vinv_h = self.vinv[half]
+        self.vec_h = self.vec[:, half] * self.weight
+        self.left_h = (self.signs[:, None] * self.left)[:, half] * self.weight
+        self.quarter_h = self.quarter_exp[:, half]
+
+    def _from_parts(self, h, powers, lam, vec, vinv, cond):
+        """The transitions and the modal form from :func:`_structured`'s parts."""
+        self._transitions(h, powers)
         self.modal = cond < 1e6
         if self.modal:
-            self.lam, self.vec, self.vinv = lam, vec, vinv
-            self.left = self.gap_rows @ vec
-            self.quarter_exp = np.exp(np.multiply.outer(h * _QUARTERS, lam))
-            self.half, self.weight = conjugate_half(lam)
-            half = self.half
-            self.lam_h = lam[half]
-            self.vinv_h = self.vinv[half]
-            self.vec_h = self.vec[:, half] * self.weight
-            self.left_h = (self.signs[:, None] * self.left)[:, half] * self.weight
-            self.quarter_h = self.quarter_exp[:, half]
+            self._modal_form(h, lam, vec, vinv, self.gap_rows)
 
     def with_signs(self, mask) -> _ContactMode:
         """This mode for another contact set with the same generator (a cone closed but not

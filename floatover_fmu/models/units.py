@@ -333,10 +333,13 @@ class RigidDeckUnit:
         #: each leg's cone sides: {(leg, side): (sleeve, funnel)} contact indices (six DOFs)
         self.sides = {}
         index = {c.name: i for i, c in enumerate(self.contacts)}
-        for i, stop in enumerate(self.stops, start=len(legs)):
+        names = [leg.name for leg in legs]
+        self._stop_legs = [names.index(stop.leg) for stop in self.stops]  # each cone's leg
+        for i, (stop, leg) in enumerate(
+            zip(self.stops, self._stop_legs, strict=True), start=len(legs)
+        ):
             if not stop.funnel:
                 side = f"{'xy'[stop.axis]}{'p' if stop.direction > 0 else 'm'}"
-                leg = [leg.name for leg in legs].index(stop.leg)
                 self.sides[(leg, side)] = (i, index[stop.name + "^"])
         self._transitions = {}
         self._settle()
@@ -491,9 +494,10 @@ class RigidDeckUnit:
             force = [0.0] * (2 * n_legs)
             gap, rate = [1e3] * (4 * n_legs), [0.0] * (4 * n_legs)
             on = engaged(self.contacts, self._mask) if self.stops else ()
-            for i, stop in enumerate(self.stops, start=n_legs):
+            for i, (stop, leg) in enumerate(
+                zip(self.stops, self._stop_legs, strict=True), start=n_legs
+            ):
                 if on[i]:
-                    leg = [leg.name for leg in self.legs].index(stop.leg)
                     force[2 * leg + stop.axis] += stop.direction * stop.k * self._g[i]
             for (leg, side), (sleeve, funnel) in self.sides.items():
                 i = sleeve if self._mask >> leg & 1 else funnel

@@ -91,6 +91,7 @@ class DeckHRP(UnitSlave):
         super().__init__(**kwargs)
         self._frozen = None
         self._slots = None
+        self._vr = None  # value references by name, for :meth:`_read`
         deck_parameters(self)
         self.string_parameter(
             "legs",
@@ -258,8 +259,9 @@ class DeckHRP(UnitSlave):
 
     def _read(self, name):
         """One output by name, as :meth:`get_real` answers it."""
-        vr = next(v.value_reference for v in self.vars.values() if v.name == name)
-        return self.get_real([vr])[0]
+        if self._vr is None:
+            self._vr = {v.name: v.value_reference for v in self.vars.values()}
+        return self.get_real([self._vr[name]])[0]
 
     def _barge(self):
         dofs = self.unit.dofs if self.unit is not None else DOFS

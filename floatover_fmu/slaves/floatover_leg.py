@@ -12,6 +12,8 @@ from floatover_fmu.slaves.base import (
     CarrierSlave,
 )
 
+#: the generalised force's outputs, in the models' DOF order (rigid.SIX)
+GENERALISED = ("F_heave", "M_roll", "M_pitch", "F_surge", "F_sway", "M_yaw")
 #: the cone's sides: (indicator suffix, axis, direction)
 SIDES = (("xp", 0, 1.0), ("xm", 0, -1.0), ("yp", 1, 1.0), ("ym", 1, -1.0))
 
@@ -181,15 +183,7 @@ class LegContact(CarrierSlave):
                 general -= law.k[i] * gaps[i] * law.rows[i]
                 stop = law.stops[i - 1]
                 out[f"F_{'xy'[stop.axis]}"] += stop.direction * stop.k * gaps[i]
-        for dof, value in zip(SIX, general, strict=True):
-            name = {
-                "Heave": "F_heave",
-                "Roll": "M_roll",
-                "Pitch": "M_pitch",
-                "Surge": "F_surge",
-                "Sway": "F_sway",
-                "Yaw": "M_yaw",
-            }[dof]
+        for name, value in zip(GENERALISED, general, strict=True):
             out[name] += float(value)
         leg_closed = bool(mask & 1)
         for name, (sleeve, funnel) in law.sides.items():
