@@ -347,6 +347,7 @@ def _stats(args) -> int:
         progress=not args.quiet,
         plot=not args.no_plot,
     )
+    log_command(args.dir, args.argv)
     if "n_runs" in frame:  # mating operations: one operation is the exposure
         print(
             f"wrote {Path(args.dir) / 'stats.csv'}: {len(frame)} groups of mating operations, "
@@ -377,6 +378,7 @@ def _operability(args) -> int:
         progress=not args.quiet,
         keep_records=args.keep_records,
     )
+    log_command(out, args.argv, None)
     print(
         f"{result['realisations']} realisations ({study.method_text}); wrote {out / 'operability.csv'}, "
         f"{out / 'cells.csv'}" + (f", {result['figure']}" if "figure" in result else "")
@@ -385,6 +387,22 @@ def _operability(args) -> int:
         print(f"  Tp {tp} s: allowable Hs {hs} m")
     if "operable_percent" in result:
         print(f"  operable: {result['operable_percent']:.1f} % of the scatter diagram")
+    return 0
+
+
+def log_command(directory, argv, scenario_file=None):
+    """The command in DIR/commands.txt (the report's provenance)."""
+    from orchestrator.study.report import log_command as log
+
+    log(directory, argv, scenario_file)
+
+
+def _report(args) -> int:
+    from orchestrator.study.report import write_report
+
+    path = write_report(args.dir)
+    log_command(args.dir, args.argv)
+    print(f"wrote {path}")
     return 0
 
 
@@ -506,6 +524,7 @@ def _batch(args) -> int:
         plot=not args.no_plot and not args.no_panels,
         records=not args.no_records,
     )
+    log_command(out, args.argv, csv)
     ok = int((summary["status"] == "ok").sum())
     resumed = summary.attrs.get("resume")
     if args.resume and resumed:
@@ -548,6 +567,7 @@ def _plot(args) -> int:
     from orchestrator.study.batch import plot_batch
 
     figures = plot_batch(args.dir, sweep=args.sweep, panels=not args.no_panels, jobs=args.jobs)
+    log_command(args.dir, args.argv)
     for f in figures:
         print(f"wrote {f}")
     return 0
@@ -963,6 +983,12 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--quiet", action="store_true", help="no progress bar")
     op.set_defaults(run=_operability)
 
+    report = commands.add_parser(
+        "report", help="DIR/report.html: one self-contained page of a results folder"
+    )
+    report.add_argument("dir", help="a folder written by floatover batch, stats or operability")
+    report.set_defaults(run=_report)
+
     bif = commands.add_parser("bifurcation", help="bifurcation diagram over a swept column")
     bif.add_argument("csv", help="scenario CSV, one row per value of the swept column")
     bif.add_argument("--sweep", required=True, help="the swept column, e.g. wave_period")
@@ -987,6 +1013,7 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.debug = debug
+    args.argv = argv
     terminated = []
 
     def on_sigterm(signum, frame):  # stop as Ctrl-C does: keep what is done, say so

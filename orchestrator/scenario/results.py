@@ -121,7 +121,35 @@ def summarize(recording, scenario_id=None, *, lyapunov=None, phase=0.75, warn_ma
         "wall_time_s": recording.meta.get("wall_time_s"),
     }
     out.update(realisation_statistics(recording))
-    out.update(per_leg(recording))
+    out.update(per_leg(recording) or lumped_elements(recording, out))
+    return out
+
+
+def lumped_elements(recording, summary) -> dict:
+    """A heave run's elements (the paper's systems): its one lumped LMU, ``LMU`` at the
+    reference point, and a two-body run's lumped DSU, ``DSU``, with the figures of
+    :func:`per_leg`'s rows (and ``max_lmu_leg``, ``max_dsu_name`` naming them), so that
+    every barge run has rows in ``elements.csv`` and a governing element. Empty for
+    the Andreaus oscillator and a free decay."""
+    system = recording.meta.get("scenario", {}).get("system")
+    if system not in ("one_body", "two_body"):
+        return {}
+    out = {
+        "lmu": [
+            {
+                "name": "LMU",
+                "x": 0.0,
+                "y": 0.0,
+                "max_force": max(float(summary["max_lmu_force"] or 0.0), 0.0),
+                "impact_count": int(summary["impact_count"]),
+                "max_impact_velocity": float(summary["max_impact_velocity"]),
+            }
+        ]
+    }
+    out["max_lmu_leg"] = "LMU"
+    if summary.get("max_dsu_force") is not None:
+        out["dsu"] = [{"name": "DSU", "x": 0.0, "y": 0.0, "max_force": summary["max_dsu_force"]}]
+        out["max_dsu_name"] = "DSU"
     return out
 
 
@@ -322,5 +350,5 @@ def _summarize_irregular(recording, scenario_id, scenario) -> dict:
         "wall_time_s": recording.meta.get("wall_time_s"),
     }
     out.update(realisation_statistics(recording))
-    out.update(per_leg(recording))
+    out.update(per_leg(recording) or lumped_elements(recording, out))
     return out

@@ -27,6 +27,7 @@ from floatover_fmu.files import atomic_write, check_writable, read_csv, write_cs
 from floatover_fmu.recording import read_recording
 from orchestrator.master.defaults import DEFAULT_TOLERANCE
 from orchestrator.scenario.schema import ScenarioError, id_problem, read_frame, validate_rows
+from orchestrator.study.columns import write_columns
 
 RESULT_COLUMNS = [
     "status",
@@ -311,6 +312,7 @@ def write_summary(out: Path, rows: list[dict], keys: list[str]):
             frame[c] = as_int.astype("Int64")  # whole numbers stay whole, with empty cells
     write_csv(out / "summary.csv", frame, index=False)
     write_csv(out / "elements.csv", elements_table(records), index=False)
+    write_columns(out)
     return frame
 
 
@@ -681,6 +683,16 @@ def _draw_panel(nc_path, fig_dir) -> Path:
     return plot_run(rec, summarize(rec, Path(nc_path).stem), fig_dir)
 
 
+def _positioned(row) -> bool:
+    """Whether a run record's row places its LMUs and DSUs (``Scenario.positioned``): its
+    per-leg figures exist, where a lumped run's one LMU has none."""
+    return bool(row.get("lmu")) and (
+        (row.get("dofs") or "heave") != "heave"
+        or bool(row.get("legs_file"))
+        or bool(row.get("dsu_file"))
+    )
+
+
 def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Path]:
     """Bifurcation diagrams over the swept column and the Fig. 11 panels per scenario.
 
@@ -755,7 +767,7 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
                 records.append(json.loads((out / "runs" / f"{sid}.json").read_text()))
             except (OSError, ValueError):
                 continue
-        records = [r for r in records if r.get("lmu") and r.get(sweep) is not None]
+        records = [r for r in records if r.get(sweep) is not None and _positioned(r)]
         if records:
             from orchestrator.study.plotting import plot_leg_peaks
 

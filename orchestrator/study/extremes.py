@@ -38,6 +38,15 @@ QUANTITIES = {
     "lmu_horizontal_force": "N",
     "fender_force": "N",
 }
+#: a mating operation's key figures whose statistics ``floatover stats`` gives: summary.csv
+#: column and unit
+MATING_QUANTITIES = {
+    "max_lmu_force": "N",
+    "max_dsu_force": "N",
+    "v_first_contact": "m/s",
+    "max_impact_velocity": "m/s",
+    "transfer_duration": "s",
+}
 #: the criteria of six DOFs only
 SIX_DOF_QUANTITIES = ("lmu_horizontal_force", "fender_force")
 #: each quantity's figure unit: (factor from SI, name)

@@ -36,13 +36,14 @@ import pandas as pd
 
 from floatover_fmu.errors import FloatoverError, ProblemsError
 from floatover_fmu.files import atomic_write, write_csv
+from orchestrator.study.columns import write_columns
 from orchestrator.study.extremes import (
     QUANTITIES,
     SIX_DOF_QUANTITIES,
     group_statistics,
     parse_allowable,
 )
-from orchestrator.study.stats import MAXIMUM_COLUMN
+from orchestrator.study.stats import MAXIMUM_COLUMN, governing_element
 
 DEFAULT_STUDY = Path(__file__).resolve().parent / "campaigns" / "two_body_operability.toml"
 #: optional grid keys beside hs and tp, in the order they name a column
@@ -53,13 +54,6 @@ MAX_RUNS = 1_000_000
 COLUMN_KEYS = ("tp", "gamma", "wave_heading", "hs_swell", "tp_swell", "gamma_swell")
 #: ``gamma = "dnv"``: each cell's JONSWAP gamma from its Hs and Tp (DNV-RP-C205 3.5.5.5)
 DNV = "dnv"
-#: the summary column naming where a criterion's maximum occurs (positioned systems)
-ELEMENT_COLUMN = {
-    "lmu_force": "max_lmu_leg",
-    "dsu_force": "max_dsu_name",
-    "lmu_horizontal_force": "max_lmu_horizontal_leg",
-    "fender_force": "max_fender_name",
-}
 UNITS = QUANTITIES
 
 
@@ -714,7 +708,7 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
                         **column,
                         "hs": hs,
                         "criterion": q,
-                        "element": _element(rows, q, maxima),
+                        "element": governing_element(rows, q, maxima),
                         "n_seeds": len(rows),
                         "n_with_contact": int(np.count_nonzero(maxima > 0)),
                         "mpm": stats["mpm"],
@@ -732,17 +726,6 @@ def cell_statistics(study: Study, summary: pd.DataFrame) -> pd.DataFrame:
                     }
                 )
     return pd.DataFrame(records)
-
-
-def _element(rows, criterion, maxima) -> str:
-    """The leg or DSU where the criterion's maximum occurs most often among the seeds with
-    a contact ("" for a lumped system, which has one of each)."""
-    column = ELEMENT_COLUMN.get(criterion)
-    if column is None or column not in rows:
-        return ""
-    names = rows[column][maxima > 0].dropna().astype(str)
-    names = names[names != ""]
-    return str(names.mode().sort_values().iloc[0]) if len(names) else ""
 
 
 def _crossing(hs, u):
@@ -919,7 +902,7 @@ def scatter_operability(study: Study, table: pd.DataFrame) -> tuple[float, pd.Da
         lowest.append(float(np.interp(points, tps, limit).min()))
     scatter["hs_upper"] = scatter["hs"] + dh / 2
     scatter["limit_hs"] = np.where(inside, lowest, np.nan)
-    scatter["limit"] = column
+    scatter["limit_from"] = column
     scatter["operable"] = inside & (scatter["hs_upper"] <= scatter["limit_hs"] + 1e-12)
     percent = (
         100.0 * scatter.loc[scatter["operable"], "occurrence"].sum() / scatter["occurrence"].sum()
@@ -1002,4 +985,5 @@ def run_study(
 
         result["figure"] = str(plot_operability(study, cells, table, out / "operability.png"))
     atomic_write(out / "study.json", lambda tmp: Path(tmp).write_text(json.dumps(result, indent=2)))
+    write_columns(out)
     return result

@@ -51,7 +51,7 @@ def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Pa
     an irregular sea, :func:`plot_irregular`."""
     if summary.get("motion") == "mating":
         return plot_mating(recording, summary, out_dir)
-    if "lmu" in summary:
+    if "legs" in recording.meta:  # positioned: a figure of each leg (a lumped run has one)
         plot_legs(recording, summary, out_dir)
     if summary.get("motion") == "irregular":
         return plot_irregular(recording, summary, out_dir)

@@ -10,7 +10,9 @@ import pandas as pd
 
 from floatover_fmu.errors import FloatoverError
 from floatover_fmu.files import read_csv, write_csv
+from orchestrator.study.columns import write_columns
 from orchestrator.study.extremes import (
+    MATING_QUANTITIES,
     PLOT_UNITS,
     QUANTITIES,
     group_statistics,
@@ -26,6 +28,27 @@ MAXIMUM_COLUMN = {
     "lmu_horizontal_force": "max_lmu_horizontal_force",
     "fender_force": "max_fender_force",
 }
+
+#: the summary.csv column naming the element (leg, DSU, fender) where a run's maximum of
+#: each quantity occurs
+ELEMENT_COLUMN = {
+    "lmu_force": "max_lmu_leg",
+    "dsu_force": "max_dsu_name",
+    "lmu_horizontal_force": "max_lmu_horizontal_leg",
+    "fender_force": "max_fender_name",
+}
+
+
+def governing_element(rows, quantity, maxima) -> str:
+    """The element (leg, DSU, fender) where the quantity's maximum occurs most often among
+    the runs of ``rows`` with a contact (``maxima`` > 0), the first by name on a tie; ""
+    where the summary names none (the impact velocity)."""
+    column = ELEMENT_COLUMN.get(quantity)
+    if column is None or column not in rows:
+        return ""
+    names = rows[column][np.asarray(maxima) > 0].dropna().astype(str)
+    names = names[names != ""]
+    return str(names.mode().sort_values().iloc[0]) if len(names) else ""
 
 
 class StatsError(FloatoverError, ValueError):
@@ -132,6 +155,7 @@ def batch_statistics(
                     confidence=confidence,
                 )
                 record.update({f"{q}_{k}": v for k, v in stats.items()})
+                record[f"{q}_element"] = governing_element(rows, q, maxima)
                 if plot and not stats["flag"]:
                     from orchestrator.study.plotting import plot_extremes
 
@@ -159,18 +183,10 @@ def batch_statistics(
     frame = pd.DataFrame(records)
     frame.attrs["exposure"] = exposure
     write_csv(directory / "stats.csv", frame, index=False)
+    write_columns(directory)
     return frame
 
 
-#: a mating operation's key figures whose statistics ``floatover stats`` gives: summary.csv
-#: column and unit
-MATING_QUANTITIES = {
-    "max_lmu_force": "N",
-    "max_dsu_force": "N",
-    "v_first_contact": "m/s",
-    "max_impact_velocity": "m/s",
-    "transfer_duration": "s",
-}
 #: a --limit's quantity and the key figure it bounds
 _MATING_LIMITS = {
     "lmu_force": "max_lmu_force",
@@ -247,4 +263,5 @@ def mating_statistics(directory, ok, group_by, *, limits=None, confidence=0.9) -
         records.append(record)
     frame = pd.DataFrame(records)
     write_csv(directory / "stats.csv", frame, index=False)
+    write_columns(directory)
     return frame

@@ -104,7 +104,7 @@ def test_seeds_are_the_same_on_processes_and_on_dask(tmp_path):
     assert not np.allclose(s1.series["z"], s2.series["z"])
 
 
-def test_stats_command_writes_the_table(tmp_path):
+def test_stats_command_writes_the_table(tmp_path, columns_described):
     rows = [f"a{s},one_body,jonswap,1.5,12,,{s},100,600,100,,0" for s in range(6)]
     rows += [f"calm{s},one_body,jonswap,0.05,12,,{s},100,600,100,,0.5" for s in range(4)]
     path = tmp_path / "sea.csv"
@@ -131,6 +131,12 @@ def test_stats_command_writes_the_table(tmp_path):
     calm = stats.loc[0.05]  # a 5 cm sea never closes a 0.5 m gap: flagged, not fitted
     assert calm["lmu_force_flag"] == "few_contacts"
     assert calm["lmu_force_mpm"] == 0.0 and math.isnan(calm["lmu_force_mpm_lo"])
+    # the governing element of the lumped system, and every column described
+    assert set(stats["lmu_force_element"].fillna("")) <= {"LMU", ""}
+    assert sea["lmu_force_element"] == "LMU"
+    units = columns_described(out).set_index("name")["unit"]
+    assert units["lmu_force_mpm"] == "N" and units["impact_velocity_mpm"] == "m/s"
+    assert units["penetration_mpm_weibull"] == "m" and units["lmu_force_p_exceed"] == "-"
 
 
 def test_gumbel_bounds_cover_the_true_mpm():

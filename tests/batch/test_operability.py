@@ -207,7 +207,7 @@ def test_every_problem_of_a_study_at_once(tmp_path):
         assert part in text
 
 
-def test_scatter_diagram_percentage(tmp_path):
+def test_scatter_diagram_percentage(tmp_path, columns_described):
     """Bins (Hs every 0.5 m, Tp every 0.5 s) count by their full extent against the
     forecast limit (alpha 0.8 applied, linear between the grid's columns): operable when the
     Tp extent is inside the grid and the upper Hs edge is within the lowest limit over it;
@@ -237,6 +237,9 @@ def test_scatter_diagram_percentage(tmp_path):
     total = 112
     share = sum(o for o, e in zip(bins["occurrence"], expected, strict=True) if e) / total
     assert result["operable_percent"] == pytest.approx(100 * share)
+    units = columns_described(tmp_path / "s").set_index("name")["unit"]
+    assert units["allowable_hs"] == "m" and units["forecast_limit"] == "m"
+    assert units["hs_upper"] == "m" and units["limit_from"] == "-"
 
 
 def test_scatter_that_sums_to_zero_is_refused(tmp_path):
@@ -516,7 +519,7 @@ def test_a_study_with_a_gap_finds_its_allowable_hs_by_search(tmp_path):
     assert (tmp_path / "s" / "operability.png").exists()
 
 
-def test_an_alpha_table_gives_the_forecast_limit_at_the_allowable_hs(tmp_path):
+def test_an_alpha_table_gives_the_forecast_limit_at_the_allowable_hs(tmp_path, columns_described):
     """alpha over Hs, linear between its rows and constant beyond them: the forecast limit
     is alpha(Hs_allowable) x Hs_allowable, and a table out of order is one problem."""
     from orchestrator.study.operability import alpha_at
@@ -534,6 +537,7 @@ def test_an_alpha_table_gives_the_forecast_limit_at_the_allowable_hs(tmp_path):
         hs = _value(row["allowable_hs"])  # written to 4 digits: alpha(hs) to 0.06 x 5e-4 Hs
         assert row["alpha"] == pytest.approx(alpha_at(study.alpha, hs), rel=1e-4)
         assert _value(row["forecast_limit"]) == pytest.approx(row["alpha"] * hs, rel=1e-3)
+    columns_described(tmp_path / "a")
     path.write_text(
         path.read_text().replace("[[1.0, 0.7], [2.0, 0.76]]", "[[2.0, 0.7], [1.0, 0.8]]")
     )
@@ -624,7 +628,7 @@ fender_force = 2e6
 """
 
 
-def test_a_six_dof_study_checks_horizontal_lmu_and_fender_forces(tmp_path):
+def test_a_six_dof_study_checks_horizontal_lmu_and_fender_forces(tmp_path, columns_described):
     """Six DOFs in beam seas with limits on the horizontal LMU force and the fender force:
     no exact scaling (the fenders' gaps, the cones' clearances and the moorings'
     pretension do not scale with Hs: at Hs = 0.5 m no fender touches, where scaling the
@@ -656,6 +660,8 @@ def test_a_six_dof_study_checks_horizontal_lmu_and_fender_forces(tmp_path):
     table = pd.read_csv(out / "operability.csv", keep_default_na=False)
     assert table["governing"].iloc[0] in ("lmu_force", "lmu_horizontal_force", "fender_force")
     assert (out / "operability.png").stat().st_size > 0
+    units = columns_described(out).set_index("name")["unit"]
+    assert units["allowable_hs_fender_force"] == "m" and units["max_force_x"] == "N"
     # the study streamed: no NetCDF record, and the statistics that need them say so
     assert len(list((out / "runs").glob("*.json"))) == len(summary)
     assert not list((out / "runs").glob("*.nc"))

@@ -155,7 +155,7 @@ def test_a_curve_is_for_the_mating_operation_and_must_be_readable(tmp_path, caps
     assert "row 4 (scenario_id=none), column 'lmu_curve': " in err and "no such file" in err
 
 
-def test_stats_over_start_times(tmp_path, capsys):
+def test_stats_over_start_times(tmp_path, capsys, columns_described):
     """Four start times of the regular-wave operation, batched without records, and
     ``floatover stats`` over them: one group, the figures of one operation (the lumped
     LMU's own columns equal the largest over the legs), the MPM among the runs' values, and
@@ -189,6 +189,8 @@ def test_stats_over_start_times(tmp_path, capsys):
     # unit in the last place, which the spread (1/200 of the mean) and the fit make 1e-13
     for q in ("mean", "std", "max", "mpm"):
         assert stats[f"lmu_force_LMU_{q}"] == pytest.approx(stats[f"max_lmu_force_{q}"], rel=1e-12)
+    units = columns_described(out).set_index("name")["unit"]
+    assert units["lmu_force_LMU_mpm"] == "N" and units["transfer_duration_mean"] == "s"
     low = stats["max_lmu_force_p_exceed"]
     assert (
         main(
