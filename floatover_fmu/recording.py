@@ -89,7 +89,7 @@ VARIABLES = {
     "lmu_force": ("N", "LMU mating force on the impacting body, positive up"),
     "dsu_force": ("N", "DSU force of the deck on the barge"),
     "penetration": ("m", "LMU penetration depth (0 without contact)"),
-    "contact": ("1", "LMU contact flag"),
+    "contact": ("1", "LMU contact flag (1 while the LMU is closed)"),
     "event_t": ("s", "time of a contact event"),
     "event_kind": (
         "1",
@@ -136,7 +136,7 @@ VARIABLES = {
     "event_leg": ("1", "the leg of a contact event (in six DOFs its fender or cone side)"),
     "event_gap_rate": ("m s-1", "rate of the element's gap at the event: the impact velocity"),
     "wave_heave_rao": (
-        "1",
+        "m m-1",
         "heave RAO of the free (no-contact) mode at a component's frequency, metres per metre of wave amplitude",
     ),
 }
@@ -174,14 +174,17 @@ def variable_attrs(name: str) -> dict:
     if name.startswith("xi") and name[2:].isdigit():
         return {
             "units": "1",
-            "long_name": f"radiation state {name[2:]} of the barge's state-space model",
+            "long_name": (
+                f"radiation state {name[2:]} of the barge's state-space model (the balanced "
+                "realization's scale, not a physical unit)"
+            ),
             "comment": (
                 "state of the balanced realization of the radiation impulse response "
                 "(Kung's method and balanced truncation): xi' = A xi + B v, radiation force "
                 "-(C xi + D v) [N]; its scale is the realization's, not a physical unit"
             ),
         }
-    return {"units": "1", "long_name": name}
+    return {"units": "1", "long_name": name}  # undescribed: tests/test_units.py finds it
 
 
 @dataclass
@@ -234,7 +237,10 @@ class Recording:
                 data[f"wave_{c}"] = ("component", self.waves[c].to_numpy(float))
         ds = xr.Dataset(data, coords={"t": s.index.to_numpy()})
         for name in ds.variables:
-            ds[name].attrs.update(variable_attrs(str(name)))
+            attrs = variable_attrs(str(name))
+            if ds[name].dtype.kind in "US":  # CF: a text variable has no units
+                attrs.pop("units", None)
+            ds[name].attrs.update(attrs)
         ds["t"].attrs["axis"] = "T"
         ds.attrs.update(
             Conventions="CF-1.8",
