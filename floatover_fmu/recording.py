@@ -160,6 +160,34 @@ _PER_ELEMENT = (
 )
 
 
+#: a run's metadata kept in its file (attribute ``run``, JSON), so that the summary and
+#: the figures of a run read again from its file are those of the run: the elements and
+#: their layout, the DOFs, the hull's outline, a co-simulation's peaks at its steps, a
+#: mating operation's key figures
+KEPT_META = (
+    "legs",
+    "dsus",
+    "fenders",
+    "moorings",
+    "dofs",
+    "waterline",
+    "peaks",
+    "operation",
+    "mating",
+    "lost_energy_fraction",
+    "hs",
+)
+
+
+def _plain(value):
+    """numpy numbers and arrays as JSON numbers and lists."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON")
+
+
 def variable_attrs(name: str) -> dict:
     """``units`` and ``long_name`` (and for some, ``flag_*`` or ``comment``) of a variable."""
     if name in VARIABLES:
@@ -250,6 +278,9 @@ class Recording:
         ds.attrs.update(attrs or {})
         ds.attrs["scenario"] = json.dumps({k: v for k, v in scenario.items() if v is not None})
         ds.attrs["period"] = self.period
+        kept = {k: self.meta[k] for k in KEPT_META if self.meta.get(k) is not None}
+        if kept:  # what a summary and a figure read again from the file
+            ds.attrs["run"] = json.dumps(kept, default=_plain)
         return ds
 
 
@@ -272,5 +303,9 @@ def read_recording(path) -> Recording:
         series=series,
         events=events,
         period=float(ds.attrs["period"]),
-        meta={**ds.attrs, "scenario": json.loads(ds.attrs["scenario"])},
+        meta={
+            **ds.attrs,
+            **json.loads(ds.attrs.get("run", "{}")),
+            "scenario": json.loads(ds.attrs["scenario"]),
+        },
     )

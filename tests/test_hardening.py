@@ -345,7 +345,8 @@ def test_sigkill_while_plotting_then_resume(work):
 
 
 def test_recordings_follow_the_cf_conventions(work):
-    """Every variable has units and a long_name; the file says its conventions, the hydro
+    """Every variable has a long_name, and units unless it is text (CF); the file says its
+    conventions, the hydro
     database and its hash; both modes write the same names for the same quantities (the
     monolithic file adds the radiation states, documented)."""
     folder, _ = work
@@ -362,7 +363,7 @@ def test_recordings_follow_the_cf_conventions(work):
             assert ds.attrs["hydro_database"].endswith("barge.nc")
             assert len(ds.attrs["hydro_sha256"]) == 64
             for name, var in ds.variables.items():
-                assert var.attrs.get("units"), (mode, name)
+                assert var.attrs.get("units") or var.dtype.kind in "OUS", (mode, name)
                 assert var.attrs.get("long_name"), (mode, name)
             assert ds["t"].attrs["units"] == "s"
             names[mode] = set(ds.variables)

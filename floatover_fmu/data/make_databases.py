@@ -246,7 +246,7 @@ def compute(name: str, out_dir: Path) -> Path:
             attrs={"units": "m"},
         )
     ds["disp_volume"] = xr.DataArray(float(hull_body.disp_volume), attrs={"units": "m^3"})
-    if len(dofs) == 6:
+    if len(dofs) > 1:  # for the plan views and the fenders' check
         ds["waterline"] = xr.DataArray(
             waterline(body.mesh),
             dims=["waterline_point", "xy"],

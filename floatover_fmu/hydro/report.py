@@ -83,7 +83,7 @@ def plot_fit(fit: RadiationFit, path: str | Path) -> Path:
     ax.plot(
         t_fine, model.impulse(t_fine), "-", label=f"model impulse response, R^2 = {rep.irf_r2:.5f}"
     )
-    ax.set(xlabel="t [s]", ylabel="h33 [N/m/s]", title="impulse response function")
+    ax.set(xlabel="t [s]", ylabel="h33 [N/m] (N s/m per s)", title="impulse response function")
     ax.legend(fontsize=8)
     from floatover_fmu.files import save_figure
 

@@ -538,8 +538,8 @@ def build(sc):
         the_fenders = fenders(sc)
         _check_fenders(sc, the_fenders, db)
         horizontal = {"fenders": the_fenders, "moorings": moorings(sc)}
-        if db.waterline is not None:  # for the plan view
-            derived["waterline"] = np.asarray(db.waterline).tolist()
+    if getattr(db, "waterline", None) is not None:  # for the plan view
+        derived["waterline"] = np.asarray(db.waterline).tolist()
     if sc.system == "one_body":
         if dofs == ("Heave",):
             body = [MassBody(sc.body_mass)]

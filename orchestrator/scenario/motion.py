@@ -52,8 +52,9 @@ def poincare(
 
 
 def impact_map(events: pd.DataFrame, period: float) -> pd.DataFrame:
-    """Phase of each penetration and separation, ``mod(t, T) / T`` [-], and its velocity."""
-    return pd.DataFrame(
+    """Phase of each penetration and separation, ``mod(t, T) / T`` [-], and its velocity
+    (and its ``leg`` where the events name one)."""
+    out = pd.DataFrame(
         {
             "t": events["t"],
             "phase": np.mod(events["t"], period) / period,
@@ -61,6 +62,9 @@ def impact_map(events: pd.DataFrame, period: float) -> pd.DataFrame:
             "kind": events["kind"],
         }
     )
+    if "leg" in events:
+        out["leg"] = events["leg"]
+    return out
 
 
 @dataclass(frozen=True)

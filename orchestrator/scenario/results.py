@@ -131,9 +131,11 @@ def lumped_elements(recording, summary) -> dict:
     :func:`per_leg`'s rows (and ``max_lmu_leg``, ``max_dsu_name`` naming them), so that
     every barge run has rows in ``elements.csv`` and a governing element. Empty for
     the Andreaus oscillator and a free decay."""
-    system = recording.meta.get("scenario", {}).get("system")
-    if system not in ("one_body", "two_body"):
+    sc = recording.meta.get("scenario", {})
+    if sc.get("system") not in ("one_body", "two_body"):
         return {}
+    if (sc.get("dofs") or "heave") != "heave" or sc.get("legs_file") or sc.get("dsu_file"):
+        return {}  # a positioned run (its per-leg figures are per_leg's)
     out = {
         "lmu": [
             {

@@ -106,6 +106,18 @@ def write_recording(path: Path, recording, row, mode):
     atomic_write(path, lambda tmp: recording.to_netcdf(tmp, row, attrs))
 
 
+#: record samples per wave period of a batch's regular-wave run: the panels' phase
+#: portraits smooth and their force peaks within 0.5 % of the exact ones (an irregular
+#: sea keeps the solver's default, 64 per Tp: its records are long, and its peaks are the
+#: events' exact ones)
+REGULAR_RECORD_STEPS = 256
+
+
+def record_steps(row) -> int:
+    """The record's samples per period of a batch row."""
+    return REGULAR_RECORD_STEPS if (row.get("sea") or "regular") == "regular" else 64
+
+
 def run_one(
     row: dict,
     mode: str,
@@ -135,7 +147,9 @@ def run_one(
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            rec, summary = run_scenario(row, mode=mode, tolerance=tolerance)
+            rec, summary = run_scenario(
+                row, mode=mode, tolerance=tolerance, steps_per_period=record_steps(row)
+            )
         # said once by the batch for all its scenarios, not once per worker
         result["warnings"] = sorted({str(w.message) for w in caught})
         nc = out / "runs" / f"{sid}.nc"
@@ -213,7 +227,7 @@ def input_hash(row: dict, mode: str, tolerance: float) -> str:
     from floatover_fmu.hydro.multidof import resolve_multidof
     from floatover_fmu.models.defaults import HYDRO
 
-    options = {"mode": mode, "steps_per_period": 64, "version": __version__}
+    options = {"mode": mode, "steps_per_period": record_steps(row), "version": __version__}
     if mode == "coupled":
         # a marginal label is run again (orchestrator.scenario.run.run_scenario): results made
         # before that was so are not reused
@@ -722,6 +736,8 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
     sweep = sweep or sweep_column(ok)
     if "motion" in ok and ok["motion"].isin(["irregular", "mating"]).all():
         sweep = None  # no motion period: no Poincare points to draw over a sweep
+    if "system" in ok and (ok["system"] == "free_decay").all():
+        sweep = None  # a decay has no forcing period: its figure is the decay itself
     written = []
     if panels:
         fig_dir = out / "figures"
@@ -758,9 +774,18 @@ def plot_batch(out, sweep=None, panels=True, *, redraw=True, jobs=1) -> list[Pat
             if motions[path.stem] == "mating":  # an operation in time has no Poincare map
                 continue
             results.append((row, rec, {"motion": motions[path.stem]}))
-        if results:
-            results.sort(key=lambda r: float(r[0][sweep]))
-            written.insert(0, plot_bifurcation(results, sweep, out / f"bifurcation_{sweep}.png"))
+        systems = sorted({str(r[0].get("system")) for r in results})
+        for system in reversed(systems):  # one diagram per system: their labels apart
+            mine = sorted(
+                (r for r in results if str(r[0].get("system")) == system),
+                key=lambda r: float(r[0][sweep]),
+            )
+            name = (
+                f"bifurcation_{sweep}.png"
+                if len(systems) == 1
+                else f"bifurcation_{sweep}_{system}.png"
+            )
+            written.insert(0, plot_bifurcation(mine, sweep, out / name))
         records = []
         for sid in ok["scenario_id"].astype(str):
             try:

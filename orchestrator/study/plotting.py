@@ -46,11 +46,80 @@ def _panel_axes():
     return fig, ax
 
 
+def run_title(recording, summary: dict, what: str = "") -> str:
+    """A figure's title: the run, its label, the system, the sea (H and T, or Hs and Tp),
+    the heading of a positioned run, and whether it was co-simulated."""
+    sc = recording.meta.get("scenario", {})
+    parts = [str(sc.get("system", "")).replace("_", " ")]
+    if sc.get("hs") is not None:
+        parts.append(f"Hs = {sc['hs']:g} m, Tp = {sc['tp']:g} s")
+    elif sc.get("wave_height") is not None:
+        parts.append(f"H = {sc['wave_height']:g} m, T = {recording.period:.4g} s")
+    elif recording.period:
+        parts.append(f"T = {recording.period:.4g} s")
+    dofs = recording.meta.get("dofs") or ["Heave"]
+    if list(dofs) != ["Heave"] or "legs" in recording.meta:
+        parts.append(f"heading {float(sc.get('wave_heading', 180.0)):g} deg")
+        parts.append(", ".join(dofs).lower())
+    if recording.meta.get("mode") == "coupled":
+        parts.append("co-simulated")
+    head = f"{summary.get('scenario_id') or sc.get('scenario_id', '')}: {summary['motion']}"
+    return f"{head}{what} ({'; '.join(p for p in parts if p)})"
+
+
+def plot_decay(recording, summary: dict, out_dir) -> Path:
+    """A free decay (Fig. 6): heave and heave velocity over the whole record, from the
+    initial displacement or velocity to rest."""
+    plt = _plt()
+    s = recording.series
+    sc = recording.meta.get("scenario", {})
+    fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
+    a.plot(s.index, s["z"], lw=1)
+    a.axhline(0.0, color="gray", lw=0.5)
+    a.set(ylabel="heave [m]", title="heave")
+    b.plot(s.index, s["v"], lw=1, color="C1")
+    b.axhline(0.0, color="gray", lw=0.5)
+    b.set(xlabel="t [s]", ylabel="heave velocity [m/s]", title="heave velocity")
+    start = f"z0 = {float(sc.get('z0') or 0.0):g} m, v0 = {float(sc.get('v0') or 0.0):g} m/s"
+    fig.suptitle(
+        f"{summary['scenario_id']}: free decay of {Path(str(sc.get('hydro', 'the body'))).stem} "
+        f"from {start}"
+    )
+    path = save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
+    plt.close(fig)
+    return path
+
+
+def exact_peaks(recording, t0=-np.inf, t1=np.inf):
+    """``(t, force)`` of each LMU contact's exact peak force that starts in [t0, t1]: the
+    solver's per-contact peak, placed at the largest recorded sample of that contact (a
+    record's samples fall between the exact peaks)."""
+    events, s = recording.events, recording.series
+    if not len(events) or "peak_force" not in events:
+        return np.array([]), np.array([])
+    times, forces = [], []
+    order = events.sort_values("t")
+    starts = order[(order["kind"] == "penetration") & order["peak_force"].notna()]
+    ends = order[order["kind"] == "separation"]["t"].to_numpy()
+    force = s["lmu_force"]
+    for t, peak in zip(starts["t"], starts["peak_force"], strict=True):
+        if not t0 <= t <= t1:
+            continue
+        later = ends[ends > t]
+        window = force[(force.index >= t) & (force.index <= (later[0] if later.size else t1))]
+        if len(window):
+            times.append(float(window.idxmax()))
+            forces.append(float(peak))
+    return np.array(times), np.array(forces)
+
+
 def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Path:
     """Time history, impact map, Poincare map and mating force (the rows of Fig. 11); for
     an irregular sea, :func:`plot_irregular`."""
     if summary.get("motion") == "mating":
         return plot_mating(recording, summary, out_dir)
+    if recording.meta.get("scenario", {}).get("system") == "free_decay":
+        return plot_decay(recording, summary, out_dir)
     if "legs" in recording.meta:  # positioned: a figure of each leg (a lumped run has one)
         plot_legs(recording, summary, out_dir)
     if summary.get("motion") == "irregular":
@@ -58,7 +127,7 @@ def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Pa
     s, period = recording.series, recording.period
     shown = s[s.index >= s.index[-1] - periods_shown * period * (summary["period_m"] or 1)]
     fig, ax = _panel_axes()
-    fig.suptitle(f"{summary['scenario_id']}: {summary['motion']} (T = {period:.4g} s)")
+    fig.suptitle(run_title(recording, summary))
     a = ax[0, 0]
     a.plot(shown.index, shown["z_impact"], label="impacting body")
     if "z_deck" in s:
@@ -66,24 +135,58 @@ def plot_run(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> Pa
     a.axhline(0.0, color="gray", lw=0.5)
     imap = impact_map(recording.events, period)
     a = ax[0, 1]
+    legs = "legs" in recording.meta and "leg" in imap and imap["leg"].nunique() > 1
     for kind, marker in (("penetration", "o"), ("separation", "x")):
         sel = imap[imap["kind"] == kind]
-        a.plot(sel["phase"] * period, sel["v"], marker, ms=4, label=kind)
+        if legs:  # each leg's impacts in its own colour
+            for i, (leg, mine) in enumerate(sel.groupby("leg", sort=True)):
+                a.plot(
+                    mine["phase"] * period,
+                    mine["v"],
+                    marker,
+                    ms=4,
+                    color=f"C{i % 10}",
+                    label=f"{kind} {leg}",
+                    clip_on=False,
+                )
+        else:
+            a.plot(sel["phase"] * period, sel["v"], marker, ms=4, label=kind, clip_on=False)
     a = ax[1, 0]
     a.plot(s["z_impact"], s["v_impact"], lw=0.4, color="0.6", label="phase trajectory")
     pts = np.asarray(summary["poincare"])
     a.plot(pts[:, 0], pts[:, 1], "o", color="C3", ms=5, label="Poincare (phi = 0.75 T)")
     a = ax[1, 1]
-    a.plot(shown.index, shown["lmu_force"] / 1e6, label="LMU mating force")
+    total = "legs" in recording.meta
+    a.plot(
+        shown.index,
+        shown["lmu_force"] / 1e6,
+        label="LMU force, all legs" if total else "LMU mating force",
+    )
     if "dsu_force" in s:
-        a.plot(shown.index, shown["dsu_force"] / 1e6, label="DSU force")
+        a.plot(
+            shown.index,
+            shown["dsu_force"] / 1e6,
+            label="DSU force, all DSUs" if total else "DSU force",
+        )
+    if not total:  # the exact per-contact peaks (a positioned run's are per leg: its legs figure)
+        tp, fp = exact_peaks(recording, shown.index[0], shown.index[-1])
+        if tp.size:
+            a.plot(
+                tp,
+                fp / 1e6,
+                "v",
+                color="C3",
+                ms=5,
+                label=f"exact peaks (largest {fp.max() / 1e6:.4g} MN)",
+            )
     for a in ax.flat:
         a.relim()
         a.autoscale_view()
         lo, hi = a.get_ylim()
-        a.set_ylim(lo, hi + 0.22 * (hi - lo))  # room for the legend above the data
+        rows = -(-len(a.get_legend_handles_labels()[1]) // 2)  # two entries a row
+        a.set_ylim(lo, hi + 0.11 * (rows + 1) * (hi - lo))  # room for the legend above the data
         a.legend(fontsize=8, loc="upper right", ncols=2)
-    ax[0, 1].set_xlim(0, period)
+    ax[0, 1].set_xlim(-0.02 * period, 1.02 * period)  # a marker at 0 or T drawn whole
     return save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}.png", dpi=110)
 
 
@@ -225,9 +328,18 @@ def plot_legs(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> P
             fontsize=7,
             color="C0",
         )
+    # the size key: a circle's area is the leg's share of the largest leg's peak
+    for share in (0.25, 0.5, 1.0):
+        b.scatter(
+            [], [], s=40 + 400 * share, color="C3", alpha=0.7, label=f"{share * peak / 1e6:.3g} MN"
+        )
+    b.legend(
+        title="LMU peak", fontsize=7, title_fontsize=7, loc="upper left", labelspacing=1.3,
+        borderpad=0.9, framealpha=0.9, bbox_to_anchor=(1.02, 1.0),
+    )  # fmt: skip
     outline = recording.meta.get("waterline")
     half_l, half_w = length / 2 + 15, width / 2 + 20
-    if outline is not None:  # six DOFs: the hull at the waterline, and its fenders
+    if outline is not None:  # the hull at the waterline (and in six DOFs its fenders)
         hull = np.asarray(outline, float)
         b.add_patch(plt.Polygon(hull, closed=True, fill=False, color="0.2", lw=1.2, ls="--"))
         half_l = max(half_l, float(np.abs(hull[:, 0]).max()) + 8)
@@ -250,18 +362,16 @@ def plot_legs(recording, summary: dict, out_dir, *, periods_shown: int = 3) -> P
         xytext=(-0.5 * length * ux * 0.35, -0.5 * length * uy * 0.35),
         arrowprops={"arrowstyle": "->", "color": "C2", "lw": 2},
     )
-    b.text(
-        0.02, 0.02, f"waves travel at {heading:g} deg (arrow)", transform=b.transAxes, fontsize=8
-    )
     title = "peak LMU load (red), peak DSU force [MN] (blue)"
     if summary.get("fender"):
-        title = (
-            "peak LMU (red), DSU (blue), fender (orange) force [MN];\nhull at the waterline dashed"
-        )
+        title = "peak LMU (red), DSU (blue), fender (orange) force [MN]"
+    if outline is not None:
+        title += ";\nhull at the waterline dashed, deck solid"
+    title += f";\nwaves travel at {heading:g} deg (green arrow)"
     b.set(xlabel="x [m] (to the bow)", ylabel="y [m] (to port)", title=title, aspect="equal")
     b.set_xlim(-half_l, half_l)
     b.set_ylim(-half_w, half_w)
-    fig.suptitle(f"{summary['scenario_id']}: {summary['motion']}, legs and DSUs")
+    fig.suptitle(run_title(recording, summary, ", legs and DSUs"))
     fig.tight_layout()
     path = save_figure(fig, Path(out_dir) / f"{summary['scenario_id']}_legs.png", dpi=110)
     plt.close(fig)
@@ -302,7 +412,7 @@ def _welch(series, column, record_step):
     return 2 * np.pi * f, p / (2 * np.pi)
 
 
-def plot_irregular(recording, summary: dict, out_dir, *, window: float = 300.0) -> Path:
+def plot_irregular(recording, summary: dict, out_dir, *, window: float = 120.0) -> Path:
     """An irregular-sea run: the target spectrum against the realised one (Welch of eta),
     the heave response spectrum against |RAO|^2 S, a time history around the largest
     impact with the impacts marked, and the exceedance probability of the contact peaks
@@ -317,9 +427,16 @@ def plot_irregular(recording, summary: dict, out_dir, *, window: float = 300.0) 
     fig.subplots_adjust(left=0.085, right=0.985, bottom=0.07, top=0.91, wspace=0.24, hspace=0.3)
     tp = sc.get("tp")
     fig.suptitle(
-        f"{summary['scenario_id']}: {sc.get('sea')}, Hs = {summary['hs']:.3g} m"
+        f"{summary['scenario_id']}: {str(sc.get('system', '')).replace('_', ' ')}, "
+        f"{sc.get('sea')}, Hs = {summary['hs']:.3g} m"
         + (f", Tp = {tp:g} s" if tp else "")
+        + (
+            f", heading {float(sc['wave_heading']):g} deg"
+            if sc.get("wave_heading") is not None
+            else ""
+        )
         + f", seed {sc.get('seed', 0)}, {summary['duration']:.0f} s"
+        + ("; co-simulated" if recording.meta.get("mode") == "coupled" else "")
     )
     # the run's components with the target spectrum and the free mode's heave RAO at each
     # (floatover_fmu.models.reference.components_table): nothing is rebuilt here
@@ -358,7 +475,16 @@ def plot_irregular(recording, summary: dict, out_dir, *, window: float = 300.0) 
         hits[(hits["t"] >= shown.index[0]) & (hits["t"] <= shown.index[-1])] if len(hits) else hits
     )
     if len(near):
-        a.plot(near["t"], near["z"], "v", color="C3", ms=5, label="impact")
+        a.plot(near["t"], near["z"], "v", color="C3", ms=4, alpha=0.6, label="impact")
+        top = hits.loc[hits["peak_force"].idxmax()]
+        a.plot(
+            [top["t"]],
+            [top["z"]],
+            "*",
+            color="k",
+            ms=12,
+            label=f"largest impact, {abs(float(top['peak_force'])) / 1e6:.4g} MN",
+        )
     a.set(
         xlabel="t [s]",
         ylabel="elevation, heave [m]",
@@ -508,25 +634,38 @@ def plot_bifurcation(results, sweep: str, path, *, phase: float = 0.75) -> Path:
     ``results`` is a list of ``(row, recording, summary)``.
     """
     plt = _plt()
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
-    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.07, top=0.95, hspace=0.08)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 8.6), sharex=True)
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.07, top=0.93, hspace=0.22)
+    tops = []
     for row, rec, summ in results:
         x = float(row[sweep])
         pen = rec.events[rec.events["kind"] == "penetration"]
         a1.plot(np.full(len(pen), x), pen["v"], ".", color="C0", ms=3)
         pts = poincare(rec.series, rec.period, phase)
         a2.plot(np.full(len(pts), x), pts[:, 0], ".", color="C1", ms=3)
+        tops.append((x, float(pts[:, 0].max()) if len(pts) else 0.0, summ["motion"]))
+    # the labels in a band above the points, inside the frame
+    lo, hi = a2.get_ylim()
+    a2.set_ylim(lo, hi + 0.28 * (hi - lo))
+    for x, y, text in tops:
         a2.annotate(
-            summ["motion"],
-            (x, pts[:, 0].max()),
-            fontsize=6,
-            rotation=90,
-            textcoords="offset points",
-            xytext=(0, 6),
-            ha="center",
-        )
+            text, (x, y), fontsize=7, rotation=90, textcoords="offset points", xytext=(0, 4),
+            ha="center", va="bottom", annotation_clip=True,
+        )  # fmt: skip
     label = axis_label(sweep)
-    a1.set(ylabel="impact velocity [m/s]", title=f"bifurcation diagram over the {label}")
+    systems = sorted({str(r[0].get("system", "")).replace("_", " ") for r in results})
+    what = ", ".join(s for s in systems if s)
+    sea = {
+        f"H = {float(r[0]['wave_height']):g} m"
+        for r in results
+        if r[0].get("wave_height") is not None and sweep != "wave_height"
+    }
+    fig.suptitle(
+        f"bifurcation diagram over the {label}: {what}"
+        + (f", {', '.join(sorted(sea))}" if sea else "")
+    )
+    a1.set(ylabel="impact velocity [m/s]", xlabel=label)
+    a1.tick_params(labelbottom=True)
     a2.set(xlabel=label, ylabel=f"Poincare displacement at phi = {phase:g} T [m]")
     path = save_figure(fig, path, dpi=110)
     plt.close(fig)
