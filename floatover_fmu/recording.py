@@ -265,10 +265,10 @@ class Recording:
                 data[f"wave_{c}"] = ("component", self.waves[c].to_numpy(float))
         ds = xr.Dataset(data, coords={"t": s.index.to_numpy()})
         for name in ds.variables:
-            attrs = variable_attrs(str(name))
+            described = variable_attrs(str(name))
             if ds[name].dtype.kind in "US":  # CF: a text variable has no units
-                attrs.pop("units", None)
-            ds[name].attrs.update(attrs)
+                described.pop("units", None)
+            ds[name].attrs.update(described)
         ds["t"].attrs["axis"] = "T"
         ds.attrs.update(
             Conventions="CF-1.8",

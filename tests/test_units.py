@@ -49,6 +49,8 @@ CASES = {
 
 
 def _check(ds):
+    # the file's own attributes are the run's, not a variable's
+    assert ds.attrs["Conventions"] == "CF-1.8" and "units" not in ds.attrs
     for name in ds.variables:
         attrs = ds[name].attrs
         assert attrs.get("long_name") and attrs["long_name"] != name, name
