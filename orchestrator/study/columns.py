@@ -68,6 +68,7 @@ RESULTS: dict[str, tuple[str, str]] = {
     ),
     "max_draft_change": ("m", "mating: the largest change of the barge's draft"),
     "wall_time_s": ("s", "the run's wall-clock time"),
+    "scenarios": ("-", "the scenarios a row of the report applies to"),
     "error": ("-", "why a run failed (empty when ok)"),
     # elements.csv
     "element": ("-", "the element's kind: lmu, dsu or fender"),

@@ -229,18 +229,23 @@ def _basis(summary: pd.DataFrame, directory: Path) -> tuple[list[dict], Table | 
             return Scenario.from_row(find(rows, sid, source))
         return Scenario.from_row({k: v for k, v in values.items() if pd.notna(v)})
 
-    layout_rows = []
+    layouts: dict[str, tuple[list, list]] = {}  # scenarios with equal elements together
     for _, r in inputs.iterrows():
+        sid = str(r["scenario_id"])
         try:
-            for e in _elements(scenario(str(r["scenario_id"]), r)):
-                layout_rows.append({"scenario_id": r["scenario_id"], **e})
+            items = _elements(scenario(sid, r))
         except Exception:  # noqa: BLE001, S112 - the hull's entry below says why
             continue
+        key = json.dumps(items, sort_keys=True, default=str)
+        layouts.setdefault(key, (items, []))[1].append(sid)
+    layout_rows = [
+        {"scenarios": _names(sids), **item} for items, sids in layouts.values() for item in items
+    ]
     elements = (
         table(
             _drop_empty(pd.DataFrame(layout_rows)),
             "layout",
-            "Elements and their layout, per scenario (positions from the origin on the waterline)",
+            "Elements and their layout (positions from the origin on the waterline)",
         )
         if layout_rows
         else None
@@ -284,6 +289,7 @@ def _basis(summary: pd.DataFrame, directory: Path) -> tuple[list[dict], Table | 
 
 
 def _names(ids) -> str:
+    """Scenario ids as a reader takes them in: all of a few, the first six of many."""
     ids = [str(i) for i in ids]
     return ", ".join(ids) if len(ids) <= 8 else f"{', '.join(ids[:6])} and {len(ids) - 6} more"
 
@@ -536,13 +542,48 @@ def build_context(directory) -> dict:
         )
     ctx = {"title": directory.resolve().name, "kinds": kinds, "tables": {}, "basis": []}
     ctx["study"] = None
+    ctx["regular_only"] = False
     ctx["created"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     summary = read_csv(directory / "summary.csv") if "batch" in kinds else None
     if summary is not None:
         inputs = _inputs(summary)
-        ctx["tables"]["inputs"] = table(inputs, "inputs", "Scenario rows (the inputs)")
-        seas = inputs[[c for c in ("scenario_id", *SEA_COLUMNS) if c in inputs]]
-        ctx["tables"]["seas"] = table(seas, "seas", "Sea definitions")
+        common = [
+            c
+            for c in inputs.columns
+            if c != "scenario_id" and len(inputs) > 1 and inputs[c].nunique(dropna=False) == 1
+        ]
+        if common:
+            ctx["tables"]["common"] = table(
+                pd.DataFrame(
+                    {
+                        "column": common,
+                        "value": [_text(inputs[c].iloc[0]) for c in common],
+                        "unit": [describe(c)[0] for c in common],
+                    }
+                ),
+                "common",
+                "Inputs common to every row",
+                kind="basis",
+            )
+        ctx["tables"]["inputs"] = table(
+            inputs.drop(columns=common),
+            "inputs",
+            "Scenario rows (the inputs)" + (": the columns that differ" if common else ""),
+        )
+        sea_columns = [c for c in SEA_COLUMNS if c in inputs]
+        irregular = "sea" in inputs and (inputs["sea"].fillna("regular") != "regular").any()
+        ctx["regular_only"] = not irregular
+        if sea_columns and irregular:  # a regular wave's H and T are in the inputs
+            seas = inputs[["scenario_id", *sea_columns]]
+            grouped = (
+                seas.groupby(sea_columns, dropna=False, sort=False)["scenario_id"]
+                .agg(lambda ids: _names(ids))
+                .reset_index()
+                .rename(columns={"scenario_id": "scenarios"})
+            )
+            ctx["tables"]["seas"] = table(
+                grouped[["scenarios", *sea_columns]], "seas", "Sea definitions"
+            )
         keys = [c for c in ("scenario_id", *KEY_RESULTS) if c in summary]
         results = _drop_empty(summary[keys])
         ctx["tables"]["results"] = table(

@@ -193,7 +193,10 @@ def test_a_heave_roll_pitch_batch_reports_each_leg_and_dsu(tmp_path, columns_des
     assert len(elements) == 4 + (4 + 6)  # four legs each, and the two-body run's six DSUs
     _equal_to_csv(page, "elements", elements, "max_force")
     layout = page.tables["layout"]
-    assert len(layout["rows"]) == len(elements)
+    assert len(layout["rows"]) == len(elements)  # two layouts: one body's, two bodies'
+    assert [c["text"] for c in _column(page, "layout", "scenarios")] == ["one_h150"] * 4 + [
+        "two_h135"
+    ] * 10
     # the three-DOF fit per kernel entry
     assert any(name.startswith("fit-entries-") for name in page.tables)
     columns_described(out)
