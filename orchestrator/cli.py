@@ -326,6 +326,9 @@ def _waves(args) -> int:
     excitation, real = sea_state(db, sc)
     table = components_table(real, excitation)
     write_csv(args.out, table, index=False, float_format="%.17g")
+    from orchestrator.study.columns import write_file_columns
+
+    write_file_columns(args.out, [args.out])
     print(
         f"wrote {args.out}: {len(table)} components, Hs {real.hs:.4g} m, band "
         f"{real.band[0]:.4g} to {real.band[1]:.4g} rad/s, lost energy "
@@ -436,6 +439,18 @@ def _bifurcation(args) -> int:
     return 0
 
 
+def _variable_units(ex) -> dict:
+    """``{"unit.variable": (unit, description)}`` of every variable of an execution's units,
+    as their model descriptions declare them."""
+    out = {}
+    for name, slave in ex.slaves.items():
+        for var, v in slave.variables.items():
+            unit = v.unit or getattr(getattr(v, "declaredType", None), "unit", None) or "-"
+            text = v.description or f"{var} of the unit {name}"
+            out[f"{name}.{var}"] = (unit, text)
+    return out
+
+
 def _cosim(args) -> int:
     from tqdm import tqdm
 
@@ -463,6 +478,7 @@ def _cosim(args) -> int:
         ):
             ex.simulate_until(args.stop_time, interval, progress=lambda t: bar.update(t - bar.n))
             ended, end_time = ex.terminated, ex.time
+            described = _variable_units(ex)
     except KeyboardInterrupt as exc:
         raise KeyboardInterrupt(_joined(exc, "nothing was written")) from None
     if ended is not None:  # a unit's normal end before --stop-time: said once, results kept
@@ -474,6 +490,9 @@ def _cosim(args) -> int:
         out = Path(args.out)
         write_csv(out, frame)
         write_csv(out.with_name(out.stem + "_events.csv"), table, index=False)
+        from orchestrator.study.columns import write_file_columns
+
+        write_file_columns(out, [out, out.with_name(out.stem + "_events.csv")], described)
         print(f"wrote {out} ({len(frame)} rows) and {out.stem}_events.csv ({len(table)} events)")
     st = algorithm.stats
     print(

@@ -70,6 +70,24 @@ RESULTS: dict[str, tuple[str, str]] = {
     "wall_time_s": ("s", "the run's wall-clock time"),
     "scenarios": ("-", "the scenarios a row of the report applies to"),
     "error": ("-", "why a run failed (empty when ok)"),
+    # floatover waves --out: the realised components
+    "omega": ("rad/s", "a wave component's angular frequency"),
+    "amplitude": ("m", "a wave component's elevation amplitude"),
+    "phase": (
+        "rad",
+        "a wave component's elevation phase: eta = sum amplitude cos(omega t + phase)",
+    ),
+    "force_amplitude_heave": ("N", "a component's heave force amplitude"),
+    "force_phase_heave": ("rad", "a component's heave force phase: F = sum a cos(omega t + phase)"),
+    "target_spectrum": ("m2 s/rad", "the target spectrum at the component's frequency"),
+    "heave_rao": ("m/m", "the free (no-contact) mode's heave RAO at the component's frequency"),
+    # floatover cosim --out: the events file (the series' columns are the units' variables)
+    "t": ("s", "time"),
+    "unit": ("-", "the co-simulation unit (SSP component) of an event"),
+    "direction": ("-", "+1 an event indicator crossing into contact, -1 out of it"),
+    "kind": ("-", "penetration (contact starts) or separation"),
+    "v": ("m/s", "the event indicator's rate at the event (the impact velocity at a penetration)"),
+    "indicator": ("-", "which of the unit's event indicators crossed"),
     # elements.csv
     "element": ("-", "the element's kind: lmu, dsu or fender"),
     "name": ("-", "the element's name (a leg, a DSU, a fender; LMU and DSU when lumped)"),
@@ -205,6 +223,29 @@ def columns_table(files) -> pd.DataFrame:
             unit, text = "", ""
         rows.append({"name": column, "unit": unit, "description": text, "files": " ".join(where)})
     return pd.DataFrame(rows, columns=["name", "unit", "description", "files"])
+
+
+def write_file_columns(path, files, extra=None) -> Path:
+    """``FILE_columns.csv`` beside a CSV file written at a path the user chose (``floatover
+    waves``, ``floatover cosim``): the columns of ``files``, described by :func:`describe`
+    or by ``extra`` (``{column: (unit, description)}``, a unit's own variables)."""
+    path = Path(path)
+    extra = extra or {}
+    rows, seen = [], set()
+    for f in files:
+        for column in pd.read_csv(f, nrows=0).columns:
+            if column in seen:
+                continue
+            seen.add(column)
+            try:
+                unit, text = extra[column] if column in extra else describe(column)
+            except KeyError:
+                unit, text = "", ""
+            rows.append({"name": column, "unit": unit, "description": text, "files": Path(f).name})
+    out = path.with_name(path.stem + "_columns.csv")
+    table = pd.DataFrame(rows, columns=["name", "unit", "description", "files"])
+    atomic_write(out, lambda tmp: table.to_csv(tmp, index=False))
+    return out
 
 
 def write_columns(directory) -> Path:

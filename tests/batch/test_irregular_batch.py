@@ -197,6 +197,14 @@ def test_waves_command_writes_the_force_of_each_component(tmp_path, capsys):
         "force_phase_heave",
     ]
     assert len(table) == 80
+    columns = pd.read_csv(tmp_path / "w_columns.csv").set_index("name")["unit"]
+    assert columns.to_dict() == {
+        "omega": "rad/s",
+        "amplitude": "m",
+        "phase": "rad",
+        "force_amplitude_heave": "N",
+        "force_phase_heave": "rad",
+    }
     db, _ = radiation("barge")
     excitation, _ = sea_state(db, Scenario.from_row(read_scenarios(path)[0]))
     t = np.linspace(0, 500, 1001)

@@ -543,6 +543,10 @@ def test_third_party_fmus_fixed_step_equal_fmpy(c_fmus, tmp_path):
     assert got["A.crossings"].iloc[-1] >= 9
     assert not got["A.positive"].iloc[0]  # x0 > 0, inverted
     assert set(got["A.tag"]) == {"vendor A"}
+    # pair_columns.csv: each column's unit as the unit's model description declares it
+    columns = pd.read_csv(tmp_path / "pair_columns.csv", keep_default_na=False)
+    assert set(columns["name"]) >= {"t", "A.x", "B.x", "kind", "indicator"}
+    assert (columns["unit"] != "").all() and (columns["description"] != "").all()
     assert got["B.x"].std() > 0  # B moved, driven by A
 
 
