@@ -246,3 +246,27 @@ def test_the_fit_figure_labels_the_kernel_in_its_unit(tmp_path, monkeypatch):
     ((_fig, problems, labels),) = seen
     assert problems == []
     assert labels[2].startswith("h33 [N/m]")
+
+
+def test_the_mating_figure(tmp_path, drawn):
+    """A jacking operation's figure (stroke, each element's total force, the gaps)."""
+    from floatover_fmu.models.scenario import Scenario
+    from orchestrator.scenario.run import run_scenario
+
+    sc = Scenario(
+        "two_body",
+        scenario_id="jack",
+        operation="mating",
+        wave_height=1.0,
+        wave_period=10,
+        gap=0.1,
+        jacking_rate=0.1,
+        hold=50,
+        end_clearance=0.1,
+        lowering_duration=3600,
+    )
+    rec, summary = run_scenario(sc)
+    plotting.plot_run(rec, summary, tmp_path)
+    _assert_clean(drawn)
+    (path, fig, _, _), = drawn
+    assert "H = 1 m, T = 10 s" in fig.title
