@@ -366,8 +366,23 @@ def build_fmus(out: str | Path = "fmus", names=None) -> dict:
 
 def ensure_fmus(out: str | Path = "fmus") -> Path:
     """Build the FMUs into ``out`` unless its manifest is of this source and every file
-    it lists is there with its recorded hash."""
+    it lists is there with its recorded hash. Processes sharing ``out`` (test workers,
+    batch workers) take turns: the first builds while the others wait on ``out/.lock``,
+    then find the build current; without the lock two of them rewrote the same files at
+    once, and a third loaded an FMU half written."""
+    import fcntl
+
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            return _ensure_fmus(out)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _ensure_fmus(out: Path) -> Path:
     manifest = out / "manifest.json"
     try:
         data = json.loads(manifest.read_text())

@@ -420,7 +420,7 @@ class EventLocatingAlgorithm:
             if it:
                 self._restore(states)
             end = list(guess)
-            if not self.c.sweep(t, h, u0, end, self.interpolate):
+            if not self.c.sweep(t, h, u0, end, self.interpolate, self.curvature):
                 self.stats.discarded += 1
                 return None
             self.stats.iterations += 1

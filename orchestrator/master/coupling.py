@@ -23,13 +23,15 @@ class Write(NamedTuple):
     """The inputs of one unit set in one call: link indices of the values, of the rates
     (``d<name>`` inputs), and the port; and the links whose slopes go as the inputs' first
     derivatives (a unit that interpolates its inputs, for inputs without a rate input),
-    with their port (None: none)."""
+    with their port (None: none); and ``(position in values, link)`` of each input the
+    unit holds over a step (neither a rate nor a derivative: FMI's default)."""
 
     values: list
     rates: list
     port: Port
     derivatives: list = []
     derivative_port: object = None
+    held: list = []
 
 
 class EndValues(NamedTuple):
@@ -53,13 +55,29 @@ class Read(NamedTuple):
 class SweepStep(NamedTuple):
     """One unit's part of a Gauss-Seidel pass: write its inputs, step, set the end values
     of inputs its outputs depend on (``end_values``; after a step with rates, the inputs
-    the unit does not advance itself: ``after_rates``), read it."""
+    the unit does not advance itself: ``after_rates``), read it; ``probe``: the unit holds
+    inputs its outputs depend on, and may compute those outputs in its step (see
+    :meth:`Coupling.sweep`)."""
 
     slave: Slave
     write: Write | None
     end_values: EndValues | None
     after_rates: EndValues | None
     read: Read | None
+    probe: bool = False
+
+
+#: the sub-steps in which a unit that holds inputs is stepped over one communication step,
+#: each with its inputs' mean over it (:meth:`Coupling.sweep`): a held value's error over a
+#: step is third order in its length, so four sub-steps cut it 64 times for four calls of
+#: the unit, where four communication steps would step every unit four times
+HELD_SUBSTEPS = 4
+
+#: the step [s] by which a unit whose outputs lag its held inputs is advanced, with its
+#: inputs at the step's end, to read its outputs there (:meth:`Coupling.sweep`); its
+#: state is restored after. Its outputs move by their rate times this: 1 N for a force
+#: changing by 1e9 N/s
+PROBE_STEP = 1e-9
 
 
 class FeedthroughPlan(NamedTuple):
@@ -153,12 +171,18 @@ class Coupling:
                 if getattr(slaves[name], "interpolates_inputs", False)
                 else []
             )
+            sloped = {i for i, _ in slopes}
             self._writes[name] = Write(
                 idx,
                 ridx,
                 slaves[name].port(vrs),
                 [i for i, _ in slopes],
                 slaves[name].derivative_port([vr[1] for _, vr in slopes]) if slopes else None,
+                [
+                    (k, i)
+                    for k, (i, vr, r) in enumerate(items)
+                    if r is None and i not in sloped and vr[0] == "Real"
+                ],
             )
             self._values[name] = EndValues(idx, slaves[name].port([vr for _, vr, _ in items]))
             # after a step with rates a unit's advanced inputs are at their end values
@@ -179,6 +203,12 @@ class Coupling:
             for name, items in dst.items()
         }
         self._observed = []
+        #: per unit that holds inputs its outputs depend on: whether its outputs lag them
+        #: (computed in its step from the held values), None while not yet seen
+        self.lagging = {}
+        #: per unit that holds inputs: the sub-steps it is stepped in (1: memoryless, its
+        #: outputs a law of its inputs), None while not yet seen (:meth:`sweep`)
+        self.substeps = {}
         self.order = self.names
         self._build_reads()
         self._say_undeclared_dependencies()
@@ -294,6 +324,7 @@ class Coupling:
                     write.port,
                     list(write.derivatives),
                     write.derivative_port,
+                    list(write.held),
                 )
             values = self._values.get(name) if name in self._through else None
             after = self._moved.get(name, values) if name in self._through else None
@@ -306,7 +337,14 @@ class Coupling:
                 lo, hi = read.lo, read.hi
                 out = [(i, int(k) - lo) for i, k in enumerate(self._link_y) if lo <= k < hi]
                 read = Read(lo, hi, read.port, out)
-            self._sweep.append(SweepStep(self.slaves[name], write, values, after, read))
+            probe = bool(
+                write is not None
+                and write.held
+                and values is not None
+                and read is not None
+                and self.slaves[name].can_save_state
+            )
+            self._sweep.append(SweepStep(self.slaves[name], write, values, after, read, probe))
 
     def _feedthrough_plan(self, through):
         """``(free units, feedthrough units in order)``, or None for a cycle."""
@@ -342,7 +380,7 @@ class Coupling:
         return self._sources()
 
     def write(self, u, du=None):
-        for idx, ridx, port, _, _ in self._writes.values():  # Write tuples (held: no slopes)
+        for idx, ridx, port, *_ in self._writes.values():  # Write tuples (held: no slopes)
             if ridx.size:
                 rates = np.zeros(ridx.size) if du is None else du[ridx]
                 port.set(np.concatenate([u[idx], rates]).tolist())
@@ -375,23 +413,52 @@ class Coupling:
             u = new
         return u
 
-    def sweep(self, t, h, u0, end, interpolate=True):
+    def sweep(self, t, h, u0, end, interpolate=True, curvature=None):
         """One Gauss-Seidel pass over a step of ``h`` from ``t`` [s]: each unit in turn gets
         its inputs as lines from ``u0`` to the end values (those of units already stepped
         in this pass, the guesses in ``end`` for the others), steps, and is read. ``u0``
         and ``end`` are lists (plain floats: quicker than numpy at this size); ``end`` is
-        updated in place. Returns False when a unit discards the step."""
+        updated in place. Returns False when a unit discards the step.
+
+        An input a unit holds over the step (no rate input, no input derivatives: FMI's
+        default) is not held at its start value, which makes the unit's state first order
+        in the step: the unit is stepped in :data:`HELD_SUBSTEPS` sub-steps, each holding
+        the input's mean over it, of the parabola through the step's ends with the
+        ``curvature`` (per link, half the second derivative) of the last accepted steps.
+        The held values' integrals are then the input's to ``O(h^4)``, and what remains is
+        the unit's own response over a sub-step, ``O(h^3)`` each. A unit whose outputs
+        come out the same stepped once (a force law of its inputs, with no state) is
+        stepped once from the first step that tells (:attr:`substeps`). A unit that holds inputs
+        its outputs depend on, and computes those outputs in its step (from the last
+        held values, behind the step's end), lags them; the first step in which its held
+        inputs move tells (:attr:`lagging`), and from then on such a unit is advanced by
+        :data:`PROBE_STEP` with its inputs at the step's end, read, and put back to its
+        state after the step, so that its outputs are those at the step's end.
+        ``interpolate=False`` (the fixed-step algorithm) holds every input at its start
+        value over one step, as libcosim does."""
         y = self._y
-        for slave, write, values, after, read in self._sweep:
+        for slave, write, values, after, read, probe in self._sweep:
+            held = None
             if write is not None:
-                vidx, ridx, port, didx, dport = write
-                if interpolate:
+                vidx, ridx, port, didx, dport, holds = write
+                if interpolate and holds:
+                    n = self.substeps.get(slave.name)
+                    if n is None and slave.can_save_state and read is not None:
+                        n = self._measure_substeps(
+                            slave, t, h, u0, end, write, curvature, values, read
+                        )
+                    held = self._held_steps(
+                        slave, t, h, u0, end, write, curvature, n or HELD_SUBSTEPS
+                    )
+                    if held is None:
+                        return False
+                elif interpolate:
                     port.set([u0[i] for i in vidx] + [(end[i] - u0[i]) / h for i in ridx])
                     if dport is not None:
                         dport.set([(end[i] - u0[i]) / h for i in didx])
                 else:
                     port.set([u0[i] for i in vidx] + [0.0] * len(ridx))
-            if slave.do_step(t, h) is StepResult.DISCARDED:
+            if held is None and slave.do_step(t, h) is StepResult.DISCARDED:
                 return False
             if interpolate:  # a unit's advanced inputs have moved to the end themselves
                 values = after
@@ -400,10 +467,84 @@ class Coupling:
             if read is not None:
                 lo, hi, port, out = read
                 got = port.get()
+                if probe and interpolate and self.lagging.get(slave.name) is not False:
+                    got = self._probe(slave, t + h, port, got, held)
                 y[lo:hi] = got
                 for i, j in out:
                     end[i] = got[j]
         return True
+
+    def _measure_substeps(self, slave, t, h, u0, end, write, curvature, values, read):
+        """Whether a unit that holds inputs needs its sub-steps: stepped once and in
+        :data:`HELD_SUBSTEPS` sub-steps from the same state, it is memoryless (a force law
+        of its inputs: a contact, a linear mooring) where both give the same outputs, and
+        is stepped once from then on (:attr:`substeps`). Returns the count to step it with
+        now (None: the inputs did not move, nothing told)."""
+        state = slave.get_state()
+        try:
+            outputs = []
+            for n in (1, HELD_SUBSTEPS):
+                slave.set_state(state)
+                moved = self._held_steps(slave, t, h, u0, end, write, curvature, n)
+                if moved is None:
+                    return None
+                if values is not None:
+                    values[1].set([end[i] for i in values[0]])
+                outputs.append(read.port.get())
+        finally:
+            slave.set_state(state)
+            slave.free_state(state)
+        if not any(moved):
+            return None
+        one, many = outputs
+        same = all(abs(a - b) <= 1e-12 * (abs(a) + abs(b)) for a, b in zip(one, many, strict=True))
+        self.substeps[slave.name] = 1 if same else HELD_SUBSTEPS
+        return self.substeps[slave.name]
+
+    def _held_steps(self, slave, t, h, u0, end, write, curvature, n):
+        """Step a unit that holds inputs over ``[t, t + h]`` in ``n`` sub-steps
+        (:meth:`sweep`); returns each held input's end value minus its last held value
+        (what tells whether its outputs lag), or None when it discards a sub-step."""
+        vidx, ridx, port, didx, dport, holds = write
+        sent = [u0[i] for i in vidx]
+        rates = [(end[i] - u0[i]) / h for i in ridx]
+        if dport is not None:
+            dport.set([(end[i] - u0[i]) / h for i in didx])
+        for m in range(n):
+            a, b = m / n, (m + 1) / n
+            # the mean of u0 + s (u1 - u0) / h + c s (s - h) over s in [a h, b h]
+            bend = (a * a + a * b + b * b) / 3.0 - 0.5 * (a + b)
+            for k, i in holds:
+                c = curvature[i] if curvature is not None else 0.0
+                sent[k] = u0[i] + (end[i] - u0[i]) * 0.5 * (a + b) + c * h * h * bend
+            port.set(sent + rates)
+            if slave.do_step(t + a * h, h / n) is StepResult.DISCARDED:
+                return None
+        return [end[i] - sent[k] for k, i in holds]
+
+    def _probe(self, slave, t_end, port, got, moved):
+        """The outputs of a unit that may lag its held inputs, at the step's end: advanced
+        by :data:`PROBE_STEP` with its inputs at the end, read, its state put back. Whether
+        it lags is decided the first time its held inputs moved over a step (``moved``:
+        end minus held value of each): by whether the probe's outputs differ from the
+        plain read (a unit computing its outputs when read gives the same)."""
+        known = self.lagging.get(slave.name)
+        if known is None and not any(moved or ()):
+            return got  # nothing moved: this step cannot tell
+        state = slave.get_state()
+        try:
+            if slave.do_step(t_end, PROBE_STEP) is StepResult.DISCARDED:
+                self.lagging[slave.name] = False
+                return got
+            probed = port.get()
+        finally:
+            slave.set_state(state)
+            slave.free_state(state)
+        if known is None:
+            self.lagging[slave.name] = any(
+                abs(a - b) > 1e-7 * (abs(a) + abs(b)) for a, b in zip(got, probed, strict=True)
+            )
+        return probed
 
     def gap_values(self) -> list:
         """The gap indicators as read by the last :meth:`settle` or :meth:`sweep`."""

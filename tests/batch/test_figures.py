@@ -268,5 +268,5 @@ def test_the_mating_figure(tmp_path, drawn):
     rec, summary = run_scenario(sc)
     plotting.plot_run(rec, summary, tmp_path)
     _assert_clean(drawn)
-    (path, fig, _, _), = drawn
+    ((path, fig, _, _),) = drawn
     assert "H = 1 m, T = 10 s" in fig.title

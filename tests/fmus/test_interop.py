@@ -1057,9 +1057,10 @@ _INTEGRATOR_MD = """<?xml version="1.0" encoding="UTF-8"?>
 def test_the_master_sends_input_derivatives_to_a_unit_that_takes_them(fmu_dir, tmp_path):
     """A unit written in C that declares ``canInterpolateInputs`` and has no rate input of
     its own gets each step's slope of its input through ``fmi2SetRealInputDerivatives``
-    (order 1): integrating the jacks' stroke, a ramp, it is exact to round-off, where the
-    same unit declaring no interpolation holds its input over each step and is off by the
-    first-order error."""
+    (order 1): integrating the jacks' stroke, a ramp, it is exact to round-off. The same
+    unit declaring no interpolation holds its input: the event master holds each sub-step's
+    mean of the input's line (exact for a ramp too), where the fixed-step master holds the
+    step's start value and is off by the first-order error."""
     from orchestrator.cli import main
     from orchestrator.master.system import write_ssd
 
@@ -1090,6 +1091,12 @@ def test_the_master_sends_input_derivatives_to_a_unit_that_takes_them(fmu_dir, t
         out = tmp_path / f"{tag}.csv"
         assert main(["cosim", str(ssd), "--stop-time", "10", "--out", str(out), "--quiet"]) == 0
         results[tag] = float(pd.read_csv(out)["Sum.x"].iloc[-1])
+        fixed = tmp_path / f"{tag}_fixed.csv"
+        args = ["--algorithm", "fixed", "--step", "0.1", "--out", str(fixed), "--quiet"]
+        assert main(["cosim", str(ssd), "--stop-time", "10", *args]) == 0
+        results[f"{tag} fixed"] = float(pd.read_csv(fixed)["Sum.x"].iloc[-1])
     exact = 0.01 * 10.0**2 / 2  # the integral of 0.01 t over 10 s
     assert results["Lines"] == pytest.approx(exact, rel=1e-12)
-    assert abs(results["Held"] - exact) > 1e-4 * exact
+    assert results["Held"] == pytest.approx(exact, rel=1e-12)
+    # held at each step's start: 0.01 t lags by 0.05 s, the integral by 0.01 * 0.05 * 10
+    assert results["Held fixed"] == pytest.approx(exact - 0.005, rel=1e-9)

@@ -87,3 +87,69 @@ def test_the_guides_deck_runs_in_place_of_the_shipped_one(fmu_dir, tmp_path):
         assert np.max(np.abs(x - y)) < 1e-2 * np.max(np.abs(x)), column
     assert steps_b <= 5 * steps_a
     assert (b["Deck.gap_indicator"] < 0).any()  # the LMU closed: events were located
+
+
+def _run(ssd, stop):
+    """A system run with the default event master: its record every 0.1 s, each accepted
+    step's end, and which units' outputs lag their held inputs."""
+    from orchestrator.master.algorithm import EventLocatingAlgorithm
+    from orchestrator.master.execution import Execution
+    from orchestrator.master.observers import StepRecorder, TimeSeriesRecorder
+    from orchestrator.master.system import read_system
+    from orchestrator.scenario.cosim import floatover_fmus
+
+    system = read_system(ssd, fmus=floatover_fmus)
+    algorithm = EventLocatingAlgorithm(max_step=0.1)
+    series, steps = TimeSeriesRecorder(), StepRecorder([("Barge", "z")])
+    with Execution(system, algorithm, [series, steps]) as ex:
+        ex.simulate_until(stop, 0.1)
+        lagging = dict(ex.coupling.lagging)
+    return series.frame(), np.diff(steps.frame().index.to_numpy()), lagging, algorithm.min_ns
+
+
+def test_a_deck_written_the_fmi_default_way_runs_at_normal_steps(fmu_dir, tmp_path):
+    """A vendor's deck as pythonfmu writes a unit by default (tests/fmus/vendor/held_deck.py:
+    inputs held over each step, the force computed in ``do_step`` from the held values,
+    no rate inputs, no dependencies declared) in place of the shipped Deck: over 200 s at
+    the master's default tolerance it never sits at the minimum step, stays within 1 % of
+    the shipped Deck's run in barge heave and DSU force (measured 0.15 % and 0.79 %), in
+    at most 5 times its steps (measured 2.0), and the master finds that its outputs lag its
+    inputs. Before the master held each sub-step's mean and probed lagging outputs, this
+    unit fell to the 1 us minimum step (406,375 steps for 1 s)."""
+    from orchestrator.master.system import write_ssd
+    from orchestrator.scenario.coupled import system_definition
+
+    shutil.copy(ROOT / "tests" / "fmus" / "vendor" / "held_deck.py", tmp_path / "held_deck.py")
+    pythonfmu = Path(sys.executable).with_name("pythonfmu")
+    subprocess.run(
+        [str(pythonfmu), "build", "-f", "held_deck.py", "--handle-state"],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+    )
+    assert validate_fmu(str(tmp_path / "HeldDeck.fmu")) == []
+    for name in ("Barge.fmu", "Deck.fmu"):
+        shutil.copy(fmu_dir / name, tmp_path / name)
+    comps, conns = system_definition("two_body")
+    ours = write_ssd(tmp_path / "ours.ssd", "two_body", comps, conns)
+    comps = [
+        ("Deck", "HeldDeck.fmu", CONNECTORS, {}) if n == "Deck" else (n, src, io, p)
+        for n, src, io, p in comps
+    ]
+    conns = [
+        ("Barge", "z", "Deck", "z_barge"),
+        ("Barge", "v", "Deck", "v_barge"),
+        ("Deck", "F_dsu", "Barge", "F_deck"),
+    ]
+    vendor = write_ssd(tmp_path / "held.ssd", "held", comps, conns)
+    a, steps_a, lag_a, _ = _run(ours, 200.0)
+    b, steps_b, lag_b, min_ns = _run(vendor, 200.0)
+    assert lag_b == {"Deck": True} and lag_a == {}
+    assert np.array_equal(a.index, b.index)
+    for column in ("Barge.z", "Deck.F_dsu"):
+        x, y = a[column].to_numpy(), b[column].to_numpy()
+        assert np.max(np.abs(x - y)) < 1e-2 * np.max(np.abs(x)), column
+    assert len(steps_b) <= 5 * len(steps_a)
+    # never at the minimum step: a located event's step may be short, not 1 us
+    assert steps_b.min() > 10 * min_ns * 1e-9
+    assert (b["Deck.gap_indicator"] < 0).any()  # the LMU closed: events were located
