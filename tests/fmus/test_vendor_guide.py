@@ -43,31 +43,27 @@ def _cosim(ssd, out):
     return pd.read_csv(out, index_col="t"), steps, done.stderr
 
 
-def test_the_guides_deck_runs_in_place_of_the_shipped_one(fmu_dir, tmp_path):
-    """The guide's deck (pythonfmu, no floatover code) validates, runs in two_body.ssd in
-    place of the Deck by editing the .ssd alone, and over 200 s at the master's default
-    tolerance follows the shipped Deck within 1 % of the barge's heave and of the DSU force
-    (the issue's bound; the guide's table: 0.019 % and 0.095 %), in at most 5 times its
-    steps (measured 1.9)."""
+def _swapped_in(folder, source, model, fmu_dir):
+    """A vendor's pythonfmu deck (``folder/source``) built with pythonfmu's command line and
+    validated by fmpy, and the two-body system with the shipped Deck and with it in the
+    Deck's place: the paths of both ``.ssd`` files."""
     from orchestrator.master.system import write_ssd
     from orchestrator.scenario.coupled import system_definition
 
-    (tmp_path / "vendor_deck.py").write_text(_guide_code())
     pythonfmu = Path(sys.executable).with_name("pythonfmu")
     subprocess.run(
-        [str(pythonfmu), "build", "-f", "vendor_deck.py", "--handle-state"],
-        cwd=tmp_path,
+        [str(pythonfmu), "build", "-f", source, "--handle-state"],
+        cwd=folder,
         check=True,
         capture_output=True,
     )
-    fmu = tmp_path / "VendorDeck.fmu"
-    assert validate_fmu(str(fmu)) == []
+    assert validate_fmu(str(folder / f"{model}.fmu")) == []
     for name in ("Barge.fmu", "Deck.fmu"):
-        shutil.copy(fmu_dir / name, tmp_path / name)
+        shutil.copy(fmu_dir / name, folder / name)
     comps, conns = system_definition("two_body")
-    ours = write_ssd(tmp_path / "ours.ssd", "two_body", comps, conns)
+    ours = write_ssd(folder / "ours.ssd", "two_body", comps, conns)
     comps = [
-        ("Deck", "VendorDeck.fmu", CONNECTORS, {}) if n == "Deck" else (n, src, io, p)
+        ("Deck", f"{model}.fmu", CONNECTORS, {}) if n == "Deck" else (n, src, io, p)
         for n, src, io, p in comps
     ]
     conns = [
@@ -75,7 +71,18 @@ def test_the_guides_deck_runs_in_place_of_the_shipped_one(fmu_dir, tmp_path):
         ("Barge", "v", "Deck", "v_barge"),
         ("Deck", "F_dsu", "Barge", "F_deck"),
     ]
-    vendor = write_ssd(tmp_path / "vendor.ssd", "vendor", comps, conns)
+    return ours, write_ssd(folder / "vendor.ssd", "vendor", comps, conns)
+
+
+def test_the_guides_deck_runs_in_place_of_the_shipped_one(fmu_dir, tmp_path):
+    """The guide's deck (pythonfmu, no floatover code) validates, runs in two_body.ssd in
+    place of the Deck by editing the .ssd alone, and over 200 s at the master's default
+    tolerance follows the shipped Deck within 1 % of the barge's heave and of the DSU force
+    (the issue's bound; the guide's table: 0.019 % and 0.095 %), in at most 5 times its
+    steps (measured 1.9)."""
+
+    (tmp_path / "vendor_deck.py").write_text(_guide_code())
+    ours, vendor = _swapped_in(tmp_path, "vendor_deck.py", "VendorDeck", fmu_dir)
     a, steps_a, said_a = _cosim(ours, tmp_path / "ours.csv")
     b, steps_b, said_b = _cosim(vendor, tmp_path / "vendor.csv")
     # pythonfmu declares no output dependencies: the master says once what that costs
@@ -116,32 +123,9 @@ def test_a_deck_written_the_fmi_default_way_runs_at_normal_steps(fmu_dir, tmp_pa
     at most 5 times its steps (measured 2.0), and the master finds that its outputs lag its
     inputs. Before the master held each sub-step's mean and probed lagging outputs, this
     unit fell to the 1 us minimum step (406,375 steps for 1 s)."""
-    from orchestrator.master.system import write_ssd
-    from orchestrator.scenario.coupled import system_definition
 
     shutil.copy(ROOT / "tests" / "fmus" / "vendor" / "held_deck.py", tmp_path / "held_deck.py")
-    pythonfmu = Path(sys.executable).with_name("pythonfmu")
-    subprocess.run(
-        [str(pythonfmu), "build", "-f", "held_deck.py", "--handle-state"],
-        cwd=tmp_path,
-        check=True,
-        capture_output=True,
-    )
-    assert validate_fmu(str(tmp_path / "HeldDeck.fmu")) == []
-    for name in ("Barge.fmu", "Deck.fmu"):
-        shutil.copy(fmu_dir / name, tmp_path / name)
-    comps, conns = system_definition("two_body")
-    ours = write_ssd(tmp_path / "ours.ssd", "two_body", comps, conns)
-    comps = [
-        ("Deck", "HeldDeck.fmu", CONNECTORS, {}) if n == "Deck" else (n, src, io, p)
-        for n, src, io, p in comps
-    ]
-    conns = [
-        ("Barge", "z", "Deck", "z_barge"),
-        ("Barge", "v", "Deck", "v_barge"),
-        ("Deck", "F_dsu", "Barge", "F_deck"),
-    ]
-    vendor = write_ssd(tmp_path / "held.ssd", "held", comps, conns)
+    ours, vendor = _swapped_in(tmp_path, "held_deck.py", "HeldDeck", fmu_dir)
     a, steps_a, lag_a, _ = _run(ours, 200.0)
     b, steps_b, lag_b, min_ns = _run(vendor, 200.0)
     assert lag_b == {"Deck": True} and lag_a == {}
