@@ -483,7 +483,12 @@ def _study(directory: Path) -> dict | None:
     path = directory / "study.json"
     if not path.is_file():
         return None
-    result = json.loads(path.read_text())
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"{path}: cannot be read ({exc})") from None
+    if not isinstance(result, dict):
+        raise ReportError(f"{path}: expected a JSON object, written by floatover operability")
     out = {"result": result, "text": "", "rows": []}
     study_file = Path(result.get("study", ""))
     if study_file.is_file():
@@ -531,8 +536,9 @@ def build_context(directory) -> dict:
     results)."""
     directory = Path(directory)
     if not directory.is_dir():
+        what = "not a folder" if directory.exists() else "no such folder"
         raise ReportError(
-            f"{directory}: no such folder (expected a batch, stats or operability folder)"
+            f"{directory}: {what} (expected one written by floatover batch, stats or operability)"
         )
     kinds = _kinds(directory)
     if not kinds:
@@ -544,7 +550,11 @@ def build_context(directory) -> dict:
     ctx["study"] = None
     ctx["regular_only"] = False
     ctx["created"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    summary = read_csv(directory / "summary.csv") if "batch" in kinds else None
+    summary = (
+        _table(directory / "summary.csv", ("scenario_id", "status")) if "batch" in kinds else None
+    )
+    if summary is not None and summary.empty:
+        raise ReportError(f"{directory / 'summary.csv'}: no scenario row (no run has finished)")
     if summary is not None:
         inputs = _inputs(summary)
         common = [
@@ -592,7 +602,7 @@ def build_context(directory) -> dict:
             "Results per scenario (forces are "
             + (
                 "totals"
-                if (summary.get("motion") == "mating").any()
+                if "motion" in summary and (summary["motion"] == "mating").any()
                 else "dynamic parts about the static loads"
             )
             + ")",
@@ -601,7 +611,7 @@ def build_context(directory) -> dict:
         ctx["counts"] = {"rows": len(summary), "ok": ok, "failed": len(summary) - ok}
         elements_path = directory / "elements.csv"
         if elements_path.is_file():
-            elements = _drop_empty(read_csv(elements_path))
+            elements = _drop_empty(_table(elements_path, ("scenario_id", "element", "name")))
             if len(elements):
                 ctx["tables"]["elements"] = table(
                     elements, "elements", "Results per element (each LMU, DSU and fender)"
@@ -610,13 +620,17 @@ def build_context(directory) -> dict:
         if layout_table is not None:
             ctx["tables"]["layout"] = layout_table
     if "statistics" in kinds:
-        stats = _drop_empty(read_csv(directory / "stats.csv"))
+        stats = _drop_empty(_table(directory / "stats.csv", ()))
         ctx["tables"]["stats"] = table(
             stats, "stats", "Extreme statistics per group of realisations (stats.csv)"
         )
     if "operability" in kinds:
         ctx["tables"]["operability"] = table(
-            _drop_empty(read_csv(directory / "operability.csv", dtype=str).pipe(_numbers)),
+            _drop_empty(
+                _table(directory / "operability.csv", ("tp", "allowable_hs"), dtype=str).pipe(
+                    _numbers
+                )
+            ),
             "operability",
             "Allowable significant wave height per column of the grid (operability.csv)",
         )
@@ -632,6 +646,21 @@ def build_context(directory) -> dict:
     ctx["provenance"] = _provenance(directory)
     ctx["limitations"] = _limitations()
     return ctx
+
+
+def _table(path: Path, required, **kwargs) -> pd.DataFrame:
+    """A results CSV of the folder; ReportError naming the file and what it lacks when it
+    cannot be read or has not the columns floatover writes there."""
+    try:
+        frame = read_csv(path, **kwargs)
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise ReportError(f"{path}: cannot be read ({' '.join(str(exc).split())})") from None
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise ReportError(
+            f"{path}: no column {', '.join(missing)} (expected the file floatover writes there)"
+        )
+    return frame
 
 
 def _numbers(frame: pd.DataFrame) -> pd.DataFrame:

@@ -240,6 +240,22 @@ def test_a_folder_without_results_is_one_line(tmp_path, capsys):
     assert len(err) == 1 and "holds no summary.csv, stats.csv or operability.csv" in err[0]
     assert main(["report", str(tmp_path / "missing")]) == 1
     assert "no such folder" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    assert main(["report", str(tmp_path / "file")]) == 1
+    assert "not a folder" in capsys.readouterr().err
+    # a summary.csv that is not floatover's: one line naming the file and the column
+    (tmp_path / "summary.csv").write_text("garbage,,,\n")
+    assert main(["report", str(tmp_path)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "summary.csv: no column scenario_id, status" in err[0]
+    (tmp_path / "summary.csv").write_text("scenario_id,status\n")
+    assert main(["report", str(tmp_path)]) == 1
+    assert "summary.csv: no scenario row" in capsys.readouterr().err
+    (tmp_path / "summary.csv").write_text("scenario_id,status\nx,ok\n")
+    (tmp_path / "study.json").write_text("[1]")
+    (tmp_path / "operability.csv").write_text("tp,allowable_hs\n10,1.5\n")
+    assert main(["report", str(tmp_path)]) == 1
+    assert "study.json: expected a JSON object" in capsys.readouterr().err
 
 
 def _browser():
