@@ -208,9 +208,12 @@ def describe(name: str) -> tuple[str, str]:
     raise KeyError(name)
 
 
-def columns_table(files) -> pd.DataFrame:
+def columns_table(files, extra=None) -> pd.DataFrame:
     """name, unit, description and the files holding it, for every column of the CSV
-    ``files`` (in their order, each once; a column nothing describes has them empty)."""
+    ``files`` (in their order, each once), described by :func:`describe` or by ``extra``
+    (``{column: (unit, description)}``: a unit's own variables); a column nothing
+    describes has them empty."""
+    extra = extra or {}
     seen: dict[str, list[str]] = {}
     for path in files:
         for column in pd.read_csv(path, nrows=0).columns:
@@ -218,7 +221,7 @@ def columns_table(files) -> pd.DataFrame:
     rows = []
     for column, where in seen.items():
         try:
-            unit, text = describe(column)
+            unit, text = extra[column] if column in extra else describe(column)
         except KeyError:  # written, not described: a test finds it, a user keeps the file
             unit, text = "", ""
         rows.append({"name": column, "unit": unit, "description": text, "files": " ".join(where)})
@@ -227,23 +230,10 @@ def columns_table(files) -> pd.DataFrame:
 
 def write_file_columns(path, files, extra=None) -> Path:
     """``FILE_columns.csv`` beside a CSV file written at a path the user chose (``floatover
-    waves``, ``floatover cosim``): the columns of ``files``, described by :func:`describe`
-    or by ``extra`` (``{column: (unit, description)}``, a unit's own variables)."""
+    waves``, ``floatover cosim``): :func:`columns_table` of ``files``."""
     path = Path(path)
-    extra = extra or {}
-    rows, seen = [], set()
-    for f in files:
-        for column in pd.read_csv(f, nrows=0).columns:
-            if column in seen:
-                continue
-            seen.add(column)
-            try:
-                unit, text = extra[column] if column in extra else describe(column)
-            except KeyError:
-                unit, text = "", ""
-            rows.append({"name": column, "unit": unit, "description": text, "files": Path(f).name})
+    table = columns_table(files, extra)
     out = path.with_name(path.stem + "_columns.csv")
-    table = pd.DataFrame(rows, columns=["name", "unit", "description", "files"])
     atomic_write(out, lambda tmp: table.to_csv(tmp, index=False))
     return out
 

@@ -34,27 +34,26 @@ LIMITATIONS = TEMPLATES / "limitations.md"
 COMMANDS = "commands.txt"
 #: figures embedded at most: a batch of a thousand runs keeps its report readable
 MAX_FIGURES = 60
-#: summary columns that are the results a reader looks at first (when the run has them)
-KEY_RESULTS = (
-    "status",
-    "motion",
-    "max_lmu_force",
-    "max_lmu_leg",
-    "max_dsu_force",
-    "max_dsu_name",
-    "max_lmu_horizontal_force",
-    "max_lmu_horizontal_leg",
-    "max_fender_force",
-    "max_fender_name",
-    "max_penetration",
-    "max_impact_velocity",
-    "impact_count",
-    "heave_std",
-    "t_first_contact",
-    "v_first_contact",
-    "n_recontacts",
-    "transfer_duration",
-    "t_separation",
+#: summary columns the results table leaves out (the label's parts, the run's bookkeeping,
+#: the statistics' and the operation's secondary figures): every other result column is shown
+HIDDEN_RESULTS = (
+    "period_m",
+    "impacts_n",
+    "impacts_per_hour",
+    "heave_velocity_std",
+    "deck_heave_std",
+    "deck_heave_velocity_std",
+    "lost_energy_fraction",
+    "t_start",
+    "first_contact_leg",
+    "hold_impacts",
+    "t_transfer_10",
+    "t_transfer_90",
+    "separated",
+    "min_hold_clearance",
+    "max_draft_change",
+    "wall_time_s",
+    "error",
 )
 #: the scenario columns that define a hull's basis (rows sharing them share a database,
 #: a radiation fit and mass properties)
@@ -461,10 +460,10 @@ def _provenance(directory: Path) -> dict:
     out["commands"] = [f"{stamp}  {command}" for stamp, command, _ in _commands(directory)]
     runs = directory / "runs"
     modes = set()
+    import netCDF4
+
     for nc in sorted(runs.glob("*.nc"))[:200] if runs.is_dir() else []:
         try:
-            import netCDF4
-
             with netCDF4.Dataset(nc) as ds:
                 attrs = {k: ds.getncattr(k) for k in ds.ncattrs()}
         except Exception:  # noqa: BLE001, S112 - an unreadable record is not provenance
@@ -594,7 +593,10 @@ def build_context(directory) -> dict:
             ctx["tables"]["seas"] = table(
                 grouped[["scenarios", *sea_columns]], "seas", "Sea definitions"
             )
-        keys = [c for c in ("scenario_id", *KEY_RESULTS) if c in summary]
+        from orchestrator.study.batch import RESULT_COLUMNS
+
+        shown = [c for c in RESULT_COLUMNS if c not in HIDDEN_RESULTS]
+        keys = [c for c in ("scenario_id", *shown) if c in summary]
         results = _drop_empty(summary[keys])
         ctx["tables"]["results"] = table(
             results,

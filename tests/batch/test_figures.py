@@ -97,7 +97,7 @@ def drawn(monkeypatch):
     original = plotting.save_figure
 
     def check_and_save(fig, path, **kwargs):
-        saved.append((path, _snapshot(fig), figure_problems(fig), _force_peak(fig)))
+        saved.append((path, _Figure(fig), figure_problems(fig), _force_peak(fig)))
         return original(fig, path, **kwargs)
 
     monkeypatch.setattr(plotting, "save_figure", check_and_save)
@@ -131,10 +131,6 @@ class _Figure:
 
     def ax(self, title):
         return next(a for a in self.axes if a.title == title)
-
-
-def _snapshot(fig):
-    return _Figure(fig)
 
 
 def _force_peak(fig):
