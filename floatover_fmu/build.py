@@ -236,10 +236,16 @@ def variables_table(xml: bytes) -> bytes:
 
 
 def _repack(fmu: Path, name: str, loader: Path | None):
-    """Sorted entries with fixed dates; on Linux the loader as the FMU's binary."""
+    """Sorted entries with fixed dates; on Linux the loader as the FMU's binary. Without
+    the loader the standard input and output derivatives are not offered (pythonfmu's
+    library has no such calls): their flags come out of the model description, and a
+    master sets the rate inputs instead."""
     with zipfile.ZipFile(fmu) as z:
         entries = {i.filename: z.read(i) for i in z.infolist() if not i.is_dir()}
-    entries["modelDescription.xml"] = _generation_tool(entries["modelDescription.xml"])
+    xml = _generation_tool(entries["modelDescription.xml"])
+    if loader is None:
+        xml = re.sub(rb'\s(canInterpolateInputs|maxOutputDerivativeOrder)="[^"]*"', b"", xml)
+    entries["modelDescription.xml"] = xml
     entries[VARIABLES_FILE] = variables_table(entries["modelDescription.xml"])
     binary = f"binaries/linux64/{name}.so"
     if loader is not None and binary in entries:

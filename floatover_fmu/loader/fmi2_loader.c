@@ -91,6 +91,13 @@ typedef struct Instance {
     int initialized, dead;
     double *derivatives; /* per value reference, orders 1 to 3, set for the coming step */
     int pending;         /* whether any is set */
+    /* the rate inputs the loader sets before a step, in one fmi2SetReal: those with
+     * derivatives, and those it may have left nonzero back to 0: marked in moving (1: by
+     * the last step; 2: by any step, which a state set may hold: any_moving 2) */
+    fmi2ValueReference *rates;
+    double *rate_values;
+    char *moving;
+    int any_moving;
     fmi2CallbackFunctions functions; /* the host's, for the loader's own messages */
     char name[256];
     struct Instance *next;
@@ -161,8 +168,17 @@ static void track(fmi2Component c, const char *name, const fmi2CallbackFunctions
     Instance *i = calloc(1, sizeof *i);
     if (!i) return;
     i->c = c;
-    if (table_state == 1)
-        i->derivatives = calloc(3 * (size_t)(n_refs ? n_refs : 1), sizeof(double));
+    if (table_state == 1) {
+        size_t n = n_refs ? n_refs : 1;
+        i->derivatives = calloc(3 * n, sizeof(double));
+        i->rates = calloc(n, sizeof *i->rates);
+        i->rate_values = calloc(n, sizeof(double));
+        i->moving = calloc(n, 1);
+        if (!i->rates || !i->rate_values || !i->moving) { /* none: refused, not a crash */
+            free(i->derivatives);
+            i->derivatives = NULL;
+        }
+    }
     if (functions) i->functions = *functions;
     snprintf(i->name, sizeof i->name, "%s", name ? name : "");
     pthread_mutex_lock(&guard_lock);
@@ -473,7 +489,18 @@ FORWARD_VALUES(fmi2SetInteger, 'I', 1, const fmi2Integer)
 FORWARD_VALUES(fmi2SetBoolean, 'B', 1, const fmi2Boolean)
 FORWARD_VALUES(fmi2SetString, 'S', 1, const fmi2String)
 FORWARD_ON(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD_ON(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
+/* A state set may hold nonzero any rate input a step of this instance set: the next step
+ * sets them all (above). */
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+    static fmi2SetFMUstateTYPE *fn = NULL;
+    if (dead(c)) return fmi2Error;
+    if (!fn) fn = (fmi2SetFMUstateTYPE *)resolve("fmi2SetFMUstate");
+    if (!fn) return fmi2Error;
+    fmi2Status status = after(c, fn(c, s));
+    Instance *inst = instance_of(c);
+    if (inst && inst->derivatives && status <= fmi2Warning) inst->any_moving = 2;
+    return status;
+}
 FORWARD_ON(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
 FORWARD_ON(fmi2SerializedFMUstateSize,
         (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
@@ -798,7 +825,10 @@ FORWARD_ON(fmi2GetDirectionalDerivative,
  * is kept for the coming step; fmi2DoStep then sets dX to the mean rate over the step of
  * the host's Taylor polynomial, X' + X'' h / 2 + X''' h^2 / 6 (so the unit's line, or the
  * cubic of a pair whose derivatives are both sent, has the polynomial's values at both
- * ends), steps, and sets dX back to 0. fmi2GetRealOutputDerivatives(Y, 1) reads Y_rate. */
+ * ends) and steps. dX keeps that value until the next step, which sets it back to 0 when
+ * no derivative of X is sent for it (in the same call as the rates it sets: the saved
+ * fmi2SetReal per step is a tenth of a co-simulation's time). fmi2GetRealOutputDerivatives
+ * (Y, 1) reads Y_rate. */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                        size_t n, const fmi2Integer order[], const fmi2Real v[]) {
     Instance *inst = instance_of(c);
@@ -829,23 +859,32 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return fmi2OK;
 }
 
-/* Each input's rate input set from its derivatives for a step of h (h < 0: back to 0, and
- * the derivatives forgotten). */
+/* Before a step of h: the rate input of each input with derivatives set to the mean rate
+ * over the step of the host's Taylor polynomial, and those a step before left nonzero set
+ * back to 0, all in one fmi2SetReal (one call into Python, as a host setting the rate
+ * inputs itself makes); the derivatives are then forgotten (they hold for one step). */
 static fmi2Status apply_derivatives(fmi2Component c, Instance *inst, double h) {
     static fmi2SetRealTYPE *set = NULL;
     if (!set) set = (fmi2SetRealTYPE *)resolve("fmi2SetReal");
     if (!set) return fmi2Error;
+    size_t n = 0;
+    int moving = 0;
     for (unsigned vr = 0; vr < n_refs; vr++) {
         double *d = inst->derivatives + 3 * (size_t)vr;
-        if (partner_of[vr] < 0 || set_of[vr] != 'a' || (d[0] == 0 && d[1] == 0 && d[2] == 0))
+        if (partner_of[vr] < 0 || set_of[vr] != 'a') continue;
+        int sent = d[0] != 0 || d[1] != 0 || d[2] != 0;
+        if (!sent && inst->moving[vr] != 1 && !(inst->moving[vr] && inst->any_moving == 2))
             continue;
-        fmi2ValueReference rate = (fmi2ValueReference)partner_of[vr];
-        fmi2Real value = h < 0 ? 0.0 : d[0] + d[1] * h / 2 + d[2] * h * h / 6;
-        fmi2Status status = after(c, set(c, &rate, 1, &value));
-        if (status > fmi2Warning) return status;
-        if (h < 0) d[0] = d[1] = d[2] = 0.0;
+        double value = sent ? d[0] + d[1] * h / 2 + d[2] * h * h / 6 : 0.0;
+        inst->rates[n] = (fmi2ValueReference)partner_of[vr];
+        inst->rate_values[n++] = value;
+        inst->moving[vr] = value != 0 ? 1 : inst->moving[vr] ? 2 : 0;
+        moving |= value != 0;
+        d[0] = d[1] = d[2] = 0.0;
     }
-    return fmi2OK;
+    inst->pending = 0;
+    inst->any_moving = moving;
+    return n ? after(c, set(c, inst->rates, n, inst->rate_values)) : fmi2OK;
 }
 /* A step of negative or non-finite size, or before initialisation, is the caller's error:
  * fmi2Error (pythonfmu took the first and answered fmi2OK). */
@@ -856,17 +895,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     if (table_state == 1 && inst && !inst->initialized) return fmi2Error; /* not yet */
     if (!fn) fn = (fmi2DoStepTYPE *)resolve("fmi2DoStep");
     if (!fn) return fmi2Error;
-    if (inst && inst->pending) { /* the host's input derivatives, for this step only */
-        fmi2Status set = apply_derivatives(c, inst, h);
+    if (inst && inst->derivatives && (inst->pending || inst->any_moving)) {
+        fmi2Status set = apply_derivatives(c, inst, h); /* the host's, for this step only */
         if (set > fmi2Warning) return set;
     }
-    fmi2Status status = after(c, fn(c, t, h, no_prior));
-    if (inst && inst->pending && status <= fmi2Discard) {
-        inst->pending = 0;
-        fmi2Status reset = apply_derivatives(c, inst, -1.0);
-        if (reset > fmi2Warning) return reset;
-    }
-    return status;
+    return after(c, fn(c, t, h, no_prior));
 }
 FORWARD_ON(fmi2CancelStep, (fmi2Component c), (c))
 FORWARD_ON(fmi2GetStatus,

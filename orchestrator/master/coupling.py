@@ -21,17 +21,39 @@ class CapabilityError(FloatoverError, ValueError):
 
 class Write(NamedTuple):
     """The inputs of one unit set in one call: link indices of the values, of the rates
-    (``d<name>`` inputs), and the port; and the links whose slopes go as the inputs' first
-    derivatives (a unit that interpolates its inputs, for inputs without a rate input),
-    with their port (None: none); and ``(position in values, link)`` of each input the
-    unit holds over a step (neither a rate nor a derivative: FMI's default)."""
+    (``d<name>`` inputs of a unit that does not interpolate its inputs), and the port; the
+    inputs' derivatives of a unit that interpolates its inputs (``canInterpolateInputs``),
+    sent in one ``fmi2SetRealInputDerivatives`` call (:class:`Derivatives`; None: the unit
+    takes none); and ``(position in values, link)`` of each input the unit holds over a
+    step (neither a rate nor a derivative: FMI's default)."""
 
     values: list
     rates: list
     port: Port
-    derivatives: list = []
-    derivative_port: object = None
+    derivatives: Derivatives | None = None
     held: list = []
+
+
+class Derivatives(NamedTuple):
+    """What a unit that interpolates its inputs gets over a step through the standard call:
+    each line link's slope (order 1), and, for each Hermite pair ``(value link, derivative
+    link)``, the Taylor coefficients at the step's start of the cubic through both links'
+    values at both ends: orders 1 to 3 of the value, 1 and 2 of its derivative
+    (:meth:`values`); ``port`` sends them in that order."""
+
+    lines: list
+    cubics: list
+    port: object
+
+    def values(self, u0, end, h):
+        out = [(end[i] - u0[i]) / h for i in self.lines]
+        for i, j in self.cubics:
+            b, d = u0[j], end[j]
+            m = (end[i] - u0[i]) / h
+            second = (6.0 * m - 4.0 * b - 2.0 * d) / h
+            third = (6.0 * (b + d) - 12.0 * m) / (h * h)
+            out += (b, second, third, second, third)
+        return out
 
 
 class EndValues(NamedTuple):
@@ -154,34 +176,46 @@ class Coupling:
         ]
         # writes: per destination, values (and rates where it has them) in one call, and
         # the values alone for the feedthrough pass after a step
+        # a unit that interpolates its inputs gets every Real input's derivatives through
+        # the standard call (floatover's loader sets its rate inputs from them); the rate
+        # inputs (d<name>) of any other unit are set with the values
         dst = {}
         for i, (_, _, b, var) in enumerate(self.links):
             dest = slaves[b]
             rate = "d" + var
-            rate_vr = dest.key(rate) if rate in dest.variables else None
+            interpolates = getattr(dest, "interpolates_inputs", False)
+            rate_vr = dest.key(rate) if rate in dest.variables and not interpolates else None
             dst.setdefault(b, []).append((i, dest.key(var), rate_vr))
+        pair_of = dict(self.hermite)
+        derivative_links = set(pair_of.values())
         self._writes, self._values, self._moved = {}, {}, {}
         for name, items in dst.items():
             idx = np.array([i for i, _, _ in items], dtype=int)
             ridx = np.array([i for i, _, r in items if r is not None], dtype=int)
             vrs = [vr for _, vr, _ in items] + [r for _, _, r in items if r is not None]
-            # the standard input derivatives, for inputs without a rate input of their own
-            slopes = (
-                [(i, vr) for i, vr, r in items if r is None and vr[0] == "Real"]
-                if getattr(slaves[name], "interpolates_inputs", False)
-                else []
-            )
-            sloped = {i for i, _ in slopes}
+            derivatives = None
+            if getattr(slaves[name], "interpolates_inputs", False):
+                real = {i: vr[1] for i, vr, _ in items if vr[0] == "Real"}
+                lines = [i for i in real if i not in pair_of and i not in derivative_links]
+                cubics = [(i, pair_of[i]) for i in real if i in pair_of]
+                refs = [real[i] for i in lines]
+                orders = [1] * len(lines)
+                for i, j in cubics:
+                    refs += [real[i]] * 3 + [real[j]] * 2
+                    orders += [1, 2, 3, 1, 2]
+                if refs:
+                    derivatives = Derivatives(
+                        lines, cubics, slaves[name].derivative_port(refs, orders)
+                    )
             self._writes[name] = Write(
                 idx,
                 ridx,
                 slaves[name].port(vrs),
-                [i for i, _ in slopes],
-                slaves[name].derivative_port([vr[1] for _, vr in slopes]) if slopes else None,
-                [
-                    (k, i)
-                    for k, (i, vr, r) in enumerate(items)
-                    if r is None and i not in sloped and vr[0] == "Real"
+                derivatives,
+                []
+                if derivatives is not None
+                else [
+                    (k, i) for k, (i, vr, r) in enumerate(items) if r is None and vr[0] == "Real"
                 ],
             )
             self._values[name] = EndValues(idx, slaves[name].port([vr for _, vr, _ in items]))
@@ -322,8 +356,7 @@ class Coupling:
                     write.values.tolist(),
                     write.rates.tolist(),
                     write.port,
-                    list(write.derivatives),
-                    write.derivative_port,
+                    write.derivatives,
                     list(write.held),
                 )
             values = self._values.get(name) if name in self._through else None
@@ -380,7 +413,7 @@ class Coupling:
         return self._sources()
 
     def write(self, u, du=None):
-        for idx, ridx, port, *_ in self._writes.values():  # Write tuples (held: no slopes)
+        for idx, ridx, port, *_ in self._writes.values():  # Write tuples (no derivatives)
             if ridx.size:
                 rates = np.zeros(ridx.size) if du is None else du[ridx]
                 port.set(np.concatenate([u[idx], rates]).tolist())
@@ -440,7 +473,7 @@ class Coupling:
         for slave, write, values, after, read, probe in self._sweep:
             held = None
             if write is not None:
-                vidx, ridx, port, didx, dport, holds = write
+                vidx, ridx, port, derivatives, holds = write
                 if interpolate and holds:
                     n = self.substeps.get(slave.name)
                     if n is None and slave.can_save_state and read is not None:
@@ -454,8 +487,8 @@ class Coupling:
                         return False
                 elif interpolate:
                     port.set([u0[i] for i in vidx] + [(end[i] - u0[i]) / h for i in ridx])
-                    if dport is not None:
-                        dport.set([(end[i] - u0[i]) / h for i in didx])
+                    if derivatives is not None:
+                        derivatives.port.set(derivatives.values(u0, end, h))
                 else:
                     port.set([u0[i] for i in vidx] + [0.0] * len(ridx))
             if held is None and slave.do_step(t, h) is StepResult.DISCARDED:
@@ -505,11 +538,9 @@ class Coupling:
         """Step a unit that holds inputs over ``[t, t + h]`` in ``n`` sub-steps
         (:meth:`sweep`); returns each held input's end value minus its last held value
         (what tells whether its outputs lag), or None when it discards a sub-step."""
-        vidx, ridx, port, didx, dport, holds = write
+        vidx, ridx, port, _, holds = write  # a unit that holds inputs takes no derivatives
         sent = [u0[i] for i in vidx]
         rates = [(end[i] - u0[i]) / h for i in ridx]
-        if dport is not None:
-            dport.set([(end[i] - u0[i]) / h for i in didx])
         for m in range(n):
             a, b = m / n, (m + 1) / n
             # the mean of u0 + s (u1 - u0) / h + c s (s - h) over s in [a h, b h]

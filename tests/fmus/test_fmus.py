@@ -577,7 +577,8 @@ def test_standard_input_and_output_derivatives(fmu_dir, tmp_path):
     setting the rate inputs to the cubic's ends gets, to the bit; the DSU force's first
     derivative is its ``F_dsu_rate``; the model description says so
     (``canInterpolateInputs``, ``maxOutputDerivativeOrder``), and what it does not offer
-    (order 2 of an output, a derivative of an output or a parameter) is fmi2Error."""
+    (order 2 of an output, a derivative of an output or a parameter) is fmi2Error. The
+    derivatives hold for the coming step only, after a state is set again too."""
     from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
 
@@ -608,6 +609,19 @@ def test_standard_input_and_output_derivatives(fmu_dir, tmp_path):
         derivs.doStep(t, h)
         t += h
         assert rates.getReal(outputs) == derivs.getReal(outputs), k
+    # derivatives hold for one step: the next, sent none, holds the inputs (the rates set
+    # back to 0), and so does a step after a state saved with the rates set is set again
+    saved = [s.getFMUstate() for s in (rates, derivs)]
+    for again in (False, True):
+        if again:
+            for s, state in zip((rates, derivs), saved, strict=True):
+                s.setFMUstate(state)
+        rates.setReal([vr["dz_barge"], vr["dv_barge"]], [0.0, 0.0])
+        before = derivs.getReal(outputs)
+        for s in (rates, derivs):
+            s.doStep(t, h)
+        assert rates.getReal(outputs) == derivs.getReal(outputs) != before, again
+    t += h
     assert derivs.getRealOutputDerivatives([vr["F_dsu"]], [1]) == derivs.getReal([vr["F_dsu_rate"]])
     for call in (
         lambda: derivs.getRealOutputDerivatives([vr["F_dsu"]], [2]),

@@ -810,11 +810,17 @@ def test_ssp_mistakes_are_one_line(tmp_path, capsys):
 
 def test_build_without_a_compiler_falls_back(tmp_path, monkeypatch):
     """Without a working C compiler the build says so and ships pythonfmu's binary alone:
-    the FMU still runs in a Python host."""
+    the FMU still runs in a Python host. Its model description then offers no standard
+    input or output derivatives (pythonfmu's library has neither call): a master sets the
+    Deck's rate inputs instead."""
+    from fmpy import read_model_description
+
     monkeypatch.setenv("CC", "/bin/false")
     with pytest.warns(UserWarning, match="did not compile"):
-        manifest = build_fmus(tmp_path, names=["Mooring"])
+        manifest = build_fmus(tmp_path, names=["Mooring", "Deck"])
     assert manifest["fmus"]["Mooring"]["loader"] is False
+    cosim = read_model_description(str(tmp_path / "Deck.fmu")).coSimulation
+    assert not cosim.canInterpolateInputs and cosim.maxOutputDerivativeOrder == 0
     with zipfile.ZipFile(tmp_path / "Mooring.fmu") as z:
         assert "binaries/linux64/Mooring_pythonfmu.so" not in z.namelist()
     res = simulate_fmu(

@@ -230,9 +230,8 @@ def test_events_are_recorded_with_direction(systems):
     assert (table["unit"] == "LMU").all()
 
 
-def _without_dependencies(src, dst):
-    """A copy of an FMU whose model description declares no output dependencies (as many
-    exporters write it): every output may then depend on every input."""
+def _edited(src, dst, pattern, replacement=b""):
+    """A copy of an FMU with ``pattern`` replaced in its model description."""
     import re
     import zipfile
 
@@ -240,8 +239,62 @@ def _without_dependencies(src, dst):
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename == "modelDescription.xml":
-                data = re.sub(rb'\s+dependencies="[^"]*"', b"", data)
+                data = re.sub(pattern, replacement, data)
             zout.writestr(item, data)
+
+
+def test_the_standard_input_derivatives_couple_as_the_rate_inputs_do(tmp_path, fmu_dir, systems):
+    """The master sends floatover's own units their inputs' derivatives through
+    ``fmi2SetRealInputDerivatives`` (a unit that declares ``canInterpolateInputs``): each
+    Hermite pair's cubic over the step as orders 1 to 3 of the value and 1 and 2 of its
+    derivative, and sets none of the rate inputs. The same units declaring no
+    interpolation get the rates through the rate inputs instead (what a master without
+    input derivatives does). Both routes give the same steps, events and record: the loader
+    turns the Taylor coefficients into the rate inputs' mean rates, equal to the rates set
+    directly up to rounding, so the records agree to 1e-9 of each column's range over
+    16 s of two-body impacts (measured: 2e-13 at most, the DSU force's rate; rounding grows
+    through the impacts, and a route that lost a Taylor term would be first-order wrong)."""
+    from orchestrator.master.system import write_ssd
+
+    for fmu in ("Barge.fmu", "Deck.fmu"):
+        _edited(fmu_dir / fmu, tmp_path / fmu, rb'\s+canInterpolateInputs="true"')
+    rated = read_ssd(write_ssd(tmp_path / "rated.ssd", "rated", *system_definition("two_body")))
+    runs = _two_body_runs(
+        (read_ssd(systems["two_body"]), rated),
+        lambda ex, alg: ({n: ex.coupling._writes[n] for n in ("Barge", "Deck")}, alg.stats.steps),
+    )
+    (a, ev_a, (standard, steps_a)), (b, ev_b, (rates, steps_b)) = runs
+    for name in ("Barge", "Deck"):
+        assert len(standard[name].rates) == 0 and len(standard[name].derivatives.cubics) == 1
+        assert standard[name].derivatives.lines == []
+        assert rates[name].derivatives is None and len(rates[name].rates) == 2
+    assert steps_a == steps_b and len(ev_a) == len(ev_b) >= 2
+    np.testing.assert_allclose(ev_a["t"], ev_b["t"], rtol=0, atol=1e-9)
+    assert list(a.columns) == list(b.columns) and len(a) == len(b)
+    for column in a.columns:
+        span = float(np.ptp(a[column])) or 1.0
+        np.testing.assert_allclose(a[column], b[column], rtol=0, atol=1e-9 * span, err_msg=column)
+
+
+def _two_body_runs(systems, take):
+    """Each system's two-body run, h = 1.5 m, T = 22 s, over 16 s: ``(record, events,
+    take(execution, algorithm))`` each."""
+    row = {"system": "two_body", "wave_period": 22.0, "wave_height": 1.5}
+    _, params = scenario_parameters(row)
+    runs = []
+    for system in systems:
+        alg = EventLocatingAlgorithm(max_step=22 / 16, min_step=1e-7, initial_step=0.022)
+        rec, ev = TimeSeriesRecorder(), EventRecorder()
+        with Execution(system, alg, [rec, ev], parameters=params) as ex:
+            ex.simulate_until(16.0, 22.0 / 128)
+            runs.append((rec.frame(), ev.frame(), take(ex, alg)))
+    return runs
+
+
+def _without_dependencies(src, dst):
+    """A copy of an FMU whose model description declares no output dependencies (as many
+    exporters write it): every output may then depend on every input."""
+    _edited(src, dst, rb'\s+dependencies="[^"]*"')
 
 
 def test_units_without_dependency_information(tmp_path, fmu_dir, systems):
@@ -256,17 +309,11 @@ def test_units_without_dependency_information(tmp_path, fmu_dir, systems):
         _without_dependencies(fmu_dir / fmu, tmp_path / fmu)
     comps, conns = system_definition("two_body")
     plain = read_ssd(write_ssd(tmp_path / "plain.ssd", "plain", comps, conns))
-    row = {"system": "two_body", "wave_period": 22.0, "wave_height": 1.5}
-    _, params = scenario_parameters(row)
-    kw = dict(max_step=22 / 16, min_step=1e-7, initial_step=0.022)
-    frames = []
-    for system in (read_ssd(systems["two_body"]), plain):
-        alg = EventLocatingAlgorithm(**kw)
-        rec, ev = TimeSeriesRecorder(), EventRecorder()
-        with Execution(system, alg, [rec, ev], parameters=params) as ex:
-            ex.simulate_until(16.0, 22.0 / 128)
-            frames.append((rec.frame(), ev.frame(), ex.coupling._plan, ex.coupling._through))
-    (a, ev_a, plan_a, through_a), (b, ev_b, plan_b, through_b) = frames
+    frames = _two_body_runs(
+        (read_ssd(systems["two_body"]), plain),
+        lambda ex, alg: (ex.coupling._plan, ex.coupling._through),
+    )
+    (a, ev_a, (plan_a, through_a)), (b, ev_b, (plan_b, through_b)) = frames
     assert through_a == {"Deck"} and plan_a == (["Barge"], ["Deck"])
     assert through_b == {"Barge", "Deck"} and plan_b is None  # a loop: values are passed around
     assert len(ev_a) >= 2
