@@ -6,6 +6,8 @@ A33(inf) and K33 default to the hydro database's own values (see the README on T
 A33(inf)).
 """
 
+import math
+
 #: Table 1 of the paper [kg, kg, N/m, N/m, N s/m, m, -]
 TABLE1 = {
     "m_barge": 4.59e7,
@@ -130,4 +132,35 @@ DSUS = tuple(
     for i, (x, y) in enumerate(
         [(30.0, 18.0), (30.0, -18.0), (0.0, 18.0), (0.0, -18.0), (-30.0, 18.0), (-30.0, -18.0)]
     )
+)
+
+
+def nominal_by_unit(force, k_heave, omega, arm=None, angle=None, moment=None) -> dict:
+    """A coupling signal's nominal size by its SI unit: a force of ``force`` [N] (a wave's
+    force on the barge), the heave it causes on the hydrostatic spring ``k_heave`` [N/m]
+    and the velocity of that heave at ``omega`` [rad/s]; with a lever ``arm`` [m] (the
+    legs' from the centre), an angle (``angle``, or the heave over the lever), a moment
+    (``moment``, or the force times the lever), and each one's rates: what the master
+    holds a coupling error relative to, and what a model description's ``nominal``
+    says."""
+    force = max(float(force), 1.0)
+    heave = force / float(k_heave)
+    sizes = {"m": heave, "N": force}
+    if arm is not None:
+        sizes["rad"] = heave / arm if angle is None else angle
+        sizes["N m"] = force * arm if moment is None else moment
+    for unit, size in list(sizes.items()):
+        sizes[f"{unit}/s"] = size * omega
+        if unit in ("N", "N m"):  # a force's rate of change of rate (its Hermite input's)
+            sizes[f"{unit}/s^2"] = size * omega**2
+    return sizes
+
+
+#: the nominal sizes of the units' coupling variables in their model descriptions: those of
+#: the default wave on the shipped barge, with the legs' lever (:data:`LEGS`)
+NOMINAL = nominal_by_unit(
+    BARGE_DATABASE["force_amplitude"],
+    BARGE_DATABASE["k_hydrostatic"],
+    2 * math.pi / WAVE["wave_period"],
+    arm=abs(LEGS[0][1]),
 )

@@ -32,7 +32,7 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from floatover_fmu.models.defaults import BARGE_DATABASE, WAVE
+from floatover_fmu.models.defaults import BARGE_DATABASE, NOMINAL, WAVE
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError, check_value
 from floatover_fmu.si_units import UNITS, unit_of
@@ -91,6 +91,7 @@ class UnitSlave(Fmi2Slave):
         self._integer_checks = []
         self._maxima = {}  # a parameter's largest value (the parameter table's)
         self._minima = {}  # its least, and whether excluded (the table's)
+        self._nominals = {}  # its default's size, where not 0 (the table's)
         self._depends = {}
         self._units = {}
         self._state_names = None
@@ -132,7 +133,8 @@ class UnitSlave(Fmi2Slave):
         """Record the parameter table's bounds of a parameter named and measured as a
         scenario column (:mod:`floatover_fmu.models.parameters`), checked at
         initialisation and declared as ``max`` (and ``min`` where the unit sets none of
-        its own). An Integer's bound beyond FMI's 32 bits is left out."""
+        its own), and its default's size as ``nominal``. An Integer's bound beyond FMI's 32
+        bits is left out."""
         from floatover_fmu.models.parameters import BY_NAME
 
         p = BY_NAME.get(name)
@@ -144,6 +146,8 @@ class UnitSlave(Fmi2Slave):
             self._maxima[name] = p.maximum
         if p.minimum is not None and (p.kind == "float" or p.minimum >= -(2**31)):
             self._minima[name] = (p.minimum, p.strict)
+        if p.kind == "float" and isinstance(p.default, float) and p.default:
+            self._nominals[name] = abs(p.default)
 
     def string_parameter(self, name, start, description):
         self._fixed(String, name, start, description)
@@ -269,8 +273,10 @@ class UnitSlave(Fmi2Slave):
         date; SI units (``UnitDefinitions`` and ``unit`` attributes); the bounds the unit
         checks at initialisation as ``min`` (FMI's is inclusive: a parameter that must be
         positive says ``min="0"`` and 0 is refused); each output's ``dependencies``, so a
-        master knows which outputs feed inputs through (ours: the force laws); and
-        ``InitialUnknowns`` for the calculated outputs."""
+        master knows which outputs feed inputs through (ours: the force laws);
+        ``InitialUnknowns`` for the calculated outputs; and ``nominal``: a parameter's
+        default's size (the parameter table's), a coupling input's or output's size at the
+        default wave by its unit (:data:`~floatover_fmu.models.defaults.NOMINAL`)."""
         from xml.etree.ElementTree import Element, SubElement
 
         root = super().to_xml(model_options or {})
@@ -307,6 +313,11 @@ class UnitSlave(Fmi2Slave):
             if var.name in self._maxima:
                 top = self._maxima[var.name]
                 next(iter(sv)).set("max", str(int(top)) if isinstance(top, int) else repr(top))
+            nominal = self._nominals.get(var.name)
+            if nominal is None and var.causality in (Fmi2Causality.input, Fmi2Causality.output):
+                nominal = NOMINAL.get(self._units.get(var.name))
+            if nominal is not None:
+                sv.find("Real").set("nominal", repr(float(nominal)))
         index = {v.name: i + 1 for i, v in enumerate(variables)}
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")

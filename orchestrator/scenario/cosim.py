@@ -202,23 +202,36 @@ def nominal_sizes(sc, excitation, buoyancy, arm, units) -> dict:
     significant force amplitude ``2 sqrt(2 m0_F)``), the heave it causes on the
     hydrostatic spring ``buoyancy[0, 0]`` and the velocity of that heave; with roll and
     pitch, an angle (the larger of the wave moments' static roll or pitch and the heave
-    over the legs' lever ``arm``), its rate and a moment. The master holds each signal's
-    coupling error relative to its size."""
+    over the legs' lever ``arm``), a moment, and their rates
+    (:func:`~floatover_fmu.models.defaults.nominal_by_unit`). The master holds each
+    signal's coupling error relative to its size."""
+    from floatover_fmu.models.defaults import nominal_by_unit
+
     n_dofs = excitation.X.shape[1]
     force = excitation.nominal_force(0)
     if sc.irregular:
         force = 2.0 * np.sqrt(np.sum(np.abs(excitation.phasors(0)) ** 2))
     force = max(force, 1.0)
-    z_nom = force / float(buoyancy[0, 0])
+    k_heave = float(buoyancy[0, 0])
     omega = 2 * np.pi / sc.period
-    by_unit = {"m": z_nom, "m/s": z_nom * omega, "N": force}
+    rotations = {}
     if n_dofs >= 3:  # heave, roll and pitch first (six DOFs: surge and sway in m)
         moments = [excitation.nominal_force(d) for d in (1, 2)]
-        angle = max(
-            z_nom / arm, *(m / float(buoyancy[d, d]) for m, d in zip(moments, (1, 2), strict=True))
-        )
-        by_unit.update({"rad": angle, "rad/s": angle * omega, "N m": max(force * arm, *moments)})
-    return {key: by_unit.get(unit, 1.0) for key, unit in units.items()}
+        statics = (m / float(buoyancy[d, d]) for m, d in zip(moments, (1, 2), strict=True))
+        rotations = {
+            "arm": arm,
+            "angle": max(force / k_heave / arm, *statics),
+            "moment": max(force * arm, *moments),
+        }
+    by_unit = nominal_by_unit(force, k_heave, omega, **rotations)
+    return {key: by_unit[unit] if unit in SIZED else 1.0 for key, unit in units.items()}
+
+
+#: the units of the coupling signals :func:`nominal_sizes` sizes; a force's or a moment's
+#: rate (a Hermite pair's derivative input) is held relative to its largest value so far
+#: (nominal 1), as the reference results were made: its size at the wave's frequency
+#: moves the coupled fixture's figures by 7e-4
+SIZED = ("m", "m/s", "N", "rad", "rad/s", "N m")
 
 
 def closure_peaks(times, kinds, steps, force, depth):

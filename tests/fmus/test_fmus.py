@@ -429,6 +429,45 @@ def test_bounded_parameters_declare_their_minimum(fmu_dir, name):
         assert maxima["wave_height"] == "50.0" and maxima["n_components"] == "100000"
 
 
+@pytest.mark.parametrize("name", UNITS)
+def test_variables_declare_their_nominal_size(fmu_dir, name):
+    """A Real parameter of the parameter table with a default that is not 0 declares that
+    default's size as ``nominal``; every coupling input and output in a unit of
+    ``NOMINAL`` (m, N, N m, rad and their rates) declares that size, the default wave's
+    on the shipped barge, the force the master's own scale takes for it (4.3e7 N, 0.47 m
+    of heave at K33): each > 0 as FMI requires, and nothing else declares one."""
+    from fmpy import read_model_description
+
+    from floatover_fmu.models.defaults import NOMINAL
+    from floatover_fmu.models.parameters import BY_NAME
+
+    md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+    seen = 0
+    for v in md.modelVariables:
+        if v.type != "Real":
+            assert v.nominal is None, v.name
+            continue
+        p = BY_NAME.get(v.name)
+        if (
+            v.causality == "parameter"
+            and p is not None
+            and v.unit == (None if p.unit == "-" else p.unit)
+        ):
+            want = abs(p.default) if isinstance(p.default, float) and p.default else None
+        elif v.causality in ("input", "output"):
+            want = NOMINAL.get(v.unit)
+        else:
+            want = None
+        got = None if v.nominal is None else float(v.nominal)
+        assert got == want, (v.name, got, want)
+        seen += got is not None
+    assert seen > 0
+    if name == "Deck":
+        nominal = {v.name: float(v.nominal) for v in md.modelVariables if v.nominal}
+        assert nominal["k_dsu"] == 3.97e9 and nominal["F_dsu"] == pytest.approx(4.319313e7)
+        assert nominal["z_barge"] == pytest.approx(4.319313e7 / 92837508.885)
+
+
 def _instance(fmu_dir, name, tmp_path, *, initialise=True):
     """An fmpy instance of a unit, initialised at t = 0, and its value references."""
     from fmpy import extract, read_model_description
