@@ -91,13 +91,17 @@ typedef struct Instance {
     int initialized, dead;
     double *derivatives; /* per value reference, orders 1 to 3, set for the coming step */
     int pending;         /* whether any is set */
-    /* the rate inputs the loader sets before a step, in one fmi2SetReal: those with
-     * derivatives, and those it may have left nonzero back to 0: marked in moving (1: by
-     * the last step; 2: by any step, which a state set may hold: any_moving 2) */
-    fmi2ValueReference *rates;
-    double *rate_values;
+    /* the rate inputs the loader sets before a step: those with derivatives, and those it
+     * may have left nonzero back to 0, marked in moving (1: by the last step; 2: by any
+     * step, which a state set may hold: any_moving 2) */
     char *moving;
     int any_moving;
+    /* values a host set after sending derivatives for the coming step, forwarded with the
+     * rates in one fmi2SetReal at the step, or before any other call (settle) */
+    fmi2ValueReference *held_vrs;
+    double *held_values;
+    unsigned *held_at; /* per value reference: its position in held_vrs + 1, or 0 */
+    size_t n_held;
     fmi2CallbackFunctions functions; /* the host's, for the loader's own messages */
     char name[256];
     struct Instance *next;
@@ -171,10 +175,12 @@ static void track(fmi2Component c, const char *name, const fmi2CallbackFunctions
     if (table_state == 1) {
         size_t n = n_refs ? n_refs : 1;
         i->derivatives = calloc(3 * n, sizeof(double));
-        i->rates = calloc(n, sizeof *i->rates);
-        i->rate_values = calloc(n, sizeof(double));
         i->moving = calloc(n, 1);
-        if (!i->rates || !i->rate_values || !i->moving) { /* none: refused, not a crash */
+        i->held_vrs = calloc(2 * n, sizeof *i->held_vrs);
+        i->held_values = calloc(2 * n, sizeof(double));
+        i->held_at = calloc(n, sizeof *i->held_at);
+        if (!i->moving || !i->held_vrs || !i->held_values || !i->held_at) {
+            /* no derivatives then: refused, not a crash */
             free(i->derivatives);
             i->derivatives = NULL;
         }
@@ -213,6 +219,33 @@ static fmi2Status after(fmi2Component c, fmi2Status status) {
 static int dead(fmi2Component c) {
     Instance *inst = instance_of(c);
     return inst && inst->dead;
+}
+
+/* A value set kept for the coming step (a later set of the same variable replaces it). */
+static void hold(Instance *inst, fmi2ValueReference vr, double value) {
+    unsigned k = inst->held_at[vr];
+    if (k) {
+        inst->held_values[k - 1] = value;
+        return;
+    }
+    inst->held_vrs[inst->n_held] = vr;
+    inst->held_values[inst->n_held] = value;
+    inst->held_at[vr] = (unsigned)++inst->n_held;
+}
+
+static void *resolve(const char *name);
+
+/* The kept value sets forwarded, in one fmi2SetReal: before any call but a set or a step. */
+static fmi2Status settle(fmi2Component c) {
+    static fmi2SetRealTYPE *set = NULL;
+    Instance *inst = instance_of(c);
+    if (!inst || !inst->n_held) return fmi2OK;
+    if (!set) set = (fmi2SetRealTYPE *)resolve("fmi2SetReal");
+    if (!set) return fmi2Error;
+    size_t n = inst->n_held;
+    for (size_t k = 0; k < n; k++) inst->held_at[inst->held_vrs[k]] = 0;
+    inst->n_held = 0;
+    return after(c, set(c, inst->held_vrs, n, inst->held_values));
 }
 
 static void *python_symbol(void *lib, const char *name) {
@@ -399,6 +432,8 @@ static void *resolve(const char *name) {
         if (dead(c)) return fmi2Error;                                            \
         if (!fn) fn = (name##TYPE *)resolve(#name);                               \
         if (!fn) return fmi2Error;                                                \
+        fmi2Status held = settle(c);                                              \
+        if (held > fmi2Warning) return held;                                      \
         return after(c, fn args);                                                 \
     }
 
@@ -410,6 +445,8 @@ static void *resolve(const char *name) {
         if (dead(c)) return fmi2Error;                                            \
         if (!fn) fn = (name##TYPE *)resolve(#name);                               \
         if (!fn) return fmi2Error;                                                \
+        fmi2Status held = settle(c);                                              \
+        if (held > fmi2Warning) return held;                                      \
         fmi2Status status = after(c, fn(c));                                      \
         Instance *inst = instance_of(c);                                          \
         if (inst && status <= fmi2Warning) inst->initialized = stage;             \
@@ -423,6 +460,8 @@ static void *resolve(const char *name) {
         if (dead(c) || !valid(c, vr, n, kind, set)) return fmi2Error;             \
         if (!fn) fn = (name##TYPE *)resolve(#name);                               \
         if (!fn) return fmi2Error;                                                \
+        fmi2Status held = settle(c);                                              \
+        if (held > fmi2Warning) return held;                                      \
         return after(c, fn(c, vr, n, v));                                         \
     }
 
@@ -465,6 +504,7 @@ void fmi2FreeInstance(fmi2Component c) {
     static fmi2FreeInstanceTYPE *fn = NULL;
     Instance *inst = instance_of(c);
     if (inst && inst->dead) return; /* pythonfmu freed its objects already (header) */
+    if (inst) inst->n_held = 0; /* kept sets of an instance freed go nowhere */
     if (!fn) fn = (fmi2FreeInstanceTYPE *)resolve("fmi2FreeInstance");
     if (fn) fn(c);
     if (inst) inst->c = NULL; /* the record stays: readers hold no lock */
@@ -484,7 +524,25 @@ FORWARD_VALUES(fmi2GetReal, 'R', 0, fmi2Real)
 FORWARD_VALUES(fmi2GetInteger, 'I', 0, fmi2Integer)
 FORWARD_VALUES(fmi2GetBoolean, 'B', 0, fmi2Boolean)
 FORWARD_VALUES(fmi2GetString, 'S', 0, fmi2String)
-FORWARD_VALUES(fmi2SetReal, 'R', 1, const fmi2Real)
+/* A set of Real values after the host sent derivatives for the coming step is kept, and
+ * forwarded with the rate inputs in one call at the step (or before any other call):
+ * a host that sends derivatives then sets the inputs makes one call into Python per step,
+ * as one setting the rate inputs itself; any other set goes through at once. */
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                       const fmi2Real v[]) {
+    static fmi2SetRealTYPE *fn = NULL;
+    if (dead(c) || !valid(c, vr, n, 'R', 1)) return fmi2Error;
+    Instance *inst = instance_of(c);
+    if (inst && inst->pending && inst->held_vrs) {
+        for (size_t j = 0; j < n; j++) hold(inst, vr[j], v[j]);
+        return fmi2OK;
+    }
+    if (!fn) fn = (fmi2SetRealTYPE *)resolve("fmi2SetReal");
+    if (!fn) return fmi2Error;
+    fmi2Status held = settle(c);
+    if (held > fmi2Warning) return held;
+    return after(c, fn(c, vr, n, v));
+}
 FORWARD_VALUES(fmi2SetInteger, 'I', 1, const fmi2Integer)
 FORWARD_VALUES(fmi2SetBoolean, 'B', 1, const fmi2Boolean)
 FORWARD_VALUES(fmi2SetString, 'S', 1, const fmi2String)
@@ -496,6 +554,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
     if (dead(c)) return fmi2Error;
     if (!fn) fn = (fmi2SetFMUstateTYPE *)resolve("fmi2SetFMUstate");
     if (!fn) return fmi2Error;
+    fmi2Status held = settle(c); /* the host's sets come first: the state then replaces them */
+    if (held > fmi2Warning) return held;
     fmi2Status status = after(c, fn(c, s));
     Instance *inst = instance_of(c);
     if (inst && inst->derivatives && status <= fmi2Warning) inst->any_moving = 2;
@@ -797,6 +857,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte data[], size_
     if (dead(c)) return fmi2Error;
     if (!fn) fn = (fmi2DeSerializeFMUstateTYPE *)resolve("fmi2DeSerializeFMUstate");
     if (!fn) return fmi2Error;
+    fmi2Status held = settle(c);
+    if (held > fmi2Warning) return held;
     if (table_state == 1) {
         static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
         char why[512];
@@ -826,9 +888,9 @@ FORWARD_ON(fmi2GetDirectionalDerivative,
  * the host's Taylor polynomial, X' + X'' h / 2 + X''' h^2 / 6 (so the unit's line, or the
  * cubic of a pair whose derivatives are both sent, has the polynomial's values at both
  * ends) and steps. dX keeps that value until the next step, which sets it back to 0 when
- * no derivative of X is sent for it (in the same call as the rates it sets: the saved
- * fmi2SetReal per step is a tenth of a co-simulation's time). fmi2GetRealOutputDerivatives
- * (Y, 1) reads Y_rate. */
+ * no derivative of X is sent for it (in the same call as the rates it sets). Values the
+ * host sets after its derivatives go with the rates in that one call (fmi2SetReal above).
+ * fmi2GetRealOutputDerivatives(Y, 1) reads Y_rate. */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                        size_t n, const fmi2Integer order[], const fmi2Real v[]) {
     Instance *inst = instance_of(c);
@@ -848,6 +910,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     if (dead(c) || table_state != 1) return fmi2Error;
     if (!get) get = (fmi2GetRealTYPE *)resolve("fmi2GetReal");
     if (!get) return fmi2Error;
+    fmi2Status held = settle(c);
+    if (held > fmi2Warning) return held;
     for (size_t j = 0; j < n; j++) {
         if (vr[j] >= n_refs || kind_of[vr[j]] != 'R' || set_of[vr[j]] != 'n' ||
             partner_of[vr[j]] < 0 || order[j] != 1)
@@ -861,13 +925,10 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 
 /* Before a step of h: the rate input of each input with derivatives set to the mean rate
  * over the step of the host's Taylor polynomial, and those a step before left nonzero set
- * back to 0, all in one fmi2SetReal (one call into Python, as a host setting the rate
- * inputs itself makes); the derivatives are then forgotten (they hold for one step). */
+ * back to 0, all with the host's kept sets in one fmi2SetReal (one call into Python, as a
+ * host setting the rate inputs itself makes); the derivatives are then forgotten (they
+ * hold for one step). */
 static fmi2Status apply_derivatives(fmi2Component c, Instance *inst, double h) {
-    static fmi2SetRealTYPE *set = NULL;
-    if (!set) set = (fmi2SetRealTYPE *)resolve("fmi2SetReal");
-    if (!set) return fmi2Error;
-    size_t n = 0;
     int moving = 0;
     for (unsigned vr = 0; vr < n_refs; vr++) {
         double *d = inst->derivatives + 3 * (size_t)vr;
@@ -876,15 +937,14 @@ static fmi2Status apply_derivatives(fmi2Component c, Instance *inst, double h) {
         if (!sent && inst->moving[vr] != 1 && !(inst->moving[vr] && inst->any_moving == 2))
             continue;
         double value = sent ? d[0] + d[1] * h / 2 + d[2] * h * h / 6 : 0.0;
-        inst->rates[n] = (fmi2ValueReference)partner_of[vr];
-        inst->rate_values[n++] = value;
+        hold(inst, (fmi2ValueReference)partner_of[vr], value);
         inst->moving[vr] = value != 0 ? 1 : inst->moving[vr] ? 2 : 0;
         moving |= value != 0;
         d[0] = d[1] = d[2] = 0.0;
     }
     inst->pending = 0;
     inst->any_moving = moving;
-    return n ? after(c, set(c, inst->rates, n, inst->rate_values)) : fmi2OK;
+    return settle(c);
 }
 /* A step of negative or non-finite size, or before initialisation, is the caller's error:
  * fmi2Error (pythonfmu took the first and answered fmi2OK). */
@@ -895,10 +955,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     if (table_state == 1 && inst && !inst->initialized) return fmi2Error; /* not yet */
     if (!fn) fn = (fmi2DoStepTYPE *)resolve("fmi2DoStep");
     if (!fn) return fmi2Error;
-    if (inst && inst->derivatives && (inst->pending || inst->any_moving)) {
-        fmi2Status set = apply_derivatives(c, inst, h); /* the host's, for this step only */
-        if (set > fmi2Warning) return set;
-    }
+    fmi2Status set = inst && inst->derivatives && (inst->pending || inst->any_moving)
+                         ? apply_derivatives(c, inst, h) /* the host's, for this step only */
+                         : settle(c);
+    if (set > fmi2Warning) return set;
     return after(c, fn(c, t, h, no_prior));
 }
 FORWARD_ON(fmi2CancelStep, (fmi2Component c), (c))

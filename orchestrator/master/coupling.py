@@ -486,9 +486,11 @@ class Coupling:
                     if held is None:
                         return False
                 elif interpolate:
-                    port.set([u0[i] for i in vidx] + [(end[i] - u0[i]) / h for i in ridx])
+                    # the derivatives first: floatover's loader then sends the values with
+                    # the rate inputs it sets from them, in one call into the unit
                     if derivatives is not None:
                         derivatives.port.set(derivatives.values(u0, end, h))
+                    port.set([u0[i] for i in vidx] + [(end[i] - u0[i]) / h for i in ridx])
                 else:
                     port.set([u0[i] for i in vidx] + [0.0] * len(ridx))
             if held is None and slave.do_step(t, h) is StepResult.DISCARDED:

@@ -614,7 +614,9 @@ def test_standard_input_and_output_derivatives(fmu_dir, tmp_path):
     """A host that sends the barge's motion as FMI 2.0 input derivatives (the cubic of the
     heave over the step: orders 1 to 3 of z, 1 and 2 of v) gets from the Deck what a host
     setting the rate inputs to the cubic's ends gets, to the bit; the DSU force's first
-    derivative is its ``F_dsu_rate``; the model description says so
+    derivative is its ``F_dsu_rate``, whether the host sets the values before or after the
+    derivatives (after: the loader sends them with the rates at the step, and a read before
+    it sees them); the model description says so
     (``canInterpolateInputs``, ``maxOutputDerivativeOrder``), and what it does not offer
     (order 2 of an output, a derivative of an output or a parameter) is fmi2Error. The
     derivatives hold for the coming step only, after a state is set again too."""
@@ -635,15 +637,22 @@ def test_standard_input_and_output_derivatives(fmu_dir, tmp_path):
         w = 0.7
         z0, z1 = 0.2 * np.sin(w * t), 0.2 * w * np.cos(w * t)
         z2, z3 = -0.2 * w**2 * np.sin(w * t), -0.2 * w**3 * np.cos(w * t)
-        for s in (rates, derivs):
-            s.setReal([vr["z_barge"], vr["v_barge"]], [z0, z1])
+        rates.setReal([vr["z_barge"], vr["v_barge"]], [z0, z1])
         rates.setReal(
             [vr["dz_barge"], vr["dv_barge"]],
             [z1 + z2 * h / 2 + z3 * h * h / 6, z2 + z3 * h / 2 + 0.0 * h * h / 6],
         )
+        # the values before the derivatives, or after them (the loader then keeps the
+        # values for the step's one call into the unit; a read before the step has them)
+        if k % 2 == 0:
+            derivs.setReal([vr["z_barge"], vr["v_barge"]], [z0, z1])
         derivs.setRealInputDerivatives(
             [vr["z_barge"]] * 3 + [vr["v_barge"]] * 2, [1, 2, 3, 1, 2], [z1, z2, z3, z2, z3]
         )
+        if k % 2 == 1:
+            derivs.setReal([vr["z_barge"], vr["v_barge"]], [z0, z1])
+            if k % 4 == 1:
+                assert derivs.getReal([vr["z_barge"], vr["v_barge"]]) == [z0, z1]
         rates.doStep(t, h)
         derivs.doStep(t, h)
         t += h
