@@ -175,10 +175,10 @@ class Coupling:
             for indicator, rate in event_indicators(s.variables)
         ]
         # writes: per destination, values (and rates where it has them) in one call, and
-        # the values alone for the feedthrough pass after a step
-        # a unit that interpolates its inputs gets every Real input's derivatives through
-        # the standard call (floatover's loader sets its rate inputs from them); the rate
-        # inputs (d<name>) of any other unit are set with the values
+        # the values alone for the feedthrough pass after a step. A unit that interpolates
+        # its inputs gets every Real input's derivatives through the standard call
+        # (floatover's loader sets its rate inputs from them); the rate inputs (d<name>) of
+        # any other unit are set with the values
         dst = {}
         for i, (_, _, b, var) in enumerate(self.links):
             dest = slaves[b]
