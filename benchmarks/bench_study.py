@@ -6,9 +6,11 @@ runs' own solver time, and each worker's memory as the study goes on.
 The study is ``floatover batch --no-records --no-plot`` on ``--runs`` rows of the one-body
 barge in a JONSWAP sea (Hs 1.5 m, Tp 12 s, 200 components, 3 hours, 300 s of transient),
 one seed each: what a seed campaign of an operability cell is. One row is first run alone
-(``floatover simulate``) for its solver time. Prints one JSON object:
+(``floatover simulate``, three times) for its solver time. Prints one JSON object:
 
-* ``single_run_solver_s``: that run's solver time (``wall_time_s``);
+* ``single_run_solver_s``: that run's solver time (``wall_time_s``), the least of three,
+  and ``single_run_solver_spread_s`` all three (this machine's runs vary by tens of
+  percent from minute to minute);
 * ``wall_s``: the batch process's whole wall time, start to exit;
 * ``ideal_s``: ``runs * single_run_solver_s / jobs``, and ``wall_over_ideal``;
 * ``solver_s``: the batch's runs' summed solver time (its ``summary.csv``), and
@@ -84,7 +86,8 @@ def main():
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_study_"))
-    single = single_run(tmp)
+    singles = [single_run(tmp) for _ in range(3)]
+    single = min(singles)
     study = study_csv(tmp / "study.csv", args.runs)
     out = tmp / "out"
     cmd = [sys.executable, "-m", "orchestrator.cli", "batch", str(study), "--out", str(out)]
@@ -133,6 +136,8 @@ def main():
                 "runs": len(rows),
                 "jobs": args.jobs,
                 "single_run_solver_s": round(single, 3),
+                "single_run_solver_spread_s": [round(s, 3) for s in singles],
+                "batch_run_solver_mean_s": round(solver / len(rows), 3),
                 "wall_s": round(wall, 1),
                 "ideal_s": round(ideal, 1),
                 "wall_over_ideal": round(wall / ideal, 3),
