@@ -548,7 +548,7 @@ FORWARD_VALUES(fmi2SetBoolean, 'B', 1, const fmi2Boolean)
 FORWARD_VALUES(fmi2SetString, 'S', 1, const fmi2String)
 FORWARD_ON(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
 /* A state set may hold nonzero any rate input a step of this instance set: the next step
- * sets them all (above). */
+ * sets each of them again, to 0 where no derivative is sent (apply_derivatives). */
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
     static fmi2SetFMUstateTYPE *fn = NULL;
     if (dead(c)) return fmi2Error;

@@ -104,17 +104,17 @@ def _to_fmi(kind, value):
 
 
 class DerivativePort:
-    """Derivatives of a fixed list of Real inputs, each of its order (1 where none is
-    given), set in one raw ``fmi2SetRealInputDerivatives`` call: a unit that interpolates
-    its inputs takes each input over the coming step as the Taylor polynomial of its value
-    with those derivatives (FMI 2.0, 4.2.1). A reference appears once per order sent."""
+    """Derivatives of a fixed list of Real inputs, each of its order, set in one raw
+    ``fmi2SetRealInputDerivatives`` call: a unit that interpolates its inputs takes each
+    input over the coming step as the Taylor polynomial of its value with those
+    derivatives (FMI 2.0, 4.2.1). A reference appears once per order sent."""
 
-    def __init__(self, slave, vrs, orders=None):
+    def __init__(self, slave, vrs, orders):
         from ctypes import c_double, c_int, c_uint
 
         self.slave, self.n = slave, len(vrs)
         self._vrs = (c_uint * self.n)(*vrs)
-        self._orders = (c_int * self.n)(*(orders or [1] * self.n))
+        self._orders = (c_int * self.n)(*orders)
         self._buffer = (c_double * self.n)()
         self._call = slave.fmu._functions["fmi2SetRealInputDerivatives"]
 
@@ -347,8 +347,8 @@ class Slave:
         """Whether the unit takes its inputs' derivatives (``canInterpolateInputs``)."""
         return bool(self.description.coSimulation.canInterpolateInputs)
 
-    def derivative_port(self, vrs, orders=None) -> DerivativePort:
-        return DerivativePort(self, list(vrs), orders)
+    def derivative_port(self, vrs, orders) -> DerivativePort:
+        return DerivativePort(self, list(vrs), list(orders))
 
     def _detail(self, fallback):
         """The unit's Error/Fatal log messages on one line."""
