@@ -863,73 +863,79 @@ class SuperposedSystem:
         longest (32 or more over each), and each best sample is refined by Newton's method
         on the exact derivative. The samples share one table of ``exp(lambda tau_j)`` and
         ``exp(i w_k tau_j)``, so sampling a chunk of intervals is two matrix products."""
-        m = self.modes[mode]
-        x_starts = np.atleast_2d(np.asarray(x_starts, float))
-        t_starts = np.asarray(t_starts, float)
-        durations = np.asarray(durations, float)
-        rows = np.atleast_2d(np.asarray(rows, float))
-        w = self.omega
-        out = np.empty((len(t_starts), rows.shape[0]))
-        if not len(t_starts):
-            return out
-        left = rows @ m.vec  # (R, modes)
-        py = m.Y @ rows.T  # (K, R)
-        pc = rows @ m.const  # (R,)
-        # chunks of intervals within a factor 2 in length share one table of 64 samples
-        # over the longest: every interval gets 32 or more
-        order = np.argsort(durations)
-        chunks, a = [], 0
-        while a < len(order):
-            b = a + 1
-            limit = 2.0 * durations[order[a]]
-            while b < len(order) and b - a < chunk and durations[order[b]] <= limit:
-                b += 1
-            chunks.append(order[a:b])
-            a = b
-        for sel in chunks:
-            dur = durations[sel]
-            spacing = float(dur.max()) / 63 or 1.0
-            taus = np.arange(int(np.ceil(dur.max() / spacing)) + 1) * spacing
-            eh = np.exp(np.multiply.outer(taus, m.lam))  # (J, modes)
-            ep = np.exp(1j * np.multiply.outer(taus, w))  # (J, K)
-            rotor = np.exp(1j * np.multiply.outer(t_starts[sel], w))  # (N, K)
-            u = (x_starts[sel] - m.particular(rotor)) @ m.vinv.T  # (N, modes)
-            inside = taus[:, None] <= dur[None, :] + 1e-12
-            for r in range(rows.shape[0]):
-                ch = left[r] * u  # (N, modes)
-                cp = py[:, r] * rotor  # (N, K)
-                values = (eh @ ch.T).real + (ep @ cp.T).real  # (J, N)
-                values[~inside] = -np.inf
-                cands = _candidates(values.T)
-                best = values.max(axis=0)
-                # the end points are exact values too
-                end_e = ch * np.exp(np.multiply.outer(dur, m.lam))
-                end_p = cp * np.exp(1j * np.multiply.outer(dur, w))
-                best = np.maximum(best, end_e.sum(axis=1).real + end_p.sum(axis=1).real)
-                for i in cands.T:
-                    nxt = taus[np.minimum(i + 1, len(taus) - 1)]
-                    interior = (i > 0) & (i < len(taus) - 1) & (nxt <= dur + 1e-12)
-                    k = np.flatnonzero(interior)
-                    if not k.size:
-                        continue
-                    # Newton on f' from a best sampled peak, inside its neighbours
-                    ck, pk, ik = ch[k], cp[k], i[k]
-                    tau, lo_b, hi_b = taus[ik], taus[ik - 1], taus[ik + 1]
-                    scale = 1e-12 * np.maximum(dur[k], 1.0)
+        return superposed_maxima(
+            self.modes[mode], self.omega, x_starts, t_starts, durations, rows, chunk=chunk
+        )
 
-                    def derivatives(a, t, ck=ck, pk=pk):
-                        e1 = ck[a] * np.exp(np.multiply.outer(t, m.lam))
-                        e2 = pk[a] * np.exp(1j * np.multiply.outer(t, w))
-                        d1 = (e1 @ m.lam).real + (e2 @ (1j * w)).real
-                        return d1, (e1 @ m.lam**2).real - (e2 @ w**2).real
 
-                    tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
-                    value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real + (
-                        pk * np.exp(1j * np.multiply.outer(tau, w))
-                    ).sum(axis=1).real
-                    best[k] = np.maximum(best[k], value)
-                out[sel, r] = best + pc[r]
+def superposed_maxima(m, w, x_starts, t_starts, durations, rows, *, chunk=64):
+    """:meth:`SuperposedSystem.maxima` in the mode ``m`` (its modal form ``lam``, ``vec``,
+    ``vinv`` and particular solution ``Y``, ``const``, the rotors ``exp(i w t)``)."""
+    x_starts = np.atleast_2d(np.asarray(x_starts, float))
+    t_starts = np.asarray(t_starts, float)
+    durations = np.asarray(durations, float)
+    rows = np.atleast_2d(np.asarray(rows, float))
+    out = np.empty((len(t_starts), rows.shape[0]))
+    if not len(t_starts):
         return out
+    left = rows @ m.vec  # (R, modes)
+    py = m.Y @ rows.T  # (K, R)
+    pc = rows @ m.const  # (R,)
+    # chunks of intervals within a factor 2 in length share one table of 64 samples
+    # over the longest: every interval gets 32 or more
+    order = np.argsort(durations)
+    chunks, a = [], 0
+    while a < len(order):
+        b = a + 1
+        limit = 2.0 * durations[order[a]]
+        while b < len(order) and b - a < chunk and durations[order[b]] <= limit:
+            b += 1
+        chunks.append(order[a:b])
+        a = b
+    for sel in chunks:
+        dur = durations[sel]
+        spacing = float(dur.max()) / 63 or 1.0
+        taus = np.arange(int(np.ceil(dur.max() / spacing)) + 1) * spacing
+        eh = np.exp(np.multiply.outer(taus, m.lam))  # (J, modes)
+        ep = np.exp(1j * np.multiply.outer(taus, w))  # (J, K)
+        rotor = np.exp(1j * np.multiply.outer(t_starts[sel], w))  # (N, K)
+        u = (x_starts[sel] - m.particular(rotor)) @ m.vinv.T  # (N, modes)
+        inside = taus[:, None] <= dur[None, :] + 1e-12
+        for r in range(rows.shape[0]):
+            ch = left[r] * u  # (N, modes)
+            cp = py[:, r] * rotor  # (N, K)
+            values = (eh @ ch.T).real + (ep @ cp.T).real  # (J, N)
+            values[~inside] = -np.inf
+            cands = _candidates(values.T)
+            best = values.max(axis=0)
+            # the end points are exact values too
+            end_e = ch * np.exp(np.multiply.outer(dur, m.lam))
+            end_p = cp * np.exp(1j * np.multiply.outer(dur, w))
+            best = np.maximum(best, end_e.sum(axis=1).real + end_p.sum(axis=1).real)
+            for i in cands.T:
+                nxt = taus[np.minimum(i + 1, len(taus) - 1)]
+                interior = (i > 0) & (i < len(taus) - 1) & (nxt <= dur + 1e-12)
+                k = np.flatnonzero(interior)
+                if not k.size:
+                    continue
+                # Newton on f' from a best sampled peak, inside its neighbours
+                ck, pk, ik = ch[k], cp[k], i[k]
+                tau, lo_b, hi_b = taus[ik], taus[ik - 1], taus[ik + 1]
+                scale = 1e-12 * np.maximum(dur[k], 1.0)
+
+                def derivatives(a, t, ck=ck, pk=pk):
+                    e1 = ck[a] * np.exp(np.multiply.outer(t, m.lam))
+                    e2 = pk[a] * np.exp(1j * np.multiply.outer(t, w))
+                    d1 = (e1 @ m.lam).real + (e2 @ (1j * w)).real
+                    return d1, (e1 @ m.lam**2).real - (e2 @ w**2).real
+
+                tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
+                value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real + (
+                    pk * np.exp(1j * np.multiply.outer(tau, w))
+                ).sum(axis=1).real
+                best[k] = np.maximum(best[k], value)
+            out[sel, r] = best + pc[r]
+    return out
 
 
 def _find_root_of(g, lo, f_lo, hi, f_hi, tol):

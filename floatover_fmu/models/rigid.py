@@ -40,6 +40,7 @@ import numpy as np
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.multicontact import MultiContactSystem
 from floatover_fmu.models.parameters import DOF_SETS  # noqa: F401 - the systems' DOF sets
+from floatover_fmu.models.superposed import SuperposedContactSystem
 from floatover_fmu.models.systems import ParameterError, check_value, piecewise
 from floatover_fmu.statespace import StateSpace
 
@@ -659,15 +660,22 @@ class Model:
     force_input: np.ndarray | None = None
 
 
+#: above this many wave components a system of several contacts is solved on its physical
+#: states (:class:`~floatover_fmu.models.superposed.SuperposedContactSystem`); up to it
+#: the forcing states augment the state
+SUPERPOSED_MIN_COMPONENTS = 8
+
+
 def solver(model: Model, excitation: WaveExcitation, *, superposed=None):
     """The exact solver of a model: two modes (free and closed: a
     :class:`~floatover_fmu.models.piecewise.PiecewiseLinearSystem`, or a
     :class:`~floatover_fmu.models.piecewise.SuperposedSystem` for many wave components,
     :func:`~floatover_fmu.models.systems.piecewise`) when heave alone meets at most one
     LMU (the paper's systems); else a mode per contact set
-    (:class:`~floatover_fmu.models.multicontact.MultiContactSystem`). The system carries
-    its ``layout`` and ``e_force``. ``superposed`` forces the two-mode form (default: by
-    the number of wave components)."""
+    (:class:`~floatover_fmu.models.multicontact.MultiContactSystem`, or for many wave
+    components :class:`~floatover_fmu.models.superposed.SuperposedContactSystem`). The
+    system carries its ``layout`` and ``e_force``. ``superposed`` forces the superposed
+    form or the augmented one (default: by the number of wave components)."""
     lay = model.layout
     if lay.dofs == ("Heave",) and len(lay.legs) <= 1:
         n = len(model.names)
@@ -685,7 +693,13 @@ def solver(model: Model, excitation: WaveExcitation, *, superposed=None):
         )
     else:
         names = [c.name for c in lay.contacts]
-        system = MultiContactSystem(model.generator, model.gaps, excitation, model.names, names)
+        if superposed is None:
+            superposed = (
+                excitation.n_components > SUPERPOSED_MIN_COMPONENTS
+                and getattr(excitation, "ramp_index", None) is None
+            )
+        kind = SuperposedContactSystem if superposed else MultiContactSystem
+        system = kind(model.generator, model.gaps, excitation, model.names, names)
     system.layout = lay
     system.e_force = model.e_force
     if model.force_input is not None:

@@ -1,0 +1,470 @@
+"""The exact solver of several contacts under a wave of many components, on the physical
+state alone.
+
+:class:`~floatover_fmu.models.multicontact.MultiContactSystem` carries the wave's forcing
+states (two per component) in its state, so a step of a 200-component sea is a product
+over some 440 states. Its contact sets' generators have the blocks ``[[A_S, E], [0, W]]``
+(:func:`~floatover_fmu.models.multicontact._structured`), and their solution is, exactly,
+each set's homogeneous solution (the modal form of ``A_S``) plus the superposed particular
+solution of each component, ``x_p(t) = Re sum_k Y_k exp(i w_k t) + c`` (DESIGN.md section
+6, as :class:`~floatover_fmu.models.piecewise.SuperposedSystem` for one contact). A step
+then costs ``O(n^2)`` on the physical states, and the particular solutions on the grid are
+matrix products over a block of steps: the same solution, the same events (the quarter
+probes, the crossings refined on the exact gap, gaps switching together within the
+time tolerance), and the same record, in different arithmetic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm, matrix_balance
+
+from floatover_fmu.models.multicontact import MultiContactSystem
+from floatover_fmu.models.piecewise import (
+    _QUARTERS,
+    Event,
+    SolverError,
+    Trajectory,
+    _candidates,
+    _find_root_of,
+    _newton_maxima,
+    conjugate_half,
+)
+
+
+class _NotSuperposable(Exception):
+    """A contact set without the blocks, a regular A or a modal form: the augmented
+    solver takes the run."""
+
+
+class _SuperposedContactMode:
+    """One contact set ``x' = A x + E w(t)`` (``w`` the forcing states): the transition
+    and the signed probe rows over the physical states, the modal form of A, and the
+    particular solution ``x_p(t) = Re sum_k Y_k exp(i w_k t) + const`` with its gaps'
+    ``G`` and ``g_const`` (every gap signed to be >= 0 inside the set)."""
+
+    def __init__(self, m, gap_rows, h, mask, p, excitation):
+        forcing = m.shape[0] - p
+        k = excitation.n_components
+        if forcing != 2 * k + 1 or np.any(m[p:, :p]) or np.any(gap_rows[:, p:-1]):
+            raise _NotSuperposable
+        if not np.array_equal(m[p:, p:], excitation.generator()):
+            raise _NotSuperposable
+        a, e = m[:p, :p], m[:p, p:]
+        if np.linalg.cond(a) > 1e12:
+            raise _NotSuperposable
+        n_gaps = gap_rows.shape[0]
+        self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
+        rows, offset = gap_rows[:, :p], gap_rows[:, -1]
+        balanced, (scale, _) = matrix_balance(a, permute=False, separate=True)
+        quarter = scale[:, None] * expm(balanced * (h / 4)) / scale[None, :]
+        powers = [quarter]
+        for _ in range(3):
+            powers.append(powers[-1] @ quarter)
+        signed = self.signs[:, None] * rows
+        # the step's rows: the next state, then the N signed gaps at h/4, h/2, 3h/4 and h
+        self.step = np.vstack([powers[3], *(signed @ q for q in powers)])
+        lam, vec_b = np.linalg.eig(balanced)
+        try:
+            inv_b = np.linalg.inv(vec_b)
+        except np.linalg.LinAlgError:
+            raise _NotSuperposable from None
+        if np.linalg.norm(vec_b, 1) * np.linalg.norm(inv_b, 1) >= 1e6:
+            raise _NotSuperposable
+        self.lam, self.vec, self.vinv = lam, scale[:, None] * vec_b, inv_b / scale[None, :]
+        # each component's particular solution, solved directly (as _structured does):
+        # (i w I - A) u = E_c - i E_s for the states c + i s = exp(i (w t + phase)), its
+        # phase folded into Y so that the rotors are exp(i w t)
+        omega = excitation.omega
+        shifted = 1j * omega[:, None, None] * np.eye(p) - a
+        u = np.linalg.solve(shifted, (e[:, 0 : 2 * k : 2] - 1j * e[:, 1 : 2 * k : 2]).T[:, :, None])
+        self.Y = u[:, :, 0] * np.exp(1j * excitation.phase)[:, None]  # (K, p)
+        self.const = -np.linalg.solve(a, e[:, -1])
+        self.G = (self.Y @ rows.T) * self.signs  # (K, N), signed
+        self.g_const = (rows @ self.const + offset) * self.signs
+        self.left = (rows @ self.vec) * self.signs[:, None]  # (N, modes), signed
+        # the table's real form: [Re exp(i w t), -Im exp(i w t)] @ [Re Y; Im Y]
+        self.n = p
+
+    def particular(self, rotor):
+        """x_p at the times whose rotors ``exp(i w_k t)`` are the rows of ``rotor``."""
+        return (rotor @ self.Y).real + self.const
+
+
+class SuperposedContactSystem(MultiContactSystem):
+    """:class:`~floatover_fmu.models.multicontact.MultiContactSystem` for a wave of many
+    components, solved on the physical states (the module's docstring): the same
+    parameters, the same :meth:`simulate` and :meth:`maxima`. A contact set without the
+    blocks (a ramp, a singular A, no modal form) hands the whole run to the augmented
+    solver."""
+
+    #: steps whose particular solutions are tabulated together: the whole block for the
+    #: contact set it starts in, ``window`` steps for a set entered in it (a closure lasts
+    #: a few steps)
+    block, window = 128, 8
+
+    def __init__(self, generator, gap_rows, excitation, names, contact_names):
+        super().__init__(generator, gap_rows, excitation, names, contact_names)
+        self._sup, self._sup_h = {}, None
+        self._augmented_run = False  # the last run fell back on the augmented solver
+        self.omega = excitation.omega
+
+    # -- modes -----------------------------------------------------------------------------
+    def _mode(self, mask):
+        found = self._sup.get(mask)
+        if found is None:
+            found = _SuperposedContactMode(
+                self.generator(mask), self.gap_rows, self._sup_h, mask, self.n, self.excitation
+            )
+            self._sup[mask] = found
+        return found
+
+    def _prepare_superposed(self, h):
+        if self._sup_h == h:
+            return
+        self._sup, self._sup_h = {}, h
+        b, w = self.block, self.omega
+        # rotations over a block: its grid points, and the quarter probes of each step
+        rot = np.exp(1j * np.multiply.outer(np.arange(b + 1) * h, w))  # (B+1, K)
+        quarters = (np.arange(b)[:, None] + _QUARTERS[None, :]).ravel() * h
+        rot_q = np.exp(1j * np.multiply.outer(quarters, w))  # (4B, K)
+        self._rot = rot
+        self._rot_real = np.hstack([rot.real, -rot.imag])
+        self._rot_q_real = np.hstack([rot_q.real, -rot_q.imag])
+        self._quarter_rot = np.exp(1j * np.multiply.outer(h * _QUARTERS, w))  # (4, K)
+
+    def _table(self, m, phase, lo, hi):
+        """The step offsets Z (hi-lo, n+4N) of the block's steps lo to hi: a step from the
+        block's grid point i is ``step @ x + Z[i - lo]`` (next state, then the signed gaps
+        at its quarters)."""
+        n, n_gaps = self.n, len(m.g_const)
+        w = phase[:, None] * m.Y  # (K, n)
+        xp = self._rot_real[lo : hi + 1] @ np.vstack([w.real, w.imag]) + m.const
+        g = phase[:, None] * m.G  # (K, N)
+        gp = self._rot_q_real[4 * lo : 4 * hi] @ np.vstack([g.real, g.imag]) + m.g_const
+        z = np.empty((hi - lo, n + 4 * n_gaps))
+        z[:, :n] = xp[1:]
+        z[:, n:] = gp.reshape(-1, 4 * n_gaps)
+        z -= xp[:-1] @ m.step.T
+        return z
+
+    # -- the run ---------------------------------------------------------------------------
+    def simulate(
+        self,
+        x0,
+        t_end,
+        h,
+        *,
+        t0=0.0,
+        record_from=None,
+        time_tol=1e-9,
+        max_events_per_step=50,
+        progress=None,
+        record_every=1,
+    ):
+        """As :meth:`PiecewiseLinearSystem.simulate`."""
+        run = dict(
+            t0=t0,
+            record_from=record_from,
+            time_tol=time_tol,
+            max_events_per_step=max_events_per_step,
+            progress=progress,
+            record_every=record_every,
+        )
+        self._augmented_run = False
+        try:
+            self._prepare_superposed(h)
+            return self._simulate(x0, t_end, h, **run)
+        except _NotSuperposable:
+            self._augmented_run = True
+            return super().simulate(x0, t_end, h, **run)
+
+    def _simulate(
+        self,
+        x0,
+        t_end,
+        h,
+        *,
+        t0,
+        record_from,
+        time_tol,
+        max_events_per_step,
+        progress,
+        record_every,
+    ):
+        n_steps = int(round((t_end - t0) / h))
+        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
+        d = int(record_every)
+        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
+        xs = np.empty((max(n_rec, 0), self.n))
+        modes = np.empty(max(n_rec, 0), dtype=self.mode_dtype)
+        events = []
+        x = np.asarray(x0, float).copy()
+        mode = self.mode_of(self.augmented(x, t0))
+        if first == 0 and n_rec:
+            xs[0], modes[0] = x, mode
+        n, b, w = self.n, self.block, self.omega
+        report = max(1, (1 << 16) // b)
+        for blk, lo in enumerate(range(0, n_steps, b)):
+            hi = min(lo + b, n_steps)
+            t_blk = t0 + lo * h
+            phase = np.exp(1j * w * t_blk)
+            # by contact set: (its mode, Z, the steps Z holds)
+            tables = {mode: (m := self._mode(mode), self._table(m, phase, 0, hi - lo), 0, hi - lo)}
+            for i in range(hi - lo):
+                step = lo + i
+                m, z, at, to = tables.get(mode) or (None, None, 0, 0)
+                if not at <= i < to:  # a set entered here: a window, then the rest
+                    span = self.window if mode not in tables else hi - lo
+                    m, to = self._mode(mode), min(i + span, hi - lo)
+                    z, at = self._table(m, phase, i, to), i
+                    tables[mode] = (m, z, at, to)
+                y = m.step @ x + z[i - at]
+                if min(y[n:].tolist()) >= 0.0:
+                    x = y[:n]
+                else:
+                    x, mode = self._events(
+                        x,
+                        mode,
+                        t0 + step * h,
+                        h,
+                        time_tol,
+                        events if step >= first else None,
+                        max_events_per_step,
+                        y[n:].tolist(),
+                        phase * self._rot[i],
+                        phase * self._rot[i + 1],
+                    )
+                q = step + 1 - first
+                if q >= 0 and q % d == 0 and q // d < n_rec:
+                    xs[q // d], modes[q // d] = x, mode
+            if progress is not None and not (blk + 1) % report:
+                progress(t0 + hi * h)
+        if progress is not None:
+            progress(t0 + n_steps * h)
+        t = t0 + h * np.arange(first, n_steps + 1, d)
+        return Trajectory(t=t, x=xs, mode=modes, events=events)
+
+    def _events(self, x, mode, t_start, h, time_tol, events, max_events, probes, rotor, rotor_end):
+        """One step from ``x`` at ``t_start`` through its events (as
+        :meth:`MultiContactSystem._step_with_events`). ``probes``: the signed gaps at the
+        step's quarters (quarter by quarter); ``rotor``, ``rotor_end``: ``exp(i w t)`` at
+        the step's start and end."""
+        elapsed, count = 0.0, 0
+        exp, outer, iw = np.exp, np.multiply.outer, 1j * self.omega
+        m = self._mode(mode)
+        u = m.vinv @ (x - m.particular(rotor))
+        n_gaps = self.n_contacts
+        values = [probes[i::n_gaps] for i in range(n_gaps)]
+        while count < max_events:
+            remaining = h - elapsed
+            if remaining <= time_tol:
+                break
+            coef = m.left * u  # (N, modes)
+            gk = m.G * rotor[:, None]  # (K, N)
+            if values is None:  # the quarters of what is left of the step
+                taus = remaining * _QUARTERS
+                homogeneous = (exp(outer(taus, m.lam)) @ coef.T).real  # (4, N)
+                particular = (exp(outer(taus, iw)) @ gk).real
+                values = (homogeneous + particular + m.g_const).T.tolist()
+            q = 4
+            for row in values:
+                for j in range(min(q, 4)):
+                    if row[j] < 0.0:
+                        q = j
+                        break
+            if q == 4:
+                break
+            hi = float(remaining * _QUARTERS[q])
+            lo = float(remaining * _QUARTERS[q - 1]) if q > 0 else 0.0
+            roots = {}
+            for i, row in enumerate(values):
+                if row[q] >= 0.0:
+                    continue
+                ci, pi, c0 = coef[i], gk[:, i], float(m.g_const[i])
+
+                def g(tau, ci=ci, pi=pi, c0=c0, lam=m.lam):
+                    e = ci * exp(lam * tau)
+                    r = pi * exp(iw * tau)
+                    value = e.sum().real + r.sum().real + c0
+                    return float(value), float((e @ lam).real + (r @ iw).real)
+
+                f_lo = row[q - 1] if q > 0 else abs(g(0.0)[0])
+                roots[i] = _find_root_of(g, lo, f_lo, hi, row[q], time_tol)
+            first = min(roots.values())
+            switched = sorted(i for i, tau in roots.items() if tau <= first + time_tol)
+            tau = max(roots[i] for i in switched)
+            rotor = rotor * exp(iw * tau)
+            x = (m.vec @ (exp(m.lam * tau) * u)).real + m.particular(rotor)
+            elapsed += tau
+            for i in switched:
+                mode ^= 1 << i
+            if events is not None:
+                t_event = t_start + elapsed
+                for i in switched:
+                    events.append(
+                        Event(
+                            t=t_event,
+                            direction=+1 if mode >> i & 1 else -1,
+                            state=x.copy(),
+                            contact=i,
+                            mode=mode,
+                        )
+                    )
+            count += len(switched)
+            m = self._mode(mode)
+            u = m.vinv @ (x - m.particular(rotor))
+            values = None
+        else:
+            raise SolverError(
+                f"more than {max_events} contact events in one step at "
+                f"t = {t_start:.6g} s; reduce the step"
+            )
+        return (m.vec @ (exp(m.lam * remaining) * u)).real + m.particular(rotor_end), mode
+
+    # -- exact maxima over contacts ------------------------------------------------------------
+    def maxima(self, x_starts, t_starts, durations, mode, rows):
+        """As :meth:`PiecewiseLinearSystem.maxima`, rows over the physical state (or over
+        the augmented one, a constant in the last column and nothing on the waves'
+        states)."""
+        if self._augmented_run:
+            return super().maxima(x_starts, t_starts, durations, mode, rows)
+        rows = np.atleast_2d(np.asarray(rows, float))
+        offset = 0.0
+        if rows.shape[1] != self.n:
+            if rows.shape[1] != self.n + self.excitation.n_states or np.any(rows[:, self.n : -1]):
+                raise SolverError("maxima() of a superposed system takes rows of the states")
+            rows, offset = rows[:, : self.n], rows[:, -1]
+        if self._sup_h is None:
+            raise SolverError("maxima() needs a simulate() call first")
+        try:
+            m = self._mode(mode)
+        except _NotSuperposable:
+            raise SolverError("maxima() needs a mode with a modal form") from None
+        # a long interval is sampled in pieces, each from its exact start state, so that
+        # every oscillation of the contact set gets 32 samples or more however long the
+        # closure (a closure held to the run's end holds many of its cycles; 64 samples
+        # over the whole missed a peak by 3.5e-4). The pieces overlap by two samples, so
+        # that a peak near a piece's end is inside the next piece too and is refined
+        # there (Newton starts from interior samples only). They are also short enough
+        # for the waves' Taylor polynomials (:func:`_maxima`).
+        x_starts = np.atleast_2d(np.asarray(x_starts, float))
+        t_starts = np.asarray(t_starts, float)
+        durations = np.asarray(durations, float)
+        fastest = float(np.abs(m.lam.imag).max())
+        longest = 0.9 * _TAYLOR_SPAN / float(self.omega.max()) if self.omega.size else np.inf
+        if fastest > 0:
+            longest = min(longest, 63 * 2 * np.pi / (32 * fastest))
+        pieces = np.maximum(np.ceil(durations / longest - 1e-9), 1).astype(np.int64)
+        owner = np.repeat(np.arange(len(durations)), pieces)
+        first = np.r_[0, np.cumsum(pieces)[:-1]]
+        k = np.arange(owner.size) - np.repeat(first, pieces)  # the piece's index in its interval
+        share = np.repeat(durations / pieces, pieces)
+        lap = np.where(np.repeat(pieces, pieces) > 1, share * (2 / 63), 0.0)
+        tau = np.maximum(k * share - lap, 0.0)
+        length = np.minimum((k + 1) * share + lap, np.repeat(durations, pieces)) - tau
+        starts = x_starts[owner]
+        later = np.flatnonzero(k > 0)
+        if later.size:
+            iw = 1j * self.omega
+            rotor = np.exp(np.multiply.outer(t_starts[owner[later]], iw))
+            u = (starts[later] - m.particular(rotor)) @ m.vinv.T
+            rotor *= np.exp(np.multiply.outer(tau[later], iw))
+            homogeneous = (u * np.exp(np.multiply.outer(tau[later], m.lam))) @ m.vec.T
+            starts[later] = homogeneous.real + m.particular(rotor)
+        out = _maxima(m, self.omega, starts, t_starts[owner] + tau, length, rows)
+        best = np.maximum.reduceat(out, first, axis=0) if len(first) else out
+        return best + offset
+
+
+#: the largest ``w_max tau`` over which a piece's particular part is summed as its Taylor
+#: polynomial (its terms stay below e^4 = 55 of the amplitudes' sum, so the cancellation
+#: costs 55 ulps at most); :meth:`SuperposedContactSystem.maxima` cuts longer intervals
+_TAYLOR_SPAN = 4.0
+
+
+def _taylor_degree(span) -> int:
+    """The least degree D whose remainder of ``exp(i y)``, ``|y|^(D+1) / (D+1)!``, is
+    below 1e-17 for ``|y| <= span``."""
+    degree, bound = 0, span
+    while bound > 1e-17:
+        degree += 1
+        bound *= span / (degree + 1)
+    return degree
+
+
+def _maxima(m, omega, x_starts, t_starts, durations, rows, *, samples=64, chunk=256):
+    """The (N, R) maxima of ``rows . x(t)`` over each interval in the contact set ``m``:
+    64 samples over each, refined by Newton's method from the best (as
+    :meth:`PiecewiseLinearSystem.maxima`). Over an interval the particular part of each
+    row, ``Re sum_k c_k exp(i w_k tau)``, is its Taylor polynomial in tau, summed to a
+    remainder below 1e-17 of the amplitudes (:func:`_taylor_degree`): a polynomial of
+    degree about 15 instead of an exponential per component and sample, the same values
+    to round-off. The homogeneous part is the modal form's, on one mode of each
+    conjugate pair."""
+    n_rows = rows.shape[0]
+    out = np.empty((len(t_starts), n_rows))
+    if not len(t_starts):
+        return out
+    span = float(np.abs(omega).max() * durations.max()) if omega.size else 0.0
+    degree = _taylor_degree(span)
+    powers = np.arange(degree + 1)
+    # (i w)^j / j! for each component and power j
+    taylor = np.cumprod(
+        np.hstack([np.ones((omega.size, 1)), np.multiply.outer(1j * omega, 1.0 / powers[1:])]),
+        axis=1,
+    )
+    py = m.Y @ rows.T  # (K, R)
+    weights = (py[:, :, None] * taylor[:, None, :]).reshape(omega.size, -1)  # (K, R (D+1))
+    pc = rows @ m.const
+    half, weight = conjugate_half(m.lam)
+    lam_h = m.lam[half]
+    lam_h2 = lam_h**2
+    left = (rows @ m.vec)[:, half] * weight  # (R, modes of one per pair)
+    d1_rows = powers[1:].astype(float)
+    d2_rows = (powers[2:] * (powers[2:] - 1)).astype(float)
+    for lo in range(0, len(t_starts), chunk):
+        sl = slice(lo, lo + chunk)
+        dur = durations[sl]
+        rotor = np.exp(np.multiply.outer(t_starts[sl], 1j * omega))  # (N, K)
+        u = (x_starts[sl] - m.particular(rotor)) @ m.vinv[half].T  # (N, modes)
+        poly = (rotor @ weights).real.reshape(len(dur), n_rows, degree + 1)  # (N, R, D+1)
+        taus = np.linspace(0.0, dur, samples, axis=1)  # (N, S)
+        expo = np.empty((len(dur), samples, half.size), complex)
+        expo[:, 0] = 1.0
+        expo[:, 1:] = np.exp(np.multiply.outer(taus[:, 1], lam_h))[:, None, :]
+        np.cumprod(expo, axis=1, out=expo)
+        coefs = left[:, None, :] * u  # (R, N, modes)
+        values = np.matmul(expo, coefs.transpose(1, 2, 0)).real  # (N, S, R)
+        vander = taus[:, :, None] ** powers  # (N, S, D+1)
+        values += np.matmul(vander, poly.transpose(0, 2, 1))
+        for r in range(n_rows):
+            c, a_r = coefs[r], poly[:, r, :]
+            vals = values[:, :, r]
+            cands = _candidates(vals)
+            best = vals.max(axis=1)
+            for i in cands.T:  # Newton from each of the best sampled peaks
+                inner = (i > 0) & (i < samples - 1)
+                if not inner.any():
+                    continue
+                k = np.flatnonzero(inner)
+                ck, ak, ik = c[k], a_r[k], i[k]
+                tau = taus[k, ik]
+                lo_b, hi_b = taus[k, ik - 1], taus[k, ik + 1]
+                scale = 1e-12 * np.maximum(dur[k], 1.0)
+
+                def derivatives(a, t, ck=ck, ak=ak):
+                    e = ck[a] * np.exp(np.multiply.outer(t, lam_h))
+                    tp = t[:, None] ** powers[:-1]
+                    d1 = (e @ lam_h).real + np.einsum("ij,ij->i", ak[a, 1:] * d1_rows, tp)
+                    d2 = (e @ lam_h2).real + np.einsum(
+                        "ij,ij->i", ak[a, 2:] * d2_rows, tp[:, : degree - 1]
+                    )
+                    return d1, d2
+
+                tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
+                value = (ck * np.exp(np.multiply.outer(tau, lam_h))).sum(axis=1).real
+                value += np.einsum("ij,ij->i", ak, tau[:, None] ** powers)
+                best[k] = np.where(value > best[k], value, best[k])
+            out[sl.start + np.arange(len(dur)), r] = best + pc[r]
+    return out

@@ -1,0 +1,111 @@
+"""The exact solver of several contacts on the physical states
+(:class:`~floatover_fmu.models.superposed.SuperposedContactSystem`) against the one that
+carries the waves' forcing states in its state
+(:class:`~floatover_fmu.models.multicontact.MultiContactSystem`): two implementations of
+the same exact solution, the first superposing each contact set's particular solutions,
+the second propagating the augmented generator's exponential."""
+
+import numpy as np
+import pytest
+
+from floatover_fmu.models import layout, rigid
+from floatover_fmu.models.multicontact import MultiContactSystem
+from floatover_fmu.models.reference import build_system
+from floatover_fmu.models.scenario import Scenario
+from floatover_fmu.models.superposed import SuperposedContactSystem
+
+
+def _both(sc, duration, h):
+    """The run of ``sc`` by both solvers: ``{kind: (traj, events)}``."""
+    out = {}
+    for superposed in (False, True):
+        system, _, _ = build_system(sc)
+        kind = SuperposedContactSystem if superposed else MultiContactSystem
+        system = kind(system.generator, system.gap_rows, system.excitation, system.names,
+                      system.contact_names)  # fmt: skip
+        system.layout, system.e_force = build_system(sc)[0].layout, None
+        x0 = np.zeros(system.n)
+        x0[system.layout.impact] = 0.05  # clear of the LMUs (at rest they touch: g = 0)
+        traj = system.simulate(x0, duration, h)
+        _, events, _ = layout.record(system, traj, duration)
+        out[superposed] = (traj, events)
+    return out
+
+
+def _fenders(tmp_path):
+    rows = ["name,x,y,z,gap,k_fender,b_fender"]
+    for name, x, y in (("FA1", 30.0, 22.62), ("FB1", -30.0, 22.62)):
+        rows.append(f"{name},{x},{y},0,0.05,5e6,2e5")
+        rows.append(f"{name}s,{x},{-y},0,0.05,5e6,2e5")
+    path = tmp_path / "fenders.csv"
+    path.write_text("\n".join(rows) + "\n")
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        dict(system="one_body", dofs="heave_roll_pitch", wave_heading=135.0),
+        dict(system="two_body", dofs="heave_roll_pitch", wave_heading=150.0),
+        dict(system="one_body", dofs="six_dof", wave_heading=135.0, fenders=True, duration=20.0),
+    ],
+    ids=["one_body_hrp", "two_body_hrp", "six_dof_fenders"],
+)
+def test_the_superposed_solver_equals_the_augmented_one(case, tmp_path):
+    """A JONSWAP sea of 40 components, 150 s from rest clear of the LMUs: the same events
+    (contact, kind), their instants within 2e-9 s (twice the time tolerance: each solver
+    lands within it of the exact crossing), the records within 1e-9 of each state's range
+    and each closure's peak force and penetration within 1e-9 of the largest. The two
+    differ in arithmetic, and the contacts amplify round-off: in six DOFs, with the cones
+    sliding in their clearances and the fenders closing, the event instants part by 1e-15
+    s at first, 2e-10 s at 20 s and 4e-7 s at 43 s, so that case runs 20 s."""
+    case = dict(case)
+    extra = {"fenders_file": _fenders(tmp_path)} if case.pop("fenders", False) else {}
+    duration = case.pop("duration", 150.0)
+    sc = Scenario(**case, **extra, sea="jonswap", hs=2.0, tp=10.0, n_components=40,
+                  duration=duration, transient=0.0, seed=3, scenario_id="s")  # fmt: skip
+    runs = _both(sc, duration, 0.1)
+    (ta, ea), (tb, eb) = runs[False], runs[True]
+    assert len(ea) > 20, "the case should close contacts"
+    assert type(build_system(sc)[0]) is SuperposedContactSystem  # the default for 40
+    ea = ea.sort_values(["leg", "t"], kind="stable").reset_index(drop=True)
+    eb = eb.sort_values(["leg", "t"], kind="stable").reset_index(drop=True)
+    assert ea.leg.tolist() == eb.leg.tolist() and ea.kind.tolist() == eb.kind.tolist()
+    assert np.abs(ea.t.to_numpy() - eb.t.to_numpy()).max() < 2e-9
+    span = np.ptp(ta.x, axis=0) + 1e-300
+    assert (np.abs(ta.x - tb.x).max(axis=0) / span).max() < 1e-9
+    np.testing.assert_array_equal(ta.mode, tb.mode)
+    for col in ("peak_force", "peak_penetration"):
+        a, b = ea[col].to_numpy(), eb[col].to_numpy()
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+        assert np.nanmax(np.abs(a - b)) < 1e-9 * np.nanmax(np.abs(a)), col
+
+
+def test_a_closure_of_many_cycles_has_its_highest_peak():
+    """An interval of 40 s in one contact set (every leg closed: some 23 cycles of its
+    fastest oscillation): the exact maximum of a leg's force and penetration is the best
+    of 200,000 evenly spaced values of the same solution (within 1e-9 of the range below,
+    1e-6 above: the grid's own spacing). 64 samples over the whole interval, refined, gave
+    a peak 0.84 % low here."""
+    sc = Scenario(system="one_body", dofs="heave_roll_pitch", wave_heading=135.0,
+                  sea="jonswap", hs=2.0, tp=10.0, n_components=40, duration=50.0,
+                  transient=0.0, seed=3, scenario_id="s")  # fmt: skip
+    system, _, _ = build_system(sc)
+    system.simulate(np.zeros(system.n), 1.0, 0.1)  # prepares the solver's tables
+    lay = system.layout
+    mask = system.all_closed()
+    rows, offsets = lay.contact_rows(system.n, 0)
+    x0 = np.zeros(system.n)
+    x0[lay.impact] = -0.05  # every leg pressed in
+    got = system.maxima(x0[None], np.array([7.5]), np.array([40.0]), mask, rows)[0]
+    # the same solution on a fine grid: the contact set's modal form and particular part
+    m = system._mode(mask)
+    t = 7.5 + np.linspace(0.0, 40.0, 200_001)
+    rotor = np.exp(np.multiply.outer(t, 1j * system.omega))
+    u = m.vinv @ (x0 - m.particular(rotor[:1])[0])
+    x = (np.exp(np.multiply.outer(t - 7.5, m.lam)) * u) @ m.vec.T
+    values = x.real @ rows.T + m.particular(rotor) @ rows.T
+    fine = values.max(axis=0)
+    span = np.ptp(values, axis=0)
+    assert np.all(got >= fine - 1e-9 * span) and np.all(got <= fine + 1e-6 * span)
+    assert rigid.SUPERPOSED_MIN_COMPONENTS < sc.n_components
