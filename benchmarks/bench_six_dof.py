@@ -35,6 +35,8 @@ def _run(row, t_end):
     system, period, _ = build_system(row)
     system.simulate(np.zeros(system.n), t_end, period / 64)
     wall = time.perf_counter() - t0
+    if getattr(system, "_sup", None):  # the superposed solver: its contact sets
+        return wall, len(system._sup), len(system._by_generator)
     modes = system._modes
     unique = len({id(getattr(m, "core", m)) for m in modes.values()})
     return wall, len(modes), unique

@@ -16,6 +16,9 @@ time tolerance), and the same record, in different arithmetic.
 
 from __future__ import annotations
 
+import copy
+import hashlib
+
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
@@ -43,27 +46,22 @@ class _SuperposedContactMode:
     particular solution ``x_p(t) = Re sum_k Y_k exp(i w_k t) + const`` with its gaps'
     ``G`` and ``g_const`` (every gap signed to be >= 0 inside the set)."""
 
-    def __init__(self, m, gap_rows, h, mask, p, excitation):
+    def __init__(self, m, gap_rows, h, mask, p, excitation, waves):
         forcing = m.shape[0] - p
         k = excitation.n_components
         if forcing != 2 * k + 1 or np.any(m[p:, :p]) or np.any(gap_rows[:, p:-1]):
             raise _NotSuperposable
-        if not np.array_equal(m[p:, p:], excitation.generator()):
+        if not np.array_equal(m[p:, p:], waves):
             raise _NotSuperposable
         a, e = m[:p, :p], m[:p, p:]
         if np.linalg.cond(a) > 1e12:
             raise _NotSuperposable
-        n_gaps = gap_rows.shape[0]
-        self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
         rows, offset = gap_rows[:, :p], gap_rows[:, -1]
         balanced, (scale, _) = matrix_balance(a, permute=False, separate=True)
         quarter = scale[:, None] * expm(balanced * (h / 4)) / scale[None, :]
         powers = [quarter]
         for _ in range(3):
             powers.append(powers[-1] @ quarter)
-        signed = self.signs[:, None] * rows
-        # the step's rows: the next state, then the N signed gaps at h/4, h/2, 3h/4 and h
-        self.step = np.vstack([powers[3], *(signed @ q for q in powers)])
         lam, vec_b = np.linalg.eig(balanced)
         try:
             inv_b = np.linalg.inv(vec_b)
@@ -72,19 +70,44 @@ class _SuperposedContactMode:
         if np.linalg.norm(vec_b, 1) * np.linalg.norm(inv_b, 1) >= 1e6:
             raise _NotSuperposable
         self.lam, self.vec, self.vinv = lam, scale[:, None] * vec_b, inv_b / scale[None, :]
-        # each component's particular solution, solved directly (as _structured does):
-        # (i w I - A) u = E_c - i E_s for the states c + i s = exp(i (w t + phase)), its
-        # phase folded into Y so that the rotors are exp(i w t)
+        # each component's particular solution: (i w I - A) u = E_c - i E_s for the states
+        # c + i s = exp(i (w t + phase)), its phase folded into Y so that the rotors are
+        # exp(i w t), solved directly as _structured does (on the modal form, one division
+        # per mode and component, even refined once on its residual, the round-off of
+        # the eigenvectors' conditioning reached the run: a six-DOF run with cones and
+        # fenders parted from the augmented solver's 3,000 times sooner)
         omega = excitation.omega
-        shifted = 1j * omega[:, None, None] * np.eye(p) - a
-        u = np.linalg.solve(shifted, (e[:, 0 : 2 * k : 2] - 1j * e[:, 1 : 2 * k : 2]).T[:, :, None])
-        self.Y = u[:, :, 0] * np.exp(1j * excitation.phase)[:, None]  # (K, p)
+        forcing_c = (e[:, 0 : 2 * k : 2] - 1j * e[:, 1 : 2 * k : 2]).T  # (K, p)
+        shifted = np.broadcast_to(-a.astype(complex), (k, p, p)).copy()
+        diagonal = np.arange(p)
+        shifted[:, diagonal, diagonal] += 1j * omega[:, None]
+        u = np.linalg.solve(shifted, forcing_c[:, :, None])[:, :, 0]
+        self.Y = u * np.exp(1j * excitation.phase)[:, None]  # (K, p)
         self.const = -np.linalg.solve(a, e[:, -1])
-        self.G = (self.Y @ rows.T) * self.signs  # (K, N), signed
-        self.g_const = (rows @ self.const + offset) * self.signs
-        self.left = (rows @ self.vec) * self.signs[:, None]  # (N, modes), signed
-        # the table's real form: [Re exp(i w t), -Im exp(i w t)] @ [Re Y; Im Y]
         self.n = p
+        # unsigned: the gaps' rows after h/4 .. h, their particular parts and modal rows
+        self._gaps = (np.vstack([rows @ q for q in powers]), self.Y @ rows.T)
+        self._gaps += (rows @ self.const + offset, rows @ self.vec)
+        self._phi = powers[3]
+        self._sign(mask)
+
+    def _sign(self, mask):
+        """The gaps signed to be >= 0 inside the contact set ``mask``: the step's rows (the
+        next state, then the N gaps at h/4, h/2, 3h/4 and h), ``G``, ``g_const``, ``left``."""
+        probes, g, g_const, left = self._gaps
+        n_gaps = len(g_const)
+        self.signs = np.array([-1.0 if mask >> i & 1 else 1.0 for i in range(n_gaps)])
+        self.step = np.vstack([self._phi, np.tile(self.signs, 4)[:, None] * probes])
+        self.G = g * self.signs  # (K, N)
+        self.g_const = g_const * self.signs
+        self.left = left * self.signs[:, None]  # (N, modes)
+
+    def with_signs(self, mask) -> _SuperposedContactMode:
+        """This contact set for another with the same generator (a cone closed but not
+        engaged adds no force): everything shared but the gaps' signs."""
+        new = copy.copy(self)
+        new._sign(mask)
+        return new
 
     def particular(self, rotor):
         """x_p at the times whose rotors ``exp(i w_k t)`` are the rows of ``rotor``."""
@@ -105,24 +128,34 @@ class SuperposedContactSystem(MultiContactSystem):
 
     def __init__(self, generator, gap_rows, excitation, names, contact_names):
         super().__init__(generator, gap_rows, excitation, names, contact_names)
-        self._sup, self._sup_h = {}, None
+        self._sup, self._sup_h, self._by_generator = {}, None, {}
         self._augmented_run = False  # the last run fell back on the augmented solver
+        self._waves = excitation.generator()  # the forcing states' own block
         self.omega = excitation.omega
 
     # -- modes -----------------------------------------------------------------------------
     def _mode(self, mask):
         found = self._sup.get(mask)
         if found is None:
-            found = _SuperposedContactMode(
-                self.generator(mask), self.gap_rows, self._sup_h, mask, self.n, self.excitation
-            )
+            m = self.generator(mask)
+            # the physical states' rows differ between contact sets (the waves' are
+            # checked once per set); a twin is compared whole
+            digest = hashlib.sha1(np.ascontiguousarray(m[: self.n]).view(np.uint8)).digest()
+            twin = self._by_generator.get(digest)
+            if twin is not None and np.array_equal(twin[0], m):
+                found = twin[1].with_signs(mask)
+            else:
+                found = _SuperposedContactMode(
+                    m, self.gap_rows, self._sup_h, mask, self.n, self.excitation, self._waves
+                )
+                self._by_generator[digest] = (m, found)
             self._sup[mask] = found
         return found
 
     def _prepare_superposed(self, h):
         if self._sup_h == h:
             return
-        self._sup, self._sup_h = {}, h
+        self._sup, self._sup_h, self._by_generator = {}, h, {}
         b, w = self.block, self.omega
         # rotations over a block: its grid points, and the quarter probes of each step
         rot = np.exp(1j * np.multiply.outer(np.arange(b + 1) * h, w))  # (B+1, K)
