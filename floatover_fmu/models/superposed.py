@@ -22,6 +22,7 @@ import hashlib
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
+from floatover_fmu.models import kernels
 from floatover_fmu.models.multicontact import MultiContactSystem
 from floatover_fmu.models.piecewise import (
     _QUARTERS,
@@ -125,6 +126,9 @@ class SuperposedContactSystem(MultiContactSystem):
     #: contact set it starts in, ``window`` steps for a set entered in it (a closure lasts
     #: a few steps)
     block, window = 128, 8
+    #: the grid and event loops compiled (:mod:`~floatover_fmu.models.kernels`) when numba
+    #: is installed; False keeps them in numpy
+    compiled = True
 
     def __init__(self, generator, gap_rows, excitation, names, contact_names):
         super().__init__(generator, gap_rows, excitation, names, contact_names)
@@ -207,6 +211,9 @@ class SuperposedContactSystem(MultiContactSystem):
         self._augmented_run = False
         try:
             self._prepare_superposed(h)
+            loops = kernels.compiled() if self.compiled else None
+            if loops is not None:
+                return self._simulate_compiled(loops, x0, t_end, h, **run)
             return self._simulate(x0, t_end, h, **run)
         except _NotSuperposable:
             self._augmented_run = True
@@ -277,6 +284,118 @@ class SuperposedContactSystem(MultiContactSystem):
             progress(t0 + n_steps * h)
         t = t0 + h * np.arange(first, n_steps + 1, d)
         return Trajectory(t=t, x=xs, mode=modes, events=events)
+
+    def _simulate_compiled(
+        self,
+        loops,
+        x0,
+        t_end,
+        h,
+        *,
+        t0,
+        record_from,
+        time_tol,
+        max_events_per_step,
+        progress,
+        record_every,
+    ):
+        """:meth:`_simulate` with its loops compiled (:mod:`~floatover_fmu.models.kernels`)."""
+        n_steps = int(round((t_end - t0) / h))
+        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
+        d = int(record_every)
+        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
+        xs = np.empty((max(n_rec, 0), self.n))
+        modes = np.empty(max(n_rec, 0), dtype=self.mode_dtype)
+        events = []
+        x = np.array(x0, float)
+        mode = self.mode_of(self.augmented(x, t0))
+        if first == 0 and n_rec:
+            xs[0], modes[0] = x, mode
+        n, b, w = self.n, self.block, self.omega
+        y = np.empty(n + 4 * self.n_contacts)
+        report = max(1, (1 << 16) // b)
+        for blk, lo in enumerate(range(0, n_steps, b)):
+            size = min(lo + b, n_steps) - lo
+            phase = np.exp(1j * w * (t0 + lo * h))
+            m = self._mode(mode)
+            tables = {mode: (m, self._table(m, phase, 0, size), 0, size)}
+            i = 0
+            while i < size:
+                entry = tables.get(mode)
+                if entry is None or not entry[2] <= i < entry[3]:
+                    span = self.window if entry is None else size
+                    m, to = self._mode(mode), min(i + span, size)
+                    entry = tables[mode] = (m, self._table(m, phase, i, to), i, to)
+                m, z, at, to = entry
+                stop = loops.advance(
+                    m.step, z, at, x, i, to, y, xs, modes, mode, lo, first, d, n_rec
+                )
+                if stop == to:
+                    i = to
+                    continue
+                step = lo + stop
+                x, mode = self._events_compiled(
+                    loops.segment,
+                    x,
+                    mode,
+                    t0 + step * h,
+                    h,
+                    time_tol,
+                    events if step >= first else None,
+                    max_events_per_step,
+                    y[n:].copy(),
+                    phase * self._rot[stop],
+                    phase * self._rot[stop + 1],
+                )
+                q = step + 1 - first
+                if q >= 0 and q % d == 0 and q // d < n_rec:
+                    xs[q // d], modes[q // d] = x, mode
+                i = stop + 1
+            if progress is not None and not (blk + 1) % report:
+                progress(t0 + (lo + size) * h)
+        if progress is not None:
+            progress(t0 + n_steps * h)
+        t = t0 + h * np.arange(first, n_steps + 1, d)
+        return Trajectory(t=t, x=xs, mode=modes, events=events)
+
+    def _events_compiled(
+        self, segment, x, mode, t_start, h, time_tol, events, max_events, probes, rotor, rotor_end
+    ):
+        """:meth:`_events` on :func:`~floatover_fmu.models.kernels.segment`."""
+        elapsed, count, have = 0.0, 0, True
+        switched = np.zeros(self.n_contacts, bool)
+        x_out, rotor_out = np.empty(self.n), np.empty(self.omega.size, complex)
+        while count < max_events:
+            m = self._mode(mode)
+            tau = segment(
+                x, rotor, rotor_end, h - elapsed, time_tol, probes, have, m.lam, m.vec,
+                m.vinv, m.Y, m.const, m.G, m.g_const, m.left, self.omega, switched, x_out,
+                rotor_out,
+            )  # fmt: skip
+            if tau < 0:
+                return x_out.copy(), mode
+            x, rotor, have = x_out.copy(), rotor_out.copy(), False
+            elapsed += tau
+            which = np.flatnonzero(switched).tolist()
+            for i in which:
+                mode ^= 1 << i
+            if events is not None:
+                t_event = t_start + elapsed
+                for i in which:
+                    events.append(
+                        Event(
+                            t=t_event,
+                            direction=+1 if mode >> i & 1 else -1,
+                            state=x.copy(),
+                            contact=i,
+                            mode=mode,
+                        )
+                    )
+            count += len(which)
+        raise SolverError(
+            f"more than {max_events} contact events in one step at "
+            f"t = {t_start:.6g} s; reduce the step"
+        )
 
     def _events(self, x, mode, t_start, h, time_tol, events, max_events, probes, rotor, rotor_end):
         """One step from ``x`` at ``t_start`` through its events (as

@@ -109,3 +109,42 @@ def test_a_closure_of_many_cycles_has_its_highest_peak():
     span = np.ptp(values, axis=0)
     assert np.all(got >= fine - 1e-9 * span) and np.all(got <= fine + 1e-6 * span)
     assert rigid.SUPERPOSED_MIN_COMPONENTS < sc.n_components
+
+
+@pytest.mark.parametrize("dofs", ["heave_roll_pitch", "six_dof"])
+def test_the_compiled_loops_give_the_numpy_numbers(dofs, tmp_path):
+    """The grid and event loops compiled with numba (:mod:`floatover_fmu.models.kernels`)
+    against the same loops in numpy, the fallback without numba: 60 s of a 40-component
+    sea (10 s in six DOFs with cones and fenders, which amplify round-off fastest),
+    recorded from 2 s at every third point, the time tolerance at 1e-12 s: the same
+    events at instants within 1e-12 s, records within 1e-12 of each state's range (the
+    two sum in other orders). At the default tolerance, 1e-9 s, the instants part by up
+    to that tolerance (the root search stops on either side of it)."""
+    pytest.importorskip("numba")
+    from floatover_fmu.models import kernels
+
+    assert kernels.compiled() is not None
+    extra = {"fenders_file": _fenders(tmp_path)} if dofs == "six_dof" else {}
+    duration = 10.0 if dofs == "six_dof" else 60.0
+    sc = Scenario(system="one_body", dofs=dofs, wave_heading=135.0, **extra, sea="jonswap",
+                  hs=2.0, tp=10.0, n_components=40, duration=duration, transient=0.0, seed=3,
+                  scenario_id="s")  # fmt: skip
+    runs = []
+    for compiled in (True, False):
+        system, _, _ = build_system(sc)
+        system.compiled = compiled
+        x0 = np.zeros(system.n)
+        x0[system.layout.impact] = 0.05
+        runs.append(
+            system.simulate(x0, duration, 0.1, record_from=2.0, record_every=3, time_tol=1e-12)
+        )
+    a, b = runs
+    assert len(a.events) > 10 and len(a.events) == len(b.events)
+    assert [(e.contact, e.direction) for e in a.events] == [
+        (e.contact, e.direction) for e in b.events
+    ]
+    assert max(abs(e.t - f.t) for e, f in zip(a.events, b.events, strict=True)) < 1e-12
+    np.testing.assert_array_equal(a.mode, b.mode)
+    np.testing.assert_array_equal(a.t, b.t)
+    span = np.ptp(a.x, axis=0) + 1e-300
+    assert (np.abs(a.x - b.x).max(axis=0) / span).max() < 1e-12
