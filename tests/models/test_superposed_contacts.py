@@ -148,3 +148,29 @@ def test_the_compiled_loops_give_the_numpy_numbers(dofs, tmp_path):
     np.testing.assert_array_equal(a.t, b.t)
     span = np.ptp(a.x, axis=0) + 1e-300
     assert (np.abs(a.x - b.x).max(axis=0) / span).max() < 1e-12
+
+
+def test_without_numba_the_loops_stay_in_numpy():
+    """``FLOATOVER_NO_NUMBA=1`` (as on a machine without numba): no compiled loops, numba
+    not imported, and a heave-roll-pitch sea of many components still runs (its numpy
+    loops)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from floatover_fmu.models import kernels\n"
+        "from floatover_fmu.models.reference import build_system\n"
+        "from floatover_fmu.models.scenario import Scenario\n"
+        "assert kernels.compiled() is None\n"
+        "sc = Scenario(system='one_body', dofs='heave_roll_pitch', wave_heading=135.0,\n"
+        "              sea='jonswap', hs=2.0, tp=10.0, n_components=40, duration=20.0,\n"
+        "              transient=0.0, seed=3, scenario_id='s')\n"
+        "system, _, _ = build_system(sc)\n"
+        "traj = system.simulate(np.zeros(system.n), 20.0, 0.1)\n"
+        "assert 'numba' not in sys.modules and len(traj.events) > 0\n"
+        "print('ok')\n"
+    )
+    env = {**__import__("os").environ, "FLOATOVER_NO_NUMBA": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
