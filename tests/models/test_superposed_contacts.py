@@ -174,3 +174,26 @@ def test_without_numba_the_loops_stay_in_numpy():
     env = {**__import__("os").environ, "FLOATOVER_NO_NUMBA": "1"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+
+
+def test_a_contact_set_it_cannot_superpose_hands_the_run_to_the_augmented_solver(monkeypatch):
+    """A contact set without the blocks or a regular A (here: every closed set, made so)
+    met mid-run: the whole run is the augmented solver's, and so are its peaks."""
+    from floatover_fmu.models import superposed
+
+    sc = Scenario(system="one_body", dofs="heave_roll_pitch", wave_heading=135.0,
+                  sea="jonswap", hs=2.0, tp=10.0, n_components=40, duration=60.0,
+                  transient=0.0, seed=3, scenario_id="s")  # fmt: skip
+    reference = _both(sc, 60.0, 0.1)[False]
+    real = superposed._SuperposedContactMode.__init__
+
+    def refuse(self, m, gap_rows, h, mask, *args):
+        if mask:
+            raise superposed._NotSuperposable
+        real(self, m, gap_rows, h, mask, *args)
+
+    monkeypatch.setattr(superposed._SuperposedContactMode, "__init__", refuse)
+    traj, events = _both(sc, 60.0, 0.1)[True]
+    assert len(traj.events) == len(reference[0].events) > 10
+    np.testing.assert_array_equal(traj.x, reference[0].x)
+    np.testing.assert_array_equal(events.peak_force.to_numpy(), reference[1].peak_force.to_numpy())
