@@ -30,6 +30,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from floatover_fmu.errors import FloatoverError
+from floatover_fmu.models import kernels
 
 FREE, CONTACT = 0, 1
 _QUARTERS = np.array([0.25, 0.5, 0.75, 1.0])
@@ -619,6 +620,9 @@ class SuperposedSystem:
 
     block = 256
     n_contacts = 1
+    #: the grid and event loops compiled (:mod:`~floatover_fmu.models.kernels`) when numba
+    #: is installed; False keeps them in numpy
+    compiled = True
 
     def __init__(self, modes, e_force, gap_row, gap_offset, excitation, names=None):
         self.excitation = excitation
@@ -659,6 +663,16 @@ class SuperposedSystem:
         force = float((self.phasors * self._rotor(t)).real.sum())
         rate = self.gap_row @ (m.a @ x - m.a @ m.const + self.e_force * force)
         return CONTACT if rate < 0 else FREE
+
+    def _arrays(self, mode):
+        """Mode ``mode``'s arrays for :func:`~floatover_fmu.models.kernels.segment`: its
+        modal form, particular solution and gap, signed to be >= 0 inside the mode."""
+        m = self.modes[mode]
+        sign = 1.0 if mode == FREE else -1.0
+        if getattr(m, "signed", None) is None:
+            m.signed = (m.lam, m.vec, m.vinv, m.Y, m.const, sign * m.G[:, None],
+                        np.array([sign * m.g_const]), sign * m.left[None, :])  # fmt: skip
+        return m.signed
 
     def _prepare(self, h):
         if self._h == h:
@@ -731,6 +745,8 @@ class SuperposedSystem:
             xs[0], modes[0] = x, mode
         n = self.n
         steps = self._step
+        loops = kernels.compiled() if self.compiled else None
+        y = np.empty(n + 4)
         report = max(1, (1 << 16) // self.block)
         for blk, lo in enumerate(range(0, n_steps, self.block)):
             hi = min(lo + self.block, n_steps)
@@ -742,7 +758,25 @@ class SuperposedSystem:
                 # the particular solution of mode j at the block's grid point k
                 return cache[j][0][k]
 
-            for i in range(hi - lo):
+            i = 0
+            while loops is not None and i < hi - lo:  # the compiled loops
+                stop = loops.advance(
+                    steps[mode], cache[mode][1], 0, x, i, hi - lo, y, xs, modes, mode, lo,
+                    first, d, n_rec,
+                )  # fmt: skip
+                if stop == hi - lo:
+                    break
+                step = lo + stop
+                x, mode = compiled_event_step(
+                    loops.segment, self._arrays, self.omega, x, mode, t0 + step * h, h,
+                    time_tol, events if step >= first else None, max_events_per_step,
+                    y[n:].copy(), rotor_blk * self._rot[stop], rotor_blk * self._rot[stop + 1],
+                )  # fmt: skip
+                q = step + 1 - first
+                if q >= 0 and q % d == 0 and q // d < n_rec:
+                    xs[q // d], modes[q // d] = x, mode
+                i = stop + 1
+            for i in range(0 if loops is None else hi - lo, hi - lo):  # the numpy loops
                 step = lo + i
                 c = cache[mode]
                 y = steps[mode] @ x + c[1][i]
@@ -859,83 +893,182 @@ class SuperposedSystem:
         """As :meth:`PiecewiseLinearSystem.maxima`: the (N, R) maxima of ``rows . x(t)``
         over each interval, from the mode's exact solution.
 
-        Intervals within a factor 2 in length are sampled together, 64 samples over the
-        longest (32 or more over each), and each best sample is refined by Newton's method
-        on the exact derivative. The samples share one table of ``exp(lambda tau_j)`` and
-        ``exp(i w_k tau_j)``, so sampling a chunk of intervals is two matrix products."""
-        return superposed_maxima(
-            self.modes[mode], self.omega, x_starts, t_starts, durations, rows, chunk=chunk
-        )
+        Each interval in pieces of at most two of the mode's fastest oscillations, 64
+        samples over each, the best refined by Newton's method on the exact derivative
+        (:func:`piece_maxima`)."""
+        return piece_maxima(self.modes[mode], self.omega, x_starts, t_starts, durations, rows)
 
 
-def superposed_maxima(m, w, x_starts, t_starts, durations, rows, *, chunk=64):
-    """:meth:`SuperposedSystem.maxima` in the mode ``m`` (its modal form ``lam``, ``vec``,
-    ``vinv`` and particular solution ``Y``, ``const``, the rotors ``exp(i w t)``)."""
+def piece_maxima(m, omega, x_starts, t_starts, durations, rows):
+    """The (N, R) maxima of ``rows . x(t)`` over each interval in the contact set ``m`` of
+    a superposed solver (its modal form ``lam``, ``vec``, ``vinv``, its particular solution
+    ``Y``, ``const`` and ``particular(rotor)``, the rotors ``exp(i w t)``): each interval
+    in pieces, each piece sampled and refined by :func:`_maxima`."""
+    # a long interval is sampled in pieces, each from its exact start state, so that
+    # every oscillation of the contact set gets 32 samples or more however long the
+    # closure (a closure held to the run's end holds many of its cycles; 64 samples
+    # over the whole missed a peak by 3.5e-4). The pieces overlap by two samples, so
+    # that a peak near a piece's end is inside the next piece too and is refined
+    # there (Newton starts from interior samples only). They are also short enough
+    # for the waves' Taylor polynomials (:func:`_maxima`).
     x_starts = np.atleast_2d(np.asarray(x_starts, float))
     t_starts = np.asarray(t_starts, float)
     durations = np.asarray(durations, float)
-    rows = np.atleast_2d(np.asarray(rows, float))
-    out = np.empty((len(t_starts), rows.shape[0]))
+    fastest = float(np.abs(m.lam.imag).max())
+    longest = 0.9 * _TAYLOR_SPAN / float(omega.max()) if omega.size else np.inf
+    if fastest > 0:
+        longest = min(longest, 63 * 2 * np.pi / (32 * fastest))
+    pieces = np.maximum(np.ceil(durations / longest - 1e-9), 1).astype(np.int64)
+    owner = np.repeat(np.arange(len(durations)), pieces)
+    first = np.r_[0, np.cumsum(pieces)[:-1]]
+    k = np.arange(owner.size) - np.repeat(first, pieces)  # the piece's index in its interval
+    share = np.repeat(durations / pieces, pieces)
+    lap = np.where(np.repeat(pieces, pieces) > 1, share * (2 / 63), 0.0)
+    tau = np.maximum(k * share - lap, 0.0)
+    length = np.minimum((k + 1) * share + lap, np.repeat(durations, pieces)) - tau
+    starts = x_starts[owner]
+    later = np.flatnonzero(k > 0)
+    if later.size:
+        iw = 1j * omega
+        rotor = np.exp(np.multiply.outer(t_starts[owner[later]], iw))
+        u = (starts[later] - m.particular(rotor)) @ m.vinv.T
+        rotor *= np.exp(np.multiply.outer(tau[later], iw))
+        homogeneous = (u * np.exp(np.multiply.outer(tau[later], m.lam))) @ m.vec.T
+        starts[later] = homogeneous.real + m.particular(rotor)
+    out = _maxima(m, omega, starts, t_starts[owner] + tau, length, rows)
+    return np.maximum.reduceat(out, first, axis=0) if len(first) else out
+
+
+#: the largest ``w_max tau`` over which a piece's particular part is summed as its Taylor
+#: polynomial (its terms stay below e^4 = 55 of the amplitudes' sum, so the cancellation
+#: costs 55 ulps at most); :func:`piece_maxima` cuts longer intervals
+_TAYLOR_SPAN = 4.0
+
+
+def _taylor_degree(span) -> int:
+    """The least degree D whose remainder of ``exp(i y)``, ``|y|^(D+1) / (D+1)!``, is
+    below 1e-17 for ``|y| <= span``."""
+    degree, bound = 0, span
+    while bound > 1e-17:
+        degree += 1
+        bound *= span / (degree + 1)
+    return degree
+
+
+def _maxima(m, omega, x_starts, t_starts, durations, rows, *, samples=64, chunk=256):
+    """The (N, R) maxima of ``rows . x(t)`` over each interval in the contact set ``m``:
+    64 samples over each, refined by Newton's method from the best (as
+    :meth:`PiecewiseLinearSystem.maxima`). Over an interval the particular part of each
+    row, ``Re sum_k c_k exp(i w_k tau)``, is its Taylor polynomial in tau, summed to a
+    remainder below 1e-17 of the amplitudes (:func:`_taylor_degree`): a polynomial of
+    degree about 15 instead of an exponential per component and sample, the same values
+    to round-off. The homogeneous part is the modal form's, on one mode of each
+    conjugate pair."""
+    n_rows = rows.shape[0]
+    out = np.empty((len(t_starts), n_rows))
     if not len(t_starts):
         return out
-    left = rows @ m.vec  # (R, modes)
+    span = float(np.abs(omega).max() * durations.max()) if omega.size else 0.0
+    degree = _taylor_degree(span)
+    powers = np.arange(degree + 1)
+    # (i w)^j / j! for each component and power j
+    taylor = np.cumprod(
+        np.hstack([np.ones((omega.size, 1)), np.multiply.outer(1j * omega, 1.0 / powers[1:])]),
+        axis=1,
+    )
     py = m.Y @ rows.T  # (K, R)
-    pc = rows @ m.const  # (R,)
-    # chunks of intervals within a factor 2 in length share one table of 64 samples
-    # over the longest: every interval gets 32 or more
-    order = np.argsort(durations)
-    chunks, a = [], 0
-    while a < len(order):
-        b = a + 1
-        limit = 2.0 * durations[order[a]]
-        while b < len(order) and b - a < chunk and durations[order[b]] <= limit:
-            b += 1
-        chunks.append(order[a:b])
-        a = b
-    for sel in chunks:
-        dur = durations[sel]
-        spacing = float(dur.max()) / 63 or 1.0
-        taus = np.arange(int(np.ceil(dur.max() / spacing)) + 1) * spacing
-        eh = np.exp(np.multiply.outer(taus, m.lam))  # (J, modes)
-        ep = np.exp(1j * np.multiply.outer(taus, w))  # (J, K)
-        rotor = np.exp(1j * np.multiply.outer(t_starts[sel], w))  # (N, K)
-        u = (x_starts[sel] - m.particular(rotor)) @ m.vinv.T  # (N, modes)
-        inside = taus[:, None] <= dur[None, :] + 1e-12
-        for r in range(rows.shape[0]):
-            ch = left[r] * u  # (N, modes)
-            cp = py[:, r] * rotor  # (N, K)
-            values = (eh @ ch.T).real + (ep @ cp.T).real  # (J, N)
-            values[~inside] = -np.inf
-            cands = _candidates(values.T)
-            best = values.max(axis=0)
-            # the end points are exact values too
-            end_e = ch * np.exp(np.multiply.outer(dur, m.lam))
-            end_p = cp * np.exp(1j * np.multiply.outer(dur, w))
-            best = np.maximum(best, end_e.sum(axis=1).real + end_p.sum(axis=1).real)
-            for i in cands.T:
-                nxt = taus[np.minimum(i + 1, len(taus) - 1)]
-                interior = (i > 0) & (i < len(taus) - 1) & (nxt <= dur + 1e-12)
-                k = np.flatnonzero(interior)
-                if not k.size:
+    weights = (py[:, :, None] * taylor[:, None, :]).reshape(omega.size, -1)  # (K, R (D+1))
+    pc = rows @ m.const
+    half, weight = conjugate_half(m.lam)
+    lam_h = m.lam[half]
+    lam_h2 = lam_h**2
+    left = (rows @ m.vec)[:, half] * weight  # (R, modes of one per pair)
+    d1_rows = powers[1:].astype(float)
+    d2_rows = (powers[2:] * (powers[2:] - 1)).astype(float)
+    for lo in range(0, len(t_starts), chunk):
+        sl = slice(lo, lo + chunk)
+        dur = durations[sl]
+        rotor = np.exp(np.multiply.outer(t_starts[sl], 1j * omega))  # (N, K)
+        u = (x_starts[sl] - m.particular(rotor)) @ m.vinv[half].T  # (N, modes)
+        poly = (rotor @ weights).real.reshape(len(dur), n_rows, degree + 1)  # (N, R, D+1)
+        taus = np.linspace(0.0, dur, samples, axis=1)  # (N, S)
+        expo = np.empty((len(dur), samples, half.size), complex)
+        expo[:, 0] = 1.0
+        expo[:, 1:] = np.exp(np.multiply.outer(taus[:, 1], lam_h))[:, None, :]
+        np.cumprod(expo, axis=1, out=expo)
+        coefs = left[:, None, :] * u  # (R, N, modes)
+        values = np.matmul(expo, coefs.transpose(1, 2, 0)).real  # (N, S, R)
+        vander = taus[:, :, None] ** powers  # (N, S, D+1)
+        values += np.matmul(vander, poly.transpose(0, 2, 1))
+        for r in range(n_rows):
+            c, a_r = coefs[r], poly[:, r, :]
+            vals = values[:, :, r]
+            cands = _candidates(vals)
+            best = vals.max(axis=1)
+            for i in cands.T:  # Newton from each of the best sampled peaks
+                inner = (i > 0) & (i < samples - 1)
+                if not inner.any():
                     continue
-                # Newton on f' from a best sampled peak, inside its neighbours
-                ck, pk, ik = ch[k], cp[k], i[k]
-                tau, lo_b, hi_b = taus[ik], taus[ik - 1], taus[ik + 1]
+                k = np.flatnonzero(inner)
+                ck, ak, ik = c[k], a_r[k], i[k]
+                tau = taus[k, ik]
+                lo_b, hi_b = taus[k, ik - 1], taus[k, ik + 1]
                 scale = 1e-12 * np.maximum(dur[k], 1.0)
 
-                def derivatives(a, t, ck=ck, pk=pk):
-                    e1 = ck[a] * np.exp(np.multiply.outer(t, m.lam))
-                    e2 = pk[a] * np.exp(1j * np.multiply.outer(t, w))
-                    d1 = (e1 @ m.lam).real + (e2 @ (1j * w)).real
-                    return d1, (e1 @ m.lam**2).real - (e2 @ w**2).real
+                def derivatives(a, t, ck=ck, ak=ak):
+                    e = ck[a] * np.exp(np.multiply.outer(t, lam_h))
+                    tp = t[:, None] ** powers[:-1]
+                    d1 = (e @ lam_h).real + np.einsum("ij,ij->i", ak[a, 1:] * d1_rows, tp)
+                    d2 = (e @ lam_h2).real + np.einsum(
+                        "ij,ij->i", ak[a, 2:] * d2_rows, tp[:, : degree - 1]
+                    )
+                    return d1, d2
 
                 tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
-                value = (ck * np.exp(np.multiply.outer(tau, m.lam))).sum(axis=1).real + (
-                    pk * np.exp(1j * np.multiply.outer(tau, w))
-                ).sum(axis=1).real
-                best[k] = np.maximum(best[k], value)
-            out[sel, r] = best + pc[r]
+                value = (ck * np.exp(np.multiply.outer(tau, lam_h))).sum(axis=1).real
+                value += np.einsum("ij,ij->i", ak, tau[:, None] ** powers)
+                best[k] = np.where(value > best[k], value, best[k])
+            out[sl.start + np.arange(len(dur)), r] = best + pc[r]
     return out
+
+
+def compiled_event_step(
+    segment, arrays, omega, x, mode, t_start, h, time_tol, events, max_events, probes, rotor,
+    rotor_end,
+):  # fmt: skip
+    """One step of a superposed solver from ``x`` at ``t_start`` through its events, on the
+    compiled :func:`~floatover_fmu.models.kernels.segment` (the numpy event steps'
+    arithmetic). ``arrays(mode)``: the contact set's modal form, particular solution and
+    signed gaps (``lam, vec, vinv, Y, const, G, g_const, left``), ``omega`` the waves'
+    frequencies; ``probes``: the signed
+    gaps at the step's quarters; ``rotor``, ``rotor_end``: ``exp(i w t)`` at the step's
+    start and end. Returns the state at the step's end and its mode."""
+    elapsed, count, have = 0.0, 0, True
+    lam, vec, vinv, y_part, const, g_part, g_const, left = arrays(mode)
+    switched = np.zeros(g_const.size, bool)
+    x_out, rotor_out = np.empty(x.size), np.empty(rotor.size, complex)
+    while count < max_events:
+        tau = segment(
+            x, rotor, rotor_end, h - elapsed, time_tol, probes, have, lam, vec, vinv, y_part,
+            const, g_part, g_const, left, omega, switched, x_out, rotor_out,
+        )  # fmt: skip
+        if tau < 0:
+            return x_out.copy(), mode
+        x, rotor, have = x_out.copy(), rotor_out.copy(), False
+        elapsed += tau
+        which = np.flatnonzero(switched).tolist()
+        for i in which:
+            mode ^= 1 << i
+        if events is not None:
+            t_event = t_start + elapsed
+            for i in which:
+                direction = +1 if mode >> i & 1 else -1
+                events.append(Event(t_event, direction, x.copy(), contact=i, mode=mode))
+        count += len(which)
+        lam, vec, vinv, y_part, const, g_part, g_const, left = arrays(mode)
+    raise SolverError(
+        f"more than {max_events} contact events in one step at t = {t_start:.6g} s; reduce the step"
+    )
 
 
 def _find_root_of(g, lo, f_lo, hi, f_hi, tol):

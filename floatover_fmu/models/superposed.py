@@ -29,10 +29,9 @@ from floatover_fmu.models.piecewise import (
     Event,
     SolverError,
     Trajectory,
-    _candidates,
     _find_root_of,
-    _newton_maxima,
-    conjugate_half,
+    compiled_event_step,
+    piece_maxima,
 )
 
 
@@ -155,6 +154,11 @@ class SuperposedContactSystem(MultiContactSystem):
                 self._by_generator[digest] = (m, found)
             self._sup[mask] = found
         return found
+
+    def _arrays(self, mask):
+        """Contact set ``mask``'s arrays for :func:`~floatover_fmu.models.kernels.segment`."""
+        m = self._mode(mask)
+        return m.lam, m.vec, m.vinv, m.Y, m.const, m.G, m.g_const, m.left
 
     def _prepare_superposed(self, h):
         if self._sup_h == h:
@@ -334,8 +338,10 @@ class SuperposedContactSystem(MultiContactSystem):
                     i = to
                     continue
                 step = lo + stop
-                x, mode = self._events_compiled(
+                x, mode = compiled_event_step(
                     loops.segment,
+                    self._arrays,
+                    self.omega,
                     x,
                     mode,
                     t0 + step * h,
@@ -357,45 +363,6 @@ class SuperposedContactSystem(MultiContactSystem):
             progress(t0 + n_steps * h)
         t = t0 + h * np.arange(first, n_steps + 1, d)
         return Trajectory(t=t, x=xs, mode=modes, events=events)
-
-    def _events_compiled(
-        self, segment, x, mode, t_start, h, time_tol, events, max_events, probes, rotor, rotor_end
-    ):
-        """:meth:`_events` on :func:`~floatover_fmu.models.kernels.segment`."""
-        elapsed, count, have = 0.0, 0, True
-        switched = np.zeros(self.n_contacts, bool)
-        x_out, rotor_out = np.empty(self.n), np.empty(self.omega.size, complex)
-        while count < max_events:
-            m = self._mode(mode)
-            tau = segment(
-                x, rotor, rotor_end, h - elapsed, time_tol, probes, have, m.lam, m.vec,
-                m.vinv, m.Y, m.const, m.G, m.g_const, m.left, self.omega, switched, x_out,
-                rotor_out,
-            )  # fmt: skip
-            if tau < 0:
-                return x_out.copy(), mode
-            x, rotor, have = x_out.copy(), rotor_out.copy(), False
-            elapsed += tau
-            which = np.flatnonzero(switched).tolist()
-            for i in which:
-                mode ^= 1 << i
-            if events is not None:
-                t_event = t_start + elapsed
-                for i in which:
-                    events.append(
-                        Event(
-                            t=t_event,
-                            direction=+1 if mode >> i & 1 else -1,
-                            state=x.copy(),
-                            contact=i,
-                            mode=mode,
-                        )
-                    )
-            count += len(which)
-        raise SolverError(
-            f"more than {max_events} contact events in one step at "
-            f"t = {t_start:.6g} s; reduce the step"
-        )
 
     def _events(self, x, mode, t_start, h, time_tol, events, max_events, probes, rotor, rotor_end):
         """One step from ``x`` at ``t_start`` through its events (as
@@ -493,130 +460,4 @@ class SuperposedContactSystem(MultiContactSystem):
             m = self._mode(mode)
         except _NotSuperposable:
             raise SolverError("maxima() needs a mode with a modal form") from None
-        # a long interval is sampled in pieces, each from its exact start state, so that
-        # every oscillation of the contact set gets 32 samples or more however long the
-        # closure (a closure held to the run's end holds many of its cycles; 64 samples
-        # over the whole missed a peak by 3.5e-4). The pieces overlap by two samples, so
-        # that a peak near a piece's end is inside the next piece too and is refined
-        # there (Newton starts from interior samples only). They are also short enough
-        # for the waves' Taylor polynomials (:func:`_maxima`).
-        x_starts = np.atleast_2d(np.asarray(x_starts, float))
-        t_starts = np.asarray(t_starts, float)
-        durations = np.asarray(durations, float)
-        fastest = float(np.abs(m.lam.imag).max())
-        longest = 0.9 * _TAYLOR_SPAN / float(self.omega.max()) if self.omega.size else np.inf
-        if fastest > 0:
-            longest = min(longest, 63 * 2 * np.pi / (32 * fastest))
-        pieces = np.maximum(np.ceil(durations / longest - 1e-9), 1).astype(np.int64)
-        owner = np.repeat(np.arange(len(durations)), pieces)
-        first = np.r_[0, np.cumsum(pieces)[:-1]]
-        k = np.arange(owner.size) - np.repeat(first, pieces)  # the piece's index in its interval
-        share = np.repeat(durations / pieces, pieces)
-        lap = np.where(np.repeat(pieces, pieces) > 1, share * (2 / 63), 0.0)
-        tau = np.maximum(k * share - lap, 0.0)
-        length = np.minimum((k + 1) * share + lap, np.repeat(durations, pieces)) - tau
-        starts = x_starts[owner]
-        later = np.flatnonzero(k > 0)
-        if later.size:
-            iw = 1j * self.omega
-            rotor = np.exp(np.multiply.outer(t_starts[owner[later]], iw))
-            u = (starts[later] - m.particular(rotor)) @ m.vinv.T
-            rotor *= np.exp(np.multiply.outer(tau[later], iw))
-            homogeneous = (u * np.exp(np.multiply.outer(tau[later], m.lam))) @ m.vec.T
-            starts[later] = homogeneous.real + m.particular(rotor)
-        out = _maxima(m, self.omega, starts, t_starts[owner] + tau, length, rows)
-        best = np.maximum.reduceat(out, first, axis=0) if len(first) else out
-        return best + offset
-
-
-#: the largest ``w_max tau`` over which a piece's particular part is summed as its Taylor
-#: polynomial (its terms stay below e^4 = 55 of the amplitudes' sum, so the cancellation
-#: costs 55 ulps at most); :meth:`SuperposedContactSystem.maxima` cuts longer intervals
-_TAYLOR_SPAN = 4.0
-
-
-def _taylor_degree(span) -> int:
-    """The least degree D whose remainder of ``exp(i y)``, ``|y|^(D+1) / (D+1)!``, is
-    below 1e-17 for ``|y| <= span``."""
-    degree, bound = 0, span
-    while bound > 1e-17:
-        degree += 1
-        bound *= span / (degree + 1)
-    return degree
-
-
-def _maxima(m, omega, x_starts, t_starts, durations, rows, *, samples=64, chunk=256):
-    """The (N, R) maxima of ``rows . x(t)`` over each interval in the contact set ``m``:
-    64 samples over each, refined by Newton's method from the best (as
-    :meth:`PiecewiseLinearSystem.maxima`). Over an interval the particular part of each
-    row, ``Re sum_k c_k exp(i w_k tau)``, is its Taylor polynomial in tau, summed to a
-    remainder below 1e-17 of the amplitudes (:func:`_taylor_degree`): a polynomial of
-    degree about 15 instead of an exponential per component and sample, the same values
-    to round-off. The homogeneous part is the modal form's, on one mode of each
-    conjugate pair."""
-    n_rows = rows.shape[0]
-    out = np.empty((len(t_starts), n_rows))
-    if not len(t_starts):
-        return out
-    span = float(np.abs(omega).max() * durations.max()) if omega.size else 0.0
-    degree = _taylor_degree(span)
-    powers = np.arange(degree + 1)
-    # (i w)^j / j! for each component and power j
-    taylor = np.cumprod(
-        np.hstack([np.ones((omega.size, 1)), np.multiply.outer(1j * omega, 1.0 / powers[1:])]),
-        axis=1,
-    )
-    py = m.Y @ rows.T  # (K, R)
-    weights = (py[:, :, None] * taylor[:, None, :]).reshape(omega.size, -1)  # (K, R (D+1))
-    pc = rows @ m.const
-    half, weight = conjugate_half(m.lam)
-    lam_h = m.lam[half]
-    lam_h2 = lam_h**2
-    left = (rows @ m.vec)[:, half] * weight  # (R, modes of one per pair)
-    d1_rows = powers[1:].astype(float)
-    d2_rows = (powers[2:] * (powers[2:] - 1)).astype(float)
-    for lo in range(0, len(t_starts), chunk):
-        sl = slice(lo, lo + chunk)
-        dur = durations[sl]
-        rotor = np.exp(np.multiply.outer(t_starts[sl], 1j * omega))  # (N, K)
-        u = (x_starts[sl] - m.particular(rotor)) @ m.vinv[half].T  # (N, modes)
-        poly = (rotor @ weights).real.reshape(len(dur), n_rows, degree + 1)  # (N, R, D+1)
-        taus = np.linspace(0.0, dur, samples, axis=1)  # (N, S)
-        expo = np.empty((len(dur), samples, half.size), complex)
-        expo[:, 0] = 1.0
-        expo[:, 1:] = np.exp(np.multiply.outer(taus[:, 1], lam_h))[:, None, :]
-        np.cumprod(expo, axis=1, out=expo)
-        coefs = left[:, None, :] * u  # (R, N, modes)
-        values = np.matmul(expo, coefs.transpose(1, 2, 0)).real  # (N, S, R)
-        vander = taus[:, :, None] ** powers  # (N, S, D+1)
-        values += np.matmul(vander, poly.transpose(0, 2, 1))
-        for r in range(n_rows):
-            c, a_r = coefs[r], poly[:, r, :]
-            vals = values[:, :, r]
-            cands = _candidates(vals)
-            best = vals.max(axis=1)
-            for i in cands.T:  # Newton from each of the best sampled peaks
-                inner = (i > 0) & (i < samples - 1)
-                if not inner.any():
-                    continue
-                k = np.flatnonzero(inner)
-                ck, ak, ik = c[k], a_r[k], i[k]
-                tau = taus[k, ik]
-                lo_b, hi_b = taus[k, ik - 1], taus[k, ik + 1]
-                scale = 1e-12 * np.maximum(dur[k], 1.0)
-
-                def derivatives(a, t, ck=ck, ak=ak):
-                    e = ck[a] * np.exp(np.multiply.outer(t, lam_h))
-                    tp = t[:, None] ** powers[:-1]
-                    d1 = (e @ lam_h).real + np.einsum("ij,ij->i", ak[a, 1:] * d1_rows, tp)
-                    d2 = (e @ lam_h2).real + np.einsum(
-                        "ij,ij->i", ak[a, 2:] * d2_rows, tp[:, : degree - 1]
-                    )
-                    return d1, d2
-
-                tau = _newton_maxima(tau, lo_b, hi_b, scale, derivatives)
-                value = (ck * np.exp(np.multiply.outer(tau, lam_h))).sum(axis=1).real
-                value += np.einsum("ij,ij->i", ak, tau[:, None] ** powers)
-                best[k] = np.where(value > best[k], value, best[k])
-            out[sl.start + np.arange(len(dur)), r] = best + pc[r]
-    return out
+        return piece_maxima(m, self.omega, x_starts, t_starts, durations, rows) + offset

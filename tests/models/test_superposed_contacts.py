@@ -47,7 +47,7 @@ def _fenders(tmp_path):
     [
         dict(system="one_body", dofs="heave_roll_pitch", wave_heading=135.0),
         dict(system="two_body", dofs="heave_roll_pitch", wave_heading=150.0),
-        dict(system="one_body", dofs="six_dof", wave_heading=135.0, fenders=True, duration=20.0),
+        dict(system="one_body", dofs="six_dof", wave_heading=135.0, fenders=True, duration=12.0),
     ],
     ids=["one_body_hrp", "two_body_hrp", "six_dof_fenders"],
 )
@@ -58,7 +58,9 @@ def test_the_superposed_solver_equals_the_augmented_one(case, tmp_path):
     and each closure's peak force and penetration within 1e-9 of the largest. The two
     differ in arithmetic, and the contacts amplify round-off: in six DOFs, with the cones
     sliding in their clearances and the fenders closing, the event instants part by 1e-15
-    s at first, 2e-10 s at 20 s and 4e-7 s at 43 s, so that case runs 20 s."""
+    s at first and, on two machines of the same kind with their own BLAS kernels, by
+    2e-10 s or 1.5e-8 s at 20 s (4e-7 s at 43 s): that case runs 12 s, where they part by
+    1.2e-9 s at most and the records by 3e-10."""
     case = dict(case)
     extra = {"fenders_file": _fenders(tmp_path)} if case.pop("fenders", False) else {}
     duration = case.pop("duration", 150.0)
@@ -111,10 +113,11 @@ def test_a_closure_of_many_cycles_has_its_highest_peak():
     assert rigid.SUPERPOSED_MIN_COMPONENTS < sc.n_components
 
 
-@pytest.mark.parametrize("dofs", ["heave_roll_pitch", "six_dof"])
+@pytest.mark.parametrize("dofs", ["heave", "heave_roll_pitch", "six_dof"])
 def test_the_compiled_loops_give_the_numpy_numbers(dofs, tmp_path):
     """The grid and event loops compiled with numba (:mod:`floatover_fmu.models.kernels`)
-    against the same loops in numpy, the fallback without numba: 60 s of a 40-component
+    against the same loops in numpy, the fallback without numba, in both superposed
+    solvers (heave's two modes, and a contact set per mask): 60 s of a 40-component
     sea (10 s in six DOFs with cones and fenders, which amplify round-off fastest),
     recorded from 2 s at every third point, the time tolerance at 1e-12 s: the same
     events at instants within 1e-12 s, records within 1e-12 of each state's range (the
@@ -126,7 +129,8 @@ def test_the_compiled_loops_give_the_numpy_numbers(dofs, tmp_path):
     assert kernels.compiled() is not None
     extra = {"fenders_file": _fenders(tmp_path)} if dofs == "six_dof" else {}
     duration = 10.0 if dofs == "six_dof" else 60.0
-    sc = Scenario(system="one_body", dofs=dofs, wave_heading=135.0, **extra, sea="jonswap",
+    heading = 180.0 if dofs == "heave" else 135.0  # the heave database's one heading
+    sc = Scenario(system="one_body", dofs=dofs, wave_heading=heading, **extra, sea="jonswap",
                   hs=2.0, tp=10.0, n_components=40, duration=duration, transient=0.0, seed=3,
                   scenario_id="s")  # fmt: skip
     runs = []
