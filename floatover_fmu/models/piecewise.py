@@ -33,6 +33,8 @@ from floatover_fmu.errors import FloatoverError
 from floatover_fmu.models import kernels
 
 FREE, CONTACT = 0, 1
+#: the exact solvers report their progress about every this many steps
+PROGRESS_STEPS = 1 << 16
 _QUARTERS = np.array([0.25, 0.5, 0.75, 1.0])
 _add = np.add.reduce  # ndarray.sum without its Python-level wrapper (the same reduction)
 
@@ -292,7 +294,7 @@ class PiecewiseLinearSystem:
         if first == 0 and n_rec:
             xs[0], modes[0] = state[:width], mode
         run = (t0, h, time_tol, max_events_per_step)
-        chunk = 1 << 16  # progress is reported between chunks of steps
+        chunk = PROGRESS_STEPS  # progress is reported between chunks of steps
         # the transient: no record, no events; its last step ends on the record's first point
         quiet = min(max(first - 1, 0), n_steps)
         for lo in range(0, quiet, chunk):
@@ -747,7 +749,7 @@ class SuperposedSystem:
         steps = self._step
         loops = kernels.compiled() if self.compiled else None
         y = np.empty(n + 4)
-        report = max(1, (1 << 16) // self.block)
+        report = max(1, PROGRESS_STEPS // self.block)
         for blk, lo in enumerate(range(0, n_steps, self.block)):
             hi = min(lo + self.block, n_steps)
             t_blk = t0 + lo * h

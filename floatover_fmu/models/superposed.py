@@ -22,7 +22,7 @@ import hashlib
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-from floatover_fmu.models import kernels
+from floatover_fmu.models import kernels, piecewise
 from floatover_fmu.models.multicontact import MultiContactSystem
 from floatover_fmu.models.piecewise import (
     _QUARTERS,
@@ -203,13 +203,22 @@ class SuperposedContactSystem(MultiContactSystem):
         progress=None,
         record_every=1,
     ):
-        """As :meth:`PiecewiseLinearSystem.simulate`."""
+        """As :meth:`PiecewiseLinearSystem.simulate`. A run handed to the augmented solver
+        starts again from ``t0``; ``progress`` hears only times past the furthest it heard,
+        so a bar holds until the new run passes it."""
+        reached = [-np.inf]
+
+        def report(t):
+            if t > reached[0]:
+                reached[0] = t
+                progress(t)
+
         run = dict(
             t0=t0,
             record_from=record_from,
             time_tol=time_tol,
             max_events_per_step=max_events_per_step,
-            progress=progress,
+            progress=None if progress is None else report,
             record_every=record_every,
         )
         self._augmented_run = False
@@ -248,7 +257,7 @@ class SuperposedContactSystem(MultiContactSystem):
         if first == 0 and n_rec:
             xs[0], modes[0] = x, mode
         n, b, w = self.n, self.block, self.omega
-        report = max(1, (1 << 16) // b)
+        report = max(1, piecewise.PROGRESS_STEPS // b)
         for blk, lo in enumerate(range(0, n_steps, b)):
             hi = min(lo + b, n_steps)
             t_blk = t0 + lo * h
@@ -317,7 +326,7 @@ class SuperposedContactSystem(MultiContactSystem):
             xs[0], modes[0] = x, mode
         n, b, w = self.n, self.block, self.omega
         y = np.empty(n + 4 * self.n_contacts)
-        report = max(1, (1 << 16) // b)
+        report = max(1, piecewise.PROGRESS_STEPS // b)
         for blk, lo in enumerate(range(0, n_steps, b)):
             size = min(lo + b, n_steps) - lo
             phase = np.exp(1j * w * (t0 + lo * h))

@@ -201,3 +201,32 @@ def test_a_contact_set_it_cannot_superpose_hands_the_run_to_the_augmented_solver
     assert len(traj.events) == len(reference[0].events) > 10
     np.testing.assert_array_equal(traj.x, reference[0].x)
     np.testing.assert_array_equal(events.peak_force.to_numpy(), reference[1].peak_force.to_numpy())
+
+
+def test_a_run_handed_over_mid_way_never_reports_going_back(monkeypatch):
+    """The hand-over to the augmented solver after the bar has moved (a contact set it
+    cannot superpose first met past 110 s of a 250 s run, progress every 128 steps): the
+    augmented run starts from t0 again, reporting at 102.4 s, 204.8 s and the end, and
+    the times heard only grow, to the end."""
+    from floatover_fmu.models import piecewise, superposed
+
+    monkeypatch.setattr(piecewise, "PROGRESS_STEPS", 128)
+    sc = Scenario(system="one_body", dofs="heave_roll_pitch", wave_heading=135.0,
+                  sea="jonswap", hs=2.0, tp=10.0, n_components=40, duration=250.0,
+                  transient=0.0, seed=3, scenario_id="s")  # fmt: skip
+    heard = []
+    real = superposed._SuperposedContactMode.__init__
+
+    def refuse_late(self, m, gap_rows, h, mask, *args):
+        if mask and heard and heard[-1] > 110.0:
+            raise superposed._NotSuperposable
+        real(self, m, gap_rows, h, mask, *args)
+
+    monkeypatch.setattr(superposed._SuperposedContactMode, "__init__", refuse_late)
+    system = build_system(sc)[0]
+    x0 = np.zeros(system.n)
+    x0[system.layout.impact] = 0.05
+    system.simulate(x0, 250.0, 0.1, progress=heard.append)
+    assert system._augmented_run, "a contact set should be met after 110 s"
+    assert heard[0] < 110.0 < max(heard) and heard[-1] == pytest.approx(250.0)
+    assert np.all(np.diff(heard) > 0), heard
