@@ -35,6 +35,20 @@ from floatover_fmu.models import kernels
 FREE, CONTACT = 0, 1
 #: the exact solvers report their progress about every this many steps
 PROGRESS_STEPS = 1 << 16
+
+
+def record_grid(t0, t_end, h, record_from, record_every, width, mode_dtype):
+    """A run's grid and its record: ``(n_steps, first, every, n_rec, xs, modes)``, the
+    steps of ``h`` from ``t0`` to ``t_end``, the first recorded step (the first at or
+    after ``record_from``), the record's stride and length, and its empty arrays of
+    states (``width`` each) and modes."""
+    n_steps = int(round((t_end - t0) / h))
+    first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
+    every = int(record_every)
+    n_rec = max((n_steps - first) // every + 1 if n_steps >= first else 0, 0)
+    return n_steps, first, every, n_rec, np.empty((n_rec, width)), np.empty(n_rec, mode_dtype)
+
+
 _QUARTERS = np.array([0.25, 0.5, 0.75, 1.0])
 _add = np.add.reduce  # ndarray.sum without its Python-level wrapper (the same reduction)
 
@@ -275,10 +289,6 @@ class PiecewiseLinearSystem:
             less memory; the integration and the events are unchanged).
         """
         self._prepare(h)
-        n_steps = int(round((t_end - t0) / h))
-        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
-        d = int(record_every)
-        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
         # whole augmented states are recorded (a row copy without slicing, 150 ns a step
         # less), cut to n at the end; with many forcing states (more than the physical
         # ones) the record holds the physical states only, each block of steps recorded
@@ -286,8 +296,9 @@ class PiecewiseLinearSystem:
         # with 200 wave components)
         full = self._modes[0].n
         width = full if full <= 2 * self.n else self.n
-        xs = np.empty((max(n_rec, 0), width))
-        modes = np.empty(max(n_rec, 0), dtype=self.mode_dtype)
+        n_steps, first, d, n_rec, xs, modes = record_grid(
+            t0, t_end, h, record_from, record_every, width, self.mode_dtype
+        )
         events = []
         state = self.augmented(x0, t0)
         mode = self.mode_of(state)
@@ -734,12 +745,9 @@ class SuperposedSystem:
     ):
         """As :meth:`PiecewiseLinearSystem.simulate`."""
         self._prepare(h)
-        n_steps = int(round((t_end - t0) / h))
-        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
-        d = int(record_every)
-        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
-        xs = np.empty((max(n_rec, 0), self.n))
-        modes = np.empty(max(n_rec, 0), dtype=np.int8)
+        n_steps, first, d, n_rec, xs, modes = record_grid(
+            t0, t_end, h, record_from, record_every, self.n, np.int8
+        )
         events = []
         x = np.asarray(x0, float).copy()
         mode = self.mode_of(x, t0)

@@ -245,12 +245,9 @@ class SuperposedContactSystem(MultiContactSystem):
         progress,
         record_every,
     ):
-        n_steps = int(round((t_end - t0) / h))
-        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
-        d = int(record_every)
-        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
-        xs = np.empty((max(n_rec, 0), self.n))
-        modes = np.empty(max(n_rec, 0), dtype=self.mode_dtype)
+        n_steps, first, d, n_rec, xs, modes = piecewise.record_grid(
+            t0, t_end, h, record_from, record_every, self.n, self.mode_dtype
+        )
         events = []
         x = np.asarray(x0, float).copy()
         mode = self.mode_of(self.augmented(x, t0))
@@ -313,12 +310,9 @@ class SuperposedContactSystem(MultiContactSystem):
         record_every,
     ):
         """:meth:`_simulate` with its loops compiled (:mod:`~floatover_fmu.models.kernels`)."""
-        n_steps = int(round((t_end - t0) / h))
-        first = 0 if record_from is None else max(0, int(np.ceil((record_from - t0) / h - 1e-9)))
-        d = int(record_every)
-        n_rec = (n_steps - first) // d + 1 if n_steps >= first else 0
-        xs = np.empty((max(n_rec, 0), self.n))
-        modes = np.empty(max(n_rec, 0), dtype=self.mode_dtype)
+        n_steps, first, d, n_rec, xs, modes = piecewise.record_grid(
+            t0, t_end, h, record_from, record_every, self.n, self.mode_dtype
+        )
         events = []
         x = np.array(x0, float)
         mode = self.mode_of(self.augmented(x, t0))
