@@ -34,6 +34,7 @@ from floatover_fmu.models.piecewise import (
     SolverError,
     _find_root_of,
     conjugate_half,
+    first_negative_quarter,
 )
 
 
@@ -428,12 +429,7 @@ class MultiContactSystem(PiecewiseLinearSystem):
                 else:
                     quarters = exp(outer(remaining * _QUARTERS, lam))
                     values = self._quarter_values(m, coef, quarters, tau0, remaining)
-                q = 4
-                for row in values:
-                    for j in range(min(q, 4)):
-                        if row[j] < 0.0:
-                            q = j
-                            break
+                q = first_negative_quarter(values)
                 if q == 4:
                     return m.state((m.vec_h @ (quarters[3] * w)).real, tau0, remaining), mode
                 hi = float(remaining * _QUARTERS[q])

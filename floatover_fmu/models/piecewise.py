@@ -37,6 +37,18 @@ FREE, CONTACT = 0, 1
 PROGRESS_STEPS = 1 << 16
 
 
+def first_negative_quarter(values) -> int:
+    """The first quarter (0 to 3) of a step at which any gap's signed value, ``values[i]``
+    its four quarters, is below zero; 4 when none is."""
+    q = 4
+    for row in values:
+        for j in range(min(q, 4)):
+            if row[j] < 0.0:
+                q = j
+                break
+    return q
+
+
 def record_grid(t0, t_end, h, record_from, record_every, width, mode_dtype):
     """A run's grid and its record: ``(n_steps, first, every, n_rec, xs, modes)``, the
     steps of ``h`` from ``t0`` to ``t_end``, the first recorded step (the first at or

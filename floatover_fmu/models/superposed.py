@@ -31,6 +31,7 @@ from floatover_fmu.models.piecewise import (
     Trajectory,
     _find_root_of,
     compiled_event_step,
+    first_negative_quarter,
     piece_maxima,
 )
 
@@ -389,12 +390,7 @@ class SuperposedContactSystem(MultiContactSystem):
                 homogeneous = (exp(outer(taus, m.lam)) @ coef.T).real  # (4, N)
                 particular = (exp(outer(taus, iw)) @ gk).real
                 values = (homogeneous + particular + m.g_const).T.tolist()
-            q = 4
-            for row in values:
-                for j in range(min(q, 4)):
-                    if row[j] < 0.0:
-                        q = j
-                        break
+            q = first_negative_quarter(values)
             if q == 4:
                 break
             hi = float(remaining * _QUARTERS[q])
