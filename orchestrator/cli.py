@@ -19,20 +19,28 @@ from orchestrator.master.defaults import DEFAULT_TOLERANCE
 
 
 def _hydro_fit_matrix(args) -> int:
-    """``floatover hydro fit --dofs heave_roll_pitch``: the kernel matrix's fit, per entry."""
+    """``floatover hydro fit --dofs heave_roll_pitch`` (or ``six_dof``): the kernel
+    matrix's fit, per entry; the one runs use (the fit cache's) unless ``--max-order``
+    asks for another search."""
+    from floatover_fmu.hydro.cache import cached_matrix_fit
     from floatover_fmu.hydro.identification import fit_radiation_matrix
     from floatover_fmu.hydro.multidof import read_multidof
     from floatover_fmu.models.layout import hydro_name
+    from floatover_fmu.models.rigid import DOF_SETS
 
     if args.plot or args.added_mass_inf is not None:
         raise FloatoverError(
-            "--plot and --added-mass-inf are for the heave fit; --dofs heave_roll_pitch "
+            f"--plot and --added-mass-inf are for the heave fit; --dofs {args.dofs} "
             "prints the fit of every entry"
         )
-    db = read_multidof(hydro_name({"hydro": args.database}))
-    fit = fit_radiation_matrix(
-        db, order=args.order, cutoff=args.cutoff, max_order=args.max_order or 40
-    )
+    hydro, dofs = hydro_name({"hydro": args.database, "dofs": args.dofs}), DOF_SETS[args.dofs]
+    if args.max_order is None:
+        db, fit = cached_matrix_fit(hydro, args.order, args.cutoff, dofs=dofs)
+    else:
+        db = read_multidof(hydro, dofs=dofs)
+        fit = fit_radiation_matrix(
+            db, order=args.order, cutoff=args.cutoff, max_order=args.max_order
+        )
     rep = fit.report
     if args.json:
         print(json.dumps({"database": db.source, **rep.as_dict()}, indent=2, default=float))
@@ -40,6 +48,7 @@ def _hydro_fit_matrix(args) -> int:
     print(
         f"{db.source}: {' x '.join([str(db.n_dofs)] * 2)} kernel, order {rep.order}, cut-off "
         f"{rep.cutoff:g} rad/s, passive {rep.passive}"
+        + (", output matrix refitted in the band" if rep.refit_in_band else "")
         + (
             " (enforced: D = diag(" + ", ".join(f"{d:.3g}" for d in rep.feedthrough_added) + "))"
             if rep.passivity_enforced
@@ -64,7 +73,7 @@ def _hydro_fit(args) -> int:
     from floatover_fmu.hydro import fit_radiation, load_database
     from floatover_fmu.hydro.report import fit_summary, plot_fit
 
-    if args.dofs == "heave_roll_pitch":
+    if args.dofs != "heave":
         return _hydro_fit_matrix(args)
     if args.plot:
         check_writable(args.plot, "--plot", folder=False)
@@ -715,14 +724,15 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument(
         "--max-order",
         type=_positive_int,
-        help="highest order of the automatic choice (default 10; 40 with --dofs heave_roll_pitch)",
+        help="highest order of the automatic choice (default 10; 40 with --dofs "
+        "heave_roll_pitch or six_dof, then up to 55 refitted in the band where none meets 2 %%)",
     )
     fit.add_argument(
         "--dofs",
-        choices=("heave", "heave_roll_pitch"),
+        choices=("heave", "heave_roll_pitch", "six_dof"),
         default="heave",
-        help="heave (default) or the 3 x 3 kernel of heave, roll and pitch (barge_3dof for the "
-        "shipped barge), reported entry by entry",
+        help="heave (default), or the 3 x 3 kernel of heave, roll and pitch (barge_3dof for "
+        "the shipped barge) or the 6 x 6 of six DOFs (barge_6dof), reported entry by entry",
     )
     fit.add_argument(
         "--cutoff",

@@ -45,6 +45,21 @@ def test_fit_heave_roll_pitch_reports_every_entry(capsys):
     assert "--plot and --added-mass-inf are for the heave fit" in capsys.readouterr().err
 
 
+def test_fit_six_dof_reports_the_refit_in_the_band(capsys):
+    """``--dofs six_dof``: the 6 x 6 fit of barge_6dof runs use (the fit cache's), its 36
+    entries, stable and passive, refitted in the band, and its worst entry the report's."""
+    from floatover_fmu.hydro.cache import cached_matrix_fit
+    from floatover_fmu.models.rigid import DOF_SETS
+
+    assert main(["hydro", "fit", "barge", "--dofs", "six_dof", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["dofs"] == list(DOF_SETS["six_dof"]) and len(out["pairs"]) == 36
+    assert out["stable"] and out["passive"] and out["refit_in_band"]
+    live = [max(p["B_max_rel_err"], p["A_max_rel_err"]) for p in out["pairs"] if not p["zero"]]
+    fit = cached_matrix_fit("barge_6dof", dofs=DOF_SETS["six_dof"])[1]
+    assert out["order"] == fit.report.order and max(live) == fit.report.worst
+
+
 def run(*args):
     return subprocess.run(
         [sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True

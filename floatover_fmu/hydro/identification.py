@@ -56,6 +56,11 @@ from floatover_fmu.statespace import StateSpace
 
 #: an automatic fit takes the lowest order whose B and A errors are both below this
 AUTO_ORDER_TOLERANCE = 0.02
+#: the largest order tried with the output matrix refitted in the band, for a matrix
+#: kernel no order up to ``max_order`` fits within the tolerance
+REFIT_MAX_ORDER = 55
+#: the weight of the model's own response outside the data's band in that refit
+REFIT_ANCHOR = 0.3
 
 
 def kung(h, dt, order):
@@ -394,6 +399,8 @@ class MatrixFitReport:
     n_samples: int
     kung_order: int
     notes: list = field(default_factory=list)
+    #: whether the output matrix was refitted in the data's band (:func:`_refine_in_band`)
+    refit_in_band: bool = False
 
     @property
     def worst(self) -> float:
@@ -485,6 +492,59 @@ def _evaluate_matrix(model, t, h, db, cutoff, scale, zero, kung_order):
     )
 
 
+def _refine_in_band(model, db, cutoff, anchor):
+    """The model with its output matrix C refitted (A, B and D kept) by linear least
+    squares to the database's ``K(jw) = B(w) + j w (A(w) - A(inf))``, every entry (those
+    a symmetry zeroes held at 0), each entry's B and A - A(inf) errors relative to the
+    report's scales.
+
+    In the data's band the target is the not-a-knot spline of the data through its
+    frequencies, at 20 points a step (so that no lightly damped mode of the model hides
+    between two of them); below the lowest frequency and above the cut-off, where the
+    database says nothing, the model's own response (the eq. (5) kernel's), with weight
+    ``anchor``. The eq. (5) kernel is made from B(w) alone, on the database's grid and
+    with a tail beyond the cut-off; its A(w) follows by Kramers-Kronig and can miss the
+    database's A(w) where A(w) - A(inf) is small (the shipped barge's sway at 1 rad/s:
+    12 % of it), which is what a frequency-domain solve and an RAO use."""
+    from floatover_fmu.hydro.interpolation import spline
+
+    keep = db.omega <= cutoff * (1 + 1e-12)
+    grid = db.omega[keep]
+    n, r = db.n_dofs, model.order
+    a_inf = db.added_mass_inf
+    data = db.radiation_damping[keep] + 1j * grid[:, None, None] * (db.added_mass[keep] - a_inf)
+    w = np.linspace(grid[0], grid[-1], 20 * len(grid))
+    target = np.stack(
+        [spline(grid, col, w) for col in data.reshape(len(grid), -1).T], axis=1
+    ).reshape(len(w), n, n)
+    peak_b = np.array([np.max(np.abs(db.radiation_damping[keep, i, i])) for i in range(n)])
+    peak_a = np.array([np.max(np.abs(db.added_mass[keep, i, i] - a_inf[i, i])) for i in range(n)])
+    b_scale, a_scale = np.sqrt(np.outer(peak_b, peak_b)), np.sqrt(np.outer(peak_a, peak_a))
+    outside = np.concatenate(
+        [
+            np.geomspace(1e-3 * w.min(), w.min(), 20, endpoint=False),
+            np.geomspace(1.02 * cutoff, 30 * cutoff, 60),
+        ]
+    )
+    own = model.frequency_response(outside)
+
+    def columns(omega):
+        pencil = 1j * omega[:, None, None] * np.eye(r) - model.A
+        return np.linalg.solve(pencil, np.broadcast_to(model.B, (omega.size, r, n)))
+
+    g_in, g_out = columns(w), columns(outside)
+    c = model.C.copy()
+    for i in range(n):
+        rows, rhs = [], []
+        for j in range(n):  # the entries a symmetry zeroes too: held at their zero
+            for g, k, omega, weight in ((g_in, target, w, 1.0), (g_out, own, outside, anchor)):
+                sb, sa = weight / b_scale[i, j], weight / (a_scale[i, j] * omega)
+                rows += [sb * g[:, :, j].real, sa[:, None] * g[:, :, j].imag]
+                rhs += [sb * (k[:, i, j].real - model.D[i, j]), sa * k[:, i, j].imag]
+        c[i] = linalg.lstsq(np.vstack(rows), np.concatenate(rhs))[0]
+    return StateSpace(model.A, model.B, c, model.D)
+
+
 def fit_radiation_matrix(
     db,
     order: int | None = None,
@@ -493,6 +553,7 @@ def fit_radiation_matrix(
     max_order: int = 40,
     tolerance: float = AUTO_ORDER_TOLERANCE,
     max_samples: int = 400,
+    refit_max_order: int = REFIT_MAX_ORDER,
 ) -> MatrixFit:
     """Identify the radiation model of a :class:`~floatover_fmu.hydro.multidof.MultiDofDatabase`.
 
@@ -500,9 +561,15 @@ def fit_radiation_matrix(
     block-Hankel SVD on kernels scaled by ``s_i = sqrt(max |h_ii|)`` (so that DOFs of
     different units weigh alike), taken to continuous time by the matrix logarithm and
     reduced by balanced truncation. The order is the lowest up to ``max_order`` whose
-    entries all fit within ``tolerance`` (else the best one). Passivity is the sign of the
-    eigenvalues of ``K(jw) + K(jw)^H``; a non-passive fit gets the smallest feedthrough
-    ``D = d S^2`` (a multiple of each DOF's own scale) that makes them >= 0.
+    entries all fit within ``tolerance``. Passivity is the sign of the eigenvalues of
+    ``K(jw) + K(jw)^H``; a non-passive fit gets the smallest feedthrough ``D = d S^2`` (a
+    multiple of each DOF's own scale) that makes them >= 0.
+
+    Where no order meets ``tolerance`` (an automatic order only), the fit is tried again
+    from the best order up to ``refit_max_order`` with each model's output matrix refitted
+    in the data's band (:func:`_refine_in_band`), and the best of both is kept by its worst
+    entry error; the report says which (``refit_in_band``). A fit that meets the tolerance
+    by the kernel alone is the kernel's fit, unchanged.
     """
     cutoff = db.default_cutoff if cutoff is None else float(cutoff)
     n = db.n_dofs
@@ -525,14 +592,52 @@ def fit_radiation_matrix(
             h[:, i, j] = _pair_kernel(db.omega, bij, t, cutoff)
     h = 0.5 * (h + h.transpose(0, 2, 1))  # B is symmetric; so is its kernel
     scale = np.sqrt(np.max(np.abs(np.diagonal(h, axis1=1, axis2=2)), axis=0))
-    hs = h / np.outer(scale, scale)
+    kernel = (t, h, db, cutoff, scale, zero)
     orders = [order] if order is not None else list(range(1, max_order + 1))
+    table, fits = _fit_orders(kernel, orders, tolerance, stop=order is None, refit=False)
+    stable = [i for i, rep in enumerate(table) if rep.stable]
+    if not stable:
+        raise IdentificationError(
+            f"{db.source}: no stable radiation model up to order {max(orders)}"
+        )
+    ok = [i for i in stable if table[i].worst < tolerance]
+    pick = ok[0] if ok else min(stable, key=lambda i: table[i].worst)
+    if order is None and not ok and refit_max_order > table[pick].order:
+        more, models = _fit_orders(
+            kernel,
+            range(table[pick].order, refit_max_order + 1),
+            tolerance,
+            stop=True,
+            refit=True,
+        )
+        table, fits = table + more, fits + models
+        stable = [i for i, rep in enumerate(table) if rep.stable]
+        ok = [i for i in stable if table[i].worst < tolerance]
+        pick = ok[0] if ok else min(stable, key=lambda i: table[i].worst)
+    rep = table[pick]
+    if rep.worst >= tolerance:
+        rep.notes.append(
+            f"misses the {tolerance:.0%} target: worst entry error {rep.worst:.1%} at order "
+            f"{rep.order}"
+        )
+    return MatrixFit(fits[pick], t, h, rep, table, db)
+
+
+def _fit_orders(kernel, orders, tolerance, *, stop, refit):
+    """The reports and models of the orders ``orders`` (up to the first within
+    ``tolerance`` if ``stop``), from one Kung realisation of the scaled kernel (of order
+    ``max(60, 3 * the largest)``, lowered while it is unstable), reduced by balanced
+    truncation, each refitted in the band if ``refit``, made passive."""
+    t, h, db, cutoff, scale, zero = kernel
+    n = db.n_dofs
+    hs = h / np.outer(scale, scale)
+    orders = list(orders)
     top = max(orders)
     kung_order = min(len(t) // 2 * n, max(60, 3 * top))
     while True:
         try:
             a_d, b_d, c_d, _ = kung_block(hs, kung_order)
-            a, b, c = to_continuous(a_d, b_d, c_d, dt)
+            a, b, c = to_continuous(a_d, b_d, c_d, t[1] - t[0])
             break
         except IdentificationError as exc:
             kung_order -= 1
@@ -548,12 +653,15 @@ def fit_radiation_matrix(
         except IdentificationError:
             break
         model = StateSpace(ar, br @ s_mat, s_mat @ cr, np.zeros((n, n)))
+        if refit:
+            model = _refine_in_band(model, db, cutoff, REFIT_ANCHOR)
         report = _evaluate_matrix(model, t, h, db, cutoff, scale, zero, kung_order)
+        report.refit_in_band = refit
         if not report.passive and report.stable:
             d = -report.min_eigenvalue * (1 + 1e-6)
             model = StateSpace(model.A, model.B, model.C, d * s_mat @ s_mat)
             new = _evaluate_matrix(model, t, h, db, cutoff, scale, zero, kung_order)
-            new.passivity_enforced, new.passive = True, True
+            new.passivity_enforced, new.passive, new.refit_in_band = True, True, refit
             new.feedthrough_added = [float(x) for x in d * scale**2]
             new.notes.append(
                 f"min eigenvalue of (K + K^H)/2 was {report.min_eigenvalue:.3g} of each DOF's "
@@ -563,17 +671,6 @@ def fit_radiation_matrix(
             report = new
         table.append(report)
         fits.append(model)
-        if order is None and report.stable and report.worst < tolerance:
+        if stop and report.stable and report.worst < tolerance:
             break
-    stable = [i for i, rep in enumerate(table) if rep.stable]
-    if not stable:
-        raise IdentificationError(f"{db.source}: no stable radiation model up to order {top}")
-    ok = [i for i in stable if table[i].worst < tolerance]
-    pick = ok[0] if ok else min(stable, key=lambda i: table[i].worst)
-    rep = table[pick]
-    if rep.worst >= tolerance:
-        rep.notes.append(
-            f"misses the {tolerance:.0%} target: worst entry error {rep.worst:.1%} at order "
-            f"{rep.order}"
-        )
-    return MatrixFit(fits[pick], t, h, rep, table, db)
+    return table, fits

@@ -68,6 +68,31 @@ def test_headings_beyond_180_are_the_mirror_images():
         db.heading_source(260.0)
 
 
+def test_the_six_dof_fit_is_refitted_in_the_band_and_stays_passive():
+    """No order of the kernel's fit up to 40 meets the 2 % target on the 36 entries (its
+    best 5.6 %); the model refitted in the band does better (3.1 %), keeps the entries the
+    hull's symmetry zeroes at zero (1e-10 of the largest: measured 9e-14) and is passive
+    on a dense grid to 1e-8 of each DOF's scale (the feedthrough is set on the fit's own
+    grid; between its points the eigenvalue dipped 1.2e-9 below 0). The three-DOF fit
+    meets the target by the kernel alone and is not refitted."""
+    from floatover_fmu.hydro.cache import cached_matrix_fit
+
+    _, fit = cached_matrix_fit("barge_6dof", dofs=SIX)
+    rep = fit.report
+    kernel = [r.worst for r in fit.table if not r.refit_in_band and r.stable]
+    assert rep.refit_in_band and rep.stable and rep.passive
+    assert min(kernel) >= 0.02 and rep.worst < min(kernel)
+    w = np.linspace(1e-3, 20.0, 4000)
+    s = np.sqrt(np.abs(np.diagonal(fit.h, axis1=1, axis2=2)).max(axis=0))
+    k = fit.model.frequency_response(w) / np.outer(s, s)
+    zero = np.array([p.zero for p in rep.pairs]).reshape(6, 6)
+    assert zero.any() and np.abs(k[:, zero]).max() < 1e-10 * np.abs(k).max()
+    herm = k + np.conj(np.swapaxes(k, 1, 2))
+    assert np.linalg.eigvalsh(herm).min() >= -1e-8
+    three = cached_matrix_fit("barge_3dof")[1]
+    assert not three.report.refit_in_band and three.report.worst < 0.02
+
+
 # -- mass --------------------------------------------------------------------------------------
 def test_the_six_dof_mass_matrix_reduces_to_the_three_dof_one():
     """With surge and sway free (eliminated: the Schur complement of their block) and yaw
@@ -138,12 +163,14 @@ def _database_rao(sc, omega, heading):
 def test_the_linear_response_equals_the_frequency_domain_solve():
     """The free moored barge's RAOs from the assembled state-space model against the
     direct frequency-domain solve on the database (its A, B and X at that frequency):
-    within the radiation fit's worst reported error over its 36 kernel entries (5.6 %; a
-    response is no better than the kernel it is made of), or within 1 % of the DOF's
-    largest over the headings for a small one; headings 0, 135 and 270 deg (a mirrored
-    one) at the database's frequencies nearest T = 6, 10 and 20 s."""
-    worst = layout.hull(_free(0.0, 0.62))[2].report.worst
-    assert worst < 0.06
+    within 2 %, or within 1 % of the DOF's largest over the headings at that frequency
+    where the RAO is below 1 % of it; headings 0, 135 and 270 deg (a mirrored one) at the
+    database's frequencies nearest T = 6, 10 and 20 s. The 2 % is the radiation fit's
+    target (``AUTO_ORDER_TOLERANCE``): the kernel fitted at every order up to 40 misses
+    it (5.6 %, roll in beam seas at 1.02 rad/s 3.4 % off), the model refitted in the band
+    meets it (docs/six_dof.md)."""
+    report = layout.hull(_free(0.0, 0.62))[2].report
+    assert report.refit_in_band and report.passive and report.stable
     for omega in (1.02, 0.62, 0.32):
         fitted, data = {}, {}
         for heading in (0.0, 135.0, 270.0):
@@ -158,7 +185,7 @@ def test_the_linear_response_equals_the_frequency_domain_solve():
                 if d[j] < 0.01 * largest[j]:
                     assert abs(f[j] - d[j]) < 0.01 * largest[j], (omega, heading, SIX[j])
                 else:
-                    assert f[j] == pytest.approx(d[j], rel=worst), (omega, heading, SIX[j])
+                    assert f[j] == pytest.approx(d[j], rel=0.02), (omega, heading, SIX[j])
 
 
 def test_the_hull_is_damped_at_five_percent_of_each_moored_mode():
@@ -415,9 +442,9 @@ def test_the_cones_conserve_energy():
 # -- the mirror ------------------------------------------------------------------------------
 def test_a_mirrored_heading_mirrors_the_run():
     """135 and 225 deg on the port-starboard symmetric barge and layout, from rest, 20 s
-    (74 events): sway, roll and yaw change sign, surge, heave and pitch do not, to 1e-9 of
-    each DOF's largest; port and starboard legs trade their peaks to 1e-9 relative. The
-    events are located to 1e-12 s here (measured: 5e-12 and 3e-12); at the default 1e-9 s
+    (47 events): sway, roll and yaw change sign, surge, heave and pitch do not, to 1e-9 of
+    each DOF's largest; the legs that close (their mirrors in the other run) trade their
+    peaks to 1e-9 relative. The events are located to 1e-12 s here (measured: 5e-12 and 3e-12); at the default 1e-9 s
     the location error, which this contact sequence amplifies (e-fold in about 4 s), makes
     the two runs differ by 1e-9 within 15 s."""
     out = {}
@@ -432,9 +459,12 @@ def test_a_mirrored_heading_mirrors_the_run():
         scale = np.abs(a[name]).max()
         assert scale > 0
         assert np.abs(a[name] - sign * b[name]).max() < 1e-9 * scale, name
-    assert len(ea) == len(eb) >= 50
+    assert len(ea) == len(eb) >= 40
     mirror = {"A1": "A2", "A2": "A1", "B1": "B2", "B2": "B1"}
-    for leg in ("A1", "A2", "B1", "B2"):
+    closed_a = set(ea[ea.kind == "penetration"].leg)
+    assert {mirror[leg] for leg in closed_a} == set(eb[eb.kind == "penetration"].leg)
+    assert len(closed_a) >= 2
+    for leg in closed_a:
         pa = ea[(ea.leg == leg) & (ea.kind == "penetration")].peak_force.max()
         pb = eb[(eb.leg == mirror[leg]) & (eb.kind == "penetration")].peak_force.max()
         assert pa == pytest.approx(pb, rel=1e-9), leg
