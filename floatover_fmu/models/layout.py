@@ -650,10 +650,29 @@ def record(system, traj, t_end, real=None):
     if not each:
         del columns["leg"]
     events = pd.DataFrame(columns)
+    extra = tables(lay) if each else {}
     if n_stops and len(ev):  # a cone's event where its part acts (sleeve or funnel)
+        extra["peaks"] = _cone_peaks(lay, which, peaks[:, 0])
         acts = rigid.acting(contacts, [e.mode for e in ev])
         events = events[acts[which, np.arange(len(ev))]].reset_index(drop=True)
-    return series, events, tables(lay) if each else {}
+    return series, events, extra
+
+
+def _cone_peaks(lay, which, peak) -> dict:
+    """Each leg's largest horizontal LMU force along x and y over its cone sides' closures
+    (``lmu_force_x_<leg>``, ``lmu_force_y_<leg>`` [N]), exact: every closure's maxima over
+    the contact sets its part acts in, those of closures that open while their part does
+    not act included (a sleeve that closes while its leg is open acts from the instant the
+    leg closes, with no event of its own; its row leaves the event table, its peak stays
+    here)."""
+    out = {}
+    for i, stop in enumerate(lay.stops, start=len(lay.legs)):
+        mine = peak[which == i]
+        mine = mine[np.isfinite(mine)]
+        if mine.size:
+            key = f"lmu_force_{'xy'[stop.axis]}_{stop.leg}"
+            out[key] = max(out.get(key, 0.0), float(mine.max()))
+    return out
 
 
 def _horizontal_series(lay, x, mode) -> dict:

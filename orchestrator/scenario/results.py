@@ -231,12 +231,18 @@ def per_leg(recording) -> dict:
 
 
 def _horizontal_peak(recording, leg, axis) -> float:
-    """A leg's largest horizontal LMU force along ``axis`` [N]: the exact peaks of its cone
-    sides' closures where the events carry them, and the record's refined maximum (a cone
-    that engages as its leg closes has no event of its own)."""
+    """A leg's largest horizontal LMU force along ``axis`` [N]. A monolithic run's: the
+    exact maxima of its cone sides' closures (``meta["peaks"]``, those of a sleeve that
+    engages as its leg closes included), or the record's largest sample where that is
+    larger (a closure open since before the record). A co-simulation's: the peaks of its
+    cone sides' closures at its steps where the events carry them, and the record's
+    refined maximum (a cone that engages as its leg closes has no event of its own)."""
     series, events = recording.series, recording.events
     t = series.index.to_numpy()
     f = np.abs(series[f"lmu_force_{axis}_{leg}"].to_numpy())
+    exact = recording.meta.get("peaks", {}).get(f"lmu_force_{axis}_{leg}")
+    if exact is not None:
+        return max(float(exact), float(f.max()) if f.size else 0.0)
     peak = refined_max(t, f) if f.size else 0.0
     if len(events):
         mine = events[

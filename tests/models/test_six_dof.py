@@ -245,6 +245,29 @@ def _contact_laws(lay):
     return forces
 
 
+def _horizontal_laws(lay):
+    """Each leg's horizontal LMU force along x and y (``lmu_force_x_<leg>``, ...) at the
+    states x (n, samples), from the cone law written out: each side's receptacle
+    clearance ``c + s max(h, 0) - d u``, ``d k`` times it while negative."""
+    dofs, n = lay.dofs, len(lay.dofs)
+    legs = {leg.name: leg for leg in lay.legs}
+    sleeves = [s for s in lay.stops if not s.funnel]
+
+    def forces(x):
+        q = x[:n]
+        out = {}
+        for s in sleeves:
+            leg = legs[s.leg]
+            h = rigid.point_row(dofs, leg.x, leg.y) @ q + leg.gap
+            u = rigid.point_rows(dofs, s.x, s.y, s.z)[s.axis] @ q
+            g = s.clearance + s.slope * np.maximum(h, 0.0) - s.direction * u
+            key = f"lmu_force_{'xy'[s.axis]}_{s.leg}"
+            out[key] = out.get(key, 0.0) + np.where(g < 0, s.direction * s.k * g, 0.0)
+        return out
+
+    return forces
+
+
 def _dop853(system, x0, t_end):
     """DOP853 (rtol 1e-12) on the free mode plus :func:`_contact_forces`, restarted at every
     gap's zero: the events ``(t, contact)`` and each segment's dense solution."""
@@ -314,8 +337,10 @@ def test_lmus_cones_and_fenders_against_dop853(tmp_path, heading):
     sequence this busy amplifies that, to 1e-6 s by 40 s): the same events in the
     same order, their instants within 1e-6 s of DOP853's; each LMU's and fender's closure
     peak force within 1e-6 of DOP853's dense maximum (a parabola through the fine grid's
-    top three points); the recorded horizontal LMU and fender forces equal DOP853's
-    states run through the laws, to 1e-6 of their largest."""
+    top three points); each leg's largest horizontal LMU force along x and along y (the
+    exact maxima over its cone sides' closures, a sleeve that engages as its leg closes
+    included) within 1e-6 of DOP853's; the recorded horizontal LMU and fender forces
+    equal DOP853's states run through the laws, to 1e-6 of their largest."""
     sc = _six(wave_heading=heading, fenders_file=_fenders_file(tmp_path, 0.1))
     system, period, _ = build_system(sc)
     lay = system.layout
@@ -358,8 +383,26 @@ def test_lmus_cones_and_fenders_against_dop853(tmp_path, heading):
         assert peaks[k, 0] == pytest.approx(best, rel=1e-6), c.name
         checked += 1
     assert checked >= 10
+    # each leg's horizontal peak along x and y (its cone sides' closures, a sleeve that
+    # engages as its leg closes included) against DOP853's state through the cone law
+    series, _, meta = layout.record(system, traj, t_end)
+    horizontal = _horizontal_laws(lay)
+    dop = {}
+    for t0, t1, sol in segments:
+        tt = np.linspace(t0, t1, 801)
+        for key, f in horizontal(sol(tt)).items():
+            f = np.abs(f)
+            j = int(np.argmax(f))
+            best = f[j]
+            if 0 < j < len(f) - 1 and f[j - 1] > 0 and f[j + 1] > 0:
+                p = np.polyfit(tt[j - 1 : j + 2] - tt[j], f[j - 1 : j + 2], 2)
+                best = max(best, p[2] - p[1] ** 2 / (4 * p[0]) if p[0] < 0 else best)
+            dop[key] = max(dop.get(key, 0.0), best)
+    closed = {key for key, value in dop.items() if value > 0}
+    assert closed and closed == set(meta["peaks"]), heading
+    for key in closed:
+        assert meta["peaks"][key] == pytest.approx(dop[key], rel=1e-6), key
     # the recorded series against DOP853's state through the laws, on the record's grid
-    series = layout.record(system, traj, t_end)[0]
     t = series.index.to_numpy()
     dense = np.empty((len(t), system.n))
     for t0, t1, sol in segments:

@@ -18,15 +18,12 @@ ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = pd.read_csv(ROOT / "scenarios" / "six_dof_coupled.csv", comment="#")
 #: the coupling tolerance of the comparison: the six-DOF contact motion is sensitive (a
 #: deviation grows tenfold in about 10 s), so the coupling error must be small over the
-#: compared periods. Measured, per-element peaks against the monolithic run's: at 1e-4,
-#: head seas 8.9e-5 and the two-body quartering sea 6.6e-4, but in beam seas a cone side
-#: that closes for 4 ms (0.4 mm) before its leg lifts, 0.5 s before the end, was missed;
-#: at 3e-5 all three keep their counts, within 3.2e-5, 2e-5 and 1.7e-4
+#: compared periods. At 1e-4 the beam seas missed a cone side that closes for 4 ms
+#: (0.4 mm) before its leg lifts, 0.5 s before the end; at 3e-5 all three keep their
+#: counts, the LMU peaks within 2.6e-5 (head seas), 2.7e-3 (beam seas: a sleeve that
+#: engages as its leg closes, the coupled maximum at the steps against the exact one) and
+#: 3.8e-4 (two bodies)
 TOLERANCE = 3e-5
-#: the monolithic run's record grid: the coupled runner's (a cone side that engages as
-#: its leg closes has no event of its own; its peak is the record's refined maximum in
-#: both modes, which moved 0.5 % between T/64 and T/256 in beam seas)
-RECORDS_PER_PERIOD = 256
 CLOSINGS = ("penetration", "cone_contact", "fender_contact")
 
 
@@ -45,7 +42,7 @@ def test_shipped_six_dof_scenarios_coupled_equal_monolithic(fmu_dir, monkeypatch
     velocities within 1 %."""
     monkeypatch.setenv("FLOATOVER_FMU_DIR", str(fmu_dir))
     sc = Scenario.from_row(row)
-    mono, sm = run_scenario(sc, steps_per_period=RECORDS_PER_PERIOD)
+    mono, sm = run_scenario(sc)
     co, sc_ = run_scenario(sc, mode="coupled", tolerance=TOLERANCE, confirm=False)
     assert co.meta["mode"] == "coupled"
     assert _closings(co.events) == _closings(mono.events)
