@@ -23,6 +23,24 @@ class RecordingTooLarge(FloatoverError, ValueError):
     """A run would record more than this machine's memory holds."""
 
 
+def frame(columns: dict, index) -> pd.DataFrame:
+    """A record's columns (1-D arrays of one length) as a frame whose float columns are one
+    block, filled in place, in the columns' order. ``pd.DataFrame`` of a dict of arrays
+    stacks them through intermediate copies: for the two-body heave-roll-pitch sea of three
+    hours (110 MB of columns) its peak was 327 MB above the columns', against the block's
+    110 MB here."""
+    names = list(columns)
+    floats = [k for k in names if np.asarray(columns[k]).dtype.kind == "f"]
+    block = np.empty((len(floats), len(index)))
+    for row, name in zip(block, floats, strict=True):
+        row[...] = columns[name]
+    out = pd.DataFrame(block.T, index=index, columns=floats, copy=False)
+    for at, name in enumerate(names):  # the others (flags) in their places, each its block
+        if name not in out:
+            out.insert(at, name, columns[name])
+    return out
+
+
 def available_memory() -> int | None:
     """Bytes of memory available to a new allocation (MemAvailable), or None if unknown."""
     try:

@@ -39,6 +39,7 @@ Trans. Automatic Control 26(1), 17-32.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -248,6 +249,23 @@ def _enforce_passivity(model, report, re_min, irf, db, cutoff):
     return passive, new
 
 
+def _one_blas_thread(fit):
+    """``fit`` run with BLAS on one thread: a fit is then the same to the last bit whoever
+    makes it first (a run, a test, the command line; the fit cache keeps the first), where
+    the threads' order of summation moved it by 1e-13, and a three-hour heave-roll-pitch
+    sea, sensitive to its near-grazing contacts, by 9 impacts of 6,700."""
+
+    @functools.wraps(fit)
+    def pinned(*args, **kwargs):
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1, user_api="blas"):
+            return fit(*args, **kwargs)
+
+    return pinned
+
+
+@_one_blas_thread
 def fit_radiation(
     db: HydroDatabase,
     order: int | None = None,
@@ -545,6 +563,7 @@ def _refine_in_band(model, db, cutoff, anchor):
     return StateSpace(model.A, model.B, c, model.D)
 
 
+@_one_blas_thread
 def fit_radiation_matrix(
     db,
     order: int | None = None,

@@ -42,6 +42,7 @@ from floatover_fmu.models.defaults import (
 from floatover_fmu.models.excitation import WaveExcitation
 from floatover_fmu.models.parameters import BY_NAME
 from floatover_fmu.models.rigid import DOF_SETS, Fender, Leg, MassBody, MooringLine, Support
+from floatover_fmu.recording import frame
 
 LEG_COLUMNS = ("name", "x", "y", "gap", "k_lmu", "b_lmu")
 #: a legs file's optional columns, for six DOFs: the cone's height and its horizontal
@@ -611,7 +612,8 @@ def record(system, traj, t_end, real=None):
         data["dsu_force"] = forces.sum(axis=1)
     if lay.stops or lay.fenders:
         data.update(_horizontal_series(lay, x, mode))
-    series = pd.DataFrame(data, index=pd.Index(traj.t, name="t"))
+    series = frame(data, pd.Index(traj.t, name="t"))
+    del data
     ev = traj.events
     contacts = lay.contacts
     if contacts:

@@ -130,3 +130,25 @@ def test_missing_added_mass_inf_is_estimated(hemisphere):
     fit = fit_radiation(replace(hemisphere, added_mass_inf=None), order=5)
     assert fit.report.A_inf_source == "eq. (3a)"
     assert fit.report.A_inf == pytest.approx(hemisphere.added_mass_inf, rel=0.01)
+
+
+def test_a_fit_is_the_same_whatever_the_callers_blas_threads():
+    """The radiation fits pin BLAS to one thread: the heave fit of the shipped barge and the
+    3 x 3 fit of barge_3dof (order 30) made under one and under two threads are equal to the
+    last bit. Unpinned, the 3 x 3 fits differed in their passivity feedthrough (2e-4 N s/m
+    on D) and in the state basis the SVDs chose, and the fit cache keeps whichever came
+    first."""
+    from threadpoolctl import threadpool_limits
+
+    from floatover_fmu.hydro import load_database
+    from floatover_fmu.hydro.identification import fit_radiation, fit_radiation_matrix
+    from floatover_fmu.hydro.multidof import read_multidof
+
+    three, heave = read_multidof("barge_3dof"), load_database("barge")
+    models = []
+    for threads in (1, 2):
+        with threadpool_limits(limits=threads, user_api="blas"):
+            models.append((fit_radiation_matrix(three, order=30).model, fit_radiation(heave).model))
+    for one, two in zip(*models, strict=True):
+        for name in "ABCD":
+            np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
