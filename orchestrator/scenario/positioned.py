@@ -444,11 +444,19 @@ def run_positioned(
         **layout.tables(lay),
         "wall_time_s": time.perf_counter() - t_wall,
     }
+    peaks = {}
     if two and dsu_cols:
-        meta["peaks"] = {
+        peaks = {
             f"dsu_force_{s.name}": refined_max(t_steps, np.abs(at_steps[f"{u}.{v}"].to_numpy()))
             for s, (u, v) in zip(lay.supports, dsu_cols, strict=True)
         }
+    # each leg's horizontal LMU force at the accepted steps (short where a cone engages):
+    # its largest, unrefined, for a leg whose sleeve engages as the leg closes (no event)
+    for leg_name, axis, (u, v) in cone_cols:
+        force = np.abs(at_steps[f"{u}.{v}"].to_numpy())
+        peaks[f"lmu_force_{axis}_{leg_name}"] = float(force.max(initial=0.0))
+    if peaks:
+        meta["peaks"] = peaks
     rec = Recording(series=series, events=out, period=period, meta=meta)
     rec.restart = run.restart  # the units' states for a confirmation (cosim.execute)
     return rec

@@ -231,12 +231,13 @@ def per_leg(recording) -> dict:
 
 
 def _horizontal_peak(recording, leg, axis) -> float:
-    """A leg's largest horizontal LMU force along ``axis`` [N]. A monolithic run's: the
-    exact maxima of its cone sides' closures (``meta["peaks"]``, those of a sleeve that
-    engages as its leg closes included), or the record's largest sample where that is
-    larger (a closure open since before the record). A co-simulation's: the peaks of its
-    cone sides' closures at its steps where the events carry them, and the record's
-    refined maximum (a cone that engages as its leg closes has no event of its own)."""
+    """A leg's largest horizontal LMU force along ``axis`` [N]: ``meta["peaks"]``, or the
+    record's largest sample where that is larger (a closure open since before the record).
+    A monolithic run's peaks are the exact maxima of its cone sides' closures (those of a
+    sleeve that engages as its leg closes, with no event of its own, included); a
+    co-simulation's the largest at its accepted steps. A recording without them (written
+    before they were kept): the peaks of its cone sides' closures where the events carry
+    them, and the record's refined maximum."""
     series, events = recording.series, recording.events
     t = series.index.to_numpy()
     f = np.abs(series[f"lmu_force_{axis}_{leg}"].to_numpy())

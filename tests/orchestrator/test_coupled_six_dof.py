@@ -20,9 +20,8 @@ SHIPPED = pd.read_csv(ROOT / "scenarios" / "six_dof_coupled.csv", comment="#")
 #: deviation grows tenfold in about 10 s), so the coupling error must be small over the
 #: compared periods. At 1e-4 the beam seas missed a cone side that closes for 4 ms
 #: (0.4 mm) before its leg lifts, 0.5 s before the end; at 3e-5 all three keep their
-#: counts, the LMU peaks within 2.6e-5 (head seas), 2.7e-3 (beam seas: a sleeve that
-#: engages as its leg closes, the coupled maximum at the steps against the exact one) and
-#: 3.8e-4 (two bodies)
+#: counts, the LMU peaks within 2.7e-5 (head seas), 8.9e-5 (beam seas) and 3.0e-4 (two
+#: bodies)
 TOLERANCE = 3e-5
 CLOSINGS = ("penetration", "cone_contact", "fender_contact")
 
