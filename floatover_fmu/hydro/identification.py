@@ -465,30 +465,31 @@ def _matrix_passivity(model, cutoff, scale):
     return float(np.min(np.linalg.eigvalsh(0.5 * (k + np.conj(np.swapaxes(k, 1, 2))))))
 
 
+def _entry_scales(db, keep):
+    """Each kernel entry's B and A - A(inf) scales over the data ``keep``: the entry's own
+    peak on the diagonal, ``sqrt(peak_ii peak_jj)`` off it (the diagonal's ``sqrt(p p)`` is
+    ``p`` exactly)."""
+    n = db.n_dofs
+    peak_b = np.array([np.max(np.abs(db.radiation_damping[keep, i, i])) for i in range(n)])
+    peak_a = np.array(
+        [np.max(np.abs(db.added_mass[keep, i, i] - db.added_mass_inf[i, i])) for i in range(n)]
+    )
+    return np.sqrt(np.outer(peak_b, peak_b)), np.sqrt(np.outer(peak_a, peak_a))
+
+
 def _evaluate_matrix(model, t, h, db, cutoff, scale, zero, kung_order):
     keep = db.omega <= cutoff * (1 + 1e-12)
     w = db.omega[keep]
     k = model.frequency_response(w)
     h_model = model.impulse(t)
+    b_scale, a_scale = _entry_scales(db, keep)
     pairs = []
     for i, di in enumerate(db.dofs):
         for j, dj in enumerate(db.dofs):
             b_data, a_data = db.radiation_damping[keep, i, j], db.added_mass[keep, i, j]
             a_inf = db.added_mass_inf[i, j]
-            if i == j:
-                b_scale = np.max(np.abs(b_data))
-                a_scale = np.max(np.abs(a_data - a_inf))
-            else:
-                b_scale = np.sqrt(
-                    np.max(np.abs(db.radiation_damping[keep, i, i]))
-                    * np.max(np.abs(db.radiation_damping[keep, j, j]))
-                )
-                a_scale = np.sqrt(
-                    np.max(np.abs(db.added_mass[keep, i, i] - db.added_mass_inf[i, i]))
-                    * np.max(np.abs(db.added_mass[keep, j, j] - db.added_mass_inf[j, j]))
-                )
-            b_err = np.max(np.abs(k[:, i, j].real - b_data)) / b_scale
-            a_err = np.max(np.abs(a_inf + k[:, i, j].imag / w - a_data)) / a_scale
+            b_err = np.max(np.abs(k[:, i, j].real - b_data)) / b_scale[i, j]
+            a_err = np.max(np.abs(a_inf + k[:, i, j].imag / w - a_data)) / a_scale[i, j]
             hij = h[:, i, j]
             ss = np.sum((hij - hij.mean()) ** 2)
             r2 = 1.0 - np.sum((hij - h_model[:, i, j]) ** 2) / ss if ss > 0 else 1.0
@@ -535,22 +536,20 @@ def _refine_in_band(model, db, cutoff, anchor):
     target = np.stack(
         [spline(grid, col, w) for col in data.reshape(len(grid), -1).T], axis=1
     ).reshape(len(w), n, n)
-    peak_b = np.array([np.max(np.abs(db.radiation_damping[keep, i, i])) for i in range(n)])
-    peak_a = np.array([np.max(np.abs(db.added_mass[keep, i, i] - a_inf[i, i])) for i in range(n)])
-    b_scale, a_scale = np.sqrt(np.outer(peak_b, peak_b)), np.sqrt(np.outer(peak_a, peak_a))
+    b_scale, a_scale = _entry_scales(db, keep)
     outside = np.concatenate(
         [
             np.geomspace(1e-3 * w.min(), w.min(), 20, endpoint=False),
             np.geomspace(1.02 * cutoff, 30 * cutoff, 60),
         ]
     )
-    own = model.frequency_response(outside)
 
-    def columns(omega):
+    def columns(omega):  # (jw I - A)^-1 B, whose product with C is K(jw) - D
         pencil = 1j * omega[:, None, None] * np.eye(r) - model.A
         return np.linalg.solve(pencil, np.broadcast_to(model.B, (omega.size, r, n)))
 
     g_in, g_out = columns(w), columns(outside)
+    own = model.C @ g_out + model.D
     c = model.C.copy()
     for i in range(n):
         rows, rhs = [], []
@@ -614,14 +613,12 @@ def fit_radiation_matrix(
     kernel = (t, h, db, cutoff, scale, zero)
     orders = [order] if order is not None else list(range(1, max_order + 1))
     table, fits = _fit_orders(kernel, orders, tolerance, stop=order is None, refit=False)
-    stable = [i for i, rep in enumerate(table) if rep.stable]
-    if not stable:
+    pick = _pick(table, tolerance)
+    if pick is None:
         raise IdentificationError(
             f"{db.source}: no stable radiation model up to order {max(orders)}"
         )
-    ok = [i for i in stable if table[i].worst < tolerance]
-    pick = ok[0] if ok else min(stable, key=lambda i: table[i].worst)
-    if order is None and not ok and refit_max_order > table[pick].order:
+    if order is None and table[pick].worst >= tolerance and refit_max_order > table[pick].order:
         more, models = _fit_orders(
             kernel,
             range(table[pick].order, refit_max_order + 1),
@@ -630,9 +627,7 @@ def fit_radiation_matrix(
             refit=True,
         )
         table, fits = table + more, fits + models
-        stable = [i for i, rep in enumerate(table) if rep.stable]
-        ok = [i for i in stable if table[i].worst < tolerance]
-        pick = ok[0] if ok else min(stable, key=lambda i: table[i].worst)
+        pick = _pick(table, tolerance)
     rep = table[pick]
     if rep.worst >= tolerance:
         rep.notes.append(
@@ -640,6 +635,16 @@ def fit_radiation_matrix(
             f"{rep.order}"
         )
     return MatrixFit(fits[pick], t, h, rep, table, db)
+
+
+def _pick(table, tolerance):
+    """The index of the first stable report within ``tolerance``, else of the stable one
+    with the least worst error; None if none is stable."""
+    stable = [i for i, rep in enumerate(table) if rep.stable]
+    ok = [i for i in stable if table[i].worst < tolerance]
+    if ok:
+        return ok[0]
+    return min(stable, key=lambda i: table[i].worst) if stable else None
 
 
 def _fit_orders(kernel, orders, tolerance, *, stop, refit):
