@@ -4,7 +4,7 @@
     python benchmarks/bench_coupled.py --against OTHER_TREE [--repeat 5] [--case one_body_hrp]
 
 With ``--against``, only the two-body case at T = 22 s over ``--periods`` periods (or,
-``--case one_body_hrp``, the one-body heave-roll-pitch system with four LegContact units
+``--case one_body_hrp``, the one-body heave-roll-pitch system with four LMUContact units
 at T = 10 s in head seas; ``--case two_body_hrp``, the two-body one at 135 deg), timed as
 ``two_body_T22`` below times it (the monolithic run first, then the whole coupled run:
 loading the FMUs, stepping, recording), by this tree and by another one (a ``git
@@ -199,11 +199,11 @@ from floatover_fmu.models.reference import run_reference
 from orchestrator.scenario.coupled import run_coupled
 row = dict(scenario_id="bench", system="two_body", wave_period=22.0, wave_height=1.5,
            n_periods=10, transient_periods=int(sys.argv[1]) - 10)
-if sys.argv[2] == "one_body_hrp":  # four LegContact units on a BargeHRP, head seas
+if sys.argv[2] == "one_body_hrp":  # four LMUContact units on a Barge, head seas
     from orchestrator.scenario.positioned import run_positioned as run_coupled
     row.update(system="one_body", dofs="heave_roll_pitch", wave_period=10.0,
                wave_heading=180.0)
-if sys.argv[2] == "two_body_hrp":  # BargeHRP and DeckHRP, quartering seas
+if sys.argv[2] == "two_body_hrp":  # Barge and Deck, quartering seas
     from orchestrator.scenario.positioned import run_positioned as run_coupled
     row.update(dofs="heave_roll_pitch", wave_period=10.0, wave_heading=135.0)
 run_reference(row, steps_per_period=512)  # as speed() does: the libraries loaded first
@@ -217,8 +217,8 @@ print(json.dumps({"wall_s": time.perf_counter() - t0, "steps": co.meta["accepted
 #: the cases of --against: the two-body heave system, and the one-body heave-roll-pitch one
 CASES = {
     "two_body": "two_body, T = 22 s",
-    "one_body_hrp": "one_body heave-roll-pitch, four LegContact units, T = 10 s, 180 deg",
-    "two_body_hrp": "two_body heave-roll-pitch, BargeHRP + DeckHRP, T = 10 s, 135 deg",
+    "one_body_hrp": "one_body heave-roll-pitch, four LMUContact units, T = 10 s, 180 deg",
+    "two_body_hrp": "two_body heave-roll-pitch, Barge + Deck, T = 10 s, 135 deg",
 }
 
 

@@ -10,7 +10,7 @@ warm-up run, so the radiation fits and the FMUs come from their caches):
   LMUs in a quartering sea (135 deg): wall time, simulated seconds per wall-clock second and
   the ratio of the speeds (target >= 0.25);
 * ``coupled``: the two-body system co-simulated, heave only (Barge + Deck) and in heave,
-  roll and pitch (BargeHRP + DeckHRP, four LMUs, six DSUs), over 20 periods: the same
+  roll and pitch (Barge + Deck, four LMUs, six DSUs), over 20 periods: the same
   figures (target >= 1/3), with steps and event rejections.
 """
 

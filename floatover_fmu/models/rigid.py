@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,26 +45,105 @@ from floatover_fmu.models.superposed import SuperposedContactSystem
 from floatover_fmu.models.systems import ParameterError, check_value, piecewise
 from floatover_fmu.statespace import StateSpace
 
-_POSITION = {
-    "Heave": "z",
-    "Roll": "phi",
-    "Pitch": "theta",
-    "Surge": "surge",
-    "Sway": "sway",
-    "Yaw": "psi",
+
+class DofVariables(NamedTuple):
+    """A DOF's names: its position and rate (the models' state names, and the units'
+    motion variables), its generalised force, their SI units and meanings."""
+
+    position: str
+    rate: str
+    force: str
+    unit: str  # the position's (its rate's is per second)
+    force_unit: str
+    meaning: str
+    rate_meaning: str
+    force_meaning: str
+
+
+#: every DOF's names, in the models' DOF order: the one table the models' states, the
+#: records and every FMU unit's motion and force variables are named from
+DOF_VARIABLES = {
+    "Heave": DofVariables(
+        "z", "v", "F_heave", "m", "N", "heave, positive up", "heave velocity", "heave force"
+    ),
+    "Roll": DofVariables(
+        "phi",
+        "phi_rate",
+        "M_roll",
+        "rad",
+        "N m",
+        "roll about x, right-handed (port up)",
+        "roll rate",
+        "roll moment about x",
+    ),
+    "Pitch": DofVariables(
+        "theta",
+        "theta_rate",
+        "M_pitch",
+        "rad",
+        "N m",
+        "pitch about y, right-handed (bow down)",
+        "pitch rate",
+        "pitch moment about y",
+    ),
+    "Surge": DofVariables(
+        "surge",
+        "surge_rate",
+        "F_surge",
+        "m",
+        "N",
+        "surge, to the bow",
+        "surge velocity",
+        "surge force",
+    ),
+    "Sway": DofVariables(
+        "sway", "sway_rate", "F_sway", "m", "N", "sway, to port", "sway velocity", "sway force"
+    ),
+    "Yaw": DofVariables(
+        "psi",
+        "psi_rate",
+        "M_yaw",
+        "rad",
+        "N m",
+        "yaw about z, right-handed (bow to port)",
+        "yaw rate",
+        "yaw moment about z",
+    ),
 }
-_RATE = {
-    "Heave": "v",
-    "Roll": "phi_rate",
-    "Pitch": "theta_rate",
-    "Surge": "surge_rate",
-    "Sway": "sway_rate",
-    "Yaw": "psi_rate",
-}
+_POSITION = {d: v.position for d, v in DOF_VARIABLES.items()}
+_RATE = {d: v.rate for d, v in DOF_VARIABLES.items()}
 #: the six DOFs in the models' order: heave, roll and pitch first (the three-DOF model's
 #: states are a prefix), then surge, sway and yaw
 SIX = DOF_SETS["six_dof"]
 _HRP = ("Heave", "Roll", "Pitch")
+
+
+def added_dofs() -> list[tuple[str, ...]]:
+    """The DOFs each DOF set adds to the one before it, in ``DOF_SETS``' order (heave;
+    roll and pitch; surge, sway and yaw): the blocks in which the units register their
+    variables, so that a smaller set's keep their value references."""
+    out, seen = [], ()
+    for dofs in DOF_SETS.values():
+        out.append(tuple(d for d in dofs if d not in seen))
+        seen = dofs
+    return out
+
+
+def motion_units(dofs) -> list[str]:
+    """The SI units of :func:`state_names`."""
+    units = [DOF_VARIABLES[d].unit for d in dofs]
+    return units + [u + "/s" for u in units]
+
+
+def motion_meanings(dofs) -> list[str]:
+    """What each of :func:`state_names` is, with its unit (``roll rate [rad/s]``)."""
+    v = [DOF_VARIABLES[d] for d in dofs]
+    return [f"{x.meaning} [{x.unit}]" for x in v] + [f"{x.rate_meaning} [{x.unit}/s]" for x in v]
+
+
+def force_names(dofs) -> list[str]:
+    """The generalised force's names over ``dofs`` (``F_heave``, ``M_roll``, ...)."""
+    return [DOF_VARIABLES[d].force for d in dofs]
 
 
 def point_row(dofs, x, y) -> np.ndarray:

@@ -32,7 +32,16 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from floatover_fmu.models.defaults import BARGE_DATABASE, NOMINAL, WAVE
+from floatover_fmu.models.defaults import BARGE_DATABASE, MASS_3DOF, NOMINAL, WAVE
+from floatover_fmu.models.rigid import (
+    DOF_SETS,
+    DOF_VARIABLES,
+    SIX,
+    added_dofs,
+    force_names,
+    motion_units,
+    state_names,
+)
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError, check_value
 from floatover_fmu.si_units import UNITS, unit_of
@@ -516,6 +525,26 @@ def _identity() -> tuple[str, str]:
     return BUILD.FMU, BUILD.GUID
 
 
+def mass_parameters(slave, body):
+    """A rigid body's centre of gravity, radii of gyration and product of inertia as the
+    parameters of ``slave``, starting at the shipped ``body``'s (``barge`` or ``deck``:
+    :data:`~floatover_fmu.models.defaults.MASS_3DOF`)."""
+    for axis in "xyz":
+        slave.parameter(
+            f"{axis}_cog", MASS_3DOF[f"{axis}_cog_{body}"], f"{body} centre of gravity {axis} [m]"
+        )
+    for dof in ("roll", "pitch"):
+        slave.parameter(
+            f"r_{dof}",
+            MASS_3DOF[f"r_{dof}_{body}"],
+            f"{body} {dof} radius of gyration [m]",
+            nonnegative=True,
+        )
+    slave.parameter(
+        "product_xy", 0.0, f"{body} product of inertia about its centre of gravity [kg m^2]"
+    )
+
+
 def order_parameters(slave, automatic_order):
     """The radiation model's order and the switch to its automatic choice; ``ssm_order``'s
     start is the order the automatic choice makes for the shipped database."""
@@ -636,22 +665,14 @@ def parse_layout(text, fields, what):
 
 
 #: a carrier's motion in heave, roll and pitch as a force law's inputs (``<name>_carrier``)
-CARRIER = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
-#: and in surge, sway and yaw (six DOFs), registered after them
-CARRIER_SIX = ("surge", "sway", "psi", "surge_rate", "sway_rate", "psi_rate")
-_CARRIER_UNITS = dict(
-    zip(
-        CARRIER + CARRIER_SIX,
-        ("m", "rad", "rad", "m/s", "rad/s", "rad/s", "m", "m", "rad", "m/s", "m/s", "rad/s"),
-        strict=True,
-    )
-)
+CARRIER = tuple(state_names(DOF_SETS["heave_roll_pitch"]))
+#: and in the DOFs six DOFs add (surge, sway and yaw), registered after them
+CARRIER_SIX = tuple(state_names(added_dofs()[2]))
+_CARRIER_UNITS = dict(zip(state_names(SIX), motion_units(SIX), strict=True))
 #: the carrier's inputs in the models' six-DOF order (rigid.SIX): positions, then rates
-CARRIER_STATE = tuple(
-    f"{n}_carrier"
-    for n in ("z", "phi", "theta", "surge", "sway", "psi")
-    + ("v", "phi_rate", "theta_rate", "surge_rate", "sway_rate", "psi_rate")
-)
+CARRIER_STATE = tuple(f"{n}_carrier" for n in state_names(SIX))
+#: the generalised force's names in the models' six-DOF order (``F_heave`` ... ``M_yaw``)
+GENERALISED = tuple(force_names(SIX))
 #: the gap indicator of a contact a unit does not have [m]: never crosses
 UNUSED_GAP = 1e3
 
@@ -679,13 +700,12 @@ class CarrierSlave(UnitSlave):
         """The carrier's surge, sway and yaw and their rates (0 outside six DOFs)."""
         self.carrier_inputs(CARRIER_SIX)
 
-    def generalised_six_outputs(self):
-        for name, text in (
-            ("F_surge", "its surge force on the carrier [N]"),
-            ("F_sway", "its sway force on the carrier [N]"),
-            ("M_yaw", "its yaw moment on the carrier [N m]"),
-        ):
-            self.output(name, text, self._value(name), self.INPUTS)
+    def generalised_outputs(self, dofs):
+        """The law's generalised force on the carrier in ``dofs`` (``F_heave`` ...)."""
+        for d in dofs:
+            v = DOF_VARIABLES[d]
+            text = f"its {v.force_meaning} on the carrier [{v.force_unit}]"
+            self.output(v.force, text, self._value(v.force), self.INPUTS)
 
     def _value(self, name):
         self._evaluated_outputs.add(name)

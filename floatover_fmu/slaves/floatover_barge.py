@@ -1,38 +1,109 @@
-"""Barge: Cummins heave with the radiation state-space model in regular or multi-component
-waves."""
+"""Barge: the Cummins equation with the radiation state-space model under waves, for
+every DOF set (``dofs``): heave (the paper's barge: the heave database and its one-input
+fit), heave, roll and pitch, or six DOFs (the several-DOF databases and their matrix fits,
+with the hull's mooring lines in six DOFs).
+
+The heave variables come first, in the order and with the value references of the paper's
+unit: its heave force inputs (``F_deck``, ``F_mooring``, the Hermite ``F_hermite``) act
+in heave in every DOF set. Then the heave, roll and pitch variables (the mass properties,
+the generalised-force ports ``<force>_<k>`` on PORTS ports and the Hermite port), then
+surge, sway and yaw, which stay 0 outside six DOFs. In six DOFs the hull's mooring lines
+(``moorings``, linear in the horizontal plane) and the surge, sway and yaw damping are the
+unit's own: they are linear in its state, so inside it they cost no coupling error; a
+vendor's mooring model connects to a force port instead."""
 
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
 # every module a unit needs is imported with the slave, while this FMU's folder exists
+from floatover_fmu import files  # noqa: F401
+from floatover_fmu.hydro import identification, load, multidof, wamit  # noqa: F401
+from floatover_fmu.hydro.cache import cached_matrix_fit
 from floatover_fmu.hydro.database import SHIPPED
+from floatover_fmu.hydro.multidof import SHIPPED_MULTIDOF
+from floatover_fmu.models import assembly, layout, rigid, sea  # noqa: F401 - imported with the slave
 from floatover_fmu.models.assembly import heave_hull, radiation, sea_state, wave
-from floatover_fmu.models.defaults import BARGE_DATABASE, HYDRO, TABLE1
+from floatover_fmu.models.defaults import (
+    BARGE_DATABASE,
+    HYDRO,
+    HYDRO_3DOF,
+    HYDRO_6DOF,
+    MASS_3DOF,
+    TABLE1,
+)
 from floatover_fmu.models.excitation import parse_components
 from floatover_fmu.models.rigid import MassBody
-from floatover_fmu.models.sea import realisation  # noqa: F401 - imported with the slave
 from floatover_fmu.models.units import RigidBargeUnit
 from floatover_fmu.slaves.base import (
     UnitSlave,
+    mass_parameters,
     order_parameters,
+    parse_layout,
     sea_scenario,
     wave_parameters,
 )
 
+#: the generalised-force input ports (one per LMU, fender or deck unit connected)
+PORTS = 8
+#: the DOF sets the unit moves in (parameter ``dofs``)
+DOF_CHOICES = tuple(rigid.DOF_SETS)
+DOFS = rigid.DOF_SETS["heave_roll_pitch"]
+#: the DOFs each DOF set adds to the one before (heave; roll and pitch; surge, sway, yaw)
+ADDED = rigid.added_dofs()
+#: the mooring lines' fields in the parameter ``moorings`` (name, fairlead, azimuth, k, T, L)
+MOORING_FIELDS = 8
+
+
+def _motion(dofs):
+    """``(name, meaning)`` of the positions of ``dofs``, then of their rates."""
+    return tuple(zip(rigid.state_names(dofs), rigid.motion_meanings(dofs), strict=True))
+
+
+def _forces(dofs):
+    """``(name, meaning)`` of the generalised force over ``dofs``."""
+    v = [rigid.DOF_VARIABLES[d] for d in dofs]
+    return tuple((x.force, f"{x.force_meaning} [{x.force_unit}]") for x in v)
+
+
+MOTION, FORCES = _motion(DOFS), _forces(DOFS)
+#: six DOFs: the DOFs they add, registered after the three-DOF variables
+MOTION_SIX, FORCES_SIX = _motion(ADDED[2]), _forces(ADDED[2])
+_POSITION = {d: v.position for d, v in rigid.DOF_VARIABLES.items()}
+_RATE = {d: v.rate for d, v in rigid.DOF_VARIABLES.items()}
+_FORCE = {d: v.force for d, v in rigid.DOF_VARIABLES.items()}
+
+
+#: the heave force inputs of the paper's unit (each with its rate ``d<name>``)
+HEAVE_PORTS = ("F_deck", "F_mooring")
+#: its Hermite heave input: (value, derivative) and their rates
+HEAVE_HERMITE = ("F_hermite", "dF_hermite", "F_hermite_rate", "dF_hermite_rate")
+
 
 class Barge(UnitSlave):
-    """Heave of a floating barge, eq. (15): the heave case of the rigid barge unit; inputs
-    are external heave forces."""
+    """A floating barge, eq. (15), in its DOF set about the origin on the waterline,
+    midships; inputs are heave forces and generalised forces on PORTS ports, summed."""
 
-    description = "floatover Barge: Cummins heave + radiation state-space model, wave excitation"
+    description = (
+        "floatover Barge: the Cummins equation in heave, in heave, roll and pitch, or in six "
+        "DOFs (with mooring lines) + radiation state-space model, wave excitation at a heading"
+    )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=220.0, step_size=0.1)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._elevation = None
+        self._port_of, self._ports, self._names = None, [], None
+        self._written = set()  # the heave block's force inputs a host wrote (several DOFs)
         self._rows = None  # the outputs' rows (get_real), once initialized
-        self.string_parameter("hydro", HYDRO, "hydro database: shipped name or path (.nc, .1)")
-        self.parameter("mass", TABLE1["m_barge"], "rigid mass moving in heave [kg]", positive=True)
+        self.string_parameter(
+            "hydro",
+            HYDRO,
+            "hydro database: shipped name or path (.nc, .1); the shipped barge's "
+            "(barge) is read for the DOF set (barge_3dof, barge_6dof)",
+        )
+        self.parameter(
+            "mass", TABLE1["m_barge"], "rigid mass carried by the hull [kg]", positive=True
+        )
         for name, text, unit in (
             ("added_mass_inf", "A33(inf)", "kg"),
             ("k_hydrostatic", "K33", "N/m"),
@@ -40,7 +111,7 @@ class Barge(UnitSlave):
             self.parameter(
                 name,
                 BARGE_DATABASE[name],
-                f"{text} [{unit}], used when {name}_from_database is false",
+                f"{text} [{unit}], used when {name}_from_database is false (dofs=heave)",
                 nonnegative=True,
             )
             self.boolean_parameter(f"{name}_from_database", True, f"{text} from the database")
@@ -77,6 +148,47 @@ class Barge(UnitSlave):
             lambda: self._row(4, self._eta),
             (),
         )
+        # -- heave, roll and pitch ---------------------------------------------------------
+        self._dofs = ("Heave",)
+        self.string_parameter(
+            "dofs", "heave", "the DOFs the hull moves in: " + ", ".join(DOF_CHOICES)
+        )
+        mass_parameters(self, "barge")
+        self.parameter("roll_damping", 0.0, "viscous roll damping [N m s/rad]", nonnegative=True)
+        for name, text in MOTION:
+            if name not in ("z", "v"):  # the heave block's
+                self.parameter(f"{name}0", 0.0, f"initial {text}")
+        self._force_ports(FORCES)
+        for name, text in MOTION:
+            if name not in ("z", "v"):
+                self.output(name, text, self._reader(name), ())
+        # -- six DOFs (after the three-DOF variables, whose references stay) -------------
+        self.parameter(
+            "r_yaw",
+            MASS_3DOF["r_yaw_barge"],
+            "yaw radius of gyration (six DOFs) [m]",
+            nonnegative=True,
+        )
+        for name in ("surge", "sway", "yaw"):
+            unit = "N m s/rad" if name == "yaw" else "N s/m"
+            self.parameter(
+                f"{name}_damping",
+                0.0,
+                f"viscous {name} damping (six DOFs) [{unit}]",
+                nonnegative=True,
+            )
+        self.string_parameter(
+            "moorings",
+            "",
+            "six DOFs: mooring lines 'name,x,y,z,azimuth,k,pretension,length;...' [m, deg, "
+            "N/m, N, m], each a linear spring in the horizontal plane with its pretension; "
+            "empty: none",
+        )
+        for name, text in MOTION_SIX:
+            self.parameter(f"{name}0", 0.0, f"initial {text}")
+        self._force_ports(FORCES_SIX)
+        for name, text in MOTION_SIX:
+            self.output(name, text, self._reader(name), ())
 
     def _row(self, k, otherwise):
         """Output k of OUTPUTS as get_real gives it with the others (the same float)."""
@@ -106,7 +218,136 @@ class Barge(UnitSlave):
         super().exit_initialization_mode()
         self._rows = self.unit.output_rows(elevation=self._elevation is not None)
 
+    def _force_ports(self, forces):
+        """Each of ``forces`` on PORTS ports (``<name>_<k>`` with its rate ``d<name>_<k>``),
+        then on the Hermite port: generalised forces that come with their time derivatives
+        (``<name>_hermite``, ``<name>_hermite_rate`` and their rates)."""
+        for k in range(1, PORTS + 1):
+            for name, text in forces:
+                self.input(f"{name}_{k}", 0.0, f"{text}, port {k}")
+                unit = text.rsplit("[", 1)[1].rstrip("]")
+                self.input(
+                    f"d{name}_{k}",
+                    0.0,
+                    f"rate of {name}_{k} over the coming step [{unit}/s]; 0 holds it",
+                )
+        for name, text in forces:
+            unit = text.rsplit("[", 1)[1].rstrip("]")
+            self.input(f"{name}_hermite", 0.0, f"{text} that comes with its derivative")
+            self.input(f"{name}_hermite_rate", 0.0, f"time derivative of {name}_hermite [{unit}/s]")
+            self.input(
+                f"d{name}_hermite", 0.0, f"rate of {name}_hermite over the coming step [{unit}/s]"
+            )
+            self.input(
+                f"d{name}_hermite_rate",
+                0.0,
+                f"rate of {name}_hermite_rate over the coming step [{unit}/s^2]",
+            )
+            self.hermite(f"{name}_hermite", f"{name}_hermite_rate")
+
+    def _reader(self, name):
+        """The output ``name``'s getter: its DOF's position or rate in the unit's state, 0
+        for a DOF the unit does not move in."""
+
+        def read():
+            at = self._index.get(name)
+            return 0.0 if at is None else float(self.unit.state[at])
+
+        return read
+
+    _index = {}  # an output's position in the unit's state, set at initialisation
+
+    def _layout_moorings(self):
+        try:
+            rows = parse_layout(self.moorings, MOORING_FIELDS, "parameter moorings:")
+            return tuple(rigid.MooringLine(*r) for r in rows)
+        except (ValueError, rigid.ParameterError) as exc:
+            raise ValueError(f"parameter moorings={self.moorings!r}: {exc}") from None
+
     def build_unit(self, t0):
+        if self.dofs not in DOF_CHOICES:
+            raise ValueError(
+                f"parameter dofs={self.dofs!r}: expected one of {', '.join(DOF_CHOICES)}"
+            )
+        dofs = rigid.DOF_SETS[self.dofs]
+        self._dofs, self._names = dofs, None
+        if self.dofs == "heave":
+            return self._heave_unit(t0)
+        for name in ("added_mass_inf", "k_hydrostatic"):
+            if not getattr(self, f"{name}_from_database"):
+                raise ValueError(
+                    f"parameter {name}_from_database=false: the database's value is replaced "
+                    f"in heave only (dofs=heave); dofs={self.dofs}"
+                )
+        if not self.force_from_wave:
+            raise ValueError(
+                "parameter force_from_wave=false: a wave force of its own amplitude is a "
+                f"heave input (dofs=heave); dofs={self.dofs}"
+            )
+        six = rigid.is_six(dofs)
+        moorings = self._layout_moorings()
+        if moorings and not six:
+            raise ValueError(
+                f"parameter moorings={self.moorings!r}: mooring lines act in six DOFs only "
+                "(dofs=six_dof)"
+            )
+        hydro = self.hydro
+        if hydro == HYDRO:  # the shipped barge: its database of the DOF set
+            hydro = HYDRO_3DOF
+        if six and hydro == HYDRO_3DOF:  # the default database: the shipped barge's six DOFs
+            hydro = HYDRO_6DOF
+        if hydro in SHIPPED_MULTIDOF:  # this instance's own copy (another's may be gone)
+            hydro = str(self.shipped_file(SHIPPED_MULTIDOF[hydro]))
+        try:
+            order = None if self.ssm_order_automatic else int(self.ssm_order)
+            db, fit = cached_matrix_fit(hydro, order, dofs=dofs)
+        except ValueError as exc:
+            raise ValueError(f"parameter hydro={self.hydro!r}: {exc}") from None
+        n = len(dofs)
+        viscous = np.zeros((n, n))
+        viscous[1, 1] = self.roll_damping
+        if six:
+            for name in ("surge", "sway", "yaw"):
+                i = dofs.index(name.capitalize())
+                viscous[i, i] = getattr(self, f"{name}_damping")
+        hull = rigid.Hull(dofs, db.added_mass_inf, db.hydrostatic_stiffness, fit.model, viscous)
+        body = rigid.MassBody(
+            self.mass,
+            (self.x_cog, self.y_cog, self.z_cog),
+            self.r_roll,
+            self.r_pitch,
+            self.product_xy,
+            self.r_yaw if six else None,
+        )
+        sc = sea_scenario(
+            self,
+            dofs=self.dofs,
+            wave_height=self.wave_height,
+            wave_period=self.wave_period,
+            wave_phase=self.wave_phase,
+        )
+        try:
+            excitation, _ = layout.excitation(sc, db, dofs, 2 * np.pi / self.wave_period)
+        except ValueError as exc:
+            column = getattr(exc, "column", None) or "sea"
+            value = getattr(self, column, self.sea)
+            raise ValueError(
+                f"parameter {column}={value!r}: {getattr(exc, 'detail', exc)}"
+            ) from None
+        self._elevation = excitation
+        names = [_POSITION[d] for d in dofs] + [_RATE[d] for d in dofs]
+        self._index = {name: i for i, name in enumerate(names)}
+        q0 = [getattr(self, f"{name}0") for name in names]
+        try:
+            return RigidBargeUnit(
+                hull, [body], excitation, PORTS, q0, t0, g=db.g, moorings=moorings
+            )
+        except rigid.ParameterError as exc:
+            detail = getattr(exc, "detail", exc)
+            raise ValueError(f"parameter moorings={self.moorings!r}: {detail}") from None
+
+    def _heave_unit(self, t0):
+        """Heave: the paper's hull (the heave database, its one-input fit, eq. 15)."""
         hydro = self.hydro
         if hydro in SHIPPED:
             hydro = str(self.shipped_file(SHIPPED[hydro]))
@@ -153,11 +394,90 @@ class Barge(UnitSlave):
             return 0.0
         return float(self._elevation.elevation(self.unit.time))
 
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        # the ports a host writes: only they are read at each step (the others stay 0)
+        if self._port_of is None:
+            forces = dict(FORCES) | dict(FORCES_SIX)
+            self._port_of = {
+                v.value_reference: int(v.name.rsplit("_", 1)[1])
+                for v in self.vars.values()
+                if v.name.rsplit("_", 1)[0].lstrip("d") in forces
+                and v.name.rsplit("_", 1)[1].isdigit()
+            }
+            self._heave_of = {
+                v.value_reference: v.name.lstrip("d").removesuffix("_rate")
+                for v in self.vars.values()
+                if v.name.lstrip("d").removesuffix("_rate") in (*HEAVE_PORTS, "F_hermite")
+            }
+            self._hermite_of = {
+                v.value_reference
+                for v in self.vars.values()
+                if "_hermite" in v.name and v.name.lstrip("d") not in HEAVE_HERMITE
+            }
+        for vr in vrs:
+            port = self._port_of.get(vr)
+            if port is not None and port not in self._ports:
+                self._ports = sorted({*self._ports, port})
+                self._names = None
+            heave = self._heave_of.get(vr)
+            if heave is not None and heave not in self._written:
+                self._written.add(heave)
+                self._names = None
+            if vr in self._hermite_of and "hermite" not in self._written:
+                self._written.add("hermite")
+                self._names = None
+
+    def _inputs(self):
+        """Each written port's force inputs and their rates in the DOFs' order, and the
+        Hermite inputs: the paper's heave inputs as a heave port of their own."""
+        dofs = self._dofs
+        forces = [_FORCE[d] for d in dofs]
+        n = len(dofs)
+        if n == 1:  # heave: the paper's inputs first, always (as the paper's unit)
+            lines = [(p, "d" + p) for p in HEAVE_PORTS]
+            hermite = [HEAVE_HERMITE]
+        else:  # the heave inputs a host wrote, as ports with zero roll and pitch
+            lines = [(p, "d" + p) for p in HEAVE_PORTS if p in self._written]
+            hermite = [HEAVE_HERMITE] if "F_hermite" in self._written else []
+        self._heave_lines, self._heave_hermite = len(lines), len(hermite)
+        lines += [(f"{f}_{k}", f"d{f}_{k}") for k in self._ports for f in forces]
+        if n == 1 or "hermite" in self._written:
+            hermite.append(
+                tuple(
+                    tuple(f"{prefix}{f}_hermite{suffix}" for f in forces)
+                    for prefix, suffix in (("", ""), ("d", ""), ("", "_rate"), ("d", "_rate"))
+                )
+            )
+        return lines, hermite
+
     def do_step(self, current_time, step_size):
-        self.unit.step(
-            step_size,
-            (self.F_deck, self.F_mooring),
-            (self.dF_deck, self.dF_mooring),
-            ((self.F_hermite, self.dF_hermite, self.F_hermite_rate, self.dF_hermite_rate),),
-        )
+        if self._names is None:
+            self._names = self._inputs()
+        lines, hermite = self._names
+        a = self.__dict__
+        unit = self.unit
+        if unit.n_dofs == 1:
+            u0 = [a[name] for name, _ in lines]
+            du = [a[rate] for _, rate in lines]
+            cubics = [tuple(a[name] for name in hermite[0])]
+            if len(hermite) > 1 and "hermite" in self._written:
+                cubics.append(tuple(a[names[0]] for names in hermite[1]))
+            unit.step(step_size, u0, du, cubics)
+            return True
+        n = unit.n_dofs
+        pad = [0.0] * (n - 1)
+        k = self._heave_lines
+        u0 = [x for name, _ in lines[:k] for x in (a[name], *pad)]
+        du = [x for _, rate in lines[:k] for x in (a[rate], *pad)]
+        u0 += [a[name] for name, _ in lines[k:]]
+        du += [a[rate] for _, rate in lines[k:]]
+        cubics = []
+        if self._heave_hermite:
+            cubics.append([[a[name], *pad] for name in hermite[0]])
+        cubics += [
+            [[a[name] for name in names] for names in part]
+            for part in hermite[self._heave_hermite :]
+        ]
+        unit.step(step_size, u0, du, cubics)
         return True

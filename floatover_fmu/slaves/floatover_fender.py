@@ -2,8 +2,8 @@
 
 from pythonfmu.default_experiment import DefaultExperiment
 
+from floatover_fmu.models.rigid import SIX, closed
 from floatover_fmu.models.rigid import Fender as FenderLaw
-from floatover_fmu.models.rigid import closed
 from floatover_fmu.slaves.base import CARRIER, CarrierSlave, Law
 
 
@@ -35,13 +35,7 @@ class Fender(CarrierSlave):
             self._value("F_fender"),
             self.INPUTS,
         )
-        for name, text in (
-            ("F_heave", "its heave force on the carrier [N]"),
-            ("M_roll", "its roll moment on the carrier [N m]"),
-            ("M_pitch", "its pitch moment on the carrier [N m]"),
-        ):
-            self.output(name, text, self._value(name), self.INPUTS)
-        self.generalised_six_outputs()
+        self.generalised_outputs(SIX)
         self.output(
             "gap_indicator",
             "gap less the point's motion outboard [m]; in contact while < 0",

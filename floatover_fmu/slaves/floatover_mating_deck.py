@@ -6,23 +6,35 @@ from pythonfmu import Fmi2Causality
 from pythonfmu.default_experiment import DefaultExperiment
 
 from floatover_fmu.models.defaults import DSUS, LEGS
-from floatover_fmu.models.rigid import DOF_SETS, Leg, MassBody, Support
+from floatover_fmu.models.rigid import (
+    DOF_SETS,
+    DOF_VARIABLES,
+    Leg,
+    MassBody,
+    Support,
+    motion_units,
+    state_names,
+)
 from floatover_fmu.models.units import MatingDeckUnit
 from floatover_fmu.slaves.base import UnitSlave, format_layout, parse_layout
-from floatover_fmu.slaves.floatover_deck_hrp import deck_body, deck_parameters
+from floatover_fmu.slaves.floatover_deck import deck_body, deck_parameters
 
 #: the LMU contact slots (four legs with curves of eight points) and the DSU slots
 LEG_SLOTS = 32
 DSU_SLOTS = 8
 #: the gap indicator of an unused slot [m]: never crosses
 UNUSED_GAP = 1e3
-MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
-_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s")
-FORCES = ("F_heave", "M_roll", "M_pitch")
-_FORCE_TEXT = ("heave force [N]", "roll moment [N m]", "pitch moment [N m]")
-_RATE_TEXT = ("heave force [N/s]", "roll moment [N m/s]", "pitch moment [N m/s]")
-#: the DOF of each position of MOTION
-_DOF = ("Heave", "Roll", "Pitch")
+#: the DOFs of its ports: the largest DOF set it moves in
+_DOF = DOF_SETS["heave_roll_pitch"]
+MOTION = tuple(state_names(_DOF))
+_UNITS = tuple(motion_units(_DOF))
+FORCES = tuple(DOF_VARIABLES[d].force for d in _DOF)
+_FORCE_TEXT = tuple(
+    f"{DOF_VARIABLES[d].force_meaning} [{DOF_VARIABLES[d].force_unit}]" for d in _DOF
+)
+_RATE_TEXT = tuple(
+    f"{DOF_VARIABLES[d].force_meaning} [{DOF_VARIABLES[d].force_unit}/s]" for d in _DOF
+)
 
 
 class MatingDeck(UnitSlave):

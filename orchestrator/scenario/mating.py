@@ -18,13 +18,14 @@ import numpy as np
 import pandas as pd
 
 from floatover_fmu.errors import ParameterError
+from floatover_fmu.models.rigid import DOF_SETS, force_names, state_names
 from floatover_fmu.recording import Recording
 from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import read_ssd, write_ssd
 from orchestrator.scenario.results import refined_max
 
-MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
-FORCES = ("F_heave", "M_roll", "M_pitch")
+MOTION = tuple(state_names(DOF_SETS["heave_roll_pitch"]))
+FORCES = tuple(force_names(DOF_SETS["heave_roll_pitch"]))
 #: the operation is run in pieces of this many seconds, the end clearance checked after each
 CHUNK = 60.0
 
@@ -95,7 +96,7 @@ def system_definition(sc, model):
             r_pitch=d.r_pitch,
             product_xy=d.product_xy,
         )
-        comps = [("Barge", "BargeHRP", barge), ("Deck", "MatingDeck", deck)]
+        comps = [("Barge", "Barge", barge), ("Deck", "MatingDeck", deck)]
         conns = [("Barge", m, "Deck", f"{m}_barge") for m in MOTION]
         conns += [("Deck", f, "Barge", f"{f}_hermite") for f in FORCES]
         conns += [("Deck", f"{f}_rate", "Barge", f"{f}_hermite_rate") for f in FORCES]

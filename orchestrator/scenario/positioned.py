@@ -4,11 +4,11 @@ DSUs (and in six DOFs cones, fenders and moorings) at their positions
 
 The systems are written per layout next to the built FMUs:
 
-* ``one_body_hrp_<N>legs.ssd``: a ``BargeHRP`` (barge and deck as one rigid body) and one
-  ``LegContact`` unit per LMU, ``LMU_<name>``, each reading the barge's motion and
+* ``one_body_hrp_<N>legs.ssd``: a ``Barge`` (barge and deck as one rigid body) and one
+  ``LMUContact`` unit per LMU, ``LMU_<name>``, each reading the barge's motion and
   returning its generalised force on a port of its own (a vendor swaps one leg's model
   by swapping that unit);
-* ``two_body_hrp.ssd``: a ``BargeHRP`` and a ``DeckHRP`` (the deck on its DSUs, with the
+* ``two_body_hrp.ssd``: a ``Barge`` and a ``Deck`` (the deck on its DSUs, with the
   LMUs below it, one ``gap_indicator_<k>`` per leg), coupled through the DSUs'
   generalised force;
 * six DOFs, ``one_body_6dof_<N>legs_<M>fenders.ssd`` and ``two_body_6dof_<M>fenders.ssd``:
@@ -28,7 +28,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from floatover_fmu.models import layout
+from floatover_fmu.models import layout, rigid
 from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
 from floatover_fmu.recording import Recording
@@ -37,17 +37,17 @@ from orchestrator.master.system import read_ssd, write_ssd
 from orchestrator.scenario.cosim import closure_peaks, nominal_sizes, signal_units, switched
 from orchestrator.scenario.results import refined_max
 
-MOTION = ("z", "phi", "theta", "v", "phi_rate", "theta_rate")
-FORCES = ("F_heave", "M_roll", "M_pitch")
-#: six DOFs: the BargeHRP unit's surge, sway and yaw (dofs=six_dof)
-MOTION_SIX = ("surge", "sway", "psi", "surge_rate", "sway_rate", "psi_rate")
-FORCES_SIX = ("F_surge", "F_sway", "M_yaw")
-#: a LegContact's cone sides (its gap_indicator_<side>) and the events they give
+MOTION = tuple(rigid.state_names(rigid.DOF_SETS["heave_roll_pitch"]))
+FORCES = tuple(rigid.force_names(rigid.DOF_SETS["heave_roll_pitch"]))
+#: six DOFs: the Barge unit's surge, sway and yaw (dofs=six_dof)
+MOTION_SIX = tuple(rigid.state_names(rigid.added_dofs()[2]))
+FORCES_SIX = tuple(rigid.force_names(rigid.added_dofs()[2]))
+#: a LMUContact's cone sides (its gap_indicator_<side>) and the events they give
 CONE_SIDES = {"xp": "x+", "xm": "x-", "yp": "y+", "ym": "y-"}
 
 
 def equivalent_body(sc):
-    """The one-body system's barge and deck as the one MassBody the BargeHRP unit holds:
+    """The one-body system's barge and deck as the one MassBody the Barge unit holds:
     their rigid assembly (:func:`floatover_fmu.models.rigid.assembly`)."""
     from floatover_fmu.models.rigid import assembly
 
@@ -56,6 +56,7 @@ def equivalent_body(sc):
 
 def _wave_parameters(sc) -> dict:
     out = {
+        "dofs": sc.dofs,
         "hydro": layout.hydro_name(sc),
         "wave_height": float(sc.wave_height),
         "wave_period": float(sc.period),
@@ -71,7 +72,7 @@ def _wave_parameters(sc) -> dict:
 
 
 def _body_parameters(body, mass="mass") -> dict:
-    """A rigid body's parameters of the BargeHRP or DeckHRP unit (its mass under ``mass``)."""
+    """A rigid body's parameters of the Barge or Deck unit (its mass under ``mass``)."""
     x, y, z = body.cog
     return {
         mass: body.mass,
@@ -98,8 +99,8 @@ def coupled_problem(sc) -> str | None:
 def system_definition(sc):
     """``(name, components, connections, parameters)`` of a positioned scenario's system."""
     from floatover_fmu.build import ports
-    from floatover_fmu.slaves.floatover_barge_hrp import PORTS
-    from floatover_fmu.slaves.floatover_deck_hrp import DSU_SLOTS, LEG_SLOTS
+    from floatover_fmu.slaves.floatover_barge import PORTS
+    from floatover_fmu.slaves.floatover_deck import DSU_SLOTS, LEG_SLOTS
 
     six = sc.dofs == "six_dof"
     issue = coupled_problem(sc)
@@ -112,7 +113,6 @@ def system_definition(sc):
     motion, forces = MOTION, FORCES
     if six:
         motion, forces = MOTION + MOTION_SIX, FORCES + FORCES_SIX
-        barge["dofs"] = "six_dof"
         for dof in ("surge", "sway", "yaw"):
             barge[f"{dof}_damping"] = float(hull_derived[f"{dof}_damping"])
         barge["moorings"] = ";".join(
@@ -123,21 +123,21 @@ def system_definition(sc):
     if sc.system == "one_body":
         if len(legs) + len(fenders) > PORTS:
             raise ParameterError(
-                f"{len(legs)} legs and {len(fenders)} fenders: the BargeHRP unit has {PORTS} "
+                f"{len(legs)} legs and {len(fenders)} fenders: the Barge unit has {PORTS} "
                 "force ports"
             )
         body = equivalent_body(sc)
         barge.update(_body_parameters(body), z0=float(sc.z0), v0=float(sc.v0))
         if six:
             barge["r_yaw"] = body.yaw_radius
-        comps = [("Barge", "BargeHRP", barge)]
+        comps = [("Barge", "Barge", barge)]
         conns, params = [], {"Barge": barge}
         for k, leg in enumerate(legs, 1):
             unit = f"LMU_{leg.name}"
             p = {"x": leg.x, "y": leg.y, "gap": leg.gap, "k_lmu": leg.k_lmu, "b_lmu": leg.b_lmu}
             if six:
                 p.update({c: float(getattr(leg, c)) for c in layout.LEG_HORIZONTAL_COLUMNS})
-            comps.append((unit, "LegContact", p))
+            comps.append((unit, "LMUContact", p))
             params[unit] = p
             conns += [("Barge", m, unit, f"{m}_carrier") for m in motion]
             conns += [(unit, f, "Barge", f"{f}_{k}") for f in forces]
@@ -149,14 +149,15 @@ def system_definition(sc):
         supports = layout.supports(sc)
         if len(legs) > LEG_SLOTS or len(supports) > DSU_SLOTS:
             raise ParameterError(
-                f"{len(legs)} legs and {len(supports)} DSUs: the DeckHRP unit has {LEG_SLOTS} "
+                f"{len(legs)} legs and {len(supports)} DSUs: the Deck unit has {LEG_SLOTS} "
                 f"LMU and {DSU_SLOTS} DSU slots"
             )
         if len(fenders) > PORTS:
-            raise ParameterError(f"{len(fenders)} fenders: the BargeHRP unit has {PORTS} ports")
+            raise ParameterError(f"{len(fenders)} fenders: the Barge unit has {PORTS} ports")
         b, d = layout.bodies(sc)
         barge.update(_body_parameters(b))
         deck = {
+            "dofs": sc.dofs,
             **_body_parameters(d, "m_deck"),
             "legs": ";".join(
                 f"{leg.name},{leg.x!r},{leg.y!r},{leg.gap!r},{leg.k_lmu!r},{leg.b_lmu!r}"
@@ -168,12 +169,12 @@ def system_definition(sc):
         }
         if six:
             barge["r_yaw"] = b.yaw_radius
-            deck.update(dofs="six_dof", r_yaw=d.yaw_radius)
+            deck.update(r_yaw=d.yaw_radius)
             deck["cones"] = ";".join(
                 ",".join([leg.name] + [repr(float(getattr(leg, c))) for c in CONE_COLUMNS])
                 for leg in legs
             )
-        comps = [("Barge", "BargeHRP", barge), ("Deck", "DeckHRP", deck)]
+        comps = [("Barge", "Barge", barge), ("Deck", "Deck", deck)]
         conns = [("Barge", m, "Deck", f"{m}_barge") for m in motion]
         # the DSUs' forces come with their derivatives: the barge's Hermite port
         conns += [("Deck", f, "Barge", f"{f}_hermite") for f in forces]
@@ -185,7 +186,7 @@ def system_definition(sc):
     return name, components, conns, params
 
 
-#: a leg's cone columns of the DeckHRP parameter ``cones`` (after the leg's name)
+#: a leg's cone columns of the Deck parameter ``cones`` (after the leg's name)
 CONE_COLUMNS = ("z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope")
 
 
@@ -203,7 +204,7 @@ def _fender_units(fenders, first_port, motion, forces, comps, conns, params):
 
 def _leg_column(two, k, leg, base, side=None):
     """The ``unit.variable`` of leg ``k`` (1-based) named ``leg``: ``base`` of its
-    LegContact unit (``LMU_<leg>``, one body) or of the deck's slot k (two bodies), with a
+    LMUContact unit (``LMU_<leg>``, one body) or of the deck's slot k (two bodies), with a
     cone side's suffix."""
     if two:
         return f"Deck.{base}_{k}" + (f"_{side}" if side else "")
@@ -252,7 +253,7 @@ def _events(run, lay, two):
             rows.append((t, "fender_" + ("release" if opening else "contact"), f.gap, -v, f.name))
             continue
         # a leg's: the deck's slot k (gap_indicator_k, a cone gap_indicator_k_xp) or the
-        # LegContact unit's (gap_indicator, gap_indicator_xp)
+        # LMUContact unit's (gap_indicator, gap_indicator_xp)
         parts = indicator[len("gap_indicator") :].strip("_").split("_")
         if two:
             k, side = int(parts[0]), (parts[1] if len(parts) > 1 else None)

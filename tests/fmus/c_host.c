@@ -1,10 +1,12 @@
 /*
  * A minimal FMI 2.0 co-simulation host in C, with no Python in the process: it loads
- * an unzipped FMU's binary, sets Real parameters, initializes, takes N steps of H
+ * an unzipped FMU's binary, sets Real and String parameters, initializes, takes N steps of H
  * seconds, prints the requested Real outputs (one "%.17g" per line), frees the
  * instance and exits 0. Any failed call exits 1 with a message on stderr.
  *
  *     c_host UNZIPDIR MODEL_IDENTIFIER GUID H N [VR=VALUE ...] -- VR [VR ...]
+ *
+ * A VALUE of the form s:TEXT is a String parameter's.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -42,7 +44,7 @@ int main(int argc, char **argv) {
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 1; }
     LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
     LOAD(fmi2ExitInitializationMode) LOAD(fmi2SetReal) LOAD(fmi2GetReal) LOAD(fmi2DoStep)
-    LOAD(fmi2Terminate) LOAD(fmi2FreeInstance)
+    LOAD(fmi2Terminate) LOAD(fmi2FreeInstance) LOAD(fmi2SetString)
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, guid, uri, &callbacks,
                                       fmi2False, fmi2False);
@@ -54,6 +56,11 @@ int main(int argc, char **argv) {
         fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[i], NULL, 10);
         char *eq = strchr(argv[i], '=');
         if (!eq) { fprintf(stderr, "expected VR=VALUE, got %s\n", argv[i]); return 2; }
+        if (strncmp(eq + 1, "s:", 2) == 0) {
+            fmi2String text = eq + 3;
+            CHECK(fmi2SetString(c, &vr, 1, &text))
+            continue;
+        }
         fmi2Real value = atof(eq + 1);
         CHECK(fmi2SetReal(c, &vr, 1, &value))
     }

@@ -12,6 +12,8 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 from floatover_fmu.build import SLAVES
+from floatover_fmu.models.defaults import DSUS, LEGS
+from floatover_fmu.slaves.base import format_layout
 from orchestrator.master.slave import Slave, UnitError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -116,22 +118,20 @@ def _drive(slave, inputs, outputs, t0, n, h):
     return np.array(rows)
 
 
+#: a step-by-step drive of every unit, by case: a unit's name, or ``Unit[dofs]`` for a unit
+#: in another DOF set than its default (with its layout: :data:`CASE_PARAMETERS`)
 CASES = {
     "Barge": ({"F_deck": lambda t: 1e6 * np.sin(0.3 * t)}, ["z", "v", "F_radiation"]),
     "Deck": (
         {"z_barge": lambda t: 0.2 * np.sin(0.4 * t), "v_barge": lambda t: 0.08 * np.cos(0.4 * t)},
         ["z_deck", "v_deck", "F_dsu", "F_lmu", "gap_indicator"],
     ),
-    "LMUContact": (
-        {"z_carrier": lambda t: 0.1 * np.sin(t), "v_carrier": lambda t: 0.1 * np.cos(t)},
-        ["F_lmu", "gap_indicator"],
-    ),
     "Mooring": ({"z": lambda t: 0.3 * np.sin(t), "v": lambda t: 0.3 * np.cos(t)}, ["F_mooring"]),
-    "BargeHRP": (
+    "Barge[heave_roll_pitch]": (
         {"F_heave_1": lambda t: 1e6 * np.sin(0.3 * t), "M_roll_2": lambda t: 3e7 * np.cos(0.5 * t)},
         ["z", "phi", "theta", "v", "phi_rate", "theta_rate"],
     ),
-    "DeckHRP": (
+    "Deck[heave_roll_pitch]": (
         {
             "z_barge": lambda t: 0.2 * np.sin(0.4 * t),
             "v_barge": lambda t: 0.08 * np.cos(0.4 * t),
@@ -140,7 +140,7 @@ CASES = {
         },
         ["z_deck", "phi_deck", "F_heave", "M_roll", "F_lmu_1", "gap_indicator_2", "F_dsu_3"],
     ),
-    "LegContact": (
+    "LMUContact": (
         {
             "z_carrier": lambda t: 0.1 * np.sin(t),
             "phi_carrier": lambda t: 0.002 * np.cos(t),
@@ -167,15 +167,24 @@ CASES = {
     ),
     "Jacking": ({}, ["stroke", "stroke_rate"]),
 }
+CASE_PARAMETERS = {
+    "Barge[heave_roll_pitch]": {"dofs": "heave_roll_pitch"},
+    "Deck[heave_roll_pitch]": {
+        "dofs": "heave_roll_pitch",
+        "legs": format_layout(LEGS),
+        "dsus": format_layout(DSUS),
+    },
+}
 
 
-@pytest.mark.parametrize("name", UNITS)
+@pytest.mark.parametrize("name", CASES)
 @pytest.mark.parametrize("serialize", [False, True])
 def test_rollback_is_bit_identical(fmu_dir, name, serialize):
     """step -> get state -> N steps -> set state -> the same N steps: bit-identical outputs,
     directly and through serialize/deserialize."""
     inputs, outputs = CASES[name]
-    with Slave(fmu_dir / f"{name}.fmu", f"{name.lower()}_rb") as s:
+    unit = name.split("[")[0]
+    with Slave(fmu_dir / f"{unit}.fmu", f"{unit.lower()}_rb", CASE_PARAMETERS.get(name)) as s:
         s.initialize()
         _drive(s, inputs, outputs, 0.0, 7, 0.25)
         state = s.get_state()
@@ -190,6 +199,26 @@ def test_rollback_is_bit_identical(fmu_dir, name, serialize):
         s.free_state(state)
     assert np.array_equal(first, second)
     assert np.ptp(first[:, 0]) > 0  # the outputs did move
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_every_variable_read_at_once_equals_each_read_alone(fmu_dir, name):
+    """A host that reads every Real variable of a unit in one call, as libcosim's observers
+    do, gets what it gets reading each alone, in every DOF set: the variables of the DOFs a
+    unit does not move in (0, an indicator 1000 m) and of its unused slots included."""
+    from fmpy import read_model_description
+
+    inputs, _ = CASES[name]
+    unit = name.split("[")[0]
+    md = read_model_description(str(fmu_dir / f"{unit}.fmu"))
+    reals = [v.name for v in md.modelVariables if v.type == "Real"]
+    with Slave(fmu_dir / f"{unit}.fmu", f"{unit.lower()}_all", CASE_PARAMETERS.get(name)) as s:
+        s.initialize()
+        _drive(s, inputs, [reals[0]], 0.0, 5, 0.25)
+        together = s.get_real([s.vr(n) for n in reals])
+        alone = [s.get_real([s.vr(n)])[0] for n in reals]
+    assert together == alone
+    assert all(np.isfinite(together))
 
 
 def test_many_instances_in_one_process(fmu_dir):
@@ -246,15 +275,23 @@ BAD = [
     ("Barge", {"mass": -1.0}, "parameter mass=-1.0 must be > 0"),
     ("Barge", {"k_hydrostatic": float("nan")}, "parameter k_hydrostatic=nan must be finite"),
     ("Barge", {"hydro": "/nonexistent/db.nc"}, "parameter hydro='/nonexistent/db.nc'"),
-    ("DeckHRP", {"legs": "A1,30,30,0"}, "parameter legs: entry 1 'A1,30,30,0': expected 6 fields"),
+    ("Deck", {"legs": "A1,30,30,0"}, "parameter legs: entry 1 'A1,30,30,0': expected 6 fields"),
     (
-        "DeckHRP",
-        {"dsus": "D1,0,0,1e9,0.05;D2,10,0,1e9,0.05"},
-        "parameter dsus: 2 DSUs; expected 3 to 8",
+        "Deck",
+        {"dofs": "heave_roll_pitch", "dsus": "D1,0,0,1e9,0.05;D2,10,0,1e9,0.05"},
+        "parameter dsus='D1,0,0,1e9,0.05;D2,10,0,1e9,0.05': 2 DSUs; expected 3 to 8 in "
+        "dofs=heave_roll_pitch",
+    ),
+    ("Deck", {"dofs": "surge"}, "parameter dofs='surge': expected one of heave, "),
+    (
+        "Barge",
+        {"dofs": "heave_roll_pitch", "added_mass_inf_from_database": False},
+        "parameter added_mass_inf_from_database=false: the database's value is replaced in "
+        "heave only",
     ),
     (
-        "BargeHRP",
-        {"wave_heading": 100.0},
+        "Barge",
+        {"dofs": "heave_roll_pitch", "wave_heading": 100.0},
         "parameter wave_heading=100.0: 100 deg: barge_3dof.nc holds",
     ),
     # the parameter table's bounds of the scenario column of the same name and unit
@@ -688,28 +725,50 @@ def test_standard_input_and_output_derivatives(fmu_dir, tmp_path):
 
 SIX_DOF_WORDS = ("surge", "sway", "yaw", "psi")
 SIX_DOF_NAMES = {
-    "BargeHRP": {"dofs", "r_yaw", "moorings"},
-    "DeckHRP": {"dofs", "r_yaw", "cones"},
-    "LegContact": {"z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope", "F_x", "F_y"},
+    "Barge": {"r_yaw", "moorings"},
+    "Deck": {"r_yaw", "cones"},
+    "LMUContact": {"z", "k_x", "k_y", "clearance_x", "clearance_y", "cone_slope", "F_x", "F_y"},
+}
+
+
+#: the paper's heave units' variables in the order of their value references (0, 1, ...),
+#: as the units were before they took every DOF set
+HEAVE_VARIABLES = {
+    "Barge": (
+        "hydro mass added_mass_inf added_mass_inf_from_database k_hydrostatic "
+        "k_hydrostatic_from_database ssm_order ssm_order_automatic wave_height wave_period "
+        "wave_phase force_amplitude force_from_wave wave_components sea hs tp gamma seed "
+        "n_components omega_min omega_max band_from_spectrum wave_file hs_swell tp_swell "
+        "gamma_swell wave_heading z0 v0 F_deck F_mooring dF_deck dF_mooring F_hermite "
+        "F_hermite_rate dF_hermite dF_hermite_rate z v F_radiation F_excitation eta"
+    ).split(),
+    "Deck": (
+        "m_deck k_dsu dsu_damping_ratio k_lmu b_lmu gap z0 v0 z_barge v_barge dz_barge "
+        "dv_barge F_dsu F_dsu_rate z_deck v_deck F_lmu gap_indicator gap_rate"
+    ).split(),
+    "LMUContact": "k_lmu b_lmu gap z_carrier v_carrier F_lmu gap_indicator gap_rate".split(),
 }
 
 
 @pytest.mark.parametrize("name", sorted(SIX_DOF_NAMES))
-def test_six_dof_variables_come_after_the_three_dof_ones(fmu_dir, name):
-    """The units for both DOF sets register their six-DOF variables (surge, sway and yaw,
-    the cones, the moorings, the DOF switch) after every three-DOF one, so the three-DOF
-    variables keep the value references a heave-roll-pitch host holds (pythonfmu numbers
-    them in registration order)."""
+def test_heave_then_three_dof_then_six_dof_variables(fmu_dir, name):
+    """The units for every DOF set register the paper's heave variables first, with the
+    value references its heave units had (pythonfmu numbers them in registration order, and
+    a heave host holds them), then the heave, roll and pitch ones, then the six-DOF ones
+    (surge, sway and yaw, the cones, the moorings)."""
     manifest = json.loads((fmu_dir / "manifest.json").read_text())
     variables = manifest["fmus"][name]["variables"]
     assert [v["valueReference"] for v in variables] == list(range(len(variables)))
+    heave = HEAVE_VARIABLES[name]
+    assert [v["name"] for v in variables[: len(heave)]] == heave
+    variables = variables[len(heave) :]
 
     def six(v):
         n = v["name"]
         cone_side = n.startswith(("gap_indicator_", "gap_rate_")) and n.endswith(
             ("_xp", "_xm", "_yp", "_ym")
         )
-        cone_force = name == "DeckHRP" and n.startswith(("F_x_", "F_y_"))
+        cone_force = name == "Deck" and n.startswith(("F_x_", "F_y_"))
         return (
             any(w in n for w in SIX_DOF_WORDS)
             or n in SIX_DOF_NAMES[name]
@@ -722,4 +781,4 @@ def test_six_dof_variables_come_after_the_three_dof_ones(fmu_dir, name):
     assert not any(flags[:first]) and all(flags[first:]), [
         v["name"] for v, f in zip(variables[first:], flags[first:], strict=True) if not f
     ]
-    assert first > 10
+    assert first > 5

@@ -27,36 +27,65 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from floatover_fmu.build import SLAVES, build_fmus
+from floatover_fmu.models.defaults import DSUS, LEGS
+from floatover_fmu.slaves.base import format_layout
+from orchestrator.master.system import read_ssd
 
 HERE = Path(__file__).resolve().parent
 HEADERS = Path(fmpy.__file__).parent / "c-code"
 #: every FMU floatover builds
 UNITS = list(SLAVES)
-# parameters that make every unit move on its own (no inputs connected)
+# parameters that make every unit move on its own (no inputs connected), by case: a unit's
+# name, or ``Unit[dofs]`` for a unit in another DOF set than its default
 MOVING = {
     "Barge": {"wave_period": 9.0, "wave_height": 1.5, "z0": 0.1},
+    "Barge[heave_roll_pitch]": {
+        "dofs": "heave_roll_pitch",
+        "wave_period": 9.0,
+        "wave_height": 1.5,
+        "wave_heading": 135.0,
+        "phi0": 0.01,
+    },
     "Deck": {"z0": 0.05, "gap": 0.02},
-    "LMUContact": {"gap": 0.01, "z_carrier": -0.02},
+    "Deck[heave_roll_pitch]": {
+        "dofs": "heave_roll_pitch",
+        "legs": format_layout(LEGS),
+        "dsus": format_layout(DSUS),
+        "z_cog": 20.0,
+        "z_barge": -0.03,
+        "phi_barge": 0.002,
+    },
+    "LMUContact": {"x": 30.0, "y": 30.0, "gap": 0.01, "z_carrier": -0.02, "theta_carrier": 0.001},
     "Mooring": {"k_mooring": 2e6, "z": 0.2},
-    "BargeHRP": {"wave_period": 9.0, "wave_height": 1.5, "wave_heading": 135.0, "phi0": 0.01},
-    "DeckHRP": {"z_cog": 20.0, "z_barge": -0.03, "phi_barge": 0.002},
-    "LegContact": {"gap": 0.01, "z_carrier": -0.02, "theta_carrier": 0.001},
     "Fender": {"y": 23.0, "gap": 0.1, "sway_carrier": 0.15, "psi_carrier": 0.001},
     "MatingDeck": {"z_barge": -0.02, "stroke": 0.05},
     "Jacking": {"rate": 0.01, "start": 2.0},
 }
 OUTPUTS = {
     "Barge": ["z", "v", "F_radiation", "F_excitation"],
+    "Barge[heave_roll_pitch]": ["z", "phi", "theta", "v", "phi_rate", "theta_rate", "eta"],
     "Deck": ["F_dsu", "z_deck", "v_deck", "F_lmu", "gap_indicator"],
-    "LMUContact": ["F_lmu", "gap_indicator"],
+    "Deck[heave_roll_pitch]": [
+        "F_heave",
+        "M_roll",
+        "z_deck",
+        "phi_deck",
+        "F_lmu_1",
+        "gap_indicator_3",
+        "F_dsu_2",
+    ],
+    "LMUContact": ["F_lmu", "M_roll", "M_pitch", "gap_indicator"],
     "Mooring": ["F_mooring"],
-    "BargeHRP": ["z", "phi", "theta", "v", "phi_rate", "theta_rate", "eta"],
-    "DeckHRP": ["F_heave", "M_roll", "z_deck", "phi_deck", "F_lmu_1", "gap_indicator_3", "F_dsu_2"],
-    "LegContact": ["F_lmu", "M_roll", "M_pitch", "gap_indicator"],
     "Fender": ["F_fender", "F_sway", "M_roll", "M_yaw", "gap_indicator"],
     "MatingDeck": ["F_heave", "z_deck", "F_dsu_1", "gap_indicator_dsu_2", "gap_indicator_1"],
     "Jacking": ["stroke", "stroke_rate"],
 }
+CASES = list(MOVING)
+
+
+def _unit(case):
+    """The FMU a case runs."""
+    return case.split("[")[0]
 
 
 def _cc():
@@ -80,7 +109,11 @@ def _initialized(fmu, instance, params=None):
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
     if params:
-        slave.setReal([vr[k] for k in params], list(params.values()))
+        reals = {k: v for k, v in params.items() if not isinstance(v, str)}
+        texts = {k: v for k, v in params.items() if isinstance(v, str)}
+        slave.setReal([vr[k] for k in reals], list(reals.values()))
+        if texts:
+            slave.setString([vr[k] for k in texts], list(texts.values()))
     slave.exitInitializationMode()
     return slave, md, vr
 
@@ -95,7 +128,7 @@ def _fmpy_run(fmu, name, steps=100, h=0.1):
     return values, md, vr
 
 
-@pytest.mark.parametrize("name", UNITS)
+@pytest.mark.parametrize("name", CASES)
 def test_c_host_runs_each_fmu(fmu_dir, tmp_path, name):
     """A host in C with no Python in its process (compiled here against fmpy's FMI 2.0
     headers) instantiates, initialises, takes 100 steps, reads the outputs, frees the
@@ -106,15 +139,19 @@ def test_c_host_runs_each_fmu(fmu_dir, tmp_path, name):
         [_cc(), "-O2", f"-I{HEADERS}", "-o", str(host), str(HERE / "c_host.c"), "-ldl"],
         check=True,
     )
-    expected, md, vr = _fmpy_run(fmu_dir / f"{name}.fmu", name)
-    unzipped = tmp_path / name
-    with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
+    unit = _unit(name)
+    expected, md, vr = _fmpy_run(fmu_dir / f"{unit}.fmu", name)
+    unzipped = tmp_path / unit
+    with zipfile.ZipFile(fmu_dir / f"{unit}.fmu") as z:
         z.extractall(unzipped)
-    params = [f"{vr[k]}={v!r}" for k, v in MOVING[name].items()]
+    params = [
+        f"{vr[k]}=s:{v}" if isinstance(v, str) else f"{vr[k]}={v!r}"
+        for k, v in MOVING[name].items()
+    ]
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
     env["FLOATOVER_PYTHON"] = sys.executable  # the environment the units import from
     done = subprocess.run(
-        [str(host), str(unzipped), name, md.guid, "0.1", "100", *params, "--"]
+        [str(host), str(unzipped), unit, md.guid, "0.1", "100", *params, "--"]
         + [str(vr[o]) for o in OUTPUTS[name]],
         capture_output=True,
         text=True,
@@ -182,7 +219,7 @@ _ISOLATION = textwrap.dedent(
     results = {{}}
     for name in order:
         folder = tempfile.mkdtemp()
-        with zipfile.ZipFile(f"{{fmus}}/{{name}}.fmu") as z:
+        with zipfile.ZipFile(f"{{fmus}}/{{name.split('[')[0]}}.fmu") as z:
             z.extractall(folder)
         r = simulate_fmu(folder, stop_time=5.0, step_size=0.05, start_values=params[name],
                          output=outputs[name])
@@ -204,10 +241,8 @@ def test_fmus_run_on_their_own_code_in_any_order(fmu_dir):
     script = _ISOLATION.format(params=MOVING, outputs=OUTPUTS)
     runs = []
     for order in (
-        "Barge,Deck,LMUContact,Mooring,BargeHRP,DeckHRP,LegContact,Fender,MatingDeck,Jacking,"
-        "Jacking,MatingDeck,Fender,LegContact,DeckHRP,BargeHRP,Mooring,LMUContact,Deck,Barge",
-        "Deck,Barge,MatingDeck,BargeHRP,Fender,Barge,Mooring,Jacking,LegContact,LMUContact,"
-        "DeckHRP,Deck,BargeHRP,Jacking,Mooring,Fender,LMUContact,DeckHRP,MatingDeck,LegContact",
+        ",".join(CASES + CASES[::-1]),
+        ",".join(CASES[1::2] + CASES[::2] + CASES[::-2] + CASES[-2::-2]),
     ):
         done = subprocess.run(
             [sys.executable, "-c", script, str(fmu_dir), order],
@@ -217,7 +252,7 @@ def test_fmus_run_on_their_own_code_in_any_order(fmu_dir):
         )
         assert done.returncode == 0, done.stderr[-3000:]
         runs.append(json.loads(done.stdout.splitlines()[-1]))
-    for name in UNITS:
+    for name in CASES:
         first = np.array(runs[0][name][0])
         assert np.abs(first[:, 1:]).max() > 0, name
         for results in runs:
@@ -681,7 +716,7 @@ def test_shipped_ssd_files_validate_against_ssp_schema():
 
 
 @pytest.mark.parametrize(
-    "system, units", [("two_body", ("Barge", "Deck")), ("two_body_hrp", ("BargeHRP", "DeckHRP"))]
+    "system, units", [("two_body", ("Barge", "Deck")), ("two_body_hrp", ("Barge", "Deck"))]
 )
 def test_ssp_archive_runs_in_floatover_and_libcosim(fmu_dir, tmp_path, system, units):
     """`floatover export-ssp` writes an archive that `floatover cosim` and libcosim both run
@@ -734,16 +769,22 @@ def test_ssp_archive_runs_in_ecospy_with_its_parameters(fmu_dir, tmp_path, syste
     args = ["--stop-time", "2", "--algorithm", "fixed", "--step", "0.01", "--interval", "0.01"]
     assert main(["cosim", str(archive), *args, "--out", str(run), "--quiet"]) == 0
     ours = pd.read_csv(run).set_index("t")
-    states = set()
+    states = {}  # each FMU's state outputs
     with zipfile.ZipFile(archive) as z:
         for member in z.namelist():
             if member.endswith(".fmu"):
                 fmu = tmp_path / Path(member).name
                 fmu.write_bytes(z.read(member))
-                for u in read_model_description(str(fmu)).outputs:
-                    if u.dependencies == [] and u.variable.type == "Real":
-                        states.add(u.variable.name)
-    columns = [c for c in ours.columns if c.split(".", 1)[1] in states]
+                states[fmu.name] = {
+                    u.variable.name
+                    for u in read_model_description(str(fmu)).outputs
+                    if u.dependencies == [] and u.variable.type == "Real"
+                }
+    source = {
+        c.name: Path(c.source).name
+        for c in read_ssd(system_files(fmu_dir)[system]).components.values()
+    }
+    columns = [c for c in ours.columns if c.split(".", 1)[1] in states[source[c.split(".", 1)[0]]]]
     assert columns
     script = (
         "import json, sys\n"

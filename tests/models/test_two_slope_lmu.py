@@ -11,7 +11,7 @@ same point whose gap is ``gap + d`` and whose stiffness is ``k2 - k1``:
 
 with ``delta`` the penetration below the LMU's top. The legs file of the scenario carries
 both rows per leg, so the exact solver (a mode per set of closed surfaces) and the
-co-simulation (one LegContact unit per surface) run the law as they run any layout.
+co-simulation (one LMUContact unit per surface) run the law as they run any layout.
 """
 
 import csv
@@ -80,7 +80,7 @@ def test_the_exact_solution_follows_the_two_slope_law(scenario):
 
 
 def test_the_two_slope_law_coupled_equals_monolithic(scenario, fmu_dir):
-    """The same law co-simulated, one LegContact unit per surface (eight units): the same
+    """The same law co-simulated, one LMUContact unit per surface (eight units): the same
     label, and per-surface impact counts and peak forces within 0.5 % of the exact
     solution's (the acceptance of the coupled-equals-monolithic checks, per leg)."""
     mono, sm = run_scenario(scenario)

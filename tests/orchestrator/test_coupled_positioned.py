@@ -1,5 +1,5 @@
-"""Heave, roll and pitch co-simulated: BargeHRP with LegContact units (one per LMU) or with
-a DeckHRP (DSUs and LMUs at their positions), against the exact monolithic solver."""
+"""Heave, roll and pitch co-simulated: Barge with LMUContact units (one per LMU) or with
+a Deck (DSUs and LMUs at their positions), against the exact monolithic solver."""
 
 import numpy as np
 import pytest
@@ -80,7 +80,7 @@ def test_four_legs_coupled_equal_monolithic(fmu_dir, system, heading):
 
 def test_two_body_irregular_sea_of_many_components_coupled_equals_monolithic(fmu_dir, monkeypatch):
     """A JONSWAP sea of 100 components from 150 deg on the two-body heave-roll-pitch system:
-    the BargeHRP carries the sea's particular solution (more than 4 components), which it
+    the Barge carries the sea's particular solution (more than 4 components), which it
     solves per component on the resolvent (the free barge's generator has no
     well-conditioned modal form: its initialisation failed). 120 s at the default
     tolerance: the same impacts per leg, each leg's largest force within 0.5 % (measured

@@ -1,5 +1,5 @@
-"""Six DOFs co-simulated: the BargeHRP unit with dofs = six_dof (moorings inside it), a
-LegContact unit per leg (its LMU and its cone) and a Fender unit per fender, against the
+"""Six DOFs co-simulated: the Barge unit with dofs = six_dof (moorings inside it), a
+LMUContact unit per leg (its LMU and its cone) and a Fender unit per fender, against the
 exact monolithic solver (docs/six_dof.md, "Co-simulation")."""
 
 from pathlib import Path
@@ -80,7 +80,7 @@ GENERALISED = ("F_heave", "M_roll", "M_pitch", "F_surge", "F_sway", "M_yaw")
 
 
 def test_the_leg_and_fender_units_are_the_models_laws(fmu_dir):
-    """A LegContact with its cone and a Fender, at random carrier motions that open and
+    """A LMUContact with its cone and a Fender, at random carrier motions that open and
     close every part: each unit's generalised force equals the monolithic model's for the
     same contacts (:func:`floatover_fmu.models.rigid._contact_terms` on the engaged set,
     ``-(K q + B q') + f``) to 1e-9 of its size, the leg's horizontal forces equal the
@@ -108,7 +108,7 @@ def test_the_leg_and_fender_units_are_the_models_laws(fmu_dir):
     seen = set()
     fender_params = {c: getattr(fender, c) for c in layout.FENDER_COLUMNS[1:]}
     with (
-        Slave(fmu_dir / "LegContact.fmu", "leg6", params) as s,
+        Slave(fmu_dir / "LMUContact.fmu", "leg6", params) as s,
         Slave(fmu_dir / "Fender.fmu", "fender6", fender_params) as f,
     ):
         s.initialize()
@@ -155,9 +155,9 @@ def test_the_leg_and_fender_units_are_the_models_laws(fmu_dir):
 
 
 def test_the_shipped_six_dof_system_and_what_is_refused():
-    """The one-body six-DOF system: a BargeHRP in six DOFs with its four mooring lines, a
-    LegContact per leg and a Fender per fender, each on a port of its own; the two-body one:
-    the BargeHRP and a DeckHRP in six DOFs with the legs' cones, coupled by the barge's 12
+    """The one-body six-DOF system: a Barge in six DOFs with its four mooring lines, a
+    LMUContact per leg and a Fender per fender, each on a port of its own; the two-body one:
+    the Barge and a Deck in six DOFs with the legs' cones, coupled by the barge's 12
     motion signals and the DSUs' six generalised forces with their rates (the Hermite
     port), and the fenders on ports 1 to 4."""
     sc = Scenario("one_body", dofs="six_dof", wave_height=1.5, wave_period=10.0)

@@ -100,7 +100,7 @@ def _rigid_deck():
 
 
 def test_rigid_deck_outputs_and_their_rates():
-    """The DeckHRP's one-call outputs equal the unit's separate methods (to round-off), and
+    """The Deck's one-call outputs equal the unit's separate methods (to round-off), and
     the generalised force's rate equals the derivative of the generalised force at the end
     of a step on cubic barge motions (central differences as above, 1e-6)."""
     h, d = 0.08, 1e-5
@@ -370,7 +370,10 @@ def test_advanced_hermite_inputs_hold_their_end_values(fmu_dir):
     system = read_ssd(system_files(fmu_dir)["two_body"])
     slaves = {c.name: Slave(c.source, f"adv_{c.name}") for c in system.components.values()}
     try:
-        assert slaves["Deck"].advanced == {"z_barge", "v_barge"}
+        # the barge's motion in every DOF: positions and rates, the Hermite pairs
+        motion = ("z", "phi", "theta", "surge", "sway", "psi")
+        rates = ("v", "phi_rate", "theta_rate", "surge_rate", "sway_rate", "psi_rate")
+        assert slaves["Deck"].advanced == {f"{n}_barge" for n in motion + rates}
         coupling = Coupling(system, slaves)
         steps = {step.slave.name: step for step in coupling._sweep}
         assert steps["adv_Deck"].end_values is not None  # held inputs: set after the step
