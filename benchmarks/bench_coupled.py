@@ -199,12 +199,16 @@ from floatover_fmu.models.reference import run_reference
 from orchestrator.scenario.coupled import run_coupled
 row = dict(scenario_id="bench", system="two_body", wave_period=22.0, wave_height=1.5,
            n_periods=10, transient_periods=int(sys.argv[1]) - 10)
+try:  # a tree from before one runner ran every system
+    from orchestrator.scenario.positioned import run_positioned
+except ImportError:
+    run_positioned = run_coupled
 if sys.argv[2] == "one_body_hrp":  # four LMUContact units on a Barge, head seas
-    from orchestrator.scenario.positioned import run_positioned as run_coupled
+    run_coupled = run_positioned
     row.update(system="one_body", dofs="heave_roll_pitch", wave_period=10.0,
                wave_heading=180.0)
 if sys.argv[2] == "two_body_hrp":  # Barge and Deck, quartering seas
-    from orchestrator.scenario.positioned import run_positioned as run_coupled
+    run_coupled = run_positioned
     row.update(dofs="heave_roll_pitch", wave_period=10.0, wave_heading=135.0)
 run_reference(row, steps_per_period=512)  # as speed() does: the libraries loaded first
 t0 = time.perf_counter()

@@ -48,7 +48,6 @@ def main(argv=None):
     parser.add_argument("--coupled-periods", type=int, default=20)
     args = parser.parse_args(argv)
     from orchestrator.scenario.coupled import run_coupled
-    from orchestrator.scenario.positioned import run_positioned
 
     mono = {k: _case("one_body", k, args.periods) for k in ("heave", "hrp")}
     co = {k: _case("two_body", k, args.coupled_periods) for k in ("heave", "hrp")}
@@ -56,7 +55,7 @@ def main(argv=None):
         ("monolithic", "heave"): lambda: run_reference(mono["heave"]),
         ("monolithic", "hrp"): lambda: run_reference(mono["hrp"]),
         ("coupled", "heave"): lambda: run_coupled(co["heave"]),
-        ("coupled", "hrp"): lambda: run_positioned(co["hrp"]),
+        ("coupled", "hrp"): lambda: run_coupled(co["hrp"]),
     }
     for run in runs.values():  # warm-up: fits and FMUs into their caches
         run()

@@ -1,7 +1,8 @@
 """One scenario's co-simulation, for every system: where the FMUs are built, the runner
 (:func:`execute`: tolerance, master, observers, the record from the transient's end) and
-the sea's parameters of a barge unit. :mod:`orchestrator.scenario.coupled` (the heave
-systems) and :mod:`orchestrator.scenario.positioned` (heave, roll and pitch) run through it.
+the sea's parameters of a barge unit. :func:`orchestrator.scenario.coupled.run_coupled`
+runs every system through it, by the system's :class:`Plan`: the heave systems'
+(:mod:`orchestrator.scenario.coupled`) and a layout's (:mod:`orchestrator.scenario.positioned`).
 """
 
 from __future__ import annotations
@@ -53,6 +54,23 @@ class Executed(NamedTuple):
     steps: pd.DataFrame
     meta: dict
     restart: Restart | None = None
+
+
+class Plan(NamedTuple):
+    """What a scenario's co-simulation runs, reads and records, for every system: the
+    system and its units' parameters, the coupling signals' nominal sizes, the columns
+    recorded on the grid and the ``fine`` ones after every accepted step (for the peaks),
+    the DSUs' damping ratios (the tolerance's bound), and ``record(executed)`` that makes
+    the monolithic run's ``(series, events, meta, waves)`` of the run
+    (:func:`orchestrator.scenario.coupled.run_coupled`)."""
+
+    system: object
+    params: dict
+    nominal: dict
+    columns: list
+    fine: list
+    damping_ratios: list
+    record: object
 
 
 def execute(

@@ -23,6 +23,7 @@ from floatover_fmu.recording import Recording
 from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import SystemFileError, read_ssd, write_ssd
 from orchestrator.scenario.cosim import (
+    Plan,
     barge_parameters,
     closure_peaks,
     execute,
@@ -199,49 +200,89 @@ def run_coupled(
     *,
     tolerance=DEFAULT_TOLERANCE,
     time_tol=1e-6,
-    records_per_period=None,
+    records_per_period=256,
     directory=None,
     progress=None,
     restart=None,
     keep_restart=False,
 ):
-    """Co-simulate one scenario; the Recording has the monolithic run's columns.
+    """Co-simulate one scenario of any system and DOF set; the Recording has the
+    monolithic run's columns.
 
-    The coupling error per step is held below ``tolerance`` relative to each coupling
-    signal's nominal size (a force [N] of the wave's size, the heave [m] it causes on the
-    hydrostatic spring and the velocity [m/s] of that heave, by the unit of the signal);
-    while a unit is in contact the tolerance is ``CONTACT_FACTOR`` times smaller (the
-    coupling forces change fastest there, and their error moves the impact: at T = 25 s the
-    one-body orbit is near a period doubling and an error of 1e-3 doubles it); events are
-    located to ``time_tol`` [s]; the record has ``records_per_period`` points per period
-    (default 256; steps land on them) over the transient and the analysed periods alike.
-    Peak forces and penetrations are taken
-    at every accepted step, not from the record (the steps are short where the forces
-    change fast: the DSU mode rings at ~14 rad/s).
+    The system's plan (:class:`~orchestrator.scenario.cosim.Plan`) says what runs, what is
+    read and how the record is made: the shipped heave systems (or a user's system file,
+    ``ssd``, whose units play the same roles) here, a layout's in heave, roll and pitch or
+    six DOFs :func:`orchestrator.scenario.positioned.plan`. The coupling error per step is
+    held below ``tolerance`` relative to each coupling signal's nominal size (a force [N]
+    of the wave's size, the heave [m] it causes on the hydrostatic spring and the velocity
+    [m/s] of that heave, by the unit of the signal); while a unit is in contact the
+    tolerance is ``CONTACT_FACTOR`` times smaller (the coupling forces change fastest
+    there, and their error moves the impact: at T = 25 s the one-body orbit is near a
+    period doubling and an error of 1e-3 doubles it); events are located to ``time_tol``
+    [s]; the record has ``records_per_period`` points per period (steps land on them)
+    over the transient and the analysed periods alike. Peak forces and penetrations are
+    taken at every accepted step, not from the record (the steps are short where the
+    forces change fast: the DSU mode rings at ~14 rad/s).
     """
+    from floatover_fmu.recording import check_memory
+
+    t_wall = time.perf_counter()
+    sc = Scenario.from_row(scenario)
+    if sc.positioned:
+        from orchestrator.scenario.positioned import plan as layout_plan
+
+        plan = layout_plan(sc, directory)
+    else:
+        plan = _heave_plan(sc, directory)
+    transient_time, record_time = sc.record_time
+    what = f"duration={record_time:g}" if sc.irregular else f"n_periods={sc.n_periods}"
+    samples = int((transient_time + record_time) / sc.period * records_per_period) + 1
+    check_memory(samples, len(plan.columns) + 4, what)
+    run = execute(
+        plan.system,
+        sc,
+        plan.params,
+        plan.nominal,
+        plan.columns,
+        plan.fine,
+        tolerance=tolerance,
+        damping_ratios=plan.damping_ratios,
+        time_tol=time_tol,
+        records_per_period=records_per_period,
+        progress=progress,
+        restart=restart,
+        keep_restart=keep_restart,
+    )
+    series, events, meta, waves = plan.record(run)
+    meta = {
+        "scenario": sc.as_row(),
+        "mode": "coupled",
+        **meta,
+        **run.meta,
+        "wall_time_s": time.perf_counter() - t_wall,
+    }
+    rec = Recording(series=series, events=events, period=sc.period, meta=meta, waves=waves)
+    rec.restart = run.restart  # the units' states for a confirmation (cosim.execute)
+    return rec
+
+
+def _heave_plan(sc, directory) -> Plan:
+    """The plan of a heave scenario: its shipped system (or the user's ``ssd``), the
+    impacting unit (the one with a ``gap_indicator``) and its carrier found in the units'
+    model descriptions, and the record of the paper's columns."""
     from floatover_fmu.models.assembly import (
         hydrostatic_stiffness,
         radiation,
         scenario_wave,
         sea_state,
     )
-    from floatover_fmu.recording import check_memory
 
-    t_wall = time.perf_counter()
-    sc = Scenario.from_row(scenario)
     name, params = scenario_parameters(sc)
     # a user's system file plays the same roles, whatever its units are called
     system = (
         read_ssd(sc.ssd) if sc.ssd else read_ssd(system_files(directory, positioned=False)[name])
     )
-    period = sc.period
-    if records_per_period is None:
-        records_per_period = 256
-    transient_time, record_time = sc.record_time
-    transient, periods = transient_time / period, record_time / period
     impact, carrier, described = _roles(system)
-    what = f"duration={record_time:g}" if sc.irregular else f"n_periods={sc.n_periods}"
-    check_memory(int((periods + transient) * records_per_period) + 1, 12, what)
     db, _ = radiation(sc.hydro, sc.ssm_order, sc.cutoff)
     if sc.irregular:
         import warnings
@@ -251,7 +292,7 @@ def run_coupled(
             excitation, real = sea_state(db, sc)
     else:
         real = None
-        excitation = scenario_wave(db, sc, 2 * np.pi / period)
+        excitation = scenario_wave(db, sc, 2 * np.pi / sc.period)
     k33 = hydrostatic_stiffness(db, sc.k_hydrostatic)
     nominal = nominal_sizes(sc, excitation, np.array([[k33]]), 1.0, signal_units(system, described))
     has_deck = "F_dsu" in described[impact]
@@ -269,21 +310,16 @@ def run_coupled(
     fine = [(impact, "F_lmu"), (impact, "gap_indicator")]
     if has_deck:
         fine.append((impact, "F_dsu"))
-    run = execute(
-        system,
-        sc,
-        params,
-        nominal,
-        columns,
-        fine,
-        tolerance=tolerance,
-        damping_ratios=[sc.dsu_damping_ratio] if sc.system == "two_body" else [],
-        time_tol=time_tol,
-        records_per_period=records_per_period,
-        progress=progress,
-        restart=restart,
-        keep_restart=keep_restart,
-    )
+
+    def record(run):
+        return _heave_record(sc, run, impact, carrier, has_deck, real, excitation, db)
+
+    damping = [sc.dsu_damping_ratio] if sc.system == "two_body" else []
+    return Plan(system, params, nominal, columns, fine, damping, record)
+
+
+def _heave_record(sc, run, impact, carrier, has_deck, real, excitation, db):
+    """The paper's record of a heave co-simulation: ``(series, events, meta, waves)``."""
     frame = run.frame
     series = pd.DataFrame(index=frame.index)
     series["z"], series["v"] = frame[f"{carrier}.z"], frame[f"{carrier}.v"]
@@ -316,14 +352,7 @@ def run_coupled(
         peaks["dsu_force"] = refined_max(
             at_steps.index.to_numpy(), at_steps[f"{impact}.F_dsu"].abs().to_numpy()
         )
-    meta = {
-        "scenario": sc.as_row(),
-        "mode": "coupled",
-        "hydro": db.source,
-        **run.meta,
-        "peaks": peaks,
-        "wall_time_s": time.perf_counter() - t_wall,
-    }
+    meta = {"hydro": db.source, "peaks": peaks}
     waves = None
     if real is not None:
         import warnings
@@ -335,6 +364,4 @@ def run_coupled(
             warnings.simplefilter("ignore")
             mono, _, _ = build_system(sc)  # its free mode's heave RAO, for the figures
         waves = components_table(real, excitation, sc, mono)
-    rec = Recording(series=series, events=ev, period=period, meta=meta, waves=waves)
-    rec.restart = run.restart  # the units' states for a confirmation (cosim.execute)
-    return rec
+    return series, ev, meta, waves

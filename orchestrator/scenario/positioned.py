@@ -17,24 +17,26 @@ The systems are written per layout next to the built FMUs:
   barge port of its own.
 
 The master locates events on every event indicator of every unit
-(:func:`orchestrator.master.coupling.event_indicators`). :func:`run_positioned` returns a
-Recording with the monolithic run's columns (:func:`floatover_fmu.models.layout.record`).
+(:func:`orchestrator.master.coupling.event_indicators`). :func:`plan` is what
+:func:`orchestrator.scenario.coupled.run_coupled` runs and records for them: a Recording
+with the monolithic run's columns (:func:`floatover_fmu.models.layout.record`).
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import pandas as pd
 
 from floatover_fmu.models import layout, rigid
-from floatover_fmu.models.scenario import Scenario
 from floatover_fmu.models.systems import ParameterError
-from floatover_fmu.recording import Recording
-from orchestrator.master.algorithm import DEFAULT_TOLERANCE
 from orchestrator.master.system import read_ssd, write_ssd
-from orchestrator.scenario.cosim import closure_peaks, nominal_sizes, signal_units, switched
+from orchestrator.scenario.cosim import (
+    Plan,
+    closure_peaks,
+    nominal_sizes,
+    signal_units,
+    switched,
+)
 from orchestrator.scenario.results import refined_max
 
 MOTION = tuple(rigid.state_names(rigid.DOF_SETS["heave_roll_pitch"]))
@@ -276,31 +278,21 @@ def _events(run, lay, two):
     return out, at_steps
 
 
-def run_positioned(
-    scenario,
-    *,
-    tolerance=DEFAULT_TOLERANCE,
-    time_tol=1e-6,
-    records_per_period=256,
-    directory=None,
-    progress=None,
-    restart=None,
-    keep_restart=False,
-):
-    """Co-simulate a positioned scenario (as :func:`orchestrator.scenario.coupled.run_coupled`)."""
+def plan(sc, directory=None) -> Plan:
+    """The plan of a positioned scenario for :func:`orchestrator.scenario.coupled.run_coupled`:
+    its layout's system (written next to the built FMUs each time: its units' ports follow
+    the build), the nominal sizes, what is recorded, and the record of the monolithic
+    run's columns (:func:`floatover_fmu.models.layout.record`)."""
     from floatover_fmu.build import ensure_fmus
     from floatover_fmu.files import atomic_write
     from floatover_fmu.models.reference import build_system
-    from orchestrator.scenario.cosim import execute, fmu_dir
+    from orchestrator.scenario.cosim import fmu_dir
 
-    t_wall = time.perf_counter()
-    sc = Scenario.from_row(scenario)
     name, components, conns, params = system_definition(sc)
     folder = ensure_fmus(directory or fmu_dir())
     path = folder / f"{name}.ssd"  # written each time: its units' ports follow the build
     atomic_write(path, lambda tmp: write_ssd(tmp, name, components, conns))
     system = read_ssd(path)
-    period = sc.period
     mono, _, derived = build_system(sc)  # the layout (checked) and the wave's size
     lay = mono.layout
     buoyancy = layout.hull(sc)[0].buoyancy
@@ -350,21 +342,22 @@ def run_positioned(
         columns.append(("Barge", "eta"))
     fine = [c for cols in leg_cols for c in cols[:2]] + dsu_cols
     fine += [c for _, _, c in cone_cols] + side_cols + [c for cols in fender_cols for c in cols]
-    run = execute(
-        system,
-        sc,
-        params,
-        nominal,
-        columns,
-        fine,
-        tolerance=tolerance,
-        damping_ratios=[s.damping_ratio for s in lay.supports] if two else [],
-        time_tol=time_tol,
-        records_per_period=records_per_period,
-        progress=progress,
-        restart=restart,
-        keep_restart=keep_restart,
-    )
+    columns_of = (leg_cols, cone_cols, fender_cols, dsu_cols)
+
+    def record(run):
+        return _record(sc, run, mono, lay, columns_of, derived)
+
+    damping = [s.damping_ratio for s in lay.supports] if two else []
+    return Plan(system, params, nominal, columns, fine, damping, record)
+
+
+def _record(sc, run, mono, lay, columns_of, derived):
+    """The record of a positioned co-simulation, as the monolithic run's
+    (:func:`floatover_fmu.models.layout.record`): ``(series, events, meta, waves)``."""
+    leg_cols, cone_cols, fender_cols, dsu_cols = columns_of
+    two = sc.system == "two_body"
+    legs = lay.legs
+    motion = MOTION + (MOTION_SIX if sc.dofs == "six_dof" else ())
     frame = run.frame
     series = pd.DataFrame(index=frame.index)
     n = len(lay.dofs)
@@ -437,14 +430,7 @@ def run_positioned(
             f, d = f[keep], d[keep]
         peak_f[mine], peak_d[mine] = f, d
     out["peak_force"], out["peak_penetration"] = peak_f, peak_d
-    meta = {
-        "scenario": sc.as_row(),
-        "mode": "coupled",
-        "hydro": derived.get("hydro"),
-        **run.meta,
-        **layout.tables(lay),
-        "wall_time_s": time.perf_counter() - t_wall,
-    }
+    meta = {"hydro": derived.get("hydro"), **layout.tables(lay)}
     peaks = {}
     if two and dsu_cols:
         peaks = {
@@ -458,6 +444,4 @@ def run_positioned(
         peaks[f"lmu_force_{axis}_{leg_name}"] = float(force.max(initial=0.0))
     if peaks:
         meta["peaks"] = peaks
-    rec = Recording(series=series, events=out, period=period, meta=meta)
-    rec.restart = run.restart  # the units' states for a confirmation (cosim.execute)
-    return rec
+    return series, out, meta, None

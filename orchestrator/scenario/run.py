@@ -61,9 +61,6 @@ def run_scenario(
     if mode == "coupled":
         from orchestrator.scenario.coupled import run_coupled
 
-        if sc.positioned:
-            from orchestrator.scenario.positioned import run_positioned as run_coupled
-
         def run(tol, what="simulated", restart=None):
             bar = None
             if progress:

@@ -21,7 +21,7 @@ import pytest
 
 from floatover_fmu.models.defaults import LEGS, TABLE1
 from floatover_fmu.models.scenario import Scenario
-from orchestrator.scenario.positioned import run_positioned
+from orchestrator.scenario.coupled import run_coupled
 from orchestrator.scenario.results import summarize
 from orchestrator.scenario.run import run_scenario
 
@@ -84,7 +84,7 @@ def test_the_two_slope_law_coupled_equals_monolithic(scenario, fmu_dir):
     label, and per-surface impact counts and peak forces within 0.5 % of the exact
     solution's (the acceptance of the coupled-equals-monolithic checks, per leg)."""
     mono, sm = run_scenario(scenario)
-    co = run_positioned(scenario, directory=fmu_dir)
+    co = run_coupled(scenario, directory=fmu_dir)
     sc = summarize(co, scenario.scenario_id)
     assert sc["motion"] == sm["motion"]
     assert len(sm["lmu"]) == 8

@@ -6,7 +6,8 @@ import pytest
 
 from floatover_fmu.models.scenario import Scenario
 from orchestrator.master.coupling import event_indicators
-from orchestrator.scenario.positioned import equivalent_body, run_positioned, system_definition
+from orchestrator.scenario.coupled import run_coupled
+from orchestrator.scenario.positioned import equivalent_body, system_definition
 from orchestrator.scenario.results import summarize
 from orchestrator.scenario.run import run_scenario
 
@@ -58,7 +59,7 @@ def test_four_legs_coupled_equal_monolithic(fmu_dir, system, heading):
         scenario_id=f"{system}_{heading:g}",
     )
     mono, sm = run_scenario(sc)
-    co = run_positioned(sc, directory=fmu_dir)
+    co = run_coupled(sc, directory=fmu_dir)
     sc_ = summarize(co, sc.scenario_id)
     assert sc_["motion"] == sm["motion"] and sm["motion"].startswith("P")
     for a, b in zip(sc_["lmu"], sm["lmu"], strict=True):
