@@ -270,15 +270,24 @@ def _forget(src: Path, ident: dict):
         sys.path.remove(str(src))
 
 
-def ports(name: str) -> list[tuple]:
+def ports(name: str, dofs: str | None = None) -> list[tuple]:
     """Inputs and outputs of the FMU ``name`` as ``(variable, causality, type, unit)``,
-    in registration order, from its slave's declarations (no build needed)."""
+    in registration order, from its slave's declarations (no build needed); with ``dofs``
+    (a DOF set) those a system in that DOF set uses, not the larger sets' alone."""
     import importlib
 
+    from floatover_fmu.models.parameters import DOF_SETS
     from floatover_fmu.si_units import unit_of
 
     module = importlib.import_module(f"floatover_fmu.slaves.{SLAVES[name].stem}")
     slave = getattr(module, name)(instance_name="ports")
+    order = list(DOF_SETS)
+    largest = order.index(dofs) if dofs is not None else len(order)
+
+    def used(v):
+        least = slave.dof_sets.get(v.name)
+        return least is None or order.index(least) <= largest
+
     return [
         (
             v.name,
@@ -287,7 +296,7 @@ def ports(name: str) -> list[tuple]:
             unit_of(v.description) if type(v).__name__ == "Real" else None,
         )
         for v in slave.vars.values()
-        if v.causality.name in ("input", "output")
+        if v.causality.name in ("input", "output") and used(v)
     ]
 
 

@@ -107,13 +107,23 @@ class UnitSlave(Fmi2Slave):
         self._getters = self._setters = None
         self._positions = None  # see _output_positions
         self._hermite = []  # (value input, its derivative input)
+        #: the DOF set the variables registered from now on belong to (:meth:`dof_set`)
+        self._dof_set = None
+        self.dof_sets = {}  # variable -> the least DOF set it is used in (None: every one)
         self._advanced = None  # (input, its rate input) of each Hermite input
         #: the values the host set of the inputs a step moved along their rates
         #: (:meth:`advance_hermite`): what reading them answers until the host sets them
         self._host_inputs = {}
 
     # -- registration -------------------------------------------------------------------
+    def dof_set(self, name):
+        """The variables registered from here on are used in DOF set ``name`` and the
+        larger ones (``DOF_SETS``' order), not in a smaller one: a system of a smaller set
+        lists none of them among its connectors (:func:`floatover_fmu.build.ports`)."""
+        self._dof_set = name
+
     def _register(self, kind, name, description, **kwargs):
+        self.dof_sets[name] = self._dof_set
         unit = unit_of(description) if kind is Real else None
         if unit is not None:
             self._units[name] = unit

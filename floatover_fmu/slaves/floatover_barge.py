@@ -149,6 +149,7 @@ class Barge(UnitSlave):
             (),
         )
         # -- heave, roll and pitch ---------------------------------------------------------
+        self.dof_set("heave_roll_pitch")
         self._dofs = ("Heave",)
         self.string_parameter(
             "dofs", "heave", "the DOFs the hull moves in: " + ", ".join(DOF_CHOICES)
@@ -163,6 +164,7 @@ class Barge(UnitSlave):
             if name not in ("z", "v"):
                 self.output(name, text, self._reader(name), ())
         # -- six DOFs (after the three-DOF variables, whose references stay) -------------
+        self.dof_set("six_dof")
         self.parameter(
             "r_yaw",
             MASS_3DOF["r_yaw_barge"],

@@ -137,6 +137,7 @@ class Deck(UnitSlave):
         ):
             self.output(name, text, lambda name=name: self._heave_value(name), depends)
         # -- heave, roll and pitch; layouts ----------------------------------------------
+        self.dof_set("heave_roll_pitch")
         deck_parameters(self, mass=False)
         self.string_parameter(
             "dofs", "heave", "the DOFs the deck moves in: " + ", ".join(DOF_CHOICES)
@@ -233,6 +234,7 @@ class Deck(UnitSlave):
 
     def _six_variables(self):
         """The six-DOF parameters, inputs and outputs, after the three-DOF ones."""
+        self.dof_set("six_dof")
         self.parameter(
             "r_yaw",
             MASS_3DOF["r_yaw_deck"],

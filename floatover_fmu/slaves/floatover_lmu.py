@@ -100,11 +100,13 @@ class LMUContact(CarrierSlave):
             ("v_carrier", "phi_rate_carrier", "theta_rate_carrier"),
         )
         # -- heave, roll and pitch: the leg's position, the carrier's roll and pitch -------
+        self.dof_set("heave_roll_pitch")
         self.parameter("x", 0.0, "leg position x, to the bow [m]")
         self.parameter("y", 0.0, "leg position y, to port [m]")
         self.carrier_inputs(state_names(ADDED[1]))
         self.generalised_outputs(DOF_SETS["heave_roll_pitch"])
         # -- six DOFs (after the three-DOF variables, whose references stay) -------------
+        self.dof_set("six_dof")
         self.parameter("z", 0.0, "six DOFs: the cone's height [m]")
         for axis in "xy":
             self.parameter(

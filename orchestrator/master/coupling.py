@@ -168,12 +168,18 @@ class Coupling:
                     "(connect a line input instead, or the derivative too)",
                     stacklevel=2,
                 )
-        # every event indicator: (unit, indicator, its rate or None), see event_indicators
-        self.gaps = [
-            (name, indicator, rate)
-            for name, s in slaves.items()
-            for indicator, rate in event_indicators(s.variables)
-        ]
+        # every event indicator: (unit, indicator, its rate or None), see event_indicators;
+        # of a component whose connectors the system lists, those it lists (its interface
+        # in this system: a unit built for several DOF sets has indicators this one never
+        # uses)
+        self.gaps = []
+        for name, s in slaves.items():
+            comp = system.components.get(name)
+            listed = comp.connectors if comp is not None else None
+            for indicator, rate in event_indicators(s.variables):
+                if listed and indicator not in listed:
+                    continue
+                self.gaps.append((name, indicator, rate if not listed or rate in listed else None))
         # writes: per destination, values (and rates where it has them) in one call, and
         # the values alone for the feedthrough pass after a step. A unit that interpolates
         # its inputs gets every Real input's derivatives through the standard call

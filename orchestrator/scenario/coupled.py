@@ -82,7 +82,7 @@ def system_definition(name) -> tuple[list, list]:
     from floatover_fmu.build import ports
 
     comps, conns = _SYSTEMS[name]
-    return [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps], list(conns)
+    return [(n, f"{fmu}.fmu", ports(fmu, "heave"), p) for n, fmu, p in comps], list(conns)
 
 
 def write_systems(out, positioned=True) -> dict:

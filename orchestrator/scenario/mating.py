@@ -119,7 +119,7 @@ def system_definition(sc, model):
         conns += [("Mooring", "F_mooring", "Barge", port)]
         name += "_mooring"
     params = {n: p for n, _, p in comps}
-    components = [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps]
+    components = [(n, f"{fmu}.fmu", ports(fmu, sc.dofs), p) for n, fmu, p in comps]
     return name, components, conns, params
 
 

@@ -184,7 +184,7 @@ def system_definition(sc):
         params = {"Barge": barge, "Deck": deck}
         _fender_units(fenders, 1, motion, forces, comps, conns, params)
         name = "two_body_hrp" if not six else f"two_body_6dof_{len(fenders)}fenders"
-    components = [(n, f"{fmu}.fmu", ports(fmu), p) for n, fmu, p in comps]
+    components = [(n, f"{fmu}.fmu", ports(fmu, sc.dofs), p) for n, fmu, p in comps]
     return name, components, conns, params
 
 

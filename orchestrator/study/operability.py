@@ -933,16 +933,21 @@ def run_study(
     out.mkdir(parents=True, exist_ok=True)
     rows = scenario_rows(study)
     csv = _write_rows(rows, out / "scenarios.csv")
-    summary = run_batch(
-        csv,
-        out,
-        jobs=jobs,
-        scheduler=scheduler,
-        resume=resume,
-        progress=progress,
-        records=keep_records,
-    )
-    cells = cell_statistics(study, summary)
+
+    def realised(resume):
+        """The study's realisations so far, as a batch (resumed: only the new ones run)."""
+        summary = run_batch(
+            csv,
+            out,
+            jobs=jobs,
+            scheduler=scheduler,
+            resume=resume,
+            progress=progress,
+            records=keep_records,
+        )
+        return summary, cell_statistics(study, summary)
+
+    summary, cells = realised(resume)
     for _ in range(MAX_ROUNDS if study.root_finding else 0):
         added = []
         for column in study.columns:
@@ -953,16 +958,7 @@ def run_study(
             break
         rows += added  # the rounds are a function of the results: a resumed study repeats them
         _write_rows(rows, csv)
-        summary = run_batch(
-            csv,
-            out,
-            jobs=jobs,
-            scheduler=scheduler,
-            resume=True,
-            progress=progress,
-            records=keep_records,
-        )
-        cells = cell_statistics(study, summary)
+        summary, cells = realised(True)
     write_csv(out / "cells.csv", cells, index=False)
     table = allowable(study, cells)
     write_csv(out / "operability.csv", table.drop(columns="_value"), index=False)
