@@ -103,7 +103,7 @@ class UnitSlave(Fmi2Slave):
         self._nominals = {}  # its default's size, where not 0 (the table's)
         self._depends = {}
         self._units = {}
-        self._state_names = None
+        self._state_names = {}  # see _state_keys
         self._getters = self._setters = None
         self._positions = None  # see _output_positions
         self._hermite = []  # (value input, its derivative input)
@@ -206,6 +206,9 @@ class UnitSlave(Fmi2Slave):
     #: whether :meth:`do_step` moves the Hermite inputs to the step's end
     #: (:meth:`advance_hermite`): units whose outputs depend on them
     advances_hermite = False
+    #: the Hermite value inputs the unit's outputs depend on (None: all): a unit for every
+    #: DOF set moves those of its DOFs alone
+    moving = None
 
     def advance_hermite(self, h):
         """After a step of ``h``: each Hermite input moved along its rate input to the
@@ -215,7 +218,12 @@ class UnitSlave(Fmi2Slave):
         communication point, rates or not, sees no difference."""
         if self._advanced is None:
             vr = {v.name: v.value_reference for v in self.vars.values()}
-            self._advanced = [(n, "d" + n, vr[n]) for pair in self._hermite for n in pair]
+            self._advanced = [
+                (n, "d" + n, vr[n])
+                for pair in self._hermite
+                if self.moving is None or pair[0] in self.moving
+                for n in pair
+            ]
         attrs, host = self.__dict__, self._host_inputs
         for name, rate, vr in self._advanced:
             if attrs[rate]:
@@ -399,20 +407,33 @@ class UnitSlave(Fmi2Slave):
                 host.pop(vr, None)
 
     # -- state ----------------------------------------------------------------------------
-    def _get_fmu_state(self):
-        if self._state_names is None:  # the attributes behind variables with a setter
-            self._state_names = [v.local_name for v in self.vars.values() if v.setter is not None]
-            names = self._state_names
-            self._state_values = (
+    def _state_keys(self):
+        """``(names, getter)`` of the attributes a state holds: behind every variable with
+        a setter before initialisation, behind the inputs after it (the parameters are
+        fixed from then on; a unit for every DOF set has many)."""
+        built = self.unit is not None
+        found = self._state_names.get(built)
+        if found is None:
+            names = [
+                v.local_name
+                for v in self.vars.values()
+                if v.setter is not None and (not built or v.causality == Fmi2Causality.input)
+            ]
+            getter = (
                 operator.itemgetter(*names)
                 if len(names) > 1
-                else lambda d: tuple(d[n] for n in names)
+                else lambda d, names=names: tuple(d[n] for n in names)
             )
+            found = self._state_names[built] = (names, getter)
+        return found
+
+    def _get_fmu_state(self):
+        names, values = self._state_keys()
         # the values as one tuple (a unit saves its state at every step), named when read
         return {
             "unit": None if self.unit is None else self.unit.snapshot(),
-            "names": self._state_names,
-            "values": self._state_values(self.__dict__),
+            "names": names,
+            "values": values(self.__dict__),
             "host": dict(self._host_inputs),
         }
 
@@ -426,8 +447,8 @@ class UnitSlave(Fmi2Slave):
             return
         variables = state["vars"]
         if state.get("serialized"):  # read from bytes: check it fits this instance
-            names = self._state_names
-            if names is not None and variables.keys() != set(names):
+            names = self._state_keys()[0]
+            if variables.keys() != set(names):
                 raise StateFormatError("FMU state: its variables are not this FMU's")
             own = None if self.unit is None else self.unit.snapshot()
             size = None if own is None else len(own[0])

@@ -94,6 +94,7 @@ class Barge(UnitSlave):
         self._elevation = None
         self._port_of, self._ports, self._names = None, [], None
         self._written = set()  # the heave block's force inputs a host wrote (several DOFs)
+        self._seen_vrs = set()  # every value reference a host has written
         self._rows = None  # the outputs' rows (get_real), once initialized
         self.string_parameter(
             "hydro",
@@ -399,6 +400,10 @@ class Barge(UnitSlave):
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
         # the ports a host writes: only they are read at each step (the others stay 0)
+        seen = self._seen_vrs
+        if seen.issuperset(vrs):  # every step writes the same inputs: nothing new
+            return
+        seen.update(vrs)
         if self._port_of is None:
             forces = dict(FORCES) | dict(FORCES_SIX)
             self._port_of = {

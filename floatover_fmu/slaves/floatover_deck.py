@@ -481,6 +481,7 @@ class Deck(UnitSlave):
         self._inputs = [f"{_NAMES[d][0]}_barge" for d in dofs]
         self._inputs += [f"{_NAMES[d][1]}_barge" for d in dofs]
         self._rates = ["d" + name for name in self._inputs]
+        self.moving, self._advanced = set(self._inputs), None  # its DOFs' Hermite inputs
         q0 = np.zeros(2 * len(dofs))
         q0[0], q0[len(dofs)] = self.z0, self.v0
         return RigidDeckUnit(body, dsus, legs, dofs, q0, t0, g=self.g)

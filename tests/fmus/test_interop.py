@@ -388,10 +388,10 @@ def test_serialized_state_is_checked(fmu_dir):
         "a pickle": b"\x80\x04\x95" + data,
         "a NaN value": _rewritten(data, payload=lambda v: v[:8] + nan + v[16:]),
         "an infinite variable": _rewritten(
-            data, header=lambda t: re.sub(rb'"mass": [^,]+', b'"mass": Infinity', t)
+            data, header=lambda t: re.sub(rb'"F_deck": [^,]+', b'"F_deck": Infinity', t)
         ),
         "no unit state": blank_data,
-        "other variables": _rewritten(data, header=lambda t: t.replace(b'"mass"', b'"mast"')),
+        "other variables": _rewritten(data, header=lambda t: t.replace(b'"F_deck"', b'"F_decl"')),
         "another size": _rewritten(
             data,
             header=lambda t: re.sub(
