@@ -114,6 +114,7 @@ class UnitSlave(Fmi2Slave):
         #: the values the host set of the inputs a step moved along their rates
         #: (:meth:`advance_hermite`): what reading them answers until the host sets them
         self._host_inputs = {}
+        self._seen_inputs = set()  # every value reference a host has written
 
     # -- registration -------------------------------------------------------------------
     def dof_set(self, name):
@@ -405,6 +406,13 @@ class UnitSlave(Fmi2Slave):
         if host:
             for vr in vrs:
                 host.pop(vr, None)
+        seen = self._seen_inputs
+        if not seen.issuperset(vrs):  # a host's first write of some: the unit may track them
+            seen.update(vrs)
+            self.new_inputs(vrs)
+
+    def new_inputs(self, vrs):
+        """Called when a host first writes the value references ``vrs`` (some of them new)."""
 
     # -- state ----------------------------------------------------------------------------
     def _state_keys(self):

@@ -12,6 +12,8 @@ surge, sway and yaw, which stay 0 outside six DOFs. In six DOFs the hull's moori
 unit's own: they are linear in its state, so inside it they cost no coupling error; a
 vendor's mooring model connects to a force port instead."""
 
+import operator
+
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -94,7 +96,6 @@ class Barge(UnitSlave):
         self._elevation = None
         self._port_of, self._ports, self._names = None, [], None
         self._written = set()  # the heave block's force inputs a host wrote (several DOFs)
-        self._seen_vrs = set()  # every value reference a host has written
         self._rows = None  # the outputs' rows (get_real), once initialized
         self.string_parameter(
             "hydro",
@@ -397,13 +398,8 @@ class Barge(UnitSlave):
             return 0.0
         return float(self._elevation.elevation(self.unit.time))
 
-    def set_real(self, vrs, values):
-        super().set_real(vrs, values)
+    def new_inputs(self, vrs):
         # the ports a host writes: only they are read at each step (the others stay 0)
-        seen = self._seen_vrs
-        if seen.issuperset(vrs):  # every step writes the same inputs: nothing new
-            return
-        seen.update(vrs)
         if self._port_of is None:
             forces = dict(FORCES) | dict(FORCES_SIX)
             self._port_of = {
@@ -458,20 +454,29 @@ class Barge(UnitSlave):
             )
         return lines, hermite
 
+    def _heave_getters(self, lines, hermite):
+        """Heave: each step's inputs as one ``itemgetter`` each (the lines' values, their
+        rates, each Hermite input's four values): a few floats read per step."""
+        cubics = [hermite[0]]
+        if len(hermite) > 1 and "hermite" in self._written:
+            cubics.append(tuple(names[0] for names in hermite[1]))
+        return (
+            operator.itemgetter(*(name for name, _ in lines)),
+            operator.itemgetter(*(rate for _, rate in lines)),
+            [operator.itemgetter(*names) for names in cubics],
+        )
+
     def do_step(self, current_time, step_size):
         if self._names is None:
-            self._names = self._inputs()
-        lines, hermite = self._names
+            lines, hermite = self._names = self._inputs()
+            self._heave_step = self._heave_getters(lines, hermite)
         a = self.__dict__
         unit = self.unit
-        if unit.n_dofs == 1:
-            u0 = [a[name] for name, _ in lines]
-            du = [a[rate] for _, rate in lines]
-            cubics = [tuple(a[name] for name in hermite[0])]
-            if len(hermite) > 1 and "hermite" in self._written:
-                cubics.append(tuple(a[names[0]] for names in hermite[1]))
-            unit.step(step_size, u0, du, cubics)
+        if unit.n_dofs == 1:  # the lines are two or more: itemgetter gives tuples
+            values, rates, cubics = self._heave_step
+            unit.step(step_size, values(a), rates(a), [get(a) for get in cubics])
             return True
+        lines, hermite = self._names
         n = unit.n_dofs
         pad = [0.0] * (n - 1)
         k = self._heave_lines

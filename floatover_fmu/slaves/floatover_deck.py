@@ -14,6 +14,7 @@ layout's are ``gap_indicator_<k>``: the other stays at 1000 m, so no crossing is
 twice."""
 
 import dataclasses
+import operator
 
 import numpy as np
 from pythonfmu import Fmi2Causality
@@ -482,6 +483,8 @@ class Deck(UnitSlave):
         self._inputs += [f"{_NAMES[d][1]}_barge" for d in dofs]
         self._rates = ["d" + name for name in self._inputs]
         self.moving, self._advanced = set(self._inputs), None  # its DOFs' Hermite inputs
+        self._step_inputs = operator.itemgetter(*self._inputs)  # two or more: tuples
+        self._step_rates = operator.itemgetter(*self._rates)
         q0 = np.zeros(2 * len(dofs))
         q0[0], q0[len(dofs)] = self.z0, self.v0
         return RigidDeckUnit(body, dsus, legs, dofs, q0, t0, g=self.g)
@@ -503,8 +506,7 @@ class Deck(UnitSlave):
     _rates = [f"d{n}_barge" for n in state_names(DOFS)]
 
     def do_step(self, current_time, step_size):
-        u0 = [getattr(self, name) for name in self._inputs]
-        du = [getattr(self, name) for name in self._rates]
-        self.unit.step(step_size, u0, du)
+        attrs = self.__dict__
+        self.unit.step(step_size, self._step_inputs(attrs), self._step_rates(attrs))
         self.advance_hermite(step_size)
         return True
