@@ -9,7 +9,9 @@ instance name, the time, the step size and the unit's last log messages.
 from __future__ import annotations
 
 import enum
+import functools
 import hashlib
+import os
 import shutil
 import tempfile
 import weakref
@@ -17,6 +19,21 @@ from ctypes import byref
 from pathlib import Path
 
 from floatover_fmu.errors import FloatoverError
+
+
+@functools.lru_cache(maxsize=64)
+def _described(path, mtime_ns, size):
+    from fmpy import read_model_description
+
+    return read_model_description(path)
+
+
+def model_description(path):
+    """An FMU's model description (fmpy's), parsed once per file in a process: keyed by
+    its path, modification time and size, so a rebuilt FMU is read anew. Shared: read it,
+    never change it."""
+    st = os.stat(path)
+    return _described(str(path), st.st_mtime_ns, st.st_size)
 
 
 class UnitError(FloatoverError, RuntimeError):
@@ -249,7 +266,7 @@ class Slave:
     _once = weakref.WeakValueDictionary()
 
     def __init__(self, path, name, parameters=None):
-        from fmpy import calloc, extract, free, read_model_description
+        from fmpy import calloc, extract, free
         from fmpy.fmi2 import (
             FMU2Slave,
             fmi2CallbackAllocateMemoryTYPE,
@@ -266,7 +283,7 @@ class Slave:
         self._alive = False
         self._tmp = None
         try:
-            self.description = read_model_description(self.path)
+            self.description = model_description(self.path)
         except Exception as exc:  # noqa: BLE001 - missing file, not a zip, bad XML
             detail = "no such file" if isinstance(exc, FileNotFoundError) else str(exc)
             raise UnitError(name, "load", 0.0, None, f"{self.path}: {detail}") from None

@@ -199,10 +199,10 @@ def signal_units(system, described=None) -> dict:
     description of the unit it comes from (``described``: each unit's variables by name,
     when they have been read already)."""
     if described is None:
-        from fmpy import read_model_description
+        from orchestrator.master.slave import model_description
 
         described = {
-            name: {v.name: v for v in read_model_description(str(comp.source)).modelVariables}
+            name: {v.name: v for v in model_description(comp.source).modelVariables}
             for name, comp in system.components.items()
         }
     units = {

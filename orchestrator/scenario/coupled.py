@@ -173,12 +173,12 @@ def scenario_parameters(scenario) -> tuple[str, dict]:
 def _roles(system):
     """From the units' model descriptions: the impacting unit (it has a ``gap_indicator``),
     the unit that carries it (the source of its inputs) and the outputs of each."""
-    from fmpy import read_model_description
+    from orchestrator.master.slave import model_description
 
     described = {
         name: {
             v.name: v
-            for v in read_model_description(str(comp.source)).modelVariables
+            for v in model_description(comp.source).modelVariables
             if v.causality == "output"
         }
         for name, comp in system.components.items()

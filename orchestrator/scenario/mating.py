@@ -127,16 +127,14 @@ def _roles(system):
     """``(deck, barge, stroke source)`` of a mating system: the unit with DSU gap
     indicators (``gap_indicator_dsu_1``), the unit that feeds its ``z_barge``, and the
     ``(unit, output)`` that feeds its ``stroke``, whatever the units are called."""
-    from fmpy import read_model_description
-
+    from orchestrator.master.slave import model_description
     from orchestrator.master.system import SystemFileError
 
     decks = [
         name
         for name, comp in system.components.items()
         if any(
-            v.name == "gap_indicator_dsu_1"
-            for v in read_model_description(str(comp.source)).modelVariables
+            v.name == "gap_indicator_dsu_1" for v in model_description(comp.source).modelVariables
         )
     ]
     if len(decks) != 1:
