@@ -467,11 +467,12 @@ class Barge(UnitSlave):
         )
 
     def do_step(self, current_time, step_size):
-        if self._names is None:
-            lines, hermite = self._names = self._inputs()
-            self._heave_step = self._heave_getters(lines, hermite)
         a = self.__dict__
         unit = self.unit
+        if self._names is None:
+            lines, hermite = self._names = self._inputs()
+            if unit.n_dofs == 1:
+                self._heave_step = self._heave_getters(lines, hermite)
         if unit.n_dofs == 1:  # the lines are two or more: itemgetter gives tuples
             values, rates, cubics = self._heave_step
             unit.step(step_size, values(a), rates(a), [get(a) for get in cubics])
