@@ -275,12 +275,14 @@ class Deck(UnitSlave):
     def _heave_outputs(self):
         """Every output of :data:`HEAVE_OUTPUTS` from one evaluation of the unit."""
         unit = self.unit
-        q, v = ((self.z_barge,), (self.v_barge,)) if unit.n == 1 else self._barge()
-        values, force = unit.output_values(q, v)
-        m, n = len(unit.supports), unit.n
+        if unit.n == 1:  # heave: the barge's heave and its rate
+            values, force = unit.output_values((self.z_barge,), (self.v_barge,))
+        else:
+            values, force = unit.output_values(*self._barge())
+        m, n = self._at_force
         z, vz = unit.motion(0)
         gap, rate = unit.gap_and_rate(0) if self._lumped else (UNUSED_GAP, 0.0)
-        lmu = force[0] if len(force) == 1 else sum(force)
+        lmu = force[0] if self._one_leg else sum(force)
         return [values[m], values[m + n], z, vz, lmu, gap, rate]
 
     def _heave_value(self, name):
@@ -487,6 +489,8 @@ class Deck(UnitSlave):
         self._step_rates = operator.itemgetter(*self._rates)
         q0 = np.zeros(2 * len(dofs))
         q0[0], q0[len(dofs)] = self.z0, self.v0
+        # where the heave block's outputs are in the unit's (RigidDeckUnit.output_values)
+        self._at_force, self._one_leg = (len(dsus), len(dofs)), len(legs) == 1
         return RigidDeckUnit(body, dsus, legs, dofs, q0, t0, g=self.g)
 
     def _coned(self, legs):

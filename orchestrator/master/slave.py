@@ -81,7 +81,13 @@ def _hermite_declarations(path, variables):
         return n in variables and variables[n].causality == "input" and variables[n].type == "Real"
 
     found, advanced = {}, set()
-    root = ElementTree.parse(path).getroot()
+    # the annotations come before the variables (FMI 2.0's order): read up to them
+    root = ElementTree.Element("fmiModelDescription")
+    for event, element in ElementTree.iterparse(path, events=("start", "end")):
+        if event == "start" and element.tag == "ModelVariables":
+            break
+        if event == "end" and element.tag == "VendorAnnotations":
+            root.append(element)
     for tool in root.iterfind("VendorAnnotations/Tool"):
         if tool.get("name") != "floatover":
             continue
