@@ -415,17 +415,24 @@ class UnitSlave(Fmi2Slave):
         """Called when a host first writes the value references ``vrs`` (some of them new)."""
 
     # -- state ----------------------------------------------------------------------------
+    def acting(self, name) -> bool:
+        """Whether the input ``name`` acts on the unit as initialised (every one, unless a
+        unit for several DOF sets says otherwise: another set's inputs change nothing)."""
+        return True
+
     def _state_keys(self):
         """``(names, getter)`` of the attributes a state holds: behind every variable with
-        a setter before initialisation, behind the inputs after it (the parameters are
-        fixed from then on; a unit for every DOF set has many)."""
+        a setter before initialisation, behind the inputs that act on the unit after it
+        (the parameters are fixed from then on; an input of a DOF set the unit does not
+        move in changes nothing, and keeps the value last set when a state is restored)."""
         built = self.unit is not None
         found = self._state_names.get(built)
         if found is None:
             names = [
                 v.local_name
                 for v in self.vars.values()
-                if v.setter is not None and (not built or v.causality == Fmi2Causality.input)
+                if v.setter is not None
+                and (not built or (v.causality == Fmi2Causality.input and self.acting(v.name)))
             ]
             getter = (
                 operator.itemgetter(*names)

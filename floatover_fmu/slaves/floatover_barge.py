@@ -398,6 +398,13 @@ class Barge(UnitSlave):
             return 0.0
         return float(self._elevation.elevation(self.unit.time))
 
+    def acting(self, name):
+        # the paper's heave inputs, and the generalised forces of the hull's DOFs
+        if self.dof_sets.get(name) is None:
+            return True
+        force = name.removeprefix("d").split("_")
+        return "_".join(force[:2]) in {_FORCE[d] for d in self._dofs}
+
     def new_inputs(self, vrs):
         # the ports a host writes: only they are read at each step (the others stay 0)
         if self._port_of is None:

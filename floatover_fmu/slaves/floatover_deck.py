@@ -445,6 +445,10 @@ class Deck(UnitSlave):
     #: whether the LMU is the lumped one at the reference point (``legs`` empty)
     _lumped = True
 
+    def acting(self, name):
+        # the barge's motion in the deck's DOFs, and its rates
+        return name.removeprefix("d") in self.moving
+
     def build_unit(self, t0):
         if self.dofs not in DOF_CHOICES:
             raise ValueError(
