@@ -406,13 +406,16 @@ class UnitSlave(Fmi2Slave):
         if host:
             for vr in vrs:
                 host.pop(vr, None)
-        seen = self._seen_inputs
-        if not seen.issuperset(vrs):  # a host's first write of some: the unit may track them
-            seen.update(vrs)
+        if self.tracks_inputs and not self._seen_inputs.issuperset(vrs):
+            self._seen_inputs.update(vrs)  # a host's first write of some
             self.new_inputs(vrs)
 
+    #: whether the unit learns which inputs a host writes (:meth:`new_inputs`)
+    tracks_inputs = False
+
     def new_inputs(self, vrs):
-        """Called when a host first writes the value references ``vrs`` (some of them new)."""
+        """With :attr:`tracks_inputs`: called when a host first writes the value references
+        ``vrs`` (some of them new)."""
 
     # -- state ----------------------------------------------------------------------------
     def acting(self, name) -> bool:

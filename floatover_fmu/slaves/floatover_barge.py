@@ -405,6 +405,8 @@ class Barge(UnitSlave):
         force = name.removeprefix("d").split("_")
         return "_".join(force[:2]) in {_FORCE[d] for d in self._dofs}
 
+    tracks_inputs = True  # the ports a host writes are the ones a step reads
+
     def new_inputs(self, vrs):
         # the ports a host writes: only they are read at each step (the others stay 0)
         if self._port_of is None:
