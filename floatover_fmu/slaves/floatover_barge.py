@@ -79,6 +79,9 @@ _FORCE = {d: v.force for d, v in rigid.DOF_VARIABLES.items()}
 HEAVE_PORTS = ("F_deck", "F_mooring")
 #: its Hermite heave input: (value, derivative) and their rates
 HEAVE_HERMITE = ("F_hermite", "dF_hermite", "F_hermite_rate", "dF_hermite_rate")
+#: each of the paper's heave inputs -> the input it belongs to (a line's, or the Hermite's)
+_HEAVE_INPUTS = {p: p for p in HEAVE_PORTS} | {"d" + p: p for p in HEAVE_PORTS}
+_HEAVE_INPUTS |= dict.fromkeys(HEAVE_HERMITE, "F_hermite")
 
 
 class Barge(UnitSlave):
@@ -94,7 +97,10 @@ class Barge(UnitSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._elevation = None
-        self._port_of, self._ports, self._names = None, [], None
+        self._ports, self._names = [], None
+        self._vr_names = None  # value reference -> name, for new_inputs
+        #: each generalised-force input's force and port (a number, or "hermite")
+        self._port_inputs = {}
         self._written = set()  # the heave block's force inputs a host wrote (several DOFs)
         self._rows = None  # the outputs' rows (get_real), once initialized
         self.string_parameter(
@@ -235,7 +241,11 @@ class Barge(UnitSlave):
                     0.0,
                     f"rate of {name}_{k} over the coming step [{unit}/s]; 0 holds it",
                 )
+                for what in (f"{name}_{k}", f"d{name}_{k}"):
+                    self._port_inputs[what] = (name, k)
         for name, text in forces:
+            for what in (f"{name}_hermite", f"{name}_hermite_rate"):
+                self._port_inputs[what] = self._port_inputs["d" + what] = (name, "hermite")
             unit = text.rsplit("[", 1)[1].rstrip("]")
             self.input(f"{name}_hermite", 0.0, f"{text} that comes with its derivative")
             self.input(f"{name}_hermite_rate", 0.0, f"time derivative of {name}_hermite [{unit}/s]")
@@ -400,44 +410,26 @@ class Barge(UnitSlave):
 
     def acting(self, name):
         # the paper's heave inputs, and the generalised forces of the hull's DOFs
-        if self.dof_sets.get(name) is None:
-            return True
-        force = name.removeprefix("d").split("_")
-        return "_".join(force[:2]) in {_FORCE[d] for d in self._dofs}
+        force = self._port_inputs.get(name, (None,))[0]
+        return force is None or force in {_FORCE[d] for d in self._dofs}
 
     tracks_inputs = True  # the ports a host writes are the ones a step reads
 
     def new_inputs(self, vrs):
         # the ports a host writes: only they are read at each step (the others stay 0)
-        if self._port_of is None:
-            forces = dict(FORCES) | dict(FORCES_SIX)
-            self._port_of = {
-                v.value_reference: int(v.name.rsplit("_", 1)[1])
-                for v in self.vars.values()
-                if v.name.rsplit("_", 1)[0].lstrip("d") in forces
-                and v.name.rsplit("_", 1)[1].isdigit()
-            }
-            self._heave_of = {
-                v.value_reference: v.name.lstrip("d").removesuffix("_rate")
-                for v in self.vars.values()
-                if v.name.lstrip("d").removesuffix("_rate") in (*HEAVE_PORTS, "F_hermite")
-            }
-            self._hermite_of = {
-                v.value_reference
-                for v in self.vars.values()
-                if "_hermite" in v.name and v.name.lstrip("d") not in HEAVE_HERMITE
-            }
+        if self._vr_names is None:
+            self._vr_names = {v.value_reference: v.name for v in self.vars.values()}
         for vr in vrs:
-            port = self._port_of.get(vr)
-            if port is not None and port not in self._ports:
+            name = self._vr_names.get(vr)
+            port = self._port_inputs.get(name, (None, None))[1]
+            heave = _HEAVE_INPUTS.get(name)
+            if port == "hermite":
+                heave = "hermite"
+            elif port is not None and port not in self._ports:
                 self._ports = sorted({*self._ports, port})
                 self._names = None
-            heave = self._heave_of.get(vr)
             if heave is not None and heave not in self._written:
                 self._written.add(heave)
-                self._names = None
-            if vr in self._hermite_of and "hermite" not in self._written:
-                self._written.add("hermite")
                 self._names = None
 
     def _inputs(self):
@@ -454,7 +446,7 @@ class Barge(UnitSlave):
             hermite = [HEAVE_HERMITE] if "F_hermite" in self._written else []
         self._heave_lines, self._heave_hermite = len(lines), len(hermite)
         lines += [(f"{f}_{k}", f"d{f}_{k}") for k in self._ports for f in forces]
-        if n == 1 or "hermite" in self._written:
+        if "hermite" in self._written:
             hermite.append(
                 tuple(
                     tuple(f"{prefix}{f}_hermite{suffix}" for f in forces)
@@ -466,9 +458,7 @@ class Barge(UnitSlave):
     def _heave_getters(self, lines, hermite):
         """Heave: each step's inputs as one ``itemgetter`` each (the lines' values, their
         rates, each Hermite input's four values): a few floats read per step."""
-        cubics = [hermite[0]]
-        if len(hermite) > 1 and "hermite" in self._written:
-            cubics.append(tuple(names[0] for names in hermite[1]))
+        cubics = [hermite[0]] + [tuple(names[0] for names in part) for part in hermite[1:]]
         return (
             operator.itemgetter(*(name for name, _ in lines)),
             operator.itemgetter(*(rate for _, rate in lines)),

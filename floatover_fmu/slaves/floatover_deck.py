@@ -34,13 +34,17 @@ from floatover_fmu.models.rigid import (
     state_names,
 )
 from floatover_fmu.models.units import RigidDeckUnit
-from floatover_fmu.slaves.base import GENERALISED, UnitSlave, mass_parameters, parse_layout
+from floatover_fmu.slaves.base import (
+    GENERALISED,
+    UNUSED_GAP,
+    UnitSlave,
+    mass_parameters,
+    parse_layout,
+)
 
 #: the LMU and DSU slots of the model description (a layout uses the first ones)
 LEG_SLOTS = 8
 DSU_SLOTS = 8
-#: the gap indicator of an unused leg slot [m]: never crosses
-UNUSED_GAP = 1e3
 DOFS = DOF_SETS["heave_roll_pitch"]
 #: the DOF sets the deck moves in (parameter ``dofs``)
 DOF_CHOICES = tuple(DOF_SETS)
